@@ -1,0 +1,233 @@
+//! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
+//! force-closure verdict, computed with reusable scratch space.
+
+use crate::closure::{ForceClosure, MinNorm, min_norm_point};
+use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
+use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
+use serde::{Deserialize, Serialize};
+
+/// Relative tolerance of every geometric decision, as a fraction of the wrench scale (the
+/// largest absolute wrench coordinate). `Q̃µ` values within `REL_TOL·scale` of 0 are taken as
+/// 0: the origin is then on the boundary, and `Qµ = 0`.
+pub const REL_TOL: f64 = 1e-10;
+
+/// Everything known about one grasp's wrench space.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct QualityReport {
+    /// `Qµ = max(0, min_j λ_j)`, 0 unless strictly force-closed.
+    pub q: f64,
+    /// `Q̃µ = min_j λ_j` (negative when the origin is outside the hull).
+    pub q_signed: f64,
+    /// Where the origin lies.
+    pub closure: ForceClosure,
+    /// Dimension of the affine hull of the wrenches (6 unless the wrench set is flat).
+    pub rank: usize,
+}
+
+/// Scratch space for quality evaluations. One per thread; reuse it across grasps so that no
+/// evaluation allocates.
+#[derive(Debug, Clone, Default)]
+pub struct Evaluator {
+    wrenches: WrenchSpace,
+    hull: HullWorkspace,
+    projected: Vec<Pt>,
+    joggled: Vec<Pt>,
+}
+
+impl Evaluator {
+    /// A fresh evaluator.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// `Qµ(g)`: 0 unless force-closed. The cheap path: the hull is built only when the
+    /// minimum-norm walk does not separate the origin.
+    pub fn q(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        Ok(quality_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+    }
+
+    /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
+    pub fn q_signed(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        Ok(signed_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled).0)
+    }
+
+    /// Where the origin lies; builds the hull only when the origin is not separated.
+    pub fn force_closure(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<ForceClosure, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        Ok(closure_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+    }
+
+    /// `Qµ`, `Q̃µ`, the force-closure verdict and the rank, from one hull.
+    pub fn analyse(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<QualityReport, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        Ok(report_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+    }
+
+    /// [`Evaluator::q`] on a ready wrench space.
+    pub fn q_of(&mut self, w: &WrenchSpace) -> f64 {
+        quality_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+    }
+
+    /// [`Evaluator::analyse`] on a ready wrench space.
+    pub fn analyse_of(&mut self, w: &WrenchSpace) -> QualityReport {
+        report_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+    }
+
+    /// [`Evaluator::force_closure`] on a ready wrench space.
+    pub fn force_closure_of(&mut self, w: &WrenchSpace) -> ForceClosure {
+        closure_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+    }
+}
+
+/// `Qµ` of a grasp (allocates an [`Evaluator`]; use one directly in loops).
+pub fn quality(grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
+    Evaluator::new().q(grasp, params)
+}
+
+/// `Q̃µ` of a grasp (allocates an [`Evaluator`]; use one directly in loops).
+pub fn signed_quality(grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
+    Evaluator::new().q_signed(grasp, params)
+}
+
+/// The force-closure verdict of a grasp (allocates an [`Evaluator`]).
+pub fn force_closure(grasp: &Grasp, params: &QualityParams) -> Result<ForceClosure, WrenchError> {
+    Evaluator::new().force_closure(grasp, params)
+}
+
+fn scale_of(points: &[Pt]) -> f64 {
+    points.iter().flat_map(|p| p.iter()).fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+fn quality_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> f64 {
+    let scale = scale_of(points);
+    let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+    if points.len() <= MAX_DIM {
+        // At most 6 wrenches never positively span R⁶.
+        return 0.0;
+    }
+    if min_norm_point(points, tol) == MinNorm::Separated {
+        return 0.0;
+    }
+    let (qs, _) = signed_of(points, hull, proj, jog);
+    if qs > tol { qs } else { 0.0 }
+}
+
+fn closure_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> ForceClosure {
+    let scale = scale_of(points);
+    let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+    if min_norm_point(points, tol) == MinNorm::Separated {
+        return ForceClosure::Outside;
+    }
+    report_of(points, hull, proj, jog).closure
+}
+
+fn report_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> QualityReport {
+    let scale = scale_of(points);
+    let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+    let (qs, rank) = signed_of(points, hull, proj, jog);
+    let closure = if qs > tol {
+        ForceClosure::Interior
+    } else if qs >= -tol {
+        ForceClosure::Boundary
+    } else {
+        ForceClosure::Outside
+    };
+    let q = if closure == ForceClosure::Interior { qs } else { 0.0 };
+    // Report exact zeros for boundary cases so that Q̃ = Q wherever Q > 0 and Q̃ ≤ 0 elsewhere.
+    let q_signed = if closure == ForceClosure::Boundary { qs.min(0.0) } else { qs };
+    QualityReport { q, q_signed, closure, rank }
+}
+
+/// `Q̃ = min_j λ_j` and the rank of the affine hull.
+///
+/// For a full-dimensional hull this is the paper's definition. A flat wrench set (affine hull
+/// of dimension `k < 6`) has no facets in R⁶; we define `Q̃` as the limit of the definition for
+/// the set thickened by ε → 0 in the missing directions: `min(−d⊥, Q̃_k)`, where `d⊥` is the
+/// origin's distance to the affine hull and `Q̃_k` the same quantity computed within the
+/// affine hull (recursively). It is ≤ 0, and 0 exactly when the origin lies in the set's
+/// relative interior or on its relative boundary.
+fn signed_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> (f64, usize) {
+    let scale = scale_of(points).max(f64::MIN_POSITIVE);
+    signed_in(points, MAX_DIM, scale, hull, proj, jog)
+}
+
+/// `Q̃` of `points` within R^`dim` (recursive on flatness).
+fn signed_in(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> (f64, usize) {
+    if dim == 0 || points.is_empty() {
+        return (0.0, 0);
+    }
+    if dim == 1 {
+        let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[0]), hi.max(p[0])));
+        if hi - lo <= 1e-10 * scale {
+            return (-(0.5 * (lo + hi)).abs(), 0);
+        }
+        return (hi.min(-lo), 1);
+    }
+    match compute_with_retries(points, dim, scale, hull, jog) {
+        Ok(()) => (hull.min_offset(), dim),
+        Err(HullError::Flat { rank }) => {
+            let basis: Vec<Pt> = hull.basis.clone();
+            let base = hull.base;
+            let mut foot = base;
+            for b in &basis {
+                let c: f64 = (0..dim).map(|k| base[k] * b[k]).sum();
+                for k in 0..dim {
+                    foot[k] -= c * b[k];
+                }
+            }
+            let perp: f64 = (0..dim).map(|k| foot[k] * foot[k]).sum::<f64>().sqrt();
+            if rank == 0 {
+                return (-perp, 0);
+            }
+            proj.clear();
+            for p in points {
+                let mut q = [0.0; MAX_DIM];
+                for (r, b) in basis.iter().enumerate() {
+                    q[r] = (0..dim).map(|k| p[k] * b[k]).sum();
+                }
+                proj.push(q);
+            }
+            let sub = std::mem::take(proj);
+            let mut inner = Vec::new();
+            let (rel, r) = signed_in(&sub, rank, scale, hull, &mut inner, jog);
+            *proj = sub;
+            // A flat set never contains a ball: cap at −d⊥ ≤ 0.
+            (rel.min(-perp), r)
+        }
+        Err(HullError::Numerical) => unreachable!("compute_with_retries never returns Numerical"),
+    }
+}
+
+/// Builds the hull; on a rounding inconsistency retries on deterministically joggled copies
+/// (Qhull's `QJ` idea) with growing amplitude, and as a last resort reports the set as flat.
+fn compute_with_retries(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, jog: &mut Vec<Pt>) -> Result<(), HullError> {
+    match hull.compute(points, dim, scale) {
+        Err(HullError::Numerical) => {}
+        other => return other,
+    }
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    for amp in [1e-13, 1e-11, 1e-9] {
+        jog.clear();
+        for p in points {
+            let mut q = *p;
+            for x in q.iter_mut().take(dim) {
+                // splitmix64 → uniform in [−1, 1)
+                state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                z ^= z >> 31;
+                let u = (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+                *x += amp * scale * u;
+            }
+            jog.push(q);
+        }
+        match hull.compute(jog, dim, scale) {
+            Err(HullError::Numerical) => continue,
+            other => return other,
+        }
+    }
+    Err(HullError::Flat { rank: dim - 1 })
+}
