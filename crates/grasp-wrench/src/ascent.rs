@@ -1,1 +1,150 @@
-//! TODO
+//! Fixed-step gradient ascent on surface coordinates and Alg. 1 (A §3.3): synthesis of stable
+//! grasps at low friction by annealing a "virtual" friction coefficient.
+
+use crate::surface::ParametricSurface;
+use crate::{Contact, Evaluator, Grasp, QualityParams, SensitivityParams, WrenchError, phi};
+use serde::{Deserialize, Serialize};
+
+/// The grasp with contacts at coordinates `coords` on `surface` and the surface's centre of
+/// mass.
+pub fn grasp_at<S: ParametricSurface + ?Sized>(surface: &S, coords: &[[f64; 2]]) -> Grasp {
+    let contacts = coords
+        .iter()
+        .map(|&uv| {
+            let (p, n) = surface.eval(uv);
+            Contact::new(p, n)
+        })
+        .collect();
+    Grasp::new(contacts, surface.centre_of_mass())
+}
+
+/// Fixed-step gradient ascent: `x ← x + δ ∇F(x)`, `M` times, the gradient by central
+/// differences of step `h`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AscentParams {
+    /// Step size `δ`.
+    pub step: f64,
+    /// Number of steps `M`.
+    pub steps: usize,
+    /// Finite-difference step `h` in coordinate units.
+    pub fd_step: f64,
+}
+
+impl Default for AscentParams {
+    fn default() -> Self {
+        Self { step: 0.05, steps: 40, fd_step: 1e-4 }
+    }
+}
+
+impl AscentParams {
+    fn validate(&self) -> Result<(), WrenchError> {
+        if !(self.step.is_finite() && self.step > 0.0) {
+            return Err(WrenchError::InvalidParameter { name: "step", value: self.step.to_string(), reason: "must be finite and > 0" });
+        }
+        if !(self.fd_step.is_finite() && self.fd_step > 0.0) {
+            return Err(WrenchError::InvalidParameter { name: "fd_step", value: self.fd_step.to_string(), reason: "must be finite and > 0" });
+        }
+        Ok(())
+    }
+}
+
+/// Runs fixed-step gradient ascent of `objective` over the coordinates of `coords` in place and
+/// returns the objective after the last step. Non-finite objective values stop the ascent.
+pub fn gradient_ascent<S, F>(surface: &S, coords: &mut [[f64; 2]], params: &AscentParams, mut objective: F) -> Result<f64, WrenchError>
+where
+    S: ParametricSurface + ?Sized,
+    F: FnMut(&Grasp) -> Result<f64, WrenchError>,
+{
+    params.validate()?;
+    let m = coords.len();
+    let mut grad = vec![[0.0f64; 2]; m];
+    let mut probe = coords.to_vec();
+    for _ in 0..params.steps {
+        for i in 0..m {
+            for k in 0..2 {
+                let orig = coords[i][k];
+                probe[i][k] = orig + params.fd_step;
+                let fp = objective(&grasp_at(surface, &wrap_all(surface, &probe)))?;
+                probe[i][k] = orig - params.fd_step;
+                let fm = objective(&grasp_at(surface, &wrap_all(surface, &probe)))?;
+                probe[i][k] = orig;
+                grad[i][k] = (fp - fm) / (2.0 * params.fd_step);
+            }
+        }
+        if grad.iter().flatten().any(|g| !g.is_finite()) {
+            break;
+        }
+        for i in 0..m {
+            let uv = [coords[i][0] + params.step * grad[i][0], coords[i][1] + params.step * grad[i][1]];
+            coords[i] = surface.wrap(uv);
+            probe[i] = coords[i];
+        }
+    }
+    objective(&grasp_at(surface, coords))
+}
+
+fn wrap_all<S: ParametricSurface + ?Sized>(surface: &S, c: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    c.iter().map(|&uv| surface.wrap(uv)).collect()
+}
+
+/// Parameters of Alg. 1. `Default` is A-fig10's setting: µ from 1 to 0.2 in N = 50 rounds of
+/// M = 40 steps of size δ = 0.05.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LowFrictionParams {
+    /// Virtual friction at the start, `µ_start`.
+    pub mu_start: f64,
+    /// Target friction `µ_end` (0 < µ_end < µ_start).
+    pub mu_end: f64,
+    /// Number of rounds `N`.
+    pub rounds: usize,
+    /// The ascent of each round (δ, M, finite-difference step).
+    pub ascent: AscentParams,
+    /// Cone edges.
+    pub edges: usize,
+    /// Torque scale.
+    pub torque_scale: f64,
+}
+
+impl Default for LowFrictionParams {
+    fn default() -> Self {
+        Self { mu_start: 1.0, mu_end: 0.2, rounds: 50, ascent: AscentParams::default(), edges: 8, torque_scale: 1.0 }
+    }
+}
+
+/// Alg. 1: for `i in 0..N`, `µ = µ_start − i/(N−1)·(µ_start − µ_end)`, then `M` ascent steps
+/// on `F_µ = Q̃µ`. Returns `Q̃` at `µ_end` of the final grasp; `coords` hold its contacts.
+pub fn synthesize_low_friction<S: ParametricSurface + ?Sized>(
+    surface: &S,
+    coords: &mut [[f64; 2]],
+    params: &LowFrictionParams,
+    eval: &mut Evaluator,
+) -> Result<f64, WrenchError> {
+    if !(params.mu_end > 0.0 && params.mu_start > params.mu_end && params.mu_start.is_finite()) {
+        return Err(WrenchError::InvalidFriction { mu: params.mu_end });
+    }
+    if params.rounds == 0 {
+        return Err(WrenchError::InvalidParameter { name: "rounds", value: "0".into(), reason: "must be ≥ 1" });
+    }
+    for i in 0..params.rounds {
+        let t = if params.rounds == 1 { 1.0 } else { i as f64 / (params.rounds - 1) as f64 };
+        let mu = params.mu_start - t * (params.mu_start - params.mu_end);
+        let qp = QualityParams { mu, edges: params.edges, torque_scale: params.torque_scale };
+        gradient_ascent(surface, coords, &params.ascent, |g| eval.q_signed(g, &qp))?;
+    }
+    let qp = QualityParams { mu: params.mu_end, edges: params.edges, torque_scale: params.torque_scale };
+    eval.q_signed(&grasp_at(surface, coords), &qp)
+}
+
+/// The objective of A §4.4: `Φⁿ_{a,b,µ}` of the grasp, with `Φ = Q/10⁻⁹` where `S = 0 < Q` so
+/// that the ascent sees a finite number.
+pub fn phi_objective(eval: &mut Evaluator, grasp: &Grasp, qp: &QualityParams, sp: &SensitivityParams) -> Result<f64, WrenchError> {
+    let q = eval.q(grasp, qp)?;
+    if q <= 0.0 {
+        return Ok(0.0);
+    }
+    let s = eval.sensitivity(grasp, qp, sp)?;
+    let f = phi(q, s);
+    Ok(if f.is_finite() { f } else { q / 1e-9 })
+}
