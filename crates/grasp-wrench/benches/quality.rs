@@ -1,1 +1,73 @@
-fn main() {}
+//! `cargo bench -p grasp-wrench`: Qµ on D(2) samples and on force-closed grasps, and the
+//! force-closure test alone, at 3×8, 4×8 and 3×16 wrenches.
+
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use grasp_wrench::sampling::{sample_generic, task_rng};
+use grasp_wrench::{Evaluator, Grasp, QualityParams, SensitivityParams, WrenchSpace};
+use std::hint::black_box;
+
+fn d2(seed: u64, n: usize, m: usize) -> Vec<Grasp> {
+    grasp_wrench::sampling::sample_generic_set(seed, n, m, 2.0)
+}
+
+fn force_closed(seed: u64, n: usize, m: usize, p: &QualityParams) -> Vec<Grasp> {
+    let mut rng = task_rng(seed, 0);
+    let mut ev = Evaluator::new();
+    let mut out = Vec::new();
+    while out.len() < n {
+        let g = sample_generic(&mut rng, m, 2.0);
+        if ev.q(&g, p).unwrap() > 0.0 {
+            out.push(g);
+        }
+    }
+    out
+}
+
+fn bench(c: &mut Criterion) {
+    let configs = [(3usize, 8usize), (4, 8), (3, 16)];
+    let mut group = c.benchmark_group("q_mu");
+    for &(m, l) in &configs {
+        let p = QualityParams { mu: 0.5, edges: l, torque_scale: 1.0 };
+        let samples = d2(1, 2000, m);
+        let ws: Vec<WrenchSpace> = samples.iter().map(|g| WrenchSpace::from_grasp(g, &p).unwrap()).collect();
+        group.throughput(Throughput::Elements(ws.len() as u64));
+        let mut ev = Evaluator::new();
+        group.bench_function(format!("d2_{m}x{l}"), |b| {
+            b.iter(|| ws.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
+        });
+        let fc = force_closed(2, 200, m, &p);
+        let ws_fc: Vec<WrenchSpace> = fc.iter().map(|g| WrenchSpace::from_grasp(g, &p).unwrap()).collect();
+        group.throughput(Throughput::Elements(ws_fc.len() as u64));
+        group.bench_function(format!("force_closed_{m}x{l}"), |b| {
+            b.iter(|| ws_fc.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
+        });
+        group.throughput(Throughput::Elements(ws.len() as u64));
+        group.bench_function(format!("closure_test_d2_{m}x{l}"), |b| {
+            b.iter(|| ws.iter().filter(|w| ev.force_closure_of(black_box(w)).is_force_closed()).count())
+        });
+    }
+    group.finish();
+
+    let mut group = c.benchmark_group("end_to_end");
+    let p = QualityParams::with_mu(0.5);
+    let samples = d2(3, 1000, 3);
+    group.throughput(Throughput::Elements(samples.len() as u64));
+    let mut ev = Evaluator::new();
+    group.bench_function("grasp_to_q_d2_3x8", |b| {
+        b.iter(|| samples.iter().map(|g| ev.q(black_box(g), &p).unwrap()).sum::<f64>())
+    });
+    let fc = force_closed(4, 100, 3, &QualityParams::with_mu(0.6));
+    let sp = SensitivityParams::default();
+    group.throughput(Throughput::Elements(fc.len() as u64));
+    group.bench_function("sensitivity_s20_force_closed", |b| {
+        b.iter_batched(|| (), |_| fc.iter().map(|g| ev.sensitivity(g, &p, &sp).unwrap()).sum::<f64>(), BatchSize::SmallInput)
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
+    targets = bench
+}
+criterion_main!(benches);

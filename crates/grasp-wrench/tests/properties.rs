@@ -1,0 +1,277 @@
+//! Invariants of Qµ, Q̃µ, force closure and the sensitivity, on random and on degenerate input.
+
+use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
+use grasp_wrench::{
+    Contact, Evaluator, ForceClosure, Grasp, Point3, QualityParams, SensitivityParams, Vector3, WrenchError, WrenchSpace,
+    tangent_basis,
+};
+use proptest::prelude::*;
+
+fn symmetric(m: usize) -> Grasp {
+    let positions: Vec<Point3> = (0..m)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / m as f64;
+            Point3::new(a.cos(), a.sin(), 0.1 * (i as f64 - 1.0))
+        })
+        .collect();
+    let normals: Vec<Vector3> = positions.iter().map(|p| -p.coords).collect();
+    Grasp::from_points(&positions, &normals, Point3::origin())
+}
+
+/// A grasp with explicit tangents, so that rigid motions act on the cones exactly.
+fn with_tangents(g: &Grasp) -> Grasp {
+    let contacts = g
+        .contacts
+        .iter()
+        .map(|c| {
+            let n = c.normal.normalize();
+            let (t1, t2) = tangent_basis(&n);
+            Contact::with_tangents(c.position, n, t1, t2)
+        })
+        .collect();
+    Grasp::new(contacts, g.com)
+}
+
+/// Force-closed grasps from D(2) at µ = 1 (about 16 % of samples).
+fn force_closed_sample(seed: u64, count: usize) -> Vec<Grasp> {
+    let mut ev = Evaluator::new();
+    let p = QualityParams::with_mu(1.0);
+    let mut out = Vec::new();
+    let mut rng = task_rng(seed, 0);
+    while out.len() < count {
+        let g = sample_generic(&mut rng, 3, 2.0);
+        if ev.q(&g, &p).unwrap() > 0.0 {
+            out.push(g);
+        }
+    }
+    out
+}
+
+#[test]
+fn symmetric_grasps_are_force_closed_only_with_friction() {
+    let mut ev = Evaluator::new();
+    for m in [3, 4, 5] {
+        let g = symmetric(m);
+        assert!(ev.q(&g, &QualityParams::with_mu(0.5)).unwrap() > 0.0, "m = {m}");
+        assert_eq!(ev.q(&g, &QualityParams::with_mu(0.0)).unwrap(), 0.0);
+    }
+    // Two antipodal contacts with friction are not force-closed (no torque about their axis).
+    let g = Grasp::from_points(
+        &[Point3::new(1.0, 0.0, 0.0), Point3::new(-1.0, 0.0, 0.0)],
+        &[Vector3::new(-1.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0)],
+        Point3::origin(),
+    );
+    let r = ev.analyse(&g, &QualityParams::with_mu(0.5)).unwrap();
+    assert_eq!(r.q, 0.0);
+    assert!(r.closure.in_closed_hull(), "the origin lies on the boundary: {r:?}");
+    assert!(!r.closure.is_force_closed());
+}
+
+#[test]
+fn fast_paths_agree_with_the_full_hull() {
+    let grasps = sample_generic_set(11, 3000, 3, 2.0);
+    let mut ev = Evaluator::new();
+    for mu in [0.2, 0.5, 1.0, 2.0] {
+        let p = QualityParams::with_mu(mu);
+        for (i, g) in grasps.iter().enumerate() {
+            let r = ev.analyse(g, &p).unwrap();
+            let q = ev.q(g, &p).unwrap();
+            let fc = ev.force_closure(g, &p).unwrap();
+            assert_eq!(q, r.q, "grasp {i} µ {mu}");
+            assert_eq!(fc, r.closure, "grasp {i} µ {mu}");
+            assert_eq!(fc.is_force_closed(), q > 0.0);
+            if r.q > 0.0 {
+                assert_eq!(r.q_signed, r.q, "Q̃ = Q where Q > 0");
+            } else {
+                assert!(r.q_signed <= 0.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn sensitivity_matches_the_literal_definition() {
+    let grasps = sample_generic_set(5, 400, 3, 2.0);
+    let mut ev = Evaluator::new();
+    let p = QualityParams::default();
+    for sp in [SensitivityParams::default(), SensitivityParams { a: 0.0, b: 2.0, n: 7 }] {
+        for g in &grasps {
+            let fast = ev.sensitivity(g, &p, &sp).unwrap();
+            let naive = ev.sensitivity_naive(g, &p, &sp).unwrap();
+            assert!((fast - naive).abs() <= 1e-9 * (1.0 + naive.abs()), "{fast} vs {naive}");
+            assert!(fast >= 0.0);
+        }
+    }
+}
+
+#[test]
+fn quality_is_monotone_in_friction() {
+    let mut ev = Evaluator::new();
+    for g in force_closed_sample(3, 100).iter().chain(sample_generic_set(4, 200, 4, 2.0).iter()) {
+        let mut last = 0.0;
+        for i in 0..=30 {
+            let q = ev.q(g, &QualityParams::with_mu(i as f64 * 0.1)).unwrap();
+            assert!(q >= last - 1e-12, "Q fell from {last} to {q} at µ = {}", i as f64 * 0.1);
+            last = q;
+        }
+    }
+}
+
+#[test]
+fn bad_input_gives_typed_errors() {
+    let mut ev = Evaluator::new();
+    let good = symmetric(3);
+    let p = QualityParams::default();
+    assert_eq!(ev.q(&Grasp::new(vec![], Point3::origin()), &p), Err(WrenchError::NoContacts));
+    let mut g = good.clone();
+    g.contacts[1].position.x = f64::NAN;
+    assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFinite { index: 1, what: "position" }));
+    let mut g = good.clone();
+    g.contacts[2].normal = Vector3::zeros();
+    assert_eq!(ev.q(&g, &p), Err(WrenchError::ZeroNormal { index: 2 }));
+    let mut g = good.clone();
+    g.contacts[0].normal.y = f64::INFINITY;
+    assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFinite { index: 0, what: "normal" }));
+    let mut g = good.clone();
+    g.com.z = f64::NAN;
+    assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFiniteCom));
+    for mu in [-0.1, f64::NAN, f64::INFINITY] {
+        assert!(matches!(ev.q(&good, &QualityParams::with_mu(mu)), Err(WrenchError::InvalidFriction { .. })));
+    }
+    assert_eq!(ev.q(&good, &QualityParams { edges: 2, ..p }), Err(WrenchError::TooFewEdges { edges: 2 }));
+    assert!(matches!(ev.q(&good, &QualityParams { torque_scale: 0.0, ..p }), Err(WrenchError::InvalidTorqueScale { .. })));
+    let mut g = good.clone();
+    g.contacts[0].tangents = Some([Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.0, 0.0, 1.0)]);
+    assert_eq!(ev.q(&g, &p), Err(WrenchError::BadTangents { index: 0 }));
+    let sp = SensitivityParams { a: 1.0, b: 0.5, n: 10 };
+    assert!(matches!(ev.sensitivity(&good, &p, &sp), Err(WrenchError::InvalidInterval { .. })));
+    assert!(WrenchSpace::from_points(vec![[f64::NAN; 6]]).is_err());
+}
+
+#[test]
+fn degenerate_wrench_sets_have_defined_results() {
+    let mut ev = Evaluator::new();
+    let p = QualityParams::default();
+    // One contact: the wrench set is flat (rank ≤ 3).
+    let one = Grasp::from_points(&[Point3::new(1.0, 0.0, 0.0)], &[Vector3::new(-1.0, 0.0, 0.0)], Point3::origin());
+    let r = ev.analyse(&one, &p).unwrap();
+    assert_eq!(r.q, 0.0);
+    assert!(r.rank < 6 && r.q_signed < 0.0 && r.q_signed.is_finite(), "{r:?}");
+    // Coincident contacts.
+    let c = Contact::new(Point3::new(0.3, 0.2, 0.1), Vector3::new(0.0, 0.0, -1.0));
+    let g = Grasp::new(vec![c, c, c], Point3::origin());
+    let r = ev.analyse(&g, &p).unwrap();
+    assert_eq!(r.q, 0.0);
+    assert!(r.q_signed.is_finite());
+    // Non-unit normals are normalised.
+    let mut scaled = symmetric(3);
+    for c in &mut scaled.contacts {
+        c.normal *= 7.5;
+    }
+    let a = ev.q(&symmetric(3), &p).unwrap();
+    let b = ev.q(&scaled, &p).unwrap();
+    assert!((a - b).abs() < 1e-12);
+    // All-zero wrenches.
+    let w = WrenchSpace::from_points(vec![[0.0; 6]; 10]).unwrap();
+    let r = ev.analyse_of(&w);
+    assert_eq!((r.q, r.closure), (0.0, ForceClosure::Boundary));
+    // A flat set whose relative interior holds the origin is in the closed hull, not force-closed.
+    let mut pts = Vec::new();
+    for k in 0..5 {
+        let mut a = [0.0; 6];
+        a[k] = 1.0;
+        pts.push(a);
+        a[k] = -1.0;
+        pts.push(a);
+    }
+    let r = ev.analyse_of(&WrenchSpace::from_points(pts).unwrap());
+    assert_eq!(r.closure, ForceClosure::Boundary);
+    assert_eq!(r.rank, 5);
+    // The cross-polytope in R⁶: Q = 1/√6.
+    let mut pts = Vec::new();
+    for k in 0..6 {
+        let mut a = [0.0; 6];
+        a[k] = 1.0;
+        pts.push(a);
+        a[k] = -1.0;
+        pts.push(a);
+    }
+    let r = ev.analyse_of(&WrenchSpace::from_points(pts).unwrap());
+    assert!((r.q - 1.0 / 6f64.sqrt()).abs() < 1e-12, "{r:?}");
+}
+
+fn arb_grasp() -> impl Strategy<Value = Grasp> {
+    (any::<u64>(), 2usize..6).prop_map(|(seed, m)| {
+        let mut rng = task_rng(seed, 0);
+        sample_generic(&mut rng, m, 2.0)
+    })
+}
+
+fn rotation(axis: [f64; 3], angle: f64) -> nalgebra::Rotation3<f64> {
+    let a = Vector3::new(axis[0], axis[1], axis[2]);
+    let a = if a.norm() < 1e-6 { Vector3::z() } else { a.normalize() };
+    nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), angle)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn translation_invariance(g in arb_grasp(), t in prop::array::uniform3(-5.0f64..5.0), mu in 0.1f64..2.0) {
+        let p = QualityParams::with_mu(mu);
+        let mut ev = Evaluator::new();
+        let a = ev.analyse(&g, &p).unwrap();
+        let b = ev.analyse(&g.translated(&Vector3::new(t[0], t[1], t[2])), &p).unwrap();
+        prop_assert!((a.q - b.q).abs() <= 1e-9, "{} vs {}", a.q, b.q);
+        prop_assert!((a.q_signed - b.q_signed).abs() <= 1e-9);
+    }
+
+    #[test]
+    fn rotation_invariance_with_explicit_tangents(g in arb_grasp(), axis in prop::array::uniform3(-1.0f64..1.0), angle in 0.0f64..6.3) {
+        let p = QualityParams::with_mu(0.8);
+        let g = with_tangents(&g);
+        let r = rotation(axis, angle);
+        let rotated = Grasp::new(
+            g.contacts.iter().map(|c| {
+                let [t1, t2] = c.tangents.unwrap();
+                Contact::with_tangents(r * c.position, r * c.normal, r * t1, r * t2)
+            }).collect(),
+            r * g.com,
+        );
+        let mut ev = Evaluator::new();
+        let a = ev.analyse(&g, &p).unwrap();
+        let b = ev.analyse(&rotated, &p).unwrap();
+        prop_assert!((a.q - b.q).abs() <= 1e-9 && (a.q_signed - b.q_signed).abs() <= 1e-9);
+    }
+
+    #[test]
+    fn permutation_invariance(g in arb_grasp(), seed in any::<u64>()) {
+        let p = QualityParams::with_mu(1.0);
+        let mut perm = g.clone();
+        let mut rng = task_rng(seed, 1);
+        use rand::seq::SliceRandom;
+        perm.contacts.shuffle(&mut rng);
+        let mut ev = Evaluator::new();
+        let a = ev.analyse(&g, &p).unwrap();
+        let b = ev.analyse(&perm, &p).unwrap();
+        prop_assert!((a.q - b.q).abs() <= 1e-9 && (a.q_signed - b.q_signed).abs() <= 1e-9);
+        prop_assert_eq!(a.closure, b.closure);
+    }
+
+    #[test]
+    fn monotone_in_mu(g in arb_grasp(), mu in 0.0f64..3.0, dmu in 0.0f64..1.0) {
+        let mut ev = Evaluator::new();
+        let a = ev.q(&g, &QualityParams::with_mu(mu)).unwrap();
+        let b = ev.q(&g, &QualityParams::with_mu(mu + dmu)).unwrap();
+        prop_assert!(b >= a - 1e-12);
+    }
+
+    #[test]
+    fn signed_equals_q_where_positive(g in arb_grasp(), mu in 0.0f64..3.0) {
+        let p = QualityParams::with_mu(mu);
+        let mut ev = Evaluator::new();
+        let q = ev.q(&g, &p).unwrap();
+        let qs = ev.q_signed(&g, &p).unwrap();
+        if q > 0.0 { prop_assert!((q - qs).abs() <= 1e-12); } else { prop_assert!(qs <= 1e-9); }
+    }
+}
