@@ -39,7 +39,7 @@ impl ForceClosure {
 
 /// What the minimum-norm walk found.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum MinNorm {
+pub enum MinNorm {
     /// A hyperplane separates the origin from the hull by at least the tolerance.
     Separated,
     /// The origin is within the tolerance of the hull.
@@ -59,7 +59,7 @@ fn dot6(a: &Pt, b: &Pt) -> f64 {
 ///
 /// `tol` is a distance in wrench space: the walk reports [`MinNorm::Separated`] only when the
 /// certified distance exceeds it, and [`MinNorm::NearOrigin`] when the nearest point is within it.
-pub(crate) fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
+pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
     if points.is_empty() {
         return MinNorm::Unsure;
     }

@@ -12,11 +12,33 @@
 //! All storage lives in a reusable [`HullWorkspace`]: after warm-up a computation does not
 //! allocate.
 
+use std::collections::BinaryHeap;
+
 /// Highest dimension supported.
 pub const MAX_DIM: usize = 6;
 /// A point, of which the first `dim` coordinates are used.
 pub type Pt = [f64; MAX_DIM];
 const NONE: u32 = u32::MAX;
+
+/// A facet offset ordered so that the max-heap pops the smallest first.
+#[derive(Debug, Clone, Copy)]
+struct Key(f64);
+impl PartialEq for Key {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.total_cmp(&o.0).is_eq()
+    }
+}
+impl Eq for Key {}
+impl PartialOrd for Key {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Key {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.0.total_cmp(&self.0)
+    }
+}
 
 /// Why a hull could not be built.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -51,11 +73,15 @@ pub struct HullWorkspace {
     facets: Vec<Facet>,
     next: Vec<u32>,
     pending: Vec<u32>,
+    heap: BinaryHeap<(Key, u32)>,
+    early: bool,
+    forced_eye: u32,
     visible: Vec<u32>,
     stack: Vec<u32>,
     horizon: Vec<(u32, u8, u32)>,
     new_facets: Vec<u32>,
     ridges: Vec<(u128, u32, u8)>,
+    table: Vec<u32>,
     simplex: Vec<usize>,
     /// Orthonormal basis of the affine hull found by the last initial-simplex search.
     pub(crate) basis: Vec<Pt>,
@@ -69,9 +95,9 @@ pub struct HullWorkspace {
 }
 
 #[inline(always)]
-fn dot(a: &Pt, b: &Pt, d: usize) -> f64 {
+fn dot<const D: usize>(a: &Pt, b: &Pt) -> f64 {
     let mut s = 0.0;
-    for k in 0..d {
+    for k in 0..D {
         s += a[k] * b[k];
     }
     s
@@ -87,8 +113,8 @@ fn sub(a: &Pt, b: &Pt) -> Pt {
 }
 
 #[inline(always)]
-fn axpy(r: &mut Pt, s: f64, b: &Pt, d: usize) {
-    for k in 0..d {
+fn axpy<const D: usize>(r: &mut Pt, s: f64, b: &Pt) {
+    for k in 0..D {
         r[k] += s * b[k];
     }
 }
@@ -103,6 +129,28 @@ impl HullWorkspace {
     /// coordinates are read). `scale` is the magnitude of the coordinates; the coplanarity
     /// tolerance is `1e-12·dim·scale`.
     pub fn compute(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<(), HullError> {
+        self.early = false;
+        self.run(pts, dim, scale).map(|_| ())
+    }
+
+    /// The smallest facet offset without building the whole hull, when the origin is inside.
+    ///
+    /// Expands the hull nearest-facet-first and stops as soon as the facet nearest the origin
+    /// is a facet of the final hull (no point lies beyond it). Once every facet of the partial
+    /// hull has a positive offset, the origin is inside it, its nearest facet bounds the final
+    /// `min λ_j` from below, and a confirmed nearest facet attains the bound. Returns
+    /// `Some(λ)`: when `λ > 0` it is the exact minimum offset of the full hull; when `λ ≤ 0` a
+    /// facet of the full hull has offset `λ`, so the origin is not strictly inside (the true
+    /// minimum may be lower). After this call [`Self::facets`] describes a partial hull.
+    pub fn min_offset_if_inside(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<f64, HullError> {
+        self.early = true;
+        match self.run(pts, dim, scale)? {
+            Some(v) => Ok(v),
+            None => Ok(self.min_offset()),
+        }
+    }
+
+    fn run(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<Option<f64>, HullError> {
         assert!((2..=MAX_DIM).contains(&dim), "hull dimension {dim} out of range");
         assert!(pts.len() < NONE as usize && pts.len() <= u16::MAX as usize);
         self.dim = dim;
@@ -111,11 +159,24 @@ impl HullWorkspace {
         self.tiny = 1e-13 * scale;
         self.facets.clear();
         self.pending.clear();
+        self.heap.clear();
         self.next.clear();
         self.next.resize(pts.len(), NONE);
-        self.initial_simplex(pts, 1e-10 * scale)?;
-        self.build_simplex(pts)?;
-        self.expand(pts)
+        match dim {
+            2 => self.compute_d::<2>(pts, scale),
+            3 => self.compute_d::<3>(pts, scale),
+            4 => self.compute_d::<4>(pts, scale),
+            5 => self.compute_d::<5>(pts, scale),
+            _ => self.compute_d::<6>(pts, scale),
+        }
+    }
+
+    fn compute_d<const D: usize>(&mut self, pts: &[Pt], scale: f64) -> Result<Option<f64>, HullError> {
+        self.initial_simplex::<D>(pts, 1e-10 * scale)?;
+        self.build_simplex::<D>(pts)?;
+        let early = self.expand::<D>(pts)?;
+        self.refine_minimum::<D>(pts);
+        Ok(early.map(|_| self.min_offset()))
     }
 
     /// Hyperplanes `(normal, offset)` of the facets of the last hull: every point `x` of the
@@ -124,6 +185,11 @@ impl HullWorkspace {
     pub fn facets(&self) -> impl Iterator<Item = (&[f64], f64)> + '_ {
         let d = self.dim;
         self.facets.iter().filter(|f| f.alive).map(move |f| (&f.normal[..d], f.offset))
+    }
+
+    /// Number of facets created while building the last hull, deleted ones included.
+    pub fn facets_created(&self) -> usize {
+        self.facets.len()
     }
 
     /// Number of (simplicial) facets of the last hull.
@@ -137,8 +203,8 @@ impl HullWorkspace {
         self.facets.iter().filter(|f| f.alive).fold(f64::INFINITY, |m, f| m.min(f.offset))
     }
 
-    fn initial_simplex(&mut self, pts: &[Pt], flat_eps: f64) -> Result<(), HullError> {
-        let d = self.dim;
+    fn initial_simplex<const D: usize>(&mut self, pts: &[Pt], flat_eps: f64) -> Result<(), HullError> {
+        let d = D;
         self.simplex.clear();
         self.basis.clear();
         if pts.is_empty() {
@@ -158,10 +224,10 @@ impl HullWorkspace {
             for (i, p) in pts.iter().enumerate() {
                 let mut r = sub(p, &pts[i0]);
                 for b in &self.basis {
-                    let c = dot(&r, b, d);
-                    axpy(&mut r, -c, b, d);
+                    let c = dot::<D>(&r, b);
+                    axpy::<D>(&mut r, -c, b);
                 }
-                let dist = dot(&r, &r, d).sqrt();
+                let dist = dot::<D>(&r, &r).sqrt();
                 if dist > best_d {
                     best_d = dist;
                     best = i;
@@ -173,11 +239,11 @@ impl HullWorkspace {
             let mut r = sub(&pts[best], &pts[i0]);
             for _ in 0..2 {
                 for b in &self.basis {
-                    let c = dot(&r, b, d);
-                    axpy(&mut r, -c, b, d);
+                    let c = dot::<D>(&r, b);
+                    axpy::<D>(&mut r, -c, b);
                 }
             }
-            let n = dot(&r, &r, d).sqrt();
+            let n = dot::<D>(&r, &r).sqrt();
             for x in r.iter_mut().take(d) {
                 *x /= n;
             }
@@ -191,19 +257,19 @@ impl HullWorkspace {
     }
 
     /// Hyperplane through the points `verts`, oriented away from the interior point.
-    fn hyperplane(&self, pts: &[Pt], verts: &[u16]) -> Option<(Pt, f64)> {
-        let d = self.dim;
+    fn hyperplane<const D: usize>(&self, pts: &[Pt], verts: &[u16]) -> Option<(Pt, f64)> {
+        let d = D;
         let p0 = &pts[verts[0] as usize];
         let mut ortho = [[0.0; MAX_DIM]; MAX_DIM];
         for i in 1..d {
             let mut e = sub(&pts[verts[i] as usize], p0);
             for _ in 0..2 {
                 for o in ortho.iter().take(i - 1) {
-                    let c = dot(&e, o, d);
-                    axpy(&mut e, -c, o, d);
+                    let c = dot::<D>(&e, o);
+                    axpy::<D>(&mut e, -c, o);
                 }
             }
-            let n = dot(&e, &e, d).sqrt();
+            let n = dot::<D>(&e, &e).sqrt();
             if !(n > self.tiny) {
                 return None;
             }
@@ -215,11 +281,11 @@ impl HullWorkspace {
         let mut r = sub(p0, &self.interior);
         for _ in 0..2 {
             for o in ortho.iter().take(d - 1) {
-                let c = dot(&r, o, d);
-                axpy(&mut r, -c, o, d);
+                let c = dot::<D>(&r, o);
+                axpy::<D>(&mut r, -c, o);
             }
         }
-        let n = dot(&r, &r, d).sqrt();
+        let n = dot::<D>(&r, &r).sqrt();
         if !(n > self.tiny) {
             return None;
         }
@@ -229,9 +295,113 @@ impl HullWorkspace {
         }
         let mut offset = 0.0;
         for &v in verts.iter().take(d) {
-            offset += dot(&normal, &pts[v as usize], d);
+            offset += dot::<D>(&normal, &pts[v as usize]);
         }
         Some((normal, offset / d as f64))
+    }
+
+    /// The hyperplane of the new facet `ridge ∪ {eye}` by rotating the visible facet `g`'s
+    /// hyperplane about the ridge it shares with the hidden facet `h`: every hyperplane through
+    /// that ridge is a combination of the two, and the one through the eye is
+    /// `dist_g(eye)·H_h − dist_h(eye)·H_g` (oriented away from the interior). O(d) instead of a
+    /// Gram–Schmidt of the vertices; accepted only when every vertex lies on the result within
+    /// rounding, otherwise the caller recomputes it from the vertices.
+    fn rotated_plane<const D: usize>(&self, pts: &[Pt], g: u32, h: u32, eye: &Pt, verts: &[u16]) -> Option<(Pt, f64)> {
+        let fg = &self.facets[g as usize];
+        let fh = &self.facets[h as usize];
+        let a = dot::<D>(&fg.normal, eye) - fg.offset;
+        let b = dot::<D>(&fh.normal, eye) - fh.offset;
+        let mut n = [0.0; MAX_DIM];
+        for k in 0..D {
+            n[k] = a * fh.normal[k] - b * fg.normal[k];
+        }
+        let len = dot::<D>(&n, &n).sqrt();
+        if !(len > 1e-6 * (a.abs() + b.abs())) || !(len > 0.0) {
+            return None;
+        }
+        for x in n.iter_mut().take(D) {
+            *x /= len;
+        }
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        let mut sum = 0.0;
+        for &v in verts {
+            let o = dot::<D>(&n, &pts[v as usize]);
+            lo = lo.min(o);
+            hi = hi.max(o);
+            sum += o;
+        }
+        if hi - lo > 1e-3 * self.eps {
+            return None;
+        }
+        let offset = sum / D as f64;
+        if dot::<D>(&n, &self.interior) - offset >= 0.0 {
+            return None;
+        }
+        Some((n, offset))
+    }
+
+    /// Links the new facets across the ridges they share, through an open-addressing table.
+    fn match_ridges(&mut self) -> Result<(), HullError> {
+        let n = self.ridges.len();
+        if n % 2 != 0 {
+            return Err(HullError::Numerical);
+        }
+        if n == 0 {
+            return Ok(());
+        }
+        let cap = (2 * n).next_power_of_two();
+        self.table.clear();
+        self.table.resize(cap, NONE);
+        let mask = cap - 1;
+        let bits = cap.trailing_zeros();
+        let mut matched = 0;
+        for r in 0..n {
+            let (key, f, slot) = self.ridges[r];
+            let folded = (key as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((key >> 64) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            let mut i = (folded.wrapping_mul(0xFF51_AFD7_ED55_8CCD) >> (64 - bits)) as usize;
+            loop {
+                let t = self.table[i];
+                if t == NONE {
+                    self.table[i] = r as u32;
+                    break;
+                }
+                let (k2, f2, s2) = self.ridges[t as usize];
+                if k2 == key {
+                    if f2 == NONE {
+                        return Err(HullError::Numerical);
+                    }
+                    self.facets[f as usize].neigh[slot as usize] = f2;
+                    self.facets[f2 as usize].neigh[s2 as usize] = f;
+                    // Tombstone: a third facet on the same ridge is an error.
+                    self.ridges[t as usize].1 = NONE;
+                    matched += 2;
+                    break;
+                }
+                i = (i + 1) & mask;
+            }
+        }
+        if matched != n {
+            return Err(HullError::Numerical);
+        }
+        Ok(())
+    }
+
+    /// Recomputes from their vertices the hyperplanes of the facets whose offset is within
+    /// `1e-8·scale` of the smallest, so that `min_offset` carries no error accumulated by
+    /// [`Self::rotated_plane`].
+    fn refine_minimum<const D: usize>(&mut self, pts: &[Pt]) {
+        let min = self.min_offset();
+        let band = min + 1e-8 * (self.eps / (1e-12 * D as f64));
+        for i in 0..self.facets.len() {
+            let f = self.facets[i];
+            if f.alive && f.offset <= band {
+                if let Some((n, o)) = self.hyperplane::<D>(pts, &f.verts[..D]) {
+                    self.facets[i].normal = n;
+                    self.facets[i].offset = o;
+                }
+            }
+        }
     }
 
     fn push_facet(&mut self, verts: [u16; MAX_DIM], normal: Pt, offset: f64) -> u32 {
@@ -252,9 +422,9 @@ impl HullWorkspace {
     }
 
     #[inline(always)]
-    fn dist(&self, f: u32, p: &Pt) -> f64 {
+    fn dist<const D: usize>(&self, f: u32, p: &Pt) -> f64 {
         let f = &self.facets[f as usize];
-        dot(&f.normal, p, self.dim) - f.offset
+        dot::<D>(&f.normal, p) - f.offset
     }
 
     #[inline(always)]
@@ -268,11 +438,11 @@ impl HullWorkspace {
         }
     }
 
-    fn build_simplex(&mut self, pts: &[Pt]) -> Result<(), HullError> {
-        let d = self.dim;
+    fn build_simplex<const D: usize>(&mut self, pts: &[Pt]) -> Result<(), HullError> {
+        let d = D;
         let mut c = [0.0; MAX_DIM];
         for &i in &self.simplex {
-            axpy(&mut c, 1.0, &pts[i], d);
+            axpy::<D>(&mut c, 1.0, &pts[i]);
         }
         for x in c.iter_mut().take(d) {
             *x /= (d + 1) as f64;
@@ -289,7 +459,7 @@ impl HullWorkspace {
                 }
             }
             verts[..d].sort_unstable();
-            let (normal, offset) = self.hyperplane(pts, &verts[..d]).ok_or(HullError::Numerical)?;
+            let (normal, offset) = self.hyperplane::<D>(pts, &verts[..d]).ok_or(HullError::Numerical)?;
             let id = self.push_facet(verts, normal, offset);
             for i in 0..d {
                 let pos = simplex.iter().position(|&s| s == verts[i] as usize).ok_or(HullError::Numerical)?;
@@ -303,7 +473,7 @@ impl HullWorkspace {
             let mut best = NONE;
             let mut best_d = self.eps;
             for f in 0..=d as u32 {
-                let dist = self.dist(f, p);
+                let dist = self.dist::<D>(f, p);
                 if dist > best_d {
                     best_d = dist;
                     best = f;
@@ -314,21 +484,49 @@ impl HullWorkspace {
             }
         }
         for f in 0..=d as u32 {
-            if self.facets[f as usize].outside != NONE {
+            if self.early {
+                self.heap.push((Key(self.facets[f as usize].offset), f));
+            } else if self.facets[f as usize].outside != NONE {
                 self.pending.push(f);
             }
         }
         Ok(())
     }
 
-    fn expand(&mut self, pts: &[Pt]) -> Result<(), HullError> {
-        let d = self.dim;
-        while let Some(f) = self.pending.pop() {
-            let fac = &self.facets[f as usize];
-            if !fac.alive || fac.outside == NONE {
-                continue;
-            }
-            let eye_i = fac.furthest;
+    fn expand<const D: usize>(&mut self, pts: &[Pt]) -> Result<Option<f64>, HullError> {
+        let d = D;
+        loop {
+            let f = if self.early {
+                // Nearest-facet-first (the expanding-polytope order). When the facet nearest the
+                // origin has no outside points it is a facet of the final hull.
+                let Some((Key(offset), f)) = self.heap.pop() else { return Ok(None) };
+                if !self.facets[f as usize].alive {
+                    continue;
+                }
+                // Outside sets assign each point to one facet only, so test support directly.
+                let mut best = NONE;
+                let mut best_d = self.eps;
+                for (i, p) in pts.iter().enumerate() {
+                    let dist = self.dist::<D>(f, p);
+                    if dist > best_d {
+                        best_d = dist;
+                        best = i as u32;
+                    }
+                }
+                if best == NONE {
+                    return Ok(Some(offset));
+                }
+                self.forced_eye = best;
+                f
+            } else {
+                let Some(f) = self.pending.pop() else { return Ok(None) };
+                let fac = &self.facets[f as usize];
+                if !fac.alive || fac.outside == NONE {
+                    continue;
+                }
+                f
+            };
+            let eye_i = if self.early { self.forced_eye } else { self.facets[f as usize].furthest };
             let eye = &pts[eye_i as usize];
             self.epoch = self.epoch.wrapping_add(1);
             let epoch = self.epoch;
@@ -349,7 +547,7 @@ impl HullWorkspace {
                         return Err(HullError::Numerical);
                     }
                     if self.facets[h as usize].epoch != epoch {
-                        let vis = self.dist(h, eye) > self.eps;
+                        let vis = self.dist::<D>(h, eye) > self.eps;
                         let hm = &mut self.facets[h as usize];
                         hm.epoch = epoch;
                         hm.visible = vis;
@@ -378,7 +576,10 @@ impl HullWorkspace {
                 verts[n] = eye_i as u16;
                 verts[..d].sort_unstable();
                 let pos_eye = verts[..d].iter().position(|&v| v == eye_i as u16).ok_or(HullError::Numerical)?;
-                let (normal, offset) = self.hyperplane(pts, &verts[..d]).ok_or(HullError::Numerical)?;
+                let (normal, offset) = match self.rotated_plane::<D>(pts, g, h, eye, &verts[..d]) {
+                    Some(plane) => plane,
+                    None => self.hyperplane::<D>(pts, &verts[..d]).ok_or(HullError::Numerical)?,
+                };
                 let nf = self.push_facet(verts, normal, offset);
                 self.facets[nf as usize].neigh[pos_eye] = h;
                 let slot = self.facets[h as usize].neigh[..d]
@@ -400,19 +601,7 @@ impl HullWorkspace {
                 }
                 self.new_facets.push(nf);
             }
-            if self.ridges.len() % 2 != 0 {
-                return Err(HullError::Numerical);
-            }
-            self.ridges.sort_unstable_by_key(|r| r.0);
-            for pair in self.ridges.chunks_exact(2) {
-                let (ka, fa, sa) = pair[0];
-                let (kb, fb, sb) = pair[1];
-                if ka != kb {
-                    return Err(HullError::Numerical);
-                }
-                self.facets[fa as usize].neigh[sa as usize] = fb;
-                self.facets[fb as usize].neigh[sb as usize] = fa;
-            }
+            self.match_ridges()?;
             for vi in 0..self.visible.len() {
                 let g = self.visible[vi];
                 let mut p = self.facets[g as usize].outside;
@@ -422,7 +611,7 @@ impl HullWorkspace {
                         let mut best = NONE;
                         let mut best_d = self.eps;
                         for &nf in &self.new_facets {
-                            let dist = self.dist(nf, &pts[p as usize]);
+                            let dist = self.dist::<D>(nf, &pts[p as usize]);
                             if dist > best_d {
                                 best_d = dist;
                                 best = nf;
@@ -439,11 +628,12 @@ impl HullWorkspace {
                 gm.outside = NONE;
             }
             for &nf in &self.new_facets {
-                if self.facets[nf as usize].outside != NONE {
+                if self.early {
+                    self.heap.push((Key(self.facets[nf as usize].offset), nf));
+                } else if self.facets[nf as usize].outside != NONE {
                     self.pending.push(nf);
                 }
             }
         }
-        Ok(())
     }
 }

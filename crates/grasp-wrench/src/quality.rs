@@ -110,17 +110,27 @@ fn quality_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: 
     if min_norm_point(points, tol) == MinNorm::Separated {
         return 0.0;
     }
-    let (qs, _) = signed_of(points, hull, proj, jog);
-    if qs > tol { qs } else { 0.0 }
+    let _ = proj;
+    match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+        Ok(q) if q > tol => q,
+        _ => 0.0,
+    }
 }
 
 fn closure_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> ForceClosure {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
-    if min_norm_point(points, tol) == MinNorm::Separated {
-        return ForceClosure::Outside;
+    match min_norm_point(points, tol) {
+        MinNorm::Separated => ForceClosure::Outside,
+        MinNorm::NearOrigin => {
+            // The origin is within tol of the hull: strictly inside or on the boundary.
+            match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+                Ok(q) if q > tol => ForceClosure::Interior,
+                _ => ForceClosure::Boundary,
+            }
+        }
+        MinNorm::Unsure => report_of(points, hull, proj, jog).closure,
     }
-    report_of(points, hull, proj, jog).closure
 }
 
 fn report_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> QualityReport {
@@ -203,7 +213,18 @@ fn signed_in(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, pr
 /// Builds the hull; on a rounding inconsistency retries on deterministically joggled copies
 /// (Qhull's `QJ` idea) with growing amplitude, and as a last resort reports the set as flat.
 fn compute_with_retries(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, jog: &mut Vec<Pt>) -> Result<(), HullError> {
-    match hull.compute(points, dim, scale) {
+    with_retries(points, dim, scale, hull, jog, |h, p| h.compute(p, dim, scale))
+}
+
+fn with_retries<T>(
+    points: &[Pt],
+    dim: usize,
+    scale: f64,
+    hull: &mut HullWorkspace,
+    jog: &mut Vec<Pt>,
+    mut run: impl FnMut(&mut HullWorkspace, &[Pt]) -> Result<T, HullError>,
+) -> Result<T, HullError> {
+    match run(hull, points) {
         Err(HullError::Numerical) => {}
         other => return other,
     }
@@ -224,7 +245,7 @@ fn compute_with_retries(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWo
             }
             jog.push(q);
         }
-        match hull.compute(jog, dim, scale) {
+        match run(hull, jog) {
             Err(HullError::Numerical) => continue,
             other => return other,
         }

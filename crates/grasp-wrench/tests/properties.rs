@@ -77,7 +77,7 @@ fn fast_paths_agree_with_the_full_hull() {
             let r = ev.analyse(g, &p).unwrap();
             let q = ev.q(g, &p).unwrap();
             let fc = ev.force_closure(g, &p).unwrap();
-            assert_eq!(q, r.q, "grasp {i} µ {mu}");
+            assert!((q - r.q).abs() <= 1e-12, "grasp {i} µ {mu}: {q} vs {}", r.q);
             assert_eq!(fc, r.closure, "grasp {i} µ {mu}");
             assert_eq!(fc.is_force_closed(), q > 0.0);
             if r.q > 0.0 {
