@@ -88,6 +88,69 @@ fn wrap_all<S: ParametricSurface + ?Sized>(surface: &S, c: &[[f64; 2]]) -> Vec<[
     c.iter().map(|&uv| surface.wrap(uv)).collect()
 }
 
+/// Fixed-step gradient ascent of `F_µ = Q̃µ` over the contact coordinates (A §3.3), in place;
+/// returns `Q̃µ` after the last step.
+///
+/// The central differences are taken on the *active facet* — the hull facet attaining
+/// `min_j λ_j` at the current grasp: each probe moves one coordinate by ±h, rebuilds the wrench
+/// space and recomputes the offset of the hyperplane through that facet's (moved) six vertices.
+/// Wherever `Q̃µ` is differentiable (the active facet does not change within ±h) this is
+/// exactly the finite difference of `Q̃µ`; it costs one hull per step instead of 4m. Coordinates
+/// of contacts with no vertex in the active facet have zero derivative. Flat wrench sets fall
+/// back to plain finite differences of `Q̃µ`.
+pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
+    surface: &S,
+    coords: &mut [[f64; 2]],
+    params: &AscentParams,
+    qp: &QualityParams,
+    eval: &mut Evaluator,
+) -> Result<f64, WrenchError> {
+    params.validate()?;
+    qp.validate()?;
+    let m = coords.len();
+    let per_contact = if qp.mu == 0.0 { 1 } else { qp.edges };
+    let mut grad = vec![[0.0f64; 2]; m];
+    let mut probe = coords.to_vec();
+    for _ in 0..params.steps {
+        let base = grasp_at(surface, coords);
+        let (_, active) = eval.q_signed_active(&base, qp)?;
+        for i in 0..m {
+            let involved = active.map(|a| a.verts.iter().any(|&v| v as usize / per_contact == i)).unwrap_or(true);
+            for k in 0..2 {
+                if !involved {
+                    grad[i][k] = 0.0;
+                    continue;
+                }
+                let orig = coords[i][k];
+                let mut val = [0.0; 2];
+                for (s, sign) in [1.0, -1.0].into_iter().enumerate() {
+                    probe[i][k] = orig + sign * params.fd_step;
+                    let mut g = base.clone();
+                    let (p, n) = surface.eval(surface.wrap(probe[i]));
+                    g.contacts[i] = crate::Contact::new(p, n);
+                    val[s] = match active {
+                        Some(a) => match a.offset_in(eval.build_wrenches(&g, qp)?) {
+                            Some(v) => v,
+                            None => eval.q_signed(&g, qp)?,
+                        },
+                        None => eval.q_signed(&g, qp)?,
+                    };
+                }
+                probe[i][k] = orig;
+                grad[i][k] = (val[0] - val[1]) / (2.0 * params.fd_step);
+            }
+        }
+        if grad.iter().flatten().any(|g| !g.is_finite()) {
+            break;
+        }
+        for i in 0..m {
+            coords[i] = surface.wrap([coords[i][0] + params.step * grad[i][0], coords[i][1] + params.step * grad[i][1]]);
+            probe[i] = coords[i];
+        }
+    }
+    eval.q_signed(&grasp_at(surface, coords), qp)
+}
+
 /// Parameters of Alg. 1. `Default` is A-fig10's setting: µ from 1 to 0.2 in N = 50 rounds of
 /// M = 40 steps of size δ = 0.05.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -131,7 +194,7 @@ pub fn synthesize_low_friction<S: ParametricSurface + ?Sized>(
         let t = if params.rounds == 1 { 1.0 } else { i as f64 / (params.rounds - 1) as f64 };
         let mu = params.mu_start - t * (params.mu_start - params.mu_end);
         let qp = QualityParams { mu, edges: params.edges, torque_scale: params.torque_scale };
-        gradient_ascent(surface, coords, &params.ascent, |g| eval.q_signed(g, &qp))?;
+        ascend_signed_quality(surface, coords, &params.ascent, &qp, eval)?;
     }
     let qp = QualityParams { mu: params.mu_end, edges: params.edges, torque_scale: params.torque_scale };
     eval.q_signed(&grasp_at(surface, coords), &qp)

@@ -75,7 +75,7 @@ pub struct Dirichlet {
 /// The digamma function ψ.
 pub fn digamma(mut x: f64) -> f64 {
     let mut r = 0.0;
-    while x < 6.0 {
+    while x < 10.0 {
         r -= 1.0 / x;
         x += 1.0;
     }
@@ -86,7 +86,7 @@ pub fn digamma(mut x: f64) -> f64 {
 /// The trigamma function ψ'.
 pub fn trigamma(mut x: f64) -> f64 {
     let mut r = 0.0;
-    while x < 6.0 {
+    while x < 10.0 {
         r += 1.0 / (x * x);
         x += 1.0;
     }

@@ -187,6 +187,17 @@ impl HullWorkspace {
         self.facets.iter().filter(|f| f.alive).map(move |f| (&f.normal[..d], f.offset))
     }
 
+    /// The facet of smallest offset of the last hull: its vertex indices (into the input
+    /// points), unit normal and offset.
+    pub fn min_facet(&self) -> Option<(&[u16], &[f64], f64)> {
+        let d = self.dim;
+        self.facets
+            .iter()
+            .filter(|f| f.alive)
+            .min_by(|a, b| a.offset.total_cmp(&b.offset))
+            .map(|f| (&f.verts[..d], &f.normal[..d], f.offset))
+    }
+
     /// Number of facets created while building the last hull, deleted ones included.
     pub fn facets_created(&self) -> usize {
         self.facets.len()

@@ -81,6 +81,111 @@ impl Evaluator {
     }
 }
 
+/// The facet that attains `Q̃ = min_j λ_j`: the indices of its six vertices in the wrench
+/// space (contact-major: wrench `i·l + j` is edge `j` of contact `i`) and its outward normal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveFacet {
+    /// Vertex indices into [`WrenchSpace::points`].
+    pub verts: [u16; MAX_DIM],
+    /// Unit outward normal.
+    pub normal: [f64; MAX_DIM],
+}
+
+impl ActiveFacet {
+    /// Offset of the hyperplane through this facet's vertices taken from `w` (a wrench space of
+    /// the same layout, e.g. of a slightly moved grasp), oriented like `self.normal`. `None` if
+    /// the six points no longer span a hyperplane.
+    pub fn offset_in(&self, w: &WrenchSpace) -> Option<f64> {
+        let pts = w.points();
+        if self.verts.iter().any(|&v| v as usize >= pts.len()) {
+            return None;
+        }
+        let p0 = pts[self.verts[0] as usize];
+        let mut ortho = [[0.0f64; MAX_DIM]; MAX_DIM - 1];
+        let dot = |a: &[f64; 6], b: &[f64; 6]| (0..MAX_DIM).map(|k| a[k] * b[k]).sum::<f64>();
+        let scale = w.scale().max(f64::MIN_POSITIVE);
+        for i in 1..MAX_DIM {
+            let mut e = [0.0; MAX_DIM];
+            for k in 0..MAX_DIM {
+                e[k] = pts[self.verts[i] as usize][k] - p0[k];
+            }
+            for _ in 0..2 {
+                for o in ortho.iter().take(i - 1) {
+                    let c = dot(&e, o);
+                    for k in 0..MAX_DIM {
+                        e[k] -= c * o[k];
+                    }
+                }
+            }
+            let n = dot(&e, &e).sqrt();
+            if !(n > 1e-12 * scale) {
+                return None;
+            }
+            for x in e.iter_mut() {
+                *x /= n;
+            }
+            ortho[i - 1] = e;
+        }
+        let mut nrm = self.normal;
+        for _ in 0..2 {
+            for o in &ortho {
+                let c = dot(&nrm, o);
+                for k in 0..MAX_DIM {
+                    nrm[k] -= c * o[k];
+                }
+            }
+        }
+        let len = dot(&nrm, &nrm).sqrt();
+        if !(len > 1e-6) {
+            return None;
+        }
+        Some(dot(&nrm, &p0) / len)
+    }
+}
+
+impl Evaluator {
+    /// `Q̃µ` together with the facet attaining it (`None` for flat wrench sets). Uses the cheap
+    /// nearest-facet-first hull when the origin is inside.
+    pub fn q_signed_active(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<(f64, Option<ActiveFacet>), WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        let points = &self.wrenches.points;
+        let scale = scale_of(points).max(f64::MIN_POSITIVE);
+        let tol = REL_TOL * scale;
+        let active = |h: &HullWorkspace| {
+            h.min_facet().map(|(v, n, _)| {
+                let mut verts = [0u16; MAX_DIM];
+                verts.copy_from_slice(v);
+                let mut normal = [0.0; MAX_DIM];
+                normal.copy_from_slice(n);
+                ActiveFacet { verts, normal }
+            })
+        };
+        if min_norm_point(points, tol) == MinNorm::NearOrigin {
+            if let Ok(q) = with_retries(points, MAX_DIM, scale, &mut self.hull, &mut self.joggled, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+                if q > tol {
+                    return Ok((q, active(&self.hull)));
+                }
+            }
+        }
+        let (qs, rank) = signed_of(points, &mut self.hull, &mut self.projected, &mut self.joggled);
+        if rank < MAX_DIM {
+            return Ok((qs, None));
+        }
+        Ok((qs, active(&self.hull)))
+    }
+
+    /// The wrench space built by the last call (for [`ActiveFacet::offset_in`]).
+    pub fn wrench_space(&self) -> &WrenchSpace {
+        &self.wrenches
+    }
+
+    /// Rebuilds the internal wrench space for `grasp` without evaluating it.
+    pub fn build_wrenches(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<&WrenchSpace, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        Ok(&self.wrenches)
+    }
+}
+
 /// `Qµ` of a grasp (allocates an [`Evaluator`]; use one directly in loops).
 pub fn quality(grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
     Evaluator::new().q(grasp, params)
