@@ -51,7 +51,10 @@ struct ReproduceArgs {
 }
 
 fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."))
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
 }
 
 fn main() -> Result<()> {
@@ -63,19 +66,35 @@ fn main() -> Result<()> {
 
 fn reproduce(args: ReproduceArgs) -> Result<()> {
     if let Some(n) = args.threads {
-        rayon::ThreadPoolBuilder::new().num_threads(n).build_global().context("setting up the thread pool")?;
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("setting up the thread pool")?;
     }
     let root = workspace_root();
-    let config_path = args.config.clone().unwrap_or_else(|| root.join("fixtures/experiments/paper-a.ron"));
-    let text = std::fs::read_to_string(&config_path).with_context(|| format!("cannot read {}", config_path.display()))?;
-    let file: paper_a::ConfigFile = ron::from_str(&text).with_context(|| format!("cannot parse {}", config_path.display()))?;
+    let config_path = args
+        .config
+        .clone()
+        .unwrap_or_else(|| root.join("fixtures/experiments/paper-a.ron"));
+    let text = std::fs::read_to_string(&config_path)
+        .with_context(|| format!("cannot read {}", config_path.display()))?;
+    let file: paper_a::ConfigFile =
+        ron::from_str(&text).with_context(|| format!("cannot parse {}", config_path.display()))?;
     let mut cfg = if args.quick { file.quick } else { file.full };
     if let Some(s) = args.seed {
         cfg.seed = s;
     }
-    let out = if args.out.is_absolute() { args.out.clone() } else { std::env::current_dir()?.join(&args.out) };
+    let out = if args.out.is_absolute() {
+        args.out.clone()
+    } else {
+        std::env::current_dir()?.join(&args.out)
+    };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let wanted = |id: &str| args.only.as_ref().is_none_or(|o| o.split(',').any(|x| x.trim().eq_ignore_ascii_case(id)));
+    let wanted = |id: &str| {
+        args.only
+            .as_ref()
+            .is_none_or(|o| o.split(',').any(|x| x.trim().eq_ignore_ascii_case(id)))
+    };
 
     let t0 = Instant::now();
     let mut rep = Report::default();
@@ -88,7 +107,8 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         rayon::current_num_threads(),
         if args.quick { " --quick" } else { "" }
     ));
-    rep.markdown.push_str("\n# Paper A — friction coefficients and grasp synthesis\n");
+    rep.markdown
+        .push_str("\n# Paper A — friction coefficients and grasp synthesis\n");
     if wanted("a-fig2") {
         paper_a::fig2(&cfg.fig2, cfg.seed, &mut rep, &out)?;
     }
@@ -108,7 +128,8 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         paper_a::speed(&cfg.speed, cfg.seed, &mut rep, &out)?;
     }
     let total = t0.elapsed().as_secs_f64();
-    rep.markdown.push_str(&format!("\n---\nTotal time {total:.1} s.\n"));
+    rep.markdown
+        .push_str(&format!("\n---\nTotal time {total:.1} s.\n"));
 
     let mut failures = Vec::new();
     if args.quick && args.only.is_none() && args.seed.is_none() {
@@ -117,7 +138,11 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         rep.markdown.push_str(&format!(
             "\nRegression check against `{}`: {}.\n",
             "fixtures/experiments/paper-a-quick-bands.ron",
-            if failures.is_empty() { "every figure inside its band".to_string() } else { format!("{} outside", failures.len()) }
+            if failures.is_empty() {
+                "every figure inside its band".to_string()
+            } else {
+                format!("{} outside", failures.len())
+            }
         ));
         for fl in &failures {
             rep.markdown.push_str(&format!("- {fl}\n"));
@@ -131,13 +156,22 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         "experiments": rep.data,
         "seconds": total,
     });
-    std::fs::write(out.join("results.json"), serde_json::to_string_pretty(&results)?)?;
-    eprintln!("report written to {} ({total:.1} s)", out.join("report.md").display());
+    std::fs::write(
+        out.join("results.json"),
+        serde_json::to_string_pretty(&results)?,
+    )?;
+    eprintln!(
+        "report written to {} ({total:.1} s)",
+        out.join("report.md").display()
+    );
     if !failures.is_empty() {
         for fl in &failures {
             eprintln!("regression: {fl}");
         }
-        bail!("{} quick-mode figure(s) left their tolerance band", failures.len());
+        bail!(
+            "{} quick-mode figure(s) left their tolerance band",
+            failures.len()
+        );
     }
     Ok(())
 }

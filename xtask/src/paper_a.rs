@@ -3,7 +3,10 @@
 use crate::plot::{self, Layer, PALETTE, Panel, Series};
 use crate::report::{Report, f};
 use anyhow::{Context, Result};
-use grasp_wrench::ascent::{AscentParams, LowFrictionParams, ascend_signed_quality, grasp_at, gradient_ascent, phi_objective, synthesize_low_friction};
+use grasp_wrench::ascent::{
+    AscentParams, LowFrictionParams, ascend_signed_quality, gradient_ascent, grasp_at,
+    phi_objective, synthesize_low_friction,
+};
 use grasp_wrench::dirichlet::{Dirichlet, EnclosingTriangle, chi_square_test};
 use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
 use grasp_wrench::surface::{ParametricSurface, StarSurface, paper_a_surfaces, sample_uniform};
@@ -87,8 +90,10 @@ pub struct Speed {
 fn bar(len: usize, msg: &str) -> ProgressBar {
     let b = ProgressBar::new(len as u64);
     b.set_style(
-        ProgressStyle::with_template("{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta})")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        ProgressStyle::with_template(
+            "{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     b.set_message(msg.to_string());
     b
@@ -149,15 +154,25 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
             .par_iter()
             .progress_with(pb.clone())
             .map_init(Evaluator::new, |ev, g| {
-                let mut verdict = |i: usize| ev.force_closure(g, &QualityParams::with_mu(mus[i])).unwrap_or(ForceClosure::Outside);
+                let mut verdict = |i: usize| {
+                    ev.force_closure(g, &QualityParams::with_mu(mus[i]))
+                        .unwrap_or(ForceClosure::Outside)
+                };
                 let closed = first_true(n, 0, |i| verdict(i).in_closed_hull());
-                let strict = closed.and_then(|c| first_true(n, c, |i| verdict(i).is_force_closed()));
+                let strict =
+                    closed.and_then(|c| first_true(n, c, |i| verdict(i).is_force_closed()));
                 (strict, closed)
             })
             .collect();
         for j in 0..n {
-            let s = firsts.iter().filter(|(s, _)| s.is_some_and(|s| s <= j)).count();
-            let c = firsts.iter().filter(|(_, c)| c.is_some_and(|c| c <= j)).count();
+            let s = firsts
+                .iter()
+                .filter(|(s, _)| s.is_some_and(|s| s <= j))
+                .count();
+            let c = firsts
+                .iter()
+                .filter(|(_, c)| c.is_some_and(|c| c <= j))
+                .count();
             strict_pct[j].push(100.0 * s as f64 / cfg.per_set as f64);
             closed_pct[j].push(100.0 * c as f64 / cfg.per_set as f64);
         }
@@ -175,7 +190,13 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
         cfg.sets, cfg.per_set, cfg.mu_max, cfg.mu_step, t0.elapsed().as_secs_f64()
     ));
     let mut rows = Vec::new();
-    for (mu, paper) in [(0.2, "0.084 %"), (0.5, "2.4 %"), (1.0, "16.2 %"), (2.0, "—"), (5.0, "—")] {
+    for (mu, paper) in [
+        (0.2, "0.084 %"),
+        (0.5, "2.4 %"),
+        (1.0, "16.2 %"),
+        (2.0, "—"),
+        (5.0, "—"),
+    ] {
         if mu > cfg.mu_max + 1e-9 {
             continue;
         }
@@ -189,22 +210,33 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
         rep.set(&format!("A-fig2/strict_pct/mu={mu}"), s_stats[i].0);
         rep.set(&format!("A-fig2/closed_pct/mu={mu}"), c_stats[i].0);
     }
-    rep.table(&["µ", "paper", "ours, strict (Qµ > 0)", "ours, non-strict (closed hull)"], &rows);
-    let same = (0..n).all(|j| (s_stats[j].0 - c_stats[j].0).abs() < 1e-9);
-    let i2 = idx(0.2);
-    let i5 = idx(0.5);
-    let i10 = idx(1.0);
+    rep.table(
+        &[
+            "µ",
+            "paper",
+            "ours, strict (Qµ > 0)",
+            "ours, non-strict (closed hull)",
+        ],
+        &rows,
+    );
+    let (i2, i5, i10) = (idx(0.2), idx(0.5), idx(1.0));
+    let paper = [(i2, 0.084), (i5, 2.4), (i10, 16.2)];
+    let err = |st: &[(f64, f64)]| {
+        paper
+            .iter()
+            .map(|&(i, p)| ((st[i].0 - p) / p).abs())
+            .sum::<f64>()
+            / 3.0
+    };
+    let (e_strict, e_closed) = (err(&s_stats), err(&c_stats));
+    let boundary = c_stats[i5].0 - s_stats[i5].0;
+    rep.set("A-fig2/boundary_pct/mu=0.5", boundary);
     rep.p(&format!(
-        "The strict and non-strict counts are {}: for µ > 0 a random grasp has its origin on the hull's boundary with probability 0, \
-         so both match the paper's percentages equally, and the paper's \"Qµ(g) > 0\" is the strict one. \
-         At µ = 0.5 we find {}% against the paper's 2.4% and at µ = 1.0 {}% against 16.2%; at µ = 0.2, {}% against 0.084% \
-         (a count of a few grasps per 10,000, so its spread over sets is large). Differences of this size follow from the \
-         unpublished details of the sampling — the paper does not say how the tangent basis of each cone is chosen, and \
-         only rotations of the cone about its normal are left free — and from sampling noise.",
-        if same { "identical at every µ" } else { "almost identical" },
-        f(s_stats[i5].0, 2),
-        f(s_stats[i10].0, 2),
-        f(s_stats[i2].0, 3)
+        "**The paper's percentages match the {} count** (mean relative deviation at µ = 0.2, 0.5, 1.0: {}% for the          non-strict count, {}% for the strict one). The two differ by a set of positive measure: {}% of the grasps at µ = 0.5          have the origin on the boundary of the wrench hull — typically two of the three contacts can squeeze the object          against each other (the line between them lies in both friction cones), which is an equilibrium but can never resist          a torque about that line. Exactly, such a grasp has `min λ_j = 0`; computed in floating point (as with Qhull) it comes          out as ±10⁻¹⁶, so a count of `Qµ > 0` taken literally from Qhull's output includes many of them. We classify with a          tolerance of 10⁻¹⁰ of the wrench scale and report both. At µ = 0.2 the counts are a few grasps per 10,000, so the          spread over sets is as large as the mean.",
+        if e_closed <= e_strict { "non-strict (closed-hull)" } else { "strict" },
+        f(100.0 * e_closed, 1),
+        f(100.0 * e_strict, 1),
+        f(boundary, 2)
     ));
     let series = |name: &str, st: &[(f64, f64)], c: usize| Series {
         name: name.into(),
@@ -212,17 +244,36 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
         err: Some(st.iter().map(|s| s.1).collect()),
         color: PALETTE[c],
     };
-    let top = s_stats.iter().map(|s| s.0 + s.1).fold(0.0f64, f64::max).max(1.0) * 1.05;
-    let zoom_hi = mus.iter().zip(&s_stats).filter(|(m, _)| **m <= 0.5).map(|(_, s)| s.0 + s.1).fold(0.0f64, f64::max).max(0.1) * 1.1;
+    let top = s_stats
+        .iter()
+        .map(|s| s.0 + s.1)
+        .fold(0.0f64, f64::max)
+        .max(1.0)
+        * 1.05;
+    let zoom_hi = mus
+        .iter()
+        .zip(&s_stats)
+        .filter(|(m, _)| **m <= 0.5)
+        .map(|(_, s)| s.0 + s.1)
+        .fold(0.0f64, f64::max)
+        .max(0.1)
+        * 1.1;
     plot::line_chart(
         &out.join("a_fig2.svg"),
         &[
-            ("stable grasps, µ ∈ [0, max]".into(), (-0.05, cfg.mu_max + 0.05), (0.0, top)),
+            (
+                "stable grasps, µ ∈ [0, max]".into(),
+                (-0.05, cfg.mu_max + 0.05),
+                (0.0, top),
+            ),
             ("zoom: µ ∈ [0, 0.5]".into(), (-0.01, 0.51), (0.0, zoom_hi)),
         ],
         "µ",
         "% stable",
-        &[series("strict (Qµ > 0)", &s_stats, 0), series("closed hull", &c_stats, 1)],
+        &[
+            series("strict (Qµ > 0)", &s_stats, 0),
+            series("closed hull", &c_stats, 1),
+        ],
     )?;
     rep.figure("a_fig2.svg", "A-fig2");
     rep.data.insert(
@@ -266,7 +317,9 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let qs: Vec<[f64; 2]> = kept
         .par_iter()
         .progress_with(pb.clone())
-        .map_init(Evaluator::new, |ev, (g, q)| [*q, ev.sensitivity(g, &q06, &sp).unwrap_or(f64::NAN)])
+        .map_init(Evaluator::new, |ev, (g, q)| {
+            [*q, ev.sensitivity(g, &q06, &sp).unwrap_or(f64::NAN)]
+        })
         .collect();
     pb.finish_and_clear();
     let seconds = t0.elapsed().as_secs_f64();
@@ -274,7 +327,9 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let simplex: Vec<[f64; 3]> = qs.iter().map(|p| tri.to_simplex(*p)).collect();
     let dir = Dirichlet::fit(&simplex).context("fitting the Dirichlet distribution")?;
     let mut rng = task_rng(seed.wrapping_add(301), 0);
-    let draws: Vec<[f64; 2]> = (0..cfg.mc_draws).map(|_| tri.from_simplex(dir.sample(&mut rng))).collect();
+    let draws: Vec<[f64; 2]> = (0..cfg.mc_draws)
+        .map(|_| tri.from_simplex(dir.sample(&mut rng)))
+        .collect();
     let mut pvals = Vec::new();
     let mut chi = None;
     for r in 0..cfg.chi2_repeats {
@@ -298,12 +353,25 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     rep.table(
         &["quantity", "paper", "ours"],
         &[
-            vec!["e1".into(), "(0.5756, 0.9094)".into(), format!("({}, {})", f(tri.e1[0], 4), f(tri.e1[1], 4))],
-            vec!["e2".into(), "(0.0017, 1.0762)".into(), format!("({}, {})", f(tri.e2[0], 4), f(tri.e2[1], 4))],
+            vec![
+                "e1".into(),
+                "(0.5756, 0.9094)".into(),
+                format!("({}, {})", f(tri.e1[0], 4), f(tri.e1[1], 4)),
+            ],
+            vec![
+                "e2".into(),
+                "(0.0017, 1.0762)".into(),
+                format!("({}, {})", f(tri.e2[0], 4), f(tri.e2[1], 4)),
+            ],
             vec![
                 "α".into(),
                 "(1.0001, 2.2273, 9.8739)".into(),
-                format!("({}, {}, {})", f(dir.alpha[0], 4), f(dir.alpha[1], 4), f(dir.alpha[2], 4)),
+                format!(
+                    "({}, {}, {})",
+                    f(dir.alpha[0], 4),
+                    f(dir.alpha[1], 4),
+                    f(dir.alpha[2], 4)
+                ),
             ],
             vec![
                 "Pearson χ² p".into(),
@@ -325,11 +393,23 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     }
     rep.set("A-fig3/chi2_p", p_mean);
     // Table 1.
-    let paper_obs = [[0.1127, 0.4576, 0.6109], [0.0189, 0.1994, 0.3062], [0.00007, 0.0379, 0.0902], [0.0, 0.0046, 0.0236]];
-    let paper_pred = [[0.1003, 0.4317, 0.6002], [0.0196, 0.2097, 0.2913], [0.0001, 0.0352, 0.0923], [0.0, 0.0042, 0.0203]];
+    let paper_obs = [
+        [0.1127, 0.4576, 0.6109],
+        [0.0189, 0.1994, 0.3062],
+        [0.00007, 0.0379, 0.0902],
+        [0.0, 0.0046, 0.0236],
+    ];
+    let paper_pred = [
+        [0.1003, 0.4317, 0.6002],
+        [0.0196, 0.2097, 0.2913],
+        [0.0001, 0.0352, 0.0923],
+        [0.0, 0.0042, 0.0203],
+    ];
     let qcut = [0.02, 0.05, 0.10, 0.15];
     let scut = [0.2, 0.4, 0.6];
-    let frac_in = |pts: &[[f64; 2]], q0: f64, s0: f64| pts.iter().filter(|p| p[0] >= q0 && p[1] <= s0).count() as f64 / pts.len().max(1) as f64;
+    let frac_in = |pts: &[[f64; 2]], q0: f64, s0: f64| {
+        pts.iter().filter(|p| p[0] >= q0 && p[1] <= s0).count() as f64 / pts.len().max(1) as f64
+    };
     let mut rows = Vec::new();
     for (r, &q0) in qcut.iter().enumerate() {
         let mut row = vec![format!("≥ {q0}")];
@@ -337,7 +417,13 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
             let obs = frac_in(&qs, q0, s0);
             let pred = frac_in(&draws, q0, s0);
             rep.set(&format!("A-table1/obs/q>={q0}/s<={s0}"), obs);
-            row.push(format!("{} ({}) · paper {} ({})", f(pred, 4), f(obs, 4), paper_pred[r][c], paper_obs[r][c]));
+            row.push(format!(
+                "{} ({}) · paper {} ({})",
+                f(pred, 4),
+                f(obs, 4),
+                paper_pred[r][c],
+                paper_obs[r][c]
+            ));
         }
         rows.push(row);
     }
@@ -358,8 +444,20 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     // Figures.
     let step = (qs.len() / 12_000).max(1);
     let sub: Vec<(f64, f64)> = qs.iter().step_by(step).map(|p| (p[0], p[1])).collect();
-    let xmax = qs.iter().map(|p| p[0]).fold(0.0f64, f64::max).max(tri.e1[0]).max(tri.e2[0]) * 1.05;
-    let ymax = qs.iter().map(|p| p[1]).fold(0.0f64, f64::max).max(tri.e1[1]).max(tri.e2[1]) * 1.05;
+    let xmax = qs
+        .iter()
+        .map(|p| p[0])
+        .fold(0.0f64, f64::max)
+        .max(tri.e1[0])
+        .max(tri.e2[0])
+        * 1.05;
+    let ymax = qs
+        .iter()
+        .map(|p| p[1])
+        .fold(0.0f64, f64::max)
+        .max(tri.e1[1])
+        .max(tri.e2[1])
+        * 1.05;
     let simplex_sub: Vec<(f64, f64)> = simplex.iter().step_by(step).map(|x| (x[0], x[1])).collect();
     plot::scatter(
         &out.join("a_fig3.svg"),
@@ -370,9 +468,18 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
                 y_desc: "S".into(),
                 x_range: (0.0, xmax),
                 y_range: (0.0, ymax),
-                layers: vec![Layer { name: String::new(), points: sub, color: PALETTE[0].mix(0.35), size: 1 }],
+                layers: vec![Layer {
+                    name: String::new(),
+                    points: sub,
+                    color: PALETTE[0].mix(0.35),
+                    size: 1,
+                }],
                 segments: vec![],
-                polygons: vec![vec![(0.0, 0.0), (tri.e1[0], tri.e1[1]), (tri.e2[0], tri.e2[1])]],
+                polygons: vec![vec![
+                    (0.0, 0.0),
+                    (tri.e1[0], tri.e1[1]),
+                    (tri.e2[0], tri.e2[1]),
+                ]],
             },
             Panel {
                 title: "mapped onto the simplex (x1, x2)".into(),
@@ -380,7 +487,12 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
                 y_desc: "x2".into(),
                 x_range: (0.0, 1.0),
                 y_range: (0.0, 1.0),
-                layers: vec![Layer { name: String::new(), points: simplex_sub, color: PALETTE[1].mix(0.35), size: 1 }],
+                layers: vec![Layer {
+                    name: String::new(),
+                    points: simplex_sub,
+                    color: PALETTE[1].mix(0.35),
+                    size: 1,
+                }],
                 segments: vec![],
                 polygons: vec![vec![(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)]],
             },
@@ -404,7 +516,15 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
             dens[i][j] = dir.density([x1, x2, 1.0 - x1 - x2]);
         }
     }
-    plot::heatmaps(&out.join("a_fig4.svg"), &[("observed density (histogram)".into(), hist), ("fitted Dirichlet density".into(), dens)], "x1", "x2")?;
+    plot::heatmaps(
+        &out.join("a_fig4.svg"),
+        &[
+            ("observed density (histogram)".into(), hist),
+            ("fitted Dirichlet density".into(), dens),
+        ],
+        "x1",
+        "x2",
+    )?;
     rep.figure("a_fig4.svg", "A-fig4");
     rep.data.insert(
         "A-fig3".into(),
@@ -447,7 +567,12 @@ pub fn fig6(cfg: &Fig6, seed: u64, rep: &mut Report, out: &Path) -> Result<Vec<S
             .collect();
         pb.finish_and_clear();
         let stable: Vec<_> = res.into_iter().flatten().collect();
-        samples.push(SurfaceSample { surface, contacts, stable, total: tri.len() });
+        samples.push(SurfaceSample {
+            surface,
+            contacts,
+            stable,
+            total: tri.len(),
+        });
     }
     rep.h2("A-fig6 — (Q_0.6, S) on four object surfaces");
     rep.p(&format!(
@@ -467,7 +592,13 @@ pub fn fig6(cfg: &Fig6, seed: u64, rep: &mut Report, out: &Path) -> Result<Vec<S
         let (ms, _) = mean_std(&s.stable.iter().map(|x| x.2).collect::<Vec<_>>());
         let maxq = s.stable.iter().map(|x| x.1).fold(0.0f64, f64::max);
         let pct = 100.0 * n as f64 / s.total as f64;
-        rows.push(vec![s.surface.name().to_string(), format!("{} ({}%)", n, f(pct, 1)), f(mq, 4), f(maxq, 4), f(ms, 4)]);
+        rows.push(vec![
+            s.surface.name().to_string(),
+            format!("{} ({}%)", n, f(pct, 1)),
+            f(mq, 4),
+            f(maxq, 4),
+            f(ms, 4),
+        ]);
         rep.set(&format!("A-fig6/{}/stable_pct", s.surface.name()), pct);
         rep.set(&format!("A-fig6/{}/mean_q", s.surface.name()), mq);
         let step = (n / 8000).max(1);
@@ -477,12 +608,26 @@ pub fn fig6(cfg: &Fig6, seed: u64, rep: &mut Report, out: &Path) -> Result<Vec<S
             y_desc: "S".into(),
             x_range: (0.0, 0.3),
             y_range: (0.0, 0.45),
-            layers: vec![Layer { name: String::new(), points: s.stable.iter().step_by(step).map(|x| (x.1, x.2)).collect(), color: PALETTE[0].mix(0.3), size: 1 }],
+            layers: vec![Layer {
+                name: String::new(),
+                points: s.stable.iter().step_by(step).map(|x| (x.1, x.2)).collect(),
+                color: PALETTE[0].mix(0.3),
+                size: 1,
+            }],
             segments: vec![],
             polygons: vec![],
         });
     }
-    rep.table(&["surface", "force-closed triples", "mean Q_0.6", "max Q_0.6", "mean S"], &rows);
+    rep.table(
+        &[
+            "surface",
+            "force-closed triples",
+            "mean Q_0.6",
+            "max Q_0.6",
+            "mean S",
+        ],
+        &rows,
+    );
     rep.p("As in the paper, quality and sensitivity concentrate towards the origin on every surface, with shape-specific fringes.");
     plot::scatter(&out.join("a_fig6.svg"), &panels, 2)?;
     rep.figure("a_fig6.svg", "A-fig6");
@@ -493,19 +638,29 @@ pub fn fig6(cfg: &Fig6, seed: u64, rep: &mut Report, out: &Path) -> Result<Vec<S
     Ok(samples)
 }
 
+/// `(Q, S, Φ)` of one grasp.
+type QsPhi = (f64, f64, f64);
+
 /// A-fig7/8: fixed-step gradient ascent on Φ from one grasp per (Q, S) box.
 pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path) -> Result<()> {
     let t0 = Instant::now();
     let q06 = QualityParams::with_mu(0.6);
     let sp = SensitivityParams::default();
-    let params = AscentParams { step: cfg.step, steps: cfg.steps, fd_step: cfg.fd_step };
+    let params = AscentParams {
+        step: cfg.step,
+        steps: cfg.steps,
+        fd_step: cfg.fd_step,
+    };
     let nq = ((cfg.q_range.1 - cfg.q_range.0) / cfg.box_size).round() as usize;
     let ns = ((cfg.s_range.1 - cfg.s_range.0) / cfg.box_size).round() as usize;
     let mut panels = Vec::new();
     let mut rows = Vec::new();
     let mut bar_groups = Vec::new();
     let mut all = Vec::new();
-    for s in samples.iter().filter(|s| matches!(s.surface.name(), "bottle" | "box")) {
+    for s in samples
+        .iter()
+        .filter(|s| matches!(s.surface.name(), "bottle" | "box"))
+    {
         let mut chosen: Vec<Option<usize>> = vec![None; nq * ns];
         for (k, (_, q, sv)) in s.stable.iter().enumerate() {
             if *q < cfg.q_range.0 || *sv < cfg.s_range.0 {
@@ -519,7 +674,7 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
         }
         let picks: Vec<usize> = chosen.into_iter().flatten().take(cfg.max_grasps).collect();
         let pb = bar(picks.len(), &format!("A-fig7 {}", s.surface.name()));
-        let res: Vec<((f64, f64, f64), (f64, f64, f64))> = picks
+        let res: Vec<(QsPhi, QsPhi)> = picks
             .par_iter()
             .progress_with(pb.clone())
             .map_init(Evaluator::new, |ev, &k| {
@@ -527,7 +682,9 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
                 let before = (q, sv, grasp_wrench::phi(q, sv));
                 let mut c: Vec<[f64; 2]> = t.iter().map(|&i| s.contacts[i]).collect();
                 let mut ev2 = Evaluator::new();
-                let _ = gradient_ascent(&s.surface, &mut c, &params, |g| phi_objective(&mut ev2, g, &q06, &sp));
+                let _ = gradient_ascent(&s.surface, &mut c, &params, |g| {
+                    phi_objective(&mut ev2, g, &q06, &sp)
+                });
                 let g = grasp_at(&s.surface, &c);
                 let qa = ev.q(&g, &q06).unwrap_or(0.0);
                 let sa = ev.sensitivity(&g, &q06, &sp).unwrap_or(0.0);
@@ -538,12 +695,39 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
         let improved = res.iter().filter(|(b, a)| a.2 > b.2).count();
         let pct = 100.0 * improved as f64 / res.len().max(1) as f64;
         let fin = |v: f64| if v.is_finite() { v } else { f64::NAN };
-        let (mb, sb) = mean_std(&res.iter().map(|r| fin(r.0.2)).filter(|v| v.is_finite()).collect::<Vec<_>>());
-        let (ma, sa) = mean_std(&res.iter().map(|r| fin(r.1.2)).filter(|v| v.is_finite()).collect::<Vec<_>>());
-        rows.push(vec![s.surface.name().to_string(), res.len().to_string(), format!("{improved} ({}%)", f(pct, 1)), f(mb, 3), f(ma, 3)]);
+        let (mb, sb) = mean_std(
+            &res.iter()
+                .map(|r| fin(r.0.2))
+                .filter(|v| v.is_finite())
+                .collect::<Vec<_>>(),
+        );
+        let (ma, sa) = mean_std(
+            &res.iter()
+                .map(|r| fin(r.1.2))
+                .filter(|v| v.is_finite())
+                .collect::<Vec<_>>(),
+        );
+        rows.push(vec![
+            s.surface.name().to_string(),
+            res.len().to_string(),
+            format!("{improved} ({}%)", f(pct, 1)),
+            f(mb, 3),
+            f(ma, 3),
+        ]);
         rep.set(&format!("A-fig7/{}/improved_pct", s.surface.name()), pct);
-        bar_groups.push((s.surface.name().to_string(), vec![("Φ before".to_string(), mb, sb), ("Φ after".to_string(), ma, sa)]));
-        let grey: Vec<(f64, f64)> = s.stable.iter().step_by((s.stable.len() / 6000).max(1)).map(|x| (x.1, x.2)).collect();
+        bar_groups.push((
+            s.surface.name().to_string(),
+            vec![
+                ("Φ before".to_string(), mb, sb),
+                ("Φ after".to_string(), ma, sa),
+            ],
+        ));
+        let grey: Vec<(f64, f64)> = s
+            .stable
+            .iter()
+            .step_by((s.stable.len() / 6000).max(1))
+            .map(|x| (x.1, x.2))
+            .collect();
         panels.push(Panel {
             title: format!("{}: gradient ascent on Φ", s.surface.name()),
             x_desc: "Q_0.6".into(),
@@ -551,11 +735,29 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
             x_range: (0.0, 0.3),
             y_range: (0.0, 0.45),
             layers: vec![
-                Layer { name: String::new(), points: grey, color: RGBAColor(170, 170, 170, 0.4), size: 1 },
-                Layer { name: "initial".into(), points: res.iter().map(|r| (r.0.0, r.0.1)).collect(), color: PALETTE[0].to_rgba(), size: 3 },
-                Layer { name: "after ascent".into(), points: res.iter().map(|r| (r.1.0, r.1.1)).collect(), color: PALETTE[2].to_rgba(), size: 3 },
+                Layer {
+                    name: String::new(),
+                    points: grey,
+                    color: RGBAColor(170, 170, 170, 0.4),
+                    size: 1,
+                },
+                Layer {
+                    name: "initial".into(),
+                    points: res.iter().map(|r| (r.0.0, r.0.1)).collect(),
+                    color: PALETTE[0].to_rgba(),
+                    size: 3,
+                },
+                Layer {
+                    name: "after ascent".into(),
+                    points: res.iter().map(|r| (r.1.0, r.1.1)).collect(),
+                    color: PALETTE[2].to_rgba(),
+                    size: 3,
+                },
             ],
-            segments: res.iter().map(|r| ((r.0.0, r.0.1), (r.1.0, r.1.1))).collect(),
+            segments: res
+                .iter()
+                .map(|r| ((r.0.0, r.0.1), (r.1.0, r.1.1)))
+                .collect(),
             polygons: vec![],
         });
         all.push(json!({"surface": s.surface.name(), "before": res.iter().map(|r| [r.0.0, r.0.1, fin(r.0.2)]).collect::<Vec<_>>(),
@@ -575,7 +777,16 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
         cfg.fd_step,
         t0.elapsed().as_secs_f64()
     ));
-    rep.table(&["surface", "grasps", "Φ increased", "mean Φ before", "mean Φ after"], &rows);
+    rep.table(
+        &[
+            "surface",
+            "grasps",
+            "Φ increased",
+            "mean Φ before",
+            "mean Φ after",
+        ],
+        &rows,
+    );
     rep.p(
         "The paper gives no step size; ours is chosen so that the ascent stays on the surface's smooth parts. Grasps whose Φ \
          does not rise are those where a fixed step overshoots a kink of Φ (S is an average of slopes of a piecewise-smooth \
@@ -583,7 +794,12 @@ pub fn fig7(cfg: &Fig7, samples: &[SurfaceSample], rep: &mut Report, out: &Path)
     );
     plot::scatter(&out.join("a_fig7.svg"), &panels, 2)?;
     rep.figure("a_fig7.svg", "A-fig7");
-    plot::bars(&out.join("a_fig8.svg"), "Φ before and after the ascent (mean ± sd)", "Φ", &bar_groups)?;
+    plot::bars(
+        &out.join("a_fig8.svg"),
+        "Φ before and after the ascent (mean ± sd)",
+        "Φ",
+        &bar_groups,
+    )?;
     rep.figure("a_fig8.svg", "A-fig8");
     rep.data.insert("A-fig7".into(), json!(all));
     Ok(())
@@ -597,19 +813,33 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         mu_start: cfg.mu_start,
         mu_end: cfg.mu_end,
         rounds: cfg.rounds,
-        ascent: AscentParams { step: cfg.step, steps: cfg.steps, fd_step: 1e-4 },
+        ascent: AscentParams {
+            step: cfg.step,
+            steps: cfg.steps,
+            fd_step: 1e-4,
+        },
         edges: 8,
         torque_scale: 1.0,
     };
-    let base = AscentParams { step: cfg.step, steps: cfg.baseline_steps, fd_step: 1e-4 };
+    let base = AscentParams {
+        step: cfg.step,
+        steps: cfg.baseline_steps,
+        fd_step: 1e-4,
+    };
     let surfaces = [StarSurface::bottle(), StarSurface::rounded_box()];
-    let tri: Vec<[usize; 3]> = triples(cfg.contacts).into_iter().take(cfg.max_triples).collect();
+    let tri: Vec<[usize; 3]> = triples(cfg.contacts)
+        .into_iter()
+        .take(cfg.max_triples)
+        .collect();
     let mut groups = Vec::new();
     let mut rows = Vec::new();
     let mut data = Vec::new();
     for (si, s) in surfaces.iter().enumerate() {
         let mut per_rep = [Vec::new(), Vec::new(), Vec::new()];
-        let pb = bar(cfg.repetitions * tri.len(), &format!("A-fig10 {}", s.name()));
+        let pb = bar(
+            cfg.repetitions * tri.len(),
+            &format!("A-fig10 {}", s.name()),
+        );
         for r in 0..cfg.repetitions {
             let mut rng = task_rng(seed.wrapping_add(1000), (si * 1000 + r) as u64);
             let contacts = sample_uniform(s, &mut rng, cfg.contacts);
@@ -629,7 +859,9 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
                 })
                 .collect();
             for m in 0..3 {
-                per_rep[m].push(100.0 * res.iter().filter(|x| x[m]).count() as f64 / res.len().max(1) as f64);
+                per_rep[m].push(
+                    100.0 * res.iter().filter(|x| x[m]).count() as f64 / res.len().max(1) as f64,
+                );
             }
         }
         pb.finish_and_clear();
@@ -644,7 +876,12 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         for (m, key) in ["alg1", "ascent", "raw"].iter().enumerate() {
             rep.set(&format!("A-fig10/{}/{}_pct", s.name(), key), st[m].0);
         }
-        groups.push((s.name().to_string(), (0..3).map(|m| (names[m].to_string(), st[m].0, st[m].1)).collect()));
+        groups.push((
+            s.name().to_string(),
+            (0..3)
+                .map(|m| (names[m].to_string(), st[m].0, st[m].1))
+                .collect(),
+        ));
         data.push(json!({"surface": s.name(), "alg1": per_rep[0], "ascent": per_rep[1], "raw": per_rep[2]}));
     }
     rep.h2("A-fig10 — stable grasps at µ = 0.2: Alg. 1 vs plain ascent vs sampling");
@@ -665,12 +902,20 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         cfg.mu_end,
         t0.elapsed().as_secs_f64()
     ));
-    rep.table(&["surface", "Alg. 1", "ascent on F_µend", "raw sampling"], &rows);
+    rep.table(
+        &["surface", "Alg. 1", "ascent on F_µend", "raw sampling"],
+        &rows,
+    );
     rep.p(
         "Gradients are central differences taken on the active facet of the hull (`ascend_signed_quality`), which equal the \
          finite differences of Q̃ wherever Q̃ is differentiable and cost one hull per step.",
     );
-    plot::bars(&out.join("a_fig10.svg"), "stable grasps at µ = 0.2", "% with Q_0.2 > 0", &groups)?;
+    plot::bars(
+        &out.join("a_fig10.svg"),
+        "stable grasps at µ = 0.2",
+        "% with Q_0.2 > 0",
+        &groups,
+    )?;
     rep.figure("a_fig10.svg", "A-fig10");
     rep.data.insert("A-fig10".into(), json!(data));
     Ok(())
@@ -680,7 +925,10 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
 pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let p = QualityParams::with_mu(0.5);
     let grasps = sample_generic_set(seed.wrapping_add(5000), cfg.sets, 3, 2.0);
-    let ws: Vec<WrenchSpace> = grasps.iter().map(|g| WrenchSpace::from_grasp(g, &p)).collect::<Result<_, _>>()?;
+    let ws: Vec<WrenchSpace> = grasps
+        .iter()
+        .map(|g| WrenchSpace::from_grasp(g, &p))
+        .collect::<Result<_, _>>()?;
     let mut ev = Evaluator::new();
     let mut reps = 0usize;
     let t0 = Instant::now();
@@ -702,16 +950,28 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
     }
     let ours_full = t1.elapsed().as_secs_f64() / (full * ws.len()) as f64;
     std::hint::black_box(sink);
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../crates/grasp-wrench/tests/qhull_reference.py");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../crates/grasp-wrench/tests/qhull_reference.py");
     let input: String = ws
         .iter()
-        .map(|w| json!({"points": w.points().iter().map(|p| p.to_vec()).collect::<Vec<_>>()}).to_string() + "\n")
+        .map(|w| {
+            json!({"points": w.points().iter().map(|p| p.to_vec()).collect::<Vec<_>>()}).to_string()
+                + "\n"
+        })
         .collect();
     let scipy = run_scipy(&script, &input, out);
     rep.h2("Speed — Qµ against Qhull");
     let mut rows = vec![
-        vec!["ours, Qµ (separation test + nearest-facet-first hull)".into(), format!("{} µs", f(ours * 1e6, 2)), "1".into()],
-        vec!["ours, full hull (Q̃µ and verdict)".into(), format!("{} µs", f(ours_full * 1e6, 2)), f(ours_full / ours, 1)],
+        vec![
+            "ours, Qµ (separation test + nearest-facet-first hull)".into(),
+            format!("{} µs", f(ours * 1e6, 2)),
+            "1".into(),
+        ],
+        vec![
+            "ours, full hull (Q̃µ and verdict)".into(),
+            format!("{} µs", f(ours_full * 1e6, 2)),
+            f(ours_full / ours, 1),
+        ],
     ];
     match scipy {
         Some(t) => {
@@ -730,14 +990,24 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
     }
     rep.table(&["method", "time per evaluation", "× ours"], &rows);
     rep.set("speed/ours_us", ours * 1e6);
-    rep.data.insert("speed".into(), json!({"ours_s": ours, "ours_full_s": ours_full, "scipy_s": scipy}));
+    rep.data.insert(
+        "speed".into(),
+        json!({"ours_s": ours, "ours_full_s": ours_full, "scipy_s": scipy}),
+    );
     Ok(())
 }
 
 fn run_scipy(script: &Path, input: &str, out: &Path) -> Option<f64> {
     use std::io::Write;
     use std::process::{Command, Stdio};
-    let mut child = Command::new("python3").arg(script).arg("--time").stdin(Stdio::piped()).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().ok()?;
+    let mut child = Command::new("python3")
+        .arg(script)
+        .arg("--time")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .ok()?;
     child.stdin.take()?.write_all(input.as_bytes()).ok()?;
     let o = child.wait_with_output().ok()?;
     if !o.status.success() {

@@ -5,6 +5,11 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// A view of a line chart: title, x range, y range.
+pub type View = (String, (f64, f64), (f64, f64));
+/// A bar group: label and `(series, mean, std)` bars.
+pub type BarGroup = (String, Vec<(String, f64, f64)>);
+
 /// One line series, optionally with ± error bars.
 pub struct Series {
     pub name: String,
@@ -49,7 +54,13 @@ fn e<E: std::fmt::Debug>(err: E) -> anyhow::Error {
 }
 
 /// Line charts side by side, one per `(title, x_range, y_range)` view, all with the same series.
-pub fn line_chart(path: &Path, views: &[(String, (f64, f64), (f64, f64))], x_desc: &str, y_desc: &str, series: &[Series]) -> Result<()> {
+pub fn line_chart(
+    path: &Path,
+    views: &[View],
+    x_desc: &str,
+    y_desc: &str,
+    series: &[Series],
+) -> Result<()> {
     let w = 520 * views.len() as u32;
     let root = SVGBackend::new(path, (w, 400)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
@@ -62,27 +73,47 @@ pub fn line_chart(path: &Path, views: &[(String, (f64, f64), (f64, f64))], x_des
             .y_label_area_size(56)
             .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
             .map_err(e)?;
-        chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .draw()
+            .map_err(e)?;
         for s in series {
             let color = s.color;
-            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0 >= xr.0 && p.0 <= xr.1).collect();
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|p| p.0 >= xr.0 && p.0 <= xr.1)
+                .collect();
             chart
                 .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
                 .map_err(e)?
                 .label(s.name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
             if let Some(err) = &s.err {
                 let bars: Vec<_> = s
                     .points
                     .iter()
                     .zip(err)
                     .filter(|(p, _)| p.0 >= xr.0 && p.0 <= xr.1)
-                    .map(|(p, d)| ErrorBar::new_vertical(p.0, p.1 - d, p.1, p.1 + d, color.filled(), 4))
+                    .map(|(p, d)| {
+                        ErrorBar::new_vertical(p.0, p.1 - d, p.1, p.1 + d, color.filled(), 4)
+                    })
                     .collect();
                 chart.draw_series(bars).map_err(e)?;
             }
         }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().map_err(e)?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(e)?;
     }
     root.present().map_err(e)?;
     Ok(())
@@ -96,31 +127,58 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &Panel) -> Result<()> {
         .y_label_area_size(50)
         .build_cartesian_2d(p.x_range.0..p.x_range.1, p.y_range.0..p.y_range.1)
         .map_err(e)?;
-    chart.configure_mesh().x_desc(p.x_desc.as_str()).y_desc(p.y_desc.as_str()).draw().map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(p.x_desc.as_str())
+        .y_desc(p.y_desc.as_str())
+        .draw()
+        .map_err(e)?;
     for poly in &p.polygons {
         let mut pts = poly.clone();
         if let Some(f) = poly.first() {
             pts.push(*f);
         }
-        chart.draw_series(std::iter::once(PathElement::new(pts, BLACK.stroke_width(1)))).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                pts,
+                BLACK.stroke_width(1),
+            )))
+            .map_err(e)?;
     }
     for s in &p.segments {
-        chart.draw_series(std::iter::once(PathElement::new(vec![s.0, s.1], RGBColor(120, 120, 120).mix(0.5)))).map_err(e)?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![s.0, s.1],
+                RGBColor(120, 120, 120).mix(0.5),
+            )))
+            .map_err(e)?;
     }
     let mut labelled = false;
     for l in &p.layers {
         let color = l.color;
         let size = l.size;
         let series = chart
-            .draw_series(l.points.iter().map(|&(x, y)| Circle::new((x, y), size, color.filled())))
+            .draw_series(
+                l.points
+                    .iter()
+                    .map(|&(x, y)| Circle::new((x, y), size, color.filled())),
+            )
             .map_err(e)?;
         if !l.name.is_empty() {
             labelled = true;
-            series.label(l.name.clone()).legend(move |(x, y)| Circle::new((x + 8, y), 4, color.filled()));
+            series
+                .label(l.name.clone())
+                .legend(move |(x, y)| Circle::new((x + 8, y), 4, color.filled()));
         }
     }
     if labelled {
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().map_err(e)?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(e)?;
     }
     Ok(())
 }
@@ -140,11 +198,20 @@ pub fn scatter(path: &Path, panels: &[Panel], cols: usize) -> Result<()> {
 
 /// Heat maps side by side (value grids indexed `[i][j]` over x bin `i`, y bin `j`), one shared
 /// colour scale.
-pub fn heatmaps(path: &Path, panels: &[(String, Vec<Vec<f64>>)], x_desc: &str, y_desc: &str) -> Result<()> {
+pub fn heatmaps(
+    path: &Path,
+    panels: &[(String, Vec<Vec<f64>>)],
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<()> {
     let root = SVGBackend::new(path, (460 * panels.len() as u32, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let areas = root.split_evenly((1, panels.len()));
-    let vmax = panels.iter().flat_map(|p| p.1.iter().flatten()).fold(0.0f64, |a, &b| a.max(b)).max(1e-12);
+    let vmax = panels
+        .iter()
+        .flat_map(|p| p.1.iter().flatten())
+        .fold(0.0f64, |a, &b| a.max(b))
+        .max(1e-12);
     for (area, (title, grid)) in areas.iter().zip(panels) {
         let mut chart = ChartBuilder::on(area)
             .caption(title, ("sans-serif", 16))
@@ -153,15 +220,29 @@ pub fn heatmaps(path: &Path, panels: &[(String, Vec<Vec<f64>>)], x_desc: &str, y
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..1.0, 0.0..1.0)
             .map_err(e)?;
-        chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).draw().map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .draw()
+            .map_err(e)?;
         let n = grid.len().max(1);
         let m = grid.first().map(|r| r.len()).unwrap_or(1).max(1);
         let cells = grid.iter().enumerate().flat_map(|(i, row)| {
-            row.iter().enumerate().filter(|(_, v)| v.is_finite() && **v > 0.0).map(move |(j, &v)| {
-                let t = (v / vmax).clamp(0.0, 1.0);
-                let c = ViridisRGB::get_color(t);
-                Rectangle::new([(i as f64 / n as f64, j as f64 / m as f64), ((i + 1) as f64 / n as f64, (j + 1) as f64 / m as f64)], c.filled())
-            })
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite() && **v > 0.0)
+                .map(move |(j, &v)| {
+                    let t = (v / vmax).clamp(0.0, 1.0);
+                    let c = ViridisRGB::get_color(t);
+                    Rectangle::new(
+                        [
+                            (i as f64 / n as f64, j as f64 / m as f64),
+                            ((i + 1) as f64 / n as f64, (j + 1) as f64 / m as f64),
+                        ],
+                        c.filled(),
+                    )
+                })
         });
         chart.draw_series(cells).map_err(e)?;
     }
@@ -170,11 +251,16 @@ pub fn heatmaps(path: &Path, panels: &[(String, Vec<Vec<f64>>)], x_desc: &str, y
 }
 
 /// Grouped bars with error bars: `groups[g] = (label, [(series, mean, std)])`.
-pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[(String, Vec<(String, f64, f64)>)]) -> Result<()> {
+pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[BarGroup]) -> Result<()> {
     let root = SVGBackend::new(path, (640, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let k = groups.first().map(|g| g.1.len()).unwrap_or(1).max(1);
-    let ymax = groups.iter().flat_map(|g| g.1.iter().map(|b| b.1 + b.2)).fold(0.0f64, f64::max).max(1e-9) * 1.15;
+    let ymax = groups
+        .iter()
+        .flat_map(|g| g.1.iter().map(|b| b.1 + b.2))
+        .fold(0.0f64, f64::max)
+        .max(1e-9)
+        * 1.15;
     let n = groups.len() as f64;
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 18))
@@ -190,7 +276,11 @@ pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[(String, Vec<(Stri
         .x_labels(groups.len() * 2 + 1)
         .x_label_formatter(&|x| {
             let i = x.floor() as usize;
-            if (x - i as f64 - 0.5).abs() < 0.26 { labels.get(i).cloned().unwrap_or_default() } else { String::new() }
+            if (x - i as f64 - 0.5).abs() < 0.26 {
+                labels.get(i).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
         })
         .y_desc(y_desc)
         .draw()
@@ -217,12 +307,25 @@ pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[(String, Vec<(Stri
             .enumerate()
             .map(|(gi, g)| {
                 let x = gi as f64 + 0.1 + s as f64 * width + width * 0.45;
-                ErrorBar::new_vertical(x, (g.1[s].1 - g.1[s].2).max(0.0), g.1[s].1, g.1[s].1 + g.1[s].2, BLACK.filled(), 6)
+                ErrorBar::new_vertical(
+                    x,
+                    (g.1[s].1 - g.1[s].2).max(0.0),
+                    g.1[s].1,
+                    g.1[s].1 + g.1[s].2,
+                    BLACK.filled(),
+                    6,
+                )
             })
             .collect();
         chart.draw_series(errs).map_err(e)?;
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperRight).draw().map_err(e)?;
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
 }

@@ -32,7 +32,11 @@ impl Report {
     /// A Markdown table.
     pub fn table(&mut self, header: &[&str], rows: &[Vec<String>]) {
         let _ = writeln!(self.markdown, "| {} |", header.join(" | "));
-        let _ = writeln!(self.markdown, "|{}", header.iter().map(|_| "---|").collect::<String>());
+        let _ = writeln!(
+            self.markdown,
+            "|{}",
+            header.iter().map(|_| "---|").collect::<String>()
+        );
         for r in rows {
             let _ = writeln!(self.markdown, "| {} |", r.join(" | "));
         }
@@ -56,15 +60,18 @@ pub struct Band {
 
 /// Checks `values` against the bands in `path`; returns the failures.
 pub fn check_bands(path: &Path, values: &BTreeMap<String, f64>) -> Result<Vec<String>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let bands: Vec<Band> = ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let bands: Vec<Band> =
+        ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
     let mut failures = Vec::new();
     for b in &bands {
         match values.get(&b.key) {
             None => failures.push(format!("{}: not produced by this run", b.key)),
-            Some(v) if !(v.is_finite() && *v >= b.min && *v <= b.max) => {
-                failures.push(format!("{} = {} left its band [{}, {}] ({})", b.key, v, b.min, b.max, b.why))
-            }
+            Some(v) if !(v.is_finite() && *v >= b.min && *v <= b.max) => failures.push(format!(
+                "{} = {} left its band [{}, {}] ({})",
+                b.key, v, b.min, b.max, b.why
+            )),
             _ => {}
         }
     }

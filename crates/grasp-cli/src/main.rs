@@ -10,7 +10,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "grasp", version, about = "Dexterous grasping toolkit (Hang 2016) on the command line")]
+#[command(
+    name = "grasp",
+    version,
+    about = "Dexterous grasping toolkit (Hang 2016) on the command line"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

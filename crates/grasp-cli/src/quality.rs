@@ -10,7 +10,9 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use grasp_wrench::{Contact, Evaluator, Grasp, Point3, QualityParams, SensitivityParams, Vector3, phi};
+use grasp_wrench::{
+    Contact, Evaluator, Grasp, Point3, QualityParams, SensitivityParams, Vector3, phi,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -41,9 +43,15 @@ fn parse_sensitivity(s: &str) -> Result<SensitivityParams, String> {
     if parts.len() != 3 {
         return Err(format!("expected a,b,n (e.g. 0.2,1.0,20), got {s:?}"));
     }
-    let a: f64 = parts[0].parse().map_err(|_| format!("a = {:?} is not a number", parts[0]))?;
-    let b: f64 = parts[1].parse().map_err(|_| format!("b = {:?} is not a number", parts[1]))?;
-    let n: usize = parts[2].parse().map_err(|_| format!("n = {:?} is not a whole number", parts[2]))?;
+    let a: f64 = parts[0]
+        .parse()
+        .map_err(|_| format!("a = {:?} is not a number", parts[0]))?;
+    let b: f64 = parts[1]
+        .parse()
+        .map_err(|_| format!("b = {:?} is not a number", parts[1]))?;
+    let n: usize = parts[2]
+        .parse()
+        .map_err(|_| format!("n = {:?} is not a whole number", parts[2]))?;
     let sp = SensitivityParams { a, b, n };
     sp.validate().map_err(|e| e.to_string())?;
     Ok(sp)
@@ -63,11 +71,19 @@ struct GraspLine {
 fn to_grasp(line: &str) -> Result<Grasp> {
     let g: GraspLine = serde_json::from_str(line).context("not a grasp object")?;
     if g.contacts.len() != g.normals.len() {
-        bail!("{} contacts but {} normals", g.contacts.len(), g.normals.len());
+        bail!(
+            "{} contacts but {} normals",
+            g.contacts.len(),
+            g.normals.len()
+        );
     }
     if let Some(t) = &g.tangents {
         if t.len() != g.contacts.len() {
-            bail!("{} contacts but {} tangent pairs", g.contacts.len(), t.len());
+            bail!(
+                "{} contacts but {} tangent pairs",
+                g.contacts.len(),
+                t.len()
+            );
         }
     }
     let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
@@ -84,10 +100,19 @@ fn to_grasp(line: &str) -> Result<Grasp> {
             contact
         })
         .collect();
-    Ok(Grasp::new(contacts, Point3::from(v(g.com.unwrap_or([0.0; 3])))))
+    Ok(Grasp::new(
+        contacts,
+        Point3::from(v(g.com.unwrap_or([0.0; 3]))),
+    ))
 }
 
-fn evaluate(ev: &mut Evaluator, line_no: usize, line: &str, qp: &QualityParams, sp: Option<&SensitivityParams>) -> Result<Value> {
+fn evaluate(
+    ev: &mut Evaluator,
+    line_no: usize,
+    line: &str,
+    qp: &QualityParams,
+    sp: Option<&SensitivityParams>,
+) -> Result<Value> {
     let grasp = to_grasp(line)?;
     let r = ev.analyse(&grasp, qp)?;
     let mut out = json!({
@@ -108,16 +133,25 @@ fn evaluate(ev: &mut Evaluator, line_no: usize, line: &str, qp: &QualityParams, 
 }
 
 pub fn run(args: QualityArgs) -> Result<ExitCode> {
-    let qp = QualityParams { mu: args.mu, edges: args.edges, torque_scale: args.torque_scale };
+    let qp = QualityParams {
+        mu: args.mu,
+        edges: args.edges,
+        torque_scale: args.torque_scale,
+    };
     qp.validate().context("invalid options")?;
     let reader: Box<dyn BufRead> = match args.input.as_deref() {
         None | Some("-") => Box::new(std::io::stdin().lock()),
-        Some(path) => Box::new(std::io::BufReader::new(std::fs::File::open(path).with_context(|| format!("cannot open {path}"))?)),
+        Some(path) => Box::new(std::io::BufReader::new(
+            std::fs::File::open(path).with_context(|| format!("cannot open {path}"))?,
+        )),
     };
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
     let bar = ProgressBar::new_spinner();
-    bar.set_style(ProgressStyle::with_template("{spinner} {pos} grasps evaluated ({per_sec})").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {pos} grasps evaluated ({per_sec})")
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
     let mut failures = 0usize;
     let mut lines = reader.lines().enumerate();
     const CHUNK: usize = 16_384;
@@ -138,13 +172,18 @@ pub fn run(args: QualityArgs) -> Result<ExitCode> {
         let results: Vec<Value> = chunk
             .par_iter()
             .map_init(Evaluator::new, |ev, (no, line)| {
-                evaluate(ev, *no, line, &qp, args.sensitivity.as_ref()).unwrap_or_else(|e| json!({ "line": no, "error": format!("{e:#}") }))
+                evaluate(ev, *no, line, &qp, args.sensitivity.as_ref())
+                    .unwrap_or_else(|e| json!({ "line": no, "error": format!("{e:#}") }))
             })
             .collect();
         for r in &results {
             if let Some(e) = r.get("error") {
                 failures += 1;
-                eprintln!("grasp quality: line {}: {}", r["line"], e.as_str().unwrap_or_default());
+                eprintln!(
+                    "grasp quality: line {}: {}",
+                    r["line"],
+                    e.as_str().unwrap_or_default()
+                );
             }
             writeln!(out, "{r}")?;
         }
@@ -152,5 +191,9 @@ pub fn run(args: QualityArgs) -> Result<ExitCode> {
     }
     out.flush()?;
     bar.finish_and_clear();
-    Ok(if failures > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    Ok(if failures > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }

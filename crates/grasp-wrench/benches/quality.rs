@@ -27,23 +27,37 @@ fn bench(c: &mut Criterion) {
     let configs = [(3usize, 8usize), (4, 8), (3, 16)];
     let mut group = c.benchmark_group("q_mu");
     for &(m, l) in &configs {
-        let p = QualityParams { mu: 0.5, edges: l, torque_scale: 1.0 };
+        let p = QualityParams {
+            mu: 0.5,
+            edges: l,
+            torque_scale: 1.0,
+        };
         let samples = d2(1, 2000, m);
-        let ws: Vec<WrenchSpace> = samples.iter().map(|g| WrenchSpace::from_grasp(g, &p).unwrap()).collect();
+        let ws: Vec<WrenchSpace> = samples
+            .iter()
+            .map(|g| WrenchSpace::from_grasp(g, &p).unwrap())
+            .collect();
         group.throughput(Throughput::Elements(ws.len() as u64));
         let mut ev = Evaluator::new();
         group.bench_function(format!("d2_{m}x{l}"), |b| {
             b.iter(|| ws.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
         });
         let fc = force_closed(2, 200, m, &p);
-        let ws_fc: Vec<WrenchSpace> = fc.iter().map(|g| WrenchSpace::from_grasp(g, &p).unwrap()).collect();
+        let ws_fc: Vec<WrenchSpace> = fc
+            .iter()
+            .map(|g| WrenchSpace::from_grasp(g, &p).unwrap())
+            .collect();
         group.throughput(Throughput::Elements(ws_fc.len() as u64));
         group.bench_function(format!("force_closed_{m}x{l}"), |b| {
             b.iter(|| ws_fc.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
         });
         group.throughput(Throughput::Elements(ws.len() as u64));
         group.bench_function(format!("closure_test_d2_{m}x{l}"), |b| {
-            b.iter(|| ws.iter().filter(|w| ev.force_closure_of(black_box(w)).is_force_closed()).count())
+            b.iter(|| {
+                ws.iter()
+                    .filter(|w| ev.force_closure_of(black_box(w)).is_force_closed())
+                    .count()
+            })
         });
     }
     group.finish();
@@ -54,13 +68,26 @@ fn bench(c: &mut Criterion) {
     group.throughput(Throughput::Elements(samples.len() as u64));
     let mut ev = Evaluator::new();
     group.bench_function("grasp_to_q_d2_3x8", |b| {
-        b.iter(|| samples.iter().map(|g| ev.q(black_box(g), &p).unwrap()).sum::<f64>())
+        b.iter(|| {
+            samples
+                .iter()
+                .map(|g| ev.q(black_box(g), &p).unwrap())
+                .sum::<f64>()
+        })
     });
     let fc = force_closed(4, 100, 3, &QualityParams::with_mu(0.6));
     let sp = SensitivityParams::default();
     group.throughput(Throughput::Elements(fc.len() as u64));
     group.bench_function("sensitivity_s20_force_closed", |b| {
-        b.iter_batched(|| (), |_| fc.iter().map(|g| ev.sensitivity(g, &p, &sp).unwrap()).sum::<f64>(), BatchSize::SmallInput)
+        b.iter_batched(
+            || (),
+            |_| {
+                fc.iter()
+                    .map(|g| ev.sensitivity(g, &p, &sp).unwrap())
+                    .sum::<f64>()
+            },
+            BatchSize::SmallInput,
+        )
     });
     group.finish();
 }

@@ -12,6 +12,9 @@ fn main() {
         let w = WrenchSpace::from_grasp(g, &p).unwrap();
         let r = ev.analyse_of(&w);
         let pts: Vec<Vec<f64>> = w.points().iter().map(|p| p.to_vec()).collect();
-        println!("{{\"points\": {:?}, \"ours\": {}, \"q\": {}}}", pts, r.q_signed, r.q);
+        println!(
+            "{{\"points\": {:?}, \"ours\": {}, \"q\": {}}}",
+            pts, r.q_signed, r.q
+        );
     }
 }

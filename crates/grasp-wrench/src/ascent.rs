@@ -33,17 +33,29 @@ pub struct AscentParams {
 
 impl Default for AscentParams {
     fn default() -> Self {
-        Self { step: 0.05, steps: 40, fd_step: 1e-4 }
+        Self {
+            step: 0.05,
+            steps: 40,
+            fd_step: 1e-4,
+        }
     }
 }
 
 impl AscentParams {
     fn validate(&self) -> Result<(), WrenchError> {
         if !(self.step.is_finite() && self.step > 0.0) {
-            return Err(WrenchError::InvalidParameter { name: "step", value: self.step.to_string(), reason: "must be finite and > 0" });
+            return Err(WrenchError::InvalidParameter {
+                name: "step",
+                value: self.step.to_string(),
+                reason: "must be finite and > 0",
+            });
         }
         if !(self.fd_step.is_finite() && self.fd_step > 0.0) {
-            return Err(WrenchError::InvalidParameter { name: "fd_step", value: self.fd_step.to_string(), reason: "must be finite and > 0" });
+            return Err(WrenchError::InvalidParameter {
+                name: "fd_step",
+                value: self.fd_step.to_string(),
+                reason: "must be finite and > 0",
+            });
         }
         Ok(())
     }
@@ -51,7 +63,12 @@ impl AscentParams {
 
 /// Runs fixed-step gradient ascent of `objective` over the coordinates of `coords` in place and
 /// returns the objective after the last step. Non-finite objective values stop the ascent.
-pub fn gradient_ascent<S, F>(surface: &S, coords: &mut [[f64; 2]], params: &AscentParams, mut objective: F) -> Result<f64, WrenchError>
+pub fn gradient_ascent<S, F>(
+    surface: &S,
+    coords: &mut [[f64; 2]],
+    params: &AscentParams,
+    mut objective: F,
+) -> Result<f64, WrenchError>
 where
     S: ParametricSurface + ?Sized,
     F: FnMut(&Grasp) -> Result<f64, WrenchError>,
@@ -76,7 +93,10 @@ where
             break;
         }
         for i in 0..m {
-            let uv = [coords[i][0] + params.step * grad[i][0], coords[i][1] + params.step * grad[i][1]];
+            let uv = [
+                coords[i][0] + params.step * grad[i][0],
+                coords[i][1] + params.step * grad[i][1],
+            ];
             coords[i] = surface.wrap(uv);
             probe[i] = coords[i];
         }
@@ -115,7 +135,9 @@ pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
         let base = grasp_at(surface, coords);
         let (_, active) = eval.q_signed_active(&base, qp)?;
         for i in 0..m {
-            let involved = active.map(|a| a.verts.iter().any(|&v| v as usize / per_contact == i)).unwrap_or(true);
+            let involved = active
+                .map(|a| a.verts.iter().any(|&v| v as usize / per_contact == i))
+                .unwrap_or(true);
             for k in 0..2 {
                 if !involved {
                     grad[i][k] = 0.0;
@@ -144,7 +166,10 @@ pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
             break;
         }
         for i in 0..m {
-            coords[i] = surface.wrap([coords[i][0] + params.step * grad[i][0], coords[i][1] + params.step * grad[i][1]]);
+            coords[i] = surface.wrap([
+                coords[i][0] + params.step * grad[i][0],
+                coords[i][1] + params.step * grad[i][1],
+            ]);
             probe[i] = coords[i];
         }
     }
@@ -172,7 +197,14 @@ pub struct LowFrictionParams {
 
 impl Default for LowFrictionParams {
     fn default() -> Self {
-        Self { mu_start: 1.0, mu_end: 0.2, rounds: 50, ascent: AscentParams::default(), edges: 8, torque_scale: 1.0 }
+        Self {
+            mu_start: 1.0,
+            mu_end: 0.2,
+            rounds: 50,
+            ascent: AscentParams::default(),
+            edges: 8,
+            torque_scale: 1.0,
+        }
     }
 }
 
@@ -188,21 +220,42 @@ pub fn synthesize_low_friction<S: ParametricSurface + ?Sized>(
         return Err(WrenchError::InvalidFriction { mu: params.mu_end });
     }
     if params.rounds == 0 {
-        return Err(WrenchError::InvalidParameter { name: "rounds", value: "0".into(), reason: "must be ≥ 1" });
+        return Err(WrenchError::InvalidParameter {
+            name: "rounds",
+            value: "0".into(),
+            reason: "must be ≥ 1",
+        });
     }
     for i in 0..params.rounds {
-        let t = if params.rounds == 1 { 1.0 } else { i as f64 / (params.rounds - 1) as f64 };
+        let t = if params.rounds == 1 {
+            1.0
+        } else {
+            i as f64 / (params.rounds - 1) as f64
+        };
         let mu = params.mu_start - t * (params.mu_start - params.mu_end);
-        let qp = QualityParams { mu, edges: params.edges, torque_scale: params.torque_scale };
+        let qp = QualityParams {
+            mu,
+            edges: params.edges,
+            torque_scale: params.torque_scale,
+        };
         ascend_signed_quality(surface, coords, &params.ascent, &qp, eval)?;
     }
-    let qp = QualityParams { mu: params.mu_end, edges: params.edges, torque_scale: params.torque_scale };
+    let qp = QualityParams {
+        mu: params.mu_end,
+        edges: params.edges,
+        torque_scale: params.torque_scale,
+    };
     eval.q_signed(&grasp_at(surface, coords), &qp)
 }
 
 /// The objective of A §4.4: `Φⁿ_{a,b,µ}` of the grasp, with `Φ = Q/10⁻⁹` where `S = 0 < Q` so
 /// that the ascent sees a finite number.
-pub fn phi_objective(eval: &mut Evaluator, grasp: &Grasp, qp: &QualityParams, sp: &SensitivityParams) -> Result<f64, WrenchError> {
+pub fn phi_objective(
+    eval: &mut Evaluator,
+    grasp: &Grasp,
+    qp: &QualityParams,
+    sp: &SensitivityParams,
+) -> Result<f64, WrenchError> {
     let q = eval.q(grasp, qp)?;
     if q <= 0.0 {
         return Ok(0.0);

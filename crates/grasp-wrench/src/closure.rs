@@ -98,7 +98,11 @@ pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
         if jmin >= xx - 1e-13 * max_sq {
             // x is (numerically) the nearest point and it is within tol of the origin
             // (otherwise jmin > tol·|x| above would have held).
-            return if xx.sqrt() <= tol * 10.0 { MinNorm::NearOrigin } else { MinNorm::Unsure };
+            return if xx.sqrt() <= tol * 10.0 {
+                MinNorm::NearOrigin
+            } else {
+                MinNorm::Unsure
+            };
         }
         if s[..k].contains(&j) || k == MAX_CORRAL {
             return MinNorm::Unsure;

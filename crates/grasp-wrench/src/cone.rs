@@ -21,14 +21,21 @@ pub struct QualityParams {
 
 impl Default for QualityParams {
     fn default() -> Self {
-        Self { mu: 0.5, edges: 8, torque_scale: 1.0 }
+        Self {
+            mu: 0.5,
+            edges: 8,
+            torque_scale: 1.0,
+        }
     }
 }
 
 impl QualityParams {
     /// Parameters with the given µ and the defaults otherwise.
     pub fn with_mu(mu: f64) -> Self {
-        Self { mu, ..Self::default() }
+        Self {
+            mu,
+            ..Self::default()
+        }
     }
 
     /// Checks every field, so later code can rely on them.
@@ -40,7 +47,9 @@ impl QualityParams {
             return Err(WrenchError::TooFewEdges { edges: self.edges });
         }
         if !self.torque_scale.is_finite() || self.torque_scale <= 0.0 {
-            return Err(WrenchError::InvalidTorqueScale { scale: self.torque_scale });
+            return Err(WrenchError::InvalidTorqueScale {
+                scale: self.torque_scale,
+            });
         }
         Ok(())
     }

@@ -23,12 +23,20 @@ pub struct Contact {
 impl Contact {
     /// A contact without an explicit tangent basis.
     pub fn new(position: Point3, normal: Vector3) -> Self {
-        Self { position, normal, tangents: None }
+        Self {
+            position,
+            normal,
+            tangents: None,
+        }
     }
 
     /// A contact with an explicit tangent basis.
     pub fn with_tangents(position: Point3, normal: Vector3, t1: Vector3, t2: Vector3) -> Self {
-        Self { position, normal, tangents: Some([t1, t2]) }
+        Self {
+            position,
+            normal,
+            tangents: Some([t1, t2]),
+        }
     }
 }
 
@@ -49,7 +57,11 @@ impl Grasp {
 
     /// A grasp from parallel slices of positions and inward normals.
     pub fn from_points(positions: &[Point3], normals: &[Vector3], com: Point3) -> Self {
-        let contacts = positions.iter().zip(normals).map(|(p, n)| Contact::new(*p, *n)).collect();
+        let contacts = positions
+            .iter()
+            .zip(normals)
+            .map(|(p, n)| Contact::new(*p, *n))
+            .collect();
         Self { contacts, com }
     }
 
@@ -68,9 +80,15 @@ impl Grasp {
         let contacts = self
             .contacts
             .iter()
-            .map(|c| Contact { position: c.position + t, ..*c })
+            .map(|c| Contact {
+                position: c.position + t,
+                ..*c
+            })
             .collect();
-        Self { contacts, com: self.com + t }
+        Self {
+            contacts,
+            com: self.com + t,
+        }
     }
 }
 
@@ -107,10 +125,16 @@ impl CanonicalContact {
     pub(crate) fn new(index: usize, c: &Contact) -> Result<Self, WrenchError> {
         let position = c.position.coords;
         if !finite3(&position) {
-            return Err(WrenchError::NonFinite { index, what: "position" });
+            return Err(WrenchError::NonFinite {
+                index,
+                what: "position",
+            });
         }
         if !finite3(&c.normal) {
-            return Err(WrenchError::NonFinite { index, what: "normal" });
+            return Err(WrenchError::NonFinite {
+                index,
+                what: "normal",
+            });
         }
         let len = c.normal.norm();
         if !(len > 1e-12) || !len.is_finite() {
@@ -121,7 +145,10 @@ impl CanonicalContact {
             None => tangent_basis(&normal),
             Some([a, b]) => {
                 if !finite3(a) || !finite3(b) {
-                    return Err(WrenchError::NonFinite { index, what: "tangent" });
+                    return Err(WrenchError::NonFinite {
+                        index,
+                        what: "tangent",
+                    });
                 }
                 let tol = 1e-6;
                 if (a.norm() - 1.0).abs() > tol
@@ -139,6 +166,11 @@ impl CanonicalContact {
                 (t1, t2.normalize())
             }
         };
-        Ok(Self { position, normal, t1, t2 })
+        Ok(Self {
+            position,
+            normal,
+            t1,
+            t2,
+        })
     }
 }

@@ -25,29 +25,41 @@ impl EnclosingTriangle {
     /// Dirichlet log-likelihood is −∞ on its boundary).
     pub fn fit(samples: &[[f64; 2]]) -> Result<Self, WrenchError> {
         if samples.len() < 3 {
-            return Err(WrenchError::Fit { reason: format!("{} samples; need at least 3", samples.len()) });
+            return Err(WrenchError::Fit {
+                reason: format!("{} samples; need at least 3", samples.len()),
+            });
         }
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
         for p in samples {
             if !(p[0].is_finite() && p[1].is_finite()) || (p[0] == 0.0 && p[1] == 0.0) {
-                return Err(WrenchError::Fit { reason: "a sample is not finite or sits at the apex".into() });
+                return Err(WrenchError::Fit {
+                    reason: "a sample is not finite or sits at the apex".into(),
+                });
             }
             let a = p[1].atan2(p[0]);
             lo = lo.min(a);
             hi = hi.max(a);
         }
         if hi - lo >= std::f64::consts::PI - 1e-6 {
-            return Err(WrenchError::Fit { reason: "the samples do not lie in a cone narrower than a half-plane".into() });
+            return Err(WrenchError::Fit {
+                reason: "the samples do not lie in a cone narrower than a half-plane".into(),
+            });
         }
         lo -= 1e-9;
         hi += 1e-9;
         let half = 0.5 * (hi - lo);
         let mid = lo + half;
         let d = [mid.cos(), mid.sin()];
-        let reach = samples.iter().map(|p| p[0] * d[0] + p[1] * d[1]).fold(0.0f64, f64::max);
+        let reach = samples
+            .iter()
+            .map(|p| p[0] * d[0] + p[1] * d[1])
+            .fold(0.0f64, f64::max);
         let len = reach / half.cos() * (1.0 + 1e-9);
-        Ok(Self { e1: [len * lo.cos(), len * lo.sin()], e2: [len * hi.cos(), len * hi.sin()] })
+        Ok(Self {
+            e1: [len * lo.cos(), len * lo.sin()],
+            e2: [len * hi.cos(), len * hi.sin()],
+        })
     }
 
     /// Barycentric coordinates `(x1, x2, x3)`: `p = x1 e1 + x2 e2 + x3·0`, so the origin maps to
@@ -61,7 +73,10 @@ impl EnclosingTriangle {
 
     /// The inverse map.
     pub fn from_simplex(&self, x: [f64; 3]) -> [f64; 2] {
-        [x[0] * self.e1[0] + x[1] * self.e2[0], x[0] * self.e1[1] + x[1] * self.e2[1]]
+        [
+            x[0] * self.e1[0] + x[1] * self.e2[0],
+            x[0] * self.e1[1] + x[1] * self.e2[1],
+        ]
     }
 }
 
@@ -80,7 +95,9 @@ pub fn digamma(mut x: f64) -> f64 {
         x += 1.0;
     }
     let f = 1.0 / (x * x);
-    r + x.ln() - 0.5 / x - f * (1.0 / 12.0 - f * (1.0 / 120.0 - f * (1.0 / 252.0 - f * (1.0 / 240.0 - f / 132.0))))
+    r + x.ln()
+        - 0.5 / x
+        - f * (1.0 / 12.0 - f * (1.0 / 120.0 - f * (1.0 / 252.0 - f * (1.0 / 240.0 - f / 132.0))))
 }
 
 /// The trigamma function ψ'.
@@ -96,7 +113,11 @@ pub fn trigamma(mut x: f64) -> f64 {
 
 /// ψ⁻¹ by Newton's method (Minka 2000, appendix C).
 pub fn inverse_digamma(y: f64) -> f64 {
-    let mut x = if y >= -2.22 { y.exp() + 0.5 } else { -1.0 / (y - digamma(1.0)) };
+    let mut x = if y >= -2.22 {
+        y.exp() + 0.5
+    } else {
+        -1.0 / (y - digamma(1.0))
+    };
     for _ in 0..8 {
         x -= (digamma(x) - y) / trigamma(x);
     }
@@ -113,7 +134,9 @@ impl Dirichlet {
     /// toolbox the paper used), started from moment matching.
     pub fn fit(points: &[[f64; 3]]) -> Result<Self, WrenchError> {
         if points.len() < 2 {
-            return Err(WrenchError::Fit { reason: format!("{} points; need at least 2", points.len()) });
+            return Err(WrenchError::Fit {
+                reason: format!("{} points; need at least 2", points.len()),
+            });
         }
         let mut mean_log = [0.0; 3];
         let mut mean = [0.0; 3];
@@ -121,7 +144,9 @@ impl Dirichlet {
         for p in points {
             for k in 0..3 {
                 if !(p[k] > 0.0 && p[k] < 1.0) {
-                    return Err(WrenchError::Fit { reason: "a point is not strictly inside the simplex".into() });
+                    return Err(WrenchError::Fit {
+                        reason: "a point is not strictly inside the simplex".into(),
+                    });
                 }
                 mean_log[k] += p[k].ln();
                 mean[k] += p[k];
@@ -175,7 +200,9 @@ impl Dirichlet {
             let mut g = [0.0; 3];
             for k in 0..3 {
                 // Gamma::new only fails for non-positive parameters, which `fit` never returns.
-                g[k] = Gamma::new(self.alpha[k], 1.0).map(|d| d.sample(rng)).unwrap_or(f64::NAN);
+                g[k] = Gamma::new(self.alpha[k], 1.0)
+                    .map(|d| d.sample(rng))
+                    .unwrap_or(f64::NAN);
             }
             let s: f64 = g.iter().sum();
             if s > 0.0 && s.is_finite() {
@@ -202,9 +229,17 @@ pub struct ChiSquareTest {
 /// intersecting the simplex). Expected cell probabilities are estimated from `mc_draws` draws
 /// of the fitted distribution (a Monte-Carlo test, as the paper's Mathematica test was); cells
 /// expecting fewer than 5 points are merged into one. Three parameters are taken as fitted.
-pub fn chi_square_test<R: Rng + ?Sized>(points: &[[f64; 3]], dist: &Dirichlet, k: usize, mc_draws: usize, rng: &mut R) -> Result<ChiSquareTest, WrenchError> {
+pub fn chi_square_test<R: Rng + ?Sized>(
+    points: &[[f64; 3]],
+    dist: &Dirichlet,
+    k: usize,
+    mc_draws: usize,
+    rng: &mut R,
+) -> Result<ChiSquareTest, WrenchError> {
     if points.is_empty() || k < 2 || mc_draws == 0 {
-        return Err(WrenchError::Fit { reason: "χ² test needs points, k ≥ 2 and draws > 0".into() });
+        return Err(WrenchError::Fit {
+            reason: "χ² test needs points, k ≥ 2 and draws > 0".into(),
+        });
     }
     let cell = |x: &[f64; 3]| -> usize {
         let i = ((x[0] * k as f64) as usize).min(k - 1);
@@ -239,9 +274,16 @@ pub fn chi_square_test<R: Rng + ?Sized>(points: &[[f64; 3]], dist: &Dirichlet, k
         bins += 1;
     }
     if bins < 5 {
-        return Err(WrenchError::Fit { reason: format!("only {bins} bins expect ≥ 5 points") });
+        return Err(WrenchError::Fit {
+            reason: format!("only {bins} bins expect ≥ 5 points"),
+        });
     }
     let dof = bins - 1 - 3;
     let p_value = statrs::function::gamma::gamma_ur(dof as f64 / 2.0, stat / 2.0);
-    Ok(ChiSquareTest { statistic: stat, dof, bins, p_value })
+    Ok(ChiSquareTest {
+        statistic: stat,
+        dof,
+        bins,
+        p_value,
+    })
 }

@@ -68,7 +68,9 @@ pub enum WrenchError {
         index: usize,
     },
     /// A sensitivity interval `[a, b]` with `n` steps that makes no sense.
-    #[error("sensitivity interval [a, b] = [{a}, {b}] with n = {n} is invalid: need 0 ≤ a < b finite and n ≥ 1")]
+    #[error(
+        "sensitivity interval [a, b] = [{a}, {b}] with n = {n} is invalid: need 0 ≤ a < b finite and n ≥ 1"
+    )]
     InvalidInterval {
         /// Lower friction bound.
         a: f64,

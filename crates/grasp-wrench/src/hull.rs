@@ -142,7 +142,12 @@ impl HullWorkspace {
     /// `Some(λ)`: when `λ > 0` it is the exact minimum offset of the full hull; when `λ ≤ 0` a
     /// facet of the full hull has offset `λ`, so the origin is not strictly inside (the true
     /// minimum may be lower). After this call [`Self::facets`] describes a partial hull.
-    pub fn min_offset_if_inside(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<f64, HullError> {
+    pub fn min_offset_if_inside(
+        &mut self,
+        pts: &[Pt],
+        dim: usize,
+        scale: f64,
+    ) -> Result<f64, HullError> {
         self.early = true;
         match self.run(pts, dim, scale)? {
             Some(v) => Ok(v),
@@ -151,7 +156,10 @@ impl HullWorkspace {
     }
 
     fn run(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<Option<f64>, HullError> {
-        assert!((2..=MAX_DIM).contains(&dim), "hull dimension {dim} out of range");
+        assert!(
+            (2..=MAX_DIM).contains(&dim),
+            "hull dimension {dim} out of range"
+        );
         assert!(pts.len() < NONE as usize && pts.len() <= u16::MAX as usize);
         self.dim = dim;
         let scale = if scale > 0.0 { scale } else { 1.0 };
@@ -171,7 +179,11 @@ impl HullWorkspace {
         }
     }
 
-    fn compute_d<const D: usize>(&mut self, pts: &[Pt], scale: f64) -> Result<Option<f64>, HullError> {
+    fn compute_d<const D: usize>(
+        &mut self,
+        pts: &[Pt],
+        scale: f64,
+    ) -> Result<Option<f64>, HullError> {
         self.initial_simplex::<D>(pts, 1e-10 * scale)?;
         self.build_simplex::<D>(pts)?;
         let early = self.expand::<D>(pts)?;
@@ -184,7 +196,10 @@ impl HullWorkspace {
     /// (non-simplicial faces) appear once per simplex, as in Qhull's triangulated output.
     pub fn facets(&self) -> impl Iterator<Item = (&[f64], f64)> + '_ {
         let d = self.dim;
-        self.facets.iter().filter(|f| f.alive).map(move |f| (&f.normal[..d], f.offset))
+        self.facets
+            .iter()
+            .filter(|f| f.alive)
+            .map(move |f| (&f.normal[..d], f.offset))
     }
 
     /// The facet of smallest offset of the last hull: its vertex indices (into the input
@@ -211,10 +226,17 @@ impl HullWorkspace {
     /// Smallest facet offset `min_j λ_j` of the last hull: positive iff the origin is inside,
     /// and then the radius of the largest origin-centred ball in the hull.
     pub fn min_offset(&self) -> f64 {
-        self.facets.iter().filter(|f| f.alive).fold(f64::INFINITY, |m, f| m.min(f.offset))
+        self.facets
+            .iter()
+            .filter(|f| f.alive)
+            .fold(f64::INFINITY, |m, f| m.min(f.offset))
     }
 
-    fn initial_simplex<const D: usize>(&mut self, pts: &[Pt], flat_eps: f64) -> Result<(), HullError> {
+    fn initial_simplex<const D: usize>(
+        &mut self,
+        pts: &[Pt],
+        flat_eps: f64,
+    ) -> Result<(), HullError> {
         let d = D;
         self.simplex.clear();
         self.basis.clear();
@@ -317,7 +339,14 @@ impl HullWorkspace {
     /// `dist_g(eye)·H_h − dist_h(eye)·H_g` (oriented away from the interior). O(d) instead of a
     /// Gram–Schmidt of the vertices; accepted only when every vertex lies on the result within
     /// rounding, otherwise the caller recomputes it from the vertices.
-    fn rotated_plane<const D: usize>(&self, pts: &[Pt], g: u32, h: u32, eye: &Pt, verts: &[u16]) -> Option<(Pt, f64)> {
+    fn rotated_plane<const D: usize>(
+        &self,
+        pts: &[Pt],
+        g: u32,
+        h: u32,
+        eye: &Pt,
+        verts: &[u16],
+    ) -> Option<(Pt, f64)> {
         let fg = &self.facets[g as usize];
         let fh = &self.facets[h as usize];
         let a = dot::<D>(&fg.normal, eye) - fg.offset;
@@ -369,7 +398,8 @@ impl HullWorkspace {
         let mut matched = 0;
         for r in 0..n {
             let (key, f, slot) = self.ridges[r];
-            let folded = (key as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ ((key >> 64) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            let folded = (key as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ ((key >> 64) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
             let mut i = (folded.wrapping_mul(0xFF51_AFD7_ED55_8CCD) >> (64 - bits)) as usize;
             loop {
                 let t = self.table[i];
@@ -470,10 +500,15 @@ impl HullWorkspace {
                 }
             }
             verts[..d].sort_unstable();
-            let (normal, offset) = self.hyperplane::<D>(pts, &verts[..d]).ok_or(HullError::Numerical)?;
+            let (normal, offset) = self
+                .hyperplane::<D>(pts, &verts[..d])
+                .ok_or(HullError::Numerical)?;
             let id = self.push_facet(verts, normal, offset);
             for i in 0..d {
-                let pos = simplex.iter().position(|&s| s == verts[i] as usize).ok_or(HullError::Numerical)?;
+                let pos = simplex
+                    .iter()
+                    .position(|&s| s == verts[i] as usize)
+                    .ok_or(HullError::Numerical)?;
                 self.facets[id as usize].neigh[i] = pos as u32;
             }
         }
@@ -510,7 +545,9 @@ impl HullWorkspace {
             let f = if self.early {
                 // Nearest-facet-first (the expanding-polytope order). When the facet nearest the
                 // origin has no outside points it is a facet of the final hull.
-                let Some((Key(offset), f)) = self.heap.pop() else { return Ok(None) };
+                let Some((Key(offset), f)) = self.heap.pop() else {
+                    return Ok(None);
+                };
                 if !self.facets[f as usize].alive {
                     continue;
                 }
@@ -530,14 +567,20 @@ impl HullWorkspace {
                 self.forced_eye = best;
                 f
             } else {
-                let Some(f) = self.pending.pop() else { return Ok(None) };
+                let Some(f) = self.pending.pop() else {
+                    return Ok(None);
+                };
                 let fac = &self.facets[f as usize];
                 if !fac.alive || fac.outside == NONE {
                     continue;
                 }
                 f
             };
-            let eye_i = if self.early { self.forced_eye } else { self.facets[f as usize].furthest };
+            let eye_i = if self.early {
+                self.forced_eye
+            } else {
+                self.facets[f as usize].furthest
+            };
             let eye = &pts[eye_i as usize];
             self.epoch = self.epoch.wrapping_add(1);
             let epoch = self.epoch;
@@ -586,10 +629,15 @@ impl HullWorkspace {
                 }
                 verts[n] = eye_i as u16;
                 verts[..d].sort_unstable();
-                let pos_eye = verts[..d].iter().position(|&v| v == eye_i as u16).ok_or(HullError::Numerical)?;
+                let pos_eye = verts[..d]
+                    .iter()
+                    .position(|&v| v == eye_i as u16)
+                    .ok_or(HullError::Numerical)?;
                 let (normal, offset) = match self.rotated_plane::<D>(pts, g, h, eye, &verts[..d]) {
                     Some(plane) => plane,
-                    None => self.hyperplane::<D>(pts, &verts[..d]).ok_or(HullError::Numerical)?,
+                    None => self
+                        .hyperplane::<D>(pts, &verts[..d])
+                        .ok_or(HullError::Numerical)?,
                 };
                 let nf = self.push_facet(verts, normal, offset);
                 self.facets[nf as usize].neigh[pos_eye] = h;

@@ -36,6 +36,9 @@
 //! assert_eq!(frictionless, 0.0);
 //! ```
 #![warn(missing_docs)]
+// Numeric kernels index small fixed-size arrays by position, and `!(x > t)` is used on purpose
+// so that NaN fails every threshold test.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod ascent;
 pub mod closure;

@@ -44,40 +44,84 @@ impl Evaluator {
     /// minimum-norm walk does not separate the origin.
     pub fn q(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
         self.wrenches.build(grasp, params)?;
-        Ok(quality_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+        Ok(quality_of(
+            &self.wrenches.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        ))
     }
 
     /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
     pub fn q_signed(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
         self.wrenches.build(grasp, params)?;
-        Ok(signed_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled).0)
+        Ok(signed_of(
+            &self.wrenches.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        )
+        .0)
     }
 
     /// Where the origin lies; builds the hull only when the origin is not separated.
-    pub fn force_closure(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<ForceClosure, WrenchError> {
+    pub fn force_closure(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<ForceClosure, WrenchError> {
         self.wrenches.build(grasp, params)?;
-        Ok(closure_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+        Ok(closure_of(
+            &self.wrenches.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        ))
     }
 
     /// `Qµ`, `Q̃µ`, the force-closure verdict and the rank, from one hull.
-    pub fn analyse(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<QualityReport, WrenchError> {
+    pub fn analyse(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<QualityReport, WrenchError> {
         self.wrenches.build(grasp, params)?;
-        Ok(report_of(&self.wrenches.points, &mut self.hull, &mut self.projected, &mut self.joggled))
+        Ok(report_of(
+            &self.wrenches.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        ))
     }
 
     /// [`Evaluator::q`] on a ready wrench space.
     pub fn q_of(&mut self, w: &WrenchSpace) -> f64 {
-        quality_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+        quality_of(
+            &w.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        )
     }
 
     /// [`Evaluator::analyse`] on a ready wrench space.
     pub fn analyse_of(&mut self, w: &WrenchSpace) -> QualityReport {
-        report_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+        report_of(
+            &w.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        )
     }
 
     /// [`Evaluator::force_closure`] on a ready wrench space.
     pub fn force_closure_of(&mut self, w: &WrenchSpace) -> ForceClosure {
-        closure_of(&w.points, &mut self.hull, &mut self.projected, &mut self.joggled)
+        closure_of(
+            &w.points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        )
     }
 }
 
@@ -146,7 +190,11 @@ impl ActiveFacet {
 impl Evaluator {
     /// `Q̃µ` together with the facet attaining it (`None` for flat wrench sets). Uses the cheap
     /// nearest-facet-first hull when the origin is inside.
-    pub fn q_signed_active(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<(f64, Option<ActiveFacet>), WrenchError> {
+    pub fn q_signed_active(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<(f64, Option<ActiveFacet>), WrenchError> {
         self.wrenches.build(grasp, params)?;
         let points = &self.wrenches.points;
         let scale = scale_of(points).max(f64::MIN_POSITIVE);
@@ -161,13 +209,25 @@ impl Evaluator {
             })
         };
         if min_norm_point(points, tol) == MinNorm::NearOrigin {
-            if let Ok(q) = with_retries(points, MAX_DIM, scale, &mut self.hull, &mut self.joggled, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+            if let Ok(q) = with_retries(
+                points,
+                MAX_DIM,
+                scale,
+                &mut self.hull,
+                &mut self.joggled,
+                |h, p| h.min_offset_if_inside(p, MAX_DIM, scale),
+            ) {
                 if q > tol {
                     return Ok((q, active(&self.hull)));
                 }
             }
         }
-        let (qs, rank) = signed_of(points, &mut self.hull, &mut self.projected, &mut self.joggled);
+        let (qs, rank) = signed_of(
+            points,
+            &mut self.hull,
+            &mut self.projected,
+            &mut self.joggled,
+        );
         if rank < MAX_DIM {
             return Ok((qs, None));
         }
@@ -180,7 +240,11 @@ impl Evaluator {
     }
 
     /// Rebuilds the internal wrench space for `grasp` without evaluating it.
-    pub fn build_wrenches(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<&WrenchSpace, WrenchError> {
+    pub fn build_wrenches(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<&WrenchSpace, WrenchError> {
         self.wrenches.build(grasp, params)?;
         Ok(&self.wrenches)
     }
@@ -202,10 +266,18 @@ pub fn force_closure(grasp: &Grasp, params: &QualityParams) -> Result<ForceClosu
 }
 
 fn scale_of(points: &[Pt]) -> f64 {
-    points.iter().flat_map(|p| p.iter()).fold(0.0f64, |a, x| a.max(x.abs()))
+    points
+        .iter()
+        .flat_map(|p| p.iter())
+        .fold(0.0f64, |a, x| a.max(x.abs()))
 }
 
-fn quality_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> f64 {
+fn quality_of(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+) -> f64 {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     if points.len() <= MAX_DIM {
@@ -216,20 +288,29 @@ fn quality_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: 
         return 0.0;
     }
     let _ = proj;
-    match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+    match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+        h.min_offset_if_inside(p, MAX_DIM, scale)
+    }) {
         Ok(q) if q > tol => q,
         _ => 0.0,
     }
 }
 
-fn closure_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> ForceClosure {
+fn closure_of(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+) -> ForceClosure {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     match min_norm_point(points, tol) {
         MinNorm::Separated => ForceClosure::Outside,
         MinNorm::NearOrigin => {
             // The origin is within tol of the hull: strictly inside or on the boundary.
-            match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| h.min_offset_if_inside(p, MAX_DIM, scale)) {
+            match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+                h.min_offset_if_inside(p, MAX_DIM, scale)
+            }) {
                 Ok(q) if q > tol => ForceClosure::Interior,
                 _ => ForceClosure::Boundary,
             }
@@ -238,7 +319,12 @@ fn closure_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: 
     }
 }
 
-fn report_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> QualityReport {
+fn report_of(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+) -> QualityReport {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     let (qs, rank) = signed_of(points, hull, proj, jog);
@@ -249,10 +335,23 @@ fn report_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &
     } else {
         ForceClosure::Outside
     };
-    let q = if closure == ForceClosure::Interior { qs } else { 0.0 };
+    let q = if closure == ForceClosure::Interior {
+        qs
+    } else {
+        0.0
+    };
     // Report exact zeros for boundary cases so that Q̃ = Q wherever Q > 0 and Q̃ ≤ 0 elsewhere.
-    let q_signed = if closure == ForceClosure::Boundary { qs.min(0.0) } else { qs };
-    QualityReport { q, q_signed, closure, rank }
+    let q_signed = if closure == ForceClosure::Boundary {
+        qs.min(0.0)
+    } else {
+        qs
+    };
+    QualityReport {
+        q,
+        q_signed,
+        closure,
+        rank,
+    }
 }
 
 /// `Q̃ = min_j λ_j` and the rank of the affine hull.
@@ -263,18 +362,34 @@ fn report_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &
 /// origin's distance to the affine hull and `Q̃_k` the same quantity computed within the
 /// affine hull (recursively). It is ≤ 0, and 0 exactly when the origin lies in the set's
 /// relative interior or on its relative boundary.
-fn signed_of(points: &[Pt], hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> (f64, usize) {
+fn signed_of(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+) -> (f64, usize) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
     signed_in(points, MAX_DIM, scale, hull, proj, jog)
 }
 
 /// `Q̃` of `points` within R^`dim` (recursive on flatness).
-fn signed_in(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, proj: &mut Vec<Pt>, jog: &mut Vec<Pt>) -> (f64, usize) {
+fn signed_in(
+    points: &[Pt],
+    dim: usize,
+    scale: f64,
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+) -> (f64, usize) {
     if dim == 0 || points.is_empty() {
         return (0.0, 0);
     }
     if dim == 1 {
-        let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p[0]), hi.max(p[0])));
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p[0]), hi.max(p[0]))
+            });
         if hi - lo <= 1e-10 * scale {
             return (-(0.5 * (lo + hi)).abs(), 0);
         }
@@ -317,8 +432,16 @@ fn signed_in(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, pr
 
 /// Builds the hull; on a rounding inconsistency retries on deterministically joggled copies
 /// (Qhull's `QJ` idea) with growing amplitude, and as a last resort reports the set as flat.
-fn compute_with_retries(points: &[Pt], dim: usize, scale: f64, hull: &mut HullWorkspace, jog: &mut Vec<Pt>) -> Result<(), HullError> {
-    with_retries(points, dim, scale, hull, jog, |h, p| h.compute(p, dim, scale))
+fn compute_with_retries(
+    points: &[Pt],
+    dim: usize,
+    scale: f64,
+    hull: &mut HullWorkspace,
+    jog: &mut Vec<Pt>,
+) -> Result<(), HullError> {
+    with_retries(points, dim, scale, hull, jog, |h, p| {
+        h.compute(p, dim, scale)
+    })
 }
 
 fn with_retries<T>(

@@ -16,7 +16,11 @@ pub fn task_rng(seed: u64, task: u64) -> ChaCha8Rng {
 /// A point uniform on the unit sphere S².
 pub fn unit_vector<R: Rng + ?Sized>(rng: &mut R) -> Vector3 {
     loop {
-        let v = Vector3::new(rng.sample(StandardNormal), rng.sample(StandardNormal), rng.sample(StandardNormal));
+        let v = Vector3::new(
+            rng.sample(StandardNormal),
+            rng.sample(StandardNormal),
+            rng.sample(StandardNormal),
+        );
         let n = v.norm();
         if n > 1e-9 {
             return v / n;
@@ -27,7 +31,11 @@ pub fn unit_vector<R: Rng + ?Sized>(rng: &mut R) -> Vector3 {
 /// A point uniform in the solid ball of radius `r`.
 pub fn ball_point<R: Rng + ?Sized>(rng: &mut R, r: f64) -> Point3 {
     loop {
-        let p = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        let p = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
         if p.norm_squared() <= 1.0 {
             return Point3::from(p * r);
         }
@@ -37,7 +45,9 @@ pub fn ball_point<R: Rng + ?Sized>(rng: &mut R, r: f64) -> Point3 {
 /// A grasp from `D(r) = B(r)^m × (S²)^m × {0}`: `m` contacts uniform in the ball of radius `r`,
 /// normals uniform on the sphere, centre of mass at the origin.
 pub fn sample_generic<R: Rng + ?Sized>(rng: &mut R, m: usize, r: f64) -> Grasp {
-    let contacts = (0..m).map(|_| Contact::new(ball_point(rng, r), unit_vector(rng))).collect();
+    let contacts = (0..m)
+        .map(|_| Contact::new(ball_point(rng, r), unit_vector(rng)))
+        .collect();
     Grasp::new(contacts, Point3::origin())
 }
 

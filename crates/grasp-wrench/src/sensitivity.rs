@@ -18,15 +18,28 @@ pub struct SensitivityParams {
 
 impl Default for SensitivityParams {
     fn default() -> Self {
-        Self { a: 0.2, b: 1.0, n: 20 }
+        Self {
+            a: 0.2,
+            b: 1.0,
+            n: 20,
+        }
     }
 }
 
 impl SensitivityParams {
     /// Checks `0 ≤ a < b`, both finite, and `n ≥ 1`.
     pub fn validate(&self) -> Result<(), WrenchError> {
-        if !(self.a.is_finite() && self.b.is_finite() && self.a >= 0.0 && self.a < self.b && self.n >= 1) {
-            return Err(WrenchError::InvalidInterval { a: self.a, b: self.b, n: self.n });
+        if !(self.a.is_finite()
+            && self.b.is_finite()
+            && self.a >= 0.0
+            && self.a < self.b
+            && self.n >= 1)
+        {
+            return Err(WrenchError::InvalidInterval {
+                a: self.a,
+                b: self.b,
+                n: self.n,
+            });
         }
         Ok(())
     }
@@ -50,7 +63,11 @@ pub fn phi(q: f64, s: f64) -> f64 {
 }
 
 /// `Sⁿ_{a,b}(g)` (allocates an [`Evaluator`]; use [`Evaluator::sensitivity`] in loops).
-pub fn sensitivity(grasp: &Grasp, params: &QualityParams, sp: &SensitivityParams) -> Result<f64, WrenchError> {
+pub fn sensitivity(
+    grasp: &Grasp,
+    params: &QualityParams,
+    sp: &SensitivityParams,
+) -> Result<f64, WrenchError> {
     Evaluator::new().sensitivity(grasp, params, sp)
 }
 
@@ -62,7 +79,12 @@ impl Evaluator {
     /// in the cone at µ' > µ), so `m₀` — the first grid point with `Q ≠ 0` — is found by
     /// bisection. The value is the definition's; [`Evaluator::sensitivity_naive`] evaluates it
     /// literally and the tests check both agree.
-    pub fn sensitivity(&mut self, grasp: &Grasp, params: &QualityParams, sp: &SensitivityParams) -> Result<f64, WrenchError> {
+    pub fn sensitivity(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+        sp: &SensitivityParams,
+    ) -> Result<f64, WrenchError> {
         sp.validate()?;
         let n = sp.n;
         let mut qp = *params;
@@ -101,7 +123,12 @@ impl Evaluator {
     }
 
     /// The literal Def. 3.1: all `n + 1` qualities, then the average slope from `m₀`.
-    pub fn sensitivity_naive(&mut self, grasp: &Grasp, params: &QualityParams, sp: &SensitivityParams) -> Result<f64, WrenchError> {
+    pub fn sensitivity_naive(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+        sp: &SensitivityParams,
+    ) -> Result<f64, WrenchError> {
         sp.validate()?;
         let mut qp = *params;
         let mut qs = Vec::with_capacity(sp.n + 1);
@@ -118,7 +145,12 @@ impl Evaluator {
     }
 
     /// `(Qµ, Sⁿ_{a,b}, Φ)` in one call.
-    pub fn phi(&mut self, grasp: &Grasp, params: &QualityParams, sp: &SensitivityParams) -> Result<(f64, f64, f64), WrenchError> {
+    pub fn phi(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+        sp: &SensitivityParams,
+    ) -> Result<(f64, f64, f64), WrenchError> {
         let q = self.q(grasp, params)?;
         let s = self.sensitivity(grasp, params, sp)?;
         Ok((q, s, phi(q, s)))

@@ -32,7 +32,11 @@ pub trait ParametricSurface: Send + Sync {
 
 /// `count` coordinates uniform with respect to surface area (rejection sampling on the area
 /// element).
-pub fn sample_uniform<S: ParametricSurface + ?Sized, R: Rng + ?Sized>(surface: &S, rng: &mut R, count: usize) -> Vec<[f64; 2]> {
+pub fn sample_uniform<S: ParametricSurface + ?Sized, R: Rng + ?Sized>(
+    surface: &S,
+    rng: &mut R,
+    count: usize,
+) -> Vec<[f64; 2]> {
     let [[u0, u1], [v0, v1]] = surface.domain();
     let bound = surface.max_area_element();
     let mut out = Vec::with_capacity(count);
@@ -159,12 +163,21 @@ impl StarSurface {
     /// A surface from an implicit shape; `r_max` bounds the distance of the surface from the
     /// origin. Precomputes the centre of mass and the area bound on a 512 × 256 grid.
     pub fn new(name: &str, shape: Shape, r_max: f64) -> Self {
-        let mut s = Self { name: name.to_string(), shape, r_max, com: Point3::origin(), max_area: 0.0 };
+        let mut s = Self {
+            name: name.to_string(),
+            shape,
+            r_max,
+            com: Point3::origin(),
+            max_area: 0.0,
+        };
         let (nu, nv) = (512, 256);
         let (mut vol, mut mom, mut amax) = (0.0, Vector3::zeros(), 0.0f64);
         for i in 0..nu {
             for j in 0..nv {
-                let uv = [(i as f64 + 0.5) * TAU / nu as f64, (j as f64 + 0.5) * PI / nv as f64];
+                let uv = [
+                    (i as f64 + 0.5) * TAU / nu as f64,
+                    (j as f64 + 0.5) * PI / nv as f64,
+                ];
                 let w = dir(uv);
                 let rho = s.radius(&w);
                 let sv = uv[1].sin();
@@ -180,25 +193,64 @@ impl StarSurface {
 
     /// The bottle: a round body, a cosine shoulder and a neck, flat-ish bottom and cap.
     pub fn bottle() -> Self {
-        let profile = Profile::Neck { body: 0.42, neck: 0.16, z0: 0.1, z1: 0.55 };
-        Self::new("bottle", Shape::Revolved { profile, e: 1, q: 8, h: 1.0 }, 2.0)
+        let profile = Profile::Neck {
+            body: 0.42,
+            neck: 0.16,
+            z0: 0.1,
+            z1: 0.55,
+        };
+        Self::new(
+            "bottle",
+            Shape::Revolved {
+                profile,
+                e: 1,
+                q: 8,
+                h: 1.0,
+            },
+            2.0,
+        )
     }
 
     /// The rounded box: superellipsoid of exponent 8, 1.1 × 0.8 × 1.6.
     pub fn rounded_box() -> Self {
-        Self::new("box", Shape::SuperEllipsoid { half: [0.55, 0.4, 0.8], p: 8 }, 2.0)
+        Self::new(
+            "box",
+            Shape::SuperEllipsoid {
+                half: [0.55, 0.4, 0.8],
+                p: 8,
+            },
+            2.0,
+        )
     }
 
     /// The mug-like body: a slightly flared cylinder with rounded rims (no handle).
     pub fn mug() -> Self {
         let profile = Profile::Linear { r0: 0.5, k: 0.08 };
-        Self::new("mug", Shape::Revolved { profile, e: 3, q: 6, h: 0.75 }, 2.0)
+        Self::new(
+            "mug",
+            Shape::Revolved {
+                profile,
+                e: 3,
+                q: 6,
+                h: 0.75,
+            },
+            2.0,
+        )
     }
 
     /// The egg: an ellipsoid of revolution whose radius grows with height.
     pub fn egg() -> Self {
         let profile = Profile::Linear { r0: 0.55, k: 0.14 };
-        Self::new("egg", Shape::Revolved { profile, e: 1, q: 2, h: 0.85 }, 2.0)
+        Self::new(
+            "egg",
+            Shape::Revolved {
+                profile,
+                e: 1,
+                q: 2,
+                h: 0.85,
+            },
+            2.0,
+        )
     }
 
     /// The implicit shape.
@@ -239,7 +291,12 @@ fn dir(uv: [f64; 2]) -> Vector3 {
 
 /// Our four A-fig5/6 surfaces: bottle, box, mug, egg.
 pub fn paper_a_surfaces() -> Vec<StarSurface> {
-    vec![StarSurface::bottle(), StarSurface::rounded_box(), StarSurface::mug(), StarSurface::egg()]
+    vec![
+        StarSurface::bottle(),
+        StarSurface::rounded_box(),
+        StarSurface::mug(),
+        StarSurface::egg(),
+    ]
 }
 
 impl ParametricSurface for StarSurface {

@@ -35,7 +35,10 @@ impl WrenchSpace {
             return Err(WrenchError::NoContacts);
         }
         if points.len() > MAX_POINTS {
-            return Err(WrenchError::TooManyPoints { points: points.len(), max: MAX_POINTS });
+            return Err(WrenchError::TooManyPoints {
+                points: points.len(),
+                max: MAX_POINTS,
+            });
         }
         if let Some(index) = points.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
             return Err(WrenchError::NonFiniteWrench { index });
@@ -56,7 +59,10 @@ impl WrenchSpace {
         let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
         let total = per_contact * grasp.contacts.len();
         if total > MAX_POINTS {
-            return Err(WrenchError::TooManyPoints { points: total, max: MAX_POINTS });
+            return Err(WrenchError::TooManyPoints {
+                points: total,
+                max: MAX_POINTS,
+            });
         }
         self.points.clear();
         self.points.reserve(total);
@@ -91,6 +97,9 @@ impl WrenchSpace {
 
     /// Largest absolute coordinate, the scale of all tolerances.
     pub fn scale(&self) -> f64 {
-        self.points.iter().flat_map(|p| p.iter()).fold(0.0f64, |a, x| a.max(x.abs()))
+        self.points
+            .iter()
+            .flat_map(|p| p.iter())
+            .fold(0.0f64, |a, x| a.max(x.abs()))
     }
 }

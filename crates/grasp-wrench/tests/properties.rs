@@ -2,8 +2,8 @@
 
 use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
 use grasp_wrench::{
-    Contact, Evaluator, ForceClosure, Grasp, Point3, QualityParams, SensitivityParams, Vector3, WrenchError, WrenchSpace,
-    tangent_basis,
+    Contact, Evaluator, ForceClosure, Grasp, Point3, QualityParams, SensitivityParams, Vector3,
+    WrenchError, WrenchSpace, tangent_basis,
 };
 use proptest::prelude::*;
 
@@ -52,7 +52,10 @@ fn symmetric_grasps_are_force_closed_only_with_friction() {
     let mut ev = Evaluator::new();
     for m in [3, 4, 5] {
         let g = symmetric(m);
-        assert!(ev.q(&g, &QualityParams::with_mu(0.5)).unwrap() > 0.0, "m = {m}");
+        assert!(
+            ev.q(&g, &QualityParams::with_mu(0.5)).unwrap() > 0.0,
+            "m = {m}"
+        );
         assert_eq!(ev.q(&g, &QualityParams::with_mu(0.0)).unwrap(), 0.0);
     }
     // Two antipodal contacts with friction are not force-closed (no torque about their axis).
@@ -63,7 +66,10 @@ fn symmetric_grasps_are_force_closed_only_with_friction() {
     );
     let r = ev.analyse(&g, &QualityParams::with_mu(0.5)).unwrap();
     assert_eq!(r.q, 0.0);
-    assert!(r.closure.in_closed_hull(), "the origin lies on the boundary: {r:?}");
+    assert!(
+        r.closure.in_closed_hull(),
+        "the origin lies on the boundary: {r:?}"
+    );
     assert!(!r.closure.is_force_closed());
 }
 
@@ -94,11 +100,21 @@ fn sensitivity_matches_the_literal_definition() {
     let grasps = sample_generic_set(5, 400, 3, 2.0);
     let mut ev = Evaluator::new();
     let p = QualityParams::default();
-    for sp in [SensitivityParams::default(), SensitivityParams { a: 0.0, b: 2.0, n: 7 }] {
+    for sp in [
+        SensitivityParams::default(),
+        SensitivityParams {
+            a: 0.0,
+            b: 2.0,
+            n: 7,
+        },
+    ] {
         for g in &grasps {
             let fast = ev.sensitivity(g, &p, &sp).unwrap();
             let naive = ev.sensitivity_naive(g, &p, &sp).unwrap();
-            assert!((fast - naive).abs() <= 1e-9 * (1.0 + naive.abs()), "{fast} vs {naive}");
+            assert!(
+                (fast - naive).abs() <= 1e-9 * (1.0 + naive.abs()),
+                "{fast} vs {naive}"
+            );
             assert!(fast >= 0.0);
         }
     }
@@ -107,11 +123,18 @@ fn sensitivity_matches_the_literal_definition() {
 #[test]
 fn quality_is_monotone_in_friction() {
     let mut ev = Evaluator::new();
-    for g in force_closed_sample(3, 100).iter().chain(sample_generic_set(4, 200, 4, 2.0).iter()) {
+    for g in force_closed_sample(3, 100)
+        .iter()
+        .chain(sample_generic_set(4, 200, 4, 2.0).iter())
+    {
         let mut last = 0.0;
         for i in 0..=30 {
             let q = ev.q(g, &QualityParams::with_mu(i as f64 * 0.1)).unwrap();
-            assert!(q >= last - 1e-12, "Q fell from {last} to {q} at µ = {}", i as f64 * 0.1);
+            assert!(
+                q >= last - 1e-12,
+                "Q fell from {last} to {q} at µ = {}",
+                i as f64 * 0.1
+            );
             last = q;
         }
     }
@@ -122,29 +145,66 @@ fn bad_input_gives_typed_errors() {
     let mut ev = Evaluator::new();
     let good = symmetric(3);
     let p = QualityParams::default();
-    assert_eq!(ev.q(&Grasp::new(vec![], Point3::origin()), &p), Err(WrenchError::NoContacts));
+    assert_eq!(
+        ev.q(&Grasp::new(vec![], Point3::origin()), &p),
+        Err(WrenchError::NoContacts)
+    );
     let mut g = good.clone();
     g.contacts[1].position.x = f64::NAN;
-    assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFinite { index: 1, what: "position" }));
+    assert_eq!(
+        ev.q(&g, &p),
+        Err(WrenchError::NonFinite {
+            index: 1,
+            what: "position"
+        })
+    );
     let mut g = good.clone();
     g.contacts[2].normal = Vector3::zeros();
     assert_eq!(ev.q(&g, &p), Err(WrenchError::ZeroNormal { index: 2 }));
     let mut g = good.clone();
     g.contacts[0].normal.y = f64::INFINITY;
-    assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFinite { index: 0, what: "normal" }));
+    assert_eq!(
+        ev.q(&g, &p),
+        Err(WrenchError::NonFinite {
+            index: 0,
+            what: "normal"
+        })
+    );
     let mut g = good.clone();
     g.com.z = f64::NAN;
     assert_eq!(ev.q(&g, &p), Err(WrenchError::NonFiniteCom));
     for mu in [-0.1, f64::NAN, f64::INFINITY] {
-        assert!(matches!(ev.q(&good, &QualityParams::with_mu(mu)), Err(WrenchError::InvalidFriction { .. })));
+        assert!(matches!(
+            ev.q(&good, &QualityParams::with_mu(mu)),
+            Err(WrenchError::InvalidFriction { .. })
+        ));
     }
-    assert_eq!(ev.q(&good, &QualityParams { edges: 2, ..p }), Err(WrenchError::TooFewEdges { edges: 2 }));
-    assert!(matches!(ev.q(&good, &QualityParams { torque_scale: 0.0, ..p }), Err(WrenchError::InvalidTorqueScale { .. })));
+    assert_eq!(
+        ev.q(&good, &QualityParams { edges: 2, ..p }),
+        Err(WrenchError::TooFewEdges { edges: 2 })
+    );
+    assert!(matches!(
+        ev.q(
+            &good,
+            &QualityParams {
+                torque_scale: 0.0,
+                ..p
+            }
+        ),
+        Err(WrenchError::InvalidTorqueScale { .. })
+    ));
     let mut g = good.clone();
     g.contacts[0].tangents = Some([Vector3::new(0.0, 0.0, 1.0), Vector3::new(0.0, 0.0, 1.0)]);
     assert_eq!(ev.q(&g, &p), Err(WrenchError::BadTangents { index: 0 }));
-    let sp = SensitivityParams { a: 1.0, b: 0.5, n: 10 };
-    assert!(matches!(ev.sensitivity(&good, &p, &sp), Err(WrenchError::InvalidInterval { .. })));
+    let sp = SensitivityParams {
+        a: 1.0,
+        b: 0.5,
+        n: 10,
+    };
+    assert!(matches!(
+        ev.sensitivity(&good, &p, &sp),
+        Err(WrenchError::InvalidInterval { .. })
+    ));
     assert!(WrenchSpace::from_points(vec![[f64::NAN; 6]]).is_err());
 }
 
@@ -153,10 +213,17 @@ fn degenerate_wrench_sets_have_defined_results() {
     let mut ev = Evaluator::new();
     let p = QualityParams::default();
     // One contact: the wrench set is flat (rank ≤ 3).
-    let one = Grasp::from_points(&[Point3::new(1.0, 0.0, 0.0)], &[Vector3::new(-1.0, 0.0, 0.0)], Point3::origin());
+    let one = Grasp::from_points(
+        &[Point3::new(1.0, 0.0, 0.0)],
+        &[Vector3::new(-1.0, 0.0, 0.0)],
+        Point3::origin(),
+    );
     let r = ev.analyse(&one, &p).unwrap();
     assert_eq!(r.q, 0.0);
-    assert!(r.rank < 6 && r.q_signed < 0.0 && r.q_signed.is_finite(), "{r:?}");
+    assert!(
+        r.rank < 6 && r.q_signed < 0.0 && r.q_signed.is_finite(),
+        "{r:?}"
+    );
     // Coincident contacts.
     let c = Contact::new(Point3::new(0.3, 0.2, 0.1), Vector3::new(0.0, 0.0, -1.0));
     let g = Grasp::new(vec![c, c, c], Point3::origin());
@@ -209,7 +276,11 @@ fn arb_grasp() -> impl Strategy<Value = Grasp> {
 
 fn rotation(axis: [f64; 3], angle: f64) -> nalgebra::Rotation3<f64> {
     let a = Vector3::new(axis[0], axis[1], axis[2]);
-    let a = if a.norm() < 1e-6 { Vector3::z() } else { a.normalize() };
+    let a = if a.norm() < 1e-6 {
+        Vector3::z()
+    } else {
+        a.normalize()
+    };
     nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(a), angle)
 }
 

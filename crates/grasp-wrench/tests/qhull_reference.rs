@@ -20,7 +20,9 @@ fn reference_available() -> bool {
         if std::env::var("GRASP_REQUIRE_QHULL").as_deref() == Ok("1") {
             panic!("GRASP_REQUIRE_QHULL=1 but python3 with numpy and scipy is not available");
         }
-        eprintln!("skipping the Qhull comparison: python3 with numpy and scipy is not available (pip install numpy scipy)");
+        eprintln!(
+            "skipping the Qhull comparison: python3 with numpy and scipy is not available (pip install numpy scipy)"
+        );
     }
     ok
 }
@@ -31,15 +33,37 @@ fn signed_quality_agrees_with_qhull_to_1e9() {
         return;
     }
     let mut sets: Vec<WrenchSpace> = Vec::new();
-    for (seed, m, edges, mu) in [(1, 3, 8, 0.2), (2, 3, 8, 0.5), (3, 3, 8, 1.0), (4, 4, 8, 0.6), (5, 3, 16, 0.5), (6, 5, 6, 1.5), (7, 3, 3, 2.0)] {
+    for (seed, m, edges, mu) in [
+        (1, 3, 8, 0.2),
+        (2, 3, 8, 0.5),
+        (3, 3, 8, 1.0),
+        (4, 4, 8, 0.6),
+        (5, 3, 16, 0.5),
+        (6, 5, 6, 1.5),
+        (7, 3, 3, 2.0),
+    ] {
         for g in sample_generic_set(seed, 300, m, 2.0) {
-            let p = QualityParams { mu, edges, torque_scale: 1.0 };
+            let p = QualityParams {
+                mu,
+                edges,
+                torque_scale: 1.0,
+            };
             sets.push(WrenchSpace::from_grasp(&g, &p).unwrap());
         }
     }
     // Torque scaling changes the geometry: include it too.
     for g in sample_generic_set(8, 200, 3, 2.0) {
-        sets.push(WrenchSpace::from_grasp(&g, &QualityParams { mu: 1.0, edges: 8, torque_scale: 0.3 }).unwrap());
+        sets.push(
+            WrenchSpace::from_grasp(
+                &g,
+                &QualityParams {
+                    mu: 1.0,
+                    edges: 8,
+                    torque_scale: 0.3,
+                },
+            )
+            .unwrap(),
+        );
     }
     let mut input = String::new();
     for w in &sets {
@@ -54,7 +78,12 @@ fn signed_quality_agrees_with_qhull_to_1e9() {
         .stdout(Stdio::piped())
         .spawn()
         .expect("python3 runs");
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "reference script failed");
     let text = String::from_utf8(out.stdout).unwrap();
@@ -62,7 +91,9 @@ fn signed_quality_agrees_with_qhull_to_1e9() {
     let (mut compared, mut closed, mut worst) = (0, 0, 0.0f64);
     for (w, line) in sets.iter().zip(text.lines()) {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
-        let Some(reference) = v["q_signed"].as_f64() else { continue };
+        let Some(reference) = v["q_signed"].as_f64() else {
+            continue;
+        };
         let ours = ev.analyse_of(w);
         let err = (ours.q_signed - reference).abs();
         worst = worst.max(err);
@@ -76,6 +107,11 @@ fn signed_quality_agrees_with_qhull_to_1e9() {
         }
     }
     assert_eq!(compared, sets.len(), "Qhull answered for every set");
-    assert!(closed > 100, "the sample holds force-closed grasps ({closed})");
-    eprintln!("compared {compared} wrench sets ({closed} force-closed) with Qhull; worst |ΔQ̃| = {worst:.2e}");
+    assert!(
+        closed > 100,
+        "the sample holds force-closed grasps ({closed})"
+    );
+    eprintln!(
+        "compared {compared} wrench sets ({closed} force-closed) with Qhull; worst |ΔQ̃| = {worst:.2e}"
+    );
 }

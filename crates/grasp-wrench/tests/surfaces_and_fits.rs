@@ -1,7 +1,12 @@
 //! Parametric surfaces, the ascent machinery and the Dirichlet fit.
 
-use grasp_wrench::ascent::{AscentParams, LowFrictionParams, ascend_signed_quality, grasp_at, gradient_ascent, synthesize_low_friction};
-use grasp_wrench::dirichlet::{Dirichlet, EnclosingTriangle, chi_square_test, digamma, inverse_digamma, trigamma};
+use grasp_wrench::ascent::{
+    AscentParams, LowFrictionParams, ascend_signed_quality, gradient_ascent, grasp_at,
+    synthesize_low_friction,
+};
+use grasp_wrench::dirichlet::{
+    Dirichlet, EnclosingTriangle, chi_square_test, digamma, inverse_digamma, trigamma,
+};
 use grasp_wrench::sampling::task_rng;
 use grasp_wrench::surface::{ParametricSurface, paper_a_surfaces, sample_uniform};
 use grasp_wrench::{Evaluator, QualityParams};
@@ -13,7 +18,11 @@ fn surfaces_are_closed_smooth_and_have_inward_normals() {
         for uv in sample_uniform(&s, &mut rng, 500) {
             let (p, n) = s.eval(uv);
             let (f, g) = s.shape().value_grad(&p.coords);
-            assert!(f.abs() < 1e-9, "{}: point off the surface (F = {f})", s.name());
+            assert!(
+                f.abs() < 1e-9,
+                "{}: point off the surface (F = {f})",
+                s.name()
+            );
             assert!((n.norm() - 1.0).abs() < 1e-12);
             assert!(n.dot(&g) < 0.0, "{}: normal must point inward", s.name());
             // Star-shaped: the surface point seen from the centre is unique along its ray.
@@ -22,7 +31,11 @@ fn surfaces_are_closed_smooth_and_have_inward_normals() {
             assert!(inner < 0.0);
         }
         let c = s.centre_of_mass();
-        assert!(s.shape().value_grad(&c.coords).0 < 0.0, "{}: centre of mass inside", s.name());
+        assert!(
+            s.shape().value_grad(&c.coords).0 < 0.0,
+            "{}: centre of mass inside",
+            s.name()
+        );
     }
 }
 
@@ -35,7 +48,10 @@ fn uniform_sampling_follows_area() {
     let (mut top, mut all) = (0.0, 0.0);
     for i in 0..nu {
         for j in 0..nv {
-            let uv = [(i as f64 + 0.5) * std::f64::consts::TAU / nu as f64, (j as f64 + 0.5) * std::f64::consts::PI / nv as f64];
+            let uv = [
+                (i as f64 + 0.5) * std::f64::consts::TAU / nu as f64,
+                (j as f64 + 0.5) * std::f64::consts::PI / nv as f64,
+            ];
             let a = s.area_element(uv);
             all += a;
             if s.eval(uv).0.z > 0.0 {
@@ -45,8 +61,13 @@ fn uniform_sampling_follows_area() {
     }
     let mut rng = task_rng(2, 0);
     let samples = sample_uniform(s, &mut rng, 20_000);
-    let frac = samples.iter().filter(|&&uv| s.eval(uv).0.z > 0.0).count() as f64 / samples.len() as f64;
-    assert!((frac - top / all).abs() < 0.015, "sampled {frac} vs area {}", top / all);
+    let frac =
+        samples.iter().filter(|&&uv| s.eval(uv).0.z > 0.0).count() as f64 / samples.len() as f64;
+    assert!(
+        (frac - top / all).abs() < 0.015,
+        "sampled {frac} vs area {}",
+        top / all
+    );
 }
 
 #[test]
@@ -55,7 +76,11 @@ fn active_facet_gradient_matches_plain_finite_differences() {
     let mut ev = Evaluator::new();
     let mut ev2 = Evaluator::new();
     let qp = QualityParams::with_mu(0.6);
-    let params = AscentParams { step: 0.02, steps: 1, fd_step: 1e-5 };
+    let params = AscentParams {
+        step: 0.02,
+        steps: 1,
+        fd_step: 1e-5,
+    };
     let mut compared = 0;
     for (si, s) in surfaces.iter().enumerate() {
         let mut rng = task_rng(3, si as u64);
@@ -65,7 +90,11 @@ fn active_facet_gradient_matches_plain_finite_differences() {
             let mut b = start.clone();
             ascend_signed_quality(s, &mut a, &params, &qp, &mut ev).unwrap();
             gradient_ascent(s, &mut b, &params, |g| ev2.q_signed(g, &qp)).unwrap();
-            let diff: f64 = a.iter().zip(&b).map(|(x, y)| (x[0] - y[0]).abs() + (x[1] - y[1]).abs()).sum();
+            let diff: f64 = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| (x[0] - y[0]).abs() + (x[1] - y[1]).abs())
+                .sum();
             // Both take the same single step unless a kink lies within ±h.
             if diff < 1e-6 {
                 compared += 1;
@@ -79,12 +108,21 @@ fn active_facet_gradient_matches_plain_finite_differences() {
 fn algorithm_1_raises_low_friction_quality() {
     let s = &paper_a_surfaces()[0];
     let mut ev = Evaluator::new();
-    let params = LowFrictionParams { rounds: 10, ascent: AscentParams { steps: 20, ..Default::default() }, ..Default::default() };
+    let params = LowFrictionParams {
+        rounds: 10,
+        ascent: AscentParams {
+            steps: 20,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     let mut rng = task_rng(4, 0);
     let (mut better, total) = (0, 8);
     for _ in 0..total {
         let mut c = sample_uniform(s, &mut rng, 3);
-        let before = ev.q_signed(&grasp_at(s, &c), &QualityParams::with_mu(0.2)).unwrap();
+        let before = ev
+            .q_signed(&grasp_at(s, &c), &QualityParams::with_mu(0.2))
+            .unwrap();
         let after = synthesize_low_friction(s, &mut c, &params, &mut ev).unwrap();
         if after > before {
             better += 1;
@@ -105,18 +143,32 @@ fn special_functions() {
 
 #[test]
 fn dirichlet_fit_recovers_its_parameters() {
-    let truth = Dirichlet { alpha: [1.0001, 2.2273, 9.8739] };
+    let truth = Dirichlet {
+        alpha: [1.0001, 2.2273, 9.8739],
+    };
     let mut rng = task_rng(5, 0);
     let pts: Vec<[f64; 3]> = (0..50_000).map(|_| truth.sample(&mut rng)).collect();
     let fit = Dirichlet::fit(&pts).unwrap();
     for k in 0..3 {
-        assert!((fit.alpha[k] - truth.alpha[k]).abs() / truth.alpha[k] < 0.04, "{:?}", fit.alpha);
+        assert!(
+            (fit.alpha[k] - truth.alpha[k]).abs() / truth.alpha[k] < 0.04,
+            "{:?}",
+            fit.alpha
+        );
     }
     let test = chi_square_test(&pts, &fit, 10, 1_000_000, &mut rng).unwrap();
-    assert!(test.p_value > 0.001, "a correct model must not be rejected: {test:?}");
-    let wrong = Dirichlet { alpha: [2.0, 2.0, 5.0] };
+    assert!(
+        test.p_value > 0.001,
+        "a correct model must not be rejected: {test:?}"
+    );
+    let wrong = Dirichlet {
+        alpha: [2.0, 2.0, 5.0],
+    };
     let test = chi_square_test(&pts, &wrong, 10, 200_000, &mut rng).unwrap();
-    assert!(test.p_value < 1e-6, "a wrong model must be rejected: {test:?}");
+    assert!(
+        test.p_value < 1e-6,
+        "a wrong model must be rejected: {test:?}"
+    );
     assert!(Dirichlet::fit(&[]).is_err());
     assert!(Dirichlet::fit(&[[0.0, 0.5, 0.5], [0.2, 0.3, 0.5]]).is_err());
 }
@@ -146,7 +198,10 @@ fn enclosing_triangle_contains_and_maps_samples() {
             touches += 1;
         }
     }
-    assert!(touches >= 1, "the far side touches a sample: the triangle is the smallest");
+    assert!(
+        touches >= 1,
+        "the far side touches a sample: the triangle is the smallest"
+    );
     assert!(EnclosingTriangle::fit(&[[1.0, 0.0]]).is_err());
     assert!(EnclosingTriangle::fit(&[[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]]).is_err());
 }
