@@ -148,6 +148,7 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let mut strict_pct = vec![Vec::new(); n];
     let mut closed_pct = vec![Vec::new(); n];
     let pb = bar(cfg.sets * cfg.per_set, "A-fig2");
+    let (mut boundary_total, mut boundary_pairs) = (0usize, 0usize);
     for set in 0..cfg.sets {
         let grasps = sample_generic_set(seed.wrapping_add(100 + set as u64), cfg.per_set, 3, 2.0);
         let firsts: Vec<(Option<usize>, Option<usize>)> = grasps
@@ -164,6 +165,25 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
                 (strict, closed)
             })
             .collect();
+        // Census of the boundary cases at µ = 0.5: does a pair of contacts alone reach equilibrium?
+        let j5 = ((0.5 / cfg.mu_step).round() as usize).min(n - 1);
+        let mut ev = Evaluator::new();
+        let p5 = QualityParams::with_mu(mus[j5]);
+        for (g, (s, c)) in grasps.iter().zip(&firsts) {
+            let on_boundary = c.is_some_and(|c| c <= j5) && !s.is_some_and(|s| s <= j5);
+            if on_boundary {
+                boundary_total += 1;
+                let pair = [(0, 1), (0, 2), (1, 2)].iter().any(|&(a, b)| {
+                    let sub = Grasp::new(vec![g.contacts[a], g.contacts[b]], g.com);
+                    ev.force_closure(&sub, &p5)
+                        .map(|v| v.in_closed_hull())
+                        .unwrap_or(false)
+                });
+                if pair {
+                    boundary_pairs += 1;
+                }
+            }
+        }
         for j in 0..n {
             let s = firsts
                 .iter()
@@ -232,11 +252,21 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let boundary = c_stats[i5].0 - s_stats[i5].0;
     rep.set("A-fig2/boundary_pct/mu=0.5", boundary);
     rep.p(&format!(
-        "**The paper's percentages match the {} count** (mean relative deviation at µ = 0.2, 0.5, 1.0: {}% for the          non-strict count, {}% for the strict one). The two differ by a set of positive measure: {}% of the grasps at µ = 0.5          have the origin on the boundary of the wrench hull — typically two of the three contacts can squeeze the object          against each other (the line between them lies in both friction cones), which is an equilibrium but can never resist          a torque about that line. Exactly, such a grasp has `min λ_j = 0`; computed in floating point (as with Qhull) it comes          out as ±10⁻¹⁶, so a count of `Qµ > 0` taken literally from Qhull's output includes many of them. We classify with a          tolerance of 10⁻¹⁰ of the wrench scale and report both. At µ = 0.2 the counts are a few grasps per 10,000, so the          spread over sets is as large as the mean.",
+        "**The paper's percentages match the {} count** (mean relative deviation at µ = 0.2, 0.5, 1.0: {}% \
+        for the non-strict count, {}% for the strict one). The two differ by a set of positive measure: {}% \
+        of the grasps at µ = 0.5 have the origin on the boundary of the wrench hull, and in {} of those {} \
+        grasps two of the three contacts alone are in equilibrium — they squeeze the object along the line \
+        between them, which lies in both friction cones — a state that can never resist a torque about that \
+        line. Exactly, such a grasp has `min λ_j = 0`; computed in floating point (as with Qhull) it comes \
+        out as ±10⁻¹⁶, so a count of `Qµ > 0` taken literally from Qhull's output includes many of them. We \
+        classify with a tolerance of 10⁻¹⁰ of the wrench scale and report both. At µ = 0.2 the counts are a \
+        few grasps per 10,000, so the spread over sets is as large as the mean.",
         if e_closed <= e_strict { "non-strict (closed-hull)" } else { "strict" },
         f(100.0 * e_closed, 1),
         f(100.0 * e_strict, 1),
-        f(boundary, 2)
+        f(boundary, 2),
+        boundary_pairs,
+        boundary_total
     ));
     let series = |name: &str, st: &[(f64, f64)], c: usize| Series {
         name: name.into(),
@@ -430,13 +460,20 @@ pub fn fig3(cfg: &Fig3, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     rep.p("Table 1: fraction of W′ with Q_0.6 ≥ row and S ≤ column — Dirichlet prediction (observed), ours · paper's.");
     rep.table(&["Q_0.6", "S ≤ 0.2", "S ≤ 0.4", "S ≤ 0.6"], &rows);
     let obs_04 = frac_in(&qs, 0.02, 0.4);
+    let pred_04 = frac_in(&draws, 0.02, 0.4);
     rep.p(&format!(
-        "Our W′ is drawn from the same generic distribution as the paper's, so its shape agrees where the statistics are \
-         robust: the cone with apex at the origin, the Dirichlet concentration towards the apex, and e.g. the observed \
-         fraction with Q ≥ 0.02 and S ≤ 0.4 ({} vs 0.4576). Where our fit parameters differ, they differ because the \
-         triangle is fixed by the two most extreme samples of W′ (its edges move with the sample), and every α moves with \
-         the triangle; the χ² p-value depends on the binning, which the paper does not give (we bin the simplex on a {}×{} \
-         grid and merge cells expecting fewer than 5 samples).",
+        "W′ comes from the same generic distribution as the paper's, and it agrees where the statistics are robust: its \
+         size, the cone with apex at the origin, and the observed fractions of Table 1 (e.g. Q ≥ 0.02 and S ≤ 0.4: {} \
+         against the paper's 0.4576). The triangle is fixed by the most extreme samples of W′, so e1, e2 — and with them \
+         every α — move with the sample's extremes; that is the difference in the fit parameters. The χ² test rejects our \
+         Dirichlet fit (p = {}): with ≈ 29,000 samples, a systematic gap between fit and data of the size visible in the \
+         paper's own Table 1 (prediction 0.4317 against observed 0.4576; ours {} against {}) is far beyond sampling noise. \
+         A Dirichlet is a good summary of this distribution, not an exact model; the paper's p = 0.833 must come from a \
+         much coarser test than ours (it does not give its binning; we bin the simplex on a {}×{} grid and merge cells \
+         expecting fewer than 5 samples).",
+        f(obs_04, 4),
+        f(p_mean, 4),
+        f(pred_04, 4),
         f(obs_04, 4),
         cfg.chi2_grid,
         cfg.chi2_grid
@@ -876,6 +913,14 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         for (m, key) in ["alg1", "ascent", "raw"].iter().enumerate() {
             rep.set(&format!("A-fig10/{}/{}_pct", s.name(), key), st[m].0);
         }
+        rep.set(
+            &format!("A-fig10/{}/alg1_minus_ascent", s.name()),
+            st[0].0 - st[1].0,
+        );
+        rep.set(
+            &format!("A-fig10/{}/ascent_minus_raw", s.name()),
+            st[1].0 - st[2].0,
+        );
         groups.push((
             s.name().to_string(),
             (0..3)

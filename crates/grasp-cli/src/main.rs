@@ -23,6 +23,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Ferrari–Canny L1 quality, force closure and friction sensitivity of grasps given as JSON Lines.
+    #[command(allow_negative_numbers = true)]
     Quality(quality::QualityArgs),
 }
 

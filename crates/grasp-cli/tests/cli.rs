@@ -1,0 +1,137 @@
+//! End-to-end tests of the `grasp` binary.
+
+use serde_json::Value;
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn run(args: &[&str], stdin: &str) -> (i32, Vec<Value>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_grasp"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("grasp runs");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let lines = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("JSON output"))
+        .collect();
+    (
+        out.status.code().unwrap_or(-1),
+        lines,
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+const TRIPOD: &str = r#"{"contacts": [[1,0,0],[-0.5,0.8660254037844386,0],[-0.5,-0.8660254037844386,0]], "normals": [[-1,0,0],[0.5,-0.8660254037844386,0],[0.5,0.8660254037844386,0]], "com": [0,0,0]}"#;
+const PINCH: &str =
+    r#"{"contacts": [[1,0,0],[-1,0,0]], "normals": [[-1,0,0],[1,0,0]], "com": [0,0,0]}"#;
+
+#[test]
+fn quality_of_good_grasps_in_input_order() {
+    let input = format!("{TRIPOD}\n{PINCH}\n");
+    let (code, out, _) = run(&["quality"], &input);
+    assert_eq!(code, 0);
+    assert_eq!(out.len(), 2);
+    assert_eq!(out[0]["line"], 1);
+    assert!(out[0]["q"].as_f64().unwrap() > 0.0);
+    assert_eq!(out[0]["force_closure"], true);
+    assert_eq!(out[0]["q"], out[0]["q_signed"]);
+    // Two antipodal fingers: equilibrium, not force closure.
+    assert_eq!(out[1]["q"].as_f64().unwrap(), 0.0);
+    assert_eq!(out[1]["force_closure"], false);
+    assert_eq!(out[1]["in_closed_hull"], true);
+}
+
+#[test]
+fn malformed_lines_name_their_line_and_do_not_stop_the_others() {
+    let input = format!(
+        "{TRIPOD}\nnot json\n\n{{\"contacts\": [[0,0,0]], \"normals\": [[0,0,0]]}}\n{PINCH}\n{{\"contacts\": [[0,0,0]], \"normals\": []}}\n"
+    );
+    let (code, out, err) = run(&["quality"], &input);
+    assert_eq!(code, 1, "failures give exit status 1");
+    assert_eq!(
+        out.len(),
+        5,
+        "blank lines are skipped, every other line answered"
+    );
+    assert!(out[1]["error"].is_string() && out[1]["line"] == 2);
+    assert!(out[2]["error"].as_str().unwrap().contains("zero length") && out[2]["line"] == 4);
+    assert!(out[3]["q"].is_number() && out[3]["line"] == 5);
+    assert!(out[4]["error"].as_str().unwrap().contains("normals"));
+    assert!(err.contains("line 2") && err.contains("line 4"));
+}
+
+#[test]
+fn sensitivity_and_phi() {
+    let (code, out, _) = run(
+        &["quality", "--mu", "0.6", "--sensitivity", "0.2,1.0,20"],
+        &format!("{TRIPOD}\n{PINCH}\n"),
+    );
+    assert_eq!(code, 0);
+    let s = out[0]["sensitivity"].as_f64().unwrap();
+    let phi = out[0]["phi"].as_f64().unwrap();
+    let q = out[0]["q"].as_f64().unwrap();
+    assert!(s > 0.0 && (phi - q / s).abs() < 1e-12);
+    assert_eq!(out[1]["sensitivity"].as_f64().unwrap(), 0.0);
+    assert_eq!(out[1]["phi"].as_f64().unwrap(), 0.0);
+}
+
+#[test]
+fn options_change_the_cone_and_tangents_fix_it() {
+    let (_, a, _) = run(
+        &["quality", "--mu", "0.3", "--edges", "4"],
+        &format!("{TRIPOD}\n"),
+    );
+    let (_, b, _) = run(
+        &["quality", "--mu", "0.3", "--edges", "16"],
+        &format!("{TRIPOD}\n"),
+    );
+    assert!(
+        a[0]["q"].as_f64().unwrap() < b[0]["q"].as_f64().unwrap(),
+        "more edges, larger cone, higher Q"
+    );
+    let (_, c, _) = run(
+        &["quality", "--torque-scale", "0.5"],
+        &format!("{TRIPOD}\n"),
+    );
+    assert!(c[0]["q"].is_number());
+    // Rotating every tangent basis by 45° about its normal changes the 4-edge cone.
+    let t = r#"{"contacts": [[1,0,0],[-1,0,0]], "normals": [[-1,0,0],[1,0,0]], "tangents": [[[0,1,0],[0,0,1]], [[0,1,0],[0,0,-1]]]}"#;
+    let (code, d, _) = run(&["quality", "--edges", "4"], &format!("{t}\n"));
+    assert_eq!(code, 0);
+    assert_eq!(d[0]["in_closed_hull"], true);
+}
+
+#[test]
+fn bad_options_are_refused_with_a_message() {
+    let (code, _, err) = run(&["quality", "--mu", "-1"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("µ"), "{err}");
+    let (code, _, err) = run(&["quality", "--sensitivity", "1,0.5,20"], "");
+    assert_ne!(code, 0);
+    assert!(err.contains("invalid"), "{err}");
+    let (code, _, err) = run(&["quality", "/no/such/file.jsonl"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such/file.jsonl"));
+}
+
+#[test]
+fn reads_a_file() {
+    let dir = std::env::temp_dir().join(format!("grasp-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("g.jsonl");
+    std::fs::write(&path, format!("{TRIPOD}\n")).unwrap();
+    let (code, out, _) = run(&["quality", path.to_str().unwrap()], "");
+    assert_eq!(code, 0);
+    assert_eq!(out.len(), 1);
+    std::fs::remove_dir_all(&dir).ok();
+}
