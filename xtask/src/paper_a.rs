@@ -1063,3 +1063,77 @@ fn run_scipy(script: &Path, input: &str, out: &Path) -> Option<f64> {
     let v: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
     v["seconds_per_hull"].as_f64()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run_small(threads: usize, out: &Path) -> std::collections::BTreeMap<String, f64> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut rep = Report::default();
+            fig2(
+                &Fig2 {
+                    sets: 2,
+                    per_set: 600,
+                    mu_max: 1.0,
+                    mu_step: 0.1,
+                },
+                7,
+                &mut rep,
+                out,
+            )
+            .unwrap();
+            fig3(
+                &Fig3 {
+                    grasps: 20_000,
+                    threshold: 0.001,
+                    mc_draws: 20_000,
+                    chi2_repeats: 1,
+                    chi2_grid: 6,
+                },
+                7,
+                &mut rep,
+                out,
+            )
+            .unwrap();
+            let samples = fig6(&Fig6 { contacts: 12 }, 7, &mut rep, out).unwrap();
+            let cfg7 = Fig7 {
+                box_size: 0.025,
+                q_range: (0.01, 0.285),
+                s_range: (0.01, 0.385),
+                steps: 3,
+                step: 0.01,
+                fd_step: 1e-4,
+                max_grasps: 3,
+            };
+            fig7(&cfg7, &samples, &mut rep, out).unwrap();
+            rep.values.retain(|k, _| !k.contains("seconds"));
+            rep.values
+        })
+    }
+
+    /// Same seed, same figures, whatever the thread count.
+    #[test]
+    fn results_do_not_depend_on_the_thread_count() {
+        let dir = std::env::temp_dir().join(format!("xtask-determinism-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let one = run_small(1, &dir);
+        let two = run_small(3, &dir);
+        assert!(!one.is_empty());
+        assert_eq!(one, two);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn first_true_finds_the_threshold() {
+        for t in 0..10 {
+            assert_eq!(first_true(10, 0, |i| i >= t), Some(t));
+        }
+        assert_eq!(first_true(10, 0, |_| false), None);
+        assert_eq!(first_true(10, 4, |i| i >= 2), Some(4));
+    }
+}

@@ -130,6 +130,13 @@ impl CanonicalContact {
                 what: "position",
             });
         }
+        let big = position.amax();
+        if big > crate::wrench::MAX_COORD {
+            return Err(WrenchError::OutOfRange {
+                what: format!("contact {index} position"),
+                value: big,
+            });
+        }
         if !finite3(&c.normal) {
             return Err(WrenchError::NonFinite {
                 index,

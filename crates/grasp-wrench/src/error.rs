@@ -32,6 +32,14 @@ pub enum WrenchError {
         /// Index of the contact in the grasp.
         index: usize,
     },
+    /// A coordinate is finite but so large (beyond ±1e100) that squared distances overflow.
+    #[error("{what} has a coordinate of magnitude {value:e}, beyond the supported 1e100")]
+    OutOfRange {
+        /// Which input (e.g. `"contact 3 position"`, `"centre of mass"`, `"wrench 5"`).
+        what: String,
+        /// The offending magnitude.
+        value: f64,
+    },
     /// The centre of mass contains NaN or infinity.
     #[error("the centre of mass is not finite")]
     NonFiniteCom,

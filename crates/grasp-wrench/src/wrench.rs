@@ -3,6 +3,9 @@
 use crate::contact::CanonicalContact;
 use crate::{Grasp, QualityParams, WrenchError};
 
+/// Largest coordinate magnitude accepted anywhere (squares must not overflow).
+pub const MAX_COORD: f64 = 1e100;
+
 /// Largest number of wrench points the hull code indexes.
 pub const MAX_POINTS: usize = u16::MAX as usize;
 
@@ -43,6 +46,16 @@ impl WrenchSpace {
         if let Some(index) = points.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
             return Err(WrenchError::NonFiniteWrench { index });
         }
+        if let Some(index) = points
+            .iter()
+            .position(|p| p.iter().any(|x| x.abs() > MAX_COORD))
+        {
+            let value = points[index].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            return Err(WrenchError::OutOfRange {
+                what: format!("wrench {index}"),
+                value,
+            });
+        }
         Ok(Self { points })
     }
 
@@ -55,6 +68,12 @@ impl WrenchSpace {
         let z = grasp.com.coords;
         if !(z.x.is_finite() && z.y.is_finite() && z.z.is_finite()) {
             return Err(WrenchError::NonFiniteCom);
+        }
+        if z.amax() > MAX_COORD {
+            return Err(WrenchError::OutOfRange {
+                what: "centre of mass".into(),
+                value: z.amax(),
+            });
         }
         let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
         let total = per_contact * grasp.contacts.len();
@@ -74,7 +93,14 @@ impl WrenchSpace {
                 let phi = std::f64::consts::TAU * j as f64 / params.edges as f64;
                 let f = c.normal + (c.t1 * phi.cos() + c.t2 * phi.sin()) * params.mu;
                 let t = r.cross(&f) * s;
-                self.points.push([f.x, f.y, f.z, t.x, t.y, t.z]);
+                let w = [f.x, f.y, f.z, t.x, t.y, t.z];
+                if w.iter().any(|x| !x.is_finite() || x.abs() > MAX_COORD) {
+                    // Finite but huge input can overflow in the cross product.
+                    return Err(WrenchError::NonFiniteWrench {
+                        index: self.points.len(),
+                    });
+                }
+                self.points.push(w);
             }
         }
         Ok(())

@@ -206,6 +206,24 @@ fn bad_input_gives_typed_errors() {
         Err(WrenchError::InvalidInterval { .. })
     ));
     assert!(WrenchSpace::from_points(vec![[f64::NAN; 6]]).is_err());
+    assert!(WrenchSpace::from_points(vec![[1e200; 6]]).is_err());
+    let mut g = good.clone();
+    g.contacts[0].position.x = 1e200;
+    assert!(matches!(ev.q(&g, &p), Err(WrenchError::OutOfRange { .. })));
+    let mut g = good.clone();
+    g.com.y = -1e150;
+    assert!(matches!(ev.q(&g, &p), Err(WrenchError::OutOfRange { .. })));
+    // Tiny but valid scales still give defined answers.
+    let tiny = symmetric(3).translated(&Vector3::zeros());
+    let tiny = Grasp::new(
+        tiny.contacts
+            .iter()
+            .map(|c| Contact::new(c.position * 1e-150, c.normal))
+            .collect(),
+        Point3::origin(),
+    );
+    let r = ev.analyse(&tiny, &p).unwrap();
+    assert!(r.q.is_finite() && r.q_signed.is_finite());
 }
 
 #[test]
@@ -344,5 +362,57 @@ proptest! {
         let q = ev.q(&g, &p).unwrap();
         let qs = ev.q_signed(&g, &p).unwrap();
         if q > 0.0 { prop_assert!((q - qs).abs() <= 1e-12); } else { prop_assert!(qs <= 1e-9); }
+    }
+}
+
+fn wild_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -3.0f64..3.0,
+        Just(0.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(-f64::INFINITY),
+        Just(1e300),
+        Just(-1e-300),
+        Just(f64::MIN_POSITIVE),
+        any::<f64>(),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+
+    /// Whatever the input, every entry point returns a value or a typed error: no panic, no NaN.
+    #[test]
+    fn arbitrary_input_never_panics_or_gives_nan(
+        vals in prop::collection::vec(wild_f64(), 6..36),
+        com in prop::array::uniform3(wild_f64()),
+        mu in wild_f64(),
+        edges in 0usize..10,
+        coincide in any::<bool>(),
+    ) {
+        let m = vals.len() / 6;
+        let mut contacts: Vec<Contact> = (0..m)
+            .map(|i| {
+                let v = &vals[6 * i..6 * i + 6];
+                Contact::new(Point3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]))
+            })
+            .collect();
+        if coincide && m > 1 {
+            contacts[1] = contacts[0];
+        }
+        let g = Grasp::new(contacts, Point3::new(com[0], com[1], com[2]));
+        let p = QualityParams { mu, edges, torque_scale: 1.0 };
+        let mut ev = Evaluator::new();
+        if let Ok(r) = ev.analyse(&g, &p) {
+            prop_assert!(r.q.is_finite() && r.q_signed.is_finite() && r.q >= 0.0);
+        }
+        if let Ok(q) = ev.q(&g, &p) {
+            prop_assert!(q.is_finite() && q >= 0.0);
+        }
+        let _ = ev.force_closure(&g, &p);
+        if let Ok(s) = ev.sensitivity(&g, &p, &SensitivityParams::default()) {
+            prop_assert!(s.is_finite());
+        }
     }
 }
