@@ -104,7 +104,9 @@ impl std::fmt::Display for MeshWarning {
             MeshWarning::TriangulatedPolygons(n) => write!(f, "triangulated {n} polygons"),
             MeshWarning::NonManifoldEdges(n) => write!(f, "{n} non-manifold edges (kept)"),
             MeshWarning::BoundaryEdges(n) => write!(f, "{n} open boundary edges (kept)"),
-            MeshWarning::ReorientedFaces(n) => write!(f, "flipped {n} faces with inconsistent winding"),
+            MeshWarning::ReorientedFaces(n) => {
+                write!(f, "flipped {n} faces with inconsistent winding")
+            }
             MeshWarning::FlippedComponents(n) => write!(f, "flipped {n} inward-facing components"),
             MeshWarning::UnreferencedVertices(n) => write!(f, "{n} unreferenced vertices ignored"),
         }

@@ -16,31 +16,54 @@ pub struct RawMesh {
 
 /// Reads a mesh file by extension (`.obj`, `.stl`, `.ply`, case-insensitive).
 pub fn read_raw(path: &Path) -> Result<RawMesh, MeshError> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     match ext.as_str() {
         "obj" => read_obj(path),
         "stl" => read_stl(path),
         "ply" => read_ply(path),
-        _ => Err(MeshError::UnsupportedFormat { path: path.to_path_buf() }),
+        _ => Err(MeshError::UnsupportedFormat {
+            path: path.to_path_buf(),
+        }),
     }
 }
 
 fn io_err(path: &Path, source: std::io::Error) -> MeshError {
-    MeshError::Io { path: path.to_path_buf(), source }
+    MeshError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn parse_err(path: &Path, reason: impl std::fmt::Display) -> MeshError {
-    MeshError::Parse { path: path.to_path_buf(), reason: reason.to_string() }
+    MeshError::Parse {
+        path: path.to_path_buf(),
+        reason: reason.to_string(),
+    }
 }
 
 fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     if !path.exists() {
-        return Err(io_err(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file")));
+        return Err(io_err(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        ));
     }
-    let opts = tobj::LoadOptions { single_index: false, triangulate: false, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let opts = tobj::LoadOptions {
+        single_index: false,
+        triangulate: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
     // Materials are irrelevant to geometry; a missing .mtl is not an error.
     let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| match e {
-        tobj::LoadError::OpenFileFailed => io_err(path, std::io::Error::new(std::io::ErrorKind::NotFound, "cannot open")),
+        tobj::LoadError::OpenFileFailed => io_err(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "cannot open"),
+        ),
         other => parse_err(path, other),
     })?;
     let mut raw = RawMesh::default();
@@ -53,13 +76,19 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
         let mut at = 0usize;
         if mesh.face_arities.is_empty() {
             for t in mesh.indices.chunks(3) {
-                raw.polygons.push(t.iter().map(|&i| base + i as u64).collect());
+                raw.polygons
+                    .push(t.iter().map(|&i| base + i as u64).collect());
             }
         } else {
             for &n in &mesh.face_arities {
                 let n = n as usize;
                 let end = (at + n).min(mesh.indices.len());
-                raw.polygons.push(mesh.indices[at..end].iter().map(|&i| base + i as u64).collect());
+                raw.polygons.push(
+                    mesh.indices[at..end]
+                        .iter()
+                        .map(|&i| base + i as u64)
+                        .collect(),
+                );
                 at = end;
             }
         }
@@ -72,8 +101,16 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     let mut reader = BufReader::new(file);
     let mesh = stl_io::read_stl(&mut reader).map_err(|e| parse_err(path, e))?;
     Ok(RawMesh {
-        positions: mesh.vertices.iter().map(|v| [v[0] as f64, v[1] as f64, v[2] as f64]).collect(),
-        polygons: mesh.faces.iter().map(|f| f.vertices.iter().map(|&i| i as u64).collect()).collect(),
+        positions: mesh
+            .vertices
+            .iter()
+            .map(|v| [v[0] as f64, v[1] as f64, v[2] as f64])
+            .collect(),
+        polygons: mesh
+            .faces
+            .iter()
+            .map(|f| f.vertices.iter().map(|&i| i as u64).collect())
+            .collect(),
     })
 }
 
@@ -83,7 +120,9 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
     let mut reader = BufReader::new(file);
     let parser = Parser::<DefaultElement>::new();
-    let ply = parser.read_ply(&mut reader).map_err(|e| parse_err(path, e))?;
+    let ply = parser
+        .read_ply(&mut reader)
+        .map_err(|e| parse_err(path, e))?;
     let scalar = |p: &Property| -> Option<f64> {
         Some(match p {
             Property::Char(v) => *v as f64,
@@ -109,11 +148,17 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
         })
     };
     let mut raw = RawMesh::default();
-    let vertices = ply.payload.get("vertex").ok_or_else(|| parse_err(path, "no `vertex` element"))?;
+    let vertices = ply
+        .payload
+        .get("vertex")
+        .ok_or_else(|| parse_err(path, "no `vertex` element"))?;
     for (i, v) in vertices.iter().enumerate() {
         let mut p = [0.0; 3];
         for (k, name) in ["x", "y", "z"].iter().enumerate() {
-            p[k] = v.get(*name).and_then(scalar).ok_or_else(|| parse_err(path, format!("vertex {i} has no numeric `{name}`")))?;
+            p[k] = v
+                .get(*name)
+                .and_then(scalar)
+                .ok_or_else(|| parse_err(path, format!("vertex {i} has no numeric `{name}`")))?;
         }
         raw.positions.push(p);
     }
@@ -132,14 +177,26 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
 
 /// Writes an ASCII PLY with per-vertex colours: a scene any mesh viewer opens (MeshLab, Blender,
 /// CloudCompare). `colors` must match `positions` in length.
-pub fn write_ply(path: &Path, positions: &[[f64; 3]], colors: &[[u8; 3]], faces: &[[u32; 3]]) -> Result<(), MeshError> {
+pub fn write_ply(
+    path: &Path,
+    positions: &[[f64; 3]],
+    colors: &[[u8; 3]],
+    faces: &[[u32; 3]],
+) -> Result<(), MeshError> {
     let file = std::fs::File::create(path).map_err(|e| io_err(path, e))?;
     let mut w = std::io::BufWriter::new(file);
     let res = (|| -> std::io::Result<()> {
         writeln!(w, "ply\nformat ascii 1.0\ncomment written by grasp-mesh")?;
         writeln!(w, "element vertex {}", positions.len())?;
-        writeln!(w, "property float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue")?;
-        writeln!(w, "element face {}\nproperty list uchar int vertex_indices\nend_header", faces.len())?;
+        writeln!(
+            w,
+            "property float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue"
+        )?;
+        writeln!(
+            w,
+            "element face {}\nproperty list uchar int vertex_indices\nend_header",
+            faces.len()
+        )?;
         for (p, c) in positions.iter().zip(colors) {
             writeln!(w, "{} {} {} {} {} {}", p[0], p[1], p[2], c[0], c[1], c[2])?;
         }

@@ -12,11 +12,16 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 mod error;
+pub mod hierarchy;
 pub mod io;
 mod mesh;
+pub mod optimize;
+pub mod shapes;
 
 pub use error::{MeshError, MeshWarning};
+pub use hierarchy::{Hierarchy, HierarchyParams};
 pub use mesh::{Mesh, Normalisation};
+pub use optimize::{Neighbourhood, PlanParams, PlanResult, multilevel};
 
 /// A vector in R³.
 pub type Vector3 = nalgebra::Vector3<f64>;

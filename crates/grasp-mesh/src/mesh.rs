@@ -55,15 +55,27 @@ impl Mesh {
     /// Loads, validates, repairs and normalises a mesh file. Repairs are returned as warnings.
     pub fn load(path: &Path) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
         let raw = read_raw(path)?;
-        let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh").to_string();
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .unwrap_or("mesh")
+            .to_string();
         Self::from_raw(&name, raw, path)
     }
 
     /// Builds a mesh from raw data (`origin` names the source in errors).
-    pub fn from_raw(name: &str, raw: RawMesh, origin: &Path) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
+    pub fn from_raw(
+        name: &str,
+        raw: RawMesh,
+        origin: &Path,
+    ) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
         let path = origin.to_path_buf();
         let mut warnings = Vec::new();
-        if let Some(vertex) = raw.positions.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
+        if let Some(vertex) = raw
+            .positions
+            .iter()
+            .position(|p| p.iter().any(|x| !x.is_finite()))
+        {
             return Err(MeshError::NonFinite { path, vertex });
         }
         let nv = raw.positions.len();
@@ -71,7 +83,12 @@ impl Mesh {
         let mut triangulated = 0;
         for (face, poly) in raw.polygons.iter().enumerate() {
             if let Some(&index) = poly.iter().find(|&&i| i as usize >= nv) {
-                return Err(MeshError::IndexOutOfRange { path, face, index, vertices: nv });
+                return Err(MeshError::IndexOutOfRange {
+                    path,
+                    face,
+                    index,
+                    vertices: nv,
+                });
             }
             if poly.len() < 3 {
                 continue;
@@ -87,7 +104,10 @@ impl Mesh {
             warnings.push(MeshWarning::TriangulatedPolygons(triangulated));
         }
         if tris.is_empty() {
-            return Err(MeshError::Empty { path, reason: "the file has no faces".into() });
+            return Err(MeshError::Empty {
+                path,
+                reason: "the file has no faces".into(),
+            });
         }
         // Weld vertices on a grid of 1e-9 of the bounding-box diagonal.
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
@@ -97,9 +117,13 @@ impl Mesh {
                 hi[k] = hi[k].max(p[k]);
             }
         }
-        let diag = ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
+        let diag =
+            ((hi[0] - lo[0]).powi(2) + (hi[1] - lo[1]).powi(2) + (hi[2] - lo[2]).powi(2)).sqrt();
         if !(diag > 0.0) {
-            return Err(MeshError::Empty { path, reason: "all vertices coincide".into() });
+            return Err(MeshError::Empty {
+                path,
+                reason: "all vertices coincide".into(),
+            });
         }
         let cell = diag * 1e-9;
         let mut remap = vec![u32::MAX; nv];
@@ -122,7 +146,11 @@ impl Mesh {
             if !used[i] {
                 continue;
             }
-            let key = [(p[0] / cell).round() as i64, (p[1] / cell).round() as i64, (p[2] / cell).round() as i64];
+            let key = [
+                (p[0] / cell).round() as i64,
+                (p[1] / cell).round() as i64,
+                (p[2] / cell).round() as i64,
+            ];
             let id = *grid.entry(key).or_insert_with(|| {
                 welded.push(Vector3::new(p[0], p[1], p[2]));
                 (welded.len() - 1) as u32
@@ -139,12 +167,20 @@ impl Mesh {
         let (mut degenerate, mut duplicate) = (0, 0);
         let mut faces = Vec::with_capacity(tris.len());
         for t in &tris {
-            let f = [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]];
+            let f = [
+                remap[t[0] as usize],
+                remap[t[1] as usize],
+                remap[t[2] as usize],
+            ];
             if f[0] == f[1] || f[1] == f[2] || f[0] == f[2] {
                 degenerate += 1;
                 continue;
             }
-            let (_, area) = cross_area(&welded[f[0] as usize], &welded[f[1] as usize], &welded[f[2] as usize]);
+            let (_, area) = cross_area(
+                &welded[f[0] as usize],
+                &welded[f[1] as usize],
+                &welded[f[2] as usize],
+            );
             if !(area > min_area) {
                 degenerate += 1;
                 continue;
@@ -164,7 +200,10 @@ impl Mesh {
             warnings.push(MeshWarning::DroppedDuplicateFaces(duplicate));
         }
         if faces.is_empty() {
-            return Err(MeshError::Empty { path, reason: "every face is degenerate".into() });
+            return Err(MeshError::Empty {
+                path,
+                reason: "every face is degenerate".into(),
+            });
         }
         orient(&welded, &mut faces, &mut warnings);
         Ok((Self::assemble(name, welded, faces, None), warnings))
@@ -172,18 +211,38 @@ impl Mesh {
 
     /// Builds the derived data and normalises (unless `transform` is given, in which case the
     /// vertices are taken as already normalised by it).
-    pub(crate) fn assemble(name: &str, mut vertices: Vec<Vector3>, faces: Vec<[u32; 3]>, transform: Option<Normalisation>) -> Mesh {
+    pub(crate) fn assemble(
+        name: &str,
+        mut vertices: Vec<Vector3>,
+        faces: Vec<[u32; 3]>,
+        transform: Option<Normalisation>,
+    ) -> Mesh {
         let transform = transform.unwrap_or_else(|| {
             let (mut c, mut total) = (Vector3::zeros(), 0.0);
             for f in &faces {
-                let (a, b, d) = (&vertices[f[0] as usize], &vertices[f[1] as usize], &vertices[f[2] as usize]);
+                let (a, b, d) = (
+                    &vertices[f[0] as usize],
+                    &vertices[f[1] as usize],
+                    &vertices[f[2] as usize],
+                );
                 let (_, area) = cross_area(a, b, d);
                 c += (a + b + d) / 3.0 * area;
                 total += area;
             }
-            let c = if total > 0.0 { c / total } else { Vector3::zeros() };
-            let scale = vertices.iter().map(|v| (v - c).norm()).fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
-            let t = Normalisation { centre: [c.x, c.y, c.z], scale };
+            let c = if total > 0.0 {
+                c / total
+            } else {
+                Vector3::zeros()
+            };
+            let scale = vertices
+                .iter()
+                .map(|v| (v - c).norm())
+                .fold(0.0f64, f64::max)
+                .max(f64::MIN_POSITIVE);
+            let t = Normalisation {
+                centre: [c.x, c.y, c.z],
+                scale,
+            };
             for v in vertices.iter_mut() {
                 *v = t.to_normalised(v);
             }
@@ -193,7 +252,11 @@ impl Mesh {
         let mut midpoints = Vec::with_capacity(faces.len());
         let mut areas = Vec::with_capacity(faces.len());
         for f in &faces {
-            let (a, b, c) = (&vertices[f[0] as usize], &vertices[f[1] as usize], &vertices[f[2] as usize]);
+            let (a, b, c) = (
+                &vertices[f[0] as usize],
+                &vertices[f[1] as usize],
+                &vertices[f[2] as usize],
+            );
             let (n, area) = cross_area(a, b, c);
             let len = n.norm();
             normals.push(if len > 0.0 { n / len } else { Vector3::z() });
@@ -225,19 +288,41 @@ impl Mesh {
         for f in &faces {
             scratch.clear();
             for &v in f {
-                scratch.extend_from_slice(&vf[vf_count[v as usize] as usize..vf_count[v as usize + 1] as usize]);
+                scratch.extend_from_slice(
+                    &vf[vf_count[v as usize] as usize..vf_count[v as usize + 1] as usize],
+                );
             }
             scratch.sort_unstable();
             scratch.dedup();
             ring.extend_from_slice(&scratch);
             ring_offsets.push(ring.len() as u32);
         }
-        Mesh { name: name.to_string(), vertices, faces, normals, midpoints, areas, ring_offsets, ring, transform }
+        Mesh {
+            name: name.to_string(),
+            vertices,
+            faces,
+            normals,
+            midpoints,
+            areas,
+            ring_offsets,
+            ring,
+            transform,
+        }
     }
 
     /// A mesh from vertices and triangles given in any frame (validated like a file).
-    pub fn from_triangles(name: &str, vertices: &[[f64; 3]], faces: &[[u32; 3]]) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
-        let raw = RawMesh { positions: vertices.to_vec(), polygons: faces.iter().map(|f| f.iter().map(|&i| i as u64).collect()).collect() };
+    pub fn from_triangles(
+        name: &str,
+        vertices: &[[f64; 3]],
+        faces: &[[u32; 3]],
+    ) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
+        let raw = RawMesh {
+            positions: vertices.to_vec(),
+            polygons: faces
+                .iter()
+                .map(|f| f.iter().map(|&i| i as u64).collect())
+                .collect(),
+        };
         Self::from_raw(name, raw, Path::new(name))
     }
 
@@ -276,12 +361,20 @@ impl Mesh {
 
     /// Faces sharing at least one vertex with `f`, `f` included (the 1-ring, η = 1).
     pub fn ring1(&self, f: u32) -> &[u32] {
-        &self.ring[self.ring_offsets[f as usize] as usize..self.ring_offsets[f as usize + 1] as usize]
+        &self.ring
+            [self.ring_offsets[f as usize] as usize..self.ring_offsets[f as usize + 1] as usize]
     }
 
     /// The η-ring `N_η(f)`: faces reachable from `f` in at most η vertex-sharing steps,
     /// `f` included, in breadth-first order. `mark` is scratch of length `face_count()`.
-    pub fn ring_into(&self, f: u32, eta: usize, mark: &mut Vec<u32>, epoch: &mut u32, out: &mut Vec<u32>) {
+    pub fn ring_into(
+        &self,
+        f: u32,
+        eta: usize,
+        mark: &mut Vec<u32>,
+        epoch: &mut u32,
+        out: &mut Vec<u32>,
+    ) {
         if mark.len() != self.faces.len() {
             mark.clear();
             mark.resize(self.faces.len(), 0);
@@ -319,7 +412,11 @@ impl Mesh {
     }
 
     /// `count` points uniform with respect to area, with their face's outward normal.
-    pub fn sample_surface<R: Rng + ?Sized>(&self, rng: &mut R, count: usize) -> Vec<(Vector3, Vector3)> {
+    pub fn sample_surface<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        count: usize,
+    ) -> Vec<(Vector3, Vector3)> {
         let mut cdf = Vec::with_capacity(self.areas.len());
         let mut acc = 0.0;
         for a in &self.areas {
@@ -352,7 +449,10 @@ fn orient(v: &[Vector3], faces: &mut [[u32; 3]], warnings: &mut Vec<MeshWarning>
     for (fi, f) in faces.iter().enumerate() {
         for k in 0..3 {
             let (a, b) = (f[k], f[(k + 1) % 3]);
-            edges.entry((a.min(b), a.max(b))).or_default().push(fi as u32);
+            edges
+                .entry((a.min(b), a.max(b)))
+                .or_default()
+                .push(fi as u32);
         }
     }
     let nonmanifold = edges.values().filter(|e| e.len() > 2).count();
@@ -363,7 +463,8 @@ fn orient(v: &[Vector3], faces: &mut [[u32; 3]], warnings: &mut Vec<MeshWarning>
     if boundary > 0 {
         warnings.push(MeshWarning::BoundaryEdges(boundary));
     }
-    let has_directed = |f: &[u32; 3], a: u32, b: u32| (0..3).any(|k| f[k] == a && f[(k + 1) % 3] == b);
+    let has_directed =
+        |f: &[u32; 3], a: u32, b: u32| (0..3).any(|k| f[k] == a && f[(k + 1) % 3] == b);
     let mut comp = vec![u32::MAX; faces.len()];
     let (mut flipped, mut comps_flipped) = (0, 0);
     let mut ncomp = 0u32;
@@ -379,7 +480,9 @@ fn orient(v: &[Vector3], faces: &mut [[u32; 3]], warnings: &mut Vec<MeshWarning>
             let tri = faces[f as usize];
             for k in 0..3 {
                 let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                let Some(adj) = edges.get(&(a.min(b), a.max(b))) else { continue };
+                let Some(adj) = edges.get(&(a.min(b), a.max(b))) else {
+                    continue;
+                };
                 if adj.len() != 2 {
                     continue;
                 }

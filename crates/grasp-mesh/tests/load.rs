@@ -1,4 +1,5 @@
 //! Loading and repairing meshes: real scans (when ../shared is present) and malformed files.
+#![allow(clippy::needless_range_loop)]
 
 use grasp_mesh::{Mesh, MeshError, MeshWarning};
 use std::path::{Path, PathBuf};
@@ -8,7 +9,10 @@ fn shared_objects() -> Option<PathBuf> {
     if p.is_dir() {
         Some(p)
     } else {
-        eprintln!("skipping: {} not found (the third-party scans live in ../shared)", p.display());
+        eprintln!(
+            "skipping: {} not found (the third-party scans live in ../shared)",
+            p.display()
+        );
         None
     }
 }
@@ -17,25 +21,57 @@ fn shared_objects() -> Option<PathBuf> {
 fn every_real_scan_loads_and_normalises() {
     let Some(dir) = shared_objects() else { return };
     let mut n = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().map(|e| e.path()).collect();
+    let mut entries: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     entries.sort();
     for path in entries {
-        if !matches!(path.extension().and_then(|e| e.to_str()), Some("obj" | "stl" | "ply")) {
+        if !matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("obj" | "stl" | "ply")
+        ) {
             continue;
         }
-        let (mesh, warnings) = Mesh::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let (mesh, warnings) =
+            Mesh::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert!(mesh.face_count() > 100, "{}", path.display());
-        let far = mesh.vertices().iter().map(|v| v.norm()).fold(0.0f64, f64::max);
-        assert!((far - 1.0).abs() < 1e-9, "{}: farthest vertex at {far}", path.display());
-        let c: nalgebra::Vector3<f64> = mesh.midpoints().iter().zip(mesh.areas()).map(|(m, a)| m * *a).sum::<nalgebra::Vector3<f64>>() / mesh.area();
+        let far = mesh
+            .vertices()
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0f64, f64::max);
+        assert!(
+            (far - 1.0).abs() < 1e-9,
+            "{}: farthest vertex at {far}",
+            path.display()
+        );
+        let c: nalgebra::Vector3<f64> = mesh
+            .midpoints()
+            .iter()
+            .zip(mesh.areas())
+            .map(|(m, a)| m * *a)
+            .sum::<nalgebra::Vector3<f64>>()
+            / mesh.area();
         assert!(c.norm() < 1e-9, "{}: centroid at {c:?}", path.display());
         for nrm in mesh.normals() {
             assert!((nrm.norm() - 1.0).abs() < 1e-9);
         }
         if path.file_name().unwrap() == "stanford_bunny.obj" {
-            assert!(warnings.iter().any(|w| matches!(w, MeshWarning::BoundaryEdges(_))), "the bunny has holes: {warnings:?}");
+            assert!(
+                warnings
+                    .iter()
+                    .any(|w| matches!(w, MeshWarning::BoundaryEdges(_))),
+                "the bunny has holes: {warnings:?}"
+            );
         }
-        eprintln!("{}: {} faces, warnings: {:?}", path.file_name().unwrap().to_string_lossy(), mesh.face_count(), warnings);
+        eprintln!(
+            "{}: {} faces, warnings: {:?}",
+            path.file_name().unwrap().to_string_lossy(),
+            mesh.face_count(),
+            warnings
+        );
         n += 1;
     }
     assert!(n >= 10);
@@ -59,7 +95,11 @@ fn a_clean_tetrahedron_has_outward_normals_and_no_warnings() {
     for (n, c) in m.normals().iter().zip(m.midpoints()) {
         assert!(n.dot(c) > 0.0, "outward");
     }
-    assert_eq!(m.ring1(0).len(), 4, "every face of a tetrahedron shares a vertex with every other");
+    assert_eq!(
+        m.ring1(0).len(),
+        4,
+        "every face of a tetrahedron shares a vertex with every other"
+    );
 }
 
 #[test]
@@ -67,7 +107,13 @@ fn inconsistent_winding_and_inward_orientation_are_repaired() {
     // Two faces flipped relative to the rest, then everything inward.
     let bad = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 2 3 4\nf 1 3 4\n";
     let (m, w) = Mesh::load(&write("flip.obj", bad)).unwrap();
-    assert!(w.iter().any(|x| matches!(x, MeshWarning::ReorientedFaces(_) | MeshWarning::FlippedComponents(_))), "{w:?}");
+    assert!(
+        w.iter().any(|x| matches!(
+            x,
+            MeshWarning::ReorientedFaces(_) | MeshWarning::FlippedComponents(_)
+        )),
+        "{w:?}"
+    );
     for (n, c) in m.normals().iter().zip(m.midpoints()) {
         assert!(n.dot(c) > 0.0);
     }
@@ -77,27 +123,66 @@ fn inconsistent_winding_and_inward_orientation_are_repaired() {
 fn malformed_files_give_typed_errors_naming_the_file() {
     let p = write("nan.obj", "v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     let e = Mesh::load(&p).unwrap_err();
-    assert!(matches!(e, MeshError::NonFinite { .. } | MeshError::Parse { .. }), "{e}");
+    assert!(
+        matches!(e, MeshError::NonFinite { .. } | MeshError::Parse { .. }),
+        "{e}"
+    );
     assert!(e.to_string().contains("nan.obj"));
-    let p = write("range.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+    let p = write(
+        "range.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
+    );
     let e = Mesh::load(&p).unwrap_err();
-    assert!(matches!(e, MeshError::IndexOutOfRange { face: 0, index: 7, .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            MeshError::IndexOutOfRange {
+                face: 0,
+                index: 7,
+                ..
+            }
+        ),
+        "{e}"
+    );
     let p = write("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
-    assert!(matches!(Mesh::load(&p).unwrap_err(), MeshError::Empty { .. }));
+    assert!(matches!(
+        Mesh::load(&p).unwrap_err(),
+        MeshError::Empty { .. }
+    ));
     let p = write("none.obj", "# nothing\n");
-    assert!(matches!(Mesh::load(&p).unwrap_err(), MeshError::Empty { .. }));
-    assert!(matches!(Mesh::load(&write("x.off", "OFF\n")).unwrap_err(), MeshError::UnsupportedFormat { .. }));
-    assert!(matches!(Mesh::load(Path::new("/no/such/mesh.stl")).unwrap_err(), MeshError::Io { .. }));
-    let p = write("garbage.stl", "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n");
+    assert!(matches!(
+        Mesh::load(&p).unwrap_err(),
+        MeshError::Empty { .. }
+    ));
+    assert!(matches!(
+        Mesh::load(&write("x.off", "OFF\n")).unwrap_err(),
+        MeshError::UnsupportedFormat { .. }
+    ));
+    assert!(matches!(
+        Mesh::load(Path::new("/no/such/mesh.stl")).unwrap_err(),
+        MeshError::Io { .. }
+    ));
+    let p = write(
+        "garbage.stl",
+        "solid x\n facet normal 0 0 1\n  outer loop\n   vertex 0 0\n",
+    );
     assert!(Mesh::load(&p).is_err());
-    let p = write("garbage.ply", "ply\nformat ascii 1.0\nelement vertex 2\nend_header\n1 2\n");
+    let p = write(
+        "garbage.ply",
+        "ply\nformat ascii 1.0\nelement vertex 2\nend_header\n1 2\n",
+    );
     assert!(Mesh::load(&p).is_err());
 }
 
 #[test]
 fn stl_and_ply_ascii_and_binary_agree_with_obj() {
     let (obj, _) = Mesh::load(&write("t.obj", TETRA_OBJ)).unwrap();
-    let v = [[0.0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let v = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
     let f = [[0usize, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
     // ASCII STL.
     let mut s = String::from("solid t\n");

@@ -60,6 +60,13 @@ fn dot6(a: &Pt, b: &Pt) -> f64 {
 /// `tol` is a distance in wrench space: the walk reports [`MinNorm::Separated`] only when the
 /// certified distance exceeds it, and [`MinNorm::NearOrigin`] when the nearest point is within it.
 pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
+    min_norm_point_corral(points, tol, &mut Vec::new())
+}
+
+/// [`min_norm_point`], also returning the final corral (the affinely independent points whose
+/// hull holds the nearest point; around the origin when it is [`MinNorm::NearOrigin`]).
+pub fn min_norm_point_corral(points: &[Pt], tol: f64, corral: &mut Vec<usize>) -> MinNorm {
+    corral.clear();
     if points.is_empty() {
         return MinNorm::Unsure;
     }
@@ -81,6 +88,7 @@ pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
     for _major in 0..200 {
         let xx = dot6(&x, &x);
         if xx.sqrt() <= tol {
+            corral.extend_from_slice(&s[..k]);
             return MinNorm::NearOrigin;
         }
         let mut j = 0;

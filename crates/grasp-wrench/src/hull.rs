@@ -83,6 +83,9 @@ pub struct HullWorkspace {
     ridges: Vec<(u128, u32, u8)>,
     table: Vec<u32>,
     simplex: Vec<usize>,
+    seed: Vec<usize>,
+    /// Scratch for callers' separation-test corrals.
+    pub(crate) corral_scratch: Vec<usize>,
     /// Orthonormal basis of the affine hull found by the last initial-simplex search.
     pub(crate) basis: Vec<Pt>,
     /// First point of that affine hull.
@@ -249,12 +252,35 @@ impl HullWorkspace {
                 i0 = i;
             }
         }
+        let seeded = self.seed.iter().any(|&i| i < pts.len());
+        if seeded {
+            i0 = self.seed[0].min(pts.len() - 1);
+        }
         self.simplex.push(i0);
         self.base = pts[i0];
+        let seed = std::mem::take(&mut self.seed);
         for k in 0..d {
             let mut best = usize::MAX;
             let mut best_d = flat_eps;
-            for (i, p) in pts.iter().enumerate() {
+            // Seed points first (e.g. the separation test's corral, which surrounds the origin),
+            // as long as they span a new direction well.
+            for &i in seed
+                .iter()
+                .filter(|&&i| i < pts.len() && !self.simplex.contains(&i))
+            {
+                let mut r = sub(&pts[i], &pts[i0]);
+                for b in &self.basis {
+                    let c = dot::<D>(&r, b);
+                    axpy::<D>(&mut r, -c, b);
+                }
+                let dist = dot::<D>(&r, &r).sqrt();
+                if dist > best_d.max(1e-4 * flat_eps / 1e-10) {
+                    best_d = dist;
+                    best = i;
+                }
+            }
+            let candidates: &[Pt] = if best == usize::MAX { pts } else { &[] };
+            for (i, p) in candidates.iter().enumerate() {
                 let mut r = sub(p, &pts[i0]);
                 for b in &self.basis {
                     let c = dot::<D>(&r, b);
@@ -286,7 +312,15 @@ impl HullWorkspace {
             self.basis.push(r);
             self.simplex.push(best);
         }
+        self.seed = seed;
+        self.seed.clear();
         Ok(())
+    }
+
+    /// Points to start the initial simplex from in the next computation (consumed by it).
+    pub fn seed_simplex(&mut self, indices: &[usize]) {
+        self.seed.clear();
+        self.seed.extend_from_slice(indices);
     }
 
     /// Hyperplane through the points `verts`, oriented away from the interior point.

@@ -1,7 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
-use crate::closure::{ForceClosure, MinNorm, min_norm_point};
+use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
 use serde::{Deserialize, Serialize};
@@ -234,6 +234,21 @@ impl Evaluator {
         Ok((qs, active(&self.hull)))
     }
 
+    /// After [`Evaluator::q`] returned a positive value: the unit normal of the hull facet
+    /// nearest the origin (the direction in which the grasp resists least). Any grasp's Qµ is at
+    /// most the support of its wrenches in this direction, which makes it a cheap upper bound
+    /// for similar grasps.
+    pub fn weakest_direction(&self) -> Option<[f64; MAX_DIM]> {
+        self.hull
+            .min_facet()
+            .filter(|(_, _, o)| *o > 0.0)
+            .map(|(_, n, _)| {
+                let mut d = [0.0; MAX_DIM];
+                d.copy_from_slice(n);
+                d
+            })
+    }
+
     /// The wrench space built by the last call (for [`ActiveFacet::offset_in`]).
     pub fn wrench_space(&self) -> &WrenchSpace {
         &self.wrenches
@@ -284,10 +299,18 @@ fn quality_of(
         // At most 6 wrenches never positively span R⁶.
         return 0.0;
     }
-    if min_norm_point(points, tol) == MinNorm::Separated {
+    let _ = proj;
+    let mut corral = [0usize; MAX_DIM + 1];
+    let mut corral_vec = Vec::new();
+    std::mem::swap(&mut corral_vec, &mut hull.corral_scratch);
+    let verdict = min_norm_point_corral(points, tol, &mut corral_vec);
+    let k = corral_vec.len().min(MAX_DIM + 1);
+    corral[..k].copy_from_slice(&corral_vec[..k]);
+    std::mem::swap(&mut corral_vec, &mut hull.corral_scratch);
+    if verdict == MinNorm::Separated {
         return 0.0;
     }
-    let _ = proj;
+    hull.seed_simplex(&corral[..k]);
     match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
         h.min_offset_if_inside(p, MAX_DIM, scale)
     }) {

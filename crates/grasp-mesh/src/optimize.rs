@@ -1,0 +1,736 @@
+//! Multilevel contact optimisation (B §3–4): the objective θ (Eq. 1–2), hill climbing over the
+//! Cartesian product of η-rings with memoisation (Alg. 3), extension by face matching, and the
+//! multilevel paradigm (Alg. 2); initialisations and the two baselines of B §5.
+
+use crate::{Hierarchy, Mesh, MeshError, Vector3};
+use grasp_wrench::{Contact, Evaluator, Grasp, Point3, QualityParams};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+
+/// How large a neighbourhood hill climbing searches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Neighbourhood {
+    /// The η-th order ring for every contact.
+    Fixed(usize),
+    /// η = 2 while the current grasp is not force-closed, else 1 (B §4.3, "adaptive").
+    Adaptive,
+}
+
+/// Parameters of the objective and the search. `Default` is B §5's: m = 3, r = 0.5, α = 4,
+/// µ = 1, η = 1.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PlanParams {
+    /// Number of contacts m ≥ 2.
+    pub contacts: usize,
+    /// Reachability bound r (normalised units: the farthest vertex is at distance 1).
+    pub reach: f64,
+    /// Penalty factor α.
+    pub alpha: f64,
+    /// Friction coefficient µ.
+    pub mu: f64,
+    /// Friction-cone edges.
+    pub edges: usize,
+    /// Neighbourhood rule.
+    pub neighbourhood: Neighbourhood,
+    /// Safety cap on hill-climbing steps per level.
+    pub max_steps: usize,
+}
+
+impl Default for PlanParams {
+    fn default() -> Self {
+        Self {
+            contacts: 3,
+            reach: 0.5,
+            alpha: 4.0,
+            mu: 1.0,
+            edges: 8,
+            neighbourhood: Neighbourhood::Fixed(1),
+            max_steps: 500,
+        }
+    }
+}
+
+impl PlanParams {
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let bad = |name, value: String, reason| {
+            Err(MeshError::InvalidParameter {
+                name,
+                value,
+                reason,
+            })
+        };
+        if self.contacts < 2 || self.contacts > 8 {
+            return bad("contacts", self.contacts.to_string(), "must be 2 … 8");
+        }
+        if !(self.reach.is_finite() && self.reach > 0.0) {
+            return bad("reach", self.reach.to_string(), "must be finite and > 0");
+        }
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return bad("alpha", self.alpha.to_string(), "must be finite and ≥ 0");
+        }
+        if let Neighbourhood::Fixed(0) = self.neighbourhood {
+            return bad("eta", "0".into(), "must be ≥ 1");
+        }
+        self.quality().validate()?;
+        Ok(())
+    }
+
+    fn quality(&self) -> QualityParams {
+        QualityParams {
+            mu: self.mu,
+            edges: self.edges,
+            torque_scale: 1.0,
+        }
+    }
+}
+
+/// B Eq. 1: `R(g) = 1/m Σ ‖p_i − ψ‖`, ψ the centroid of the contacts.
+pub fn reachability(points: &[Vector3]) -> f64 {
+    let c: Vector3 = points.iter().sum::<Vector3>() / points.len() as f64;
+    points.iter().map(|p| (p - c).norm()).sum::<f64>() / points.len() as f64
+}
+
+/// B Eq. 2: `θ = Q − (e^{α(R − r)} − 1)` if `R > r`, else `Q`.
+pub fn theta(q: f64, reach: f64, r: f64, alpha: f64) -> f64 {
+    if reach > r {
+        q - ((alpha * (reach - r)).exp() - 1.0)
+    } else {
+        q
+    }
+}
+
+/// The value of one candidate grasp.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Value {
+    /// θ.
+    pub theta: f64,
+    /// Qµ.
+    pub q: f64,
+    /// R.
+    pub reach: f64,
+    /// Unit normal of the wrench-hull facet nearest the origin, when force-closed.
+    #[serde(skip)]
+    pub weakest: Option<[f64; 6]>,
+}
+
+/// Evaluates face-midpoint grasps on one level with memoisation (B §4.3's look-up table).
+pub struct LevelObjective<'a> {
+    mesh: &'a Mesh,
+    params: PlanParams,
+    eval: Evaluator,
+    memo: HashMap<Vec<u32>, Value>,
+    bounds: HashMap<Vec<u32>, f64>,
+    /// Quality evaluations made (memo misses).
+    pub evaluations: usize,
+    /// Candidates skipped by the upper bound (never evaluated).
+    pub pruned: usize,
+    grasp: Grasp,
+    pts: Vec<Vector3>,
+    key: Vec<u32>,
+}
+
+impl<'a> LevelObjective<'a> {
+    /// An objective on `mesh`.
+    pub fn new(mesh: &'a Mesh, params: PlanParams) -> Self {
+        let contact = Contact::new(Point3::origin(), Vector3::z());
+        Self {
+            mesh,
+            params,
+            eval: Evaluator::new(),
+            memo: HashMap::new(),
+            bounds: HashMap::new(),
+            evaluations: 0,
+            pruned: 0,
+            grasp: Grasp::new(vec![contact; params.contacts], Point3::origin()),
+            pts: Vec::with_capacity(params.contacts),
+            key: Vec::with_capacity(params.contacts),
+        }
+    }
+
+    /// θ of `faces` if it may exceed `threshold`, else `None` — exact: a grasp is skipped only
+    /// when an upper bound of its θ is ≤ `threshold`. The bound is `min_k max_i ±w_i[k] − penalty`
+    /// (Qµ is at most the support of the wrench hull in any unit direction, here the 12
+    /// coordinate directions), which costs one pass over the wrenches instead of a hull.
+    pub fn value_above(
+        &mut self,
+        faces: &[u32],
+        threshold: f64,
+        dirs: &[[f64; 6]],
+    ) -> Option<Value> {
+        self.key.clear();
+        self.key.extend_from_slice(faces);
+        self.key.sort_unstable();
+        if let Some(v) = self.memo.get(&self.key) {
+            return Some(*v);
+        }
+        if let Some(b) = self.bounds.get(&self.key) {
+            if *b <= threshold {
+                return None;
+            }
+        }
+        self.pts.clear();
+        for (i, &f) in faces.iter().enumerate() {
+            let p = self.mesh.midpoints()[f as usize];
+            self.pts.push(p);
+            self.grasp.contacts[i] =
+                Contact::new(Point3::from(p), -self.mesh.normals()[f as usize]);
+        }
+        let reach = reachability(&self.pts);
+        let pen = theta(0.0, reach, self.params.reach, self.params.alpha);
+        let Ok(w) = self
+            .eval
+            .build_wrenches(&self.grasp, &self.params.quality())
+        else {
+            return Some(Value {
+                theta: pen,
+                q: 0.0,
+                reach,
+                weakest: None,
+            });
+        };
+        let mut ub = f64::INFINITY;
+        for k in 0..6 {
+            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+            for p in w.points() {
+                hi = hi.max(p[k]);
+                lo = lo.min(p[k]);
+            }
+            ub = ub.min(hi).min(-lo);
+        }
+        for d in dirs {
+            let h = w
+                .points()
+                .iter()
+                .map(|p| (0..6).map(|k| p[k] * d[k]).sum::<f64>())
+                .fold(f64::NEG_INFINITY, f64::max);
+            ub = ub.min(h);
+        }
+        let bound = ub.max(0.0) + pen;
+        if bound <= threshold {
+            self.pruned += 1;
+            self.bounds.insert(self.key.clone(), bound);
+            return None;
+        }
+        Some(self.value(faces))
+    }
+
+    /// θ, Q and R of the grasp on faces `faces` (contacts at the midpoints, inward normals,
+    /// centre of mass at the normalised origin).
+    pub fn value(&mut self, faces: &[u32]) -> Value {
+        self.key.clear();
+        self.key.extend_from_slice(faces);
+        self.key.sort_unstable();
+        if let Some(v) = self.memo.get(&self.key) {
+            return *v;
+        }
+        self.pts.clear();
+        for (i, &f) in faces.iter().enumerate() {
+            let p = self.mesh.midpoints()[f as usize];
+            self.pts.push(p);
+            self.grasp.contacts[i] =
+                Contact::new(Point3::from(p), -self.mesh.normals()[f as usize]);
+        }
+        let q = self
+            .eval
+            .q(&self.grasp, &self.params.quality())
+            .unwrap_or(0.0);
+        let reach = reachability(&self.pts);
+        let weakest = if q > 0.0 {
+            self.eval.weakest_direction()
+        } else {
+            None
+        };
+        let v = Value {
+            theta: theta(q, reach, self.params.reach, self.params.alpha),
+            q,
+            reach,
+            weakest,
+        };
+        self.evaluations += 1;
+        self.memo.insert(self.key.clone(), v);
+        v
+    }
+}
+
+/// Alg. 3: hill climbing until no grasp of the neighbourhood improves θ. Returns the final faces
+/// and the number of improving steps.
+pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usize) {
+    let mesh = obj.mesh;
+    let m = start.len();
+    let mut cur = start.to_vec();
+    let mut cur_v = obj.value(&cur);
+    let mut steps = 0;
+    let (mut mark, mut epoch) = (Vec::new(), 0u32);
+    let mut rings: Vec<Vec<u32>> = vec![Vec::new(); m];
+    let mut cand = vec![0u32; m];
+    let mut idx = vec![0usize; m];
+    loop {
+        let eta = match obj.params.neighbourhood {
+            Neighbourhood::Fixed(e) => e,
+            Neighbourhood::Adaptive => {
+                if cur_v.q > 0.0 {
+                    1
+                } else {
+                    2
+                }
+            }
+        };
+        for i in 0..m {
+            mesh.ring_into(cur[i], eta, &mut mark, &mut epoch, &mut rings[i]);
+        }
+        let (mut best, mut best_v) = (cur.clone(), cur_v);
+        idx.iter_mut().for_each(|x| *x = 0);
+        'product: loop {
+            for i in 0..m {
+                cand[i] = rings[i][idx[i]];
+            }
+            let distinct = (0..m).all(|i| (0..i).all(|j| cand[i] != cand[j]));
+            if distinct {
+                let dirs: [[f64; 6]; 2] = [
+                    cur_v.weakest.unwrap_or([0.0; 6]),
+                    best_v.weakest.unwrap_or([0.0; 6]),
+                ];
+                let nd = match (cur_v.weakest.is_some(), best_v.weakest.is_some()) {
+                    (true, true) => 2,
+                    (true, false) => 1,
+                    _ => 0,
+                };
+                if let Some(v) = obj.value_above(&cand, best_v.theta, &dirs[..nd]) {
+                    if v.theta > best_v.theta {
+                        best_v = v;
+                        best.copy_from_slice(&cand);
+                    }
+                }
+            }
+            // Odometer over the Cartesian product.
+            let mut k = 0;
+            loop {
+                idx[k] += 1;
+                if idx[k] < rings[k].len() {
+                    break;
+                }
+                idx[k] = 0;
+                k += 1;
+                if k == m {
+                    break 'product;
+                }
+            }
+        }
+        if best == cur || steps >= obj.params.max_steps {
+            return (cur, steps);
+        }
+        cur = best;
+        cur_v = best_v;
+        steps += 1;
+    }
+}
+
+/// A planned grasp.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanResult {
+    /// Faces of `F_0`.
+    pub faces: Vec<u32>,
+    /// Contact positions (face midpoints) in the input frame and units.
+    pub contacts: Vec<[f64; 3]>,
+    /// Inward unit normals in the input frame.
+    pub normals: Vec<[f64; 3]>,
+    /// Qµ (normalised frame, as in the paper).
+    pub q: f64,
+    /// R (normalised units).
+    pub reach: f64,
+    /// θ.
+    pub theta: f64,
+    /// Levels visited, coarsest first.
+    pub levels: Vec<usize>,
+    /// Hill-climbing steps per visited level, coarsest first.
+    pub steps_per_level: Vec<usize>,
+    /// Quality evaluations (memo misses) over all levels.
+    pub evaluations: usize,
+    /// Contact positions (normalised frame) after each level, coarsest first — the paths of
+    /// B-fig12.
+    pub path: Vec<Vec<[f64; 3]>>,
+}
+
+/// How the top level is initialised.
+#[derive(Debug, Clone)]
+pub enum Init {
+    /// Given faces of the top level.
+    Faces(Vec<u32>),
+}
+
+/// Alg. 2: refine on the top level, then extend and refine level by level down to `F_0`.
+pub fn multilevel(
+    h: &Hierarchy,
+    init: &[u32],
+    params: &PlanParams,
+) -> Result<PlanResult, MeshError> {
+    params.validate()?;
+    let top = h.len() - 1;
+    if init.len() != params.contacts
+        || init
+            .iter()
+            .any(|&f| f as usize >= h.level(top).face_count())
+    {
+        return Err(MeshError::InvalidParameter {
+            name: "init",
+            value: format!("{init:?}"),
+            reason: "needs one top-level face per contact",
+        });
+    }
+    let mut cur = init.to_vec();
+    let (mut levels, mut steps, mut path) = (Vec::new(), Vec::new(), Vec::new());
+    let mut evaluations = 0;
+    let mut last = None;
+    for l in (0..=top).rev() {
+        if l < top {
+            for f in cur.iter_mut() {
+                *f = h.extend(l, *f);
+            }
+            // Two contacts may land on the same face; nudge duplicates to a ring neighbour.
+            dedupe(h.level(l), &mut cur);
+        }
+        let mut obj = LevelObjective::new(h.level(l), *params);
+        let (c, s) = hill_climb(&mut obj, &cur);
+        cur = c;
+        evaluations += obj.evaluations;
+        levels.push(l);
+        steps.push(s);
+        path.push(
+            cur.iter()
+                .map(|&f| h.level(l).midpoints()[f as usize])
+                .map(|p| [p.x, p.y, p.z])
+                .collect(),
+        );
+        last = Some(obj.value(&cur));
+    }
+    let v = last.unwrap_or(Value {
+        theta: f64::NEG_INFINITY,
+        q: 0.0,
+        reach: f64::INFINITY,
+        weakest: None,
+    });
+    Ok(result(h.level(0), cur, v, levels, steps, evaluations, path))
+}
+
+fn dedupe(mesh: &Mesh, faces: &mut [u32]) {
+    for i in 1..faces.len() {
+        if faces[..i].contains(&faces[i]) {
+            if let Some(&g) = mesh.ring(faces[i], 2).iter().find(|g| !faces.contains(g)) {
+                faces[i] = g;
+            }
+        }
+    }
+}
+
+fn result(
+    mesh: &Mesh,
+    faces: Vec<u32>,
+    v: Value,
+    levels: Vec<usize>,
+    steps: Vec<usize>,
+    evaluations: usize,
+    path: Vec<Vec<[f64; 3]>>,
+) -> PlanResult {
+    let t = mesh.transform();
+    let contacts = faces
+        .iter()
+        .map(|&f| t.to_input(&mesh.midpoints()[f as usize]))
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    let normals = faces
+        .iter()
+        .map(|&f| -mesh.normals()[f as usize])
+        .map(|n| [n.x, n.y, n.z])
+        .collect();
+    PlanResult {
+        faces,
+        contacts,
+        normals,
+        q: v.q,
+        reach: v.reach,
+        theta: v.theta,
+        levels,
+        steps_per_level: steps,
+        evaluations,
+        path,
+    }
+}
+
+/// `m` distinct faces of `mesh`, uniformly.
+pub fn random_faces<R: Rng + ?Sized>(mesh: &Mesh, m: usize, rng: &mut R) -> Vec<u32> {
+    let n = mesh.face_count() as u32;
+    let mut out: Vec<u32> = Vec::with_capacity(m);
+    while out.len() < m.min(n as usize) {
+        let f = rng.random_range(0..n);
+        if !out.contains(&f) {
+            out.push(f);
+        }
+    }
+    out
+}
+
+/// k-means (k-means++ seeding, Lloyd iterations) of the faces' `(δ, n)` ∈ R⁶. Returns the
+/// cluster of every face.
+pub fn kmeans_faces<R: Rng + ?Sized>(mesh: &Mesh, k: usize, rng: &mut R) -> Vec<usize> {
+    let pts: Vec<[f64; 6]> = mesh
+        .midpoints()
+        .iter()
+        .zip(mesh.normals())
+        .map(|(a, b)| [a.x, a.y, a.z, b.x, b.y, b.z])
+        .collect();
+    let d2 = |a: &[f64; 6], b: &[f64; 6]| (0..6).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>();
+    let k = k.min(pts.len()).max(1);
+    let mut centres = vec![pts[rng.random_range(0..pts.len())]];
+    while centres.len() < k {
+        let w: Vec<f64> = pts
+            .iter()
+            .map(|p| {
+                centres
+                    .iter()
+                    .map(|c| d2(p, c))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .collect();
+        let total: f64 = w.iter().sum();
+        let mut t = rng.random::<f64>() * total;
+        let mut pick = pts.len() - 1;
+        for (i, wi) in w.iter().enumerate() {
+            t -= wi;
+            if t <= 0.0 {
+                pick = i;
+                break;
+            }
+        }
+        centres.push(pts[pick]);
+    }
+    let mut assign = vec![0usize; pts.len()];
+    for _ in 0..100 {
+        let mut changed = false;
+        for (i, p) in pts.iter().enumerate() {
+            let best = (0..k)
+                .min_by(|&a, &b| d2(p, &centres[a]).total_cmp(&d2(p, &centres[b])))
+                .unwrap_or(0);
+            if best != assign[i] {
+                assign[i] = best;
+                changed = true;
+            }
+        }
+        for (c, centre) in centres.iter_mut().enumerate() {
+            let members: Vec<&[f64; 6]> = pts
+                .iter()
+                .zip(&assign)
+                .filter(|(_, a)| **a == c)
+                .map(|(p, _)| p)
+                .collect();
+            if !members.is_empty() {
+                for d in 0..6 {
+                    centre[d] = members.iter().map(|p| p[d]).sum::<f64>() / members.len() as f64;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    assign
+}
+
+/// The heuristic initialisation of B §5.6: k-means (k = 6) on the top level's `(δ, n)`, and for
+/// every combination of m clusters the best grasp (by θ) with one face from each cluster.
+pub fn heuristic_inits<R: Rng + ?Sized>(
+    mesh: &Mesh,
+    params: &PlanParams,
+    k: usize,
+    rng: &mut R,
+) -> Vec<Vec<u32>> {
+    let assign = kmeans_faces(mesh, k, rng);
+    let clusters: Vec<Vec<u32>> = (0..k)
+        .map(|c| {
+            (0..mesh.face_count() as u32)
+                .filter(|&f| assign[f as usize] == c)
+                .collect()
+        })
+        .collect();
+    let mut obj = LevelObjective::new(mesh, *params);
+    let m = params.contacts;
+    let mut out = Vec::new();
+    let mut combo: Vec<usize> = (0..m).collect();
+    loop {
+        if combo.iter().all(|&c| !clusters[c].is_empty()) {
+            let mut idx = vec![0usize; m];
+            let mut best: Option<(f64, Vec<u32>)> = None;
+            let mut cand = vec![0u32; m];
+            'p: loop {
+                for i in 0..m {
+                    cand[i] = clusters[combo[i]][idx[i]];
+                }
+                let v = obj.value(&cand).theta;
+                if best.as_ref().is_none_or(|b| v > b.0) {
+                    best = Some((v, cand.clone()));
+                }
+                let mut j = 0;
+                loop {
+                    idx[j] += 1;
+                    if idx[j] < clusters[combo[j]].len() {
+                        break;
+                    }
+                    idx[j] = 0;
+                    j += 1;
+                    if j == m {
+                        break 'p;
+                    }
+                }
+            }
+            if let Some((_, g)) = best {
+                out.push(g);
+            }
+        }
+        // Next combination of m out of k.
+        let mut i = m;
+        loop {
+            if i == 0 {
+                return out;
+            }
+            i -= 1;
+            if combo[i] < k - m + i {
+                combo[i] += 1;
+                for j in i + 1..m {
+                    combo[j] = combo[j - 1] + 1;
+                }
+                break;
+            }
+        }
+    }
+}
+
+/// Baseline of B §5.5: the best (by Q) of `n` random *reachable* face-midpoint grasps on `F_0`.
+/// A grasp is drawn as a uniform first face and partners uniform among the faces within `m·r`
+/// of it (a necessary condition for `R ≤ r`), and kept if `R ≤ r`. Returns the best grasp and
+/// the number of draws it took.
+pub fn best_of_random<R: Rng + ?Sized>(
+    mesh: &Mesh,
+    params: &PlanParams,
+    n: usize,
+    rng: &mut R,
+) -> Result<(PlanResult, usize), MeshError> {
+    params.validate()?;
+    let m = params.contacts;
+    let radius = m as f64 * params.reach;
+    let mut obj = LevelObjective::new(mesh, *params);
+    let mut best: Option<(Value, Vec<u32>)> = None;
+    let (mut kept, mut draws) = (0usize, 0usize);
+    let mids = mesh.midpoints();
+    let nf = mesh.face_count() as u32;
+    while kept < n && draws < n.saturating_mul(1000) {
+        draws += 1;
+        let first = rng.random_range(0..nf);
+        let mut faces = vec![first];
+        let mut tries = 0;
+        while faces.len() < m && tries < 10_000 {
+            tries += 1;
+            let g = rng.random_range(0..nf);
+            if !faces.contains(&g) && (mids[g as usize] - mids[first as usize]).norm() <= radius {
+                faces.push(g);
+            }
+        }
+        if faces.len() < m {
+            continue;
+        }
+        let pts: Vec<Vector3> = faces.iter().map(|&f| mids[f as usize]).collect();
+        if reachability(&pts) > params.reach {
+            continue;
+        }
+        kept += 1;
+        let v = obj.value(&faces);
+        if best.as_ref().is_none_or(|b| v.q > b.0.q) {
+            best = Some((v, faces));
+        }
+    }
+    let (v, faces) = best.ok_or_else(|| MeshError::Empty {
+        path: mesh.name().into(),
+        reason: "no reachable grasp found".into(),
+    })?;
+    Ok((
+        result(mesh, faces, v, vec![0], vec![0], obj.evaluations, vec![]),
+        draws,
+    ))
+}
+
+/// The first intersection of the ray `o + t·d`, `t > 0`, with the mesh (Möller–Trumbore over all
+/// faces): the face and the distance.
+pub fn ray_cast(mesh: &Mesh, o: &Vector3, d: &Vector3) -> Option<(u32, f64)> {
+    let mut best: Option<(u32, f64)> = None;
+    for (fi, f) in mesh.faces().iter().enumerate() {
+        let [a, b, c] = f.map(|i| mesh.vertices()[i as usize]);
+        let (e1, e2) = (b - a, c - a);
+        let p = d.cross(&e2);
+        let det = e1.dot(&p);
+        if det.abs() < 1e-14 {
+            continue;
+        }
+        let inv = 1.0 / det;
+        let s = o - a;
+        let u = s.dot(&p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            continue;
+        }
+        let q = s.cross(&e1);
+        let v = d.dot(&q) * inv;
+        if v < 0.0 || u + v > 1.0 {
+            continue;
+        }
+        let t = e2.dot(&q) * inv;
+        if t > 1e-12 && best.is_none_or(|b| t < b.1) {
+            best = Some((fi as u32, t));
+        }
+    }
+    best
+}
+
+/// Baseline of B §5.6, "automatic fingertip closing": for each contact of an initial grasp on a
+/// coarse level, a virtual fingertip starts on the approach line `δ + 2n` outside the object
+/// and moves along `−n` until it touches `F_0`; the touched face becomes the contact. A
+/// fingertip that touches nothing leaves the grasp without that contact, which then scores
+/// Q = 0.
+pub fn fingertip_closing(
+    coarse: &Mesh,
+    fine: &Mesh,
+    init: &[u32],
+    params: &PlanParams,
+) -> Result<PlanResult, MeshError> {
+    params.validate()?;
+    let mut faces = Vec::new();
+    for &f in init {
+        let (p, n) = (coarse.midpoints()[f as usize], coarse.normals()[f as usize]);
+        if let Some((hit, _)) = ray_cast(fine, &(p + n * 2.0), &(-n)) {
+            faces.push(hit);
+        }
+    }
+    let mut obj = LevelObjective::new(fine, *params);
+    faces.dedup();
+    let v = if faces.len() == params.contacts
+        && (0..faces.len()).all(|i| (0..i).all(|j| faces[i] != faces[j]))
+    {
+        obj.value(&faces)
+    } else {
+        Value {
+            theta: f64::NEG_INFINITY,
+            q: 0.0,
+            reach: f64::NAN,
+            weakest: None,
+        }
+    };
+    Ok(result(
+        fine,
+        faces,
+        v,
+        vec![0],
+        vec![0],
+        obj.evaluations,
+        vec![],
+    ))
+}

@@ -1,0 +1,190 @@
+//! The hierarchy and the multilevel optimisation on procedural meshes.
+
+use grasp_mesh::optimize::{
+    best_of_random, fingertip_closing, heuristic_inits, random_faces, ray_cast, reachability, theta,
+};
+use grasp_mesh::shapes::ellipsoid;
+use grasp_mesh::{
+    Hierarchy, HierarchyParams, MeshError, Neighbourhood, PlanParams, Vector3, multilevel,
+};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+fn egg() -> grasp_mesh::Mesh {
+    ellipsoid([0.6, 0.4, 1.0], 60, 80).unwrap()
+}
+
+#[test]
+fn level_sizes_follow_the_geometric_schedule() {
+    let m = egg();
+    let h = Hierarchy::build(
+        &m,
+        &HierarchyParams {
+            top_faces: 100,
+            coarsenings: 4,
+        },
+    )
+    .unwrap();
+    let counts = h.face_counts();
+    assert_eq!(counts.len(), 5);
+    let gamma = (100.0 / counts[0] as f64).powf(0.25);
+    for (l, &c) in counts.iter().enumerate().skip(1) {
+        let want = counts[0] as f64 * gamma.powi(l as i32);
+        assert!(
+            (c as f64 - want).abs() <= 0.2 * want + 4.0,
+            "level {l}: {c} faces, want ≈ {want}"
+        );
+    }
+    // Matching a face of a level to itself.
+    for f in [0u32, 17, 99] {
+        let l = 0;
+        let p = h.level(l).midpoints()[f as usize];
+        let n = h.level(l).normals()[f as usize];
+        assert_eq!(h.nearest_face(l, &p, &n), f);
+    }
+}
+
+#[test]
+fn multilevel_finds_reachable_force_closed_grasps() {
+    let m = egg();
+    let h = Hierarchy::build(&m, &HierarchyParams::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for nb in [Neighbourhood::Fixed(1), Neighbourhood::Adaptive] {
+        let params = PlanParams {
+            neighbourhood: nb,
+            ..Default::default()
+        };
+        let mut stable = 0;
+        for _ in 0..6 {
+            let init = random_faces(h.level(h.len() - 1), 3, &mut rng);
+            let r = multilevel(&h, &init, &params).unwrap();
+            // Hill climbing can stop on a plateau of unstable grasps (θ = 0 everywhere around):
+            // the paper's "not always possible". Most runs must succeed.
+            if r.q > 0.0 && r.reach <= params.reach + 0.01 {
+                stable += 1;
+            }
+            assert_eq!(r.levels, vec![4, 3, 2, 1, 0]);
+            assert_eq!(r.steps_per_level.len(), 5);
+            assert!(r.evaluations > 100);
+            // Contacts are face midpoints of F0, given in the input frame.
+            for (c, &f) in r.contacts.iter().zip(&r.faces) {
+                let back = m.transform().to_normalised(&Vector3::from(*c));
+                assert!((back - m.midpoints()[f as usize]).norm() < 1e-12);
+            }
+            let pts: Vec<Vector3> = r.faces.iter().map(|&f| m.midpoints()[f as usize]).collect();
+            assert!((reachability(&pts) - r.reach).abs() < 1e-12);
+            assert!((theta(r.q, r.reach, params.reach, params.alpha) - r.theta).abs() < 1e-12);
+        }
+        assert!(
+            stable >= 4,
+            "{nb:?}: only {stable} of 6 runs stable and reachable"
+        );
+    }
+}
+
+#[test]
+fn four_contacts_and_other_parameters_work() {
+    let h = Hierarchy::build(
+        &egg(),
+        &HierarchyParams {
+            top_faces: 80,
+            coarsenings: 2,
+        },
+    )
+    .unwrap();
+    let params = PlanParams {
+        contacts: 4,
+        reach: 0.33,
+        ..Default::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let init = random_faces(h.level(h.len() - 1), 4, &mut rng);
+    let r = multilevel(&h, &init, &params).unwrap();
+    assert_eq!(r.faces.len(), 4);
+    assert!(r.theta.is_finite());
+}
+
+#[test]
+fn bad_parameters_are_typed_errors() {
+    let h = Hierarchy::build(
+        &egg(),
+        &HierarchyParams {
+            top_faces: 50,
+            coarsenings: 1,
+        },
+    )
+    .unwrap();
+    let bad = [
+        PlanParams {
+            contacts: 1,
+            ..Default::default()
+        },
+        PlanParams {
+            reach: -1.0,
+            ..Default::default()
+        },
+        PlanParams {
+            reach: f64::NAN,
+            ..Default::default()
+        },
+        PlanParams {
+            mu: -0.5,
+            ..Default::default()
+        },
+        PlanParams {
+            neighbourhood: Neighbourhood::Fixed(0),
+            ..Default::default()
+        },
+    ];
+    for p in bad {
+        assert!(multilevel(&h, &[0, 1, 2], &p).is_err(), "{p:?}");
+    }
+    assert!(matches!(
+        multilevel(&h, &[0, 1, 999_999], &PlanParams::default()),
+        Err(MeshError::InvalidParameter { .. })
+    ));
+    assert!(
+        Hierarchy::build(
+            &egg(),
+            &HierarchyParams {
+                top_faces: 2,
+                coarsenings: 1
+            }
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn heuristic_initialisation_and_baselines() {
+    let m = egg();
+    let h = Hierarchy::build(&m, &HierarchyParams::default()).unwrap();
+    let params = PlanParams {
+        reach: 0.33,
+        ..Default::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let inits = heuristic_inits(h.level(h.len() - 1), &params, 6, &mut rng);
+    assert_eq!(inits.len(), 20, "C(6,3) cluster triples");
+    let closing = fingertip_closing(h.level(h.len() - 1), h.level(0), &inits[0], &params).unwrap();
+    assert_eq!(closing.faces.len(), 3, "every fingertip touches the egg");
+    let (best, draws) = best_of_random(h.level(0), &params, 2000, &mut rng).unwrap();
+    assert!(best.reach <= params.reach && draws >= 2000);
+    // A ray from outside along −x hits the egg at x ≈ 0.6 (normalised: 0.6).
+    let (f, t) = ray_cast(
+        &m,
+        &Vector3::new(3.0, 0.0, 0.0),
+        &Vector3::new(-1.0, 0.0, 0.0),
+    )
+    .unwrap();
+    assert!((t - (3.0 - 0.6)).abs() < 0.01, "t = {t}");
+    assert!(m.normals()[f as usize].x > 0.9);
+    assert!(
+        ray_cast(
+            &m,
+            &Vector3::new(3.0, 0.0, 0.0),
+            &Vector3::new(1.0, 0.0, 0.0)
+        )
+        .is_none()
+    );
+}
