@@ -135,3 +135,155 @@ fn reads_a_file() {
     assert_eq!(out.len(), 1);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("grasp-cli-mesh-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// An octahedron-ish closed mesh written as OBJ: a lat/long sphere of 20 × 24.
+fn sphere_obj() -> String {
+    let (rings, seg) = (20, 24);
+    let mut s = String::from("v 0 0 2\n");
+    for i in 1..rings {
+        let th = std::f64::consts::PI * i as f64 / rings as f64;
+        for j in 0..seg {
+            let ph = std::f64::consts::TAU * j as f64 / seg as f64;
+            s.push_str(&format!(
+                "v {} {} {}\n",
+                2.0 * th.sin() * ph.cos(),
+                1.5 * th.sin() * ph.sin(),
+                2.0 * th.cos()
+            ));
+        }
+    }
+    s.push_str("v 0 0 -2\n");
+    let south = 2 + (rings - 1) * seg;
+    let idx = |i: usize, j: usize| 2 + (i - 1) * seg + j % seg;
+    for j in 0..seg {
+        s.push_str(&format!("f 1 {} {}\n", idx(1, j), idx(1, j + 1)));
+    }
+    for i in 1..rings - 1 {
+        for j in 0..seg {
+            s.push_str(&format!(
+                "f {} {} {}\nf {} {} {}\n",
+                idx(i, j),
+                idx(i + 1, j),
+                idx(i + 1, j + 1),
+                idx(i, j),
+                idx(i + 1, j + 1),
+                idx(i, j + 1)
+            ));
+        }
+    }
+    for j in 0..seg {
+        s.push_str(&format!(
+            "f {} {} {}\n",
+            idx(rings - 1, j),
+            south,
+            idx(rings - 1, j + 1)
+        ));
+    }
+    s
+}
+
+#[test]
+fn mesh_plan_prints_one_object_per_run_and_writes_a_scene() {
+    let mesh = temp_file("sphere.obj", &sphere_obj());
+    let scene = mesh.with_file_name("scene.ply");
+    let (code, out, err) = run(
+        &[
+            "mesh-plan",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--runs",
+            "2",
+            "--top-faces",
+            "60",
+            "--levels",
+            "2",
+            "--seed",
+            "7",
+            "--out-scene",
+            scene.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.len(), 2);
+    for o in &out {
+        assert_eq!(o["contacts"].as_array().unwrap().len(), 3);
+        assert_eq!(o["normals"].as_array().unwrap().len(), 3);
+        assert!(o["q"].is_number() && o["reach"].is_number() && o["theta"].is_number());
+        assert!(o["evaluations"].as_u64().unwrap() > 0);
+        // Contacts are in the input frame: on the ellipsoid x²/4 + y²/2.25 + z²/4 ≈ 1.
+        for c in o["contacts"].as_array().unwrap() {
+            let c: Vec<f64> = c
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let r = c[0] * c[0] / 4.0 + c[1] * c[1] / 2.25 + c[2] * c[2] / 4.0;
+            assert!((r - 1.0).abs() < 0.05, "{c:?}");
+        }
+    }
+    let text = std::fs::read_to_string(&scene).unwrap();
+    assert!(text.starts_with("ply\n") && text.contains("property uchar red"));
+    // Same seed, same output.
+    let (_, again, _) = run(
+        &[
+            "mesh-plan",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--runs",
+            "2",
+            "--top-faces",
+            "60",
+            "--levels",
+            "2",
+            "--seed",
+            "7",
+        ],
+        "",
+    );
+    assert_eq!(out[0]["faces"], again[0]["faces"]);
+}
+
+#[test]
+fn mesh_plan_rejects_bad_files_and_options() {
+    let (code, _, err) = run(&["mesh-plan", "--mesh", "/no/such.obj"], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("/no/such.obj"), "{err}");
+    let bad = temp_file("bad.obj", "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n");
+    let (code, _, err) = run(&["mesh-plan", "--mesh", bad.to_str().unwrap()], "");
+    assert_eq!(code, 2);
+    assert!(err.contains("bad.obj"), "{err}");
+    let mesh = temp_file("ok.obj", &sphere_obj());
+    let (code, _, err) = run(
+        &[
+            "mesh-plan",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--reach",
+            "-1",
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("reach"), "{err}");
+    let (code, _, _) = run(
+        &[
+            "mesh-plan",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--eta",
+            "zero",
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+}

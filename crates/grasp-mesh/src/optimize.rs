@@ -126,8 +126,10 @@ pub struct LevelObjective<'a> {
     bounds: HashMap<Vec<u32>, f64>,
     /// Quality evaluations made (memo misses).
     pub evaluations: usize,
-    /// Candidates skipped by the upper bound (never evaluated).
+    /// Candidates skipped by the cheap upper bound (no hull built).
     pub pruned: usize,
+    /// Candidates whose hull was stopped early because θ ≤ the best so far was certain.
+    pub bounded: usize,
     grasp: Grasp,
     pts: Vec<Vector3>,
     key: Vec<u32>,
@@ -145,6 +147,7 @@ impl<'a> LevelObjective<'a> {
             bounds: HashMap::new(),
             evaluations: 0,
             pruned: 0,
+            bounded: 0,
             grasp: Grasp::new(vec![contact; params.contacts], Point3::origin()),
             pts: Vec::with_capacity(params.contacts),
             key: Vec::with_capacity(params.contacts),
@@ -215,7 +218,39 @@ impl<'a> LevelObjective<'a> {
             self.bounds.insert(self.key.clone(), bound);
             return None;
         }
-        Some(self.value(faces))
+        // The hull, stopped as soon as θ ≤ threshold is certain.
+        match self
+            .eval
+            .q_if_above(&self.grasp, &self.params.quality(), threshold - pen)
+        {
+            Ok(None) => {
+                self.bounded += 1;
+                self.bounds.insert(self.key.clone(), threshold);
+                None
+            }
+            Ok(Some(q)) => {
+                let weakest = if q > 0.0 {
+                    self.eval.weakest_direction()
+                } else {
+                    None
+                };
+                let v = Value {
+                    theta: theta(q, reach, self.params.reach, self.params.alpha),
+                    q,
+                    reach,
+                    weakest,
+                };
+                self.evaluations += 1;
+                self.memo.insert(self.key.clone(), v);
+                Some(v)
+            }
+            Err(_) => Some(Value {
+                theta: pen,
+                q: 0.0,
+                reach,
+                weakest: None,
+            }),
+        }
     }
 
     /// θ, Q and R of the grasp on faces `faces` (contacts at the midpoints, inward normals,
@@ -348,18 +383,13 @@ pub struct PlanResult {
     pub levels: Vec<usize>,
     /// Hill-climbing steps per visited level, coarsest first.
     pub steps_per_level: Vec<usize>,
-    /// Quality evaluations (memo misses) over all levels.
+    /// Quality evaluations over all levels: grasps whose wrench hull was built, fully or until
+    /// it certified that the grasp cannot beat the best so far (memo hits and grasps dismissed by
+    /// the cheap bound without a hull are not counted).
     pub evaluations: usize,
     /// Contact positions (normalised frame) after each level, coarsest first — the paths of
     /// B-fig12.
     pub path: Vec<Vec<[f64; 3]>>,
-}
-
-/// How the top level is initialised.
-#[derive(Debug, Clone)]
-pub enum Init {
-    /// Given faces of the top level.
-    Faces(Vec<u32>),
 }
 
 /// Alg. 2: refine on the top level, then extend and refine level by level down to `F_0`.
@@ -396,7 +426,7 @@ pub fn multilevel(
         let mut obj = LevelObjective::new(h.level(l), *params);
         let (c, s) = hill_climb(&mut obj, &cur);
         cur = c;
-        evaluations += obj.evaluations;
+        evaluations += obj.evaluations + obj.bounded;
         levels.push(l);
         steps.push(s);
         path.push(

@@ -75,6 +75,9 @@ pub struct HullWorkspace {
     pending: Vec<u32>,
     heap: BinaryHeap<(Key, u32)>,
     early: bool,
+    upper: f64,
+    stop_below: f64,
+    stopped: bool,
     forced_eye: u32,
     visible: Vec<u32>,
     stack: Vec<u32>,
@@ -133,6 +136,8 @@ impl HullWorkspace {
     /// tolerance is `1e-12·dim·scale`.
     pub fn compute(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<(), HullError> {
         self.early = false;
+        self.stopped = false;
+        self.stop_below = f64::NEG_INFINITY;
         self.run(pts, dim, scale).map(|_| ())
     }
 
@@ -146,6 +151,34 @@ impl HullWorkspace {
     /// facet of the full hull has offset `λ`, so the origin is not strictly inside (the true
     /// minimum may be lower). After this call [`Self::facets`] describes a partial hull.
     pub fn min_offset_if_inside(
+        &mut self,
+        pts: &[Pt],
+        dim: usize,
+        scale: f64,
+    ) -> Result<f64, HullError> {
+        self.min_offset_above(pts, dim, scale, f64::NEG_INFINITY)
+            .map(|(v, _)| v)
+    }
+
+    /// Like [`Self::min_offset_if_inside`], but stops as soon as the minimum offset is certainly
+    /// `≤ threshold`: every facet examined on the way gives an upper bound (the support of the
+    /// points in its normal direction). Returns `(value, exact)`; when `exact` is false, `value`
+    /// is an upper bound `≤ threshold` of the minimum offset.
+    pub fn min_offset_above(
+        &mut self,
+        pts: &[Pt],
+        dim: usize,
+        scale: f64,
+        threshold: f64,
+    ) -> Result<(f64, bool), HullError> {
+        self.upper = f64::INFINITY;
+        self.stop_below = threshold;
+        self.stopped = false;
+        let v = self.min_offset_if_inside_inner(pts, dim, scale)?;
+        Ok((v, !self.stopped))
+    }
+
+    fn min_offset_if_inside_inner(
         &mut self,
         pts: &[Pt],
         dim: usize,
@@ -597,6 +630,12 @@ impl HullWorkspace {
                 }
                 if best == NONE {
                     return Ok(Some(offset));
+                }
+                // The support in this facet's direction bounds the final minimum from above.
+                self.upper = self.upper.min(offset + best_d);
+                if self.upper <= self.stop_below {
+                    self.stopped = true;
+                    return Ok(Some(self.upper));
                 }
                 self.forced_eye = best;
                 f

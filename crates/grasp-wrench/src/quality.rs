@@ -52,6 +52,58 @@ impl Evaluator {
         ))
     }
 
+    /// `Qµ(g)` if it exceeds `threshold`, else `None` (then `Qµ ≤ threshold` is certain). Cheaper
+    /// than [`Evaluator::q`] for grasps that lose against a known best: the nearest-facet-first
+    /// hull stops once the support of the wrenches in some facet direction is `≤ threshold`.
+    pub fn q_if_above(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+        threshold: f64,
+    ) -> Result<Option<f64>, WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        let points = &self.wrenches.points;
+        let scale = scale_of(points);
+        let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+        if points.len() <= MAX_DIM {
+            return Ok(if threshold < 0.0 { Some(0.0) } else { None });
+        }
+        let mut corral = Vec::new();
+        std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
+        let verdict = min_norm_point_corral(points, tol, &mut corral);
+        self.hull.seed_simplex(&corral);
+        std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
+        if verdict == MinNorm::Separated {
+            return Ok(if 0.0 > threshold { Some(0.0) } else { None });
+        }
+        let stop = threshold.max(tol);
+        let res = with_retries(
+            points,
+            MAX_DIM,
+            scale,
+            &mut self.hull,
+            &mut self.joggled,
+            |h, p| h.min_offset_above(p, MAX_DIM, scale, stop),
+        );
+        Ok(match res {
+            Ok((v, true)) => {
+                let q = if v > tol { v } else { 0.0 };
+                if q > threshold { Some(q) } else { None }
+            }
+            Ok((_, false)) => {
+                // min λ ≤ max(threshold, tol): Q ≤ threshold unless Q = 0 > threshold.
+                if 0.0 > threshold { Some(0.0) } else { None }
+            }
+            Err(_) => {
+                if 0.0 > threshold {
+                    Some(0.0)
+                } else {
+                    None
+                }
+            }
+        })
+    }
+
     /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
     pub fn q_signed(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
         self.wrenches.build(grasp, params)?;

@@ -416,3 +416,32 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn q_if_above_is_exact_about_the_threshold() {
+    let mut ev = Evaluator::new();
+    let p = QualityParams::with_mu(1.0);
+    let grasps = sample_generic_set(21, 1500, 3, 2.0);
+    let mut stopped_early = 0;
+    for (i, g) in grasps.iter().enumerate() {
+        let q = ev.q(g, &p).unwrap();
+        for t in [-0.1, 0.0, 0.02, 0.05, 0.1, q - 1e-6, q + 1e-6] {
+            match ev.q_if_above(g, &p, t).unwrap() {
+                Some(v) => {
+                    assert!(q > t, "grasp {i}: Q = {q} ≤ t = {t} but reported above");
+                    assert!((v - q).abs() <= 1e-12, "grasp {i}: {v} vs {q}");
+                }
+                None => {
+                    assert!(q <= t + 1e-12, "grasp {i}: Q = {q} > t = {t} but dismissed");
+                    if q > 0.0 {
+                        stopped_early += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        stopped_early > 10,
+        "the bounded path was exercised ({stopped_early})"
+    );
+}
