@@ -329,3 +329,199 @@ pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[BarGroup]) -> Resu
     root.present().map_err(e)?;
     Ok(())
 }
+
+/// Box plots (median, quartiles, whiskers at 1.5 IQR, outliers as dots), one per group, in
+/// panels: `panels[p] = (title, [(label, values)])`.
+pub fn boxplots(
+    path: &Path,
+    y_desc: &str,
+    panels: &[(String, Vec<(String, Vec<f64>)>)],
+    cols: usize,
+) -> Result<()> {
+    let rows = panels.len().div_ceil(cols).max(1);
+    let root = SVGBackend::new(path, (460 * cols as u32, 360 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let areas = root.split_evenly((rows, cols));
+    for (area, (title, groups)) in areas.iter().zip(panels) {
+        let all: Vec<f64> = groups
+            .iter()
+            .flat_map(|g| g.1.iter().copied())
+            .filter(|v| v.is_finite())
+            .collect();
+        let (lo, hi) = all
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let (lo, hi) = if lo.is_finite() {
+            (lo.min(0.0), hi.max(lo + 1e-6) * 1.08)
+        } else {
+            (0.0, 1.0)
+        };
+        let n = groups.len() as f64;
+        let labels: Vec<String> = groups.iter().map(|g| g.0.clone()).collect();
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(32)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0.0..n, lo..hi)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_labels(groups.len() * 2 + 1)
+            .x_label_formatter(&|x| {
+                let i = x.floor() as usize;
+                if (x - i as f64 - 0.5).abs() < 0.26 {
+                    labels.get(i).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc(y_desc)
+            .draw()
+            .map_err(e)?;
+        for (gi, (_, vals)) in groups.iter().enumerate() {
+            let mut v: Vec<f64> = vals.iter().copied().filter(|x| x.is_finite()).collect();
+            if v.is_empty() {
+                continue;
+            }
+            v.sort_by(f64::total_cmp);
+            let q = |p: f64| {
+                let t = p * (v.len() - 1) as f64;
+                let (i, f) = (t.floor() as usize, t - t.floor());
+                v[i] + (v[(i + 1).min(v.len() - 1)] - v[i]) * f
+            };
+            let (q1, med, q3) = (q(0.25), q(0.5), q(0.75));
+            let iqr = q3 - q1;
+            let wlo = v
+                .iter()
+                .copied()
+                .find(|&x| x >= q1 - 1.5 * iqr)
+                .unwrap_or(q1);
+            let whi = v
+                .iter()
+                .rev()
+                .copied()
+                .find(|&x| x <= q3 + 1.5 * iqr)
+                .unwrap_or(q3);
+            let (x0, x1, xc) = (gi as f64 + 0.2, gi as f64 + 0.8, gi as f64 + 0.5);
+            let c = PALETTE[0];
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x0, q1), (x1, q3)],
+                    c.mix(0.3).filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(Rectangle::new(
+                    [(x0, q1), (x1, q3)],
+                    c.stroke_width(1),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(x0, med), (x1, med)],
+                    RED.stroke_width(2),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(xc, q3), (xc, whi)],
+                    BLACK,
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(xc, q1), (xc, wlo)],
+                    BLACK,
+                )))
+                .map_err(e)?;
+            let outliers: Vec<(f64, f64)> = v
+                .iter()
+                .filter(|&&x| x < wlo || x > whi)
+                .map(|&x| (xc, x))
+                .collect();
+            chart
+                .draw_series(outliers.into_iter().map(|p| Circle::new(p, 2, BLACK)))
+                .map_err(e)?;
+        }
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Overlaid histograms of several value sets on shared bins.
+pub fn histograms(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    sets: &[(String, Vec<f64>)],
+    bins: usize,
+) -> Result<()> {
+    let root = SVGBackend::new(path, (640, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let all: Vec<f64> = sets
+        .iter()
+        .flat_map(|s| s.1.iter().copied())
+        .filter(|v| v.is_finite())
+        .collect();
+    let (lo, hi) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (0.0, 1.0)
+    };
+    let w = (hi - lo) / bins as f64;
+    let counts: Vec<Vec<f64>> = sets
+        .iter()
+        .map(|s| {
+            let mut c = vec![0.0; bins];
+            for &v in s.1.iter().filter(|v| v.is_finite()) {
+                c[(((v - lo) / w) as usize).min(bins - 1)] += 1.0;
+            }
+            c
+        })
+        .collect();
+    let top = counts.iter().flatten().fold(1.0f64, |a, &b| a.max(b)) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(48)
+        .build_cartesian_2d(lo..hi, 0.0..top)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc("runs")
+        .draw()
+        .map_err(e)?;
+    for (si, (s, c)) in sets.iter().zip(&counts).enumerate() {
+        let color = PALETTE[si % PALETTE.len()];
+        chart
+            .draw_series(c.iter().enumerate().map(|(i, &n)| {
+                Rectangle::new(
+                    [(lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, n)],
+                    color.mix(0.45).filled(),
+                )
+            }))
+            .map_err(e)?
+            .label(s.0.clone())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}

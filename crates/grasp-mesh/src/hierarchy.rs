@@ -116,6 +116,12 @@ impl Hierarchy {
     }
 }
 
+/// One simplification of `mesh` to about `target` faces (QEM, same fallbacks as the hierarchy),
+/// in `mesh`'s frame.
+pub fn simplify_mesh(mesh: &Mesh, target: usize) -> Result<Mesh, MeshError> {
+    simplify_to(mesh, target, 1)
+}
+
 fn simplify_to(prev: &Mesh, target: usize, level: usize) -> Result<Mesh, MeshError> {
     use meshopt::{SimplifyOptions, VertexDataAdapter};
     let pos: Vec<f32> = prev

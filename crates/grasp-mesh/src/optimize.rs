@@ -103,6 +103,9 @@ pub fn theta(q: f64, reach: f64, r: f64, alpha: f64) -> f64 {
     }
 }
 
+/// How many recent weakest directions the bound tries.
+const RECENT: usize = 12;
+
 /// The value of one candidate grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Value {
@@ -124,6 +127,8 @@ pub struct LevelObjective<'a> {
     eval: Evaluator,
     memo: HashMap<Vec<u32>, Value>,
     bounds: HashMap<Vec<u32>, f64>,
+    recent: Vec<[f64; 6]>,
+    recent_next: usize,
     /// Quality evaluations made (memo misses).
     pub evaluations: usize,
     /// Candidates skipped by the cheap upper bound (no hull built).
@@ -145,6 +150,8 @@ impl<'a> LevelObjective<'a> {
             eval: Evaluator::new(),
             memo: HashMap::new(),
             bounds: HashMap::new(),
+            recent: Vec::with_capacity(RECENT),
+            recent_next: 0,
             evaluations: 0,
             pruned: 0,
             bounded: 0,
@@ -325,16 +332,20 @@ pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usi
             }
             let distinct = (0..m).all(|i| (0..i).all(|j| cand[i] != cand[j]));
             if distinct {
-                let dirs: [[f64; 6]; 2] = [
-                    cur_v.weakest.unwrap_or([0.0; 6]),
-                    best_v.weakest.unwrap_or([0.0; 6]),
-                ];
-                let nd = match (cur_v.weakest.is_some(), best_v.weakest.is_some()) {
-                    (true, true) => 2,
-                    (true, false) => 1,
-                    _ => 0,
-                };
-                if let Some(v) = obj.value_above(&cand, best_v.theta, &dirs[..nd]) {
+                let dirs = std::mem::take(&mut obj.recent);
+                let found = obj.value_above(&cand, best_v.theta, &dirs);
+                obj.recent = dirs;
+                if let Some(v) = found {
+                    if let Some(w) = v.weakest {
+                        // Keep the weakest directions of the last few force-closed grasps:
+                        // neighbouring candidates are weak in similar directions.
+                        if obj.recent.len() < RECENT {
+                            obj.recent.push(w);
+                        } else {
+                            obj.recent[obj.recent_next] = w;
+                        }
+                        obj.recent_next = (obj.recent_next + 1) % RECENT;
+                    }
                     if v.theta > best_v.theta {
                         best_v = v;
                         best.copy_from_slice(&cand);

@@ -37,3 +37,365 @@ pub fn ellipsoid(a: [f64; 3], rings: usize, segments: usize) -> Result<Mesh, Mes
     }
     Mesh::from_triangles("ellipsoid", &v, &f).map(|(m, _)| m)
 }
+
+/// A signed distance-like function: negative inside, positive outside.
+pub trait Implicit: Sync {
+    /// The value at `p`.
+    fn value(&self, p: [f64; 3]) -> f64;
+}
+
+impl<F: Fn([f64; 3]) -> f64 + Sync> Implicit for F {
+    fn value(&self, p: [f64; 3]) -> f64 {
+        self(p)
+    }
+}
+
+/// Triangulates the zero level set of `f` inside the box `[lo, hi]` on a grid of `n` cells
+/// along the longest side, by marching tetrahedra (six tetrahedra per cube along its main
+/// diagonal, so no lookup tables and no ambiguous cases). Vertices on shared edges are shared.
+/// Returns vertices and triangles wound outward (towards positive values).
+pub fn marching_tetrahedra(
+    f: &dyn Implicit,
+    lo: [f64; 3],
+    hi: [f64; 3],
+    n: usize,
+) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
+    let ext = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+    let h = ext.iter().cloned().fold(0.0f64, f64::max) / n as f64;
+    let dims = [
+        (ext[0] / h).ceil() as usize + 1,
+        (ext[1] / h).ceil() as usize + 1,
+        (ext[2] / h).ceil() as usize + 1,
+    ];
+    let id = |i: usize, j: usize, k: usize| (i * dims[1] + j) * dims[2] + k;
+    let pos = |i: usize, j: usize, k: usize| {
+        [
+            lo[0] + i as f64 * h,
+            lo[1] + j as f64 * h,
+            lo[2] + k as f64 * h,
+        ]
+    };
+    let mut vals = vec![0.0f64; dims[0] * dims[1] * dims[2]];
+    for i in 0..dims[0] {
+        for j in 0..dims[1] {
+            for k in 0..dims[2] {
+                let v = f.value(pos(i, j, k));
+                // Nudge exact zeros so that no vertex sits on the surface.
+                vals[id(i, j, k)] = if v == 0.0 { 1e-12 } else { v };
+            }
+        }
+    }
+    let corners = [
+        [0, 0, 0],
+        [1, 0, 0],
+        [1, 1, 0],
+        [0, 1, 0],
+        [0, 0, 1],
+        [1, 0, 1],
+        [1, 1, 1],
+        [0, 1, 1],
+    ];
+    // Six tetrahedra sharing the diagonal 0–6.
+    let tets = [
+        [0, 1, 2, 6],
+        [0, 2, 3, 6],
+        [0, 3, 7, 6],
+        [0, 7, 4, 6],
+        [0, 4, 5, 6],
+        [0, 5, 1, 6],
+    ];
+    let mut verts: Vec<[f64; 3]> = Vec::new();
+    let mut edge_vertex: std::collections::HashMap<(usize, usize), u32> =
+        std::collections::HashMap::new();
+    let mut tris = Vec::new();
+    for i in 0..dims[0] - 1 {
+        for j in 0..dims[1] - 1 {
+            for k in 0..dims[2] - 1 {
+                let g: Vec<usize> = corners
+                    .iter()
+                    .map(|c| id(i + c[0], j + c[1], k + c[2]))
+                    .collect();
+                let p: Vec<[f64; 3]> = corners
+                    .iter()
+                    .map(|c| pos(i + c[0], j + c[1], k + c[2]))
+                    .collect();
+                for t in &tets {
+                    let inside: Vec<usize> =
+                        t.iter().copied().filter(|&c| vals[g[c]] < 0.0).collect();
+                    if inside.is_empty() || inside.len() == 4 {
+                        continue;
+                    }
+                    let outside: Vec<usize> =
+                        t.iter().copied().filter(|&c| vals[g[c]] >= 0.0).collect();
+                    let mut vertex = |a: usize, b: usize| -> u32 {
+                        let key = (g[a].min(g[b]), g[a].max(g[b]));
+                        *edge_vertex.entry(key).or_insert_with(|| {
+                            let (va, vb) = (vals[g[a]], vals[g[b]]);
+                            let s = va / (va - vb);
+                            verts.push([
+                                p[a][0] + s * (p[b][0] - p[a][0]),
+                                p[a][1] + s * (p[b][1] - p[a][1]),
+                                p[a][2] + s * (p[b][2] - p[a][2]),
+                            ]);
+                            (verts.len() - 1) as u32
+                        })
+                    };
+                    let mut emit: Vec<[u32; 3]> = Vec::new();
+                    match inside.len() {
+                        1 => emit.push([
+                            vertex(inside[0], outside[0]),
+                            vertex(inside[0], outside[1]),
+                            vertex(inside[0], outside[2]),
+                        ]),
+                        3 => emit.push([
+                            vertex(outside[0], inside[0]),
+                            vertex(outside[0], inside[1]),
+                            vertex(outside[0], inside[2]),
+                        ]),
+                        _ => {
+                            let (a, b, c, d) = (
+                                vertex(inside[0], outside[0]),
+                                vertex(inside[0], outside[1]),
+                                vertex(inside[1], outside[1]),
+                                vertex(inside[1], outside[0]),
+                            );
+                            emit.push([a, b, c]);
+                            emit.push([a, c, d]);
+                        }
+                    }
+                    // Orient each triangle from the inside corners towards the outside ones.
+                    let ci = centroid(&inside.iter().map(|&c| p[c]).collect::<Vec<_>>());
+                    let co = centroid(&outside.iter().map(|&c| p[c]).collect::<Vec<_>>());
+                    let dir = [co[0] - ci[0], co[1] - ci[1], co[2] - ci[2]];
+                    for mut tri in emit {
+                        if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                            continue;
+                        }
+                        let [a, b, c] = tri.map(|v| verts[v as usize]);
+                        let e1 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+                        let e2 = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+                        let nrm = [
+                            e1[1] * e2[2] - e1[2] * e2[1],
+                            e1[2] * e2[0] - e1[0] * e2[2],
+                            e1[0] * e2[1] - e1[1] * e2[0],
+                        ];
+                        if nrm[0] * dir[0] + nrm[1] * dir[1] + nrm[2] * dir[2] < 0.0 {
+                            tri.swap(1, 2);
+                        }
+                        tris.push(tri);
+                    }
+                }
+            }
+        }
+    }
+    (verts, tris)
+}
+
+fn centroid(p: &[[f64; 3]]) -> [f64; 3] {
+    let n = p.len() as f64;
+    [
+        p.iter().map(|q| q[0]).sum::<f64>() / n,
+        p.iter().map(|q| q[1]).sum::<f64>() / n,
+        p.iter().map(|q| q[2]).sum::<f64>() / n,
+    ]
+}
+
+/// Polynomial smooth minimum (smooth union) with blend radius `k`.
+pub fn smin(a: f64, b: f64, k: f64) -> f64 {
+    let h = (0.5 + 0.5 * (b - a) / k).clamp(0.0, 1.0);
+    b + (a - b) * h - k * h * (1.0 - h)
+}
+
+/// Distance-like value of an axis-aligned ellipsoid centred at `c` with semi-axes `r`
+/// (exact on the surface, scaled by the smallest semi-axis elsewhere).
+pub fn ellipsoid_sdf(p: [f64; 3], c: [f64; 3], r: [f64; 3]) -> f64 {
+    let q = [
+        (p[0] - c[0]) / r[0],
+        (p[1] - c[1]) / r[1],
+        (p[2] - c[2]) / r[2],
+    ];
+    let len = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2]).sqrt();
+    (len - 1.0) * r.iter().cloned().fold(f64::INFINITY, f64::min)
+}
+
+/// Exact distance to a capsule (segment `a`–`b`, radius `r`).
+pub fn capsule_sdf(p: [f64; 3], a: [f64; 3], b: [f64; 3], r: f64) -> f64 {
+    let pa = [p[0] - a[0], p[1] - a[1], p[2] - a[2]];
+    let ba = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let t = ((pa[0] * ba[0] + pa[1] * ba[1] + pa[2] * ba[2])
+        / (ba[0] * ba[0] + ba[1] * ba[1] + ba[2] * ba[2]))
+        .clamp(0.0, 1.0);
+    let d = [pa[0] - ba[0] * t, pa[1] - ba[1] * t, pa[2] - ba[2] * t];
+    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - r
+}
+
+/// Our four fixture objects, standing in for Paper B's bunny, plane, dinopet and homer (which
+/// we cannot ship): each is an implicit shape, its grid resolution, and the face count the
+/// mesh is simplified to.
+pub struct FixtureObject {
+    /// File stem.
+    pub name: &'static str,
+    /// What it stands in for.
+    pub role: &'static str,
+    /// The implicit surface.
+    pub shape: fn([f64; 3]) -> f64,
+    /// Bounding box.
+    pub bounds: ([f64; 3], [f64; 3]),
+    /// Grid cells along the longest side.
+    pub resolution: usize,
+    /// Faces after simplification.
+    pub faces: usize,
+}
+
+fn pebble(p: [f64; 3]) -> f64 {
+    // A smooth convex superellipsoid-like pebble.
+    let q = [p[0] / 1.0, p[1] / 0.7, p[2] / 0.45];
+    (q[0].powi(4) + q[1].powi(4) + q[2].powi(4)).powf(0.25) - 1.0
+}
+
+fn quadruped(p: [f64; 3]) -> f64 {
+    // Body, four legs, neck, head and tail: deeply concave between the limbs (dinopet-like).
+    let mut d = ellipsoid_sdf(p, [0.0, 0.0, 0.0], [0.9, 0.38, 0.35]);
+    for (x, y) in [(0.55, 0.22), (0.55, -0.22), (-0.55, 0.22), (-0.55, -0.22)] {
+        d = smin(
+            d,
+            capsule_sdf(p, [x, y, -0.1], [x * 1.05, y * 1.2, -0.85], 0.11),
+            0.08,
+        );
+    }
+    d = smin(
+        d,
+        capsule_sdf(p, [0.7, 0.0, 0.15], [1.05, 0.0, 0.7], 0.13),
+        0.1,
+    );
+    d = smin(
+        d,
+        ellipsoid_sdf(p, [1.2, 0.0, 0.82], [0.3, 0.17, 0.17]),
+        0.08,
+    );
+    d = smin(
+        d,
+        capsule_sdf(p, [-0.8, 0.0, 0.05], [-1.5, 0.0, 0.35], 0.08),
+        0.08,
+    );
+    d
+}
+
+fn airplane(p: [f64; 3]) -> f64 {
+    // Fuselage, thin swept wings, tailplane and fin (plane-like thin features).
+    let mut d = ellipsoid_sdf(p, [0.0, 0.0, 0.0], [1.3, 0.14, 0.14]);
+    let wing = |p: [f64; 3], x0: f64, span: f64, chord: f64, thick: f64, sweep: f64| {
+        let y = p[1].abs();
+        let xs = p[0] - (x0 - sweep * y);
+        ellipsoid_sdf([xs, y, p[2]], [0.0, 0.0, 0.0], [chord, span, thick])
+    };
+    d = smin(d, wing(p, 0.1, 1.25, 0.28, 0.045, 0.35), 0.05);
+    d = smin(d, wing(p, -1.05, 0.45, 0.14, 0.035, 0.3), 0.04);
+    d = smin(
+        d,
+        ellipsoid_sdf(p, [-1.1, 0.0, 0.25], [0.2, 0.035, 0.28]),
+        0.04,
+    );
+    d
+}
+
+fn figure(p: [f64; 3]) -> f64 {
+    // A detailed humanoid figure (homer-like) with ridged surface detail.
+    let mut d = ellipsoid_sdf(p, [0.0, 0.0, 0.0], [0.42, 0.32, 0.55]);
+    d = smin(
+        d,
+        ellipsoid_sdf(p, [0.0, 0.0, 0.78], [0.25, 0.24, 0.28]),
+        0.08,
+    );
+    for s in [1.0, -1.0] {
+        d = smin(
+            d,
+            capsule_sdf(p, [0.0, 0.36 * s, 0.3], [0.25, 0.75 * s, -0.15], 0.09),
+            0.07,
+        );
+        d = smin(
+            d,
+            capsule_sdf(p, [0.0, 0.16 * s, -0.4], [0.05, 0.2 * s, -1.25], 0.12),
+            0.07,
+        );
+    }
+    // Fine ridges: many small-scale features for a dense mesh.
+    let ridge = 0.008 * ((p[0] * 40.0).sin() * (p[1] * 40.0).sin() + (p[2] * 37.0).sin());
+    d + ridge
+}
+
+/// The four fixture objects.
+pub fn fixture_objects() -> Vec<FixtureObject> {
+    vec![
+        FixtureObject {
+            name: "pebble",
+            role: "smooth convex",
+            shape: pebble,
+            bounds: ([-1.1, -0.8, -0.55], [1.1, 0.8, 0.55]),
+            resolution: 90,
+            faces: 10_000,
+        },
+        FixtureObject {
+            name: "quadruped",
+            role: "highly concave with limbs (dinopet-like)",
+            shape: quadruped,
+            bounds: ([-1.65, -0.55, -1.05], [1.6, 0.55, 1.1]),
+            resolution: 140,
+            faces: 9_000,
+        },
+        FixtureObject {
+            name: "airplane",
+            role: "thin features with wings (plane-like)",
+            shape: airplane,
+            bounds: ([-1.45, -1.45, -0.4], [1.45, 1.45, 0.6]),
+            resolution: 230,
+            faces: 17_354,
+        },
+        FixtureObject {
+            name: "figure",
+            role: "detailed, ≥ 50k faces (homer/bunny-like)",
+            shape: figure,
+            bounds: ([-0.6, -1.0, -1.45], [0.6, 1.0, 1.15]),
+            resolution: 230,
+            faces: 52_000,
+        },
+    ]
+}
+
+/// Generates a fixture object: marching tetrahedra, then quadric simplification to its face
+/// count. Deterministic.
+pub fn generate(obj: &FixtureObject) -> Result<Mesh, MeshError> {
+    let (v, f) = marching_tetrahedra(&obj.shape, obj.bounds.0, obj.bounds.1, obj.resolution);
+    let (dense, _) = Mesh::from_triangles(obj.name, &v, &f)?;
+    let simplified = crate::hierarchy::simplify_mesh(&dense, obj.faces)?;
+    // Back to the object's own frame, so the file is in "input" units.
+    let t = *simplified.transform();
+    let verts: Vec<[f64; 3]> = simplified
+        .vertices()
+        .iter()
+        .map(|p| t.to_input(p))
+        .map(|p| [p.x, p.y, p.z])
+        .collect();
+    Mesh::from_triangles(obj.name, &verts, simplified.faces()).map(|(m, _)| m)
+}
+
+/// Writes a mesh (input frame) as OBJ with six decimals: byte-identical for identical meshes.
+pub fn write_obj(path: &std::path::Path, mesh: &Mesh, header: &str) -> Result<(), MeshError> {
+    use std::fmt::Write as _;
+    let t = mesh.transform();
+    let mut s = String::new();
+    for line in header.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    for v in mesh.vertices() {
+        let p = t.to_input(v);
+        let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+    }
+    for f in mesh.faces() {
+        let _ = writeln!(s, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1);
+    }
+    std::fs::write(path, s).map_err(|e| MeshError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}

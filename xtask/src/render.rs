@@ -1,0 +1,108 @@
+//! Flat-shaded SVG pictures of meshes with grasps (orthographic, painter's algorithm).
+
+use anyhow::Result;
+use grasp_mesh::{Mesh, Vector3};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One picture: a mesh (normalised frame) seen along `view`, with contact points and paths.
+pub struct Scene<'a> {
+    pub mesh: &'a Mesh,
+    pub title: String,
+    /// Contacts (normalised frame) and their colour.
+    pub points: Vec<(Vector3, &'static str)>,
+    /// Polylines (normalised frame), e.g. contact paths over the levels.
+    pub paths: Vec<(Vec<Vector3>, &'static str)>,
+}
+
+/// Renders scenes side by side into one SVG; every panel is 320 × 320 px.
+pub fn render(path: &Path, scenes: &[Scene<'_>], view: Vector3) -> Result<()> {
+    let size = 320.0;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" viewBox="0 0 {} {}"><rect width="100%" height="100%" fill="white"/>"#,
+        size * scenes.len() as f64,
+        size + 24.0,
+        size * scenes.len() as f64,
+        size + 24.0
+    );
+    let v = view.normalize();
+    let up0 = if v.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::y()
+    };
+    let right = up0.cross(&v).normalize();
+    let up = v.cross(&right);
+    let light = (v * 0.8 + up * 0.4 + right * 0.2).normalize();
+    let proj = |p: &Vector3, ox: f64| -> (f64, f64) {
+        (
+            ox + size / 2.0 + p.dot(&right) * size * 0.45,
+            24.0 + size / 2.0 - p.dot(&up) * size * 0.45,
+        )
+    };
+    for (k, sc) in scenes.iter().enumerate() {
+        let ox = k as f64 * size;
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="16" font-family="sans-serif" font-size="13" text-anchor="middle">{}</text>"#,
+            ox + size / 2.0,
+            sc.title
+        );
+        let m = sc.mesh;
+        let mut order: Vec<usize> = (0..m.face_count())
+            .filter(|&f| m.normals()[f].dot(&v) > 0.0)
+            .collect();
+        // Far to near: smaller depth (towards the viewer is +v) first.
+        order.sort_by(|&a, &b| {
+            m.midpoints()[a]
+                .dot(&v)
+                .total_cmp(&m.midpoints()[b].dot(&v))
+        });
+        for f in order {
+            let shade = (0.25 + 0.75 * m.normals()[f].dot(&light).max(0.0)).min(1.0);
+            let g = (70.0 + 170.0 * shade) as u8;
+            let pts: Vec<String> = m.faces()[f]
+                .iter()
+                .map(|&i| {
+                    let (x, y) = proj(&m.vertices()[i as usize], ox);
+                    format!("{x:.1},{y:.1}")
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                r#"<polygon points="{}" fill="rgb({g},{g},{})" stroke="rgb({g},{g},{})" stroke-width="0.3"/>"#,
+                pts.join(" "),
+                g.saturating_add(12),
+                g.saturating_add(12)
+            );
+        }
+        for (line, colour) in &sc.paths {
+            let pts: Vec<String> = line
+                .iter()
+                .map(|p| {
+                    let (x, y) = proj(p, ox);
+                    format!("{x:.1},{y:.1}")
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                r#"<polyline points="{}" fill="none" stroke="{colour}" stroke-width="1.5" stroke-dasharray="3,2"/>"#,
+                pts.join(" ")
+            );
+        }
+        for (p, colour) in &sc.points {
+            let (x, y) = proj(p, ox);
+            let hidden = p.dot(&v) < 0.0;
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{x:.1}" cy="{y:.1}" r="5" fill="{colour}" fill-opacity="{}" stroke="black" stroke-width="1"/>"#,
+                if hidden { 0.35 } else { 1.0 }
+            );
+        }
+    }
+    s.push_str("</svg>\n");
+    std::fs::write(path, s)?;
+    Ok(())
+}
