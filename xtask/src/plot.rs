@@ -330,14 +330,12 @@ pub fn bars(path: &Path, title: &str, y_desc: &str, groups: &[BarGroup]) -> Resu
     Ok(())
 }
 
+/// A box-plot panel: title and `(label, values)` groups.
+pub type BoxPanel = (String, Vec<(String, Vec<f64>)>);
+
 /// Box plots (median, quartiles, whiskers at 1.5 IQR, outliers as dots), one per group, in
 /// panels: `panels[p] = (title, [(label, values)])`.
-pub fn boxplots(
-    path: &Path,
-    y_desc: &str,
-    panels: &[(String, Vec<(String, Vec<f64>)>)],
-    cols: usize,
-) -> Result<()> {
+pub fn boxplots(path: &Path, y_desc: &str, panels: &[BoxPanel], cols: usize) -> Result<()> {
     let rows = panels.len().div_ceil(cols).max(1);
     let root = SVGBackend::new(path, (460 * cols as u32, 360 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
