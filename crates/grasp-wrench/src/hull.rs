@@ -356,6 +356,86 @@ impl HullWorkspace {
         self.seed.extend_from_slice(indices);
     }
 
+    /// All facet hyperplanes of the initial simplex at once, from the inverse of its edge matrix:
+    /// with `e_i = v_i − v_0` and `R = E⁻¹`, the facet opposite `v_i` (i ≥ 1) has inward normal
+    /// `r_i` and the one opposite `v_0` the outward normal `Σ r_i`. `None` if the inversion is
+    /// ill-conditioned (the caller then uses Gram–Schmidt per facet).
+    fn simplex_planes<const D: usize>(
+        &self,
+        pts: &[Pt],
+        simplex: &[usize],
+    ) -> Option<[(Pt, f64); MAX_DIM + 1]> {
+        let v0 = pts[simplex[0]];
+        // Gauss–Jordan on [E | I], E's columns the edges.
+        let mut a = [[0.0f64; 2 * MAX_DIM]; MAX_DIM];
+        for r in 0..D {
+            for c in 0..D {
+                a[r][c] = pts[simplex[c + 1]][r] - v0[r];
+            }
+            a[r][D + r] = 1.0;
+        }
+        let mut big = 0.0f64;
+        for r in 0..D {
+            for c in 0..D {
+                big = big.max(a[r][c].abs());
+            }
+        }
+        for col in 0..D {
+            let piv = (col..D).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))?;
+            if !(a[piv][col].abs() > 1e-9 * big) {
+                return None;
+            }
+            a.swap(col, piv);
+            let inv = 1.0 / a[col][col];
+            for c in 0..2 * D {
+                a[col][c] *= inv;
+            }
+            for r in 0..D {
+                if r != col {
+                    let f = a[r][col];
+                    if f != 0.0 {
+                        for c in 0..2 * D {
+                            a[r][c] -= f * a[col][c];
+                        }
+                    }
+                }
+            }
+        }
+        // Row i of E⁻¹ is a[i][D..2D].
+        let mut out = [([0.0; MAX_DIM], 0.0); MAX_DIM + 1];
+        let mut sum = [0.0; MAX_DIM];
+        for i in 0..D {
+            for c in 0..D {
+                sum[c] += a[i][D + c];
+            }
+        }
+        for k in 0..=D {
+            let mut n = [0.0; MAX_DIM];
+            for c in 0..D {
+                n[c] = if k == 0 { sum[c] } else { -a[k - 1][D + c] };
+            }
+            let len = dot::<D>(&n, &n).sqrt();
+            if !(len > 0.0) || !len.is_finite() {
+                return None;
+            }
+            for x in n.iter_mut().take(D) {
+                *x /= len;
+            }
+            let mut off = 0.0;
+            for (j, &s) in simplex.iter().enumerate() {
+                if j != k {
+                    off += dot::<D>(&n, &pts[s]);
+                }
+            }
+            off /= D as f64;
+            if dot::<D>(&n, &self.interior) - off >= 0.0 {
+                return None;
+            }
+            out[k] = (n, off);
+        }
+        Some(out)
+    }
+
     /// Hyperplane through the points `verts`, oriented away from the interior point.
     fn hyperplane<const D: usize>(&self, pts: &[Pt], verts: &[u16]) -> Option<(Pt, f64)> {
         let d = D;
@@ -438,7 +518,7 @@ impl HullWorkspace {
             hi = hi.max(o);
             sum += o;
         }
-        if hi - lo > 1e-3 * self.eps {
+        if hi - lo > 0.1 * self.eps {
             return None;
         }
         let offset = sum / D as f64;
@@ -557,6 +637,7 @@ impl HullWorkspace {
         }
         self.interior = c;
         let simplex = self.simplex.clone();
+        let planes = self.simplex_planes::<D>(pts, &simplex);
         for k in 0..=d {
             let mut verts = [0u16; MAX_DIM];
             let mut n = 0;
@@ -567,9 +648,12 @@ impl HullWorkspace {
                 }
             }
             verts[..d].sort_unstable();
-            let (normal, offset) = self
-                .hyperplane::<D>(pts, &verts[..d])
-                .ok_or(HullError::Numerical)?;
+            let (normal, offset) = match planes {
+                Some(p) => p[k],
+                None => self
+                    .hyperplane::<D>(pts, &verts[..d])
+                    .ok_or(HullError::Numerical)?,
+            };
             let id = self.push_facet(verts, normal, offset);
             for i in 0..d {
                 let pos = simplex

@@ -17,6 +17,8 @@ pub const MAX_POINTS: usize = u16::MAX as usize;
 #[derive(Debug, Clone, Default)]
 pub struct WrenchSpace {
     pub(crate) points: Vec<[f64; 6]>,
+    /// `(cos φ_j, sin φ_j)` for the last edge count.
+    dirs: Vec<(f64, f64)>,
 }
 
 impl WrenchSpace {
@@ -56,7 +58,10 @@ impl WrenchSpace {
                 value,
             });
         }
-        Ok(Self { points })
+        Ok(Self {
+            points,
+            dirs: Vec::new(),
+        })
     }
 
     /// Overwrites `self` with the wrenches of `grasp` under `params`, validating the input.
@@ -86,12 +91,20 @@ impl WrenchSpace {
         self.points.clear();
         self.points.reserve(total);
         let s = params.torque_scale;
+        if self.dirs.len() != params.edges {
+            self.dirs = (0..params.edges)
+                .map(|j| {
+                    let phi = std::f64::consts::TAU * j as f64 / params.edges as f64;
+                    (phi.cos(), phi.sin())
+                })
+                .collect();
+        }
         for (index, c) in grasp.contacts.iter().enumerate() {
             let c = CanonicalContact::new(index, c)?;
             let r = c.position - z;
             for j in 0..per_contact {
-                let phi = std::f64::consts::TAU * j as f64 / params.edges as f64;
-                let f = c.normal + (c.t1 * phi.cos() + c.t2 * phi.sin()) * params.mu;
+                let (cos, sin) = self.dirs[j];
+                let f = c.normal + (c.t1 * cos + c.t2 * sin) * params.mu;
                 let t = r.cross(&f) * s;
                 let w = [f.x, f.y, f.z, t.x, t.y, t.z];
                 if w.iter().any(|x| !x.is_finite() || x.abs() > MAX_COORD) {
