@@ -188,3 +188,38 @@ fn heuristic_initialisation_and_baselines() {
         .is_none()
     );
 }
+
+#[test]
+fn rings_grow_and_sampling_is_area_uniform() {
+    let m = egg();
+    let f = 1234;
+    let r1 = m.ring(f, 1);
+    let r2 = m.ring(f, 2);
+    assert_eq!(r1[0], f, "a ring starts with its face");
+    assert!(r1.len() >= 7 && r2.len() > r1.len());
+    assert!(r1.iter().all(|g| r2.contains(g)));
+    // Every face of the 1-ring shares a vertex with f.
+    for &g in &r1 {
+        assert!(
+            m.faces()[g as usize]
+                .iter()
+                .any(|v| m.faces()[f as usize].contains(v))
+        );
+    }
+    // Area-uniform: the share of samples above z = 0 matches the share of area above z = 0.
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let s = m.sample_surface(&mut rng, 40_000);
+    let frac = s.iter().filter(|(p, _)| p.z > 0.3).count() as f64 / s.len() as f64;
+    let area: f64 = m
+        .midpoints()
+        .iter()
+        .zip(m.areas())
+        .filter(|(c, _)| c.z > 0.3)
+        .map(|(_, a)| a)
+        .sum::<f64>()
+        / m.area();
+    assert!((frac - area).abs() < 0.01, "{frac} vs {area}");
+    for (p, n) in s.iter().take(100) {
+        assert!((n.norm() - 1.0).abs() < 1e-9 && p.norm() <= 1.0 + 1e-9);
+    }
+}
