@@ -52,6 +52,9 @@ pub struct Fig9 {
     pub reach: f64,
     pub etas: Vec<String>,
     pub runs: usize,
+    /// Runs for η ≥ 3, whose neighbourhoods are very large (default: `runs`).
+    #[serde(default)]
+    pub large_eta_runs: Option<usize>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -409,19 +412,24 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
     let h = Hierarchy::build(m, &HierarchyParams::default())?;
     let (mut qs, mut evs, mut rows) = (Vec::new(), Vec::new(), Vec::new());
     for (k, e) in c.etas.iter().enumerate() {
+        let nb = parse_eta(e)?;
+        let count = match nb {
+            Neighbourhood::Fixed(n) if n >= 3 => c.large_eta_runs.unwrap_or(c.runs),
+            _ => c.runs,
+        };
         let params = PlanParams {
             reach: c.reach,
-            neighbourhood: parse_eta(e)?,
+            neighbourhood: nb,
             ..Default::default()
         };
-        let pb = bar(c.runs, &format!("B-fig9 η={e}"));
-        let rs = runs(&h, &params, c.runs, cfg.seed, 5000 + k as u64, &pb);
+        let pb = bar(count, &format!("B-fig9 η={e}"));
+        let rs = runs(&h, &params, count, cfg.seed, 5000 + k as u64, &pb);
         pb.finish_and_clear();
         let q: Vec<f64> = rs.iter().map(|r| r.result.q).collect();
         let ev: Vec<f64> = rs.iter().map(|r| r.result.evaluations as f64).collect();
         let stable = 100.0 * q.iter().filter(|x| **x > 0.0).count() as f64 / q.len().max(1) as f64;
         rows.push(vec![
-            e.clone(),
+            format!("{e} ({count} runs)"),
             f(median(&q), 4),
             f(iqr(&q), 4),
             format!("{}%", f(stable, 0)),

@@ -663,7 +663,10 @@ impl HullWorkspace {
                 self.facets[id as usize].neigh[i] = pos as u32;
             }
         }
-        for (i, p) in pts.iter().enumerate() {
+        // The nearest-facet-first mode picks its eye points by a support test over all points,
+        // so it needs no outside sets.
+        let assign = !self.early;
+        for (i, p) in pts.iter().enumerate().filter(|_| assign) {
             if simplex.contains(&i) {
                 continue;
             }
@@ -820,7 +823,11 @@ impl HullWorkspace {
             self.match_ridges()?;
             for vi in 0..self.visible.len() {
                 let g = self.visible[vi];
-                let mut p = self.facets[g as usize].outside;
+                let mut p = if self.early {
+                    NONE
+                } else {
+                    self.facets[g as usize].outside
+                };
                 while p != NONE {
                     let nxt = self.next[p as usize];
                     if p != eye_i {
