@@ -104,7 +104,7 @@ pub fn theta(q: f64, reach: f64, r: f64, alpha: f64) -> f64 {
 }
 
 /// How many recent weakest directions the bound tries.
-const RECENT: usize = 12;
+const RECENT: usize = 4;
 
 /// The value of one candidate grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -226,10 +226,8 @@ impl<'a> LevelObjective<'a> {
             return None;
         }
         // The hull, stopped as soon as θ ≤ threshold is certain.
-        match self
-            .eval
-            .q_if_above(&self.grasp, &self.params.quality(), threshold - pen)
-        {
+        // The wrenches were built for the bound above: evaluate them in place.
+        match Ok::<_, MeshError>(self.eval.q_if_above_built(threshold - pen)) {
             Ok(None) => {
                 self.bounded += 1;
                 self.bounds.insert(self.key.clone(), threshold);

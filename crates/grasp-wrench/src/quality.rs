@@ -62,11 +62,18 @@ impl Evaluator {
         threshold: f64,
     ) -> Result<Option<f64>, WrenchError> {
         self.wrenches.build(grasp, params)?;
+        Ok(self.q_if_above_built(threshold))
+    }
+
+    /// [`Evaluator::q_if_above`] on the wrench space built by the last call (e.g.
+    /// [`Evaluator::build_wrenches`]), without rebuilding it.
+    pub fn q_if_above_built(&mut self, threshold: f64) -> Option<f64> {
         let points = &self.wrenches.points;
         let scale = scale_of(points);
         let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+        let zero = if 0.0 > threshold { Some(0.0) } else { None };
         if points.len() <= MAX_DIM {
-            return Ok(if threshold < 0.0 { Some(0.0) } else { None });
+            return zero;
         }
         let mut corral = Vec::new();
         std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
@@ -74,7 +81,7 @@ impl Evaluator {
         self.hull.seed_simplex(&corral);
         std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
         if verdict == MinNorm::Separated {
-            return Ok(if 0.0 > threshold { Some(0.0) } else { None });
+            return zero;
         }
         let stop = threshold.max(tol);
         let res = with_retries(
@@ -85,23 +92,14 @@ impl Evaluator {
             &mut self.joggled,
             |h, p| h.min_offset_above(p, MAX_DIM, scale, stop),
         );
-        Ok(match res {
+        match res {
             Ok((v, true)) => {
                 let q = if v > tol { v } else { 0.0 };
                 if q > threshold { Some(q) } else { None }
             }
-            Ok((_, false)) => {
-                // min λ ≤ max(threshold, tol): Q ≤ threshold unless Q = 0 > threshold.
-                if 0.0 > threshold { Some(0.0) } else { None }
-            }
-            Err(_) => {
-                if 0.0 > threshold {
-                    Some(0.0)
-                } else {
-                    None
-                }
-            }
-        })
+            // min λ ≤ max(threshold, tol): Q ≤ threshold unless Q = 0 > threshold.
+            _ => zero,
+        }
     }
 
     /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
