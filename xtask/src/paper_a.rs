@@ -1,7 +1,7 @@
 //! Paper A (friction coefficients and grasp synthesis), experiments A-fig2 … A-fig10.
 
 use crate::plot::{self, Layer, PALETTE, Panel, Series};
-use crate::report::{Report, f};
+use crate::report::{Report, bar, f};
 use anyhow::{Context, Result};
 use grasp_wrench::ascent::{
     AscentParams, LowFrictionParams, ascend_signed_quality, gradient_ascent, grasp_at,
@@ -11,7 +11,7 @@ use grasp_wrench::dirichlet::{Dirichlet, EnclosingTriangle, chi_square_test};
 use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
 use grasp_wrench::surface::{ParametricSurface, StarSurface, paper_a_surfaces, sample_uniform};
 use grasp_wrench::{Evaluator, ForceClosure, Grasp, QualityParams, SensitivityParams, WrenchSpace};
-use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
+use indicatif::ParallelProgressIterator;
 use plotters::style::{Color, RGBAColor};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -85,18 +85,6 @@ pub struct Fig10 {
 #[derive(Debug, Clone, Deserialize)]
 pub struct Speed {
     pub sets: usize,
-}
-
-fn bar(len: usize, msg: &str) -> ProgressBar {
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template(
-            "{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    b.set_message(msg.to_string());
-    b
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {

@@ -2,14 +2,14 @@
 
 use crate::plot;
 use crate::render::{Scene, render};
-use crate::report::{Report, f};
+use crate::report::{Report, bar, f};
 use anyhow::{Context, Result};
 use grasp_mesh::optimize::{best_of_random, fingertip_closing, heuristic_inits, random_faces};
 use grasp_mesh::{
     Hierarchy, HierarchyParams, Mesh, Neighbourhood, PlanParams, PlanResult, Vector3, multilevel,
 };
 use grasp_wrench::sampling::task_rng;
-use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
+use indicatif::{ParallelProgressIterator, ProgressBar};
 use rayon::prelude::*;
 use serde::Deserialize;
 use serde_json::json;
@@ -76,18 +76,6 @@ pub struct Fig13 {
     pub object: String,
     pub reach: f64,
     pub runs: usize,
-}
-
-fn bar(len: usize, msg: &str) -> ProgressBar {
-    let b = ProgressBar::new(len as u64);
-    b.set_style(
-        ProgressStyle::with_template(
-            "{msg:>16} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta})",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    b.set_message(msg.to_string());
-    b
 }
 
 fn median(v: &[f64]) -> f64 {
@@ -794,4 +782,24 @@ fn scans_section(cfg: &Config, scans: &[Mesh], rep: &mut Report, out: &Path) -> 
     )?;
     rep.figure("b_scans.svg", "Paper B on real scans");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every shipped experiment configuration and band file parses.
+    #[test]
+    fn shipped_configurations_parse() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/experiments");
+        let b: super::ConfigFile =
+            ron::from_str(&std::fs::read_to_string(root.join("paper-b.ron")).unwrap()).unwrap();
+        assert!(!b.full.objects.is_empty() && b.full.fig9.large_eta_runs.is_some());
+        let a: crate::paper_a::ConfigFile =
+            ron::from_str(&std::fs::read_to_string(root.join("paper-a.ron")).unwrap()).unwrap();
+        assert_eq!(a.full.fig3.grasps, 1_000_000);
+        for bands in ["paper-a-quick-bands.ron", "paper-b-quick-bands.ron"] {
+            let v: Vec<crate::report::Band> =
+                ron::from_str(&std::fs::read_to_string(root.join(bands)).unwrap()).unwrap();
+            assert!(!v.is_empty(), "{bands}");
+        }
+    }
 }

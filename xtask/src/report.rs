@@ -84,3 +84,16 @@ pub fn f(v: f64, digits: usize) -> String {
     }
     format!("{v:.digits$}")
 }
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+pub fn bar(len: usize, msg: &str) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(len as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg:>16} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b.set_message(msg.to_string());
+    b
+}

@@ -162,32 +162,22 @@ impl<'a> LevelObjective<'a> {
     }
 
     /// θ of `faces` if it may exceed `threshold`, else `None` — exact: a grasp is skipped only
-    /// when an upper bound of its θ is ≤ `threshold`. The bound is `min_k max_i ±w_i[k] − penalty`
-    /// (Qµ is at most the support of the wrench hull in any unit direction, here the 12
-    /// coordinate directions), which costs one pass over the wrenches instead of a hull.
+    /// when an upper bound of its θ is ≤ `threshold`. The bounds, cheapest first: the support of
+    /// the wrenches in the 12 coordinate directions and in `dirs` (Qµ is at most the support of
+    /// the wrench hull in any unit direction), then the nearest-facet-first hull stopped as soon
+    /// as one of its facets certifies it ([`Evaluator::q_if_above_built`]).
     pub fn value_above(
         &mut self,
         faces: &[u32],
         threshold: f64,
         dirs: &[[f64; 6]],
     ) -> Option<Value> {
-        self.key.clear();
-        self.key.extend_from_slice(faces);
-        self.key.sort_unstable();
+        self.load(faces);
         if let Some(v) = self.memo.get(&self.key) {
             return Some(*v);
         }
-        if let Some(b) = self.bounds.get(&self.key) {
-            if *b <= threshold {
-                return None;
-            }
-        }
-        self.pts.clear();
-        for (i, &f) in faces.iter().enumerate() {
-            let p = self.mesh.midpoints()[f as usize];
-            self.pts.push(p);
-            self.grasp.contacts[i] =
-                Contact::new(Point3::from(p), -self.mesh.normals()[f as usize]);
+        if self.bounds.get(&self.key).is_some_and(|b| *b <= threshold) {
+            return None;
         }
         let reach = reachability(&self.pts);
         let pen = theta(0.0, reach, self.params.reach, self.params.alpha);
@@ -225,48 +215,37 @@ impl<'a> LevelObjective<'a> {
             self.bounds.insert(self.key.clone(), bound);
             return None;
         }
-        // The hull, stopped as soon as θ ≤ threshold is certain.
-        // The wrenches were built for the bound above: evaluate them in place.
-        match Ok::<_, MeshError>(self.eval.q_if_above_built(threshold - pen)) {
-            Ok(None) => {
+        // The wrenches are built: evaluate them in place.
+        match self.eval.q_if_above_built(threshold - pen) {
+            None => {
                 self.bounded += 1;
                 self.bounds.insert(self.key.clone(), threshold);
                 None
             }
-            Ok(Some(q)) => {
-                let weakest = if q > 0.0 {
-                    self.eval.weakest_direction()
-                } else {
-                    None
-                };
-                let v = Value {
-                    theta: theta(q, reach, self.params.reach, self.params.alpha),
-                    q,
-                    reach,
-                    weakest,
-                };
-                self.evaluations += 1;
-                self.memo.insert(self.key.clone(), v);
-                Some(v)
-            }
-            Err(_) => Some(Value {
-                theta: pen,
-                q: 0.0,
-                reach,
-                weakest: None,
-            }),
+            Some(q) => Some(self.record(q, reach)),
         }
     }
 
     /// θ, Q and R of the grasp on faces `faces` (contacts at the midpoints, inward normals,
     /// centre of mass at the normalised origin).
     pub fn value(&mut self, faces: &[u32]) -> Value {
-        self.key.clear();
-        self.key.extend_from_slice(faces);
-        self.key.sort_unstable();
+        self.load(faces);
         if let Some(v) = self.memo.get(&self.key) {
             return *v;
         }
+        let q = self
+            .eval
+            .q(&self.grasp, &self.params.quality())
+            .unwrap_or(0.0);
+        let reach = reachability(&self.pts);
+        self.record(q, reach)
+    }
+
+    /// Sets the memo key, the contact points and the grasp for `faces`.
+    fn load(&mut self, faces: &[u32]) {
+        self.key.clear();
+        self.key.extend_from_slice(faces);
+        self.key.sort_unstable();
         self.pts.clear();
         for (i, &f) in faces.iter().enumerate() {
             let p = self.mesh.midpoints()[f as usize];
@@ -274,11 +253,10 @@ impl<'a> LevelObjective<'a> {
             self.grasp.contacts[i] =
                 Contact::new(Point3::from(p), -self.mesh.normals()[f as usize]);
         }
-        let q = self
-            .eval
-            .q(&self.grasp, &self.params.quality())
-            .unwrap_or(0.0);
-        let reach = reachability(&self.pts);
+    }
+
+    /// Counts and memoises an exact evaluation of the loaded grasp.
+    fn record(&mut self, q: f64, reach: f64) -> Value {
         let weakest = if q > 0.0 {
             self.eval.weakest_direction()
         } else {
