@@ -9,7 +9,7 @@
 //! * [`Evaluator`] computes `Qµ`, the signed `Q̃µ` (A §3.3) and the [`ForceClosure`] verdict
 //!   with reusable scratch space; the hull is our own six-dimensional quickhull
 //!   ([`hull`]), the cheap separation test a minimum-norm-point walk ([`closure`]).
-//! * [`sensitivity`]: `Sⁿ_{a,b}` (A Def. 3.1) and the score `Φ`.
+//! * [`mod@sensitivity`]: `Sⁿ_{a,b}` (A Def. 3.1) and the score `Φ`.
 //! * [`sampling`]: the generic grasp distribution `D(r)` and seeded parallel streams.
 //! * [`surface`]: parametric surfaces (A §3.3) and four of our own objects.
 //! * [`ascent`]: fixed-step gradient ascent and Alg. 1 (synthesis at low friction).

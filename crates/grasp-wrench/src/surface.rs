@@ -1,7 +1,7 @@
 //! Parametric surfaces (A §3.3) and the four objects of our A-fig5/6 reproduction.
 //!
 //! Paper A's Alg. 1 needs a surface given by coordinates `(x, y) ↦ (c(x, y), n(x, y))`. The
-//! paper's four surfaces (taken from its ref. [12]) are not published, so we ship our own:
+//! paper's four surfaces (taken from its ref. 12) are not published, so we ship our own:
 //! a bottle, a rounded box, a mug-like body and an egg. Each is a closed surface that is
 //! star-shaped about its centre and given implicitly by a smooth `F(x) = 0` (`F < 0` inside);
 //! coordinates are spherical angles `(u, v)` of the ray from the centre, the point is where
