@@ -77,14 +77,6 @@ pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
         },
     )?;
     let top = h.level(h.len() - 1);
-    if top.face_count() < a.contacts {
-        bail!(
-            "{}: the coarsest level has {} faces, fewer than the {} contacts asked for",
-            a.mesh.display(),
-            top.face_count(),
-            a.contacts
-        );
-    }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
     let inits: Vec<Vec<u32>> = match a.init.as_str() {
         "random" => (0..a.runs)

@@ -387,6 +387,13 @@ pub fn multilevel(
 ) -> Result<PlanResult, MeshError> {
     params.validate()?;
     let top = h.len() - 1;
+    if h.level(top).face_count() < params.contacts {
+        return Err(MeshError::InvalidParameter {
+            name: "contacts",
+            value: params.contacts.to_string(),
+            reason: "the coarsest level has fewer faces than contacts",
+        });
+    }
     if init.len() != params.contacts
         || init
             .iter()
@@ -477,7 +484,7 @@ fn result(
     }
 }
 
-/// `m` distinct faces of `mesh`, uniformly.
+/// `m` distinct faces of `mesh`, uniformly (all of its faces when it has fewer than `m`).
 pub fn random_faces<R: Rng + ?Sized>(mesh: &Mesh, m: usize, rng: &mut R) -> Vec<u32> {
     let n = mesh.face_count() as u32;
     let mut out: Vec<u32> = Vec::with_capacity(m);
@@ -728,7 +735,6 @@ pub fn fingertip_closing(
         }
     }
     let mut obj = LevelObjective::new(fine, *params);
-    faces.dedup();
     let v = if faces.len() == params.contacts
         && (0..faces.len()).all(|i| (0..i).all(|j| faces[i] != faces[j]))
     {

@@ -47,7 +47,6 @@ impl Evaluator {
         Ok(quality_of(
             &self.wrenches.points,
             &mut self.hull,
-            &mut self.projected,
             &mut self.joggled,
         ))
     }
@@ -68,38 +67,12 @@ impl Evaluator {
     /// [`Evaluator::q_if_above`] on the wrench space built by the last call (e.g.
     /// [`Evaluator::build_wrenches`]), without rebuilding it.
     pub fn q_if_above_built(&mut self, threshold: f64) -> Option<f64> {
-        let points = &self.wrenches.points;
-        let scale = scale_of(points);
-        let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
-        let zero = if 0.0 > threshold { Some(0.0) } else { None };
-        if points.len() <= MAX_DIM {
-            return zero;
-        }
-        let mut corral = Vec::new();
-        std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
-        let verdict = min_norm_point_corral(points, tol, &mut corral);
-        self.hull.seed_simplex(&corral);
-        std::mem::swap(&mut corral, &mut self.hull.corral_scratch);
-        if verdict == MinNorm::Separated {
-            return zero;
-        }
-        let stop = threshold.max(tol);
-        let res = with_retries(
-            points,
-            MAX_DIM,
-            scale,
+        q_above(
+            &self.wrenches.points,
             &mut self.hull,
             &mut self.joggled,
-            |h, p| h.min_offset_above(p, MAX_DIM, scale, stop),
-        );
-        match res {
-            Ok((v, true)) => {
-                let q = if v > tol { v } else { 0.0 };
-                if q > threshold { Some(q) } else { None }
-            }
-            // min λ ≤ max(threshold, tol): Q ≤ threshold unless Q = 0 > threshold.
-            _ => zero,
-        }
+            threshold,
+        )
     }
 
     /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
@@ -146,12 +119,7 @@ impl Evaluator {
 
     /// [`Evaluator::q`] on a ready wrench space.
     pub fn q_of(&mut self, w: &WrenchSpace) -> f64 {
-        quality_of(
-            &w.points,
-            &mut self.hull,
-            &mut self.projected,
-            &mut self.joggled,
-        )
+        quality_of(&w.points, &mut self.hull, &mut self.joggled)
     }
 
     /// [`Evaluator::analyse`] on a ready wrench space.
@@ -337,35 +305,43 @@ fn scale_of(points: &[Pt]) -> f64 {
         .fold(0.0f64, |a, x| a.max(x.abs()))
 }
 
-fn quality_of(
+fn quality_of(points: &[Pt], hull: &mut HullWorkspace, jog: &mut Vec<Pt>) -> f64 {
+    q_above(points, hull, jog, f64::NEG_INFINITY).unwrap_or(0.0)
+}
+
+/// `Qµ` of the wrenches if it exceeds `threshold` (`None`: certainly `≤ threshold`). The separation
+/// walk settles separated sets and seeds the hull with its corral; the nearest-facet-first hull
+/// then stops at the first facet whose support certifies `min λ ≤ max(threshold, tol)`.
+fn q_above(
     points: &[Pt],
     hull: &mut HullWorkspace,
-    proj: &mut Vec<Pt>,
     jog: &mut Vec<Pt>,
-) -> f64 {
+    threshold: f64,
+) -> Option<f64> {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
+    let zero = if 0.0 > threshold { Some(0.0) } else { None };
     if points.len() <= MAX_DIM {
         // At most 6 wrenches never positively span R⁶.
-        return 0.0;
+        return zero;
     }
-    let _ = proj;
-    let mut corral = [0usize; MAX_DIM + 1];
-    let mut corral_vec = Vec::new();
-    std::mem::swap(&mut corral_vec, &mut hull.corral_scratch);
-    let verdict = min_norm_point_corral(points, tol, &mut corral_vec);
-    let k = corral_vec.len().min(MAX_DIM + 1);
-    corral[..k].copy_from_slice(&corral_vec[..k]);
-    std::mem::swap(&mut corral_vec, &mut hull.corral_scratch);
+    let mut corral = std::mem::take(&mut hull.corral_scratch);
+    let verdict = min_norm_point_corral(points, tol, &mut corral);
+    hull.seed_simplex(&corral);
+    hull.corral_scratch = corral;
     if verdict == MinNorm::Separated {
-        return 0.0;
+        return zero;
     }
-    hull.seed_simplex(&corral[..k]);
+    let stop = threshold.max(tol);
     match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
-        h.min_offset_if_inside(p, MAX_DIM, scale)
+        h.min_offset_above(p, MAX_DIM, scale, stop)
     }) {
-        Ok(q) if q > tol => q,
-        _ => 0.0,
+        Ok((v, true)) => {
+            let q = if v > tol { v } else { 0.0 };
+            if q > threshold { Some(q) } else { None }
+        }
+        // min λ ≤ max(threshold, tol): Q ≤ threshold unless Q = 0 > threshold.
+        _ => zero,
     }
 }
 
