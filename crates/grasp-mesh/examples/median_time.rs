@@ -16,21 +16,24 @@ fn main() {
         ..Default::default()
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut evals = 0;
     let mut t: Vec<f64> = (0..n)
         .map(|_| {
             let init = random_faces(h.level(h.len() - 1), 3, &mut rng);
             let s = Instant::now();
-            std::hint::black_box(multilevel(&h, &init, &params).unwrap());
+            let r = std::hint::black_box(multilevel(&h, &init, &params).unwrap());
+            evals += r.evaluations;
             s.elapsed().as_secs_f64()
         })
         .collect();
     t.sort_by(f64::total_cmp);
     println!(
-        "{}: {} faces, median {:.3} s, p25 {:.3}, p75 {:.3} over {n} runs",
+        "{}: {} faces, median {:.3} s, p25 {:.3}, p75 {:.3} over {n} runs, {:.0} evaluations per run",
         m.name(),
         m.face_count(),
         t[n / 2],
         t[n / 4],
-        t[3 * n / 4]
+        t[3 * n / 4],
+        evals as f64 / n as f64
     );
 }

@@ -6,7 +6,7 @@ use crate::{Hierarchy, Mesh, MeshError, Vector3};
 use grasp_wrench::{Contact, Evaluator, Grasp, Point3, QualityParams};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 
 /// How large a neighbourhood hill climbing searches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -148,8 +148,8 @@ impl<'a> LevelObjective<'a> {
             mesh,
             params,
             eval: Evaluator::new(),
-            memo: HashMap::new(),
-            bounds: HashMap::new(),
+            memo: HashMap::default(),
+            bounds: HashMap::default(),
             recent: Vec::with_capacity(RECENT),
             recent_next: 0,
             evaluations: 0,
