@@ -1,0 +1,204 @@
+//! Finger gaiting by optimisation in `Λ_Φ` (E §5, Alg. 8): a breadth-first search from the
+//! current grasp that moves one fingertip `f_o` (the Prune rule, E Eq. 20), stops expanding a
+//! branch whose reachability residual exceeds `R_o + ε_R`, and keeps the tuple minimising
+//! `θ*/w` with `θ* = ‖L − L*‖ + βR` (E Eq. 19).
+//!
+//! The search walks `f_o`'s component through `G_Φ` along all of `Λ_Φ`'s edges — parent–child
+//! (it may go up the hierarchy and down again) and same-level — while the other components
+//! stay at their current nodes; tuples that would change them are exactly those the Prune rule
+//! rejects, so they are never generated. The new location must be a single fingertip unit (a
+//! level-0 node): a coarser node's mean position need not lie on the surface.
+
+use crate::hand::{HandModel, Target};
+use crate::{FingertipHierarchy, HftsError, Vector3};
+use std::collections::VecDeque;
+
+/// Parameters of one gaiting search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitParams {
+    /// Index of the fingertip to move.
+    pub finger: usize,
+    /// Target rest lengths `L*` (fingertip to the fingertips' centroid), one per fingertip.
+    pub target_rest: Vec<f64>,
+    /// ε_R.
+    pub epsilon_r: f64,
+    /// β.
+    pub beta: f64,
+    /// Divide θ* by the tuple penalty (E Alg. 8 line 9).
+    pub use_penalty: bool,
+}
+
+/// The outcome of a gaiting search.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaitResult {
+    /// The grasp with `f_o` moved (level-0 node ids per fingertip); equal to the input when no
+    /// better tuple was found.
+    pub tuple: Vec<u32>,
+    /// The new location `p` for `f_o`.
+    pub position: Vector3,
+    /// Outward normal there.
+    pub normal: Vector3,
+    /// `θ*/w` of the result.
+    pub objective: f64,
+    /// `θ*/w` of the starting grasp.
+    pub start_objective: f64,
+    /// Residual of the result.
+    pub residual: f64,
+    /// Nodes whose residual was computed.
+    pub explored: usize,
+    /// Explored nodes over all nodes of `G_Φ`.
+    pub explored_fraction: f64,
+}
+
+/// E Eq. 20: a candidate changes a fingertip other than `fo`.
+pub fn prune(current: &[u32], candidate: &[u32], fo: usize) -> bool {
+    current
+        .iter()
+        .zip(candidate)
+        .enumerate()
+        .any(|(i, (a, b))| i != fo && a != b)
+}
+
+/// Rest lengths: distance of each fingertip from the fingertips' centroid (the virtual frame's
+/// centre, E Eq. 17).
+pub fn rest_lengths(points: &[Vector3]) -> Vec<f64> {
+    let c = points.iter().sum::<Vector3>() / points.len() as f64;
+    points.iter().map(|p| (p - c).norm()).collect()
+}
+
+/// Alg. 8 from `current` (level-0 node ids, one per fingertip).
+pub fn gait<H: HandModel>(
+    graph: &FingertipHierarchy,
+    hand: &H,
+    current: &[u32],
+    params: &GaitParams,
+) -> Result<GaitResult, HftsError> {
+    let m = current.len();
+    if m != hand.fingertips() {
+        return Err(HftsError::param(
+            "current",
+            m,
+            "needs one node per fingertip of the hand",
+        ));
+    }
+    if params.finger >= m {
+        return Err(HftsError::param("finger", params.finger, "no such fingertip"));
+    }
+    if params.target_rest.len() != m || !params.target_rest.iter().all(|x| x.is_finite()) {
+        return Err(HftsError::param(
+            "target_rest",
+            params.target_rest.len(),
+            "needs one finite rest length per fingertip",
+        ));
+    }
+    if !(params.epsilon_r.is_finite() && params.epsilon_r >= 0.0 && params.beta.is_finite()) {
+        return Err(HftsError::param(
+            "epsilon_r",
+            params.epsilon_r,
+            "ε_R must be ≥ 0 and β finite",
+        ));
+    }
+    if let Some(&bad) = current
+        .iter()
+        .find(|&&id| id as usize >= graph.node_count() || graph.node(id).level != 0)
+    {
+        return Err(HftsError::param(
+            "current",
+            bad,
+            "every fingertip must be at a level-0 node",
+        ));
+    }
+    let fo = params.finger;
+    let mut targets: Vec<Target> = current
+        .iter()
+        .map(|&id| {
+            let n = graph.node(id);
+            Target {
+                position: n.position,
+                normal: n.normal,
+            }
+        })
+        .collect();
+    let mut pts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+    let objective = |pts: &[Vector3], r: f64, w: f64| -> f64 {
+        let l = rest_lengths(pts);
+        let d = l
+            .iter()
+            .zip(&params.target_rest)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        let theta = d + params.beta * r;
+        if params.use_penalty { theta / w } else { theta }
+    };
+    let fixed_w = current
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != fo)
+        .map(|(_, &id)| graph.node(id).penalty)
+        .fold(f64::INFINITY, f64::min);
+    let r0 = hand.reachability(&targets)?.residual;
+    let w0 = fixed_w.min(graph.node(current[fo]).penalty);
+    let start_objective = objective(&pts, r0, w0);
+    let (mut best_node, mut best_obj, mut best_r) = (current[fo], start_objective, r0);
+    let n = graph.node_count();
+    let mut seen = vec![false; n];
+    seen[current[fo] as usize] = true;
+    let mut queue: VecDeque<u32> = VecDeque::new();
+    let push_neighbours = |id: u32, queue: &mut VecDeque<u32>, seen: &mut [bool]| {
+        let node = graph.node(id);
+        let adj = node
+            .parent
+            .iter()
+            .chain(node.children.iter())
+            .chain(graph.neighbours(id).iter());
+        for &z in adj {
+            if !seen[z as usize] {
+                seen[z as usize] = true;
+                queue.push_back(z);
+            }
+        }
+    };
+    push_neighbours(current[fo], &mut queue, &mut seen);
+    let mut explored = 0;
+    let mut cand = current.to_vec();
+    while let Some(id) = queue.pop_front() {
+        cand[fo] = id;
+        // Two fingertips on one unit is no grasp.
+        if (0..m).any(|i| i != fo && graph.node(current[i]).units == graph.node(id).units) {
+            continue;
+        }
+        debug_assert!(!prune(current, &cand, fo));
+        let node = graph.node(id);
+        targets[fo] = Target {
+            position: node.position,
+            normal: node.normal,
+        };
+        pts[fo] = node.position;
+        explored += 1;
+        let r = hand.reachability(&targets)?.residual;
+        if r > r0 + params.epsilon_r {
+            continue;
+        }
+        if node.level == 0 {
+            let o = objective(&pts, r, fixed_w.min(node.penalty));
+            if o < best_obj {
+                (best_node, best_obj, best_r) = (id, o, r);
+            }
+        }
+        push_neighbours(id, &mut queue, &mut seen);
+    }
+    let mut tuple = current.to_vec();
+    tuple[fo] = best_node;
+    let b = graph.node(best_node);
+    Ok(GaitResult {
+        tuple,
+        position: b.position,
+        normal: b.normal,
+        objective: best_obj,
+        start_objective,
+        residual: best_r,
+        explored,
+        explored_fraction: explored as f64 / n as f64,
+    })
+}

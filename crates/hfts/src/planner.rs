@@ -1,0 +1,413 @@
+//! Grasp optimisation in the HFTS: the objective (E Eq. 15), stochastic hill climbing
+//! (C Eq. 6, E Eq. 16), Alg. 7 (random-child extension, stopCondition) and Alg. 4
+//! (best-child extension), with restarts.
+
+use crate::hand::{HandModel, Realisation, Reach, Target};
+use crate::product::Hfts;
+use crate::{FingertipHierarchy, FingertipSpace, HftsError, PointCloud, Vector3};
+use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
+use nalgebra::Point3;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// How a level's solution is carried to the level below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Extension {
+    /// Alg. 7 (paper E): a random child tuple.
+    RandomChild,
+    /// Alg. 4 (paper C): the best child tuple by the objective (an exhaustive argmax when the
+    /// children's product has at most `best_child_limit` tuples, else the best of that many
+    /// random child tuples — a cap of ours, reported in the result).
+    BestChild,
+}
+
+/// Parameters of the planner.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PlannerParams {
+    /// Friction coefficient µ.
+    pub mu: f64,
+    /// Friction-cone edges.
+    pub edges: usize,
+    /// α of θ = Q − αR (C: 0.4).
+    pub alpha: f64,
+    /// ζ of the acceptance probability.
+    pub zeta: f64,
+    /// Proposals per level (E: 100).
+    pub max_iter: usize,
+    /// E Fig. 12's stopCondition: leave a level as soon as the grasp is stable and its residual
+    /// is below this (E: 0.006); `None` is `stopCondition = false`.
+    pub stop_residual: Option<f64>,
+    /// Extension rule.
+    pub extension: Extension,
+    /// Most child tuples the best-child argmax evaluates.
+    pub best_child_limit: usize,
+    /// Weight θ by the tuple penalty (E Eq. 16); C's Eq. 6 has no penalty.
+    pub use_penalty: bool,
+    /// Restarts allowed (rounds = restarts + 1 at most).
+    pub max_rounds: usize,
+    /// Accept only grasps whose residual is at most this.
+    pub max_residual: f64,
+    /// Accept only realisations whose fingertips are all within this distance of their
+    /// targets (`None`: not checked).
+    pub max_position_error: Option<f64>,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        Self {
+            mu: 0.5,
+            edges: 8,
+            alpha: 0.4,
+            zeta: 0.002,
+            max_iter: 100,
+            stop_residual: None,
+            extension: Extension::RandomChild,
+            best_child_limit: 4096,
+            use_penalty: true,
+            max_rounds: 10,
+            max_residual: 0.05,
+            max_position_error: None,
+        }
+    }
+}
+
+impl PlannerParams {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), HftsError> {
+        if !(self.mu.is_finite() && self.mu > 0.0) {
+            return Err(HftsError::param("mu", self.mu, "µ must be positive"));
+        }
+        if self.edges < 3 {
+            return Err(HftsError::param("edges", self.edges, "need at least 3"));
+        }
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return Err(HftsError::param("alpha", self.alpha, "must be ≥ 0"));
+        }
+        if !(self.zeta.is_finite() && self.zeta > 0.0) {
+            return Err(HftsError::param("zeta", self.zeta, "must be positive"));
+        }
+        if self.max_rounds == 0 {
+            return Err(HftsError::param("max_rounds", 0, "must be at least 1"));
+        }
+        if !(self.max_residual.is_finite() && self.max_residual >= 0.0) {
+            return Err(HftsError::param(
+                "max_residual",
+                self.max_residual,
+                "must be ≥ 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One planned grasp.
+#[derive(Debug, Clone)]
+pub struct PlanOutcome<C> {
+    /// Units of `Φ` per fingertip.
+    pub units: Vec<u32>,
+    /// Contact positions (object frame).
+    pub contacts: Vec<Vector3>,
+    /// Outward surface normals at the contacts.
+    pub normals: Vec<Vector3>,
+    /// Qµ of the contacts.
+    pub q: f64,
+    /// Reachability residual R.
+    pub residual: f64,
+    /// θ = Q − αR.
+    pub theta: f64,
+    /// Adaptability of the stored configuration.
+    pub adaptability: f64,
+    /// The configuration the table returned.
+    pub reach: Reach<C>,
+    /// The realisation.
+    pub realisation: Realisation<C>,
+    /// Whether the grasp met every acceptance check (stable, reachable, collision-free, within
+    /// the position tolerance); when `false` after `max_rounds`, this is the last round's grasp.
+    pub accepted: bool,
+    /// Levels visited, top first.
+    pub levels: Vec<usize>,
+    /// Proposals evaluated over all rounds.
+    pub iterations: usize,
+    /// Rounds (1 = no restart).
+    pub rounds: usize,
+    /// Wall time of the whole call, seconds.
+    pub seconds: f64,
+}
+
+/// The planner: a fingertip space, its hierarchy, a hand and the object's cloud.
+pub struct Planner<'a, H: HandModel> {
+    space: &'a FingertipSpace,
+    hfts: Hfts<'a>,
+    hand: &'a H,
+    object: &'a PointCloud,
+    params: PlannerParams,
+    eval: Evaluator,
+    quality: QualityParams,
+    grasp: Grasp,
+    targets: Vec<Target>,
+}
+
+/// Value of one tuple.
+#[derive(Debug, Clone)]
+struct Scored<C> {
+    tuple: Vec<u32>,
+    q: f64,
+    theta: f64,
+    weighted: f64,
+    reach: Reach<C>,
+}
+
+impl<'a, H: HandModel> Planner<'a, H> {
+    /// A planner. `object` is what the hand is checked against for collisions.
+    pub fn new(
+        space: &'a FingertipSpace,
+        graph: &'a FingertipHierarchy,
+        hand: &'a H,
+        object: &'a PointCloud,
+        params: PlannerParams,
+    ) -> Result<Self, HftsError> {
+        params.validate()?;
+        let m = hand.fingertips();
+        if m < 2 {
+            return Err(HftsError::param("fingertips", m, "need at least 2"));
+        }
+        if graph.levels() < 2 || graph.level(graph.levels() - 2).len() < m {
+            return Err(HftsError::param(
+                "hierarchy",
+                graph.levels(),
+                "the level under the root has fewer nodes than fingertips",
+            ));
+        }
+        let quality = QualityParams {
+            mu: params.mu,
+            edges: params.edges,
+            torque_scale: 1.0 / space.extent.max(1e-12),
+        };
+        quality
+            .validate()
+            .map_err(|e| HftsError::Hand(e.to_string()))?;
+        let c = Contact::new(Point3::origin(), Vector3::z());
+        Ok(Self {
+            space,
+            hfts: Hfts::new(graph, m),
+            hand,
+            object,
+            params,
+            eval: Evaluator::new(),
+            quality,
+            grasp: Grasp::new(vec![c; m], Point3::from(space.centroid)),
+            targets: Vec::with_capacity(m),
+        })
+    }
+
+    /// The product graph.
+    pub fn hfts(&self) -> &Hfts<'a> {
+        &self.hfts
+    }
+
+    /// Contacts (position, outward normal) of a tuple: node representatives.
+    pub fn targets_of(&self, tuple: &[u32]) -> Vec<Target> {
+        tuple
+            .iter()
+            .map(|&id| {
+                let n = self.hfts.graph.node(id);
+                Target {
+                    position: n.position,
+                    normal: n.normal,
+                }
+            })
+            .collect()
+    }
+
+    /// Qµ of contacts with outward normals.
+    pub fn quality(&mut self, targets: &[Target]) -> f64 {
+        for (c, t) in self.grasp.contacts.iter_mut().zip(targets) {
+            *c = Contact::new(Point3::from(t.position), -t.normal);
+        }
+        self.eval.q(&self.grasp, &self.quality).unwrap_or(0.0)
+    }
+
+    fn score(&mut self, tuple: &[u32]) -> Result<Scored<H::Config>, HftsError> {
+        let mut targets = std::mem::take(&mut self.targets);
+        targets.clear();
+        for &id in tuple {
+            let n = self.hfts.graph.node(id);
+            targets.push(Target {
+                position: n.position,
+                normal: n.normal,
+            });
+        }
+        let q = self.quality(&targets);
+        let reach = self.hand.reachability(&targets)?;
+        self.targets = targets;
+        let theta = q - self.params.alpha * reach.residual;
+        let w = if self.params.use_penalty {
+            tuple
+                .iter()
+                .map(|&id| self.hfts.graph.node(id).penalty)
+                .fold(f64::INFINITY, f64::min)
+        } else {
+            1.0
+        };
+        Ok(Scored {
+            tuple: tuple.to_vec(),
+            q,
+            theta,
+            weighted: w * theta,
+            reach,
+        })
+    }
+
+    /// One round of Alg. 7 / Alg. 4 from the level under the root down to the units. Returns
+    /// the final scored tuple, the levels and the proposals made.
+    fn round<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+    ) -> Result<(Scored<H::Config>, Vec<usize>, usize), HftsError> {
+        let g = self.hfts.graph;
+        let top = g.levels() - 2;
+        let mut iters = 0;
+        let mut levels = Vec::new();
+        let mut cur: Option<Scored<H::Config>> = None;
+        for l in (0..=top).rev() {
+            levels.push(l);
+            let start = match &cur {
+                None => {
+                    let t = self
+                        .hfts
+                        .random_tuple(l, rng)
+                        .expect("checked: the top level has m nodes");
+                    self.score(&t)?
+                }
+                Some(c) => self.extend(&c.tuple.clone(), rng, &mut iters)?.unwrap_or_else(|| c.clone()),
+            };
+            let mut s = start;
+            // A tuple that could not be extended stays on its level: carry it down only when
+            // it is on this level.
+            if g.node(s.tuple[0]).level != l {
+                cur = Some(s);
+                continue;
+            }
+            for _ in 0..self.params.max_iter {
+                let Some(t) = self.hfts.random_neighbour(&s.tuple, rng) else {
+                    break;
+                };
+                iters += 1;
+                let c = self.score(&t)?;
+                let p = accept_probability(s.weighted, c.weighted, self.params.zeta);
+                if p >= rng.random::<f64>() {
+                    s = c;
+                }
+                if let Some(r) = self.params.stop_residual
+                    && s.q > 0.0
+                    && s.reach.residual < r
+                {
+                    break;
+                }
+            }
+            cur = Some(s);
+        }
+        Ok((cur.expect("at least one level"), levels, iters))
+    }
+
+    fn extend<R: Rng + ?Sized>(
+        &mut self,
+        t: &[u32],
+        rng: &mut R,
+        iters: &mut usize,
+    ) -> Result<Option<Scored<H::Config>>, HftsError> {
+        match self.params.extension {
+            Extension::RandomChild => match self.hfts.random_child(t, rng) {
+                Some(c) => {
+                    *iters += 1;
+                    Ok(Some(self.score(&c)?))
+                }
+                None => Ok(None),
+            },
+            Extension::BestChild => {
+                let hfts = self.hfts;
+                let mut best: Option<Scored<H::Config>> = None;
+                let mut consider = |this: &mut Self, c: Vec<u32>| -> Result<(), HftsError> {
+                    *iters += 1;
+                    let s = this.score(&c)?;
+                    if best.as_ref().is_none_or(|b| s.weighted > b.weighted) {
+                        best = Some(s);
+                    }
+                    Ok(())
+                };
+                if hfts.child_count(t) <= self.params.best_child_limit as f64 {
+                    for c in hfts.children(t) {
+                        consider(self, c)?;
+                    }
+                } else {
+                    for _ in 0..self.params.best_child_limit {
+                        if let Some(c) = hfts.random_child(t, rng) {
+                            consider(self, c)?;
+                        }
+                    }
+                }
+                Ok(best)
+            }
+        }
+    }
+
+    /// Plans one grasp: rounds of the multilevel search until a grasp is stable, within
+    /// `max_residual`, collision-free and (optionally) within the position tolerance, or
+    /// `max_rounds` rounds have run.
+    pub fn plan<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<PlanOutcome<H::Config>, HftsError> {
+        let t0 = Instant::now();
+        let mut iterations = 0;
+        let mut rounds = 0;
+        loop {
+            rounds += 1;
+            let (s, levels, it) = self.round(rng)?;
+            iterations += it;
+            let targets = self.targets_of(&s.tuple);
+            let realisation = self.hand.realise(&targets, &s.reach, self.object)?;
+            let within = self.params.max_position_error.is_none_or(|tol| {
+                realisation.position_errors.iter().all(|e| *e <= tol)
+            });
+            let accepted = s.q > 0.0
+                && s.reach.residual <= self.params.max_residual
+                && !realisation.collides
+                && within;
+            if accepted || rounds >= self.params.max_rounds {
+                let g = self.hfts.graph;
+                return Ok(PlanOutcome {
+                    units: s.tuple.iter().map(|&id| g.node(id).units[0]).collect(),
+                    contacts: targets.iter().map(|t| t.position).collect(),
+                    normals: targets.iter().map(|t| t.normal).collect(),
+                    q: s.q,
+                    residual: s.reach.residual,
+                    theta: s.theta,
+                    adaptability: s.reach.adaptability,
+                    reach: s.reach,
+                    realisation,
+                    accepted,
+                    levels,
+                    iterations,
+                    rounds,
+                    seconds: t0.elapsed().as_secs_f64(),
+                });
+            }
+        }
+    }
+
+    /// The fingertip space.
+    pub fn space(&self) -> &FingertipSpace {
+        self.space
+    }
+}
+
+/// E Eq. 16: `(1 + exp((w θ − w′ θ′)/ζ))⁻¹`, computed without overflow.
+pub fn accept_probability(current: f64, candidate: f64, zeta: f64) -> f64 {
+    let x = (current - candidate) / zeta;
+    if x > 700.0 {
+        0.0
+    } else if x < -700.0 {
+        1.0
+    } else {
+        1.0 / (1.0 + x.exp())
+    }
+}
