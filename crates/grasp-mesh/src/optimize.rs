@@ -5,8 +5,8 @@
 use crate::{Hierarchy, Mesh, MeshError, Vector3};
 use grasp_wrench::{Contact, Evaluator, Grasp, Point3, QualityParams};
 use rand::Rng;
-use serde::{Deserialize, Serialize};
 use rustc_hash::FxHashMap as HashMap;
+use serde::{Deserialize, Serialize};
 
 /// How large a neighbourhood hill climbing searches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

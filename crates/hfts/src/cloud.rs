@@ -79,10 +79,7 @@ impl PointCloud {
         if points.is_empty() {
             return Err(HftsError::EmptyCloud { what: name });
         }
-        if let Some(i) = points
-            .iter()
-            .position(|p| !p.iter().all(|c| c.is_finite()))
-        {
+        if let Some(i) = points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(HftsError::NonFinite {
                 what: name,
                 index: i,
@@ -305,10 +302,7 @@ impl PointCloud {
         let mut w = std::io::BufWriter::new(file);
         let nf = if self.normals.is_some() { 6 } else { 3 };
         let res = (|| -> std::io::Result<()> {
-            writeln!(
-                w,
-                "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7"
-            )?;
+            writeln!(w, "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7")?;
             if nf == 6 {
                 writeln!(
                     w,
@@ -489,7 +483,11 @@ fn read_xyz(path: &Path) -> Result<Raw, HftsError> {
         if vals.len() < 3 {
             return Err(parse_err(
                 path,
-                format!("line {}: expected 3 or 6 numbers, found {}", ln + 1, vals.len()),
+                format!(
+                    "line {}: expected 3 or 6 numbers, found {}",
+                    ln + 1,
+                    vals.len()
+                ),
             ));
         }
         let c = if vals.len() >= 6 { 6 } else { 3 };
@@ -595,7 +593,10 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
                 }
             }
             "DATA" => {
-                data = rest.first().map(|s| s.to_ascii_lowercase()).unwrap_or_default();
+                data = rest
+                    .first()
+                    .map(|s| s.to_ascii_lowercase())
+                    .unwrap_or_default();
                 break;
             }
             other => return Err(parse_err(path, format!("unknown header line `{other}`"))),
@@ -669,7 +670,10 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
                     continue;
                 }
                 if i >= n {
-                    return Err(parse_err(path, format!("more than POINTS = {n} data lines")));
+                    return Err(parse_err(
+                        path,
+                        format!("more than POINTS = {n} data lines"),
+                    ));
                 }
                 let toks: Vec<&str> = t.split_whitespace().collect();
                 let mut k = 0;
@@ -680,7 +684,10 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
                     vals[i * nfields + fi] = match tok.to_ascii_lowercase().as_str() {
                         "nan" => f64::NAN,
                         s => s.parse::<f64>().map_err(|_| {
-                            parse_err(path, format!("data line {}: `{tok}` is not a number", ln + 1))
+                            parse_err(
+                                path,
+                                format!("data line {}: `{tok}` is not a number", ln + 1),
+                            )
                         })?,
                     };
                     k += f.count;
@@ -789,7 +796,9 @@ pub fn lzf_decompress(input: &[u8], out_len: usize) -> Result<Vec<u8>, &'static 
                 i += 1;
             }
             len += 2;
-            let back = ((ctrl & 0x1f) << 8) + *input.get(i).ok_or("truncated back-reference")? as usize + 1;
+            let back = ((ctrl & 0x1f) << 8)
+                + *input.get(i).ok_or("truncated back-reference")? as usize
+                + 1;
             i += 1;
             if back > out.len() {
                 return Err("back-reference before the start of the output");

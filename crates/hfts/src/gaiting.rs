@@ -82,7 +82,11 @@ pub fn gait<H: HandModel>(
         ));
     }
     if params.finger >= m {
-        return Err(HftsError::param("finger", params.finger, "no such fingertip"));
+        return Err(HftsError::param(
+            "finger",
+            params.finger,
+            "no such fingertip",
+        ));
     }
     if params.target_rest.len() != m || !params.target_rest.iter().all(|x| x.is_finite()) {
         return Err(HftsError::param(

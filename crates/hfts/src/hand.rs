@@ -15,7 +15,6 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt::Debug;
-use std::num::NonZero;
 
 /// A contact target: position and the object's outward unit normal, in the object frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -112,8 +111,7 @@ pub struct ReachTable<C, const K: usize> {
     adaptability: Vec<f64>,
     /// Near-tie tolerance on the residual.
     pub tie: f64,
-    /// Candidates examined per query for the tie rule.
-    pub candidates: usize,
+    uniform_adaptability: bool,
 }
 
 impl<C: Clone, const K: usize> ReachTable<C, K> {
@@ -138,13 +136,14 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             configs.push(cfg);
             adaptability.push(a);
         }
+        let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
         Ok(Self {
             tree: ImmutableKdTree::new_from_slice(&codes),
             codes,
             configs,
             adaptability,
             tie,
-            candidates: 8,
+            uniform_adaptability,
         })
     }
 
@@ -166,18 +165,17 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// Nearest stored code to `code`: `(index, residual)`, the most adaptable among entries
     /// within `tie` of the nearest.
     pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
-        let n = NonZero::new(self.candidates.clamp(1, self.codes.len())).expect("≥ 1");
-        let nn = self.tree.nearest_n::<SquaredEuclidean>(code, n);
-        let best = nn[0].distance.sqrt();
-        let mut pick = (nn[0].item as usize, best);
-        for c in &nn[1..] {
-            let d = c.distance.sqrt();
-            if d > best + self.tie {
-                break;
-            }
-            let i = c.item as usize;
-            if self.adaptability[i] > self.adaptability[pick.0] {
-                pick = (i, d);
+        let nn = self.tree.nearest_one::<SquaredEuclidean>(code);
+        let best = nn.distance.sqrt();
+        let mut pick = (nn.item as usize, best);
+        if self.tie > 0.0 && !self.uniform_adaptability {
+            let r = best + self.tie;
+            for c in self.tree.within_unsorted::<SquaredEuclidean>(code, r * r) {
+                let i = c.item as usize;
+                let a = (self.adaptability[i], std::cmp::Reverse(i));
+                if a > (self.adaptability[pick.0], std::cmp::Reverse(pick.0)) {
+                    pick = (i, c.distance.sqrt());
+                }
             }
         }
         pick
@@ -382,7 +380,12 @@ impl HandModel for TriangleHand {
         let mut pts = [Vector3::zeros(); 4];
         let mut ns = [Vector3::zeros(); 4];
         for (k, t) in targets.iter().enumerate() {
-            if !(t.position.iter().chain(t.normal.iter()).all(|x| x.is_finite())) {
+            if !(t
+                .position
+                .iter()
+                .chain(t.normal.iter())
+                .all(|x| x.is_finite()))
+            {
                 return Err(HftsError::Hand(format!("contact {k} is not finite")));
             }
             pts[k] = t.position;
@@ -421,7 +424,12 @@ impl HandModel for TriangleHand {
         }
         let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
         let pose = rigid_fit(&pl.points, &goal);
-        let fingertips: Vec<Vector3> = pl.points.iter().map(|p| pose * nalgebra::Point3::from(*p)).map(|p| p.coords).collect();
+        let fingertips: Vec<Vector3> = pl
+            .points
+            .iter()
+            .map(|p| pose * nalgebra::Point3::from(*p))
+            .map(|p| p.coords)
+            .collect();
         let position_errors = fingertips
             .iter()
             .zip(&goal)

@@ -133,7 +133,11 @@ impl FingertipHierarchy {
     /// Builds the hierarchy of `space`.
     pub fn build(space: &FingertipSpace, params: &HierarchyParams) -> Result<Self, HftsError> {
         if !(params.eta.is_finite() && params.eta >= 0.0) {
-            return Err(HftsError::param("eta", params.eta, "must be finite and ≥ 0"));
+            return Err(HftsError::param(
+                "eta",
+                params.eta,
+                "must be finite and ≥ 0",
+            ));
         }
         if params.top_partitions < 2 || params.branching < 2 {
             return Err(HftsError::param(
@@ -367,7 +371,11 @@ impl FingertipHierarchy {
                 })
                 .collect();
             let d = |a: &[f64; 6], b: &[f64; 6]| {
-                a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y) * (x - y))
+                    .sum::<f64>()
+                    .sqrt()
             };
             let (mut own, mut other, mut cnt) = (0.0, 0.0, 0usize);
             let mut spreads = Vec::with_capacity(cells.len());
@@ -395,7 +403,8 @@ impl FingertipHierarchy {
                 }
             }
             let mean = spreads.iter().sum::<f64>() / spreads.len() as f64;
-            let var = spreads.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / spreads.len() as f64;
+            let var =
+                spreads.iter().map(|s| (s - mean).powi(2)).sum::<f64>() / spreads.len() as f64;
             out.push(LevelProperties {
                 level: l,
                 cells: cells.len(),
@@ -430,7 +439,11 @@ fn representative(space: &FingertipSpace, units: &[u32], median: bool) -> (Vecto
         };
         Vector3::new(med(&mut c[0]), med(&mut c[1]), med(&mut c[2]))
     } else {
-        units.iter().map(|&u| space.points[u as usize]).sum::<Vector3>() / units.len() as f64
+        units
+            .iter()
+            .map(|&u| space.points[u as usize])
+            .sum::<Vector3>()
+            / units.len() as f64
     };
     let ns: Vector3 = units.iter().map(|&u| space.normals[u as usize]).sum();
     let normal = if ns.norm() > 1e-6 * units.len() as f64 {
@@ -473,8 +486,7 @@ fn unit_graph(space: &FingertipSpace) -> Vec<Vec<u32>> {
 
 /// Connected components of `set` on `adj`, largest first (ties by smallest unit).
 fn components(set: &[u32], adj: &[Vec<u32>]) -> Vec<Vec<u32>> {
-    let mut inset: std::collections::HashMap<u32, bool> =
-        set.iter().map(|&u| (u, false)).collect();
+    let mut inset: std::collections::HashMap<u32, bool> = set.iter().map(|&u| (u, false)).collect();
     let mut comps = Vec::new();
     for &s in set {
         if inset[&s] {

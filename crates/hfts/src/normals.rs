@@ -67,7 +67,11 @@ impl LocalPca {
     /// 0 on a plane, 1/3 for isotropic scatter.
     pub fn curvature(&self) -> f64 {
         let s: f64 = self.eigenvalues.iter().sum();
-        if s <= 0.0 { 0.0 } else { self.eigenvalues[0] / s }
+        if s <= 0.0 {
+            0.0
+        } else {
+            self.eigenvalues[0] / s
+        }
     }
 }
 
@@ -124,7 +128,10 @@ pub fn estimate_normals(
         nbrs.push(idx);
     }
     let target = match orientation {
-        Orientation::Auto => cloud.sensor().map(Orientation::Toward).unwrap_or(Orientation::Outward),
+        Orientation::Auto => cloud
+            .sensor()
+            .map(Orientation::Toward)
+            .unwrap_or(Orientation::Outward),
         o => o,
     };
     match target {

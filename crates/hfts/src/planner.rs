@@ -2,7 +2,7 @@
 //! (C Eq. 6, E Eq. 16), Alg. 7 (random-child extension, stopCondition) and Alg. 4
 //! (best-child extension), with restarts.
 
-use crate::hand::{HandModel, Realisation, Reach, Target};
+use crate::hand::{HandModel, Reach, Realisation, Target};
 use crate::product::Hfts;
 use crate::{FingertipHierarchy, FingertipSpace, HftsError, PointCloud, Vector3};
 use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
@@ -148,6 +148,9 @@ pub struct Planner<'a, H: HandModel> {
     targets: Vec<Target>,
 }
 
+/// A round's final tuple, the levels visited and the proposals made.
+type RoundResult<C> = (Scored<C>, Vec<usize>, usize);
+
 /// Value of one tuple.
 #[derive(Debug, Clone)]
 struct Scored<C> {
@@ -264,7 +267,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
     fn round<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
-    ) -> Result<(Scored<H::Config>, Vec<usize>, usize), HftsError> {
+    ) -> Result<RoundResult<H::Config>, HftsError> {
         let g = self.hfts.graph;
         let top = g.levels() - 2;
         let mut iters = 0;
@@ -280,7 +283,9 @@ impl<'a, H: HandModel> Planner<'a, H> {
                         .expect("checked: the top level has m nodes");
                     self.score(&t)?
                 }
-                Some(c) => self.extend(&c.tuple.clone(), rng, &mut iters)?.unwrap_or_else(|| c.clone()),
+                Some(c) => self
+                    .extend(&c.tuple.clone(), rng, &mut iters)?
+                    .unwrap_or_else(|| c.clone()),
             };
             let mut s = start;
             // A tuple that could not be extended stays on its level: carry it down only when
@@ -355,7 +360,10 @@ impl<'a, H: HandModel> Planner<'a, H> {
     /// Plans one grasp: rounds of the multilevel search until a grasp is stable, within
     /// `max_residual`, collision-free and (optionally) within the position tolerance, or
     /// `max_rounds` rounds have run.
-    pub fn plan<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<PlanOutcome<H::Config>, HftsError> {
+    pub fn plan<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+    ) -> Result<PlanOutcome<H::Config>, HftsError> {
         let t0 = Instant::now();
         let mut iterations = 0;
         let mut rounds = 0;
@@ -365,9 +373,10 @@ impl<'a, H: HandModel> Planner<'a, H> {
             iterations += it;
             let targets = self.targets_of(&s.tuple);
             let realisation = self.hand.realise(&targets, &s.reach, self.object)?;
-            let within = self.params.max_position_error.is_none_or(|tol| {
-                realisation.position_errors.iter().all(|e| *e <= tol)
-            });
+            let within = self
+                .params
+                .max_position_error
+                .is_none_or(|tol| realisation.position_errors.iter().all(|e| *e <= tol));
             let accepted = s.q > 0.0
                 && s.reach.residual <= self.params.max_residual
                 && !realisation.collides

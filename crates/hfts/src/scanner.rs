@@ -81,8 +81,8 @@ impl Scene {
                 PVec::new(p.x, p.y, p.z)
             })
             .collect();
-        let tri = TriMesh::new(verts, mesh.faces().to_vec())
-            .map_err(|_| HftsError::Degenerate {
+        let tri =
+            TriMesh::new(verts, mesh.faces().to_vec()).map_err(|_| HftsError::Degenerate {
                 what: mesh.name().to_string(),
                 reason: "the ray caster rejects the mesh (no usable triangles)",
             })?;
@@ -142,7 +142,13 @@ impl Scene {
         }
         let eye = Vector3::from(camera.eye);
         let fwd = Vector3::from(camera.target) - eye;
-        if !(fwd.norm() > 0.0) || !camera.eye.iter().chain(&camera.target).all(|x| x.is_finite()) {
+        if fwd.norm() <= 0.0
+            || !camera
+                .eye
+                .iter()
+                .chain(&camera.target)
+                .all(|x| x.is_finite())
+        {
             return Err(HftsError::param(
                 "camera",
                 format!("{:?}", camera.eye),

@@ -86,11 +86,7 @@ impl UnitParams {
         }
         let t = self.criterion.threshold();
         if !(t.is_finite() && t > 0.0) {
-            return Err(HftsError::param(
-                "threshold",
-                t,
-                "λ / κ must be positive",
-            ));
+            return Err(HftsError::param("threshold", t, "λ / κ must be positive"));
         }
         if !(self.subsample.is_finite() && self.subsample > 0.0 && self.subsample <= 2.0) {
             return Err(HftsError::param(
@@ -150,11 +146,7 @@ impl FingertipSpace {
     pub fn extract(cloud: &PointCloud, params: &UnitParams) -> Result<Self, HftsError> {
         params.validate()?;
         let normals = cloud.normals().ok_or_else(|| {
-            HftsError::param(
-                "cloud",
-                cloud.name(),
-                "has no normals: estimate them first",
-            )
+            HftsError::param("cloud", cloud.name(), "has no normals: estimate them first")
         })?;
         let pts = cloud.points();
         let r = params.radius;
@@ -188,10 +180,14 @@ impl FingertipSpace {
         let mut idx: Vec<usize> = Vec::new();
         for (p, n) in cand.points().iter().zip(cn) {
             idx.clear();
+            // The fingertip rests on one side of the surface: points whose normals face away
+            // from the candidate's by more than 120° (the far side of a thin wall) are another
+            // surface; points across a right-angled edge still count against the candidate.
             idx.extend(
                 t.within_unsorted::<SquaredEuclidean>(&[p.x, p.y, p.z], r2)
                     .iter()
-                    .map(|nb| nb.item as usize),
+                    .map(|nb| nb.item as usize)
+                    .filter(|&j| normals[j].dot(n) > FAR_SIDE_COS),
             );
             let score = judge(pts, normals, &idx, p, n, params);
             match score {
@@ -247,8 +243,13 @@ impl FingertipSpace {
     }
 }
 
-/// The criterion's value for candidate `(p, n)` with cloud neighbours `idx`, or `None` when
-/// the neighbourhood is too sparse or one-sided.
+/// Neighbours whose normal is more than 120° from the candidate's are on the far side of a thin
+/// wall, not under the fingertip.
+const FAR_SIDE_COS: f64 = -0.5;
+
+/// The criterion's value for candidate `(p, n)` with its same-side cloud neighbours `idx`
+/// (within `r`, normals less than 120° from `n`), or `None` when the neighbourhood is too
+/// sparse or one-sided.
 fn judge(
     pts: &[Vector3],
     normals: &[Vector3],
@@ -282,11 +283,6 @@ fn judge(
         }
         Criterion::Curvature { .. } => {
             let pca = LocalPca::of(pts, idx.iter().copied())?;
-            // A neighbourhood whose normals turn more than 90° from the candidate's is not
-            // one surface (a thin wall's two sides): its curvature is undefined — reject.
-            if idx.iter().any(|&i| normals[i].dot(n) < 0.0) {
-                return None;
-            }
             Some(pca.curvature())
         }
     }

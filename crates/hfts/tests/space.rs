@@ -1,0 +1,588 @@
+//! Fingertip units, the hierarchy, the product graph, the planner and the gaiting search.
+
+use grasp_mesh::Mesh;
+use grasp_mesh::shapes::ellipsoid;
+use hfts::gaiting::{GaitParams, gait, prune, rest_lengths};
+use hfts::hand::{HandModel, Target, TriangleHand, TriangleHandParams, code_into, rigid_fit};
+use hfts::planner::{Extension, Planner, PlannerParams, accept_probability};
+use hfts::product::{Hfts, distinct};
+use hfts::*;
+use rand::SeedableRng;
+use std::collections::HashSet;
+
+fn rng(s: u64) -> rand_chacha::ChaCha8Rng {
+    rand_chacha::ChaCha8Rng::seed_from_u64(s)
+}
+
+/// A cube of side `s` centred at the origin.
+fn cube(s: f64) -> Mesh {
+    let h = s / 2.0;
+    let v: Vec<[f64; 3]> = (0..8)
+        .map(|i| {
+            [
+                if i & 1 == 0 { -h } else { h },
+                if i & 2 == 0 { -h } else { h },
+                if i & 4 == 0 { -h } else { h },
+            ]
+        })
+        .collect();
+    let f = [
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    Mesh::from_triangles("cube", &v, &f).unwrap().0
+}
+
+fn cloud(mesh: &Mesh, n: usize) -> PointCloud {
+    PointCloud::sample_mesh(mesh, n, &mut rng(5)).unwrap()
+}
+
+fn params(radius: f64, criterion: Criterion) -> UnitParams {
+    UnitParams {
+        radius,
+        criterion,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn units_avoid_edges_on_a_cube_for_both_criteria() {
+    let c = cloud(&cube(0.1), 40_000);
+    for crit in [
+        Criterion::Curvature { kappa: 0.02 },
+        Criterion::Variance { lambda: 0.1 },
+    ] {
+        let s = FingertipSpace::extract(&c, &params(0.01, crit)).unwrap();
+        assert!(
+            s.len() > 50 && !s.rejected.is_empty(),
+            "{crit:?}: {}",
+            s.len()
+        );
+        for (p, n) in s.points.iter().zip(&s.normals) {
+            // Units sit on faces, at least most of a radius away from every edge, with the
+            // face's normal.
+            let k = (0..3)
+                .max_by(|&a, &b| p[a].abs().total_cmp(&p[b].abs()))
+                .unwrap();
+            for j in 0..3 {
+                if j != k {
+                    assert!(
+                        p[j].abs() < 0.05 - 0.004,
+                        "{crit:?}: unit at {p} is near an edge"
+                    );
+                }
+            }
+            assert!(n[k].abs() > 0.999);
+        }
+        // Penalties: in [0.5, 1), larger away from rejected points.
+        assert!(s.penalties.iter().all(|w| (0.5..=1.0).contains(w)));
+        let centre = (0..s.len())
+            .max_by(|&a, &b| {
+                let ea = s.points[a]
+                    .abs()
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                let eb = s.points[b]
+                    .abs()
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                eb.total_cmp(&ea)
+            })
+            .unwrap();
+        let w_min = s.penalties.iter().copied().fold(1.0, f64::min);
+        assert!(s.penalties[centre] > w_min);
+    }
+}
+
+#[test]
+fn smooth_objects_give_many_units_and_rough_ones_an_error() {
+    let sphere = cloud(&ellipsoid([0.06; 3], 40, 60).unwrap(), 20_000);
+    let s = FingertipSpace::extract(&sphere, &params(0.01, Criterion::Curvature { kappa: 0.02 }))
+        .unwrap();
+    assert!(s.len() as f64 > 0.9 * s.candidates as f64);
+    // A fingertip larger than the object's curvature allows: no unit, a typed error.
+    let e = FingertipSpace::extract(&sphere, &params(0.05, Criterion::Variance { lambda: 0.05 }))
+        .unwrap_err();
+    assert!(matches!(e, HftsError::NoFingertipUnits { .. }), "{e}");
+    // Random scatter has no surface.
+    let mut r = rng(9);
+    use rand::Rng;
+    let pts: Vec<Vector3> = (0..20_000)
+        .map(|_| Vector3::new(r.random(), r.random(), r.random()) * 0.1)
+        .collect();
+    let ns: Vec<Vector3> = (0..20_000)
+        .map(|_| {
+            Vector3::new(
+                r.random::<f64>() - 0.5,
+                r.random::<f64>() - 0.5,
+                r.random::<f64>() - 0.5,
+            )
+        })
+        .collect();
+    let rough = PointCloud::new("rough", pts, Some(ns)).unwrap();
+    assert!(matches!(
+        FingertipSpace::extract(&rough, &params(0.01, Criterion::Curvature { kappa: 0.02 })),
+        Err(HftsError::NoFingertipUnits { .. })
+    ));
+    // Bad parameters and a cloud without normals.
+    for bad in [0.0, -1.0, f64::NAN] {
+        assert!(
+            FingertipSpace::extract(&sphere, &params(bad, Criterion::Curvature { kappa: 0.02 }))
+                .is_err()
+        );
+        assert!(
+            FingertipSpace::extract(&sphere, &params(0.01, Criterion::Curvature { kappa: bad }))
+                .is_err()
+        );
+    }
+    let bare = PointCloud::new("bare", sphere.points().to_vec(), None).unwrap();
+    assert!(FingertipSpace::extract(&bare, &UnitParams::default()).is_err());
+}
+
+fn space() -> FingertipSpace {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    FingertipSpace::extract(
+        &cloud(&m, 30_000),
+        &params(0.01, Criterion::Curvature { kappa: 0.02 }),
+    )
+    .unwrap()
+}
+
+fn check_hierarchy(s: &FingertipSpace, g: &FingertipHierarchy, tp: Option<usize>) {
+    let n = s.len();
+    assert_eq!(g.level(g.levels() - 1).len(), 1, "one root");
+    assert_eq!(g.node(g.root()).units.len(), n);
+    assert!(g.level(g.levels() - 2).len() <= 20);
+    assert_eq!(g.level(0).len(), n, "level 0 is the units");
+    for l in 0..g.levels() {
+        // Every level partitions Φ.
+        let mut seen = vec![0; n];
+        for &id in g.level(l) {
+            let node = g.node(id);
+            assert_eq!(node.level, l);
+            for &u in &node.units {
+                seen[u as usize] += 1;
+            }
+            if l > 0 {
+                let mut ch: Vec<u32> = node
+                    .children
+                    .iter()
+                    .flat_map(|&c| g.node(c).units.clone())
+                    .collect();
+                ch.sort_unstable();
+                let mut own = node.units.clone();
+                own.sort_unstable();
+                assert_eq!(ch, own, "children partition their parent");
+                if let Some(tp) = tp
+                    && l < g.levels() - 1
+                    && node.units.len() <= tp
+                {
+                    assert!(node.children.iter().all(|&c| g.node(c).units.len() == 1));
+                }
+            }
+            for &nb in g.neighbours(id) {
+                assert_eq!(g.node(nb).level, l);
+                assert!(g.neighbours(nb).contains(&id), "symmetric");
+            }
+            // Siblings are neighbours.
+            if let Some(p) = node.parent {
+                for &sib in &g.node(p).children {
+                    if sib != id {
+                        assert!(g.neighbours(id).contains(&sib));
+                    }
+                }
+            }
+            assert!((node.normal.norm() - 1.0).abs() < 1e-9);
+            assert!((0.5..=1.0).contains(&node.penalty));
+        }
+        assert!(
+            seen.iter().all(|&k| k == 1),
+            "level {l} covers every unit once"
+        );
+    }
+}
+
+#[test]
+fn top_down_hierarchy_meets_e_section_3_1() {
+    let s = space();
+    for tp in [10, 40] {
+        let g = FingertipHierarchy::build(
+            &s,
+            &HierarchyParams {
+                builder: Builder::TopDown { tp },
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        check_hierarchy(&s, &g, Some(tp));
+        for p in g.properties(&s) {
+            assert!(
+                p.connected == 1.0,
+                "tp {tp}: level {} has disconnected cells",
+                p.level
+            );
+            if p.cells > 1 {
+                assert!(p.similarity_ratio < 0.9, "{p:?}");
+            }
+        }
+        // Determinism.
+        let h = FingertipHierarchy::build(
+            &s,
+            &HierarchyParams {
+                builder: Builder::TopDown { tp },
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(g.nodes_per_level(), h.nodes_per_level());
+    }
+    let g10 = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let g40 = FingertipHierarchy::build(
+        &s,
+        &HierarchyParams {
+            builder: Builder::TopDown { tp: 40 },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        g10.levels() > g40.levels(),
+        "a smaller Tp gives a deeper hierarchy"
+    );
+}
+
+#[test]
+fn agglomerative_hierarchy_has_the_requested_levels() {
+    let s = space();
+    let g = FingertipHierarchy::build(
+        &s,
+        &HierarchyParams {
+            builder: Builder::Agglomerative { levels: 4 },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    check_hierarchy(&s, &g, None);
+    let per = g.nodes_per_level();
+    assert_eq!(per.len(), 4);
+    assert_eq!(per[2], 20);
+    // Geometric ratio between the unit level and the 20 cells.
+    let z1 = (20.0 * s.len() as f64).sqrt();
+    assert!((per[1] as f64 - z1).abs() <= 1.0, "{per:?}");
+    assert!(
+        FingertipHierarchy::build(
+            &s,
+            &HierarchyParams {
+                builder: Builder::Agglomerative { levels: 2 },
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+}
+
+#[test]
+fn product_graph_neighbours_and_children() {
+    let s = space();
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let h = Hfts::new(&g, 3);
+    let mut r = rng(1);
+    let l = g.levels() - 3;
+    let t = h.random_tuple(l, &mut r).unwrap();
+    assert!(distinct(&t));
+    for _ in 0..200 {
+        let nb = h.random_neighbour(&t, &mut r).unwrap();
+        assert!(distinct(&nb) && nb != t);
+        for k in 0..3 {
+            assert!(nb[k] == t[k] || g.neighbours(t[k]).contains(&nb[k]));
+        }
+    }
+    // The lazy enumeration has exactly the distinct, non-identical tuples of the product.
+    let all: Vec<Vec<u32>> = h.neighbours(&t).collect();
+    let set: HashSet<Vec<u32>> = all.iter().cloned().collect();
+    assert_eq!(set.len(), all.len());
+    assert!(all.len() as f64 <= h.neighbour_bound(&t));
+    let ch: Vec<Vec<u32>> = h.children(&t).collect();
+    assert_eq!(ch.len() as f64, h.child_count(&t));
+    for c in &ch {
+        for k in 0..3 {
+            assert_eq!(g.node(c[k]).parent, Some(t[k]));
+        }
+    }
+    let c = h.random_child(&t, &mut r).unwrap();
+    assert!(ch.contains(&c));
+}
+
+#[test]
+fn hand_free_model_codes_and_fits() {
+    let mut r = rng(2);
+    let hand = TriangleHand::sample(
+        &TriangleHandParams {
+            samples: 5000,
+            ..Default::default()
+        },
+        &mut r,
+    )
+    .unwrap();
+    // The code is invariant under rigid motions.
+    let p = [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.05, 0.0, 0.01),
+        Vector3::new(0.02, 0.06, 0.0),
+    ];
+    let n = [Vector3::z(), Vector3::x(), Vector3::y()];
+    let iso = nalgebra::Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.3, -0.5, 0.2));
+    let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+    code_into(&p, &n, &mut a);
+    let pm: Vec<Vector3> = p
+        .iter()
+        .map(|x| (iso * nalgebra::Point3::from(*x)).coords)
+        .collect();
+    let nm: Vec<Vector3> = n.iter().map(|x| iso.rotation * x).collect();
+    code_into(&pm, &nm, &mut b);
+    for k in 0..6 {
+        assert!((a[k] - b[k]).abs() < 1e-12);
+    }
+    let fit = rigid_fit(&p, &pm);
+    for (x, y) in p.iter().zip(&pm) {
+        assert!(((fit * nalgebra::Point3::from(*x)).coords - y).norm() < 1e-9);
+    }
+    // A stored placement is reachable with residual 0 wherever it is moved.
+    let t: Vec<Target> = (0..3)
+        .map(|k| Target {
+            position: pm[k],
+            normal: -nm[k],
+        })
+        .collect();
+    let reach = hand.reachability(&t).unwrap();
+    assert!(reach.residual >= 0.0);
+    let stored = &reach.config;
+    let moved: Vec<Target> = (0..3)
+        .map(|k| Target {
+            position: (iso * nalgebra::Point3::from(stored.points[k])).coords,
+            normal: -(iso.rotation * stored.normals[k]),
+        })
+        .collect();
+    let again = hand.reachability(&moved).unwrap();
+    assert!(again.residual < 1e-9, "{}", again.residual);
+    let cl = PointCloud::new("x", vec![Vector3::zeros()], None).unwrap();
+    let real = hand.realise(&moved, &again, &cl).unwrap();
+    assert!(real.position_errors.iter().all(|e| *e < 1e-9));
+    assert!(real.normal_errors.iter().all(|e| *e < 1e-6));
+    // Wrong fingertip counts and NaN contacts are errors.
+    assert!(hand.reachability(&moved[..2]).is_err());
+    let mut nan = moved.clone();
+    nan[0].position.x = f64::NAN;
+    assert!(hand.reachability(&nan).is_err());
+    assert!(
+        TriangleHand::sample(
+            &TriangleHandParams {
+                fingertips: 5,
+                ..Default::default()
+            },
+            &mut r
+        )
+        .is_err()
+    );
+}
+
+fn hand() -> TriangleHand {
+    TriangleHand::sample(
+        &TriangleHandParams {
+            samples: 20_000,
+            ..Default::default()
+        },
+        &mut rng(4),
+    )
+    .unwrap()
+}
+
+#[test]
+fn planner_finds_stable_reachable_grasps_deterministically() {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 30_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let hand = hand();
+    for builder in [
+        Builder::TopDown { tp: 10 },
+        Builder::Agglomerative { levels: 4 },
+    ] {
+        let g = FingertipHierarchy::build(
+            &s,
+            &HierarchyParams {
+                builder,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        for extension in [Extension::RandomChild, Extension::BestChild] {
+            let p = PlannerParams {
+                extension,
+                ..Default::default()
+            };
+            let mut pl = Planner::new(&s, &g, &hand, &c, p).unwrap();
+            let mut accepted = 0;
+            for k in 0..10 {
+                let o = pl.plan(&mut rng(100 + k)).unwrap();
+                assert_eq!(o.levels.len(), g.levels() - 1);
+                assert_eq!(*o.levels.last().unwrap(), 0);
+                if o.accepted {
+                    accepted += 1;
+                    assert!(o.q > 0.0 && o.residual <= p.max_residual);
+                }
+                assert!((o.theta - (o.q - p.alpha * o.residual)).abs() < 1e-12);
+                // Contacts are units of Φ.
+                for (u, x) in o.units.iter().zip(&o.contacts) {
+                    assert_eq!(s.points[*u as usize], *x);
+                }
+                let again = pl.plan(&mut rng(100 + k)).unwrap();
+                assert_eq!(again.units, o.units, "same seed, same grasp");
+            }
+            assert!(accepted >= 8, "{builder:?} {extension:?}: {accepted}/10");
+        }
+    }
+    // Bad parameters.
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    for mu in [0.0, -1.0, f64::NAN] {
+        assert!(
+            Planner::new(
+                &s,
+                &g,
+                &hand,
+                &c,
+                PlannerParams {
+                    mu,
+                    ..Default::default()
+                }
+            )
+            .is_err()
+        );
+    }
+    assert!(
+        Planner::new(
+            &s,
+            &g,
+            &hand,
+            &c,
+            PlannerParams {
+                zeta: 0.0,
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+    assert_eq!(accept_probability(0.0, 1.0, 1e-6), 1.0);
+    assert_eq!(accept_probability(1.0, 0.0, 1e-6), 0.0);
+    assert!((accept_probability(0.5, 0.5, 0.1) - 0.5).abs() < 1e-12);
+}
+
+#[test]
+fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 30_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let hand = hand();
+    let mut pl = Planner::new(&s, &g, &hand, &c, PlannerParams::default()).unwrap();
+    let o = pl.plan(&mut rng(7)).unwrap();
+    let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
+    let l = rest_lengths(&o.contacts);
+    let target: Vec<f64> = l
+        .iter()
+        .enumerate()
+        .map(|(i, x)| if i == 0 { x * 0.8 } else { *x })
+        .collect();
+    let p = GaitParams {
+        finger: 0,
+        target_rest: target,
+        epsilon_r: 0.02,
+        beta: 0.5,
+        use_penalty: true,
+    };
+    let r = gait(&g, &hand, &cur, &p).unwrap();
+    assert!(!prune(&cur, &r.tuple, 0), "only fingertip 0 moves");
+    assert!(r.objective <= r.start_objective);
+    assert!(r.explored > 0 && r.explored_fraction < 1.0);
+    assert!(r.residual <= o.residual + p.epsilon_r + 1e-12 || r.tuple == cur);
+    assert_eq!(g.node(r.tuple[0]).level, 0);
+    assert!(prune(&[1, 2, 3], &[1, 5, 3], 0));
+    assert!(!prune(&[1, 2, 3], &[9, 2, 3], 0));
+    // Bad requests.
+    assert!(
+        gait(
+            &g,
+            &hand,
+            &cur,
+            &GaitParams {
+                finger: 3,
+                ..p.clone()
+            }
+        )
+        .is_err()
+    );
+    assert!(gait(&g, &hand, &cur[..2], &p).is_err());
+    assert!(
+        gait(
+            &g,
+            &hand,
+            &cur,
+            &GaitParams {
+                target_rest: vec![0.1],
+                ..p.clone()
+            }
+        )
+        .is_err()
+    );
+    assert!(gait(&g, &hand, &[g.root(), cur[1], cur[2]], &p).is_err());
+}
+
+/// The real scans of `../shared` (YCB, the bunny): each one gives a fingertip space and a
+/// hierarchy. Skips when the folder is absent.
+#[test]
+fn real_scans_give_fingertip_spaces() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/objects");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        eprintln!("skipping: {} not found", dir.display());
+        return;
+    };
+    let mut n = 0;
+    let mut files: Vec<_> = entries.flatten().map(|e| e.path()).collect();
+    files.sort();
+    for p in files {
+        if !matches!(
+            p.extension().and_then(|e| e.to_str()),
+            Some("obj" | "ply" | "stl")
+        ) {
+            continue;
+        }
+        let (mesh, _) = Mesh::load(&p).unwrap();
+        let c = PointCloud::sample_mesh(&mesh, 20_000, &mut rng(1)).unwrap();
+        // Fingertip size relative to the object, so the bunny (unknown units) works too.
+        let r = 0.08 * c.diagonal();
+        let s = FingertipSpace::extract(&c, &params(r, Criterion::Curvature { kappa: 0.03 }))
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+        // A spoon holds only a few fingertips of this size: then the units hang straight
+        // under the root.
+        assert!(g.levels() >= 2, "{}", p.display());
+        assert_eq!(g.level(0).len(), s.len());
+        eprintln!("{}: {} units, {} levels", p.display(), s.len(), g.levels());
+        n += 1;
+    }
+    assert!(n > 0);
+}
