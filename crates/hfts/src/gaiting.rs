@@ -164,6 +164,7 @@ pub fn gait<H: HandModel>(
         }
     };
     push_neighbours(current[fo], &mut queue, &mut seen);
+    let mut oracle = hand.moving_oracle(&targets, fo, r0 + params.epsilon_r)?;
     let mut explored = 0;
     let mut cand = current.to_vec();
     while let Some(id) = queue.pop_front() {
@@ -180,10 +181,10 @@ pub fn gait<H: HandModel>(
         };
         pts[fo] = node.position;
         explored += 1;
-        let r = hand.reachability(&targets)?.residual;
-        if r > r0 + params.epsilon_r {
+        let Some(reach) = oracle.within(&targets)? else {
             continue;
-        }
+        };
+        let r = reach.residual;
         if node.level == 0 {
             let o = objective(&pts, r, fixed_w.min(node.penalty));
             if o < best_obj {

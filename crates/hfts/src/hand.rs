@@ -15,6 +15,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt::Debug;
+use std::num::NonZero;
 
 /// A contact target: position and the object's outward unit normal, in the object frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -65,6 +66,33 @@ pub trait HandModel: Send + Sync {
     /// stored code and its configuration (E Eq. 11), the most adaptable among near-ties.
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Self::Config>, HftsError>;
 
+    /// The reachability of `targets` if its residual is at most `bound`, else `None` — what the
+    /// gaiting search needs (it prunes branches beyond `R_o + ε_R`). Exact; the default asks
+    /// [`HandModel::reachability`], tables answer it faster with a bounded search.
+    fn reachability_within(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Self::Config>>, HftsError> {
+        let r = self.reachability(targets)?;
+        Ok((r.residual <= bound).then_some(r))
+    }
+
+    /// An oracle for [`HandModel::reachability_within`] with `bound` fixed and only fingertip
+    /// `moving` changing between calls, the others staying at `targets` — what the gaiting
+    /// search asks hundreds of times. The default forwards to `reachability_within`; tables
+    /// pre-select the entries whose fixed code coordinates are within `bound` (exact: every
+    /// coordinate of a code within `bound` is within `bound`).
+    fn moving_oracle<'s>(
+        &'s self,
+        targets: &[Target],
+        moving: usize,
+        bound: f64,
+    ) -> Result<Box<dyn MoveOracle<Self::Config> + 's>, HftsError> {
+        let _ = (targets, moving);
+        Ok(Box::new(Forward { hand: self, bound }))
+    }
+
     /// Realises the grasp from the configuration a query returned: hand pose, joints, errors
     /// and the collision verdict against `object`.
     fn realise(
@@ -73,6 +101,43 @@ pub trait HandModel: Send + Sync {
         start: &Reach<Self::Config>,
         object: &PointCloud,
     ) -> Result<Realisation<Self::Config>, HftsError>;
+}
+
+/// Reachability queries of a one-fingertip move (see [`HandModel::moving_oracle`]).
+pub trait MoveOracle<C> {
+    /// The reachability of `targets` (all fingertips, only the moving one differing from the
+    /// oracle's start) if within the bound.
+    fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<C>>, HftsError>;
+}
+
+struct Forward<'s, H: ?Sized> {
+    hand: &'s H,
+    bound: f64,
+}
+
+impl<H: HandModel + ?Sized> MoveOracle<H::Config> for Forward<'_, H> {
+    fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<H::Config>>, HftsError> {
+        self.hand.reachability_within(targets, self.bound)
+    }
+}
+
+/// Indices of the code coordinates that involve contact `f` of `m` (its distances and normal
+/// differences), in [`code_into`]'s order.
+pub fn code_dims_of(m: usize, f: usize) -> Vec<usize> {
+    let pairs = m * (m - 1) / 2;
+    let mut out = Vec::new();
+    let mut k = 0;
+    for i in 0..m {
+        for j in i + 1..m {
+            if i == f || j == f {
+                out.push(k);
+                out.push(pairs + k);
+            }
+            k += 1;
+        }
+    }
+    out.sort_unstable();
+    out
 }
 
 /// Length of the code of `m` contacts: pairwise distances and normal differences.
@@ -105,13 +170,17 @@ pub fn code_into(points: &[Vector3], normals: &[Vector3], out: &mut [f64]) {
 /// nearest, the most adaptable wins (E's prioritised lookup).
 #[derive(Debug, Clone)]
 pub struct ReachTable<C, const K: usize> {
-    tree: ImmutableKdTree<f64, K>,
+    tree: ImmutableKdTree<f32, K>,
     codes: Vec<[f64; K]>,
     configs: Vec<C>,
     adaptability: Vec<f64>,
     /// Near-tie tolerance on the residual.
     pub tie: f64,
+    /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
+    pub cap: f64,
     uniform_adaptability: bool,
+    /// Per coordinate: the values sorted ascending and the entries in that order.
+    sorted: Vec<(Vec<f64>, Vec<u32>)>,
 }
 
 impl<C: Clone, const K: usize> ReachTable<C, K> {
@@ -137,14 +206,35 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             adaptability.push(a);
         }
         let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
+        let sorted = (0..K)
+            .map(|k| {
+                let mut order: Vec<u32> = (0..codes.len() as u32).collect();
+                order.sort_by(|&a, &b| codes[a as usize][k].total_cmp(&codes[b as usize][k]));
+                let vals = order.iter().map(|&i| codes[i as usize][k]).collect();
+                (vals, order)
+            })
+            .collect();
         Ok(Self {
-            tree: ImmutableKdTree::new_from_slice(&codes),
+            tree: ImmutableKdTree::new_from_slice(
+                &codes
+                    .iter()
+                    .map(|c| c.map(|x| x as f32))
+                    .collect::<Vec<_>>(),
+            ),
             codes,
             configs,
             adaptability,
             tie,
+            cap: f64::INFINITY,
             uniform_adaptability,
+            sorted,
         })
+    }
+
+    /// Sets the exactness cap of residuals (NaN or ≤ 0 means none).
+    pub fn with_cap(mut self, cap: f64) -> Self {
+        self.cap = if cap > 0.0 { cap } else { f64::INFINITY };
+        self
     }
 
     /// Entries.
@@ -164,21 +254,155 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
 
     /// Nearest stored code to `code`: `(index, residual)`, the most adaptable among entries
     /// within `tie` of the nearest.
+    ///
+    /// With a finite [`ReachTable::cap`] the exact search is bounded to radius `cap`: a k-d tree
+    /// answers a query far from every stored code slowly (its ball meets most cells; 45 µs
+    /// instead of a few µs on 10⁵ codes in 6-D), and such grasps are unreachable anyway. When no
+    /// code is within the cap, the answer is the nearest code of one leaf of the tree, whose
+    /// residual (at least `cap`) is an upper bound of the true one. Residuals ≤ `cap` are exact
+    /// up to the tree's f32 search (the nearest entry is found in f32, its residual computed in
+    /// f64; two entries whose distances differ by less than f32 resolution may swap).
     pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
-        let nn = self.tree.nearest_one::<SquaredEuclidean>(code);
-        let best = nn.distance.sqrt();
-        let mut pick = (nn.item as usize, best);
+        let q = code.map(|x| x as f32);
+        let i = if self.cap.is_finite() {
+            let c = self.cap as f32 * (1.0 + 1e-4);
+            let nn = self.tree.nearest_n_within::<SquaredEuclidean>(
+                &q,
+                c * c,
+                NonZero::new(1).expect("1"),
+                false,
+            );
+            match nn.first() {
+                Some(n) => n.item as usize,
+                None => {
+                    // Nothing within the cap: one leaf's nearest, an upper bound of R (≥ cap).
+                    let a = self.tree.approx_nearest_one::<SquaredEuclidean>(&q).item as usize;
+                    return (a, self.distance(a, code).max(self.cap));
+                }
+            }
+        } else {
+            self.tree.nearest_one::<SquaredEuclidean>(&q).item as usize
+        };
+        self.prefer_adaptable(code, (i, self.distance(i, code)), f64::INFINITY)
+    }
+
+    /// Residual against entry `i`, in f64.
+    fn distance(&self, i: usize, code: &[f64; K]) -> f64 {
+        self.codes[i]
+            .iter()
+            .zip(code)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// E's prioritised lookup: the most adaptable entry within `tie` of the nearest (and within
+    /// `bound`).
+    fn prefer_adaptable(&self, code: &[f64; K], nearest: (usize, f64), bound: f64) -> (usize, f64) {
+        let mut pick = nearest;
         if self.tie > 0.0 && !self.uniform_adaptability {
-            let r = best + self.tie;
-            for c in self.tree.within_unsorted::<SquaredEuclidean>(code, r * r) {
+            let r = (nearest.1 + self.tie).min(bound) as f32 * (1.0 + 1e-4);
+            let q = code.map(|x| x as f32);
+            for c in self.tree.within_unsorted::<SquaredEuclidean>(&q, r * r) {
                 let i = c.item as usize;
+                let d = self.distance(i, code);
+                if d > nearest.1 + self.tie || d > bound {
+                    continue;
+                }
                 let a = (self.adaptability[i], std::cmp::Reverse(i));
                 if a > (self.adaptability[pick.0], std::cmp::Reverse(pick.0)) {
-                    pick = (i, c.distance.sqrt());
+                    pick = (i, d);
                 }
             }
         }
         pick
+    }
+
+    /// Nearest stored code within `bound` of `code` (tie rule as in [`ReachTable::query`]), or
+    /// `None`. Exact, and fast when `bound` is small.
+    pub fn query_within(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
+        let q = code.map(|x| x as f32);
+        let b = bound as f32 * (1.0 + 1e-4);
+        let nn = self.tree.nearest_n_within::<SquaredEuclidean>(
+            &q,
+            b * b,
+            NonZero::new(1).expect("1"),
+            false,
+        );
+        let i = nn.first()?.item as usize;
+        let d = self.distance(i, code);
+        if d > bound {
+            return None;
+        }
+        Some(self.prefer_adaptable(code, (i, d), bound))
+    }
+
+    /// The entries whose coordinates outside `free` are all within `bound` of `code`'s: the
+    /// only candidates for `query_within(c, bound)` of any code `c` that agrees with `code`
+    /// outside `free`.
+    pub fn subset(&self, code: &[f64; K], free: &[usize], bound: f64) -> Subset<K> {
+        let fixed: Vec<usize> = (0..K).filter(|k| !free.contains(k)).collect();
+        let b2 = bound * bound;
+        // Scan only the entries whose most selective fixed coordinate is within the bound
+        // (a range of that coordinate's sorted order).
+        let range = |k: usize| {
+            let (vals, order) = &self.sorted[k];
+            let lo = vals.partition_point(|v| *v < code[k] - bound);
+            let hi = vals.partition_point(|v| *v <= code[k] + bound);
+            (lo, hi, order)
+        };
+        let (lo, hi, order) = fixed
+            .iter()
+            .map(|&k| range(k))
+            .min_by_key(|(lo, hi, _)| hi - lo)
+            .unwrap_or((0, self.codes.len(), &self.sorted[0].1));
+        let mut idx = Vec::new();
+        let mut codes = Vec::new();
+        let mut cand: Vec<u32> = order[lo..hi].to_vec();
+        cand.sort_unstable();
+        for i in cand {
+            let c = &self.codes[i as usize];
+            let f: f64 = fixed
+                .iter()
+                .map(|&k| (c[k] - code[k]) * (c[k] - code[k]))
+                .sum();
+            if f <= b2 {
+                idx.push(i);
+                codes.push(*c);
+            }
+        }
+        Subset {
+            tree: (!codes.is_empty()).then(|| ImmutableKdTree::new_from_slice(&codes)),
+            idx,
+            bound,
+        }
+    }
+
+    /// [`ReachTable::query_within`] restricted to a [`Subset`] (its own small k-d tree, f64).
+    /// Exact for codes that agree with the subset's code outside its free coordinates.
+    pub fn query_subset(&self, sub: &Subset<K>, code: &[f64; K]) -> Option<(usize, f64)> {
+        let tree = sub.tree.as_ref()?;
+        let nn = tree.nearest_n_within::<SquaredEuclidean>(
+            code,
+            sub.bound * sub.bound,
+            NonZero::new(1).expect("1"),
+            false,
+        );
+        let first = nn.first()?;
+        let nearest = first.distance.sqrt();
+        let mut pick = (sub.idx[first.item as usize] as usize, nearest);
+        if self.tie > 0.0 && !self.uniform_adaptability {
+            let lim = (nearest + self.tie).min(sub.bound);
+            for c in tree.within_unsorted::<SquaredEuclidean>(code, lim * lim) {
+                let i = sub.idx[c.item as usize] as usize;
+                if (self.adaptability[i], std::cmp::Reverse(i))
+                    > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
+                {
+                    pick = (i, c.distance.sqrt());
+                }
+            }
+        }
+        Some(pick)
     }
 
     /// The [`Reach`] of entry `i` at residual `r`.
@@ -188,6 +412,26 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             config: self.configs[i].clone(),
             adaptability: self.adaptability[i],
         }
+    }
+}
+
+/// A pre-selected part of a [`ReachTable`] (see [`ReachTable::subset`]).
+#[derive(Debug)]
+pub struct Subset<const K: usize> {
+    tree: Option<ImmutableKdTree<f64, K>>,
+    idx: Vec<u32>,
+    bound: f64,
+}
+
+impl<const K: usize> Subset<K> {
+    /// Entries selected.
+    pub fn len(&self) -> usize {
+        self.idx.len()
+    }
+
+    /// Whether none was selected.
+    pub fn is_empty(&self) -> bool {
+        self.idx.is_empty()
     }
 }
 
@@ -236,6 +480,8 @@ pub struct TriangleHandParams {
     pub tilt: f64,
     /// Placements sampled.
     pub samples: usize,
+    /// Residuals are exact up to this (see [`ReachTable::query`]); `f64::INFINITY` for always.
+    pub cap: f64,
 }
 
 impl Default for TriangleHandParams {
@@ -246,6 +492,7 @@ impl Default for TriangleHandParams {
             spread: 0.08,
             tilt: 0.6,
             samples: 100_000,
+            cap: 0.1,
         }
     }
 }
@@ -289,8 +536,12 @@ impl TriangleHand {
             placements.push(sample_placement(params, rng));
         }
         let table = match m {
-            3 => Table::Three(ReachTable::new(entries::<6>(&placements), 1e-3)?),
-            _ => Table::Four(ReachTable::new(entries::<12>(&placements), 1e-3)?),
+            3 => {
+                Table::Three(ReachTable::new(entries::<6>(&placements), 1e-3)?.with_cap(params.cap))
+            }
+            _ => {
+                Table::Four(ReachTable::new(entries::<12>(&placements), 1e-3)?.with_cap(params.cap))
+            }
         };
         Ok(Self {
             params: *params,
@@ -362,14 +613,9 @@ fn sample_placement<R: Rng + ?Sized>(p: &TriangleHandParams, rng: &mut R) -> Pla
     Placement { points, normals }
 }
 
-impl HandModel for TriangleHand {
-    type Config = Placement;
-
-    fn fingertips(&self) -> usize {
-        self.params.fingertips
-    }
-
-    fn reachability(&self, targets: &[Target]) -> Result<Reach<Placement>, HftsError> {
+impl TriangleHand {
+    /// Fingertip positions and pad normals (inward surface normals) of valid targets.
+    fn prepare(&self, targets: &[Target]) -> Result<([Vector3; 4], [Vector3; 4]), HftsError> {
         let m = self.params.fingertips;
         if targets.len() != m {
             return Err(HftsError::Hand(format!(
@@ -392,20 +638,111 @@ impl HandModel for TriangleHand {
             // Pad normals point into the object: the inward surface normal.
             ns[k] = -t.normal;
         }
+        Ok((pts, ns))
+    }
+
+    fn lookup(
+        &self,
+        targets: &[Target],
+        bound: Option<f64>,
+    ) -> Result<Option<Reach<Placement>>, HftsError> {
+        let (pts, ns) = self.prepare(targets)?;
+        fn ask<const K: usize>(
+            t: &ReachTable<Placement, K>,
+            pts: &[Vector3],
+            ns: &[Vector3],
+            bound: Option<f64>,
+        ) -> Option<Reach<Placement>> {
+            let mut c = [0.0; K];
+            code_into(pts, ns, &mut c);
+            let (i, r) = match bound {
+                None => Some(t.query(&c)),
+                Some(b) => t.query_within(&c, b),
+            }?;
+            Some(t.reach(i, r))
+        }
         Ok(match &self.table {
+            Table::Three(t) => ask(t, &pts[..3], &ns[..3], bound),
+            Table::Four(t) => ask(t, &pts[..4], &ns[..4], bound),
+        })
+    }
+}
+
+enum SubsetOf {
+    Three(Subset<6>),
+    Four(Subset<12>),
+}
+
+struct TriangleOracle<'s> {
+    hand: &'s TriangleHand,
+    sub: SubsetOf,
+}
+
+impl MoveOracle<Placement> for TriangleOracle<'_> {
+    fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<Placement>>, HftsError> {
+        let (pts, ns) = self.hand.prepare(targets)?;
+        let m = targets.len();
+        Ok(match (&self.hand.table, &self.sub) {
+            (Table::Three(t), SubsetOf::Three(s)) => {
+                let mut c = [0.0; 6];
+                code_into(&pts[..m], &ns[..m], &mut c);
+                t.query_subset(s, &c).map(|(i, r)| t.reach(i, r))
+            }
+            (Table::Four(t), SubsetOf::Four(s)) => {
+                let mut c = [0.0; 12];
+                code_into(&pts[..m], &ns[..m], &mut c);
+                t.query_subset(s, &c).map(|(i, r)| t.reach(i, r))
+            }
+            _ => unreachable!("the oracle is built from its hand's table"),
+        })
+    }
+}
+
+impl HandModel for TriangleHand {
+    type Config = Placement;
+
+    fn moving_oracle<'s>(
+        &'s self,
+        targets: &[Target],
+        moving: usize,
+        bound: f64,
+    ) -> Result<Box<dyn MoveOracle<Placement> + 's>, HftsError> {
+        let (pts, ns) = self.prepare(targets)?;
+        let m = targets.len();
+        if moving >= m {
+            return Err(HftsError::param("moving", moving, "no such fingertip"));
+        }
+        let free = code_dims_of(m, moving);
+        let sub = match &self.table {
             Table::Three(t) => {
                 let mut c = [0.0; 6];
-                code_into(&pts[..3], &ns[..3], &mut c);
-                let (i, r) = t.query(&c);
-                t.reach(i, r)
+                code_into(&pts[..m], &ns[..m], &mut c);
+                SubsetOf::Three(t.subset(&c, &free, bound))
             }
             Table::Four(t) => {
                 let mut c = [0.0; 12];
-                code_into(&pts[..4], &ns[..4], &mut c);
-                let (i, r) = t.query(&c);
-                t.reach(i, r)
+                code_into(&pts[..m], &ns[..m], &mut c);
+                SubsetOf::Four(t.subset(&c, &free, bound))
             }
-        })
+        };
+        Ok(Box::new(TriangleOracle { hand: self, sub }))
+    }
+
+    fn fingertips(&self) -> usize {
+        self.params.fingertips
+    }
+
+    fn reachability(&self, targets: &[Target]) -> Result<Reach<Placement>, HftsError> {
+        self.lookup(targets, None)
+            .map(|r| r.expect("an unbounded lookup always answers"))
+    }
+
+    fn reachability_within(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Placement>>, HftsError> {
+        self.lookup(targets, Some(bound))
     }
 
     fn realise(

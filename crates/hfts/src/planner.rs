@@ -264,10 +264,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
 
     /// One round of Alg. 7 / Alg. 4 from the level under the root down to the units. Returns
     /// the final scored tuple, the levels and the proposals made.
-    fn round<R: Rng + ?Sized>(
-        &mut self,
-        rng: &mut R,
-    ) -> Result<RoundResult<H::Config>, HftsError> {
+    fn round<R: Rng + ?Sized>(&mut self, rng: &mut R) -> Result<RoundResult<H::Config>, HftsError> {
         let g = self.hfts.graph;
         let top = g.levels() - 2;
         let mut iters = 0;

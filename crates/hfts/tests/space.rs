@@ -586,3 +586,68 @@ fn real_scans_give_fingertip_spaces() {
     }
     assert!(n > 0);
 }
+
+/// The bounded, capped and one-fingertip queries agree with the exact nearest neighbour.
+#[test]
+fn reach_table_fast_paths_are_exact() {
+    use hfts::hand::{ReachTable, code_dims_of};
+    use rand::Rng;
+    let mut r = rng(12);
+    let entries: Vec<([f64; 6], u32, f64)> = (0..5000)
+        .map(|i| {
+            let c: [f64; 6] = std::array::from_fn(|_| r.random::<f64>());
+            (c, i, r.random::<f64>())
+        })
+        .collect();
+    let brute = |q: &[f64; 6]| -> f64 {
+        entries
+            .iter()
+            .map(|(c, _, _)| c.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let exact = ReachTable::new(entries.clone(), 0.0).unwrap();
+    let capped = ReachTable::new(entries.clone(), 0.0).unwrap().with_cap(0.15);
+    for _ in 0..300 {
+        let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>() * 1.2 - 0.1);
+        let d = brute(&q);
+        let (_, e) = exact.query(&q);
+        assert!((e - d).abs() < 1e-12);
+        let (_, c) = capped.query(&q);
+        if d <= 0.15 {
+            assert!((c - d).abs() < 1e-12);
+        } else {
+            assert!(c >= 0.15 && c >= d - 1e-12);
+        }
+        for bound in [0.05, 0.2] {
+            let w = exact.query_within(&q, bound).map(|x| x.1);
+            assert_eq!(w.is_some(), d <= bound);
+            if let Some(w) = w {
+                assert!((w - d).abs() < 1e-12);
+            }
+        }
+        // Move contact 0 only: the subset built at q answers every code that agrees with q
+        // outside contact 0's coordinates.
+        let free = code_dims_of(3, 0);
+        let sub = exact.subset(&q, &free, 0.2);
+        let mut q2 = q;
+        for &k in &free {
+            q2[k] = r.random::<f64>();
+        }
+        let d2 = brute(&q2);
+        let s = exact.query_subset(&sub, &q2).map(|x| x.1);
+        assert_eq!(s.is_some(), d2 <= 0.2, "{d2}");
+        if let Some(s) = s {
+            assert!((s - d2).abs() < 1e-12);
+        }
+    }
+    // The prioritised lookup returns the most adaptable among near-ties.
+    let tied = ReachTable::new(
+        vec![([0.0; 6], 0u32, 0.1), ([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0], 1, 0.9), ([0.5; 6], 2, 5.0)],
+        1e-3,
+    )
+    .unwrap();
+    let (i, _) = tied.query(&[0.0; 6]);
+    assert_eq!(i, 1);
+    assert!(ReachTable::<u32, 6>::new(vec![], 0.0).is_err());
+    assert!(ReachTable::new(vec![([f64::NAN; 6], 0u32, 0.0)], 0.0).is_err());
+}
