@@ -3,8 +3,10 @@
 //! ```text
 //! grasp quality [FILE] [--mu 0.5] [--edges 8] [--torque-scale 1] [--sensitivity a,b,n]
 //! grasp mesh-plan --mesh FILE [--contacts 3] [--reach 0.5] [--mu 1] [--levels 4] [--seed S] [--runs N] [--out-scene F]
+//! grasp fingertip-space (--cloud FILE | --mesh FILE) [--radius R] [--criterion variance|curvature] [--tp N] [--out-scene F]
 //! ```
 
+mod fingertip_space;
 mod mesh_plan;
 mod quality;
 
@@ -30,6 +32,9 @@ enum Command {
     /// Multilevel contact optimisation on a triangle mesh (Paper B): one JSON object per run.
     #[command(name = "mesh-plan", allow_negative_numbers = true)]
     MeshPlan(mesh_plan::MeshPlanArgs),
+    /// Fingertip units and their hierarchy on a point cloud or mesh (Papers C, E), as JSON.
+    #[command(name = "fingertip-space", allow_negative_numbers = true)]
+    FingertipSpace(fingertip_space::FingertipSpaceArgs),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +42,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Quality(args) => quality::run(args),
         Command::MeshPlan(args) => mesh_plan::run(args),
+        Command::FingertipSpace(args) => fingertip_space::run(args),
     };
     match result {
         Ok(code) => code,

@@ -287,3 +287,95 @@ fn mesh_plan_rejects_bad_files_and_options() {
     );
     assert_eq!(code, 2);
 }
+
+#[test]
+fn fingertip_space_of_a_mesh_and_a_cloud() {
+    let dir = std::env::temp_dir().join(format!("grasp-cli-fts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mesh = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/objects/pebble.obj"
+    );
+    let scene = dir.join("scene.ply");
+    let scene_s = scene.to_str().unwrap();
+    // The pebble is about 2 units across: a fingertip of radius 0.1.
+    let (code, out, err) = run(
+        &[
+            "fingertip-space",
+            "--mesh",
+            mesh,
+            "--radius",
+            "0.1",
+            "--out-scene",
+            scene_s,
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let o = &out[0];
+    let units = o["units"].as_u64().unwrap();
+    assert!(units > 50, "{o}");
+    let per: Vec<u64> = o["nodes_per_level"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(per[0], units);
+    assert_eq!(*per.last().unwrap(), 1);
+    assert_eq!(per.len() as u64, o["levels"].as_u64().unwrap());
+    assert_eq!(per.iter().sum::<u64>(), o["nodes"].as_u64().unwrap());
+    let ply = std::fs::read_to_string(&scene).unwrap();
+    assert!(ply.starts_with("ply") && ply.contains("property float partition"));
+    // A cloud without normals (XYZ): normals are estimated; agglomerative hierarchy.
+    let xyz = dir.join("sphere.xyz");
+    let mut f = std::fs::File::create(&xyz).unwrap();
+    let n = 4000;
+    for i in 0..n {
+        // Fibonacci sphere of radius 1.
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).sqrt();
+        let a = i as f64 * 2.399_963_229_728_653;
+        writeln!(f, "{} {} {}", r * a.cos(), r * a.sin(), z).unwrap();
+    }
+    drop(f);
+    let (code, out, err) = run(
+        &[
+            "fingertip-space",
+            "--cloud",
+            xyz.to_str().unwrap(),
+            "--radius",
+            "0.15",
+            "--agglomerative",
+            "4",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out[0]["normals_estimated"], true);
+    assert_eq!(out[0]["builder"], "agglomerative");
+    assert_eq!(out[0]["levels"], 4);
+    // Bad input: typed errors, exit status 2, no panic.
+    let empty = dir.join("empty.xyz");
+    std::fs::write(&empty, "# nothing\n").unwrap();
+    let bad = dir.join("bad.pcd");
+    std::fs::write(&bad, "VERSION 0.7\nFIELDS x y z\nDATA ascii\n").unwrap();
+    for (args, what) in [
+        (vec!["--cloud", empty.to_str().unwrap()], "empty"),
+        (vec!["--cloud", bad.to_str().unwrap()], "POINTS"),
+        (vec!["--cloud", "/nonexistent.ply"], "nonexistent"),
+        (vec!["--mesh", mesh, "--radius", "-1"], "radius"),
+        (vec!["--mesh", mesh, "--criterion", "flatness"], "criterion"),
+        (vec!["--mesh", mesh, "--radius", "5"], "no fingertip unit"),
+    ] {
+        let mut a = vec!["fingertip-space"];
+        a.extend(args);
+        let (code, out, err) = run(&a, "");
+        assert_eq!(code, 2, "{a:?}: {err}");
+        assert!(out.is_empty());
+        assert!(
+            err.contains(what) && !err.contains("panicked"),
+            "{a:?}: {err}"
+        );
+    }
+}

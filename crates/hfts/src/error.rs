@@ -7,12 +7,12 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum HftsError {
     /// The file could not be opened or read.
-    #[error("{path}: {source}")]
+    #[error("{path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The extension is none of ply, pcd, xyz (or a mesh format where a mesh is accepted).
     #[error("{path}: unsupported point-cloud format (expected .ply, .pcd, .xyz or .txt)")]
@@ -116,7 +116,7 @@ impl HftsError {
 pub(crate) fn io_err(path: &std::path::Path, e: std::io::Error) -> HftsError {
     HftsError::Io {
         path: path.to_path_buf(),
-        source: e,
+        error: e,
     }
 }
 

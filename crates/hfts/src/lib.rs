@@ -45,6 +45,7 @@ pub mod normals;
 pub mod planner;
 pub mod product;
 pub mod scanner;
+pub mod scene;
 pub mod units;
 
 pub use cloud::{NanPolicy, PointCloud};

@@ -602,11 +602,19 @@ fn reach_table_fast_paths_are_exact() {
     let brute = |q: &[f64; 6]| -> f64 {
         entries
             .iter()
-            .map(|(c, _, _)| c.iter().zip(q).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt())
+            .map(|(c, _, _)| {
+                c.iter()
+                    .zip(q)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt()
+            })
             .fold(f64::INFINITY, f64::min)
     };
     let exact = ReachTable::new(entries.clone(), 0.0).unwrap();
-    let capped = ReachTable::new(entries.clone(), 0.0).unwrap().with_cap(0.15);
+    let capped = ReachTable::new(entries.clone(), 0.0)
+        .unwrap()
+        .with_cap(0.15);
     for _ in 0..300 {
         let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>() * 1.2 - 0.1);
         let d = brute(&q);
@@ -642,7 +650,11 @@ fn reach_table_fast_paths_are_exact() {
     }
     // The prioritised lookup returns the most adaptable among near-ties.
     let tied = ReachTable::new(
-        vec![([0.0; 6], 0u32, 0.1), ([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0], 1, 0.9), ([0.5; 6], 2, 5.0)],
+        vec![
+            ([0.0; 6], 0u32, 0.1),
+            ([1e-4, 0.0, 0.0, 0.0, 0.0, 0.0], 1, 0.9),
+            ([0.5; 6], 2, 5.0),
+        ],
         1e-3,
     )
     .unwrap();
