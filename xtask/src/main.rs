@@ -6,6 +6,7 @@
 //! (`fixtures/experiments/paper-a-quick-bands.ron`) and fails when one leaves it.
 
 mod paper_a;
+mod hfts_exp;
 mod paper_b;
 mod plot;
 mod render;
@@ -44,7 +45,7 @@ struct ReproduceArgs {
     /// Output directory.
     #[arg(long, default_value = "target/paper")]
     out: PathBuf,
-    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b); default all.
+    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts); default all.
     #[arg(long)]
     only: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
@@ -213,13 +214,35 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         }
         paper_b::run_all(&bcfg, &objects, scans.as_deref(), &mut rep, &out)?;
     }
+    if wanted("hfts") {
+        let path = root.join("fixtures/experiments/hfts.ron");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let file: hfts_exp::ConfigFile =
+            ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
+        let mut hcfg = if args.quick { file.quick } else { file.full };
+        if let Some(s) = args.seed {
+            hcfg.seed = s;
+        }
+        let scans = root.join("../shared/fixtures/objects");
+        let scans = scans.is_dir().then_some(scans);
+        if scans.is_none() {
+            eprintln!("note: ../shared/fixtures/objects not found; the real scans of the HFTS section are skipped");
+        }
+        let objects = root.join("fixtures/objects");
+        hfts_exp::run_all(&hcfg, &objects, scans.as_deref(), &mut rep, &out)?;
+    }
     let total = t0.elapsed().as_secs_f64();
     rep.markdown
         .push_str(&format!("\n---\nTotal time {total:.1} s.\n"));
 
     let mut failures = Vec::new();
     if args.quick && args.only.is_none() && args.seed.is_none() && args.objects.is_none() {
-        for name in ["paper-a-quick-bands.ron", "paper-b-quick-bands.ron"] {
+        for name in [
+            "paper-a-quick-bands.ron",
+            "paper-b-quick-bands.ron",
+            "hfts-quick-bands.ron",
+        ] {
             failures.extend(report::check_bands(
                 &root.join("fixtures/experiments").join(name),
                 &rep.values,

@@ -106,3 +106,68 @@ pub fn render(path: &Path, scenes: &[Scene<'_>], view: Vector3) -> Result<()> {
     std::fs::write(path, s)?;
     Ok(())
 }
+
+/// One panel of a point picture: positions, outward normals (back-facing points are hidden)
+/// and SVG colours.
+pub struct PointPanel {
+    pub title: String,
+    pub points: Vec<(Vector3, Vector3, String)>,
+    /// Drawn after (on top of) `points`, larger.
+    pub overlay: Vec<(Vector3, Vector3, String)>,
+}
+
+/// Renders point panels side by side (orthographic along `view`, far to near, each panel
+/// scaled to its points); 320 × 320 px per panel.
+pub fn render_points(path: &Path, panels: &[PointPanel], view: Vector3) -> Result<()> {
+    let size = 320.0;
+    let mut s = String::new();
+    let w = size * panels.len() as f64;
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{}" viewBox="0 0 {w} {}"><rect width="100%" height="100%" fill="white"/>"#,
+        size + 24.0,
+        size + 24.0
+    );
+    let v = view.normalize();
+    let up0 = if v.z.abs() < 0.9 { Vector3::z() } else { Vector3::y() };
+    let right = up0.cross(&v).normalize();
+    let up = v.cross(&right);
+    for (k, panel) in panels.iter().enumerate() {
+        let ox = k as f64 * size;
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="16" font-family="sans-serif" font-size="13" text-anchor="middle">{}</text>"#,
+            ox + size / 2.0,
+            panel.title
+        );
+        let all: Vec<&Vector3> = panel.points.iter().chain(&panel.overlay).map(|p| &p.0).collect();
+        if all.is_empty() {
+            continue;
+        }
+        let c = all.iter().copied().sum::<Vector3>() / all.len() as f64;
+        let ext = all
+            .iter()
+            .map(|p| ((*p - c).dot(&right)).abs().max(((*p - c).dot(&up)).abs()))
+            .fold(1e-12, f64::max);
+        let scale = size * 0.45 / ext;
+        for (layer, radius) in [(&panel.points, 2.0), (&panel.overlay, 2.8)] {
+            let mut order: Vec<usize> = (0..layer.len())
+                .filter(|&i| layer[i].1.dot(&v) > -0.05)
+                .collect();
+            order.sort_by(|&a, &b| layer[a].0.dot(&v).total_cmp(&layer[b].0.dot(&v)));
+            for i in order {
+                let (p, _, col) = &layer[i];
+                let d = p - c;
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{:.1}" cy="{:.1}" r="{radius}" fill="{col}"/>"#,
+                    ox + size / 2.0 + d.dot(&right) * scale,
+                    24.0 + size / 2.0 - d.dot(&up) * scale
+                );
+            }
+        }
+    }
+    s.push_str("</svg>\n");
+    std::fs::write(path, s)?;
+    Ok(())
+}
