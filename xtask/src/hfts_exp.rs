@@ -118,12 +118,32 @@ const C_UNITS: &[(&str, u32, u32)] = &[
 /// E-fig13: units; Tp = 10 levels, nodes, time, SR; Tp = 40 levels, nodes, time, SR.
 #[allow(clippy::type_complexity)]
 const E_FIG13: &[(&str, u32, (u32, u32, f64, f64), (u32, u32, f64, f64))] = &[
-    ("bottle1", 2736, (6, 5672, 1.81, 96.15), (3, 2839, 0.45, 94.34)),
-    ("bottle2", 3102, (6, 6321, 1.77, 93.46), (3, 3203, 0.64, 94.34)),
+    (
+        "bottle1",
+        2736,
+        (6, 5672, 1.81, 96.15),
+        (3, 2839, 0.45, 94.34),
+    ),
+    (
+        "bottle2",
+        3102,
+        (6, 6321, 1.77, 93.46),
+        (3, 3203, 0.64, 94.34),
+    ),
     ("jug", 2671, (5, 3227, 1.64, 89.29), (4, 3002, 0.81, 87.72)),
-    ("rivella", 2273, (6, 5124, 1.54, 98.03), (3, 2399, 0.44, 99.01)),
+    (
+        "rivella",
+        2273,
+        (6, 5124, 1.54, 98.03),
+        (3, 2399, 0.44, 99.01),
+    ),
     ("milk", 2696, (5, 3204, 0.96, 97.09), (4, 2912, 0.73, 96.15)),
-    ("spray", 3207, (6, 6926, 2.04, 94.34), (3, 3310, 0.62, 92.59)),
+    (
+        "spray",
+        3207,
+        (6, 6926, 2.04, 94.34),
+        (3, 3310, 0.62, 92.59),
+    ),
 ];
 
 pub fn run_all(
@@ -316,6 +336,7 @@ fn units_and_hierarchies(
             props_rows = s
                 .props
                 .iter()
+                .filter(|p| p.level < top)
                 .map(|p| {
                     vec![
                         o.label.clone(),
@@ -364,10 +385,13 @@ fn units_and_hierarchies(
         &rows_c,
     );
     rep.p(
-        "The absolute counts depend on the cloud density and the subsampling scale, which the thesis does \
-         not give, and our objects are stand-ins for its models; what carries over is that the larger \
-         fingertip keeps several times fewer units, most on flat or gently curved regions, none on edges \
-         or thin parts (the spoon keeps almost none).",
+        "Our counts are lower than C's: the absolute numbers follow the cloud density and the subsampling \
+         scale, which the thesis does not give (C's bunny must have had candidates every few millimetres), \
+         and our objects and scans are stand-ins for its models. What carries over is the ratio: the larger \
+         fingertip keeps 4–12 times fewer units, as in C, on flat or gently curved regions and never on \
+         edges or thin parts. Where r2 exceeds the object's curvature (a mug's 4 cm radius, a milk carton's \
+         narrow faces, the spoon) almost nothing is left, where C's cup and milk box kept hundreds — C's \
+         r2 must be smaller than our reading of the Barrett link.",
     );
     let mut header = vec!["object", "thesis analogue", "paper #units", "ours #units"];
     let labels: Vec<String> = cfg
@@ -408,7 +432,14 @@ fn units_and_hierarchies(
         f(100.0 * worst_connected, 1)
     ));
     rep.table(
-        &["object", "level", "cells", "(a) similarity", "(b) spread CV", "(c) connected"],
+        &[
+            "object",
+            "level",
+            "cells",
+            "(a) similarity",
+            "(b) spread CV",
+            "(c) connected",
+        ],
         &props_rows,
     );
     rep.data.insert("hfts_spaces".into(), json!(data));
@@ -438,7 +469,13 @@ fn units_and_hierarchies(
         let rejected: Vec<(Vector3, Vector3, String)> = space
             .rejected
             .iter()
-            .map(|p| (*p, rejected_normal(&cloud, p), "rgb(200,200,200)".to_string()))
+            .map(|p| {
+                (
+                    *p,
+                    rejected_normal(&cloud, p),
+                    "rgb(200,200,200)".to_string(),
+                )
+            })
             .collect();
         let pen: Vec<_> = (0..space.len())
             .map(|k| (space.points[k], space.normals[k], rgb(pc[k])))
@@ -478,7 +515,10 @@ fn units_and_hierarchies(
                     overlay: parts,
                 },
                 PointPanel {
-                    title: format!("{} partitions one level down", g.level(level.saturating_sub(1)).len()),
+                    title: format!(
+                        "{} partitions one level down",
+                        g.level(level.saturating_sub(1)).len()
+                    ),
                     points: Vec::new(),
                     overlay: parts2,
                 },
@@ -515,6 +555,9 @@ fn find<'a>(objects: &'a [Object], name: &str) -> Option<&'a Object> {
     objects.iter().find(|o| o.label == name)
 }
 
+/// Neighbours for the scans' PCA normals: enough to average the depth noise out.
+const NORMAL_K: usize = 30;
+
 /// Views around the object, each with normals estimated toward its sensor, merged.
 fn scan_views(
     scene: &Scene,
@@ -540,7 +583,7 @@ fn scan_views(
         let cam = Camera::orbit(centre, dist, az, 0.35);
         eyes.push(Vector3::from(cam.eye));
         let c = scene.scan(&cam, &params, &mut task_rng(seed, v as u64))?;
-        let c = estimate_normals(&c, 12, Orientation::Auto)?;
+        let c = estimate_normals(&c, NORMAL_K, Orientation::Auto)?;
         merged = Some(match merged {
             None => c,
             Some(m) => m.merge(&c)?,
@@ -567,7 +610,10 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         .map(String::as_str)
         .filter(|n| find(objects, n).is_some())
         .collect();
-    let pb = bar(names.len() * (cfg.noise.sigmas.len() + 1), "noisy and partial scans");
+    let pb = bar(
+        names.len() * (cfg.noise.sigmas.len() + 1),
+        "noisy and partial scans",
+    );
     let mut picture = None;
     for (oi, name) in names.iter().enumerate() {
         let o = find(objects, name).expect("filtered");
@@ -582,21 +628,32 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
                 cfg.noise.views,
                 cfg.seed ^ (1000 * oi as u64 + si as u64),
             )?;
-            let space = FingertipSpace::extract(&cloud, &unit)?;
+            let space = match FingertipSpace::extract(&cloud, &unit) {
+                Ok(s) => Some(s),
+                // Noise can leave no neighbourhood flat enough: a result, not a failure.
+                Err(hfts::HftsError::NoFingertipUnits { .. }) => None,
+                Err(e) => return Err(e.into()),
+            };
+            let count = space.as_ref().map_or(0, |s| s.len());
             if si == 0 {
-                clean_units = space.len();
+                clean_units = count;
             }
-            let (d, a) = surface_errors(&scene, &space);
+            let (d, a) = space
+                .as_ref()
+                .map_or((f64::NAN, f64::NAN), |s| surface_errors(&scene, s));
             let key = format!("hfts/noise/{name}/sigma_mm={}", sigma * 1e3);
-            rep.set(&format!("{key}/units_ratio"), space.len() as f64 / clean_units.max(1) as f64);
+            rep.set(
+                &format!("{key}/units_ratio"),
+                count as f64 / clean_units.max(1) as f64,
+            );
             rep.set(&format!("{key}/median_dist_mm"), d * 1e3);
             rep.set(&format!("{key}/median_normal_deg"), a);
             rows.push(vec![
                 name.to_string(),
                 f(sigma * 1e3, 1),
                 cloud.len().to_string(),
-                space.len().to_string(),
-                f(space.len() as f64 / clean_units.max(1) as f64, 2),
+                count.to_string(),
+                f(count as f64 / clean_units.max(1) as f64, 2),
                 f(d * 1e3, 2),
                 f(a, 1),
             ]);
@@ -641,11 +698,12 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
     rep.h2("C-fig10/11: the fingertip space of noisy scans");
     rep.p(&format!(
         "A virtual depth camera ({}×{} px, {} views around the object, merged), Gaussian noise along the view \
-         ray, normals estimated (PCA, 12 neighbours, toward each view's sensor), then the variance criterion \
+         ray, normals estimated (PCA, {} neighbours, toward each view's sensor), then the variance criterion \
          with r2 = {} mm. Distances and normal errors are those of the units against the true mesh. ({:.1} s)",
         cfg.noise.width,
         cfg.noise.height,
         cfg.noise.views,
+        NORMAL_K,
         cfg.c_radii.1 * 1e3,
         t0.elapsed().as_secs_f64()
     ));
@@ -690,7 +748,11 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         let c = part.centroid;
         let to_eye = (eye - c).normalize();
         let (sa, ca) = 70f64.to_radians().sin_cos();
-        let side = Vector3::new(ca * to_eye.x - sa * to_eye.y, sa * to_eye.x + ca * to_eye.y, to_eye.z);
+        let side = Vector3::new(
+            ca * to_eye.x - sa * to_eye.y,
+            sa * to_eye.x + ca * to_eye.y,
+            to_eye.z,
+        );
         let grey = |cl: &PointCloud| -> Vec<(Vector3, Vector3, String)> {
             let n = cl.normals().expect("normals");
             (0..cl.len())
@@ -699,10 +761,22 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
                 .collect()
         };
         let a: Vec<_> = (0..full.len())
-            .map(|k| (full.points[k], full.normals[k], "rgb(200,40,40)".to_string()))
+            .map(|k| {
+                (
+                    full.points[k],
+                    full.normals[k],
+                    "rgb(200,40,40)".to_string(),
+                )
+            })
             .collect();
         let b: Vec<_> = (0..part.len())
-            .map(|k| (part.points[k], part.normals[k], "rgb(30,90,200)".to_string()))
+            .map(|k| {
+                (
+                    part.points[k],
+                    part.normals[k],
+                    "rgb(30,90,200)".to_string(),
+                )
+            })
             .collect();
         render_points(
             &out.join("hfts_partial.svg"),
@@ -750,6 +824,12 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// A planned grasp and, when accepted, its gaiting search's (seconds, explored fraction).
+type RunOutcome = (
+    hfts::planner::PlanOutcome<hfts::hand::Placement>,
+    Option<(f64, f64)>,
+);
+
 fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<()> {
     let t0 = Instant::now();
     let hand = TriangleHand::sample(
@@ -785,16 +865,17 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
                     ..Default::default()
                 },
             )?;
-            let pb = bar(cfg.planner.runs, &format!("Alg. 7 on {} (Tp = {tp})", o.label));
+            let pb = bar(
+                cfg.planner.runs,
+                &format!("Alg. 7 on {} (Tp = {tp})", o.label),
+            );
             // One planner per run, in parallel; each run has its own stream.
-            let results: Vec<Result<(hfts::planner::PlanOutcome<_>, Option<(f64, f64)>)>> = (0
-                ..cfg.planner.runs)
+            let results: Vec<Result<RunOutcome>> = (0..cfg.planner.runs)
                 .into_par_iter()
                 .progress_with(pb.clone())
                 .map(|k| {
                     let mut rng = task_rng(cfg.seed, 10_000 + k as u64);
-                    let mut pl =
-                        Planner::new(&space, &g, &hand, &cloud, PlannerParams::default())?;
+                    let mut pl = Planner::new(&space, &g, &hand, &cloud, PlannerParams::default())?;
                     let o = pl.plan(&mut rng)?;
                     let gaitv = if o.accepted {
                         let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
@@ -830,11 +911,20 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
                 .filter(|r| r.0.accepted)
                 .map(|r| r.0.theta)
                 .collect();
-            let mut gait_ms: Vec<f64> = results.iter().filter_map(|r| r.1.map(|g| g.0 * 1e3)).collect();
-            let mut explored: Vec<f64> = results.iter().filter_map(|r| r.1.map(|g| g.1 * 100.0)).collect();
+            let mut gait_ms: Vec<f64> = results
+                .iter()
+                .filter_map(|r| r.1.map(|g| g.0 * 1e3))
+                .collect();
+            let mut explored: Vec<f64> = results
+                .iter()
+                .filter_map(|r| r.1.map(|g| g.1 * 100.0))
+                .collect();
             let key = format!("hfts/alg7/{}/tp{tp}", o.label);
             rep.set(&format!("{key}/accepted_pct"), 100.0 * ok / n);
-            rep.set(&format!("{key}/median_ms_per_round"), median(&mut per_round) * 1e3);
+            rep.set(
+                &format!("{key}/median_ms_per_round"),
+                median(&mut per_round) * 1e3,
+            );
             rows.push(vec![
                 o.label.clone(),
                 space.len().to_string(),
@@ -884,4 +974,42 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
          gaiting search explores a larger share of the graph than E's < 5 % before the residual bound stops it.",
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(threads: usize, out: &Path) -> std::collections::BTreeMap<String, f64> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let file: ConfigFile = ron::from_str(
+            &std::fs::read_to_string(root.join("fixtures/experiments/hfts.ron")).unwrap(),
+        )
+        .unwrap();
+        let mut cfg = file.quick;
+        cfg.planner.runs = 6;
+        cfg.planner.hand_samples = 5_000;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut rep = Report::default();
+            run_all(&cfg, &root.join("fixtures/objects"), None, &mut rep, out).unwrap();
+            rep.values.retain(|k, _| !k.contains("_ms"));
+            rep.values
+        })
+    }
+
+    /// Same seed, same numbers, whatever the thread count.
+    #[test]
+    fn hfts_results_do_not_depend_on_the_thread_count() {
+        let dir = std::env::temp_dir().join(format!("xtask-hfts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let one = run(1, &dir);
+        let two = run(3, &dir);
+        assert!(one.len() > 10);
+        assert_eq!(one, two);
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

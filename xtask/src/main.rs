@@ -5,8 +5,8 @@
 //! `--quick` mode it checks every figure against its stored tolerance band
 //! (`fixtures/experiments/paper-a-quick-bands.ron`) and fails when one leaves it.
 
-mod paper_a;
 mod hfts_exp;
+mod paper_a;
 mod paper_b;
 mod plot;
 mod render;
@@ -227,7 +227,9 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         let scans = root.join("../shared/fixtures/objects");
         let scans = scans.is_dir().then_some(scans);
         if scans.is_none() {
-            eprintln!("note: ../shared/fixtures/objects not found; the real scans of the HFTS section are skipped");
+            eprintln!(
+                "note: ../shared/fixtures/objects not found; the real scans of the HFTS section are skipped"
+            );
         }
         let objects = root.join("fixtures/objects");
         hfts_exp::run_all(&hcfg, &objects, scans.as_deref(), &mut rep, &out)?;

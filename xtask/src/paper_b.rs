@@ -796,7 +796,14 @@ mod tests {
         let a: crate::paper_a::ConfigFile =
             ron::from_str(&std::fs::read_to_string(root.join("paper-a.ron")).unwrap()).unwrap();
         assert_eq!(a.full.fig3.grasps, 1_000_000);
-        for bands in ["paper-a-quick-bands.ron", "paper-b-quick-bands.ron"] {
+        let h: crate::hfts_exp::ConfigFile =
+            ron::from_str(&std::fs::read_to_string(root.join("hfts.ron")).unwrap()).unwrap();
+        assert!(!h.full.fixtures.is_empty() && h.quick.tps == vec![10, 40]);
+        for bands in [
+            "paper-a-quick-bands.ron",
+            "paper-b-quick-bands.ron",
+            "hfts-quick-bands.ron",
+        ] {
             let v: Vec<crate::report::Band> =
                 ron::from_str(&std::fs::read_to_string(root.join(bands)).unwrap()).unwrap();
             assert!(!v.is_empty(), "{bands}");

@@ -129,7 +129,11 @@ pub fn render_points(path: &Path, panels: &[PointPanel], view: Vector3) -> Resul
         size + 24.0
     );
     let v = view.normalize();
-    let up0 = if v.z.abs() < 0.9 { Vector3::z() } else { Vector3::y() };
+    let up0 = if v.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::y()
+    };
     let right = up0.cross(&v).normalize();
     let up = v.cross(&right);
     for (k, panel) in panels.iter().enumerate() {
@@ -140,7 +144,12 @@ pub fn render_points(path: &Path, panels: &[PointPanel], view: Vector3) -> Resul
             ox + size / 2.0,
             panel.title
         );
-        let all: Vec<&Vector3> = panel.points.iter().chain(&panel.overlay).map(|p| &p.0).collect();
+        let all: Vec<&Vector3> = panel
+            .points
+            .iter()
+            .chain(&panel.overlay)
+            .map(|p| &p.0)
+            .collect();
         if all.is_empty() {
             continue;
         }

@@ -31,7 +31,7 @@ pub struct FingertipSpaceArgs {
     /// Acceptance criterion: `curvature` (E Eq. 1) or `variance` (C Eq. 2).
     #[arg(long, default_value = "curvature")]
     criterion: String,
-    /// Threshold κ (curvature, default 0.02) or λ (variance, default 0.1).
+    /// Threshold κ (curvature, default 0.02) or λ (variance, default 0.25).
     #[arg(long)]
     threshold: Option<f64>,
     /// Top-down partitioning threshold Tp (paper E).
@@ -64,7 +64,7 @@ pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
             kappa: a.threshold.unwrap_or(0.02),
         },
         "variance" => Criterion::Variance {
-            lambda: a.threshold.unwrap_or(0.1),
+            lambda: a.threshold.unwrap_or(0.25),
         },
         other => bail!("--criterion must be `curvature` or `variance`, got {other:?}"),
     };

@@ -26,6 +26,13 @@ pub enum Criterion {
 }
 
 impl Criterion {
+    /// λ = 0.25: accepts a sphere of radius ≥ about 1.5 fingertip radii (0.58 r²/ρ² ≤ λ). The
+    /// thesis gives no value.
+    pub const VARIANCE: Criterion = Criterion::Variance { lambda: 0.25 };
+    /// κ = 0.02: accepts a sphere of radius ≥ about 1.5 fingertip radii (r²/(24ρ²) ≤ κ), the
+    /// same surfaces as [`Criterion::VARIANCE`]. The thesis gives no value.
+    pub const CURVATURE: Criterion = Criterion::Curvature { kappa: 0.02 };
+
     /// `variance` or `curvature`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -69,7 +76,7 @@ impl Default for UnitParams {
     fn default() -> Self {
         Self {
             radius: 0.014,
-            criterion: Criterion::Curvature { kappa: 0.02 },
+            criterion: Criterion::CURVATURE,
             subsample: 0.5,
             gamma: None,
             min_neighbours: 6,
