@@ -164,6 +164,14 @@ impl FingertipSpace {
                 reason: "a fingertip neighbourhood needs min_neighbours points",
             });
         }
+        let (lo, hi) = crate::cloud::bounds(pts);
+        let spread = LocalPca::of(pts, 0..pts.len()).map_or(0.0, |p| p.eigenvalues[1]);
+        if (hi - lo).norm() <= 0.0 || spread <= 1e-18 * (hi - lo).norm_squared() {
+            return Err(HftsError::Degenerate {
+                what: cloud.name().to_string(),
+                reason: "all points are on one line or at one spot",
+            });
+        }
         let cand = cloud.subsample(params.subsample * r)?;
         let t = tree(pts);
         let r2 = r * r;
