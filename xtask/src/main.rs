@@ -252,7 +252,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         }
         rep.markdown.push_str(&format!(
             "\nRegression check against `{}`: {}.\n",
-            "fixtures/experiments/paper-*-quick-bands.ron",
+            "fixtures/experiments/*-quick-bands.ron",
             if failures.is_empty() {
                 "every figure inside its band".to_string()
             } else {

@@ -73,6 +73,26 @@ impl Default for PlannerParams {
 }
 
 impl PlannerParams {
+    /// Paper C's planner: Alg. 4 (best-child extension), no penalties (C Eq. 6).
+    pub fn paper_c() -> Self {
+        Self {
+            extension: Extension::BestChild,
+            use_penalty: false,
+            ..Self::default()
+        }
+    }
+
+    /// Paper E's planner: Alg. 7 (random-child extension), penalty-weighted acceptance (E Eq.
+    /// 16), with E Fig. 12's stopCondition (stable and R < 0.006).
+    pub fn paper_e() -> Self {
+        Self {
+            extension: Extension::RandomChild,
+            use_penalty: true,
+            stop_residual: Some(0.006),
+            ..Self::default()
+        }
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), HftsError> {
         if !(self.mu.is_finite() && self.mu > 0.0) {

@@ -663,3 +663,30 @@ fn reach_table_fast_paths_are_exact() {
     assert!(ReachTable::<u32, 6>::new(vec![], 0.0).is_err());
     assert!(ReachTable::new(vec![([f64::NAN; 6], 0u32, 0.0)], 0.0).is_err());
 }
+
+#[test]
+fn paper_presets_plan() {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 30_000);
+    let s = FingertipSpace::extract(&c, &params(0.01, Criterion::CURVATURE)).unwrap();
+    let hand = hand();
+    let gc = FingertipHierarchy::build(
+        &s,
+        &HierarchyParams {
+            builder: Builder::Agglomerative { levels: 4 },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let ge = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    for (g, p) in [
+        (&gc, PlannerParams::paper_c()),
+        (&ge, PlannerParams::paper_e()),
+    ] {
+        p.validate().unwrap();
+        let mut pl = Planner::new(&s, g, &hand, &c, p).unwrap();
+        let o = pl.plan(&mut rng(3)).unwrap();
+        assert!(o.rounds >= 1 && o.iterations > 0);
+        assert_eq!(o.normals.len(), 3);
+    }
+}
