@@ -481,26 +481,17 @@ fn units_and_hierarchies(
             .map(|k| (space.points[k], space.normals[k], rgb(pc[k])))
             .collect();
         let level = g.levels() - 2;
-        let lab = g.partition_labels(level, space.len());
-        let parts = (0..space.len())
-            .map(|k| {
-                (
-                    space.points[k],
-                    space.normals[k],
-                    rgb(hfts::scene::palette(lab[k] as usize)),
-                )
-            })
-            .collect();
-        let lower = g.partition_labels(level.saturating_sub(1), space.len());
-        let parts2 = (0..space.len())
-            .map(|k| {
-                (
-                    space.points[k],
-                    space.normals[k],
-                    rgb(hfts::scene::palette(lower[k] as usize)),
-                )
-            })
-            .collect();
+        let coloured = |l: usize| -> Vec<(Vector3, Vector3, String)> {
+            let lab = g.partition_labels(l, space.len());
+            (0..space.len())
+                .map(|k| {
+                    let c = rgb(hfts::scene::palette(lab[k] as usize));
+                    (space.points[k], space.normals[k], c)
+                })
+                .collect()
+        };
+        let parts = coloured(level);
+        let parts2 = coloured(level.saturating_sub(1));
         render_points(
             &out.join("hfts_space.svg"),
             &[

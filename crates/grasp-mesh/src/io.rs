@@ -114,6 +114,22 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     })
 }
 
+/// A numeric PLY property as f64 (`None` for lists); shared with the point-cloud reader of `hfts`.
+pub fn ply_scalar(p: &ply_rs::ply::Property) -> Option<f64> {
+    use ply_rs::ply::Property;
+    Some(match p {
+        Property::Char(v) => *v as f64,
+        Property::UChar(v) => *v as f64,
+        Property::Short(v) => *v as f64,
+        Property::UShort(v) => *v as f64,
+        Property::Int(v) => *v as f64,
+        Property::UInt(v) => *v as f64,
+        Property::Float(v) => *v as f64,
+        Property::Double(v) => *v,
+        _ => return None,
+    })
+}
+
 fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
     use ply_rs::parser::Parser;
     use ply_rs::ply::{DefaultElement, Property};
@@ -123,19 +139,7 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
     let ply = parser
         .read_ply(&mut reader)
         .map_err(|e| parse_err(path, e))?;
-    let scalar = |p: &Property| -> Option<f64> {
-        Some(match p {
-            Property::Char(v) => *v as f64,
-            Property::UChar(v) => *v as f64,
-            Property::Short(v) => *v as f64,
-            Property::UShort(v) => *v as f64,
-            Property::Int(v) => *v as f64,
-            Property::UInt(v) => *v as f64,
-            Property::Float(v) => *v as f64,
-            Property::Double(v) => *v,
-            _ => return None,
-        })
-    };
+    let scalar = ply_scalar;
     let list = |p: &Property| -> Option<Vec<u64>> {
         Some(match p {
             Property::ListChar(v) => v.iter().map(|&x| x as i64 as u64).collect(),

@@ -405,25 +405,13 @@ struct Raw {
 
 fn read_ply(path: &Path) -> Result<Raw, HftsError> {
     use ply_rs::parser::Parser;
-    use ply_rs::ply::{DefaultElement, Property};
+    use ply_rs::ply::DefaultElement;
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
     let mut reader = BufReader::new(file);
     let ply = Parser::<DefaultElement>::new()
         .read_ply(&mut reader)
         .map_err(|e| parse_err(path, e))?;
-    let scalar = |p: &Property| -> Option<f64> {
-        Some(match p {
-            Property::Char(v) => *v as f64,
-            Property::UChar(v) => *v as f64,
-            Property::Short(v) => *v as f64,
-            Property::UShort(v) => *v as f64,
-            Property::Int(v) => *v as f64,
-            Property::UInt(v) => *v as f64,
-            Property::Float(v) => *v as f64,
-            Property::Double(v) => *v,
-            _ => return None,
-        })
-    };
+    let scalar = grasp_mesh::io::ply_scalar;
     let vertices = ply
         .payload
         .get("vertex")
