@@ -125,11 +125,11 @@ pub fn gait<H: HandModel>(
         .collect();
     let mut pts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
     let objective = |pts: &[Vector3], r: f64, w: f64| -> f64 {
-        let l = rest_lengths(pts);
-        let d = l
+        let c = pts.iter().sum::<Vector3>() / pts.len() as f64;
+        let d = pts
             .iter()
             .zip(&params.target_rest)
-            .map(|(a, b)| (a - b) * (a - b))
+            .map(|(p, b)| ((p - c).norm() - b).powi(2))
             .sum::<f64>()
             .sqrt();
         let theta = d + params.beta * r;

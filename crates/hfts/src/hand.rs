@@ -358,9 +358,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             .unwrap_or((0, self.codes.len(), &self.sorted[0].1));
         let mut idx = Vec::new();
         let mut codes = Vec::new();
-        let mut cand: Vec<u32> = order[lo..hi].to_vec();
-        cand.sort_unstable();
-        for i in cand {
+        for &i in &order[lo..hi] {
             let c = &self.codes[i as usize];
             let f: f64 = fixed
                 .iter()
