@@ -1,0 +1,316 @@
+//! A hand: kinematics plus its description (fingertips, radius, grasp fingers, couplings), with
+//! forward kinematics, positional Jacobians and the adaptability of E Eq. 12.
+
+use crate::HandError;
+use crate::model::{Coupling, JointKind, Kinematics};
+use nalgebra::{Isometry3, Matrix2, Point3, SMatrix, Translation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// One fingertip in its link's frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FingertipSpec {
+    /// A name (`thumb`, `index`, …).
+    pub name: String,
+    /// The link the fingertip belongs to.
+    pub link: String,
+    /// Contact point in the link frame.
+    pub point: [f64; 3],
+    /// Contact normal in the link frame, pointing out of the pad (toward the object).
+    pub normal: [f64; 3],
+}
+
+/// The hand description that sits beside a URDF (RON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Description {
+    /// A name for reports.
+    pub name: String,
+    /// Every fingertip.
+    pub fingertips: Vec<FingertipSpec>,
+    /// Fingertip pad radius (metres).
+    pub radius: f64,
+    /// Fingertips a 3-finger grasp uses, by name, in the order of the planner's contacts.
+    pub grasp: Vec<String>,
+    /// The thumb, by name (it must be in `grasp`).
+    pub thumb: String,
+    /// Couplings the URDF lacks.
+    #[serde(default)]
+    pub couplings: Vec<Coupling>,
+    /// Extra folders to resolve `package://` and relative mesh URIs.
+    #[serde(default)]
+    pub search: Vec<PathBuf>,
+}
+
+impl Description {
+    /// Reads a RON description.
+    pub fn load(path: &Path) -> Result<Self, HandError> {
+        let text = std::fs::read_to_string(path).map_err(|e| HandError::Io {
+            path: path.to_path_buf(),
+            error: e,
+        })?;
+        ron::from_str(&text).map_err(|e| HandError::Description {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+/// A resolved fingertip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fingertip {
+    /// Name.
+    pub name: String,
+    /// Link index.
+    pub link: usize,
+    /// Point in the link frame.
+    pub point: Point3<f64>,
+    /// Unit normal in the link frame.
+    pub normal: Vector3<f64>,
+    /// Movable joints from the root to the link, root first.
+    pub chain: Vec<usize>,
+}
+
+/// A fingertip pose in the hand (root) frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TipPose {
+    /// Position.
+    pub position: Vector3<f64>,
+    /// Unit pad normal.
+    pub normal: Vector3<f64>,
+}
+
+/// The largest number of DOFs a hand may have (Jacobians are stack matrices 3 × `MAX_DOFS`).
+pub const MAX_DOFS: usize = 32;
+
+/// A positional Jacobian: 3 × `MAX_DOFS`, of which the first `dof_count` columns are used.
+pub type Jacobian = SMatrix<f64, 3, MAX_DOFS>;
+
+/// A hand model: URDF kinematics and its description. `Send + Sync`; evaluation is
+/// allocation-free through a [`Workspace`].
+#[derive(Debug, Clone)]
+pub struct Hand {
+    /// Kinematics.
+    pub kin: Kinematics,
+    /// The description.
+    pub desc: Description,
+    /// Fingertips, in the description's order.
+    pub tips: Vec<Fingertip>,
+    /// Indices into `tips` of the grasp fingertips, in order.
+    pub grasp: Vec<usize>,
+    /// Index into `tips` of the thumb.
+    pub thumb: usize,
+}
+
+/// Buffers for evaluation: one per thread.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    /// Pose of every link in the root frame.
+    pub links: Vec<Isometry3<f64>>,
+    /// Joint frames (parent pose × origin) in the root frame, before the joint's own motion.
+    pub frames: Vec<Isometry3<f64>>,
+    values: Vec<f64>,
+}
+
+impl Hand {
+    /// Loads a URDF and its description; the description's names must exist in the URDF.
+    pub fn load(urdf: &Path, description: &Path) -> Result<Self, HandError> {
+        let desc = Description::load(description)?;
+        let base = description
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default();
+        let search: Vec<PathBuf> = desc
+            .search
+            .iter()
+            .map(|s| {
+                if s.is_absolute() {
+                    s.clone()
+                } else {
+                    base.join(s)
+                }
+            })
+            .collect();
+        let kin = Kinematics::load(urdf, &search, &desc.couplings)?;
+        Self::new(kin, desc, description)
+    }
+
+    /// A hand from parsed parts; `description` names the description in errors.
+    pub fn new(kin: Kinematics, desc: Description, description: &Path) -> Result<Self, HandError> {
+        let bad = |reason: String| HandError::BadDescription {
+            path: description.to_path_buf(),
+            reason,
+        };
+        if kin.dofs.len() > MAX_DOFS {
+            return Err(bad(format!(
+                "the hand has {} DOFs; at most {MAX_DOFS} are supported",
+                kin.dofs.len()
+            )));
+        }
+        if !(desc.radius.is_finite() && desc.radius > 0.0) {
+            return Err(bad(format!(
+                "fingertip radius {} must be positive",
+                desc.radius
+            )));
+        }
+        let mut tips = Vec::new();
+        for t in &desc.fingertips {
+            let link = kin.link(&t.link).ok_or_else(|| {
+                bad(format!(
+                    "fingertip `{}` names link `{}`, which the URDF lacks",
+                    t.name, t.link
+                ))
+            })?;
+            let n = Vector3::from(t.normal);
+            if !t.point.iter().chain(&t.normal).all(|x| x.is_finite()) || n.norm() < 1e-12 {
+                return Err(bad(format!(
+                    "fingertip `{}` has a non-finite point or a zero normal",
+                    t.name
+                )));
+            }
+            if tips.iter().any(|x: &Fingertip| x.name == t.name) {
+                return Err(bad(format!("two fingertips are named `{}`", t.name)));
+            }
+            tips.push(Fingertip {
+                name: t.name.clone(),
+                link,
+                point: Point3::from(t.point),
+                normal: n.normalize(),
+                chain: kin.chain(link),
+            });
+        }
+        let find = |name: &str| {
+            tips.iter()
+                .position(|t| t.name == name)
+                .ok_or_else(|| bad(format!("`{name}` is not a fingertip of the description")))
+        };
+        let grasp = desc
+            .grasp
+            .iter()
+            .map(|g| find(g))
+            .collect::<Result<Vec<_>, _>>()?;
+        if grasp.len() < 2 {
+            return Err(bad("a grasp needs at least 2 fingertips".into()));
+        }
+        let thumb = find(&desc.thumb)?;
+        if !grasp.contains(&thumb) {
+            return Err(bad(format!(
+                "the thumb `{}` is not among the grasp fingertips",
+                desc.thumb
+            )));
+        }
+        for c in &desc.couplings {
+            for j in [&c.joint, &c.leader] {
+                if !kin.joints.iter().any(|x| &x.name == j) {
+                    return Err(bad(format!(
+                        "coupling names joint `{j}`, which the URDF lacks"
+                    )));
+                }
+            }
+        }
+        Ok(Self {
+            kin,
+            desc,
+            tips,
+            grasp,
+            thumb,
+        })
+    }
+
+    /// Buffers for [`Hand::forward`] and friends.
+    pub fn workspace(&self) -> Workspace {
+        Workspace {
+            links: vec![Isometry3::identity(); self.kin.links.len()],
+            frames: vec![Isometry3::identity(); self.kin.joints.len()],
+            values: vec![0.0; self.kin.joints.len()],
+        }
+    }
+
+    /// Number of DOFs.
+    pub fn dof_count(&self) -> usize {
+        self.kin.dofs.len()
+    }
+
+    /// Forward kinematics of every link for DOF vector `q` (length [`Hand::dof_count`]).
+    pub fn forward(&self, q: &[f64], ws: &mut Workspace) {
+        debug_assert_eq!(q.len(), self.kin.dofs.len());
+        ws.links[self.kin.root] = Isometry3::identity();
+        for (ji, j) in self.kin.joints.iter().enumerate() {
+            let v = j.drive.map_or(0.0, |d| d.multiplier * q[d.dof] + d.offset);
+            ws.values[ji] = v;
+            let frame = ws.links[j.parent] * j.origin;
+            ws.frames[ji] = frame;
+            let motion = match j.kind {
+                JointKind::Fixed => Isometry3::identity(),
+                JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_axis_angle(&j.axis, v),
+                ),
+                JointKind::Prismatic => Isometry3::from_parts(
+                    Translation3::from(j.axis.into_inner() * v),
+                    UnitQuaternion::identity(),
+                ),
+            };
+            ws.links[j.child] = frame * motion;
+        }
+    }
+
+    /// Pose of fingertip `t` after [`Hand::forward`].
+    pub fn tip(&self, t: usize, ws: &Workspace) -> TipPose {
+        let tip = &self.tips[t];
+        let pose = &ws.links[tip.link];
+        TipPose {
+            position: (pose * tip.point).coords,
+            normal: pose.rotation * tip.normal,
+        }
+    }
+
+    /// Positional Jacobian of fingertip `t` (∂position/∂q, 3 × DOFs in the first columns) after
+    /// [`Hand::forward`], mimic multipliers folded in.
+    pub fn jacobian(&self, t: usize, ws: &Workspace, out: &mut Jacobian) {
+        out.fill(0.0);
+        let p = self.tip(t, ws).position;
+        for &ji in &self.tips[t].chain {
+            let j = &self.kin.joints[ji];
+            let Some(d) = j.drive else { continue };
+            let frame = &ws.frames[ji];
+            let a = frame.rotation * j.axis.into_inner();
+            let col = match j.kind {
+                JointKind::Prismatic => a,
+                _ => a.cross(&(p - frame.translation.vector)),
+            };
+            for r in 0..3 {
+                out[(r, d.dof)] += d.multiplier * col[r];
+            }
+        }
+    }
+
+    /// E Eq. 12 for fingertips `tips` after [`Hand::forward`]: `Σ_f sqrt(det(J̄_f J̄_fᵀ))`, `J̄_f`
+    /// the rows of the fingertip Jacobian in its tangent plane.
+    pub fn adaptability(&self, tips: &[usize], ws: &Workspace) -> f64 {
+        let mut j = Jacobian::zeros();
+        let mut sum = 0.0;
+        for &t in tips {
+            self.jacobian(t, ws, &mut j);
+            let n = self.tip(t, ws).normal;
+            let helper = if n.x.abs() < 0.9 {
+                Vector3::x()
+            } else {
+                Vector3::y()
+            };
+            let t1 = n.cross(&helper).normalize();
+            let t2 = n.cross(&t1);
+            let r1 = t1.transpose() * j;
+            let r2 = t2.transpose() * j;
+            let g = Matrix2::new(r1.dot(&r1), r1.dot(&r2), r2.dot(&r1), r2.dot(&r2));
+            sum += g.determinant().max(0.0).sqrt();
+        }
+        sum
+    }
+
+    /// The DOF vector clamped into the joint limits.
+    pub fn clamp(&self, q: &mut [f64]) {
+        for (v, d) in q.iter_mut().zip(&self.kin.dofs) {
+            *v = v.clamp(d.lower, d.upper);
+        }
+    }
+}
