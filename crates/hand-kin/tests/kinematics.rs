@@ -67,7 +67,7 @@ fn our_allegro_loads_with_published_geometry() {
     assert_eq!(h.tips.len(), 4);
     assert_eq!(h.grasp.len(), 3);
     let mut ws = h.workspace();
-    h.forward(&vec![0.0; 16], &mut ws);
+    h.forward(&[0.0; 16], &mut ws);
     // Middle finger straight: joint 4 at (0, 0, 0.0007), segments 16.4 + 54 + 38.4 + 26.7 mm
     // along z, pad 12 mm toward +x.
     let m = h.tip(1, &ws);
