@@ -4,9 +4,12 @@
 //! grasp quality [FILE] [--mu 0.5] [--edges 8] [--torque-scale 1] [--sensitivity a,b,n]
 //! grasp mesh-plan --mesh FILE [--contacts 3] [--reach 0.5] [--mu 1] [--levels 4] [--seed S] [--runs N] [--out-scene F]
 //! grasp fingertip-space (--cloud FILE | --mesh FILE) [--radius R] [--criterion variance|curvature] [--tp N] [--out-scene F]
+//! grasp hand-info --urdf FILE --hand FILE.ron
+//! grasp fk --urdf FILE [--hand FILE.ron] --joints JSON
 //! ```
 
 mod fingertip_space;
+mod hand_cmds;
 mod mesh_plan;
 mod quality;
 
@@ -35,6 +38,12 @@ enum Command {
     /// Fingertip units and their hierarchy on a point cloud or mesh (Papers C, E), as JSON.
     #[command(name = "fingertip-space", allow_negative_numbers = true)]
     FingertipSpace(fingertip_space::FingertipSpaceArgs),
+    /// A hand's DOFs, limits, fingertips, couplings and sampled fingertip workspace, as JSON.
+    #[command(name = "hand-info")]
+    HandInfo(hand_cmds::HandInfoArgs),
+    /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
+    #[command(allow_negative_numbers = true)]
+    Fk(hand_cmds::FkArgs),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +52,8 @@ fn main() -> ExitCode {
         Command::Quality(args) => quality::run(args),
         Command::MeshPlan(args) => mesh_plan::run(args),
         Command::FingertipSpace(args) => fingertip_space::run(args),
+        Command::HandInfo(args) => hand_cmds::hand_info(args),
+        Command::Fk(args) => hand_cmds::fk(args),
     };
     match result {
         Ok(code) => code,

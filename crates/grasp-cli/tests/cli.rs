@@ -379,3 +379,81 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
         );
     }
 }
+
+#[test]
+fn fk_and_hand_info_of_our_allegro() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let urdf = format!("{dir}/allegro_right.urdf");
+    let ron = format!("{dir}/allegro_right.ron");
+    let (code, out, err) = run(
+        &[
+            "fk",
+            "--urdf",
+            &urdf,
+            "--hand",
+            &ron,
+            "--joints",
+            r#"{"joint_5.0": 0.0}"#,
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let o = &out[0];
+    // The middle finger straight up: 0.0007 + 16.4 + 54 + 38.4 + 26.7 mm, pad 12 mm toward +x.
+    let p: Vec<f64> = o["fingertips"]["middle"]["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        (p[0] - 0.012).abs() < 1e-9 && p[1].abs() < 1e-9 && (p[2] - 0.1362).abs() < 1e-9,
+        "{p:?}"
+    );
+    let root = &o["links"]["base_link"];
+    assert_eq!(root["rotation"][0].as_f64().unwrap(), 1.0);
+    assert_eq!(o["links"].as_object().unwrap().len(), 21);
+    // Without a description: links only.
+    let (code, out, _) = run(&["fk", "--urdf", &urdf], "");
+    assert_eq!(code, 0);
+    assert!(out[0].get("fingertips").is_none());
+    let (code, out, err) = run(
+        &[
+            "hand-info",
+            "--urdf",
+            &urdf,
+            "--hand",
+            &ron,
+            "--samples",
+            "500",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out[0]["dofs"].as_array().unwrap().len(), 16);
+    assert_eq!(out[0]["fingertips"].as_array().unwrap().len(), 4);
+    assert!(out[0]["mean_adaptability"].as_f64().unwrap() > 0.0);
+    // Bad input: unknown joint, bad JSON, missing files — typed errors, exit 2.
+    for args in [
+        vec![
+            "fk",
+            "--urdf",
+            urdf.as_str(),
+            "--joints",
+            r#"{"joint_99": 1}"#,
+        ],
+        vec!["fk", "--urdf", urdf.as_str(), "--joints", "[1, 2]"],
+        vec!["fk", "--urdf", "/nonexistent.urdf"],
+        vec![
+            "hand-info",
+            "--urdf",
+            urdf.as_str(),
+            "--hand",
+            "/nonexistent.ron",
+        ],
+    ] {
+        let (code, out, err) = run(&args, "");
+        assert_eq!(code, 2, "{args:?}");
+        assert!(out.is_empty() && !err.contains("panicked"), "{err}");
+    }
+}

@@ -2,8 +2,8 @@
 //! forward kinematics, positional Jacobians and the adaptability of E Eq. 12.
 
 use crate::HandError;
-use crate::model::{Coupling, JointKind, Kinematics};
-use nalgebra::{Isometry3, Matrix2, Point3, SMatrix, Translation3, UnitQuaternion, Vector3};
+use crate::model::{Coupling, JointKind, Kinematics, Workspace};
+use nalgebra::{Matrix2, Point3, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -99,16 +99,6 @@ pub struct Hand {
     pub grasp: Vec<usize>,
     /// Index into `tips` of the thumb.
     pub thumb: usize,
-}
-
-/// Buffers for evaluation: one per thread.
-#[derive(Debug, Clone)]
-pub struct Workspace {
-    /// Pose of every link in the root frame.
-    pub links: Vec<Isometry3<f64>>,
-    /// Joint frames (parent pose × origin) in the root frame, before the joint's own motion.
-    pub frames: Vec<Isometry3<f64>>,
-    values: Vec<f64>,
 }
 
 impl Hand {
@@ -218,11 +208,7 @@ impl Hand {
 
     /// Buffers for [`Hand::forward`] and friends.
     pub fn workspace(&self) -> Workspace {
-        Workspace {
-            links: vec![Isometry3::identity(); self.kin.links.len()],
-            frames: vec![Isometry3::identity(); self.kin.joints.len()],
-            values: vec![0.0; self.kin.joints.len()],
-        }
+        self.kin.workspace()
     }
 
     /// Number of DOFs.
@@ -232,26 +218,7 @@ impl Hand {
 
     /// Forward kinematics of every link for DOF vector `q` (length [`Hand::dof_count`]).
     pub fn forward(&self, q: &[f64], ws: &mut Workspace) {
-        debug_assert_eq!(q.len(), self.kin.dofs.len());
-        ws.links[self.kin.root] = Isometry3::identity();
-        for (ji, j) in self.kin.joints.iter().enumerate() {
-            let v = j.drive.map_or(0.0, |d| d.multiplier * q[d.dof] + d.offset);
-            ws.values[ji] = v;
-            let frame = ws.links[j.parent] * j.origin;
-            ws.frames[ji] = frame;
-            let motion = match j.kind {
-                JointKind::Fixed => Isometry3::identity(),
-                JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(&j.axis, v),
-                ),
-                JointKind::Prismatic => Isometry3::from_parts(
-                    Translation3::from(j.axis.into_inner() * v),
-                    UnitQuaternion::identity(),
-                ),
-            };
-            ws.links[j.child] = frame * motion;
-        }
+        self.kin.forward(q, ws);
     }
 
     /// Pose of fingertip `t` after [`Hand::forward`].

@@ -15,5 +15,5 @@ pub mod hand;
 pub mod model;
 
 pub use error::HandError;
-pub use hand::{Description, Hand, TipPose, Workspace};
-pub use model::{Coupling, Kinematics};
+pub use hand::{Description, Hand, TipPose};
+pub use model::{Coupling, Kinematics, Workspace};

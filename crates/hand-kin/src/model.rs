@@ -374,11 +374,10 @@ impl Kinematics {
                 });
             }
         }
-        // DOFs: movable joints that follow nobody, in topological order.
+        // DOFs: movable joints that follow nobody, in the URDF's order.
         let mut dofs = Vec::new();
         let mut dof_of: HashMap<String, usize> = HashMap::new();
-        for &ji in &order {
-            let (j, kind, ..) = &raw[ji];
+        for (j, kind, ..) in &raw {
             if *kind != JointKind::Fixed && !mimic.contains_key(&j.name) {
                 dof_of.insert(j.name.clone(), dofs.len());
                 let (lo, hi) = if *kind == JointKind::Continuous {
@@ -561,6 +560,49 @@ impl Kinematics {
             .iter()
             .map(|j| j.drive.map_or(0.0, |d| d.multiplier * q[d.dof] + d.offset))
             .collect()
+    }
+}
+
+/// Buffers for forward kinematics: one per thread.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    /// Pose of every link in the root frame.
+    pub links: Vec<Isometry3<f64>>,
+    /// Joint frames (parent pose × origin) in the root frame, before the joint's own motion.
+    pub frames: Vec<Isometry3<f64>>,
+}
+
+impl Kinematics {
+    /// Buffers for [`Kinematics::forward`].
+    pub fn workspace(&self) -> Workspace {
+        Workspace {
+            links: vec![Isometry3::identity(); self.links.len()],
+            frames: vec![Isometry3::identity(); self.joints.len()],
+        }
+    }
+
+    /// Forward kinematics of every link for DOF vector `q` (length [`Kinematics::dof_count`]),
+    /// allocation-free.
+    pub fn forward(&self, q: &[f64], ws: &mut Workspace) {
+        debug_assert_eq!(q.len(), self.dofs.len());
+        ws.links[self.root] = Isometry3::identity();
+        for (ji, j) in self.joints.iter().enumerate() {
+            let v = j.drive.map_or(0.0, |d| d.multiplier * q[d.dof] + d.offset);
+            let frame = ws.links[j.parent] * j.origin;
+            ws.frames[ji] = frame;
+            let motion = match j.kind {
+                JointKind::Fixed => Isometry3::identity(),
+                JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
+                    Translation3::identity(),
+                    UnitQuaternion::from_axis_angle(&j.axis, v),
+                ),
+                JointKind::Prismatic => Isometry3::from_parts(
+                    Translation3::from(j.axis.into_inner() * v),
+                    UnitQuaternion::identity(),
+                ),
+            };
+            ws.links[j.child] = frame * motion;
+        }
     }
 }
 

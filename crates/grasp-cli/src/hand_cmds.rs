@@ -1,0 +1,147 @@
+//! `grasp hand-info` and `grasp fk`: a hand's DOFs, fingertips and couplings, and forward
+//! kinematics of every link.
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use hand_kin::{Description, Hand, Kinematics};
+use rand::{Rng, SeedableRng};
+use serde_json::{Map, Value, json};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Args, Debug)]
+pub struct HandInfoArgs {
+    /// The hand's URDF.
+    #[arg(long)]
+    urdf: PathBuf,
+    /// Its description (RON: fingertips, radius, grasp fingers, couplings).
+    #[arg(long)]
+    hand: PathBuf,
+    /// Configurations sampled for the fingertip-workspace summary.
+    #[arg(long, default_value_t = 10_000)]
+    samples: usize,
+    /// Random seed of the sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Args, Debug)]
+pub struct FkArgs {
+    /// The hand's URDF.
+    #[arg(long)]
+    urdf: PathBuf,
+    /// Its description; adds the fingertips to the output.
+    #[arg(long)]
+    hand: Option<PathBuf>,
+    /// Joint values as a JSON object, joint name → value (left-out joints are 0; mimic joints
+    /// follow their leaders).
+    #[arg(long, default_value = "{}")]
+    joints: String,
+}
+
+fn v3(v: &nalgebra::Vector3<f64>) -> Value {
+    json!([v.x, v.y, v.z])
+}
+
+pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
+    let h = Hand::load(&a.urdf, &a.hand)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
+    let mut ws = h.workspace();
+    let n = a.samples.max(1);
+    let mut lo = vec![[f64::INFINITY; 3]; h.tips.len()];
+    let mut hi = vec![[f64::NEG_INFINITY; 3]; h.tips.len()];
+    let mut adapt = 0.0;
+    for _ in 0..n {
+        let q: Vec<f64> = h
+            .kin
+            .dofs
+            .iter()
+            .map(|d| rng.random_range(d.lower..=d.upper))
+            .collect();
+        h.forward(&q, &mut ws);
+        for t in 0..h.tips.len() {
+            let p = h.tip(t, &ws).position;
+            for k in 0..3 {
+                lo[t][k] = lo[t][k].min(p[k]);
+                hi[t][k] = hi[t][k].max(p[k]);
+            }
+        }
+        adapt += h.adaptability(&h.grasp, &ws);
+    }
+    let couplings: Vec<Value> = h
+        .kin
+        .joints
+        .iter()
+        .filter_map(|j| {
+            let d = j.drive?;
+            (h.kin.dofs[d.dof].name != j.name).then(|| {
+                json!({"joint": j.name, "leader": h.kin.dofs[d.dof].name,
+                       "multiplier": d.multiplier, "offset": d.offset})
+            })
+        })
+        .collect();
+    let out = json!({
+        "name": h.kin.name,
+        "links": h.kin.links.len(),
+        "joints": h.kin.joints.len(),
+        "dofs": h.kin.dofs.iter().map(|d| json!({"name": d.name, "lower": d.lower, "upper": d.upper})).collect::<Vec<_>>(),
+        "followers": couplings,
+        "fingertips": h.tips.iter().enumerate().map(|(t, tip)| json!({
+            "name": tip.name, "link": h.kin.links[tip.link], "chain_dofs": tip.chain.len(),
+            "workspace_min": lo[t], "workspace_max": hi[t]})).collect::<Vec<_>>(),
+        "grasp": h.desc.grasp,
+        "thumb": h.desc.thumb,
+        "radius": h.desc.radius,
+        "samples": n,
+        "mean_adaptability": adapt / n as f64,
+    });
+    println!("{out}");
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn fk(a: FkArgs) -> Result<ExitCode> {
+    let given: Map<String, Value> =
+        serde_json::from_str(&a.joints).context("--joints must be a JSON object name → number")?;
+    let mut values = Vec::new();
+    for (k, v) in given {
+        let Some(x) = v.as_f64() else {
+            bail!("--joints: `{k}` is not a number");
+        };
+        values.push((k, x));
+    }
+    let (kin, desc) = match &a.hand {
+        Some(d) => {
+            let h = Hand::load(&a.urdf, d)?;
+            (h.kin.clone(), Some(h))
+        }
+        None => (Kinematics::load(&a.urdf, &[], &[])?, None),
+    };
+    let q = kin.dofs_from_names(&values)?;
+    let mut ws = kin.workspace();
+    kin.forward(&q, &mut ws);
+    let mut links = Map::new();
+    for (i, name) in kin.links.iter().enumerate() {
+        let p = ws.links[i];
+        let r = p.rotation;
+        links.insert(
+            name.clone(),
+            json!({"translation": v3(&p.translation.vector), "rotation": [r.w, r.i, r.j, r.k]}),
+        );
+    }
+    let mut out = json!({"links": links});
+    if let Some(h) = desc {
+        let tips: Map<String, Value> = (0..h.tips.len())
+            .map(|t| {
+                let tp = h.tip(t, &ws);
+                (
+                    h.tips[t].name.clone(),
+                    json!({"position": v3(&tp.position), "normal": v3(&tp.normal)}),
+                )
+            })
+            .collect();
+        out["fingertips"] = Value::Object(tips);
+        let _: &Description = &h.desc;
+    }
+    println!("{out}");
+    Ok(ExitCode::SUCCESS)
+}
