@@ -3,16 +3,18 @@
 //! Real robot hands for the HFTS planner of K. Hang's thesis (*Dexterous Grasping –
 //! Representation and Optimization*, KTH 2016): URDF kinematics with mimic joints and
 //! couplings folded into the actuated DOFs ([`model`]), fingertip forward kinematics,
-//! positional Jacobians and the adaptability of E Eq. 12 ([`hand`]).
+//! positional Jacobians and the adaptability of E Eq. 12 ([`hand`]); the reachability table,
+//! its cache, grasp realisation and the `hfts::HandModel` implementation ([`reach`]).
 //!
-//! Work in progress (issue 5): collision checking, the reachability table, grasp realisation
-//! and the `hfts::HandModel` implementation land next.
+//! Work in progress (issue 5): collision checking (self-collision filtering of the table, the
+//! hand–object verdict of the realisation) lands next.
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 mod error;
 pub mod hand;
 pub mod model;
+pub mod reach;
 
 pub use error::HandError;
 pub use hand::{Description, Hand, TipPose};

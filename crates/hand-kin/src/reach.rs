@@ -1,0 +1,584 @@
+//! The reachability table (C §4.2, E §3.3.2, E §6.1): configurations sampled uniformly within
+//! the joint limits, kept when adaptable enough, indexed by the affine-invariant code of the
+//! grasp fingertips; a versioned binary cache; and the `hfts::HandModel` implementation with
+//! grasp realisation (C §4.4).
+//!
+//! **Not yet done (issue 5, in progress):** self-collision filtering of the samples and the
+//! hand–object collision verdict of the realisation (the collision module lands next); until
+//! then every sample is kept regardless of self-collision and `collides` is always false.
+
+use crate::HandError;
+use crate::hand::{Hand, Jacobian};
+use grasp_wrench::sampling::task_rng;
+use hfts::hand::{HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, code_into};
+use hfts::{HftsError, PointCloud, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3};
+use rand::Rng;
+use std::io::{Read, Write};
+use std::path::Path;
+
+/// Code length for 3 fingertips.
+pub const K3: usize = 6;
+
+/// Parameters of the table.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableParams {
+    /// Configurations sampled.
+    pub samples: usize,
+    /// Keep a sample only if its adaptability exceeds this (E: 0.02 for their units; ours are
+    /// metres²).
+    pub min_adaptability: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Near-tie tolerance of the prioritised lookup.
+    pub tie: f64,
+    /// Exactness cap of residuals (see `hfts::hand::ReachTable::query`).
+    pub cap: f64,
+}
+
+impl Default for TableParams {
+    fn default() -> Self {
+        Self {
+            samples: 100_000,
+            min_adaptability: 0.0,
+            seed: 0,
+            tie: 1e-3,
+            cap: 0.2,
+        }
+    }
+}
+
+/// A URDF hand with its reachability table: the `hfts::HandModel` for real hands.
+pub struct TableHand {
+    /// The hand.
+    pub hand: Hand,
+    table: ReachTable<Vec<f32>, K3>,
+    /// Samples drawn when the table was built.
+    pub sampled: usize,
+    fingerprint: u64,
+}
+
+/// FNV-1a of the URDF's kinematics and the description, to tie a cache to its hand.
+fn fingerprint(hand: &Hand) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |b: &[u8]| {
+        for x in b {
+            h ^= *x as u64;
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    for j in &hand.kin.joints {
+        eat(j.name.as_bytes());
+        for v in j
+            .origin
+            .translation
+            .vector
+            .iter()
+            .chain(j.origin.rotation.coords.iter())
+        {
+            eat(&v.to_le_bytes());
+        }
+        for v in j.axis.iter() {
+            eat(&v.to_le_bytes());
+        }
+        if let Some(d) = j.drive {
+            eat(&(d.dof as u64).to_le_bytes());
+            eat(&d.multiplier.to_le_bytes());
+            eat(&d.offset.to_le_bytes());
+        }
+    }
+    for d in &hand.kin.dofs {
+        eat(&d.lower.to_le_bytes());
+        eat(&d.upper.to_le_bytes());
+    }
+    for &t in &hand.grasp {
+        let tip = &hand.tips[t];
+        eat(tip.name.as_bytes());
+        for v in tip.point.iter().chain(tip.normal.iter()) {
+            eat(&v.to_le_bytes());
+        }
+    }
+    h
+}
+
+impl std::fmt::Debug for TableHand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TableHand")
+            .field("hand", &self.hand.kin.name)
+            .field("entries", &self.table.len())
+            .field("sampled", &self.sampled)
+            .finish()
+    }
+}
+
+const MAGIC: &[u8; 8] = b"HKREACH1";
+const VERSION: u32 = 1;
+
+impl TableHand {
+    /// Samples the table (sequentially; each sample from its own seeded stream, so the table
+    /// does not depend on how it is split across threads — see [`TableHand::build_parallel`]).
+    pub fn build(hand: Hand, params: &TableParams) -> Result<Self, HandError> {
+        Self::build_with(hand, params, |n, f| (0..n).map(f).collect())
+    }
+
+    /// Builds with a caller-provided parallel map over sample indices (e.g. rayon's
+    /// `into_par_iter().map(f).collect()`); results are identical to [`TableHand::build`].
+    pub fn build_parallel<M>(hand: Hand, params: &TableParams, map: M) -> Result<Self, HandError>
+    where
+        M: FnOnce(
+            usize,
+            &(dyn Fn(usize) -> Option<([f64; K3], Vec<f32>, f64)> + Sync),
+        ) -> Vec<Option<([f64; K3], Vec<f32>, f64)>>,
+    {
+        Self::build_with(hand, params, map)
+    }
+
+    fn build_with<M>(hand: Hand, params: &TableParams, map: M) -> Result<Self, HandError>
+    where
+        M: FnOnce(
+            usize,
+            &(dyn Fn(usize) -> Option<([f64; K3], Vec<f32>, f64)> + Sync),
+        ) -> Vec<Option<([f64; K3], Vec<f32>, f64)>>,
+    {
+        if hand.grasp.len() != 3 {
+            return Err(HandError::BadJoints(format!(
+                "the reachability table is built for 3 grasp fingertips; the description names {}",
+                hand.grasp.len()
+            )));
+        }
+        if params.samples == 0 {
+            return Err(HandError::BadJoints(
+                "the table needs at least one sample".into(),
+            ));
+        }
+        // Draw in chunks of 1024 samples per stream: cheap streams, order-independent.
+        let sample = |i: usize| -> Option<([f64; K3], Vec<f32>, f64)> {
+            let mut rng = task_rng(params.seed, i as u64);
+            let q: Vec<f64> = hand
+                .kin
+                .dofs
+                .iter()
+                .map(|d| rng.random_range(d.lower..=d.upper))
+                .collect();
+            let mut ws = hand.workspace();
+            hand.forward(&q, &mut ws);
+            let a = hand.adaptability(&hand.grasp, &ws);
+            if a <= params.min_adaptability {
+                return None;
+            }
+            let mut pts = [Vector3::zeros(); 3];
+            let mut ns = [Vector3::zeros(); 3];
+            for (k, &t) in hand.grasp.iter().enumerate() {
+                let tp = hand.tip(t, &ws);
+                pts[k] = tp.position;
+                ns[k] = tp.normal;
+            }
+            let mut c = [0.0; K3];
+            code_into(&pts, &ns, &mut c);
+            Some((c, q.iter().map(|&x| x as f32).collect(), a))
+        };
+        let entries: Vec<_> = map(params.samples, &sample).into_iter().flatten().collect();
+        let fp = fingerprint(&hand);
+        Self::from_entries(hand, entries, params.samples, params, fp)
+    }
+
+    fn from_entries(
+        hand: Hand,
+        entries: Vec<([f64; K3], Vec<f32>, f64)>,
+        sampled: usize,
+        params: &TableParams,
+        fingerprint: u64,
+    ) -> Result<Self, HandError> {
+        let table = ReachTable::new(entries, params.tie)
+            .map_err(|e| HandError::BadJoints(format!("reachability table: {e}")))?
+            .with_cap(params.cap);
+        Ok(Self {
+            hand,
+            table,
+            sampled,
+            fingerprint,
+        })
+    }
+
+    /// Entries kept.
+    pub fn len(&self) -> usize {
+        self.table.len()
+    }
+
+    /// Never true.
+    pub fn is_empty(&self) -> bool {
+        self.table.is_empty()
+    }
+
+    /// The underlying table.
+    pub fn table(&self) -> &ReachTable<Vec<f32>, K3> {
+        &self.table
+    }
+
+    /// Writes the versioned binary cache.
+    pub fn save(&self, path: &Path) -> Result<(), HandError> {
+        let io = |e| HandError::Io {
+            path: path.to_path_buf(),
+            error: e,
+        };
+        let f = std::fs::File::create(path).map_err(io)?;
+        let mut w = std::io::BufWriter::new(f);
+        let dofs = self.hand.dof_count();
+        let res = (|| -> std::io::Result<()> {
+            w.write_all(MAGIC)?;
+            w.write_all(&VERSION.to_le_bytes())?;
+            w.write_all(&self.fingerprint.to_le_bytes())?;
+            w.write_all(&(dofs as u32).to_le_bytes())?;
+            w.write_all(&(self.sampled as u64).to_le_bytes())?;
+            w.write_all(&(self.table.len() as u64).to_le_bytes())?;
+            w.write_all(&self.table.tie.to_le_bytes())?;
+            w.write_all(&self.table.cap.to_le_bytes())?;
+            for i in 0..self.table.len() {
+                let (c, q, a) = self.table.entry(i);
+                for v in c {
+                    w.write_all(&v.to_le_bytes())?;
+                }
+                for v in q {
+                    w.write_all(&v.to_le_bytes())?;
+                }
+                w.write_all(&a.to_le_bytes())?;
+            }
+            w.flush()
+        })();
+        res.map_err(io)
+    }
+
+    /// Reads a cache written by [`TableHand::save`] for this very hand; anything else (another
+    /// hand, another version, a truncated or corrupt file) is an error.
+    pub fn load(hand: Hand, path: &Path) -> Result<Self, HandError> {
+        let bad = |reason: String| HandError::BadDescription {
+            path: path.to_path_buf(),
+            reason: format!("reachability cache: {reason}"),
+        };
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut bytes))
+            .map_err(|e| HandError::Io {
+                path: path.to_path_buf(),
+                error: e,
+            })?;
+        let mut pos = 0usize;
+        let mut take = |n: usize| -> Result<&[u8], HandError> {
+            let s = bytes
+                .get(pos..pos + n)
+                .ok_or_else(|| bad("truncated".into()))?;
+            pos += n;
+            Ok(s)
+        };
+        if take(8)? != MAGIC {
+            return Err(bad("not a reachability cache".into()));
+        }
+        let version = u32::from_le_bytes(take(4)?.try_into().unwrap());
+        if version != VERSION {
+            return Err(bad(format!("version {version}, expected {VERSION}")));
+        }
+        let fp = u64::from_le_bytes(take(8)?.try_into().unwrap());
+        if fp != fingerprint(&hand) {
+            return Err(bad(
+                "built for another hand or description (fingerprint differs)".into(),
+            ));
+        }
+        let dofs = u32::from_le_bytes(take(4)?.try_into().unwrap()) as usize;
+        if dofs != hand.dof_count() {
+            return Err(bad(format!(
+                "{dofs} DOFs, the hand has {}",
+                hand.dof_count()
+            )));
+        }
+        let sampled = u64::from_le_bytes(take(8)?.try_into().unwrap()) as usize;
+        let n = u64::from_le_bytes(take(8)?.try_into().unwrap()) as usize;
+        let tie = f64::from_le_bytes(take(8)?.try_into().unwrap());
+        let cap = f64::from_le_bytes(take(8)?.try_into().unwrap());
+        let entry = K3 * 8 + dofs * 4 + 8;
+        if n == 0 || bytes.len() != 8 + 4 + 8 + 4 + 8 + 8 + 8 + 8 + n * entry {
+            return Err(bad(format!("size does not match {n} entries")));
+        }
+        let mut entries = Vec::with_capacity(n);
+        for _ in 0..n {
+            let mut c = [0.0; K3];
+            for v in &mut c {
+                *v = f64::from_le_bytes(take(8)?.try_into().unwrap());
+            }
+            let mut q = Vec::with_capacity(dofs);
+            for _ in 0..dofs {
+                q.push(f32::from_le_bytes(take(4)?.try_into().unwrap()));
+            }
+            let a = f64::from_le_bytes(take(8)?.try_into().unwrap());
+            if !c.iter().all(|x| x.is_finite())
+                || !q.iter().all(|x| x.is_finite())
+                || !a.is_finite()
+            {
+                return Err(bad("non-finite entry".into()));
+            }
+            entries.push((c, q, a));
+        }
+        let params = TableParams {
+            tie,
+            cap,
+            ..Default::default()
+        };
+        Self::from_entries(hand, entries, sampled, &params, fp)
+    }
+
+    fn code_of(targets: &[Target]) -> Result<[f64; K3], HftsError> {
+        if targets.len() != 3 {
+            return Err(HftsError::Hand(format!(
+                "{} contacts for a 3-fingertip grasp",
+                targets.len()
+            )));
+        }
+        let mut pts = [Vector3::zeros(); 3];
+        let mut ns = [Vector3::zeros(); 3];
+        for (k, t) in targets.iter().enumerate() {
+            if !(t
+                .position
+                .iter()
+                .chain(t.normal.iter())
+                .all(|x| x.is_finite()))
+            {
+                return Err(HftsError::Hand(format!("contact {k} is not finite")));
+            }
+            pts[k] = t.position;
+            ns[k] = -t.normal;
+        }
+        let mut c = [0.0; K3];
+        code_into(&pts, &ns, &mut c);
+        Ok(c)
+    }
+}
+
+struct TableOracle<'s> {
+    table: &'s ReachTable<Vec<f32>, K3>,
+    sub: hfts::hand::Subset<K3>,
+}
+
+impl MoveOracle<Vec<f32>> for TableOracle<'_> {
+    fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        let c = TableHand::code_of(targets)?;
+        Ok(self
+            .table
+            .query_subset(&self.sub, &c)
+            .map(|(i, r)| self.table.reach(i, r)))
+    }
+}
+
+impl HandModel for TableHand {
+    type Config = Vec<f32>;
+
+    fn fingertips(&self) -> usize {
+        3
+    }
+
+    fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
+        let c = Self::code_of(targets)?;
+        let (i, r) = self.table.query(&c);
+        Ok(self.table.reach(i, r))
+    }
+
+    fn reachability_within(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        let c = Self::code_of(targets)?;
+        Ok(self
+            .table
+            .query_within(&c, bound)
+            .map(|(i, r)| self.table.reach(i, r)))
+    }
+
+    fn moving_oracle<'s>(
+        &'s self,
+        targets: &[Target],
+        moving: usize,
+        bound: f64,
+    ) -> Result<Box<dyn MoveOracle<Vec<f32>> + 's>, HftsError> {
+        if moving >= 3 {
+            return Err(HftsError::param("moving", moving, "no such fingertip"));
+        }
+        let c = Self::code_of(targets)?;
+        let free = hfts::hand::code_dims_of(3, moving);
+        Ok(Box::new(TableOracle {
+            table: &self.table,
+            sub: self.table.subset(&c, &free, bound),
+        }))
+    }
+
+    fn realise(
+        &self,
+        targets: &[Target],
+        start: &Reach<Vec<f32>>,
+        _object: &PointCloud,
+    ) -> Result<Realisation<Vec<f32>>, HftsError> {
+        let r = realise(
+            &self.hand,
+            targets,
+            start.config.iter().map(|&x| x as f64).collect(),
+            &RealiseParams::default(),
+        )
+        .map_err(|e| HftsError::Hand(e.to_string()))?;
+        Ok(Realisation {
+            config: r.q.iter().map(|&x| x as f32).collect(),
+            pose: r.pose,
+            position_errors: r.position_errors,
+            normal_errors: r.normal_errors,
+            fingertips: r.fingertips,
+            collides: false,
+        })
+    }
+}
+
+/// Parameters of the realisation's joint-space refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RealiseParams {
+    /// Damped-least-squares iterations (each re-fits the hand pose).
+    pub iterations: usize,
+    /// Damping λ².
+    pub damping: f64,
+    /// Weight of the normal alignment against position (metres per unit normal error).
+    pub normal_weight: f64,
+}
+
+impl Default for RealiseParams {
+    fn default() -> Self {
+        Self {
+            iterations: 30,
+            damping: 1e-4,
+            normal_weight: 0.01,
+        }
+    }
+}
+
+/// A realised grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Realised {
+    /// Joint values (DOFs).
+    pub q: Vec<f64>,
+    /// Hand base pose in the object frame.
+    pub pose: Isometry3<f64>,
+    /// Per grasp fingertip: distance to its target.
+    pub position_errors: Vec<f64>,
+    /// Per grasp fingertip: angle between the pad normal and the inward target normal.
+    pub normal_errors: Vec<f64>,
+    /// Fingertip positions (object frame).
+    pub fingertips: Vec<Vector3>,
+}
+
+/// C §4.4: the least-squares rigid transform of the hand onto the targets, then damped least
+/// squares on the fingertip Jacobians (positions and, weighted, normals) within the joint
+/// limits, re-fitting the pose each iteration.
+pub fn realise(
+    hand: &Hand,
+    targets: &[Target],
+    mut q: Vec<f64>,
+    params: &RealiseParams,
+) -> Result<Realised, HandError> {
+    let m = hand.grasp.len();
+    if targets.len() != m || q.len() != hand.dof_count() {
+        return Err(HandError::BadJoints(format!(
+            "{} targets and {} joints for a hand with {m} grasp fingertips and {} DOFs",
+            targets.len(),
+            q.len(),
+            hand.dof_count()
+        )));
+    }
+    let n = hand.dof_count();
+    let mut ws = hand.workspace();
+    let mut j = Jacobian::zeros();
+    let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+    let fit = |ws: &crate::Workspace| -> Isometry3<f64> {
+        let tips: Vec<Vector3> = hand
+            .grasp
+            .iter()
+            .map(|&t| hand.tip(t, ws).position)
+            .collect();
+        hfts::hand::rigid_fit(&tips, &goal)
+    };
+    hand.clamp(&mut q);
+    hand.forward(&q, &mut ws);
+    let mut pose = fit(&ws);
+    for _ in 0..params.iterations {
+        // Targets in the hand frame.
+        let inv = pose.inverse();
+        let rows = 6 * m;
+        let mut a = DMatrix::<f64>::zeros(rows, n);
+        let mut b = DVector::<f64>::zeros(rows);
+        for (k, (&t, tg)) in hand.grasp.iter().zip(targets).enumerate() {
+            let tp = hand.tip(t, &ws);
+            let goal_h = (inv * Point3::from(tg.position)).coords;
+            let goal_n = inv.rotation * (-tg.normal);
+            hand.jacobian(t, &ws, &mut j);
+            for r in 0..3 {
+                for c in 0..n {
+                    a[(6 * k + r, c)] = j[(r, c)];
+                }
+                b[6 * k + r] = goal_h[r] - tp.position[r];
+            }
+            // Normal: dn/dq ≈ (ω × n), approximated by finite differences of the pad normal.
+            let eps = 1e-6;
+            for c in 0..n {
+                let mut qq = q.clone();
+                qq[c] += eps;
+                let mut w2 = hand.workspace();
+                hand.forward(&qq, &mut w2);
+                let dn = (hand.tip(t, &w2).normal - tp.normal) / eps;
+                for r in 0..3 {
+                    a[(6 * k + 3 + r, c)] = params.normal_weight * dn[r];
+                }
+            }
+            for r in 0..3 {
+                b[6 * k + 3 + r] = params.normal_weight * (goal_n[r] - tp.normal[r]);
+            }
+        }
+        let at = a.transpose();
+        let mut h = &at * &a;
+        for d in 0..n {
+            h[(d, d)] += params.damping;
+        }
+        let Some(dq) = h.lu().solve(&(&at * &b)) else {
+            break;
+        };
+        for d in 0..n {
+            q[d] += dq[d];
+        }
+        hand.clamp(&mut q);
+        hand.forward(&q, &mut ws);
+        pose = fit(&ws);
+        if dq.norm() < 1e-9 {
+            break;
+        }
+    }
+    let fingertips: Vec<Vector3> = hand
+        .grasp
+        .iter()
+        .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
+        .collect();
+    let position_errors = fingertips
+        .iter()
+        .zip(&goal)
+        .map(|(a, b)| (a - b).norm())
+        .collect();
+    let normal_errors = hand
+        .grasp
+        .iter()
+        .zip(targets)
+        .map(|(&t, tg)| {
+            (pose.rotation * hand.tip(t, &ws).normal)
+                .dot(&(-tg.normal))
+                .clamp(-1.0, 1.0)
+                .acos()
+        })
+        .collect();
+    Ok(Realised {
+        q,
+        pose,
+        position_errors,
+        normal_errors,
+        fingertips,
+    })
+}

@@ -1,0 +1,169 @@
+//! The reachability table, its cache, realisation, and HFTS planning with our Allegro.
+
+use hand_kin::Hand;
+use hand_kin::reach::{RealiseParams, TableHand, TableParams, realise};
+use hfts::hand::{HandModel, Target};
+use hfts::planner::{Planner, PlannerParams};
+use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
+use nalgebra::{Isometry3, Point3, Vector3};
+use rand::{Rng, SeedableRng};
+use std::path::Path;
+
+fn allegro() -> Hand {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
+    Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap()
+}
+
+fn table(samples: usize) -> TableHand {
+    TableHand::build(
+        allegro(),
+        &TableParams {
+            samples,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Targets of the grasp fingertips of configuration `q`, moved by `iso`.
+fn targets_of(h: &Hand, q: &[f64], iso: &Isometry3<f64>) -> Vec<Target> {
+    let mut ws = h.workspace();
+    h.forward(q, &mut ws);
+    h.grasp
+        .iter()
+        .map(|&t| {
+            let tp = h.tip(t, &ws);
+            Target {
+                position: (iso * Point3::from(tp.position)).coords,
+                normal: -(iso.rotation * tp.normal),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn stored_configurations_are_reachable_and_realised_exactly() {
+    let th = table(5_000);
+    assert_eq!(th.len(), 5_000);
+    let iso = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.5, 0.1, -0.4));
+    for i in [0, 17, 4999] {
+        let (_, q, _) = th.table().entry(i);
+        let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+        let t = targets_of(&th.hand, &q, &iso);
+        let r = th.reachability(&t).unwrap();
+        assert!(r.residual < 1e-5, "{}", r.residual);
+        let cloud = PointCloud::new("x", vec![Vector3::zeros()], None).unwrap();
+        let real = th.realise(&t, &r, &cloud).unwrap();
+        assert!(
+            real.position_errors.iter().all(|e| *e < 1e-4),
+            "{:?}",
+            real.position_errors
+        );
+    }
+}
+
+#[test]
+fn realisation_reduces_the_error_of_a_nearby_configuration() {
+    let h = allegro();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let iso = Isometry3::new(Vector3::new(0.0, 0.1, 0.0), Vector3::new(0.2, 0.0, 0.1));
+    let mut improved = 0;
+    for _ in 0..10 {
+        let q: Vec<f64> = h
+            .kin
+            .dofs
+            .iter()
+            .map(|d| {
+                rng.random_range(
+                    d.lower * 0.5 + d.upper * 0.5 - 0.3..=d.lower * 0.5 + d.upper * 0.5 + 0.3,
+                )
+            })
+            .collect();
+        let t = targets_of(&h, &q, &iso);
+        let start: Vec<f64> = q
+            .iter()
+            .map(|x| x + rng.random_range(-0.15..0.15))
+            .collect();
+        let none = realise(
+            &h,
+            &t,
+            start.clone(),
+            &RealiseParams {
+                iterations: 0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let some = realise(&h, &t, start, &RealiseParams::default()).unwrap();
+        let e0: f64 = none.position_errors.iter().sum();
+        let e1: f64 = some.position_errors.iter().sum();
+        if e1 < 0.5 * e0 {
+            improved += 1;
+        }
+        assert!(e1 <= e0 + 1e-9);
+    }
+    assert!(improved >= 8, "{improved}/10");
+}
+
+#[test]
+fn cache_round_trips_and_rejects_other_hands_and_damage() {
+    let th = table(2_000);
+    let dir = std::env::temp_dir().join(format!("hand-kin-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("allegro.reach");
+    th.save(&p).unwrap();
+    let back = TableHand::load(allegro(), &p).unwrap();
+    assert_eq!(back.len(), th.len());
+    for i in [0, 999] {
+        assert_eq!(back.table().entry(i).0, th.table().entry(i).0);
+    }
+    // Another description: the fingerprint differs.
+    let mut other = allegro();
+    other.desc.grasp.swap(1, 2);
+    other.grasp.swap(1, 2);
+    assert!(
+        TableHand::load(other, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("another hand")
+    );
+    // Truncated and foreign files.
+    let bytes = std::fs::read(&p).unwrap();
+    std::fs::write(dir.join("short.reach"), &bytes[..bytes.len() - 3]).unwrap();
+    assert!(TableHand::load(allegro(), &dir.join("short.reach")).is_err());
+    std::fs::write(dir.join("junk.reach"), b"not a table").unwrap();
+    assert!(TableHand::load(allegro(), &dir.join("junk.reach")).is_err());
+    // Same seed, same table.
+    let again = table(2_000);
+    assert_eq!(again.table().entry(1234).0, th.table().entry(1234).0);
+}
+
+#[test]
+fn hfts_plans_with_the_allegro_table() {
+    let th = table(50_000);
+    let mesh = grasp_mesh::shapes::ellipsoid([0.04, 0.035, 0.09], 50, 70).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius: 0.01,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let mut pl = Planner::new(&space, &graph, &th, &cloud, PlannerParams::default()).unwrap();
+    let mut accepted = 0;
+    for k in 0..5 {
+        let o = pl
+            .plan(&mut rand_chacha::ChaCha8Rng::seed_from_u64(k))
+            .unwrap();
+        if o.accepted {
+            accepted += 1;
+            assert!(o.q > 0.0);
+            assert_eq!(o.realisation.config.len(), 16);
+        }
+    }
+    assert!(accepted >= 3, "{accepted}/5");
+}
