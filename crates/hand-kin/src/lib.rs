@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod collision;
 mod error;
 pub mod hand;
 pub mod model;

@@ -3,11 +3,12 @@
 //! grasp fingertips; a versioned binary cache; and the `hfts::HandModel` implementation with
 //! grasp realisation (C §4.4).
 //!
-//! **Not yet done (issue 5, in progress):** self-collision filtering of the samples and the
-//! hand–object collision verdict of the realisation (the collision module lands next); until
-//! then every sample is kept regardless of self-collision and `collides` is always false.
+//! Samples are kept only when self-collision-free ([`crate::collision`]); a realisation's
+//! verdict is true when the hand collides with itself or with the object's cloud away from the
+//! fingertip contact patches.
 
 use crate::HandError;
+use crate::collision::{CollisionModel, grid::Grid};
 use crate::hand::{Hand, Jacobian};
 use grasp_wrench::sampling::task_rng;
 use hfts::hand::{HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, code_into};
@@ -34,6 +35,8 @@ pub struct TableParams {
     pub tie: f64,
     /// Exactness cap of residuals (see `hfts::hand::ReachTable::query`).
     pub cap: f64,
+    /// Reject self-colliding samples.
+    pub self_collision: bool,
 }
 
 impl Default for TableParams {
@@ -44,6 +47,7 @@ impl Default for TableParams {
             seed: 0,
             tie: 1e-3,
             cap: 0.2,
+            self_collision: true,
         }
     }
 }
@@ -52,6 +56,8 @@ impl Default for TableParams {
 pub struct TableHand {
     /// The hand.
     pub hand: Hand,
+    /// Its collision model.
+    pub collision: CollisionModel,
     table: ReachTable<Vec<f32>, K3>,
     /// Samples drawn when the table was built.
     pub sampled: usize,
@@ -151,7 +157,9 @@ impl TableHand {
                 "the table needs at least one sample".into(),
             ));
         }
-        // Draw in chunks of 1024 samples per stream: cheap streams, order-independent.
+        let collision = CollisionModel::new(&hand.kin)?;
+        let check = params.self_collision;
+        // One seeded stream per sample: order-independent.
         let sample = |i: usize| -> Option<([f64; K3], Vec<f32>, f64)> {
             let mut rng = task_rng(params.seed, i as u64);
             let q: Vec<f64> = hand
@@ -163,7 +171,7 @@ impl TableHand {
             let mut ws = hand.workspace();
             hand.forward(&q, &mut ws);
             let a = hand.adaptability(&hand.grasp, &ws);
-            if a <= params.min_adaptability {
+            if a <= params.min_adaptability || (check && collision.self_collides(&ws)) {
                 return None;
             }
             let mut pts = [Vector3::zeros(); 3];
@@ -179,11 +187,12 @@ impl TableHand {
         };
         let entries: Vec<_> = map(params.samples, &sample).into_iter().flatten().collect();
         let fp = fingerprint(&hand);
-        Self::from_entries(hand, entries, params.samples, params, fp)
+        Self::from_entries(hand, collision, entries, params.samples, params, fp)
     }
 
     fn from_entries(
         hand: Hand,
+        collision: CollisionModel,
         entries: Vec<([f64; K3], Vec<f32>, f64)>,
         sampled: usize,
         params: &TableParams,
@@ -194,6 +203,7 @@ impl TableHand {
             .with_cap(params.cap);
         Ok(Self {
             hand,
+            collision,
             table,
             sampled,
             fingerprint,
@@ -322,7 +332,8 @@ impl TableHand {
             cap,
             ..Default::default()
         };
-        Self::from_entries(hand, entries, sampled, &params, fp)
+        let collision = CollisionModel::new(&hand.kin)?;
+        Self::from_entries(hand, collision, entries, sampled, &params, fp)
     }
 
     fn code_of(targets: &[Target]) -> Result<[f64; K3], HftsError> {
@@ -413,7 +424,7 @@ impl HandModel for TableHand {
         &self,
         targets: &[Target],
         start: &Reach<Vec<f32>>,
-        _object: &PointCloud,
+        object: &PointCloud,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
         let r = realise(
             &self.hand,
@@ -422,15 +433,158 @@ impl HandModel for TableHand {
             &RealiseParams::default(),
         )
         .map_err(|e| HftsError::Hand(e.to_string()))?;
+        let pts = object.points();
+        let grid = Grid::new(pts, self.hand.desc.radius);
+        let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+        let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, &contacts);
+        let mut ws = self.hand.workspace();
+        self.hand.forward(&r.q, &mut ws);
+        let collides = self.collision.self_collides(&ws)
+            || self.collision.hits_cloud(
+                &ws,
+                &r.pose,
+                pts,
+                &grid,
+                &contacts,
+                1.5 * self.hand.desc.radius,
+            );
         Ok(Realisation {
             config: r.q.iter().map(|&x| x as f32).collect(),
             pose: r.pose,
             position_errors: r.position_errors,
             normal_errors: r.normal_errors,
             fingertips: r.fingertips,
-            collides: false,
+            collides,
         })
     }
+}
+
+/// C §4.4's last step, with the hand base fixed: every grasp finger whose links hit the cloud
+/// (away from the contact patches) or whose pad sinks into the surface opens, and every pad off
+/// the surface closes, along the joint direction `J_fᵀ n_f` of that finger's own DOFs, until
+/// each pad rests on the surface (within 1 mm) or 40 steps have passed.
+pub fn open_and_close(
+    hand: &Hand,
+    collision: &CollisionModel,
+    mut r: Realised,
+    points: &[Vector3],
+    grid: &Grid,
+    contacts: &[Vector3],
+) -> Realised {
+    let tol = 1e-3;
+    let exclude = 1.5 * hand.desc.radius;
+    let mut ws = hand.workspace();
+    let mut j = Jacobian::zeros();
+    let n = hand.dof_count();
+    // Each finger's own DOFs and links (not shared with another grasp finger).
+    let own: Vec<(Vec<usize>, Vec<usize>)> = hand
+        .grasp
+        .iter()
+        .map(|&t| {
+            let mine: Vec<usize> = hand.tips[t]
+                .chain
+                .iter()
+                .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
+                .collect();
+            let others: Vec<usize> = hand
+                .grasp
+                .iter()
+                .filter(|&&o| o != t)
+                .flat_map(|&o| {
+                    hand.tips[o]
+                        .chain
+                        .iter()
+                        .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
+                })
+                .collect();
+            let dofs: Vec<usize> = mine.into_iter().filter(|d| !others.contains(d)).collect();
+            let links: Vec<usize> = hand.tips[t]
+                .chain
+                .iter()
+                .map(|&ji| hand.kin.joints[ji].child)
+                .chain(std::iter::once(hand.tips[t].link))
+                .collect();
+            (dofs, links)
+        })
+        .collect();
+    for _ in 0..40 {
+        hand.forward(&r.q, &mut ws);
+        let mut moved = false;
+        for (k, &t) in hand.grasp.iter().enumerate() {
+            let (dofs, links) = &own[k];
+            if dofs.is_empty() {
+                continue;
+            }
+            let tp = hand.tip(t, &ws);
+            let pad = (r.pose * nalgebra::Point3::from(tp.position)).coords;
+            let npad = r.pose.rotation * tp.normal;
+            // Signed height of the pad over the surface (the nearest cloud point), along the
+            // object's outward normal −n_pad.
+            let d = grid
+                .nearest(points, &pad, 3.0 * hand.desc.radius)
+                .map_or(f64::INFINITY, |i| (pad - points[i]).dot(&(-npad)));
+            let hit = collision.hits_cloud_links(
+                &ws,
+                &r.pose,
+                points,
+                grid,
+                contacts,
+                exclude,
+                Some(links),
+            );
+            // Open when colliding or sunk in; close only onto surface found under the pad
+            // (within 3 pad radii), never blindly.
+            let sign = if hit || d < -tol {
+                -1.0
+            } else if d.is_finite() && d > tol {
+                1.0
+            } else {
+                continue;
+            };
+            hand.jacobian(t, &ws, &mut j);
+            let nh = tp.normal;
+            let mut dq = vec![0.0; n];
+            for &dd in dofs {
+                dq[dd] = (0..3).map(|r| j[(r, dd)] * nh[r]).sum::<f64>();
+            }
+            // Pad speed along its normal per unit step.
+            let speed: f64 = (0..3)
+                .map(|row| nh[row] * dofs.iter().map(|&dd| j[(row, dd)] * dq[dd]).sum::<f64>())
+                .sum();
+            if speed <= 1e-12 {
+                continue;
+            }
+            let step = if d.is_finite() {
+                d.abs().clamp(tol, 0.005)
+            } else {
+                0.005
+            } / speed;
+            let before = r.q.clone();
+            for &dd in dofs {
+                r.q[dd] += sign * step * dq[dd];
+            }
+            hand.clamp(&mut r.q);
+            if r.q != before {
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    hand.forward(&r.q, &mut ws);
+    r.fingertips = hand
+        .grasp
+        .iter()
+        .map(|&t| (r.pose * nalgebra::Point3::from(hand.tip(t, &ws).position)).coords)
+        .collect();
+    r.position_errors = r
+        .fingertips
+        .iter()
+        .zip(contacts)
+        .map(|(a, b)| (a - b).norm())
+        .collect();
+    r
 }
 
 /// Parameters of the realisation's joint-space refinement.

@@ -1,0 +1,328 @@
+//! Collision checking with parry3d-f64 0.31 (glamx types converted at this boundary): the
+//! hand's self-collisions between non-adjacent links, and the hand against an object's point
+//! cloud with the fingertip contact patches excluded.
+//!
+//! Collision meshes (OBJ, STL, PLY through `grasp-mesh`'s readers, with the URDF `scale`) are
+//! used through their convex hulls, the usual simplification for hand links; COLLADA (`.dae`)
+//! meshes are an error asking for OBJ/STL.
+
+use crate::HandError;
+use crate::model::{Kinematics, Shape, Workspace};
+use hfts::Vector3;
+use nalgebra::Isometry3;
+use parry3d_f64::math::{Pose, Rotation, Vector as PVec};
+use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, SharedShape};
+
+/// A link's collision shape, ready for parry.
+struct Part {
+    link: usize,
+    /// Pose of the shape in its link frame (including the URDF-cylinder-to-parry-axis turn).
+    origin: Isometry3<f64>,
+    shape: SharedShape,
+    /// Radius of a sphere around the shape's origin that contains it.
+    reach: f64,
+}
+
+/// The collision model of a hand.
+pub struct CollisionModel {
+    parts: Vec<Part>,
+    /// Link pairs checked for self-collision.
+    pairs: Vec<(usize, usize)>,
+}
+
+fn to_pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation;
+    Pose::from_parts(
+        PVec::new(t.x, t.y, t.z),
+        Rotation::from_xyzw(q.i, q.j, q.k, q.w),
+    )
+}
+
+impl CollisionModel {
+    /// Builds the shapes of every link (meshes read and hulled) and the self-collision pairs:
+    /// link pairs that are not parent and child (links without geometry are skipped over when
+    /// deciding adjacency), and that do not already touch in the neutral configuration (joint
+    /// values nearest 0 within the limits) — such pairs touch by design, as MoveIt's default
+    /// disabled pairs.
+    pub fn new(kin: &Kinematics) -> Result<Self, HandError> {
+        let mut parts = Vec::new();
+        for (l, cols) in kin.collisions.iter().enumerate() {
+            for c in cols {
+                let (shape, turn, reach): (SharedShape, Isometry3<f64>, f64) = match &c.shape {
+                    Shape::Box(s) => (
+                        SharedShape::new(Cuboid::new(PVec::new(
+                            s[0] / 2.0,
+                            s[1] / 2.0,
+                            s[2] / 2.0,
+                        ))),
+                        Isometry3::identity(),
+                        0.5 * (s[0] * s[0] + s[1] * s[1] + s[2] * s[2]).sqrt(),
+                    ),
+                    Shape::Sphere(r) => {
+                        (SharedShape::new(Ball::new(*r)), Isometry3::identity(), *r)
+                    }
+                    // URDF cylinders run along z, parry's along y.
+                    Shape::Cylinder(r, len) => (
+                        SharedShape::new(Cylinder::new(len / 2.0, *r)),
+                        Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2),
+                        (r * r + len * len / 4.0).sqrt(),
+                    ),
+                    Shape::Capsule(r, len) => (
+                        SharedShape::new(Capsule::new_z(len / 2.0, *r)),
+                        Isometry3::identity(),
+                        r + len / 2.0,
+                    ),
+                    Shape::Mesh(path, scale) => {
+                        let bad = |reason: String| HandError::BadMesh {
+                            path: kin.path.clone(),
+                            link: kin.links[l].clone(),
+                            mesh: path.clone(),
+                            reason,
+                        };
+                        let ext = path
+                            .extension()
+                            .and_then(|e| e.to_str())
+                            .unwrap_or("")
+                            .to_ascii_lowercase();
+                        if ext == "dae" {
+                            return Err(bad(
+                                "COLLADA meshes are not supported; convert it to OBJ or STL".into(),
+                            ));
+                        }
+                        let raw = grasp_mesh::io::read_raw(path).map_err(|e| bad(e.to_string()))?;
+                        let pts: Vec<PVec> = raw
+                            .positions
+                            .iter()
+                            .filter(|p| p.iter().all(|x| x.is_finite()))
+                            .map(|p| PVec::new(p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]))
+                            .collect();
+                        let hull = ConvexPolyhedron::from_convex_hull(&pts).ok_or_else(|| {
+                            bad("no convex hull (fewer than 4 points not on a plane)".into())
+                        })?;
+                        let reach = pts.iter().map(|p| p.length()).fold(0.0, f64::max);
+                        (SharedShape::new(hull), Isometry3::identity(), reach)
+                    }
+                };
+                parts.push(Part {
+                    link: l,
+                    origin: c.origin * turn,
+                    shape,
+                    reach,
+                });
+            }
+        }
+        let mut model = Self {
+            parts,
+            pairs: Vec::new(),
+        };
+        // Geometric parent: the nearest ancestor with geometry.
+        let has: Vec<bool> = (0..kin.links.len())
+            .map(|l| !kin.collisions[l].is_empty())
+            .collect();
+        let gparent = |mut l: usize| -> Option<usize> {
+            while let Some(j) = kin.parent_joint[l] {
+                l = kin.joints[j].parent;
+                if has[l] {
+                    return Some(l);
+                }
+            }
+            None
+        };
+        let geo: Vec<usize> = (0..kin.links.len()).filter(|&l| has[l]).collect();
+        let q0: Vec<f64> = kin
+            .dofs
+            .iter()
+            .map(|d| 0f64.clamp(d.lower, d.upper))
+            .collect();
+        let mut ws = kin.workspace();
+        kin.forward(&q0, &mut ws);
+        for (i, &a) in geo.iter().enumerate() {
+            for &b in &geo[i + 1..] {
+                if gparent(a) == Some(b) || gparent(b) == Some(a) {
+                    continue;
+                }
+                if model.links_touch(a, b, &ws.links, &Isometry3::identity()) {
+                    continue;
+                }
+                model.pairs.push((a, b));
+            }
+        }
+        Ok(model)
+    }
+
+    /// The self-collision pairs checked.
+    pub fn pairs(&self) -> &[(usize, usize)] {
+        &self.pairs
+    }
+
+    fn links_touch(
+        &self,
+        a: usize,
+        b: usize,
+        links: &[Isometry3<f64>],
+        base: &Isometry3<f64>,
+    ) -> bool {
+        for pa in self.parts.iter().filter(|p| p.link == a) {
+            let wa = base * links[a] * pa.origin;
+            for pb in self.parts.iter().filter(|p| p.link == b) {
+                let wb = base * links[b] * pb.origin;
+                if (wa.translation.vector - wb.translation.vector).norm() > pa.reach + pb.reach {
+                    continue;
+                }
+                let hit = parry3d_f64::query::intersection_test(
+                    &to_pose(&wa),
+                    pa.shape.as_ref(),
+                    &to_pose(&wb),
+                    pb.shape.as_ref(),
+                )
+                .map(|r| r.intersecting)
+                .unwrap_or(false);
+                if hit {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// Whether the hand collides with itself after `kin.forward`.
+    pub fn self_collides(&self, ws: &Workspace) -> bool {
+        self.pairs
+            .iter()
+            .any(|&(a, b)| self.links_touch(a, b, &ws.links, &Isometry3::identity()))
+    }
+
+    /// Whether the hand at `pose` (object frame) collides with cloud points `tree`/`points`,
+    /// ignoring points within `exclude_radius` of any of `contacts` (object frame).
+    pub fn hits_cloud(
+        &self,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        points: &[Vector3],
+        tree: &grid::Grid,
+        contacts: &[Vector3],
+        exclude_radius: f64,
+    ) -> bool {
+        self.hits_cloud_links(ws, pose, points, tree, contacts, exclude_radius, None)
+    }
+
+    /// [`CollisionModel::hits_cloud`] restricted to the shapes of `links` (all when `None`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn hits_cloud_links(
+        &self,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        points: &[Vector3],
+        tree: &grid::Grid,
+        contacts: &[Vector3],
+        exclude_radius: f64,
+        links: Option<&[usize]>,
+    ) -> bool {
+        let e2 = exclude_radius * exclude_radius;
+        for p in self
+            .parts
+            .iter()
+            .filter(|p| links.is_none_or(|l| l.contains(&p.link)))
+        {
+            let w = pose * ws.links[p.link] * p.origin;
+            let c = w.translation.vector;
+            let inv = w.inverse();
+            let mut hit = false;
+            tree.within(points, &c, p.reach, |i| {
+                let q = points[i];
+                if contacts.iter().any(|k| (q - k).norm_squared() < e2) {
+                    return false;
+                }
+                let l = inv * nalgebra::Point3::from(q);
+                if p.shape
+                    .as_ref()
+                    .contains_local_point(PVec::new(l.x, l.y, l.z))
+                {
+                    hit = true;
+                    return true;
+                }
+                false
+            });
+            if hit {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// A small uniform hash grid over a point cloud (radius queries for the hand–cloud test).
+pub mod grid {
+    use hfts::Vector3;
+    use std::collections::HashMap;
+
+    /// Points bucketed in cubes of side `cell`.
+    pub struct Grid {
+        cell: f64,
+        cells: HashMap<[i64; 3], Vec<u32>>,
+    }
+
+    impl Grid {
+        /// Buckets `points`.
+        pub fn new(points: &[Vector3], cell: f64) -> Self {
+            let cell = if cell > 0.0 && cell.is_finite() {
+                cell
+            } else {
+                0.01
+            };
+            let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+            for (i, p) in points.iter().enumerate() {
+                cells.entry(Self::key(p, cell)).or_default().push(i as u32);
+            }
+            Self { cell, cells }
+        }
+
+        fn key(p: &Vector3, cell: f64) -> [i64; 3] {
+            [
+                (p.x / cell).floor() as i64,
+                (p.y / cell).floor() as i64,
+                (p.z / cell).floor() as i64,
+            ]
+        }
+
+        /// The point nearest `c` within `r`, if any.
+        pub fn nearest(&self, points: &[Vector3], c: &Vector3, r: f64) -> Option<usize> {
+            let mut best: Option<(usize, f64)> = None;
+            self.within(points, c, r, |i| {
+                let d = (points[i] - c).norm_squared();
+                if best.is_none_or(|(_, b)| d < b) {
+                    best = Some((i, d));
+                }
+                false
+            });
+            best.map(|b| b.0)
+        }
+
+        /// Calls `f` on every point within `r` of `c` until it returns true.
+        pub fn within(
+            &self,
+            points: &[Vector3],
+            c: &Vector3,
+            r: f64,
+            mut f: impl FnMut(usize) -> bool,
+        ) {
+            let lo = Self::key(&(c - Vector3::repeat(r)), self.cell);
+            let hi = Self::key(&(c + Vector3::repeat(r)), self.cell);
+            let r2 = r * r;
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        if let Some(v) = self.cells.get(&[x, y, z]) {
+                            for &i in v {
+                                if (points[i as usize] - c).norm_squared() <= r2 && f(i as usize) {
+                                    return;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
