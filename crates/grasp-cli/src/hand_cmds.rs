@@ -145,3 +145,63 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
     println!("{out}");
     Ok(ExitCode::SUCCESS)
 }
+
+#[derive(Args, Debug)]
+pub struct ReachTableArgs {
+    /// The hand's URDF.
+    #[arg(long)]
+    urdf: PathBuf,
+    /// Its description.
+    #[arg(long)]
+    hand: PathBuf,
+    /// Configurations to sample.
+    #[arg(long, default_value_t = 1_000_000)]
+    samples: usize,
+    /// Keep samples whose adaptability exceeds this.
+    #[arg(long = "min-adaptability", default_value_t = 0.0)]
+    min_adaptability: f64,
+    /// Where to write the cache.
+    #[arg(long)]
+    out: PathBuf,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn reach_table(a: ReachTableArgs) -> Result<ExitCode> {
+    use hand_kin::reach::{TableHand, TableParams};
+    use indicatif::ParallelProgressIterator;
+    use rayon::prelude::*;
+    let h = Hand::load(&a.urdf, &a.hand)?;
+    let params = TableParams {
+        samples: a.samples,
+        min_adaptability: a.min_adaptability,
+        seed: a.seed,
+        ..Default::default()
+    };
+    let t0 = std::time::Instant::now();
+    let pb = indicatif::ProgressBar::new(a.samples as u64);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} ({eta})")
+            .expect("static template"),
+    );
+    pb.set_message("sampling configurations");
+    let th = TableHand::build_parallel(h, &params, |n, f| {
+        (0..n)
+            .into_par_iter()
+            .progress_with(pb.clone())
+            .map(f)
+            .collect()
+    })?;
+    pb.finish_and_clear();
+    th.save(&a.out)?;
+    let out = json!({
+        "hand": th.hand.kin.name,
+        "sampled": th.sampled,
+        "kept": th.len(),
+        "seconds": t0.elapsed().as_secs_f64(),
+        "out": a.out.display().to_string(),
+    });
+    println!("{out}");
+    Ok(ExitCode::SUCCESS)
+}

@@ -6,6 +6,7 @@
 //! grasp fingertip-space (--cloud FILE | --mesh FILE) [--radius R] [--criterion variance|curvature] [--tp N] [--out-scene F]
 //! grasp hand-info --urdf FILE --hand FILE.ron
 //! grasp fk --urdf FILE [--hand FILE.ron] --joints JSON
+//! grasp reach-table --urdf FILE --hand FILE.ron --samples N --out FILE [--seed S]
 //! ```
 
 mod fingertip_space;
@@ -41,6 +42,9 @@ enum Command {
     /// A hand's DOFs, limits, fingertips, couplings and sampled fingertip workspace, as JSON.
     #[command(name = "hand-info")]
     HandInfo(hand_cmds::HandInfoArgs),
+    /// Builds a hand's reachability table (parallel, with a progress bar) and writes its cache.
+    #[command(name = "reach-table")]
+    ReachTable(hand_cmds::ReachTableArgs),
     /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
     #[command(allow_negative_numbers = true)]
     Fk(hand_cmds::FkArgs),
@@ -54,6 +58,7 @@ fn main() -> ExitCode {
         Command::FingertipSpace(args) => fingertip_space::run(args),
         Command::HandInfo(args) => hand_cmds::hand_info(args),
         Command::Fk(args) => hand_cmds::fk(args),
+        Command::ReachTable(args) => hand_cmds::reach_table(args),
     };
     match result {
         Ok(code) => code,

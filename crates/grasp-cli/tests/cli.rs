@@ -457,3 +457,27 @@ fn fk_and_hand_info_of_our_allegro() {
         assert!(out.is_empty() && !err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn reach_table_builds_and_writes_a_cache() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let out = std::env::temp_dir().join(format!("grasp-cli-reach-{}.bin", std::process::id()));
+    let (code, o, err) = run(
+        &[
+            "reach-table",
+            "--urdf",
+            &format!("{dir}/allegro_right.urdf"),
+            "--hand",
+            &format!("{dir}/allegro_right.ron"),
+            "--samples",
+            "2000",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let kept = o[0]["kept"].as_u64().unwrap();
+    assert!(kept > 500 && kept <= 2000);
+    assert!(std::fs::metadata(&out).unwrap().len() > 1000);
+}

@@ -179,3 +179,23 @@ fn hfts_plans_with_the_allegro_table() {
     // experiments of the report (issue 5, in progress).
     assert!(accepted >= 1, "{accepted}/5");
 }
+
+#[test]
+fn parallel_and_sequential_tables_are_identical() {
+    use rayon::prelude::*;
+    let params = TableParams {
+        samples: 3_000,
+        seed: 5,
+        ..Default::default()
+    };
+    let a = TableHand::build(allegro(), &params).unwrap();
+    let b = TableHand::build_parallel(allegro(), &params, |n, f| {
+        (0..n).into_par_iter().map(f).collect()
+    })
+    .unwrap();
+    assert_eq!(a.len(), b.len());
+    for i in 0..a.len() {
+        assert_eq!(a.table().entry(i).0, b.table().entry(i).0);
+        assert_eq!(a.table().entry(i).1, b.table().entry(i).1);
+    }
+}
