@@ -251,6 +251,25 @@ impl Hand {
         }
     }
 
+    /// Jacobian of fingertip `t`'s pad normal (∂normal/∂q: `a × n` for each revolute joint of
+    /// its chain, 0 for prismatic ones) after [`Hand::forward`].
+    pub fn normal_jacobian(&self, t: usize, ws: &Workspace, out: &mut Jacobian) {
+        out.fill(0.0);
+        let n = self.tip(t, ws).normal;
+        for &ji in &self.tips[t].chain {
+            let j = &self.kin.joints[ji];
+            let Some(d) = j.drive else { continue };
+            if j.kind == JointKind::Prismatic {
+                continue;
+            }
+            let a = ws.frames[ji].rotation * j.axis.into_inner();
+            let col = a.cross(&n);
+            for r in 0..3 {
+                out[(r, d.dof)] += d.multiplier * col[r];
+            }
+        }
+    }
+
     /// E Eq. 12 for fingertips `tips` after [`Hand::forward`]: `Σ_f sqrt(det(J̄_f J̄_fᵀ))`, `J̄_f`
     /// the rows of the fingertip Jacobian in its tangent plane.
     pub fn adaptability(&self, tips: &[usize], ws: &Workspace) -> f64 {

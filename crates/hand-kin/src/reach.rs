@@ -62,6 +62,8 @@ pub struct TableHand {
     /// Samples drawn when the table was built.
     pub sampled: usize,
     fingerprint: u64,
+    /// The hash grid of the last object cloud realised against (keyed by a hash of its points).
+    grid: std::sync::Mutex<Option<(usize, usize, std::sync::Arc<Grid>)>>,
 }
 
 /// FNV-1a of the URDF's kinematics and the description, to tie a cache to its hand.
@@ -207,6 +209,7 @@ impl TableHand {
             table,
             sampled,
             fingerprint,
+            grid: std::sync::Mutex::new(None),
         })
     }
 
@@ -434,7 +437,25 @@ impl HandModel for TableHand {
         )
         .map_err(|e| HftsError::Hand(e.to_string()))?;
         let pts = object.points();
-        let grid = Grid::new(pts, self.hand.desc.radius);
+        // Keyed by the cloud's contents (FNV-1a of the coordinates), not its address.
+        let key = (
+            pts.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, p| {
+                p.iter()
+                    .fold(h, |h, x| (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3))
+            }) as usize,
+            pts.len(),
+        );
+        let grid = {
+            let mut g = self.grid.lock().unwrap_or_else(|e| e.into_inner());
+            match &*g {
+                Some((a, n, grid)) if (*a, *n) == key => grid.clone(),
+                _ => {
+                    let grid = std::sync::Arc::new(Grid::new(pts, self.hand.desc.radius));
+                    *g = Some((key.0, key.1, grid.clone()));
+                    grid
+                }
+            }
+        };
         let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
         let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, &contacts);
         let mut ws = self.hand.workspace();
@@ -644,6 +665,7 @@ pub fn realise(
     let n = hand.dof_count();
     let mut ws = hand.workspace();
     let mut j = Jacobian::zeros();
+    let mut jn = Jacobian::zeros();
     let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
     let fit = |ws: &crate::Workspace| -> Isometry3<f64> {
         let tips: Vec<Vector3> = hand
@@ -673,16 +695,10 @@ pub fn realise(
                 }
                 b[6 * k + r] = goal_h[r] - tp.position[r];
             }
-            // Normal: dn/dq ≈ (ω × n), approximated by finite differences of the pad normal.
-            let eps = 1e-6;
-            for c in 0..n {
-                let mut qq = q.clone();
-                qq[c] += eps;
-                let mut w2 = hand.workspace();
-                hand.forward(&qq, &mut w2);
-                let dn = (hand.tip(t, &w2).normal - tp.normal) / eps;
-                for r in 0..3 {
-                    a[(6 * k + 3 + r, c)] = params.normal_weight * dn[r];
+            hand.normal_jacobian(t, &ws, &mut jn);
+            for r in 0..3 {
+                for c in 0..n {
+                    a[(6 * k + 3 + r, c)] = params.normal_weight * jn[(r, c)];
                 }
             }
             for r in 0..3 {

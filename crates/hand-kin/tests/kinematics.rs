@@ -367,3 +367,32 @@ fn shared_hands_load_with_their_meshes() {
         assert!(kin.dof_count() >= 4);
     }
 }
+
+#[test]
+fn normal_jacobians_match_finite_differences() {
+    let h = allegro();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut ws = h.workspace();
+    let mut w2 = h.workspace();
+    let mut j = Jacobian::zeros();
+    for _ in 0..10 {
+        let q = random_q(&h, &mut rng);
+        h.forward(&q, &mut ws);
+        for t in 0..h.tips.len() {
+            h.normal_jacobian(t, &ws, &mut j);
+            for d in 0..h.dof_count() {
+                let (mut a, mut b) = (q.clone(), q.clone());
+                a[d] += 1e-6;
+                b[d] -= 1e-6;
+                h.forward(&a, &mut w2);
+                let na = h.tip(t, &w2).normal;
+                h.forward(&b, &mut w2);
+                let nb = h.tip(t, &w2).normal;
+                let fd = (na - nb) / 2e-6;
+                for r in 0..3 {
+                    assert!((fd[r] - j[(r, d)]).abs() < 1e-7);
+                }
+            }
+        }
+    }
+}

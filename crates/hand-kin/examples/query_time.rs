@@ -1,0 +1,105 @@
+//! Reachability query time on a table cache: random unit triples vs planner neighbourhoods.
+//! `cargo run --release -p hand-kin --example query_time -- TABLE.reach`
+use hand_kin::Hand;
+use hand_kin::reach::TableHand;
+use hfts::hand::{HandModel, Target};
+use hfts::planner::{Planner, PlannerParams};
+use hfts::product::Hfts;
+use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
+use rand::{Rng, SeedableRng};
+use std::path::Path;
+use std::time::Instant;
+fn main() {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
+    let h = Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap();
+    let path = std::env::args().nth(1).expect("table");
+    let th = TableHand::load(h, Path::new(&path)).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mesh = grasp_mesh::shapes::ellipsoid([0.035, 0.03, 0.09], 60, 80).unwrap();
+    let cloud = PointCloud::sample_mesh(&mesh, 60_000, &mut rng).unwrap();
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius: 0.008,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let g = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let t = |u: &[u32]| -> Vec<Target> {
+        u.iter()
+            .map(|&i| Target {
+                position: g.node(i).position,
+                normal: g.node(i).normal,
+            })
+            .collect()
+    };
+    let leaves = g.level(0);
+    let random: Vec<Vec<Target>> = (0..20000)
+        .map(|_| {
+            t(&[
+                leaves[rng.random_range(0..leaves.len())],
+                leaves[rng.random_range(0..leaves.len())],
+                leaves[rng.random_range(0..leaves.len())],
+            ])
+        })
+        .collect();
+    let s = Instant::now();
+    let mut acc = 0.0;
+    for q in &random {
+        acc += th.reachability(q).unwrap().residual;
+    }
+    println!(
+        "{} entries, {} units: random triples {:.2} µs/query (mean R {:.3})",
+        th.len(),
+        space.len(),
+        s.elapsed().as_secs_f64() / random.len() as f64 * 1e6,
+        acc / random.len() as f64
+    );
+    // Neighbourhoods of planned grasps (what Alg. 7 asks at the bottom level).
+    let mut pl = Planner::new(
+        &space,
+        &g,
+        &th,
+        &cloud,
+        PlannerParams {
+            max_rounds: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let hf = Hfts::new(&g, 3);
+    let mut near = Vec::new();
+    for _ in 0..20 {
+        let o = pl.plan(&mut rng).unwrap();
+        let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
+        for _ in 0..500 {
+            if let Some(n) = hf.random_neighbour(&cur, &mut rng) {
+                near.push(t(&n));
+            }
+        }
+    }
+    let s = Instant::now();
+    let mut acc = 0.0;
+    for q in &near {
+        acc += th.reachability(q).unwrap().residual;
+    }
+    println!(
+        "planner neighbourhoods {:.2} µs/query (mean R {:.3})",
+        s.elapsed().as_secs_f64() / near.len() as f64 * 1e6,
+        acc / near.len() as f64
+    );
+    let s = Instant::now();
+    let n = 20;
+    let mut fails = 0;
+    for q in near.iter().take(n) {
+        let r = th.reachability(q).unwrap();
+        if th.realise(q, &r, &cloud).is_err() {
+            fails += 1;
+        }
+    }
+    println!(
+        "realisation {:.2} ms each ({fails} failed)",
+        s.elapsed().as_secs_f64() / n as f64 * 1e3
+    );
+}
