@@ -348,18 +348,7 @@ impl TableHand {
         }
         let mut pts = [Vector3::zeros(); 3];
         let mut ns = [Vector3::zeros(); 3];
-        for (k, t) in targets.iter().enumerate() {
-            if !(t
-                .position
-                .iter()
-                .chain(t.normal.iter())
-                .all(|x| x.is_finite()))
-            {
-                return Err(HftsError::Hand(format!("contact {k} is not finite")));
-            }
-            pts[k] = t.position;
-            ns[k] = -t.normal;
-        }
+        hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
         let mut c = [0.0; K3];
         code_into(&pts, &ns, &mut c);
         Ok(c)

@@ -140,6 +140,34 @@ pub fn code_dims_of(m: usize, f: usize) -> Vec<usize> {
     out
 }
 
+/// Fingertip positions and pad normals (the inward surface normals: pads press into the object)
+/// of `targets`, written into the first `targets.len()` slots; non-finite targets are errors.
+pub fn pads_of(
+    targets: &[Target],
+    pts: &mut [Vector3],
+    ns: &mut [Vector3],
+) -> Result<(), HftsError> {
+    if targets.len() > pts.len() || targets.len() > ns.len() {
+        return Err(HftsError::Hand(format!(
+            "{} contacts: too many",
+            targets.len()
+        )));
+    }
+    for (k, t) in targets.iter().enumerate() {
+        if !(t
+            .position
+            .iter()
+            .chain(t.normal.iter())
+            .all(|x| x.is_finite()))
+        {
+            return Err(HftsError::Hand(format!("contact {k} is not finite")));
+        }
+        pts[k] = t.position;
+        ns[k] = -t.normal;
+    }
+    Ok(())
+}
+
 /// Length of the code of `m` contacts: pairwise distances and normal differences.
 pub const fn code_len(m: usize) -> usize {
     m * (m - 1)
@@ -623,19 +651,7 @@ impl TriangleHand {
         }
         let mut pts = [Vector3::zeros(); 4];
         let mut ns = [Vector3::zeros(); 4];
-        for (k, t) in targets.iter().enumerate() {
-            if !(t
-                .position
-                .iter()
-                .chain(t.normal.iter())
-                .all(|x| x.is_finite()))
-            {
-                return Err(HftsError::Hand(format!("contact {k} is not finite")));
-            }
-            pts[k] = t.position;
-            // Pad normals point into the object: the inward surface normal.
-            ns[k] = -t.normal;
-        }
+        pads_of(targets, &mut pts, &mut ns)?;
         Ok((pts, ns))
     }
 
