@@ -57,6 +57,49 @@ pub struct FingertipSpaceArgs {
     scene_level: Option<usize>,
 }
 
+/// The object cloud of a command: a cloud file (normals estimated when absent, toward its
+/// sensor when known) or points sampled from a mesh. Returns the cloud, its source and whether
+/// normals were estimated.
+pub fn input_cloud(
+    command: &str,
+    cloud: Option<&std::path::Path>,
+    mesh: Option<&std::path::Path>,
+    points: usize,
+    drop_nan: bool,
+    normals_k: usize,
+    seed: u64,
+) -> Result<(PointCloud, String, bool)> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let (c, source) = match (cloud, mesh) {
+        (Some(p), _) => {
+            let nan = if drop_nan {
+                NanPolicy::Drop
+            } else {
+                NanPolicy::Reject
+            };
+            (PointCloud::load_with(p, nan)?, p.display().to_string())
+        }
+        (None, Some(p)) => {
+            let (mesh, warnings) = Mesh::load(p)?;
+            for w in &warnings {
+                eprintln!("grasp {command}: {}: {w}", p.display());
+            }
+            (
+                PointCloud::sample_mesh(&mesh, points, &mut rng)?,
+                p.display().to_string(),
+            )
+        }
+        (None, None) => bail!("give --cloud or --mesh"),
+    };
+    let estimated = c.normals().is_none();
+    let c = if estimated {
+        estimate_normals(&c, normals_k, Orientation::Auto)?
+    } else {
+        c
+    };
+    Ok((c, source, estimated))
+}
+
 pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
     let t0 = Instant::now();
     let criterion = match a.criterion.as_str() {
@@ -74,34 +117,15 @@ pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
         ..Default::default()
     };
     params.validate().context("invalid options")?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
-    let (cloud, source) = match (&a.cloud, &a.mesh) {
-        (Some(p), _) => {
-            let nan = if a.drop_nan {
-                NanPolicy::Drop
-            } else {
-                NanPolicy::Reject
-            };
-            (PointCloud::load_with(p, nan)?, p.display().to_string())
-        }
-        (None, Some(p)) => {
-            let (mesh, warnings) = Mesh::load(p)?;
-            for w in &warnings {
-                eprintln!("grasp fingertip-space: {}: {w}", p.display());
-            }
-            (
-                PointCloud::sample_mesh(&mesh, a.points, &mut rng)?,
-                p.display().to_string(),
-            )
-        }
-        (None, None) => bail!("give --cloud or --mesh"),
-    };
-    let estimated = cloud.normals().is_none();
-    let cloud = if estimated {
-        estimate_normals(&cloud, a.normals_k, Orientation::Auto)?
-    } else {
-        cloud
-    };
+    let (cloud, source, estimated) = input_cloud(
+        "fingertip-space",
+        a.cloud.as_deref(),
+        a.mesh.as_deref(),
+        a.points,
+        a.drop_nan,
+        a.normals_k,
+        a.seed,
+    )?;
     let space = FingertipSpace::extract(&cloud, &params)?;
     let builder = match a.agglomerative {
         Some(levels) => Builder::Agglomerative { levels },

@@ -7,11 +7,13 @@
 //! grasp hand-info --urdf FILE --hand FILE.ron
 //! grasp fk --urdf FILE [--hand FILE.ron] --joints JSON
 //! grasp reach-table --urdf FILE --hand FILE.ron --samples N --out FILE [--seed S]
+//! grasp plan (--cloud FILE | --mesh FILE) --urdf FILE --hand FILE.ron [--table FILE] [--mu] [--seed S] [--grasps N]
 //! ```
 
 mod fingertip_space;
 mod hand_cmds;
 mod mesh_plan;
+mod plan;
 mod quality;
 
 use clap::{Parser, Subcommand};
@@ -45,6 +47,9 @@ enum Command {
     /// Builds a hand's reachability table (parallel, with a progress bar) and writes its cache.
     #[command(name = "reach-table")]
     ReachTable(hand_cmds::ReachTableArgs),
+    /// HFTS grasp planning with a URDF hand on a cloud or mesh: one JSON object per grasp.
+    #[command(allow_negative_numbers = true)]
+    Plan(plan::PlanArgs),
     /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
     #[command(allow_negative_numbers = true)]
     Fk(hand_cmds::FkArgs),
@@ -59,6 +64,7 @@ fn main() -> ExitCode {
         Command::HandInfo(args) => hand_cmds::hand_info(args),
         Command::Fk(args) => hand_cmds::fk(args),
         Command::ReachTable(args) => hand_cmds::reach_table(args),
+        Command::Plan(args) => plan::run(args),
     };
     match result {
         Ok(code) => code,

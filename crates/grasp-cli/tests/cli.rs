@@ -481,3 +481,80 @@ fn reach_table_builds_and_writes_a_cache() {
     assert!(kept > 500 && kept <= 2000);
     assert!(std::fs::metadata(&out).unwrap().len() > 1000);
 }
+
+#[test]
+fn plan_with_our_allegro_prints_grasps_and_a_scene() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let tmp = std::env::temp_dir().join(format!("grasp-cli-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    // A sphere of radius 4 cm with outward normals.
+    let xyz = tmp.join("ball.xyz");
+    let mut f = std::fs::File::create(&xyz).unwrap();
+    let n = 8000;
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).sqrt();
+        let a = i as f64 * 2.399_963_229_728_653;
+        let (x, y) = (r * a.cos(), r * a.sin());
+        writeln!(f, "{} {} {} {x} {y} {z}", 0.04 * x, 0.04 * y, 0.04 * z).unwrap();
+    }
+    drop(f);
+    let scene = tmp.join("scene.ply");
+    let (code, out, err) = run(
+        &[
+            "plan",
+            "--cloud",
+            xyz.to_str().unwrap(),
+            "--urdf",
+            &format!("{dir}/allegro_right.urdf"),
+            "--hand",
+            &format!("{dir}/allegro_right.ron"),
+            "--samples",
+            "20000",
+            "--grasps",
+            "2",
+            "--rounds",
+            "2",
+            "--out-scene",
+            scene.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.len(), 2);
+    for o in &out {
+        for key in [
+            "contacts",
+            "normals",
+            "joints",
+            "hand_pose",
+            "q",
+            "residual",
+            "adaptability",
+            "time_ms",
+        ] {
+            assert!(o.get(key).is_some(), "{key} missing in {o}");
+        }
+        assert_eq!(o["joints"].as_object().unwrap().len(), 16);
+        assert_eq!(o["contacts"].as_array().unwrap().len(), 3);
+        assert_eq!(o["hand_pose"]["rotation"].as_array().unwrap().len(), 4);
+    }
+    assert!(std::fs::read_to_string(&scene).unwrap().starts_with("ply"));
+    // A missing table file is a typed error.
+    let (code, _, err) = run(
+        &[
+            "plan",
+            "--cloud",
+            xyz.to_str().unwrap(),
+            "--urdf",
+            &format!("{dir}/allegro_right.urdf"),
+            "--hand",
+            &format!("{dir}/allegro_right.ron"),
+            "--table",
+            "/nonexistent.reach",
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("nonexistent") && !err.contains("panicked"));
+}

@@ -16,6 +16,7 @@ mod error;
 pub mod hand;
 pub mod model;
 pub mod reach;
+pub mod scene;
 
 pub use error::HandError;
 pub use hand::{Description, Hand, TipPose};
