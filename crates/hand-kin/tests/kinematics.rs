@@ -396,3 +396,46 @@ fn normal_jacobians_match_finite_differences() {
         }
     }
 }
+
+/// Our description of the third-party Allegro: its pads agree with our own Allegro's at random
+/// configurations (both URDFs come from the same published kinematics).
+#[test]
+fn third_party_allegro_description_matches_our_allegro() {
+    let shared = root().join("../shared/fixtures/hands/allegro_right/allegro_hand_right.urdf");
+    if !shared.is_file() {
+        eprintln!("skipping: {} not found", shared.display());
+        return;
+    }
+    let theirs = Hand::load(
+        &shared,
+        &root().join("fixtures/hands/third_party/allegro_right.ron"),
+    )
+    .unwrap();
+    let ours = allegro();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+    let (mut wa, mut wb) = (ours.workspace(), theirs.workspace());
+    for _ in 0..20 {
+        let q = random_q(&ours, &mut rng);
+        let names: Vec<(String, f64)> = ours
+            .kin
+            .dofs
+            .iter()
+            .zip(&q)
+            .map(|(d, v)| (d.name.clone(), *v))
+            .collect();
+        let q2 = theirs.kin.dofs_from_names(&names).unwrap();
+        ours.forward(&q, &mut wa);
+        theirs.forward(&q2, &mut wb);
+        // Their base link is 0 here too (palm 65 mm further down is a separate fixed link).
+        for t in 0..4 {
+            let (a, b) = (ours.tip(t, &wa), theirs.tip(t, &wb));
+            assert!((a.normal - b.normal).norm() < 1e-9, "tip {t}");
+            // The thumb's distal segment differs by a millimetre between the two sources.
+            assert!(
+                (a.position - b.position).norm() < 2e-3,
+                "tip {t}: {}",
+                (a.position - b.position).norm()
+            );
+        }
+    }
+}
