@@ -63,7 +63,15 @@ pub struct TableHand {
     pub sampled: usize,
     fingerprint: u64,
     /// The hash grid of the last object cloud realised against (keyed by a hash of its points).
-    grid: std::sync::Mutex<Option<(usize, usize, std::sync::Arc<Grid>)>>,
+    #[allow(clippy::type_complexity)]
+    grid: std::sync::Mutex<
+        Option<(
+            usize,
+            usize,
+            std::sync::Arc<Vec<Vector3>>,
+            std::sync::Arc<Grid>,
+        )>,
+    >,
 }
 
 /// FNV-1a of the URDF's kinematics and the description, to tie a cache to its hand.
@@ -434,17 +442,26 @@ impl HandModel for TableHand {
             }) as usize,
             pts.len(),
         );
-        let grid = {
+        // Collisions are checked against the cloud thinned to a quarter of the pad radius
+        // (3 mm for the Allegro): finer detail does not change a verdict about hand links.
+        let (pts, grid) = {
             let mut g = self.grid.lock().unwrap_or_else(|e| e.into_inner());
             match &*g {
-                Some((a, n, grid)) if (*a, *n) == key => grid.clone(),
+                Some((a, n, thin, grid)) if (*a, *n) == key => (thin.clone(), grid.clone()),
                 _ => {
-                    let grid = std::sync::Arc::new(Grid::new(pts, self.hand.desc.radius));
-                    *g = Some((key.0, key.1, grid.clone()));
-                    grid
+                    let thin: std::sync::Arc<Vec<Vector3>> = std::sync::Arc::new(
+                        object
+                            .subsample(self.hand.desc.radius / 4.0)
+                            .map(|c| c.points().to_vec())
+                            .unwrap_or_else(|_| pts.to_vec()),
+                    );
+                    let grid = std::sync::Arc::new(Grid::new(&thin, self.hand.desc.radius));
+                    *g = Some((key.0, key.1, thin.clone(), grid.clone()));
+                    (thin, grid)
                 }
             }
         };
+        let pts: &[Vector3] = &pts;
         let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
         let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, &contacts);
         let mut ws = self.hand.workspace();
