@@ -52,6 +52,22 @@ pub struct Config {
     pub picture: String,
 }
 
+impl Config {
+    /// Paper E's fingertip space of `cloud` (curvature criterion, E's fingertip radius).
+    fn e_space(&self, cloud: &PointCloud) -> Result<FingertipSpace> {
+        Ok(FingertipSpace::extract(
+            cloud,
+            &UnitParams {
+                radius: self.e_radius,
+                criterion: Criterion::Curvature {
+                    kappa: self.e_kappa,
+                },
+                ..Default::default()
+            },
+        )?)
+    }
+}
+
 #[derive(Debug, Clone, Deserialize)]
 pub struct Noise {
     pub objects: Vec<String>,
@@ -231,14 +247,7 @@ fn units_and_hierarchies(
                 })?)
             };
             let units_c = (c(cfg.c_radii.0)?, c(cfg.c_radii.1)?);
-            let e = FingertipSpace::extract(
-                &cloud,
-                &UnitParams {
-                    radius: cfg.e_radius,
-                    criterion: Criterion::Curvature { kappa: cfg.e_kappa },
-                    ..Default::default()
-                },
-            )?;
+            let e = cfg.e_space(&cloud)?;
             let mut hier = Vec::new();
             let mut props = Vec::new();
             for &tp in &cfg.tps {
@@ -450,14 +459,7 @@ fn units_and_hierarchies(
         .find(|(_, o)| o.label == cfg.picture)
     {
         let cloud = cloud_of(o, cfg.density, cfg.seed, i as u64)?;
-        let space = FingertipSpace::extract(
-            &cloud,
-            &UnitParams {
-                radius: cfg.e_radius,
-                criterion: Criterion::Curvature { kappa: cfg.e_kappa },
-                ..Default::default()
-            },
-        )?;
+        let space = cfg.e_space(&cloud)?;
         let g = FingertipHierarchy::build(
             &space,
             &HierarchyParams {
@@ -839,14 +841,7 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
         .collect();
     for (oi, o) in names.iter().enumerate() {
         let cloud = cloud_of(o, cfg.density, cfg.seed, 500 + oi as u64)?;
-        let space = FingertipSpace::extract(
-            &cloud,
-            &UnitParams {
-                radius: cfg.e_radius,
-                criterion: Criterion::Curvature { kappa: cfg.e_kappa },
-                ..Default::default()
-            },
-        )?;
+        let space = cfg.e_space(&cloud)?;
         for &tp in &cfg.tps {
             let g = FingertipHierarchy::build(
                 &space,

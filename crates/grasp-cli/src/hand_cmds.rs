@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use hand_kin::{Description, Hand, Kinematics};
+use hand_kin::{Hand, Kinematics};
 use rand::{Rng, SeedableRng};
 use serde_json::{Map, Value, json};
 use std::path::PathBuf;
@@ -140,7 +140,6 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
             })
             .collect();
         out["fingertips"] = Value::Object(tips);
-        let _: &Description = &h.desc;
     }
     println!("{out}");
     Ok(ExitCode::SUCCESS)

@@ -74,15 +74,20 @@ pub struct TableHand {
     >,
 }
 
+/// FNV-1a offset basis.
+const FNV_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// One FNV-1a step over `bytes`.
+fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(h, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
 /// FNV-1a of the URDF's kinematics and the description, to tie a cache to its hand.
 fn fingerprint(hand: &Hand) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut eat = |b: &[u8]| {
-        for x in b {
-            h ^= *x as u64;
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
-    };
+    let mut h = FNV_BASIS;
+    let mut eat = |b: &[u8]| h = fnv1a(h, b);
     for j in &hand.kin.joints {
         eat(j.name.as_bytes());
         for v in j
@@ -436,9 +441,8 @@ impl HandModel for TableHand {
         let pts = object.points();
         // Keyed by the cloud's contents (FNV-1a of the coordinates), not its address.
         let key = (
-            pts.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, p| {
-                p.iter()
-                    .fold(h, |h, x| (h ^ x.to_bits()).wrapping_mul(0x0100_0000_01b3))
+            pts.iter().fold(FNV_BASIS, |h, p| {
+                p.iter().fold(h, |h, x| fnv1a(h, &x.to_le_bytes()))
             }) as usize,
             pts.len(),
         );
@@ -463,7 +467,7 @@ impl HandModel for TableHand {
         };
         let pts: &[Vector3] = &pts;
         let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-        let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, &contacts);
+        let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, targets);
         let mut ws = self.hand.workspace();
         self.hand.forward(&r.q, &mut ws);
         let collides = self.collision.self_collides(&ws)
@@ -496,8 +500,10 @@ pub fn open_and_close(
     mut r: Realised,
     points: &[Vector3],
     grid: &Grid,
-    contacts: &[Vector3],
+    targets: &[Target],
 ) -> Realised {
+    let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+    let contacts = &contacts[..];
     let tol = 1e-3;
     let exclude = 1.5 * hand.desc.radius;
     let mut ws = hand.workspace();
@@ -605,12 +611,13 @@ pub fn open_and_close(
         .iter()
         .map(|&t| (r.pose * nalgebra::Point3::from(hand.tip(t, &ws).position)).coords)
         .collect();
-    r.position_errors = r
-        .fingertips
+    let normals: Vec<Vector3> = hand
+        .grasp
         .iter()
-        .zip(contacts)
-        .map(|(a, b)| (a - b).norm())
+        .map(|&t| r.pose.rotation * hand.tip(t, &ws).normal)
         .collect();
+    (r.position_errors, r.normal_errors) =
+        hfts::hand::contact_errors(&r.fingertips, &normals, targets);
     r
 }
 
@@ -734,22 +741,13 @@ pub fn realise(
         .iter()
         .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
         .collect();
-    let position_errors = fingertips
-        .iter()
-        .zip(&goal)
-        .map(|(a, b)| (a - b).norm())
-        .collect();
-    let normal_errors = hand
+    let normals: Vec<Vector3> = hand
         .grasp
         .iter()
-        .zip(targets)
-        .map(|(&t, tg)| {
-            (pose.rotation * hand.tip(t, &ws).normal)
-                .dot(&(-tg.normal))
-                .clamp(-1.0, 1.0)
-                .acos()
-        })
+        .map(|&t| pose.rotation * hand.tip(t, &ws).normal)
         .collect();
+    let (position_errors, normal_errors) =
+        hfts::hand::contact_errors(&fingertips, &normals, targets);
     Ok(Realised {
         q,
         pose,

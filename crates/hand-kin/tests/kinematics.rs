@@ -294,8 +294,6 @@ fn forward_kinematics_matches_the_k_crate() {
                 .collect();
             chain.set_joint_positions_clamped(&kq);
             chain.update_transforms();
-            let values = kin.joint_values(&q);
-            let _ = values;
             let desc: Description = ron::from_str(&format!(
                 r#"(name: "x", fingertips: [(name: "a", link: "{}", point: (0, 0, 0), normal: (0, 0, 1)),
                    (name: "b", link: "{}", point: (0, 0, 0), normal: (0, 0, 1))],

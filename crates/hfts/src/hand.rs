@@ -285,7 +285,8 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     ///
     /// With a finite [`ReachTable::cap`] the exact search is bounded to radius `cap`: a k-d tree
     /// answers a query far from every stored code slowly (its ball meets most cells; 45 µs
-    /// instead of a few µs on 10⁵ codes in 6-D), and such grasps are unreachable anyway. When no
+    /// on 10⁵ codes in 6-D, `cargo run --release -p hfts --example qtime`), and such grasps are
+    /// unreachable anyway. When no
     /// code is within the cap, the answer is the nearest code of one leaf of the tree, whose
     /// residual (at least `cap`) is an upper bound of the true one. Residuals ≤ `cap` are exact
     /// up to the tree's f32 search (the nearest entry is found in f32, its residual computed in
@@ -459,6 +460,26 @@ impl<const K: usize> Subset<K> {
     pub fn is_empty(&self) -> bool {
         self.idx.is_empty()
     }
+}
+
+/// Per fingertip: distance from its target, and angle (rad) between its pad normal and the
+/// inward target normal — the errors a [`Realisation`] reports.
+pub fn contact_errors(
+    tips: &[Vector3],
+    pad_normals: &[Vector3],
+    targets: &[Target],
+) -> (Vec<f64>, Vec<f64>) {
+    let pos = tips
+        .iter()
+        .zip(targets)
+        .map(|(p, t)| (p - t.position).norm())
+        .collect();
+    let ang = pad_normals
+        .iter()
+        .zip(targets)
+        .map(|(n, t)| n.dot(&(-t.normal)).clamp(-1.0, 1.0).acos())
+        .collect();
+    (pos, ang)
 }
 
 /// Least-squares rigid transform `T` minimising `Σ ‖T aᵢ − bᵢ‖²` (Kabsch, with the reflection
@@ -781,20 +802,8 @@ impl HandModel for TriangleHand {
             .map(|p| pose * nalgebra::Point3::from(*p))
             .map(|p| p.coords)
             .collect();
-        let position_errors = fingertips
-            .iter()
-            .zip(&goal)
-            .map(|(a, b)| (a - b).norm())
-            .collect();
-        let normal_errors = pl
-            .normals
-            .iter()
-            .zip(targets)
-            .map(|(n, t)| {
-                let nn = pose.rotation * n;
-                nn.dot(&(-t.normal)).clamp(-1.0, 1.0).acos()
-            })
-            .collect();
+        let normals: Vec<Vector3> = pl.normals.iter().map(|n| pose.rotation * n).collect();
+        let (position_errors, normal_errors) = contact_errors(&fingertips, &normals, targets);
         Ok(Realisation {
             config: pl.clone(),
             pose,

@@ -377,7 +377,7 @@ impl FingertipHierarchy {
                     .sum::<f64>()
                     .sqrt()
             };
-            let (mut own, mut other, mut cnt) = (0.0, 0.0, 0usize);
+            let (mut own, mut other) = (0.0, 0.0);
             let mut spreads = Vec::with_capacity(cells.len());
             let mut connected = 0usize;
             for (ci, c) in cells.iter().enumerate() {
@@ -395,7 +395,6 @@ impl FingertipHierarchy {
                             .map(|(_, m)| d(&f, m))
                             .fold(f64::INFINITY, f64::min);
                     }
-                    cnt += 1;
                 }
                 spreads.push(s / c.units.len() as f64);
                 if components(&c.units, &adj).len() == 1 {
@@ -416,7 +415,6 @@ impl FingertipHierarchy {
                 spread_cv: if mean > 0.0 { var.sqrt() / mean } else { 0.0 },
                 connected: connected as f64 / cells.len() as f64,
             });
-            let _ = cnt;
         }
         out
     }
