@@ -80,14 +80,18 @@ pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
             })
         })
         .collect();
+    let col = hand_kin::collision::CollisionModel::new(&h.kin)?;
     let out = json!({
         "name": h.kin.name,
+        "description": h.desc.name,
         "links": h.kin.links.len(),
         "joints": h.kin.joints.len(),
         "dofs": h.kin.dofs.iter().map(|d| json!({"name": d.name, "lower": d.lower, "upper": d.upper})).collect::<Vec<_>>(),
         "followers": couplings,
         "fingertips": h.tips.iter().enumerate().map(|(t, tip)| json!({
             "name": tip.name, "link": h.kin.links[tip.link], "chain_dofs": tip.chain.len(),
+            // A description check: how far the pad lies from its link's collision surface.
+            "pad_off_surface_m": col.surface_distance(tip.link, &tip.point),
             "workspace_min": lo[t], "workspace_max": hi[t]})).collect::<Vec<_>>(),
         "grasp": h.desc.grasp,
         "thumb": h.desc.thumb,

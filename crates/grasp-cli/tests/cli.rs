@@ -432,6 +432,10 @@ fn fk_and_hand_info_of_our_allegro() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(out[0]["dofs"].as_array().unwrap().len(), 16);
     assert_eq!(out[0]["fingertips"].as_array().unwrap().len(), 4);
+    for t in out[0]["fingertips"].as_array().unwrap() {
+        // The pads lie on the 12 mm tip spheres.
+        assert!(t["pad_off_surface_m"].as_f64().unwrap() < 1e-9, "{t}");
+    }
     assert!(out[0]["mean_adaptability"].as_f64().unwrap() > 0.0);
     // Bad input: unknown joint, bad JSON, missing files — typed errors, exit 2.
     for args in [

@@ -151,6 +151,25 @@ impl CollisionModel {
         Ok(model)
     }
 
+    /// Distance from `point` (in `link`'s frame) to the surface of the link's collision
+    /// geometry (meshes as their hulls); `None` when the link has none. A description check:
+    /// a fingertip pad should lie on its link's surface.
+    pub fn surface_distance(&self, link: usize, point: &nalgebra::Point3<f64>) -> Option<f64> {
+        self.parts
+            .iter()
+            .filter(|p| p.link == link)
+            .map(|p| {
+                let l = p.origin.inverse() * point;
+                let proj = p
+                    .shape
+                    .as_ref()
+                    .project_local_point(PVec::new(l.x, l.y, l.z), false);
+                let q = proj.point;
+                ((q.x - l.x).powi(2) + (q.y - l.y).powi(2) + (q.z - l.z).powi(2)).sqrt()
+            })
+            .min_by(f64::total_cmp)
+    }
+
     /// The self-collision pairs checked.
     pub fn pairs(&self) -> &[(usize, usize)] {
         &self.pairs

@@ -36,9 +36,24 @@ pub struct Description {
     /// Couplings the URDF lacks.
     #[serde(default)]
     pub couplings: Vec<Coupling>,
+    /// Joint ranges that replace the URDF's (a DOF named by its joint; `lower == upper` locks
+    /// it, e.g. a wrist that is not part of the hand).
+    #[serde(default)]
+    pub limits: Vec<LimitOverride>,
     /// Extra folders to resolve `package://` and relative mesh URIs.
     #[serde(default)]
     pub search: Vec<PathBuf>,
+}
+
+/// A joint range the description imposes over the URDF's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LimitOverride {
+    /// The joint (an actuated DOF).
+    pub joint: String,
+    /// Lower limit.
+    pub lower: f64,
+    /// Upper limit.
+    pub upper: f64,
 }
 
 impl Description {
@@ -125,7 +140,11 @@ impl Hand {
     }
 
     /// A hand from parsed parts; `description` names the description in errors.
-    pub fn new(kin: Kinematics, desc: Description, description: &Path) -> Result<Self, HandError> {
+    pub fn new(
+        mut kin: Kinematics,
+        desc: Description,
+        description: &Path,
+    ) -> Result<Self, HandError> {
         let bad = |reason: String| HandError::BadDescription {
             path: description.to_path_buf(),
             reason,
@@ -196,6 +215,22 @@ impl Hand {
                     )));
                 }
             }
+        }
+        for l in &desc.limits {
+            let d = kin.dof(&l.joint).ok_or_else(|| {
+                bad(format!(
+                    "limit names joint `{}`, which is not an actuated DOF of the URDF",
+                    l.joint
+                ))
+            })?;
+            if !(l.lower.is_finite() && l.upper.is_finite() && l.lower <= l.upper) {
+                return Err(bad(format!(
+                    "limit of `{}`: [{}, {}] is not a finite range",
+                    l.joint, l.lower, l.upper
+                )));
+            }
+            kin.dofs[d].lower = l.lower;
+            kin.dofs[d].upper = l.upper;
         }
         Ok(Self {
             kin,

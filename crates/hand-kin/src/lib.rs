@@ -19,5 +19,5 @@ pub mod reach;
 pub mod scene;
 
 pub use error::HandError;
-pub use hand::{Description, Hand, TipPose};
+pub use hand::{Description, Hand, LimitOverride, TipPose};
 pub use model::{Coupling, Kinematics, Workspace};
