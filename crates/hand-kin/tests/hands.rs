@@ -112,7 +112,7 @@ fn our_sdh_has_the_published_geometry() {
             .translation
             .vector
     };
-    h.forward(&vec![0.0; 7], &mut ws);
+    h.forward(&[0.0; 7], &mut ws);
     let b: Vec<Vector3<f64>> = ["finger_1", "thumb", "finger_3"]
         .iter()
         .map(|n| base(&ws, n))
@@ -129,7 +129,7 @@ fn our_sdh_has_the_published_geometry() {
     assert!(f3.normal.dot(&(f1.position - f3.position).normalize()) > 0.99);
     let total = 0.0165 + 0.0865 + 0.0685;
     let tip = h.kin.link("finger_1_distal").unwrap();
-    h.forward(&vec![0.0; 7], &mut ws);
+    h.forward(&[0.0; 7], &mut ws);
     let end = ws.links[tip] * Point3::new(0.0, 0.0, 0.0685);
     assert!((end.z - (0.0745 + total)).abs() < 1e-9);
 }
