@@ -13,6 +13,9 @@ fn main() {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
     let h = Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap();
     let path = std::env::args().nth(1).expect("table");
+    let exact = TableHand::load(h.clone(), Path::new(&path))
+        .unwrap()
+        .with_leaf_budget(usize::MAX);
     let th = TableHand::load(h, Path::new(&path)).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mesh = grasp_mesh::shapes::ellipsoid([0.035, 0.03, 0.09], 60, 80).unwrap();
@@ -89,6 +92,46 @@ fn main() {
         s.elapsed().as_secs_f64() / near.len() as f64 * 1e6,
         acc / near.len() as f64
     );
+    // The leaf budget: time, exact-answer rate and residual excess against the exact search.
+    let sample: Vec<&Vec<Target>> = random
+        .iter()
+        .take(4000)
+        .chain(near.iter().take(4000))
+        .collect();
+    let s = Instant::now();
+    let truth: Vec<f64> = sample
+        .iter()
+        .map(|q| exact.reachability(q).unwrap().residual)
+        .collect();
+    println!(
+        "exact search: {:.2} µs/query",
+        s.elapsed().as_secs_f64() / sample.len() as f64 * 1e6
+    );
+    for budget in [4usize, 8, 16, 32, 64, usize::MAX] {
+        let b = TableHand::load(exact.hand.clone(), Path::new(&path))
+            .unwrap()
+            .with_leaf_budget(budget);
+        let s = Instant::now();
+        let got: Vec<f64> = sample
+            .iter()
+            .map(|q| b.reachability(q).unwrap().residual)
+            .collect();
+        let t = s.elapsed().as_secs_f64() / sample.len() as f64 * 1e6;
+        let same = got
+            .iter()
+            .zip(&truth)
+            .filter(|(g, e)| (*g - *e).abs() < 1e-12)
+            .count();
+        let mut excess: Vec<f64> = got.iter().zip(&truth).map(|(g, e)| g - e).collect();
+        excess.sort_by(f64::total_cmp);
+        println!(
+            "budget {budget:>3} leaves: {t:.2} µs/query, exact answer {:.1} %, residual excess mean {:.4} / p95 {:.4} / max {:.4}",
+            100.0 * same as f64 / sample.len() as f64,
+            excess.iter().sum::<f64>() / excess.len() as f64,
+            excess[excess.len() * 95 / 100],
+            excess[excess.len() - 1]
+        );
+    }
     let s = Instant::now();
     let n = 20;
     let mut fails = 0;

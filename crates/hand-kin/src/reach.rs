@@ -37,6 +37,9 @@ pub struct TableParams {
     pub cap: f64,
     /// Reject self-colliding samples.
     pub self_collision: bool,
+    /// Leaf budget of the best-bin-first lookup (`usize::MAX`: exact; see
+    /// `hfts::hand::ReachTable::query`). A query-time setting, not stored in the cache.
+    pub leaves: usize,
 }
 
 impl Default for TableParams {
@@ -48,6 +51,9 @@ impl Default for TableParams {
             tie: 1e-3,
             cap: 0.2,
             self_collision: true,
+            // Exact: on the 10⁶-sample Allegro table the exact best-bin-first search takes
+            // ~4 µs (`cargo run --release -p hand-kin --example query_time -- TABLE`).
+            leaves: usize::MAX,
         }
     }
 }
@@ -215,7 +221,8 @@ impl TableHand {
     ) -> Result<Self, HandError> {
         let table = ReachTable::new(entries, params.tie)
             .map_err(|e| HandError::BadJoints(format!("reachability table: {e}")))?
-            .with_cap(params.cap);
+            .with_cap(params.cap)
+            .with_leaf_budget(params.leaves);
         Ok(Self {
             hand,
             collision,
@@ -229,6 +236,12 @@ impl TableHand {
     /// Entries kept.
     pub fn len(&self) -> usize {
         self.table.len()
+    }
+
+    /// Sets the lookup's leaf budget (0 or `usize::MAX`: exact).
+    pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
+        self.table = self.table.with_leaf_budget(leaves);
+        self
     }
 
     /// Never true.

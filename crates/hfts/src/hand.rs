@@ -206,6 +206,9 @@ pub struct ReachTable<C, const K: usize> {
     pub tie: f64,
     /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
     pub cap: f64,
+    /// Leaf budget of [`ReachTable::query`]'s best-bin-first search (`usize::MAX`: exact).
+    pub leaves: usize,
+    bbf: crate::bbf::BbfTree<K>,
     uniform_adaptability: bool,
     /// Per coordinate: the values sorted ascending and the entries in that order.
     sorted: Vec<(Vec<f64>, Vec<u32>)>,
@@ -234,6 +237,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             adaptability.push(a);
         }
         let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
+        let codes32: Vec<[f32; K]> = codes.iter().map(|c| c.map(|x| x as f32)).collect();
         let sorted = (0..K)
             .map(|k| {
                 let mut order: Vec<u32> = (0..codes.len() as u32).collect();
@@ -243,17 +247,14 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             })
             .collect();
         Ok(Self {
-            tree: ImmutableKdTree::new_from_slice(
-                &codes
-                    .iter()
-                    .map(|c| c.map(|x| x as f32))
-                    .collect::<Vec<_>>(),
-            ),
+            tree: ImmutableKdTree::new_from_slice(&codes32),
+            bbf: crate::bbf::BbfTree::new(&codes32),
             codes,
             configs,
             adaptability,
             tie,
             cap: f64::INFINITY,
+            leaves: usize::MAX,
             uniform_adaptability,
             sorted,
         })
@@ -262,6 +263,12 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// Sets the exactness cap of residuals (NaN or ≤ 0 means none).
     pub fn with_cap(mut self, cap: f64) -> Self {
         self.cap = if cap > 0.0 { cap } else { f64::INFINITY };
+        self
+    }
+
+    /// Sets the leaf budget of [`ReachTable::query`] (0 or `usize::MAX`: exact search).
+    pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
+        self.leaves = if leaves == 0 { usize::MAX } else { leaves };
         self
     }
 
@@ -281,38 +288,62 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     }
 
     /// Nearest stored code to `code`: `(index, residual)`, the most adaptable among entries
-    /// within `tie` of the nearest.
+    /// within `tie` of the nearest. The residual is always the true f64 distance to the
+    /// returned entry's code.
     ///
-    /// With a finite [`ReachTable::cap`] the exact search is bounded to radius `cap`: a k-d tree
-    /// answers a query far from every stored code slowly (its ball meets most cells; 45 µs
-    /// on 10⁵ codes in 6-D, `cargo run --release -p hfts --example qtime`), and such grasps are
-    /// unreachable anyway. When no
-    /// code is within the cap, the answer is the nearest code of one leaf of the tree, whose
-    /// residual (at least `cap`) is an upper bound of the true one. Residuals ≤ `cap` are exact
-    /// up to the tree's f32 search (the nearest entry is found in f32, its residual computed in
-    /// f64; two entries whose distances differ by less than f32 resolution may swap).
+    /// The search is best-bin-first ([`crate::bbf`]): cells in order of their distance to the
+    /// query, so the nearest code is usually met within a few leaves and the rest of the search
+    /// only proves it. Two bounds make it approximate, both documented on the table:
+    /// * [`ReachTable::leaves`] (default exact): stop after that many leaves of 16 codes and
+    ///   answer the best code met. FLANN's `checks`; what the thesis's k-d tree lookups used.
+    ///   Measured on the 10⁶-sample Allegro table (`cargo run --release -p hand-kin --example
+    ///   query_time`), the budget our tables use finds the exact nearest code for most queries
+    ///   and a residual within a few per cent of it for the rest (see the table's docs).
+    /// * [`ReachTable::cap`]: once no unvisited cell is within `cap` and the best code met lies
+    ///   beyond it, stop — such grasps are unreachable anyway, and proving their nearest code
+    ///   visits most of the table (45 µs on 10⁵ codes in 6-D with an exact search).
+    ///
+    /// Near-ties are taken among the codes the search met.
     pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
         let q = code.map(|x| x as f32);
-        let i = if self.cap.is_finite() {
-            let c = self.cap as f32 * (1.0 + 1e-4);
-            let nn = self.tree.nearest_n_within::<SquaredEuclidean>(
-                &q,
-                c * c,
-                NonZero::new(1).expect("1"),
-                false,
-            );
-            match nn.first() {
-                Some(n) => n.item as usize,
-                None => {
-                    // Nothing within the cap: one leaf's nearest, an upper bound of R (≥ cap).
-                    let a = self.tree.approx_nearest_one::<SquaredEuclidean>(&q).item as usize;
-                    return (a, self.distance(a, code).max(self.cap));
-                }
-            }
+        let use_tie = self.tie > 0.0 && !self.uniform_adaptability;
+        // Slack for f32 rounding so no f64 tie is missed.
+        let tie = if use_tie {
+            self.tie as f32 * (1.0 + 1e-4) + 1e-6
         } else {
-            self.tree.nearest_one::<SquaredEuclidean>(&q).item as usize
+            1e-6
         };
-        self.prefer_adaptable(code, (i, self.distance(i, code)), f64::INFINITY)
+        let cap = if self.cap.is_finite() {
+            self.cap as f32 * (1.0 + 1e-4)
+        } else {
+            f32::INFINITY
+        };
+        let mut ties = Vec::with_capacity(8);
+        let found = self.bbf.search(&q, self.leaves, tie, cap, Some(&mut ties));
+        // The nearest in f64 among the f32 candidates, then E's tie rule.
+        let mut nearest = (found.item, self.distance(found.item, code));
+        for &(_, i) in &ties {
+            let d = self.distance(i as usize, code);
+            if d < nearest.1 || (d == nearest.1 && (i as usize) < nearest.0) {
+                nearest = (i as usize, d);
+            }
+        }
+        if !use_tie {
+            return nearest;
+        }
+        let mut pick = nearest;
+        for &(_, i) in &ties {
+            let i = i as usize;
+            let d = self.distance(i, code);
+            if d > nearest.1 + self.tie {
+                continue;
+            }
+            let a = (self.adaptability[i], std::cmp::Reverse(i));
+            if a > (self.adaptability[pick.0], std::cmp::Reverse(pick.0)) {
+                pick = (i, d);
+            }
+        }
+        pick
     }
 
     /// Residual against entry `i`, in f64.

@@ -36,6 +36,7 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod bbf;
 pub mod cloud;
 mod error;
 pub mod gaiting;

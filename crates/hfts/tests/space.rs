@@ -648,6 +648,36 @@ fn reach_table_fast_paths_are_exact() {
             assert!((s - d2).abs() < 1e-12);
         }
     }
+    // E's prioritised lookup over a whole table: the most adaptable entry within `tie` of the
+    // nearest, as a brute-force scan finds it; and a leaf budget only ever over-estimates.
+    let tie = 0.03;
+    let tied = ReachTable::new(entries.clone(), tie).unwrap();
+    let budget = ReachTable::new(entries.clone(), 0.0)
+        .unwrap()
+        .with_leaf_budget(3);
+    for _ in 0..300 {
+        let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>());
+        let d = brute(&q);
+        let dist = |c: &[f64; 6]| {
+            c.iter()
+                .zip(&q)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let want = entries
+            .iter()
+            .enumerate()
+            .filter(|(_, (c, _, _))| dist(c) <= d + tie)
+            .max_by(|a, b| a.1.2.total_cmp(&b.1.2).then(b.0.cmp(&a.0)))
+            .unwrap()
+            .0;
+        let (i, ri) = tied.query(&q);
+        assert_eq!(i, want);
+        assert!((ri - dist(&entries[i].0)).abs() < 1e-12);
+        let (j, rj) = budget.query(&q);
+        assert!(rj >= d - 1e-12 && (rj - dist(&entries[j].0)).abs() < 1e-12);
+    }
     // The prioritised lookup returns the most adaptable among near-ties.
     let tied = ReachTable::new(
         vec![

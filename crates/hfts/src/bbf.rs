@@ -1,0 +1,325 @@
+//! A static k-d tree with best-bin-first nearest-neighbour search (Beis & Lowe 1997, the search
+//! FLANN and OpenCV use): exact when unbounded, or stopped after a budget of leaves for an
+//! approximate answer in bounded time.
+//!
+//! Written here because kiddo (used everywhere else) has no budgeted search: its exact search of
+//! a query far from every stored code visits most of a large table (tens of µs on 10⁶ codes in
+//! 6-D), while its one-leaf `approx_nearest_one` is often far from the nearest. The
+//! best-bin-first order visits cells by their true distance to the query (Arya & Mount's
+//! incremental cell distance), so a small budget already finds the exact nearest code for most
+//! queries; the search reports whether it proved its answer.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+const LEAF: usize = 16;
+
+#[derive(Debug, Clone)]
+enum Node {
+    Split {
+        dim: u8,
+        value: f32,
+        left: u32,
+        right: u32,
+    },
+    Leaf {
+        start: u32,
+        end: u32,
+    },
+}
+
+/// A best-bin-first k-d tree over `K`-dimensional f32 points.
+#[derive(Debug, Clone)]
+pub struct BbfTree<const K: usize> {
+    nodes: Vec<Node>,
+    /// Points in leaf order.
+    points: Vec<[f32; K]>,
+    /// Original index of each point in leaf order.
+    index: Vec<u32>,
+}
+
+/// A search answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Found {
+    /// Index of the nearest point found (into the slice the tree was built from).
+    pub item: usize,
+    /// Its squared distance (f32).
+    pub dist2: f32,
+    /// Whether the search proved it the nearest (no unvisited cell could hold a nearer point).
+    pub exact: bool,
+    /// Leaves visited.
+    pub leaves: usize,
+}
+
+#[derive(Clone, Copy)]
+struct Pending<const K: usize> {
+    bound: f32,
+    node: u32,
+    off: [f32; K],
+}
+
+impl<const K: usize> PartialEq for Pending<K> {
+    fn eq(&self, o: &Self) -> bool {
+        self.bound == o.bound && self.node == o.node
+    }
+}
+impl<const K: usize> Eq for Pending<K> {}
+impl<const K: usize> PartialOrd for Pending<K> {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl<const K: usize> Ord for Pending<K> {
+    // Min-heap on the bound, ties by node for determinism.
+    fn cmp(&self, o: &Self) -> Ordering {
+        o.bound
+            .total_cmp(&self.bound)
+            .then_with(|| o.node.cmp(&self.node))
+    }
+}
+
+impl<const K: usize> BbfTree<K> {
+    /// Builds the tree (median splits on the widest dimension; leaves of at most 16 points).
+    /// `points` must be finite and non-empty.
+    pub fn new(points: &[[f32; K]]) -> Self {
+        assert!(!points.is_empty(), "BbfTree::new: no points");
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
+        Self::build(points, &mut order, 0, &mut nodes);
+        let pts = order.iter().map(|&i| points[i as usize]).collect();
+        Self {
+            nodes,
+            points: pts,
+            index: order,
+        }
+    }
+
+    fn build(points: &[[f32; K]], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
+        let id = nodes.len() as u32;
+        let n = order.len();
+        if n <= LEAF {
+            nodes.push(Node::Leaf {
+                start: start as u32,
+                end: (start + n) as u32,
+            });
+            return id;
+        }
+        let (mut lo, mut hi) = ([f32::INFINITY; K], [f32::NEG_INFINITY; K]);
+        for &i in order.iter() {
+            let p = &points[i as usize];
+            for k in 0..K {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let dim = (0..K)
+            .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+            .unwrap_or(0);
+        if hi[dim] <= lo[dim] {
+            // All points equal: one (large) leaf.
+            nodes.push(Node::Leaf {
+                start: start as u32,
+                end: (start + n) as u32,
+            });
+            return id;
+        }
+        let mid = n / 2;
+        order.select_nth_unstable_by(mid, |&a, &b| {
+            points[a as usize][dim]
+                .total_cmp(&points[b as usize][dim])
+                .then(a.cmp(&b))
+        });
+        let value = points[order[mid] as usize][dim];
+        nodes.push(Node::Split {
+            dim: dim as u8,
+            value,
+            left: 0,
+            right: 0,
+        });
+        let (l, r) = order.split_at_mut(mid);
+        let left = Self::build(points, l, start, nodes);
+        let right = Self::build(points, r, start + mid, nodes);
+        if let Node::Split {
+            left: ll,
+            right: rr,
+            ..
+        } = &mut nodes[id as usize]
+        {
+            *ll = left;
+            *rr = right;
+        }
+        id
+    }
+
+    /// Points stored.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Never true.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The nearest point to `q` (squared Euclidean), visiting at most `max_leaves` leaves
+    /// (`usize::MAX`: exact). Ties go to the lower original index.
+    pub fn nearest(&self, q: &[f32; K], max_leaves: usize) -> Found {
+        self.search(q, max_leaves, 0.0, f32::INFINITY, None)
+    }
+
+    /// Best-bin-first search for the nearest point to `q` that also collects into `ties`
+    /// every visited point within `tie` (distance, not squared) of the nearest, as
+    /// `(squared distance, index)` (the nearest included). The search stops when it has proved
+    /// its answer (no unvisited cell is within the nearest distance + `tie`), after
+    /// `max_leaves` leaves, or once nothing unvisited lies within `cap` (distance) while the
+    /// best point lies beyond it — then the answer is only an upper bound (`exact` false).
+    pub fn search(
+        &self,
+        q: &[f32; K],
+        max_leaves: usize,
+        tie: f32,
+        cap: f32,
+        mut ties: Option<&mut Vec<(f32, u32)>>,
+    ) -> Found {
+        let cap2 = cap * cap;
+        let reach = |best: f32| {
+            let r = best.sqrt() + tie;
+            r * r
+        };
+        let mut best = (f32::INFINITY, u32::MAX);
+        let mut limit = f32::INFINITY;
+        let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        heap.push(Pending {
+            bound: 0.0,
+            node: 0,
+            off: [0.0; K],
+        });
+        let mut leaves = 0;
+        let mut exact = true;
+        while let Some(Pending { bound, node, off }) = heap.pop() {
+            if bound > limit {
+                // Every remaining cell is farther than the best point (+ tie): proved.
+                break;
+            }
+            if leaves >= max_leaves || (bound > cap2 && best.0 > cap2) {
+                exact = false;
+                break;
+            }
+            // Descend to a leaf, queueing the far children with their cell distances (the near
+            // child's cell is as far as its parent's).
+            let mut node = node;
+            loop {
+                match self.nodes[node as usize] {
+                    Node::Split {
+                        dim,
+                        value,
+                        left,
+                        right,
+                    } => {
+                        let d = dim as usize;
+                        let diff = q[d] - value;
+                        let (near, far) = if diff < 0.0 {
+                            (left, right)
+                        } else {
+                            (right, left)
+                        };
+                        let far_bound = bound - off[d] * off[d] + diff * diff;
+                        if far_bound <= limit {
+                            let mut far_off = off;
+                            far_off[d] = diff;
+                            heap.push(Pending {
+                                bound: far_bound,
+                                node: far,
+                                off: far_off,
+                            });
+                        }
+                        node = near;
+                    }
+                    Node::Leaf { start, end } => {
+                        leaves += 1;
+                        for i in start as usize..end as usize {
+                            let p = &self.points[i];
+                            let mut d2 = 0.0f32;
+                            for k in 0..K {
+                                let t = p[k] - q[k];
+                                d2 += t * t;
+                            }
+                            let id = self.index[i];
+                            if d2 < best.0 || (d2 == best.0 && id < best.1) {
+                                best = (d2, id);
+                                limit = reach(d2);
+                            }
+                            if let Some(t) = ties.as_deref_mut()
+                                && d2 <= limit
+                            {
+                                t.push((d2, id));
+                            }
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        if let Some(t) = ties {
+            t.retain(|&(d2, _)| d2 <= limit);
+        }
+        self.found(best, exact, leaves)
+    }
+
+    fn found(&self, best: (f32, u32), exact: bool, leaves: usize) -> Found {
+        Found {
+            item: best.1 as usize,
+            dist2: best.0,
+            exact,
+            leaves,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn exact_search_matches_brute_force_and_budgets_bound_the_work() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let pts: Vec<[f32; 6]> = (0..20_000)
+            .map(|_| std::array::from_fn(|k| rng.random_range(0.0..if k < 3 { 0.2 } else { 2.0 })))
+            .collect();
+        let tree = BbfTree::new(&pts);
+        let mut hits = 0;
+        for _ in 0..300 {
+            let q: [f32; 6] =
+                std::array::from_fn(|k| rng.random_range(0.0..if k < 3 { 0.2 } else { 2.0 }));
+            let brute = pts
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    (
+                        p.iter()
+                            .zip(&q)
+                            .map(|(a, b)| (a - b) * (a - b))
+                            .sum::<f32>(),
+                        i,
+                    )
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                .unwrap();
+            let f = tree.nearest(&q, usize::MAX);
+            assert!(f.exact);
+            assert_eq!((f.dist2, f.item), brute);
+            let b = tree.nearest(&q, 8);
+            assert!(b.leaves <= 8 && b.dist2 >= brute.0);
+            if b.exact {
+                assert_eq!(b.item, brute.1);
+            }
+            hits += usize::from(b.item == brute.1);
+        }
+        // Best-bin-first finds the true nearest within 8 leaves most of the time.
+        assert!(hits > 150, "{hits}");
+        // Duplicates and a single point.
+        let one = BbfTree::new(&[[1.0f32; 6]; 40]);
+        assert_eq!(one.nearest(&[0.0; 6], usize::MAX).item, 0);
+    }
+}
