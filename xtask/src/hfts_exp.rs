@@ -86,11 +86,11 @@ pub struct Plan {
 }
 
 /// An object of this section: mesh in metres, its label and thesis analogue.
-struct Object {
-    mesh: Mesh,
-    label: String,
-    analogue: String,
-    real: bool,
+pub struct Object {
+    pub mesh: Mesh,
+    pub label: String,
+    pub analogue: String,
+    pub real: bool,
 }
 
 fn scaled(mesh: &Mesh, longest: f64) -> Result<Mesh> {
@@ -112,7 +112,7 @@ fn area_cm2(mesh: &Mesh) -> f64 {
     mesh.area() * s * s * 1e4
 }
 
-fn cloud_of(o: &Object, density: f64, seed: u64, task: u64) -> Result<PointCloud> {
+pub fn cloud_of(o: &Object, density: f64, seed: u64, task: u64) -> Result<PointCloud> {
     let n = ((area_cm2(&o.mesh) * density) as usize).clamp(2_000, 400_000);
     Ok(PointCloud::sample_mesh(
         &o.mesh,
@@ -162,13 +162,8 @@ const E_FIG13: &[(&str, u32, (u32, u32, f64, f64), (u32, u32, f64, f64))] = &[
     ),
 ];
 
-pub fn run_all(
-    cfg: &Config,
-    objects_dir: &Path,
-    scans_dir: Option<&Path>,
-    rep: &mut Report,
-    out: &Path,
-) -> Result<()> {
+/// The section's objects: our fixtures scaled to household sizes, then the real scans found.
+pub fn objects(cfg: &Config, objects_dir: &Path, scans_dir: Option<&Path>) -> Result<Vec<Object>> {
     let mut objects = Vec::new();
     for (stem, size, analogue) in &cfg.fixtures {
         let p = objects_dir.join(format!("{stem}.obj"));
@@ -193,6 +188,17 @@ pub fn run_all(
             }
         }
     }
+    Ok(objects)
+}
+
+pub fn run_all(
+    cfg: &Config,
+    objects_dir: &Path,
+    scans_dir: Option<&Path>,
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    let objects = objects(cfg, objects_dir, scans_dir)?;
     rep.markdown.push_str(
         "\n# Papers C and E — Hierarchical Fingertip Space (no hand yet)\n\n\
          Fingertip spaces and hierarchies of our objects (scaled to household sizes, metres) and, when \
@@ -544,7 +550,7 @@ fn rejected_normal(cloud: &PointCloud, p: &Vector3) -> Vector3 {
     n[i]
 }
 
-fn find<'a>(objects: &'a [Object], name: &str) -> Option<&'a Object> {
+pub fn find<'a>(objects: &'a [Object], name: &str) -> Option<&'a Object> {
     objects.iter().find(|o| o.label == name)
 }
 
@@ -809,7 +815,7 @@ fn surface_errors(scene: &Scene, space: &FingertipSpace) -> (f64, f64) {
     (median(&mut d), median(&mut a))
 }
 
-fn median(v: &mut [f64]) -> f64 {
+pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }

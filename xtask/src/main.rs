@@ -5,6 +5,7 @@
 //! `--quick` mode it checks every figure against its stored tolerance band
 //! (`fixtures/experiments/paper-a-quick-bands.ron`) and fails when one leaves it.
 
+mod hands_exp;
 mod hfts_exp;
 mod paper_a;
 mod paper_b;
@@ -45,7 +46,7 @@ struct ReproduceArgs {
     /// Output directory.
     #[arg(long, default_value = "target/paper")]
     out: PathBuf,
-    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts); default all.
+    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts, hands); default all.
     #[arg(long)]
     only: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
@@ -57,6 +58,9 @@ struct ReproduceArgs {
     /// Paper A experiment configuration (RON).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Hands experiment configuration (RON; default fixtures/experiments/hands.ron).
+    #[arg(long)]
+    hands_config: Option<PathBuf>,
     /// Folder of meshes for Paper B's experiments (default: fixtures/objects).
     #[arg(long)]
     objects: Option<PathBuf>,
@@ -214,7 +218,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         }
         paper_b::run_all(&bcfg, &objects, scans.as_deref(), &mut rep, &out)?;
     }
-    if wanted("hfts") {
+    if wanted("hfts") || wanted("hands") {
         let path = root.join("fixtures/experiments/hfts.ron");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -232,7 +236,25 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             );
         }
         let objects = root.join("fixtures/objects");
-        hfts_exp::run_all(&hcfg, &objects, scans.as_deref(), &mut rep, &out)?;
+        if wanted("hfts") {
+            hfts_exp::run_all(&hcfg, &objects, scans.as_deref(), &mut rep, &out)?;
+        }
+        if wanted("hands") {
+            let path = args
+                .hands_config
+                .clone()
+                .unwrap_or_else(|| root.join("fixtures/experiments/hands.ron"));
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let file: hands_exp::ConfigFile =
+                ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
+            let mut kcfg = if args.quick { file.quick } else { file.full };
+            if let Some(s) = args.seed {
+                kcfg.seed = s;
+            }
+            let objs = hfts_exp::objects(&hcfg, &objects, scans.as_deref())?;
+            hands_exp::run_all(&kcfg, &root, &objs, &mut rep, &out)?;
+        }
     }
     let total = t0.elapsed().as_secs_f64();
     rep.markdown
@@ -244,6 +266,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             "paper-a-quick-bands.ron",
             "paper-b-quick-bands.ron",
             "hfts-quick-bands.ron",
+            "hands-quick-bands.ron",
         ] {
             failures.extend(report::check_bands(
                 &root.join("fixtures/experiments").join(name),

@@ -68,6 +68,13 @@ pub struct TableHand {
     /// Samples drawn when the table was built.
     pub sampled: usize,
     fingerprint: u64,
+    /// DOFs no grasp fingertip depends on (e.g. the Allegro's ring finger), and the links they
+    /// move: the realisation parks them out of the object's way.
+    idle: (Vec<usize>, Vec<usize>),
+    /// Every link but the grasp fingertips' links: what must not touch the object.
+    body: Vec<usize>,
+    /// Stored configurations a realisation tries (see [`TableHand::with_alternatives`]).
+    alternatives: usize,
     /// The hash grid of the last object cloud realised against (keyed by a hash of its points).
     #[allow(clippy::type_complexity)]
     grid: std::sync::Mutex<
@@ -223,12 +230,20 @@ impl TableHand {
             .map_err(|e| HandError::BadJoints(format!("reachability table: {e}")))?
             .with_cap(params.cap)
             .with_leaf_budget(params.leaves);
+        let idle = idle_parts(&hand);
+        let tips: Vec<usize> = hand.grasp.iter().map(|&t| hand.tips[t].link).collect();
+        let body = (0..hand.kin.links.len())
+            .filter(|l| !tips.contains(l))
+            .collect();
         Ok(Self {
             hand,
             collision,
             table,
             sampled,
             fingerprint,
+            idle,
+            body,
+            alternatives: 8,
             grid: std::sync::Mutex::new(None),
         })
     }
@@ -444,13 +459,6 @@ impl HandModel for TableHand {
         start: &Reach<Vec<f32>>,
         object: &PointCloud,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
-        let r = realise(
-            &self.hand,
-            targets,
-            start.config.iter().map(|&x| x as f64).collect(),
-            &RealiseParams::default(),
-        )
-        .map_err(|e| HftsError::Hand(e.to_string()))?;
         let pts = object.points();
         // Keyed by the cloud's contents (FNV-1a of the coordinates), not its address.
         let key = (
@@ -479,18 +487,89 @@ impl HandModel for TableHand {
             }
         };
         let pts: &[Vector3] = &pts;
+        // The table's configuration first, then the next-nearest stored codes: configurations
+        // with nearly the same fingertip geometry can hold the palm and the other links quite
+        // differently, and one of them may clear the object where the first does not.
+        let mut starts = vec![start.config.clone()];
+        if self.alternatives > 1 {
+            let c = Self::code_of(targets)?;
+            for (i, _) in self.table.nearest_k(&c, self.alternatives) {
+                let cfg = self.table.entry(i).1;
+                if starts.len() < self.alternatives && !starts.contains(cfg) {
+                    starts.push(cfg.clone());
+                }
+            }
+        }
+        let good = 2.0 * self.hand.desc.radius;
+        let mut best: Option<(bool, f64, Realisation<Vec<f32>>)> = None;
+        for cfg in &starts {
+            let r = self.realise_from(targets, cfg, pts, &grid)?;
+            let worst = r.position_errors.iter().copied().fold(0.0, f64::max);
+            let done = !r.collides && worst <= good;
+            let better = best
+                .as_ref()
+                .is_none_or(|(c, w, _)| (r.collides, worst) < (*c, *w));
+            if better {
+                best = Some((r.collides, worst, r));
+            }
+            if done {
+                break;
+            }
+        }
+        Ok(best.expect("at least one start").2)
+    }
+}
+
+impl TableHand {
+    /// Sets how many stored configurations a realisation tries (the table's, then the
+    /// next-nearest codes') until one is collision-free with every fingertip within two pad
+    /// radii of its contact; 1 tries only the table's answer.
+    pub fn with_alternatives(mut self, n: usize) -> Self {
+        self.alternatives = n.max(1);
+        self
+    }
+
+    /// One realisation from stored configuration `start`: DLS onto the targets, idle fingers
+    /// parked, fingers opened off collisions and closed onto the surface, collision verdict.
+    fn realise_from(
+        &self,
+        targets: &[Target],
+        start: &[f32],
+        pts: &[Vector3],
+        grid: &Grid,
+    ) -> Result<Realisation<Vec<f32>>, HftsError> {
+        let r = realise(
+            &self.hand,
+            targets,
+            start.iter().map(|&x| x as f64).collect(),
+            &RealiseParams::default(),
+        )
+        .map_err(|e| HftsError::Hand(e.to_string()))?;
         let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-        let r = open_and_close(&self.hand, &self.collision, r, pts, &grid, targets);
+        let mut r = r;
+        park_idle(
+            &self.hand,
+            &self.collision,
+            &self.idle,
+            &mut r,
+            pts,
+            grid,
+            &contacts,
+        );
+        let r = open_and_close(&self.hand, &self.collision, r, pts, grid, targets);
         let mut ws = self.hand.workspace();
         self.hand.forward(&r.q, &mut ws);
+        // C §4.4: reject if the hand touches the object anywhere but at the fingertips — the
+        // grasp fingertips' own links are the contact elements and are not checked.
         let collides = self.collision.self_collides(&ws)
-            || self.collision.hits_cloud(
+            || self.collision.hits_cloud_links(
                 &ws,
                 &r.pose,
                 pts,
-                &grid,
+                grid,
                 &contacts,
                 1.5 * self.hand.desc.radius,
+                Some(&self.body),
             );
         Ok(Realisation {
             config: r.q.iter().map(|&x| x as f32).collect(),
@@ -503,8 +582,79 @@ impl HandModel for TableHand {
     }
 }
 
-/// C §4.4's last step, with the hand base fixed: every grasp finger whose links hit the cloud
-/// (away from the contact patches) or whose pad sinks into the surface opens, and every pad off
+/// The DOFs no grasp fingertip's chain uses, and every link they move.
+fn idle_parts(hand: &Hand) -> (Vec<usize>, Vec<usize>) {
+    let used: Vec<usize> = hand
+        .grasp
+        .iter()
+        .flat_map(|&t| hand.tips[t].chain.iter())
+        .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
+        .collect();
+    let idle: Vec<usize> = (0..hand.dof_count())
+        .filter(|d| !used.contains(d))
+        .collect();
+    // Joints are in topological order: a link moves with an idle DOF if its joint is driven
+    // by one or its parent link moves.
+    let mut moves = vec![false; hand.kin.links.len()];
+    for j in &hand.kin.joints {
+        let driven = j.drive.is_some_and(|d| idle.contains(&d.dof));
+        if driven || moves[j.parent] {
+            moves[j.child] = true;
+        }
+    }
+    let links = (0..moves.len()).filter(|&l| moves[l]).collect();
+    (idle, links)
+}
+
+/// Parks the fingers no grasp fingertip uses (the table leaves them anywhere): straight
+/// (the joint values nearest 0), else fully flexed, else fully extended — the first posture in
+/// which their links neither touch the object nor the rest of the hand.
+fn park_idle(
+    hand: &Hand,
+    collision: &CollisionModel,
+    idle: &(Vec<usize>, Vec<usize>),
+    r: &mut Realised,
+    points: &[Vector3],
+    grid: &Grid,
+    contacts: &[Vector3],
+) {
+    let (dofs, links) = idle;
+    if dofs.is_empty() {
+        return;
+    }
+    let mut ws = hand.workspace();
+    let postures = [
+        |d: &crate::model::Dof| 0.0f64.clamp(d.lower, d.upper),
+        |d: &crate::model::Dof| d.upper,
+        |d: &crate::model::Dof| d.lower,
+    ];
+    let mut q = r.q.clone();
+    for (k, posture) in postures.iter().enumerate() {
+        for &d in dofs {
+            q[d] = posture(&hand.kin.dofs[d]);
+        }
+        hand.forward(&q, &mut ws);
+        let clear = !collision.hits_cloud_links(
+            &ws,
+            &r.pose,
+            points,
+            grid,
+            contacts,
+            1.5 * hand.desc.radius,
+            Some(links),
+        ) && !collision.self_collides(&ws);
+        if clear || k == 0 {
+            r.q.clone_from(&q);
+        }
+        if clear {
+            return;
+        }
+    }
+}
+
+/// C §4.4's last step, with the hand base fixed: every grasp finger whose links (but its
+/// fingertip link) hit the cloud (away from the contact patches) or whose pad sinks into the
+/// surface opens, and every pad off
 /// the surface closes, along the joint direction `J_fᵀ n_f` of that finger's own DOFs, until
 /// each pad rests on the surface (within 1 mm) or 40 steps have passed.
 pub fn open_and_close(
@@ -544,11 +694,13 @@ pub fn open_and_close(
                 })
                 .collect();
             let dofs: Vec<usize> = mine.into_iter().filter(|d| !others.contains(d)).collect();
+            // The finger's links but its fingertip link (the contact element, whose sinking
+            // into the surface the pad height below catches).
             let links: Vec<usize> = hand.tips[t]
                 .chain
                 .iter()
                 .map(|&ji| hand.kin.joints[ji].child)
-                .chain(std::iter::once(hand.tips[t].link))
+                .filter(|&l| l != hand.tips[t].link)
                 .collect();
             (dofs, links)
         })

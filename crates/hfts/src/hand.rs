@@ -346,6 +346,24 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         pick
     }
 
+    /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`.
+    /// Exact (a k-d tree search; slower than [`ReachTable::query`] for far codes — for
+    /// occasional use such as trying alternative configurations in a realisation).
+    pub fn nearest_k(&self, code: &[f64; K], k: usize) -> Vec<(usize, f64)> {
+        let Some(k) = NonZero::new(k.min(self.codes.len())) else {
+            return Vec::new();
+        };
+        let q = code.map(|x| x as f32);
+        let mut v: Vec<(usize, f64)> = self
+            .tree
+            .nearest_n::<SquaredEuclidean>(&q, k)
+            .into_iter()
+            .map(|n| (n.item as usize, self.distance(n.item as usize, code)))
+            .collect();
+        v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        v
+    }
+
     /// Residual against entry `i`, in f64.
     fn distance(&self, i: usize, code: &[f64; K]) -> f64 {
         self.codes[i]

@@ -110,6 +110,11 @@ impl Scene {
     /// The surface point nearest `p`: its distance from `p` and the outward normal of its
     /// triangle (the mesh's winding, outward for meshes loaded through `grasp-mesh`).
     pub fn nearest(&self, p: &Vector3) -> Option<(f64, Vector3)> {
+        self.nearest_point(p).map(|(q, n)| ((q - p).norm(), n))
+    }
+
+    /// The surface point nearest `p` and the outward normal of its triangle.
+    pub fn nearest_point(&self, p: &Vector3) -> Option<(Vector3, Vector3)> {
         use parry3d_f64::shape::CompositeShapeRef;
         let q = PVec::new(p.x, p.y, p.z);
         let (tri, proj, _) =
@@ -117,8 +122,10 @@ impl Scene {
         let t = self.mesh.triangle(tri);
         let n = (t.b - t.a).cross(t.c - t.a);
         let n = Vector3::new(n.x, n.y, n.z);
-        let d = Vector3::new(proj.point.x - p.x, proj.point.y - p.y, proj.point.z - p.z);
-        Some((d.norm(), if n.norm() > 0.0 { n.normalize() } else { n }))
+        Some((
+            Vector3::new(proj.point.x, proj.point.y, proj.point.z),
+            if n.norm() > 0.0 { n.normalize() } else { n },
+        ))
     }
 
     /// One depth image as a point cloud (no normals; the sensor position is recorded so

@@ -1,0 +1,868 @@
+//! Papers C and E with real hands (our URDFs): reachability tables of the Barrett BH8-282 and
+//! the Allegro, C-fig6 (Barrett, Alg. 4, two fingertip sizes: stable after realisation, rounds,
+//! time per round), C-fig9 (positioning-error tolerance), E-fig13 (Allegro, Alg. 7, Tp ∈ {10,
+//! 40}: levels, nodes, time, success rate, θ), E-fig21 (Alg. 8 with the Allegro table: time and
+//! explored nodes), and pictures of realised grasps.
+
+use crate::hfts_exp::{Object, cloud_of, find, median};
+use crate::render::{PointPanel, render_points};
+use crate::report::{Report, bar, f};
+use anyhow::{Context, Result};
+use grasp_mesh::Vector3;
+use grasp_wrench::sampling::task_rng;
+use hand_kin::Hand;
+use hand_kin::reach::{TableHand, TableParams};
+use hfts::gaiting::{GaitParams, gait, rest_lengths};
+use hfts::hand::{HandModel, Target};
+use hfts::planner::{PlanOutcome, Planner, PlannerParams};
+use hfts::scanner::Scene;
+use hfts::{
+    Builder, Criterion, FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams,
+};
+use indicatif::ParallelProgressIterator;
+use rand::Rng;
+use rayon::prelude::*;
+use serde::Deserialize;
+use std::path::Path;
+use std::time::Instant;
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ConfigFile {
+    pub full: Config,
+    pub quick: Config,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct HandCfg {
+    /// URDF and description, relative to the repository root.
+    pub urdf: String,
+    pub hand: String,
+    /// Configurations sampled for the reachability table.
+    pub samples: usize,
+    /// Keep a sample only above this adaptability (E: 0.02 in their units; see the report).
+    pub min_adaptability: f64,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Config {
+    pub seed: u64,
+    /// Points sampled per cm² of surface.
+    pub density: f64,
+    pub barrett: HandCfg,
+    pub allegro: HandCfg,
+    /// C-fig6's objects (labels of the HFTS section's objects) and fingertip sizes r1 < r2.
+    pub c_objects: Vec<String>,
+    pub c_radii: (f64, f64),
+    pub c_lambda: f64,
+    pub c_runs: usize,
+    /// C-fig9: perturbed copies per accepted grasp.
+    pub c_perturbations: usize,
+    /// E-fig13's objects, fingertip radius, κ, Tp values and runs.
+    pub e_objects: Vec<String>,
+    pub e_radius: f64,
+    pub e_kappa: f64,
+    pub tps: Vec<usize>,
+    pub e_runs: usize,
+    /// Restarts allowed per grasp (both papers restart on failure).
+    pub max_rounds: usize,
+    /// "Reachability residual too large" (C §5.1, E's restart rule): the bound per paper. C
+    /// gives none; the BH8-282's 4 DOFs leave residuals of its good grasps far above E's.
+    pub c_max_residual: f64,
+    pub e_max_residual: f64,
+    /// Friction coefficients. C states none (B, its companion on meshes, uses 1); E's planner
+    /// default here is 0.5.
+    pub c_mu: f64,
+    pub e_mu: f64,
+}
+
+/// C-fig6 (Barrett, 100 runs): object, #units r1/r2, stable % r1/r2, rounds r1/r2, s per round
+/// r1/r2 (Python/OpenRAVE).
+#[allow(clippy::type_complexity)]
+const C_FIG6: &[(&str, (u32, u32), (f64, f64), (f64, f64), (f64, f64))] = &[
+    (
+        "bunny",
+        (3276, 293),
+        (98.0, 100.0),
+        (1.73, 1.64),
+        (13.08, 6.03),
+    ),
+    ("plane", (579, 96), (75.0, 89.0), (3.16, 3.98), (8.35, 5.97)),
+    (
+        "waschmittel",
+        (4236, 644),
+        (95.0, 95.0),
+        (1.51, 1.22),
+        (17.25, 9.13),
+    ),
+    (
+        "cup",
+        (3068, 730),
+        (98.0, 97.0),
+        (1.42, 1.51),
+        (13.00, 8.19),
+    ),
+    ("spoon", (91, 49), (88.0, 91.0), (1.83, 1.91), (8.22, 3.31)),
+    (
+        "milk box",
+        (3936, 842),
+        (100.0, 100.0),
+        (2.69, 3.73),
+        (13.68, 9.98),
+    ),
+];
+
+fn load_hand(root: &Path, h: &HandCfg, seed: u64, label: &str) -> Result<(TableHand, f64)> {
+    let hand = Hand::load(&root.join(&h.urdf), &root.join(&h.hand))
+        .with_context(|| format!("loading {}", h.urdf))?;
+    let params = TableParams {
+        samples: h.samples,
+        min_adaptability: h.min_adaptability,
+        seed,
+        ..Default::default()
+    };
+    let pb = bar(h.samples, &format!("{label} reachability table"));
+    let t = Instant::now();
+    let th = TableHand::build_parallel(hand, &params, |n, f| {
+        (0..n)
+            .into_par_iter()
+            .progress_with(pb.clone())
+            .map(f)
+            .collect()
+    })?;
+    pb.finish_and_clear();
+    Ok((th, t.elapsed().as_secs_f64()))
+}
+
+/// Object points, overlay points (hand and contacts) and a label, for [`render_points`].
+type Picture = (
+    Vec<(Vector3, Vector3, String)>,
+    Vec<(Vector3, Vector3, String)>,
+    String,
+);
+
+/// One planned grasp, judged after realisation.
+struct Judged {
+    outcome: PlanOutcome<Vec<f32>>,
+    /// Realised fingertips on the surface (within a pad radius), collision-free, and Qµ > 0
+    /// at the surface points they touch (true mesh normals).
+    stable: bool,
+    /// Qµ at the realised contacts.
+    q_realised: f64,
+}
+
+/// The realised fingertips' contacts on the true surface: the nearest mesh point and its
+/// outward normal; `None` when a fingertip is farther than `touch` from the surface.
+fn realised_contacts(scene: &Scene, tips: &[Vector3], touch: f64) -> Option<Vec<Target>> {
+    tips.iter()
+        .map(|p| {
+            let (q, n) = scene.nearest_point(p)?;
+            ((q - p).norm() <= touch).then_some(Target {
+                position: q,
+                normal: n,
+            })
+        })
+        .collect()
+}
+
+fn judge<H: HandModel<Config = Vec<f32>>>(
+    planner: &mut Planner<'_, H>,
+    scene: &Scene,
+    outcome: PlanOutcome<Vec<f32>>,
+    touch: f64,
+) -> Judged {
+    let r = &outcome.realisation;
+    let (stable, q) = if outcome.accepted && !r.collides {
+        match realised_contacts(scene, &r.fingertips, touch) {
+            Some(c) => {
+                let q = planner.quality(&c);
+                (q > 0.0, q)
+            }
+            None => (false, 0.0),
+        }
+    } else {
+        (false, 0.0)
+    };
+    Judged {
+        outcome,
+        stable,
+        q_realised: q,
+    }
+}
+
+pub fn run_all(
+    cfg: &Config,
+    root: &Path,
+    objects: &[Object],
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    rep.markdown.push_str(
+        "\n# Papers C and E with real hands\n\n\
+         The HFTS planner with our Barrett BH8-282 (paper C) and Allegro (paper E) URDFs \
+         (`fixtures/hands/`, written from the manufacturers' kinematic data): reachability tables, \
+         realisation (rigid fit, damped least squares on positions and normals, open colliding \
+         fingers, close onto the surface) and collision checks against the object's cloud. A grasp \
+         counts as **stable after realisation** only if the planner accepted it (stable, R ≤ 0.05, \
+         collision-free, every fingertip within two pad radii of its contact) *and* the realised \
+         fingertips touch the true surface (within one pad radius) at points whose Qµ (µ = 0.5, \
+         true mesh normals) is positive.\n",
+    );
+    let t0 = Instant::now();
+    let (barrett, tb) = load_hand(root, &cfg.barrett, cfg.seed, "Barrett")?;
+    let (allegro, ta) = load_hand(root, &cfg.allegro, cfg.seed + 1, "Allegro")?;
+    rep.h2("Reachability tables");
+    let rows = vec![
+        vec![
+            barrett.hand.desc.name.clone(),
+            barrett.hand.dof_count().to_string(),
+            cfg.barrett.samples.to_string(),
+            barrett.len().to_string(),
+            f(tb, 2),
+        ],
+        vec![
+            allegro.hand.desc.name.clone(),
+            allegro.hand.dof_count().to_string(),
+            cfg.allegro.samples.to_string(),
+            allegro.len().to_string(),
+            f(ta, 2),
+        ],
+    ];
+    rep.table(
+        &[
+            "hand",
+            "DOFs",
+            "sampled",
+            "kept (self-collision-free)",
+            "build s",
+        ],
+        &rows,
+    );
+    rep.set(
+        "hands/tables/allegro_kept_fraction",
+        allegro.len() as f64 / cfg.allegro.samples as f64,
+    );
+    rep.set(
+        "hands/tables/barrett_kept_fraction",
+        barrett.len() as f64 / cfg.barrett.samples as f64,
+    );
+    rep.p(&format!(
+        "Uniform samples within the joint limits, kept when self-collision-free (E §6.1; the adaptability \
+         threshold is 0 here: the Barrett's coupled fingers have one DOF each, so their pads cannot move in \
+         their tangent planes and E Eq. 12 gives them no adaptability). Built on all cores; the lookup is an \
+         exact best-bin-first k-d tree search. ({:.1} s)",
+        t0.elapsed().as_secs_f64()
+    ));
+    c_fig6(cfg, &barrett, objects, rep, out)?;
+    e_fig13(cfg, &allegro, objects, rep, out)?;
+    Ok(())
+}
+
+/// What a batch of planner runs works on.
+struct Setup<'a> {
+    space: &'a FingertipSpace,
+    graph: &'a FingertipHierarchy,
+    hand: &'a TableHand,
+    cloud: &'a PointCloud,
+    scene: &'a Scene,
+}
+
+/// `runs` planner calls in parallel, each with its own seeded stream (`task + k`), judged.
+fn plan_runs(
+    s: &Setup<'_>,
+    params: PlannerParams,
+    runs: usize,
+    (seed, task): (u64, u64),
+    msg: &str,
+) -> Result<Vec<Judged>> {
+    let touch = s.hand.hand.desc.radius;
+    let pb = bar(runs, msg);
+    let v: Vec<Result<Judged>> = (0..runs)
+        .into_par_iter()
+        .progress_with(pb.clone())
+        .map(|k| {
+            let mut rng = task_rng(seed, task + k as u64);
+            let mut pl = Planner::new(s.space, s.graph, s.hand, s.cloud, params)?;
+            let o = pl.plan(&mut rng)?;
+            Ok(judge(&mut pl, s.scene, o, touch))
+        })
+        .collect();
+    pb.finish_and_clear();
+    v.into_iter().collect()
+}
+
+/// How much of the object the hand can hold stably: among `n` random triples of fingertip
+/// units, the share that is force-closed and the smallest residual among those.
+fn overlap<H: HandModel<Config = Vec<f32>>>(
+    planner: &mut Planner<'_, H>,
+    graph: &FingertipHierarchy,
+    hand: &H,
+    n: usize,
+    seed: u64,
+    task: u64,
+) -> Result<(f64, f64)> {
+    let mut rng = task_rng(seed, task);
+    let leaves = graph.level(0);
+    let (mut stable, mut best) = (0usize, f64::INFINITY);
+    for _ in 0..n {
+        let t: Vec<Target> = (0..3)
+            .map(|_| {
+                let node = graph.node(leaves[rng.random_range(0..leaves.len())]);
+                Target {
+                    position: node.position,
+                    normal: node.normal,
+                }
+            })
+            .collect();
+        if planner.quality(&t) > 0.0 {
+            stable += 1;
+            best = best.min(hand.reachability(&t)?.residual);
+        }
+    }
+    Ok((pct(stable, n), best))
+}
+
+/// Why the failed runs' last grasps failed: unstable (Qµ = 0), residual over the bound, hand
+/// collides, a fingertip off its contact, or off the surface / unstable once realised.
+fn failures(res: &[Judged], max_residual: f64, max_error: f64) -> String {
+    let mut c = [0usize; 5];
+    for j in res.iter().filter(|j| !j.stable) {
+        let o = &j.outcome;
+        let k = if o.q <= 0.0 {
+            0
+        } else if o.residual > max_residual {
+            1
+        } else if o.realisation.collides {
+            2
+        } else if o.realisation.position_errors.iter().any(|e| *e > max_error) {
+            3
+        } else {
+            4
+        };
+        c[k] += 1;
+    }
+    format!("{} / {} / {} / {} / {}", c[0], c[1], c[2], c[3], c[4])
+}
+
+fn pct(n: usize, of: usize) -> f64 {
+    100.0 * n as f64 / of.max(1) as f64
+}
+
+fn c_fig6(
+    cfg: &Config,
+    hand: &TableHand,
+    objects: &[Object],
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let mut rows = Vec::new();
+    let mut tol_rows = Vec::new();
+    let mut picture: Option<Picture> = None;
+    let radius = hand.hand.desc.radius;
+    let params = PlannerParams {
+        max_rounds: cfg.max_rounds,
+        max_residual: cfg.c_max_residual,
+        mu: cfg.c_mu,
+        max_position_error: Some(2.0 * radius),
+        ..PlannerParams::paper_c()
+    };
+    for (oi, name) in cfg.c_objects.iter().enumerate() {
+        let Some(o) = find(objects, name) else {
+            continue;
+        };
+        let cloud = cloud_of(o, cfg.density, cfg.seed, 700 + oi as u64)?;
+        let scene = Scene::new(&o.mesh)?;
+        let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
+        for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
+            let space = FingertipSpace::extract(
+                &cloud,
+                &UnitParams {
+                    radius: r,
+                    criterion: Criterion::Variance {
+                        lambda: cfg.c_lambda,
+                    },
+                    ..Default::default()
+                },
+            )?;
+            let graph = FingertipHierarchy::build(
+                &space,
+                &HierarchyParams {
+                    // C §5.1: l = 4 levels, 20 cells under the root, η = 1.
+                    builder: Builder::Agglomerative { levels: 4 },
+                    eta: 1.0,
+                    seed: cfg.seed,
+                    ..Default::default()
+                },
+            );
+            let graph = match graph {
+                Ok(g) => g,
+                Err(e) => {
+                    rows.push(vec![
+                        o.label.clone(),
+                        format!("r{}", ri + 1),
+                        space.len().to_string(),
+                        format!("no hierarchy: {e}"),
+                    ]);
+                    continue;
+                }
+            };
+            let res = plan_runs(
+                &Setup {
+                    space: &space,
+                    graph: &graph,
+                    hand,
+                    cloud: &cloud,
+                    scene: &scene,
+                },
+                params,
+                cfg.c_runs,
+                (cfg.seed, 20_000 + 1000 * oi as u64 + 500 * ri as u64),
+                &format!("C-fig6 Barrett on {} (r{})", o.label, ri + 1),
+            )?;
+            let n = res.len();
+            let stable = res.iter().filter(|j| j.stable).count();
+            let accepted = res.iter().filter(|j| j.outcome.accepted).count();
+            let (fc, rmin) = {
+                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
+                overlap(
+                    &mut pl,
+                    &graph,
+                    hand,
+                    20_000,
+                    cfg.seed,
+                    25_000 + 10 * oi as u64 + ri as u64,
+                )?
+            };
+            let rounds = res.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
+            let mut per_round: Vec<f64> = res
+                .iter()
+                .map(|j| j.outcome.seconds / j.outcome.rounds as f64 * 1e3)
+                .collect();
+            let mut err: Vec<f64> = res
+                .iter()
+                .filter(|j| j.outcome.accepted)
+                .flat_map(|j| j.outcome.realisation.position_errors.clone())
+                .map(|e| e * 1e3)
+                .collect();
+            let key = format!("hands/c_fig6/{}/r{}", o.label, ri + 1);
+            rep.set(&format!("{key}/stable_pct"), pct(stable, n));
+            rep.set(&format!("{key}/mean_rounds"), rounds);
+            rep.set(
+                &format!("{key}/median_ms_per_round"),
+                median(&mut per_round),
+            );
+            let (pu, ps, pr, pt) = match paper {
+                Some(p) => {
+                    let pick = |t: (f64, f64)| if ri == 0 { t.0 } else { t.1 };
+                    (
+                        if ri == 0 { p.1.0 } else { p.1.1 }.to_string(),
+                        format!("{}%", pick(p.2)),
+                        f(pick(p.3), 1),
+                        f(pick(p.4), 1),
+                    )
+                }
+                None => ("–".into(), "–".into(), "–".into(), "–".into()),
+            };
+            rows.push(vec![
+                format!("{}{}", o.label, if o.real { " (real)" } else { "" }),
+                format!("r{} = {} mm", ri + 1, r * 1e3),
+                format!("{} / {pu}", space.len()),
+                format!("{}% / {ps}", f(pct(stable, n), 0)),
+                format!("{}%", f(pct(accepted, n), 0)),
+                format!("{} / {pr}", f(rounds, 2)),
+                format!("{} ms / {pt} s", f(median(&mut per_round), 1)),
+                f(median(&mut err), 1),
+                failures(&res, params.max_residual, 2.0 * radius),
+                format!("{}% / {}", f(fc, 1), f(rmin, 3)),
+            ]);
+            // C-fig9: move every contact of each stable grasp to a random surface point within
+            // 1 and 2 fingertip sizes and test stability there.
+            if ri == 0 {
+                let mut rng = task_rng(cfg.seed, 30_000 + oi as u64);
+                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
+                let pts = cloud.points();
+                let normals = cloud.normals().context("cloud without normals")?;
+                let mut counts = [(0usize, 0usize); 2];
+                for j in res.iter().filter(|j| j.stable) {
+                    for (si, scale) in [1.0, 2.0].into_iter().enumerate() {
+                        let tol = scale * radius;
+                        let near: Vec<Vec<usize>> = j
+                            .outcome
+                            .contacts
+                            .iter()
+                            .map(|c| {
+                                (0..pts.len())
+                                    .filter(|&i| (pts[i] - c).norm() <= tol)
+                                    .collect()
+                            })
+                            .collect();
+                        for _ in 0..cfg.c_perturbations {
+                            let t: Vec<Target> = near
+                                .iter()
+                                .map(|v| {
+                                    let i = v[rng.random_range(0..v.len())];
+                                    Target {
+                                        position: pts[i],
+                                        normal: normals[i],
+                                    }
+                                })
+                                .collect();
+                            counts[si].1 += 1;
+                            if pl.quality(&t) > 0.0 {
+                                counts[si].0 += 1;
+                            }
+                        }
+                    }
+                }
+                rep.set(
+                    &format!("hands/c_fig9/{}/within1_stable_pct", o.label),
+                    pct(counts[0].0, counts[0].1),
+                );
+                tol_rows.push(vec![
+                    o.label.clone(),
+                    stable.to_string(),
+                    format!("{}%", f(pct(counts[0].0, counts[0].1), 1)),
+                    format!("{}%", f(pct(counts[1].0, counts[1].1), 1)),
+                ]);
+                if picture.is_none()
+                    && let Some(j) = res.iter().find(|j| j.stable)
+                {
+                    picture = Some(grasp_picture(hand, &cloud, j, &o.label)?);
+                }
+            }
+        }
+    }
+    if rows.is_empty() {
+        return Ok(());
+    }
+    rep.h2("C-fig6 — the Barrett BH8-282 with Alg. 4 (ours / paper)");
+    rep.p(&format!(
+        "Alg. 4 (best child, no penalties, α = 0.4, µ = 0.5, maxIter 100 per level, up to {} rounds) on \
+         complete-linkage hierarchies of variance-criterion units (λ = {}) for the two fingertip sizes, {} runs \
+         each on one core per run; the Barrett table holds {} configurations. Time per round includes the \
+         realisation. ({:.1} s)",
+        cfg.max_rounds,
+        cfg.c_lambda,
+        cfg.c_runs,
+        hand.len(),
+        t0.elapsed().as_secs_f64()
+    ));
+    rep.table(
+        &[
+            "object",
+            "fingertip size",
+            "#units ours / paper",
+            "stable after realisation ours / paper",
+            "accepted by the planner",
+            "mean rounds ours / paper",
+            "median time per round ours / paper",
+            "median fingertip error mm (accepted)",
+            "failed: unstable / R / collides / off target / not stable realised",
+            "random unit triples force-closed / their least R",
+        ],
+        &rows,
+    );
+    rep.p(
+        "Our objects stand in for the paper's (same kinds of shape, household sizes); the scans are real. \
+         Paper C's times are Python/OpenRAVE seconds, ours compiled milliseconds. Where our stable rate falls \
+         below the paper's, the cause is the honest realisation test: a grasp counts only if the realised \
+         fingertips touch the true surface and are stable there, which paper C's simulation judged the same \
+         way but with its own Barrett model and closing controller.",
+    );
+    if !tol_rows.is_empty() {
+        rep.h2("C-fig9 — positioning-error tolerance");
+        rep.p(&format!(
+            "Every contact of each stable r1 grasp moved to a random cloud point within one and two fingertip \
+             sizes (pad radius {} mm), {} times per grasp; the share of moved grasps still stable (Qµ > 0). \
+             Paper C: the neighbours of synthesised grasps stay stable with high probability.",
+            radius * 1e3,
+            cfg.c_perturbations
+        ));
+        rep.table(
+            &["object", "stable grasps", "within 1 size", "within 2 sizes"],
+            &tol_rows,
+        );
+    }
+    if let Some((pts, overlay, label)) = picture {
+        render_points(
+            &out.join("hands_barrett.svg"),
+            &[PointPanel {
+                title: format!("Barrett grasp on {label}"),
+                points: pts,
+                overlay,
+            }],
+            Vector3::new(1.0, -1.2, 0.6),
+        )?;
+        rep.figure(
+            "hands_barrett.svg",
+            "A stable Barrett grasp after realisation: object grey, hand blue, contacts red",
+        );
+    }
+    Ok(())
+}
+
+/// Object points (grey), hand shape points (blue) and the realised fingertips (red).
+fn grasp_picture(hand: &TableHand, cloud: &PointCloud, j: &Judged, label: &str) -> Result<Picture> {
+    let r = &j.outcome.realisation;
+    let q: Vec<f64> = r.config.iter().map(|&x| x as f64).collect();
+    let mut ws = hand.hand.workspace();
+    hand.hand.forward(&q, &mut ws);
+    let pts = hand_kin::scene::hand_points(&hand.hand, &ws, &r.pose, 0.004);
+    let normals = cloud.normals().context("cloud without normals")?;
+    let step = (cloud.len() / 6000).max(1);
+    let obj: Vec<_> = (0..cloud.len())
+        .step_by(step)
+        .map(|i| (cloud.points()[i], normals[i], "#b0b0b0".to_string()))
+        .collect();
+    let mut overlay: Vec<_> = pts
+        .iter()
+        .map(|(p, _)| (*p, Vector3::z(), "#3b6fd8".to_string()))
+        .collect();
+    for p in &r.fingertips {
+        overlay.push((*p, Vector3::z(), "#e0312b".to_string()));
+    }
+    Ok((obj, overlay, label.to_string()))
+}
+
+fn e_fig13(
+    cfg: &Config,
+    hand: &TableHand,
+    objects: &[Object],
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let mut rows = Vec::new();
+    let mut gait_rows = Vec::new();
+    let mut picture = None;
+    let params = PlannerParams {
+        max_rounds: cfg.max_rounds,
+        max_residual: cfg.e_max_residual,
+        mu: cfg.e_mu,
+        max_position_error: Some(2.0 * hand.hand.desc.radius),
+        ..PlannerParams::paper_e()
+    };
+    for (oi, name) in cfg.e_objects.iter().enumerate() {
+        let Some(o) = find(objects, name) else {
+            continue;
+        };
+        let cloud = cloud_of(o, cfg.density, cfg.seed, 800 + oi as u64)?;
+        let scene = Scene::new(&o.mesh)?;
+        let space = FingertipSpace::extract(
+            &cloud,
+            &UnitParams {
+                radius: cfg.e_radius,
+                criterion: Criterion::Curvature { kappa: cfg.e_kappa },
+                ..Default::default()
+            },
+        )?;
+        for &tp in &cfg.tps {
+            let graph = FingertipHierarchy::build(
+                &space,
+                &HierarchyParams {
+                    builder: Builder::TopDown { tp },
+                    seed: cfg.seed,
+                    ..Default::default()
+                },
+            )?;
+            let res = plan_runs(
+                &Setup {
+                    space: &space,
+                    graph: &graph,
+                    hand,
+                    cloud: &cloud,
+                    scene: &scene,
+                },
+                params,
+                cfg.e_runs,
+                (cfg.seed, 40_000 + 1000 * oi as u64 + tp as u64),
+                &format!("E-fig13 Allegro on {} (Tp = {tp})", o.label),
+            )?;
+            let n = res.len();
+            let stable = res.iter().filter(|j| j.stable).count();
+            let mut per_run: Vec<f64> = res.iter().map(|j| j.outcome.seconds * 1e3).collect();
+            let mut theta: Vec<f64> = res
+                .iter()
+                .filter(|j| j.stable)
+                .map(|j| j.outcome.theta * 100.0)
+                .collect();
+            let mut qr: Vec<f64> = res
+                .iter()
+                .filter(|j| j.stable)
+                .map(|j| j.q_realised * 100.0)
+                .collect();
+            let key = format!("hands/e_fig13/{}/tp{tp}", o.label);
+            rep.set(&format!("{key}/success_pct"), pct(stable, n));
+            rep.set(&format!("{key}/median_ms_per_run"), median(&mut per_run));
+            rep.set(&format!("{key}/levels"), graph.levels() as f64);
+            rows.push(vec![
+                format!("{}{}", o.label, if o.real { " (real)" } else { "" }),
+                o.analogue.clone(),
+                space.len().to_string(),
+                tp.to_string(),
+                graph.levels().to_string(),
+                graph.node_count().to_string(),
+                f(median(&mut per_run), 1),
+                format!("{}%", f(pct(stable, n), 1)),
+                f(median(&mut theta), 2),
+                f(median(&mut qr), 2),
+                failures(&res, params.max_residual, 2.0 * hand.hand.desc.radius),
+            ]);
+            if picture.is_none()
+                && let Some(j) = res.iter().find(|j| j.stable)
+            {
+                picture = Some(grasp_picture(hand, &cloud, j, &o.label)?);
+            }
+            // E-fig21: gaiting from each successful grasp (fingertip 1 toward 0.85 × its rest
+            // length), with the Allegro table as the one-fingertip oracle.
+            if tp == cfg.tps[0] {
+                let mut ms = Vec::new();
+                let mut explored = Vec::new();
+                let mut moved = 0;
+                for j in res.iter().filter(|j| j.stable) {
+                    let cur: Vec<u32> = j
+                        .outcome
+                        .units
+                        .iter()
+                        .map(|&u| graph.leaf_of_unit(u))
+                        .collect();
+                    let l = rest_lengths(&j.outcome.contacts);
+                    let p = GaitParams {
+                        finger: 1,
+                        target_rest: vec![l[0], l[1] * 0.85, l[2]],
+                        epsilon_r: 0.005,
+                        beta: 0.5,
+                        use_penalty: true,
+                    };
+                    let t = Instant::now();
+                    let g = gait(&graph, hand, &cur, &p)?;
+                    ms.push(t.elapsed().as_secs_f64() * 1e3);
+                    explored.push(g.explored_fraction * 100.0);
+                    moved += usize::from(g.tuple != cur);
+                }
+                if !ms.is_empty() {
+                    rep.set(
+                        &format!("hands/e_fig21/{}/median_explored_pct", o.label),
+                        median(&mut explored.clone()),
+                    );
+                    gait_rows.push(vec![
+                        o.label.clone(),
+                        ms.len().to_string(),
+                        f(median(&mut ms), 2),
+                        format!("{}%", f(median(&mut explored), 1)),
+                        format!("{}%", f(pct(moved, ms.len()), 0)),
+                    ]);
+                }
+            }
+        }
+    }
+    if rows.is_empty() {
+        return Ok(());
+    }
+    rep.h2("E-fig13 — the Allegro with Alg. 7");
+    rep.p(&format!(
+        "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4, µ = \
+         0.5, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
+         one core per run. Success = stable after realisation. Paper E (Python, Allegro): 3–6 levels, SR \
+         87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². ({:.1} s)",
+        cfg.max_rounds,
+        cfg.e_kappa,
+        cfg.e_radius * 1e3,
+        cfg.e_runs,
+        t0.elapsed().as_secs_f64()
+    ));
+    rep.table(
+        &[
+            "object",
+            "thesis analogue",
+            "units",
+            "Tp",
+            "levels",
+            "nodes",
+            "median ms per run",
+            "success",
+            "median θ ×10⁻² (planned)",
+            "median Qµ ×10⁻² (realised)",
+            "failed: unstable / R / collides / off target / not stable realised",
+        ],
+        &rows,
+    );
+    if !gait_rows.is_empty() {
+        rep.h2("E-fig21 — finger gaiting with the Allegro table");
+        rep.p(
+            "Alg. 8 from every successful grasp of the first Tp: move the index fingertip toward 0.85 × its \
+             rest length (ε_R = 0.005, β = 0.5), the table answering the one-fingertip residual queries. \
+             Paper E: 20–40 ms per search, < 5 % of the nodes explored.",
+        );
+        rep.table(
+            &[
+                "object",
+                "searches",
+                "median ms",
+                "median explored nodes",
+                "found a move",
+            ],
+            &gait_rows,
+        );
+    }
+    if let Some((pts, overlay, label)) = picture {
+        render_points(
+            &out.join("hands_allegro.svg"),
+            &[PointPanel {
+                title: format!("Allegro grasp on {label}"),
+                points: pts,
+                overlay,
+            }],
+            Vector3::new(1.0, -1.2, 0.6),
+        )?;
+        rep.figure(
+            "hands_allegro.svg",
+            "A successful Allegro grasp after realisation: object grey, hand blue, contacts red",
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(threads: usize, out: &Path) -> std::collections::BTreeMap<String, f64> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let read =
+            |f: &str| std::fs::read_to_string(root.join("fixtures/experiments").join(f)).unwrap();
+        let hf: crate::hfts_exp::ConfigFile = ron::from_str(&read("hfts.ron")).unwrap();
+        let file: ConfigFile = ron::from_str(&read("hands.ron")).unwrap();
+        let mut cfg = file.quick;
+        cfg.c_objects = vec!["pebble".into()];
+        cfg.e_objects = vec!["pebble".into()];
+        cfg.c_runs = 4;
+        cfg.e_runs = 4;
+        cfg.barrett.samples = 10_000;
+        cfg.allegro.samples = 20_000;
+        let objects =
+            crate::hfts_exp::objects(&hf.quick, &root.join("fixtures/objects"), None).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut rep = Report::default();
+            run_all(&cfg, &root, &objects, &mut rep, out).unwrap();
+            rep.values.retain(|k, _| !k.contains("_ms"));
+            rep.values
+        })
+    }
+
+    /// Same seed, same numbers, whatever the thread count.
+    #[test]
+    fn hands_results_do_not_depend_on_the_thread_count() {
+        let dir = std::env::temp_dir().join(format!("xtask-hands-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let one = run(1, &dir);
+        let two = run(3, &dir);
+        assert!(one.len() > 5, "{one:?}");
+        assert_eq!(one, two);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
