@@ -63,6 +63,14 @@ pub struct Config {
     pub e_kappa: f64,
     pub tps: Vec<usize>,
     pub e_runs: usize,
+    /// C-fig11/12: objects scanned by the virtual depth camera, the noise along the view ray,
+    /// views merged for C-fig11, image size, and runs per object.
+    pub scan_objects: Vec<String>,
+    pub scan_sigma: f64,
+    pub scan_views: usize,
+    pub scan_width: usize,
+    pub scan_height: usize,
+    pub scan_runs: usize,
     /// Restarts allowed per grasp (both papers restart on failure).
     pub max_rounds: usize,
     /// "Reachability residual too large" (C §5.1, E's restart rule): the bound per paper. C
@@ -148,6 +156,8 @@ struct Judged {
     stable: bool,
     /// Qµ at the realised contacts.
     q_realised: f64,
+    /// Accepted and collision-free, but a realised fingertip is off the true surface.
+    off_surface: bool,
 }
 
 /// The realised fingertips' contacts on the true surface: the nearest mesh point and its
@@ -171,21 +181,22 @@ fn judge<H: HandModel<Config = Vec<f32>>>(
     touch: f64,
 ) -> Judged {
     let r = &outcome.realisation;
-    let (stable, q) = if outcome.accepted && !r.collides {
+    let (stable, q, off) = if outcome.accepted && !r.collides {
         match realised_contacts(scene, &r.fingertips, touch) {
             Some(c) => {
                 let q = planner.quality(&c);
-                (q > 0.0, q)
+                (q > 0.0, q, false)
             }
-            None => (false, 0.0),
+            None => (false, 0.0, true),
         }
     } else {
-        (false, 0.0)
+        (false, 0.0, false)
     };
     Judged {
         outcome,
         stable,
         q_realised: q,
+        off_surface: off,
     }
 }
 
@@ -253,6 +264,7 @@ pub fn run_all(
         t0.elapsed().as_secs_f64()
     ));
     c_fig6(cfg, &barrett, objects, rep, out)?;
+    c_scans(cfg, &barrett, objects, rep, out)?;
     e_fig13(cfg, &allegro, objects, rep, out)?;
     Ok(())
 }
@@ -322,9 +334,10 @@ fn overlap<H: HandModel<Config = Vec<f32>>>(
 }
 
 /// Why the failed runs' last grasps failed: unstable (Qµ = 0), residual over the bound, hand
-/// collides, a fingertip off its contact, or off the surface / unstable once realised.
+/// collides, a fingertip off its contact, a realised fingertip off the true surface, or
+/// unstable at the realised contacts.
 fn failures(res: &[Judged], max_residual: f64, max_error: f64) -> String {
-    let mut c = [0usize; 5];
+    let mut c = [0usize; 6];
     for j in res.iter().filter(|j| !j.stable) {
         let o = &j.outcome;
         let k = if o.q <= 0.0 {
@@ -335,12 +348,22 @@ fn failures(res: &[Judged], max_residual: f64, max_error: f64) -> String {
             2
         } else if o.realisation.position_errors.iter().any(|e| *e > max_error) {
             3
-        } else {
+        } else if j.off_surface {
             4
+        } else {
+            5
         };
         c[k] += 1;
     }
-    format!("{} / {} / {} / {} / {}", c[0], c[1], c[2], c[3], c[4])
+    format!(
+        "{} / {} / {} / {} / {} / {}",
+        c[0], c[1], c[2], c[3], c[4], c[5]
+    )
+}
+
+/// Whether the planner can run on `g` with 3 fingertips (enough nodes under the root).
+fn plannable(g: &FingertipHierarchy) -> bool {
+    g.levels() >= 2 && g.level(g.levels() - 2).len() >= 3
 }
 
 fn pct(n: usize, of: usize) -> f64 {
@@ -374,7 +397,7 @@ fn c_fig6(
         let scene = Scene::new(&o.mesh)?;
         let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
         for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
-            let space = FingertipSpace::extract(
+            let space = match FingertipSpace::extract(
                 &cloud,
                 &UnitParams {
                     radius: r,
@@ -383,7 +406,18 @@ fn c_fig6(
                     },
                     ..Default::default()
                 },
-            )?;
+            ) {
+                Ok(s) => s,
+                Err(e) => {
+                    rows.push(vec![
+                        o.label.clone(),
+                        format!("r{} = {} mm", ri + 1, r * 1e3),
+                        "0".into(),
+                        format!("no fingertip space: {e}"),
+                    ]);
+                    continue;
+                }
+            };
             let graph = FingertipHierarchy::build(
                 &space,
                 &HierarchyParams {
@@ -406,6 +440,15 @@ fn c_fig6(
                     continue;
                 }
             };
+            if !plannable(&graph) {
+                rows.push(vec![
+                    o.label.clone(),
+                    format!("r{} = {} mm", ri + 1, r * 1e3),
+                    space.len().to_string(),
+                    "too few units for 3 fingertips".into(),
+                ]);
+                continue;
+            }
             let res = plan_runs(
                 &Setup {
                     space: &space,
@@ -557,7 +600,7 @@ fn c_fig6(
             "mean rounds ours / paper",
             "median time per round ours / paper",
             "median fingertip error mm (accepted)",
-            "failed: unstable / R / collides / off target / not stable realised",
+            "failed: unstable / R / collides / off target / off surface / unstable realised",
             "random unit triples force-closed / their least R",
         ],
         &rows,
@@ -596,6 +639,196 @@ fn c_fig6(
         rep.figure(
             "hands_barrett.svg",
             "A stable Barrett grasp after realisation: object grey, hand blue, contacts red",
+        );
+    }
+    Ok(())
+}
+
+/// C-fig11 (noisy merged scans) and C-fig12 (one partial view) with the Barrett: plan on the
+/// scanned cloud, judge the realised grasp on the true mesh.
+fn c_scans(
+    cfg: &Config,
+    hand: &TableHand,
+    objects: &[Object],
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    let t0 = Instant::now();
+    let radius = hand.hand.desc.radius;
+    let params = PlannerParams {
+        max_rounds: cfg.max_rounds,
+        max_residual: cfg.c_max_residual,
+        mu: cfg.c_mu,
+        max_position_error: Some(2.0 * radius),
+        ..PlannerParams::paper_c()
+    };
+    let noise = crate::hfts_exp::Noise {
+        objects: Vec::new(),
+        sigmas: Vec::new(),
+        views: cfg.scan_views,
+        width: cfg.scan_width,
+        height: cfg.scan_height,
+    };
+    let mut rows = Vec::new();
+    let mut picture = None;
+    for (oi, name) in cfg.scan_objects.iter().enumerate() {
+        let Some(o) = find(objects, name) else {
+            continue;
+        };
+        let scene = Scene::new(&o.mesh)?;
+        for (vi, (views, sigma)) in [(cfg.scan_views, cfg.scan_sigma), (1, 0.0)]
+            .into_iter()
+            .enumerate()
+        {
+            let (cloud, eyes) = crate::hfts_exp::scan_views(
+                &scene,
+                o,
+                &noise,
+                sigma,
+                views,
+                cfg.seed ^ (900 + 10 * oi as u64 + vi as u64),
+            )?;
+            let Ok(space) = FingertipSpace::extract(
+                &cloud,
+                &UnitParams {
+                    radius: cfg.c_radii.0,
+                    criterion: Criterion::Variance {
+                        lambda: cfg.c_lambda,
+                    },
+                    ..Default::default()
+                },
+            ) else {
+                continue;
+            };
+            let Ok(graph) = FingertipHierarchy::build(
+                &space,
+                &HierarchyParams {
+                    builder: Builder::Agglomerative { levels: 4 },
+                    eta: 1.0,
+                    seed: cfg.seed,
+                    ..Default::default()
+                },
+            ) else {
+                continue;
+            };
+            if !plannable(&graph) {
+                continue;
+            }
+            let res = plan_runs(
+                &Setup {
+                    space: &space,
+                    graph: &graph,
+                    hand,
+                    cloud: &cloud,
+                    scene: &scene,
+                },
+                params,
+                cfg.scan_runs,
+                (cfg.seed, 50_000 + 1000 * oi as u64 + 500 * vi as u64),
+                &format!("C-fig{} Barrett on a scan of {}", 11 + vi, o.label),
+            )?;
+            let n = res.len();
+            let stable = res.iter().filter(|j| j.stable).count();
+            let rounds = res.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
+            let (fc, _) = {
+                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
+                overlap(
+                    &mut pl,
+                    &graph,
+                    hand,
+                    20_000,
+                    cfg.seed,
+                    55_000 + 10 * oi as u64 + vi as u64,
+                )?
+            };
+            // C-fig12: a contact is on the visible side when its normal faces the camera.
+            let visible = res
+                .iter()
+                .filter(|j| j.stable)
+                .flat_map(|j| j.outcome.contacts.iter().zip(&j.outcome.normals))
+                .filter(|(p, nn)| nn.dot(&(eyes[0] - *p)) > 0.0)
+                .count();
+            let kind = if vi == 0 { "noisy" } else { "partial" };
+            rep.set(
+                &format!("hands/c_scan/{}/{kind}/stable_pct", o.label),
+                pct(stable, n),
+            );
+            rows.push(vec![
+                o.label.clone(),
+                if vi == 0 {
+                    format!("{views} views merged, σ = {} mm", sigma * 1e3)
+                } else {
+                    "one view, no noise".to_string()
+                },
+                space.len().to_string(),
+                format!("{}%", f(pct(stable, n), 0)),
+                f(rounds, 2),
+                if vi == 1 {
+                    format!("{}%", f(pct(visible, 3 * stable), 1))
+                } else {
+                    "–".into()
+                },
+                failures(&res, params.max_residual, 2.0 * radius),
+                format!("{}%", f(fc, 1)),
+            ]);
+            if vi == 1
+                && picture.is_none()
+                && let Some(j) = res.iter().find(|j| j.stable)
+            {
+                picture = Some(grasp_picture(
+                    hand,
+                    &cloud,
+                    j,
+                    &format!("{} (one view)", o.label),
+                )?);
+            }
+        }
+    }
+    if rows.is_empty() {
+        return Ok(());
+    }
+    rep.h2("C-fig11 / C-fig12 — the Barrett on noisy and partial scans");
+    rep.p(&format!(
+        "Clouds from our virtual depth camera ({}×{} px, normals by PCA oriented toward the sensors):          {} views merged with Gaussian depth noise σ = {} mm along the view ray (C-fig11), and a single          noise-free view (C-fig12). Planned as in C-fig6 (r1 = {} mm), {} runs each; stability judged          after realisation on the **true** mesh. Paper C: stable 92 % (bunny) and 83 % (plane) on noisy          data; on partial views the contacts lie only on the visible parts and the grasps stay stable.          ({:.1} s)",
+        cfg.scan_width,
+        cfg.scan_height,
+        cfg.scan_views,
+        cfg.scan_sigma * 1e3,
+        cfg.c_radii.0 * 1e3,
+        cfg.scan_runs,
+        t0.elapsed().as_secs_f64()
+    ));
+    rep.table(
+        &[
+            "object",
+            "scan",
+            "units",
+            "stable after realisation",
+            "mean rounds",
+            "contacts on the visible side",
+            "failed: unstable / R / collides / off target / off surface / unstable realised",
+            "random unit triples force-closed",
+        ],
+        &rows,
+    );
+    rep.p(
+        "Noise thins the fingertip space (C §5.4) — on a smooth body the 2 mm depth noise leaves units \
+         only where the surface is flattest, and when those admit no force-closed triple (last column) \
+         every run ends unstable.",
+    );
+    if let Some((pts, overlay, label)) = picture {
+        render_points(
+            &out.join("hands_partial.svg"),
+            &[PointPanel {
+                title: format!("Barrett grasp on {label}"),
+                points: pts,
+                overlay,
+            }],
+            Vector3::new(1.0, -1.2, 0.6),
+        )?;
+        rep.figure(
+            "hands_partial.svg",
+            "C-fig12: a stable Barrett grasp planned on one partial view (the scanned points grey)",
         );
     }
     Ok(())
@@ -648,23 +881,30 @@ fn e_fig13(
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 800 + oi as u64)?;
         let scene = Scene::new(&o.mesh)?;
-        let space = FingertipSpace::extract(
+        let Ok(space) = FingertipSpace::extract(
             &cloud,
             &UnitParams {
                 radius: cfg.e_radius,
                 criterion: Criterion::Curvature { kappa: cfg.e_kappa },
                 ..Default::default()
             },
-        )?;
+        ) else {
+            continue;
+        };
         for &tp in &cfg.tps {
-            let graph = FingertipHierarchy::build(
+            let Ok(graph) = FingertipHierarchy::build(
                 &space,
                 &HierarchyParams {
                     builder: Builder::TopDown { tp },
                     seed: cfg.seed,
                     ..Default::default()
                 },
-            )?;
+            ) else {
+                continue;
+            };
+            if !plannable(&graph) {
+                continue;
+            }
             let res = plan_runs(
                 &Setup {
                     space: &space,
@@ -719,6 +959,10 @@ fn e_fig13(
                 let mut ms = Vec::new();
                 let mut explored = Vec::new();
                 let mut moved = 0;
+                // E-fig17: the residual after the HFTS move vs moving the fingertip straight
+                // to its target rest length (toward the fingertips' centroid, normal kept),
+                // which leaves the surface.
+                let (mut r_hfts, mut r_line, mut off) = (Vec::new(), Vec::new(), Vec::new());
                 for j in res.iter().filter(|j| j.stable) {
                     let cur: Vec<u32> = j
                         .outcome
@@ -739,6 +983,31 @@ fn e_fig13(
                     ms.push(t.elapsed().as_secs_f64() * 1e3);
                     explored.push(g.explored_fraction * 100.0);
                     moved += usize::from(g.tuple != cur);
+                    r_hfts.push(g.residual);
+                    let mut t: Vec<Target> = j
+                        .outcome
+                        .contacts
+                        .iter()
+                        .zip(&j.outcome.normals)
+                        .map(|(p, n)| Target {
+                            position: *p,
+                            normal: *n,
+                        })
+                        .collect();
+                    // Along the line from the centroid: fixed-point steps, since the centroid
+                    // moves with the fingertip.
+                    let p0 = t[1].position;
+                    let mut pos = p0;
+                    for _ in 0..20 {
+                        let cc = (j.outcome.contacts[0] + pos + j.outcome.contacts[2]) / 3.0;
+                        let dir = (pos - cc).normalize();
+                        pos = cc + dir * p.target_rest[1];
+                    }
+                    t[1].position = pos;
+                    r_line.push(hand.reachability(&t)?.residual);
+                    if let Some((q, _)) = scene.nearest_point(&pos) {
+                        off.push((q - pos).norm() * 1e3);
+                    }
                 }
                 if !ms.is_empty() {
                     rep.set(
@@ -751,6 +1020,9 @@ fn e_fig13(
                         f(median(&mut ms), 2),
                         format!("{}%", f(median(&mut explored), 1)),
                         format!("{}%", f(pct(moved, ms.len()), 0)),
+                        f(median(&mut r_hfts), 4),
+                        f(median(&mut r_line), 4),
+                        f(median(&mut off), 1),
                     ]);
                 }
             }
@@ -761,8 +1033,8 @@ fn e_fig13(
     }
     rep.h2("E-fig13 — the Allegro with Alg. 7");
     rep.p(&format!(
-        "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4, µ = \
-         0.5, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
+        "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4 (E \
+         gives no value; C's), µ = 0.5, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
          one core per run. Success = stable after realisation. Paper E (Python, Allegro): 3–6 levels, SR \
          87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². ({:.1} s)",
         cfg.max_rounds,
@@ -783,7 +1055,7 @@ fn e_fig13(
             "success",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
-            "failed: unstable / R / collides / off target / not stable realised",
+            "failed: unstable / R / collides / off target / off surface / unstable realised",
         ],
         &rows,
     );
@@ -792,7 +1064,11 @@ fn e_fig13(
         rep.p(
             "Alg. 8 from every successful grasp of the first Tp: move the index fingertip toward 0.85 × its \
              rest length (ε_R = 0.005, β = 0.5), the table answering the one-fingertip residual queries. \
-             Paper E: 20–40 ms per search, < 5 % of the nodes explored.",
+             Paper E: 20–40 ms per search, < 5 % of the nodes explored. E-fig17 compares the residual \
+             after the search's move (the fingertip stays on units of the surface) with moving the \
+             fingertip straight to its target rest length, which leaves the surface. Our current grasps' \
+             residuals are several times E's (their stopCondition is R < 0.006), so the bound R_o + ε_R \
+             prunes less and the search explores more of the graph.",
         );
         rep.table(
             &[
@@ -801,6 +1077,9 @@ fn e_fig13(
                 "median ms",
                 "median explored nodes",
                 "found a move",
+                "E-fig17: median R after the HFTS move",
+                "median R moving straight",
+                "straight move: median mm off the surface",
             ],
             &gait_rows,
         );

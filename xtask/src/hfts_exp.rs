@@ -558,7 +558,7 @@ pub fn find<'a>(objects: &'a [Object], name: &str) -> Option<&'a Object> {
 const NORMAL_K: usize = 30;
 
 /// Views around the object, each with normals estimated toward its sensor, merged.
-fn scan_views(
+pub fn scan_views(
     scene: &Scene,
     o: &Object,
     cfg: &Noise,
