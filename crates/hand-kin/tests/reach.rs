@@ -175,8 +175,8 @@ fn hfts_plans_with_the_allegro_table() {
             assert_eq!(o.realisation.config.len(), 16);
         }
     }
-    // End-to-end smoke test: success rates at the paper's level need the 10⁶ table and the
-    // experiments of the report (issue 5, in progress).
+    // End-to-end smoke test; success rates are measured with the 10⁶ table in the report's
+    // real-hands section (`cargo xtask reproduce-paper --only hands`).
     assert!(accepted >= 1, "{accepted}/5");
 }
 
@@ -198,4 +198,73 @@ fn parallel_and_sequential_tables_are_identical() {
         assert_eq!(a.table().entry(i).0, b.table().entry(i).0);
         assert_eq!(a.table().entry(i).1, b.table().entry(i).1);
     }
+}
+
+/// The realisation's collision verdict: the grasp fingertips' own links may touch the object
+/// (C §4.4: "anywhere but at the fingertips"), the palm may not; trying the next-nearest stored
+/// configurations never does worse than the table's first answer.
+#[test]
+fn realisation_collisions_spare_the_fingertips_and_alternatives_help() {
+    let th = table(20_000);
+    let iso = Isometry3::new(Vector3::new(0.1, 0.0, 0.0), Vector3::new(0.0, 0.3, 0.0));
+    let (_, q, _) = th.table().entry(5);
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let t = targets_of(&th.hand, &q, &iso);
+    let r = th.reachability(&t).unwrap();
+    // A cloud of points inside the thumb's tip sphere only: touching at a fingertip is fine.
+    let mut ws = th.hand.workspace();
+    th.hand.forward(&q, &mut ws);
+    let thumb = th.hand.tips[th.hand.thumb].link;
+    let centre = (iso * ws.links[thumb] * Point3::origin()).coords;
+    let pts: Vec<Vector3<f64>> = (0..50)
+        .map(|i| centre + Vector3::new(0.0, 0.0, 0.0002 * i as f64))
+        .collect();
+    let cloud = PointCloud::new("tip", pts, None).unwrap();
+    assert!(!th.realise(&t, &r, &cloud).unwrap().collides);
+    // Points inside the palm: a collision (for this configuration; another stored one may hold
+    // the palm elsewhere).
+    let single = table(20_000).with_alternatives(1);
+    let palm = (iso * ws.links[th.hand.kin.root] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
+    let pts: Vec<Vector3<f64>> = (0..50)
+        .map(|i| palm + Vector3::new(0.0, 0.0005 * i as f64, 0.0))
+        .collect();
+    let cloud = PointCloud::new("palm", pts, None).unwrap();
+    assert!(single.realise(&t, &r, &cloud).unwrap().collides);
+    // On a planned object: the realisation with alternatives is collision-free and on target at
+    // least as often as with the table's answer alone.
+    let mesh = grasp_mesh::shapes::ellipsoid([0.04, 0.035, 0.07], 50, 70).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let cloud = PointCloud::sample_mesh(&mesh, 20_000, &mut rng).unwrap();
+    let space = FingertipSpace::extract(&cloud, &UnitParams::default()).unwrap();
+    let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let (mut good1, mut good8) = (0, 0);
+    let ok = |r: &hfts::hand::Realisation<Vec<f32>>| {
+        !r.collides && r.position_errors.iter().all(|e| *e <= 0.024)
+    };
+    let hf = hfts::product::Hfts::new(&graph, 3);
+    for _ in 0..40 {
+        let tuple = hf.random_tuple(0, &mut rng).unwrap();
+        let t: Vec<Target> = tuple
+            .iter()
+            .map(|&id| Target {
+                position: graph.node(id).position,
+                normal: graph.node(id).normal,
+            })
+            .collect();
+        let r = th.reachability(&t).unwrap();
+        let a = single.realise(&t, &r, &cloud).unwrap();
+        let b = th.realise(&t, &r, &cloud).unwrap();
+        good1 += usize::from(ok(&a));
+        good8 += usize::from(ok(&b));
+        // The first candidate is the same, so the best of eight is never worse.
+        let worst = |r: &hfts::hand::Realisation<Vec<f32>>| {
+            (
+                r.collides,
+                r.position_errors.iter().copied().fold(0.0, f64::max),
+            )
+        };
+        assert!(worst(&b) <= worst(&a));
+    }
+    eprintln!("on target and collision-free: {good1}/40 alone, {good8}/40 with alternatives");
+    assert!(good8 >= good1);
 }
