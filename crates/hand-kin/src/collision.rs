@@ -2,9 +2,9 @@
 //! hand's self-collisions between non-adjacent links, and the hand against an object's point
 //! cloud with the fingertip contact patches excluded.
 //!
-//! Collision meshes (OBJ, STL, PLY through `grasp-mesh`'s readers, with the URDF `scale`) are
-//! used through their convex hulls, the usual simplification for hand links; COLLADA (`.dae`)
-//! meshes are an error asking for OBJ/STL.
+//! Collision meshes (OBJ, STL, PLY through `grasp-mesh`'s readers; COLLADA `.dae` through
+//! mesh-loader, with the document's `<unit>` and node transforms applied; then the URDF
+//! `scale`) are used through their convex hulls, the usual simplification for hand links.
 
 use crate::HandError;
 use crate::model::{Kinematics, Shape, Workspace};
@@ -21,6 +21,44 @@ struct Part {
     shape: SharedShape,
     /// Radius of a sphere around the shape's origin that contains it.
     reach: f64,
+}
+
+/// The finite vertices of a mesh file, scaled by the URDF `scale`: OBJ, STL and PLY through
+/// `grasp-mesh`'s readers, COLLADA (`.dae`) through mesh-loader (every geometry of the document,
+/// with its `<unit>` and the instancing nodes' transforms applied — mesh-loader 0.1 scales the
+/// vertices by the unit but not the nodes' translations, which matters only for documents in
+/// units other than metres that also translate their nodes). The error is a reason for
+/// [`HandError::BadMesh`].
+pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f64; 3]>, String> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let raw: Vec<[f64; 3]> = if ext == "dae" {
+        let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+        let scene =
+            mesh_loader::collada::from_slice(&bytes).map_err(|e| format!("COLLADA: {e}"))?;
+        scene
+            .meshes
+            .iter()
+            .flat_map(|m| m.vertices.iter())
+            .map(|v| [v[0] as f64, v[1] as f64, v[2] as f64])
+            .collect()
+    } else {
+        grasp_mesh::io::read_raw(path)
+            .map_err(|e| e.to_string())?
+            .positions
+    };
+    let v: Vec<[f64; 3]> = raw
+        .iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]])
+        .collect();
+    if v.is_empty() {
+        return Err("the mesh has no finite vertices".into());
+    }
+    Ok(v)
 }
 
 /// The collision model of a hand.
@@ -80,22 +118,10 @@ impl CollisionModel {
                             mesh: path.clone(),
                             reason,
                         };
-                        let ext = path
-                            .extension()
-                            .and_then(|e| e.to_str())
-                            .unwrap_or("")
-                            .to_ascii_lowercase();
-                        if ext == "dae" {
-                            return Err(bad(
-                                "COLLADA meshes are not supported; convert it to OBJ or STL".into(),
-                            ));
-                        }
-                        let raw = grasp_mesh::io::read_raw(path).map_err(|e| bad(e.to_string()))?;
-                        let pts: Vec<PVec> = raw
-                            .positions
+                        let pts: Vec<PVec> = mesh_vertices(path, scale)
+                            .map_err(bad)?
                             .iter()
-                            .filter(|p| p.iter().all(|x| x.is_finite()))
-                            .map(|p| PVec::new(p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]))
+                            .map(|p| PVec::new(p[0], p[1], p[2]))
                             .collect();
                         let hull = ConvexPolyhedron::from_convex_hull(&pts).ok_or_else(|| {
                             bad("no convex hull (fewer than 4 points not on a plane)".into())
@@ -160,11 +186,24 @@ impl CollisionModel {
             .filter(|p| p.link == link)
             .map(|p| {
                 let l = p.origin.inverse() * point;
-                let proj = p
-                    .shape
-                    .as_ref()
-                    .project_local_point(PVec::new(l.x, l.y, l.z), false);
-                let q = proj.point;
+                let lp = PVec::new(l.x, l.y, l.z);
+                // parry projects a point inside a convex polyhedron onto itself even when asked
+                // for the boundary: measure the depth to the nearest face plane instead.
+                if let Some(poly) = p.shape.as_convex_polyhedron()
+                    && p.shape.as_ref().contains_local_point(lp)
+                {
+                    let pts = poly.points();
+                    let adj = poly.vertices_adj_to_face();
+                    return poly
+                        .faces()
+                        .iter()
+                        .map(|f| {
+                            let v = pts[adj[f.first_vertex_or_edge as usize] as usize];
+                            f.normal.dot(v - lp)
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                }
+                let q = p.shape.as_ref().project_local_point(lp, false).point;
                 ((q.x - l.x).powi(2) + (q.y - l.y).powi(2) + (q.z - l.z).powi(2)).sqrt()
             })
             .min_by(f64::total_cmp)

@@ -63,17 +63,9 @@ pub fn hand_points(
                     }
                 }
                 Shape::Mesh(path, scale) => {
-                    if let Ok(raw) = grasp_mesh::io::read_raw(path) {
-                        for p in raw
-                            .positions
-                            .iter()
-                            .filter(|p| p.iter().all(|x| x.is_finite()))
-                        {
-                            push(Vector3::new(
-                                p[0] * scale[0],
-                                p[1] * scale[1],
-                                p[2] * scale[2],
-                            ));
+                    if let Ok(v) = crate::collision::mesh_vertices(path, scale) {
+                        for p in v {
+                            push(Vector3::new(p[0], p[1], p[2]));
                         }
                     }
                 }

@@ -106,3 +106,91 @@ fn our_allegro_is_free_in_its_neutral_pose_and_meshes_load() {
         eprintln!("{f}: {} self-collision pairs", cm.pairs().len());
     }
 }
+
+/// A COLLADA box of 2 × 2 × 6 units in millimetres (`<unit meter="0.001">`), its long side
+/// along z turned onto x by a node rotation of 90° about y.
+const CUBE_DAE: &str = r##"<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit name="millimeter" meter="0.001"/><up_axis>Z_UP</up_axis></asset>
+  <library_geometries>
+    <geometry id="cube" name="cube"><mesh>
+      <source id="cube-pos">
+        <float_array id="cube-pos-array" count="24">-1 -1 -3 1 -1 -3 1 1 -3 -1 1 -3 -1 -1 3 1 -1 3 1 1 3 -1 1 3</float_array>
+        <technique_common><accessor source="#cube-pos-array" count="8" stride="3">
+          <param name="X" type="float"/><param name="Y" type="float"/><param name="Z" type="float"/>
+        </accessor></technique_common>
+      </source>
+      <vertices id="cube-vtx"><input semantic="POSITION" source="#cube-pos"/></vertices>
+      <triangles count="12"><input semantic="VERTEX" source="#cube-vtx" offset="0"/>
+        <p>0 2 1 0 3 2 4 5 6 4 6 7 0 1 5 0 5 4 1 2 6 1 6 5 2 3 7 2 7 6 3 0 4 3 4 7</p>
+      </triangles>
+    </mesh></geometry>
+  </library_geometries>
+  <library_visual_scenes>
+    <visual_scene id="scene"><node id="n"><rotate>0 1 0 90</rotate>
+      <instance_geometry url="#cube"/></node></visual_scene>
+  </library_visual_scenes>
+  <scene><instance_visual_scene url="#scene"/></scene>
+</COLLADA>"##;
+
+/// COLLADA collision meshes load with their unit and node transforms, then the URDF scale;
+/// a broken one is a typed error naming the mesh.
+#[test]
+fn collada_meshes_load_with_unit_transform_and_scale() {
+    let dir = std::env::temp_dir().join(format!("hand-kin-dae-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("cube.dae"), CUBE_DAE).unwrap();
+    std::fs::write(dir.join("broken.dae"), "<COLLADA><library_geometries>").unwrap();
+    let urdf = |mesh: &str| {
+        format!(
+            r#"<robot name="d"><link name="a"><collision><geometry>
+               <mesh filename="{mesh}" scale="2 2 2"/></geometry></collision></link></robot>"#
+        )
+    };
+    let v = hand_kin::collision::mesh_vertices(&dir.join("cube.dae"), &[2.0, 2.0, 2.0]).unwrap();
+    // ±3 mm along x (turned), ±1 mm otherwise, then doubled.
+    let (lo, hi) = v.iter().fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(mut lo, mut hi), p| {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+            (lo, hi)
+        },
+    );
+    for (k, (a, b)) in [(-0.006, 0.006), (-0.002, 0.002), (-0.002, 0.002)]
+        .into_iter()
+        .enumerate()
+    {
+        assert!(
+            (lo[k] - a).abs() < 1e-6 && (hi[k] - b).abs() < 1e-6,
+            "{lo:?} {hi:?}"
+        );
+    }
+    let kin = Kinematics::from_str(&urdf("cube.dae"), &dir.join("d.urdf"), &[], &[]).unwrap();
+    let cm = CollisionModel::new(&kin).unwrap();
+    // The hull's surface is 2 mm from its centre across and 6 mm along x.
+    let centre = nalgebra::Point3::new(0.0, 0.0, 0.0);
+    let d = cm.surface_distance(0, &centre).unwrap();
+    assert!((d - 0.002).abs() < 1e-6, "{d}");
+    let kin = Kinematics::from_str(&urdf("broken.dae"), &dir.join("d.urdf"), &[], &[]).unwrap();
+    match CollisionModel::new(&kin) {
+        Err(e @ hand_kin::HandError::BadMesh { .. }) => {
+            assert!(e.to_string().contains("broken.dae"), "{e}")
+        }
+        other => panic!("{:?}", other.err()),
+    }
+    std::fs::remove_dir_all(&dir).ok();
+    // Primitives measure interior points to their boundary too: the palm box is 20 mm thick.
+    let kin = Kinematics::from_str(TWO_FINGERS, Path::new("two.urdf"), &[], &[]).unwrap();
+    let cm = CollisionModel::new(&kin).unwrap();
+    let d = cm
+        .surface_distance(0, &nalgebra::Point3::new(0.0, 0.0, -0.02))
+        .unwrap();
+    assert!((d - 0.01).abs() < 1e-9, "{d}");
+    let d = cm
+        .surface_distance(0, &nalgebra::Point3::new(0.0, 0.03, -0.02))
+        .unwrap();
+    assert!((d - 0.02).abs() < 1e-9, "{d}");
+}
