@@ -366,6 +366,52 @@ fn plannable(g: &FingertipHierarchy) -> bool {
     g.levels() >= 2 && g.level(g.levels() - 2).len() >= 3
 }
 
+/// Paper C's planner settings for the Barrett (Alg. 4, α = 0.4, C's µ and residual bound).
+fn c_params(cfg: &Config, radius: f64) -> PlannerParams {
+    PlannerParams {
+        max_rounds: cfg.max_rounds,
+        max_residual: cfg.c_max_residual,
+        mu: cfg.c_mu,
+        max_position_error: Some(2.0 * radius),
+        ..PlannerParams::paper_c()
+    }
+}
+
+/// Paper C's fingertip space (variance criterion at fingertip size `r`) and hierarchy (C §5.1:
+/// l = 4 levels by complete linkage, 20 cells under the root, η = 1); the reason when either
+/// cannot be built or the planner cannot run on it.
+fn c_space(
+    cfg: &Config,
+    cloud: &PointCloud,
+    r: f64,
+) -> std::result::Result<(FingertipSpace, FingertipHierarchy), String> {
+    let space = FingertipSpace::extract(
+        cloud,
+        &UnitParams {
+            radius: r,
+            criterion: Criterion::Variance {
+                lambda: cfg.c_lambda,
+            },
+            ..Default::default()
+        },
+    )
+    .map_err(|e| format!("no fingertip space: {e}"))?;
+    let graph = FingertipHierarchy::build(
+        &space,
+        &HierarchyParams {
+            builder: Builder::Agglomerative { levels: 4 },
+            eta: 1.0,
+            seed: cfg.seed,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| format!("{} units, no hierarchy: {e}", space.len()))?;
+    if !plannable(&graph) {
+        return Err(format!("{} units: too few for 3 fingertips", space.len()));
+    }
+    Ok((space, graph))
+}
+
 fn pct(n: usize, of: usize) -> f64 {
     100.0 * n as f64 / of.max(1) as f64
 }
@@ -382,13 +428,7 @@ fn c_fig6(
     let mut tol_rows = Vec::new();
     let mut picture: Option<Picture> = None;
     let radius = hand.hand.desc.radius;
-    let params = PlannerParams {
-        max_rounds: cfg.max_rounds,
-        max_residual: cfg.c_max_residual,
-        mu: cfg.c_mu,
-        max_position_error: Some(2.0 * radius),
-        ..PlannerParams::paper_c()
-    };
+    let params = c_params(cfg, radius);
     for (oi, name) in cfg.c_objects.iter().enumerate() {
         let Some(o) = find(objects, name) else {
             continue;
@@ -397,58 +437,17 @@ fn c_fig6(
         let scene = Scene::new(&o.mesh)?;
         let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
         for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
-            let space = match FingertipSpace::extract(
-                &cloud,
-                &UnitParams {
-                    radius: r,
-                    criterion: Criterion::Variance {
-                        lambda: cfg.c_lambda,
-                    },
-                    ..Default::default()
-                },
-            ) {
-                Ok(s) => s,
-                Err(e) => {
+            let (space, graph) = match c_space(cfg, &cloud, r) {
+                Ok(x) => x,
+                Err(why) => {
                     rows.push(vec![
                         o.label.clone(),
                         format!("r{} = {} mm", ri + 1, r * 1e3),
-                        "0".into(),
-                        format!("no fingertip space: {e}"),
+                        why,
                     ]);
                     continue;
                 }
             };
-            let graph = FingertipHierarchy::build(
-                &space,
-                &HierarchyParams {
-                    // C §5.1: l = 4 levels, 20 cells under the root, η = 1.
-                    builder: Builder::Agglomerative { levels: 4 },
-                    eta: 1.0,
-                    seed: cfg.seed,
-                    ..Default::default()
-                },
-            );
-            let graph = match graph {
-                Ok(g) => g,
-                Err(e) => {
-                    rows.push(vec![
-                        o.label.clone(),
-                        format!("r{}", ri + 1),
-                        space.len().to_string(),
-                        format!("no hierarchy: {e}"),
-                    ]);
-                    continue;
-                }
-            };
-            if !plannable(&graph) {
-                rows.push(vec![
-                    o.label.clone(),
-                    format!("r{} = {} mm", ri + 1, r * 1e3),
-                    space.len().to_string(),
-                    "too few units for 3 fingertips".into(),
-                ]);
-                continue;
-            }
             let res = plan_runs(
                 &Setup {
                     space: &space,
@@ -655,13 +654,7 @@ fn c_scans(
 ) -> Result<()> {
     let t0 = Instant::now();
     let radius = hand.hand.desc.radius;
-    let params = PlannerParams {
-        max_rounds: cfg.max_rounds,
-        max_residual: cfg.c_max_residual,
-        mu: cfg.c_mu,
-        max_position_error: Some(2.0 * radius),
-        ..PlannerParams::paper_c()
-    };
+    let params = c_params(cfg, radius);
     let noise = crate::hfts_exp::Noise {
         objects: Vec::new(),
         sigmas: Vec::new(),
@@ -688,32 +681,9 @@ fn c_scans(
                 views,
                 cfg.seed ^ (900 + 10 * oi as u64 + vi as u64),
             )?;
-            let Ok(space) = FingertipSpace::extract(
-                &cloud,
-                &UnitParams {
-                    radius: cfg.c_radii.0,
-                    criterion: Criterion::Variance {
-                        lambda: cfg.c_lambda,
-                    },
-                    ..Default::default()
-                },
-            ) else {
+            let Ok((space, graph)) = c_space(cfg, &cloud, cfg.c_radii.0) else {
                 continue;
             };
-            let Ok(graph) = FingertipHierarchy::build(
-                &space,
-                &HierarchyParams {
-                    builder: Builder::Agglomerative { levels: 4 },
-                    eta: 1.0,
-                    seed: cfg.seed,
-                    ..Default::default()
-                },
-            ) else {
-                continue;
-            };
-            if !plannable(&graph) {
-                continue;
-            }
             let res = plan_runs(
                 &Setup {
                     space: &space,
