@@ -605,11 +605,15 @@ fn c_fig6(
         &rows,
     );
     rep.p(
-        "Our objects stand in for the paper's (same kinds of shape, household sizes); the scans are real. \
-         Paper C's times are Python/OpenRAVE seconds, ours compiled milliseconds. Where our stable rate falls \
-         below the paper's, the cause is the honest realisation test: a grasp counts only if the realised \
-         fingertips touch the true surface and are stable there, which paper C's simulation judged the same \
-         way but with its own Barrett model and closing controller.",
+        "Our objects stand in for the paper's (same kinds of shape, household sizes); the scans are real, \
+         at their true sizes, so their unit counts are lower than the paper's (its cloud density and object \
+         scale are not given). Paper C's times are Python/OpenRAVE seconds per round, ours compiled \
+         milliseconds. C states no µ; we use paper B's µ = 1 and no residual bound beyond 0.5 (\"too large\" is \
+         not quantified), so the realisation decides. The airplane is where the BH8 fails most, as in paper C \
+         but far more: its pads face each other squarely only about 19 cm apart (D-H geometry), only 7–9 % of \
+         random unit triples on the airplane are force-closed and the least residual among them is 0.06–0.14 \
+         (last column), so θ = Q − 0.4 R prefers reachable but unstable tuples; the spoon and the milk box at \
+         r2 have no fingertip units at all, the mug at r2 a single one.",
     );
     if !tol_rows.is_empty() {
         rep.h2("C-fig9 — positioning-error tolerance");
@@ -1028,6 +1032,15 @@ fn e_fig13(
             "failed: unstable / R / collides / off target / off surface / unstable realised",
         ],
         &rows,
+    );
+    rep.p(
+        "Our success rates are below paper E's; the failure columns show where the last round's grasp of a \
+         failed run went wrong: a residual above 0.05 (our planned grasps' residuals are several times E's, \
+         whose stopCondition is R < 0.006 — our 10⁶-sample table leaves a median residual of 0.05 for random \
+         unit triples), the palm or a proximal link in the object, a fingertip left off its contact after \
+         opening a colliding finger, or realised contacts that are off the surface or lose force closure. \
+         Paper E counts successful executions in its simulator; our test is geometric and strict (realised \
+         fingertips within one pad radius of the true surface, Qµ > 0 there).",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");
