@@ -3,11 +3,13 @@
 //! Real robot hands for the HFTS planner of K. Hang's thesis (*Dexterous Grasping –
 //! Representation and Optimization*, KTH 2016): URDF kinematics with mimic joints and
 //! couplings folded into the actuated DOFs ([`model`]), fingertip forward kinematics,
-//! positional Jacobians and the adaptability of E Eq. 12 ([`hand`]); the reachability table,
-//! its cache, grasp realisation and the `hfts::HandModel` implementation ([`reach`]).
+//! positional Jacobians and the adaptability of E Eq. 12 ([`hand`]); self-collision and
+//! hand–cloud collision with parry ([`collision`]); the reachability table, its cache, grasp
+//! realisation and the `hfts::HandModel` implementation ([`reach`]); the hand as points for
+//! scene files ([`scene`]).
 //!
-//! Work in progress (issue 5): collision checking (self-collision filtering of the table, the
-//! hand–object verdict of the realisation) lands next.
+//! Our URDFs of the thesis's hands (Barrett BH8-282, Schunk SDH-2, Allegro) and descriptions of
+//! third-party URDFs are in the repository's `fixtures/hands/`.
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
