@@ -380,6 +380,40 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
     }
 }
 
+/// `grasp hand-info` on our Barrett and SDH: DOFs, followers, pads on their links.
+#[test]
+fn hand_info_of_our_barrett_and_sdh() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands");
+    for (dir, name, dofs, followers) in [("barrett", "bh8_282", 4, 4), ("sdh", "sdh", 7, 1)] {
+        let (code, out, err) = run(
+            &[
+                "hand-info",
+                "--urdf",
+                &format!("{root}/{dir}/{name}.urdf"),
+                "--hand",
+                &format!("{root}/{dir}/{name}.ron"),
+                "--samples",
+                "200",
+            ],
+            "",
+        );
+        assert_eq!(code, 0, "{err}");
+        let o = &out[0];
+        assert_eq!(o["dofs"].as_array().unwrap().len(), dofs, "{name}");
+        assert_eq!(
+            o["followers"].as_array().unwrap().len(),
+            followers,
+            "{name}"
+        );
+        for t in o["fingertips"].as_array().unwrap() {
+            assert!(
+                t["pad_off_surface_m"].as_f64().unwrap() < 1e-9,
+                "{name}: {t}"
+            );
+        }
+    }
+}
+
 #[test]
 fn fk_and_hand_info_of_our_allegro() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
