@@ -117,9 +117,20 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             Ok(pl.plan(&mut rng)?)
         })
         .collect();
+    // With a mesh, the exact hand–mesh check of each realised grasp.
+    let object = match &a.mesh {
+        Some(p) => {
+            let (m, _) = grasp_mesh::Mesh::load(p)?;
+            hand_kin::collision::ObjectMesh::from_mesh(&m)
+        }
+        None => None,
+    };
     let mut first = None;
     for o in outcomes {
         let o = o?;
+        let collides_mesh = object
+            .as_ref()
+            .map(|om| th.mesh_collides(&o.realisation, om, &o.contacts));
         let mut joints = Map::new();
         for (d, v) in th.hand.kin.dofs.iter().zip(&o.realisation.config) {
             joints.insert(d.name.clone(), json!(*v as f64));
@@ -140,6 +151,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 "theta": o.theta,
                 "accepted": o.accepted,
                 "collides": o.realisation.collides,
+                "collides_mesh": collides_mesh,
                 "position_errors": o.realisation.position_errors,
                 "rounds": o.rounds,
                 "time_ms": o.seconds * 1e3,

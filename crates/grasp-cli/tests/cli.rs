@@ -576,8 +576,33 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
         assert_eq!(o["joints"].as_object().unwrap().len(), 16);
         assert_eq!(o["contacts"].as_array().unwrap().len(), 3);
         assert_eq!(o["hand_pose"]["rotation"].as_array().unwrap().len(), 4);
+        // A cloud has no mesh to check exactly.
+        assert!(o["collides_mesh"].is_null());
     }
     assert!(std::fs::read_to_string(&scene).unwrap().starts_with("ply"));
+    // With a mesh: the exact hand–mesh verdict too.
+    let mesh = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/objects/pebble.obj"
+    );
+    let (code, out, err) = run(
+        &[
+            "plan",
+            "--mesh",
+            mesh,
+            "--urdf",
+            &format!("{dir}/allegro_right.urdf"),
+            "--hand",
+            &format!("{dir}/allegro_right.ron"),
+            "--samples",
+            "20000",
+            "--rounds",
+            "2",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(out[0]["collides_mesh"].is_boolean(), "{}", out[0]);
     // A missing table file is a typed error.
     let (code, _, err) = run(
         &[

@@ -209,6 +209,66 @@ impl CollisionModel {
             .min_by(f64::total_cmp)
     }
 
+    /// Whether the shapes of `links` (all when `None`) at hand pose `pose` (object frame)
+    /// intersect the triangles of `object` — ignoring triangles with a vertex within
+    /// `exclude_radius` of any of `contacts` (the contact patches) — or sit inside it (a shape
+    /// whose origin the oriented mesh contains, away from the contacts). Exact shape–triangle
+    /// tests (parry), so thin parts a sampled cloud may miss are caught; slower than
+    /// [`CollisionModel::hits_cloud_links`] (a BVH of the kept triangles is built per call).
+    pub fn hits_mesh(
+        &self,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        object: &ObjectMesh,
+        contacts: &[Vector3],
+        exclude_radius: f64,
+        links: Option<&[usize]>,
+    ) -> bool {
+        let e2 = exclude_radius * exclude_radius;
+        let near = |v: &Vector3| contacts.iter().any(|c| (v - c).norm_squared() < e2);
+        let tris: Vec<[u32; 3]> = object
+            .triangles
+            .iter()
+            .filter(|t| !t.iter().any(|&i| near(&object.vertices[i as usize])))
+            .copied()
+            .collect();
+        if tris.is_empty() {
+            return false;
+        }
+        let verts: Vec<PVec> = object
+            .vertices
+            .iter()
+            .map(|v| PVec::new(v.x, v.y, v.z))
+            .collect();
+        let Ok(mesh) = parry3d_f64::shape::TriMesh::new(verts, tris) else {
+            return false;
+        };
+        let id = to_pose(&Isometry3::identity());
+        self.parts
+            .iter()
+            .filter(|p| links.is_none_or(|l| l.contains(&p.link)))
+            .any(|p| {
+                let w = pose * ws.links[p.link] * p.origin;
+                let c = w.translation.vector;
+                let inside = !near(&c)
+                    && parry3d_f64::query::PointQuery::project_local_point(
+                        &object.solid,
+                        PVec::new(c.x, c.y, c.z),
+                        true,
+                    )
+                    .is_inside;
+                inside
+                    || parry3d_f64::query::intersection_test(
+                        &to_pose(&w),
+                        p.shape.as_ref(),
+                        &id,
+                        &mesh,
+                    )
+                    .map(|r| r.intersecting)
+                    .unwrap_or(false)
+            })
+    }
+
     /// The self-collision pairs checked.
     pub fn pairs(&self) -> &[(usize, usize)] {
         &self.pairs
@@ -307,6 +367,49 @@ impl CollisionModel {
             }
         }
         false
+    }
+}
+
+/// An object mesh for [`CollisionModel::hits_mesh`]: triangles in the object frame, and the
+/// whole mesh as an oriented parry `TriMesh` for inside tests.
+pub struct ObjectMesh {
+    vertices: Vec<Vector3>,
+    triangles: Vec<[u32; 3]>,
+    solid: parry3d_f64::shape::TriMesh,
+}
+
+impl ObjectMesh {
+    /// A mesh from vertices and triangles (object frame); `None` when it has no triangle or an
+    /// index is out of range or a coordinate is not finite.
+    pub fn new(vertices: Vec<Vector3>, triangles: Vec<[u32; 3]>) -> Option<Self> {
+        let n = vertices.len() as u32;
+        let ok = !triangles.is_empty()
+            && triangles.iter().all(|t| t.iter().all(|&i| i < n))
+            && vertices.iter().all(|v| v.iter().all(|x| x.is_finite()));
+        if !ok {
+            return None;
+        }
+        let pv: Vec<PVec> = vertices.iter().map(|v| PVec::new(v.x, v.y, v.z)).collect();
+        let solid = parry3d_f64::shape::TriMesh::with_flags(
+            pv,
+            triangles.clone(),
+            parry3d_f64::shape::TriMeshFlags::ORIENTED,
+        )
+        .ok()?;
+        Some(Self {
+            vertices,
+            triangles,
+            solid,
+        })
+    }
+
+    /// A `grasp-mesh` mesh in its input frame and units.
+    pub fn from_mesh(mesh: &grasp_mesh::Mesh) -> Option<Self> {
+        let t = mesh.transform();
+        Self::new(
+            mesh.vertices().iter().map(|v| t.to_input(v)).collect(),
+            mesh.faces().to_vec(),
+        )
     }
 }
 

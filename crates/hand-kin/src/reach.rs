@@ -521,6 +521,31 @@ impl HandModel for TableHand {
 }
 
 impl TableHand {
+    /// The exact check of a realised grasp against the object's mesh
+    /// ([`CollisionModel::hits_mesh`]): whether any link but the grasp fingertips' own touches
+    /// or sits inside the object away from the contact patches (1.5 pad radii), or the hand
+    /// collides with itself. The planner judges against the cloud; this is for when the mesh is
+    /// known.
+    pub fn mesh_collides(
+        &self,
+        realised: &Realisation<Vec<f32>>,
+        object: &crate::collision::ObjectMesh,
+        contacts: &[Vector3],
+    ) -> bool {
+        let q: Vec<f64> = realised.config.iter().map(|&x| x as f64).collect();
+        let mut ws = self.hand.workspace();
+        self.hand.forward(&q, &mut ws);
+        self.collision.self_collides(&ws)
+            || self.collision.hits_mesh(
+                &ws,
+                &realised.pose,
+                object,
+                contacts,
+                1.5 * self.hand.desc.radius,
+                Some(&self.body),
+            )
+    }
+
     /// Sets how many stored configurations a realisation tries (the table's, then the
     /// next-nearest codes') until one is collision-free with every fingertip within two pad
     /// radii of its contact; 1 tries only the table's answer.

@@ -194,3 +194,103 @@ fn collada_meshes_load_with_unit_transform_and_scale() {
         .unwrap();
     assert!((d - 0.02).abs() < 1e-9, "{d}");
 }
+
+/// The hand against an object mesh: a thin plate through a finger is caught (a coarse cloud of
+/// the same plate is not), a box swallowing the palm is caught (inside, no triangle crossed),
+/// and triangles at the contact patches are ignored.
+#[test]
+fn the_hand_hits_a_mesh_exactly() {
+    use hand_kin::collision::ObjectMesh;
+    let kin = Kinematics::from_str(TWO_FINGERS, Path::new("two.urdf"), &[], &[]).unwrap();
+    let cm = CollisionModel::new(&kin).unwrap();
+    let mut ws = kin.workspace();
+    kin.forward(&[0.0, 0.0], &mut ws);
+    let id = Isometry3::identity();
+    // Finger `a` stands at x = −0.02 from z = 0 to 0.06, 10 mm square.
+    let boxed = |c: Vector3<f64>, h: Vector3<f64>| {
+        let v: Vec<Vector3<f64>> = (0..8)
+            .map(|i| {
+                c + Vector3::new(
+                    if i & 1 == 0 { -h.x } else { h.x },
+                    if i & 2 == 0 { -h.y } else { h.y },
+                    if i & 4 == 0 { -h.z } else { h.z },
+                )
+            })
+            .collect();
+        let t = vec![
+            [0, 2, 1],
+            [1, 2, 3],
+            [4, 5, 6],
+            [5, 7, 6],
+            [0, 1, 4],
+            [1, 5, 4],
+            [2, 6, 3],
+            [3, 6, 7],
+            [0, 4, 2],
+            [2, 4, 6],
+            [1, 3, 5],
+            [3, 7, 5],
+        ];
+        ObjectMesh::new(v, t).unwrap()
+    };
+    // A 0.2 mm plate across finger a at z = 0.04, 4 cm wide: an exact hit.
+    let plate = boxed(
+        Vector3::new(-0.02, 0.0, 0.04),
+        Vector3::new(0.02, 0.02, 0.0001),
+    );
+    assert!(cm.hits_mesh(&ws, &id, &plate, &[], 0.0, None));
+    // Its corners as a cloud miss the finger.
+    let corners: Vec<Vector3<f64>> = (0..8)
+        .map(|i| {
+            Vector3::new(
+                -0.02 + if i & 1 == 0 { -0.02 } else { 0.02 },
+                if i & 2 == 0 { -0.02 } else { 0.02 },
+                0.04,
+            )
+        })
+        .collect();
+    let grid = Grid::new(&corners, 0.01);
+    assert!(!cm.hits_cloud(&ws, &id, &corners, &grid, &[], 0.0));
+    // Excluded as a contact patch.
+    assert!(!cm.hits_mesh(
+        &ws,
+        &id,
+        &plate,
+        &[Vector3::new(-0.02, 0.0, 0.04)],
+        0.05,
+        None
+    ));
+    // A 40 cm box around the whole hand: no triangle touches it, but it is inside.
+    let big = boxed(Vector3::zeros(), Vector3::new(0.2, 0.2, 0.2));
+    assert!(cm.hits_mesh(&ws, &id, &big, &[], 0.0, None));
+    // Far away: nothing.
+    let far = boxed(Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.05, 0.05, 0.05));
+    assert!(!cm.hits_mesh(&ws, &id, &far, &[], 0.0, None));
+    // Bad meshes are refused.
+    assert!(ObjectMesh::new(vec![Vector3::zeros()], vec![[0, 1, 2]]).is_none());
+    assert!(ObjectMesh::new(vec![Vector3::new(f64::NAN, 0.0, 0.0); 3], vec![[0, 1, 2]]).is_none());
+}
+
+/// Every real scan of ../shared becomes an `ObjectMesh` (oriented for inside tests).
+#[test]
+fn real_scans_become_object_meshes() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/objects");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        eprintln!("skipping: {} not found", dir.display());
+        return;
+    };
+    let mut n = 0;
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.extension()
+            .is_some_and(|x| x == "obj" || x == "ply" || x == "stl")
+        {
+            let (m, _) = grasp_mesh::Mesh::load(&p).unwrap();
+            let om = hand_kin::collision::ObjectMesh::from_mesh(&m);
+            eprintln!("{}: {}", p.display(), om.is_some());
+            assert!(om.is_some(), "{}", p.display());
+            n += 1;
+        }
+    }
+    assert!(n > 0);
+}
