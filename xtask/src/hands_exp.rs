@@ -11,6 +11,7 @@ use anyhow::{Context, Result};
 use grasp_mesh::Vector3;
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
+use hand_kin::collision::ObjectMesh;
 use hand_kin::reach::{TableHand, TableParams};
 use hfts::gaiting::{GaitParams, gait, rest_lengths};
 use hfts::hand::{HandModel, Target};
@@ -158,6 +159,9 @@ struct Judged {
     q_realised: f64,
     /// Accepted and collision-free, but a realised fingertip is off the true surface.
     off_surface: bool,
+    /// Stable, and clear of the true mesh too (the exact hand–mesh check, stricter than the
+    /// planner's cloud check: it also catches links grazing the surface between points).
+    mesh_clear: bool,
 }
 
 /// The realised fingertips' contacts on the true surface: the nearest mesh point and its
@@ -176,10 +180,11 @@ fn realised_contacts(scene: &Scene, tips: &[Vector3], touch: f64) -> Option<Vec<
 
 fn judge<H: HandModel<Config = Vec<f32>>>(
     planner: &mut Planner<'_, H>,
-    scene: &Scene,
+    s: &Setup<'_>,
     outcome: PlanOutcome<Vec<f32>>,
     touch: f64,
 ) -> Judged {
+    let scene = s.scene;
     let r = &outcome.realisation;
     let (stable, q, off) = if outcome.accepted && !r.collides {
         match realised_contacts(scene, &r.fingertips, touch) {
@@ -192,11 +197,16 @@ fn judge<H: HandModel<Config = Vec<f32>>>(
     } else {
         (false, 0.0, false)
     };
+    let mesh_clear = stable
+        && !s
+            .hand
+            .mesh_collides(&outcome.realisation, s.mesh, &outcome.contacts);
     Judged {
         outcome,
         stable,
         q_realised: q,
         off_surface: off,
+        mesh_clear,
     }
 }
 
@@ -276,6 +286,7 @@ struct Setup<'a> {
     hand: &'a TableHand,
     cloud: &'a PointCloud,
     scene: &'a Scene,
+    mesh: &'a ObjectMesh,
 }
 
 /// `runs` planner calls in parallel, each with its own seeded stream (`task + k`), judged.
@@ -295,7 +306,7 @@ fn plan_runs(
             let mut rng = task_rng(seed, task + k as u64);
             let mut pl = Planner::new(s.space, s.graph, s.hand, s.cloud, params)?;
             let o = pl.plan(&mut rng)?;
-            Ok(judge(&mut pl, s.scene, o, touch))
+            Ok(judge(&mut pl, s, o, touch))
         })
         .collect();
     pb.finish_and_clear();
@@ -435,6 +446,7 @@ fn c_fig6(
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 700 + oi as u64)?;
         let scene = Scene::new(&o.mesh)?;
+        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
         for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
             let (space, graph) = match c_space(cfg, &cloud, r) {
@@ -455,6 +467,7 @@ fn c_fig6(
                     hand,
                     cloud: &cloud,
                     scene: &scene,
+                    mesh: &mesh,
                 },
                 params,
                 cfg.c_runs,
@@ -464,6 +477,7 @@ fn c_fig6(
             let n = res.len();
             let stable = res.iter().filter(|j| j.stable).count();
             let accepted = res.iter().filter(|j| j.outcome.accepted).count();
+            let clear = res.iter().filter(|j| j.mesh_clear).count();
             let (fc, rmin) = {
                 let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
                 overlap(
@@ -510,6 +524,7 @@ fn c_fig6(
                 format!("r{} = {} mm", ri + 1, r * 1e3),
                 format!("{} / {pu}", space.len()),
                 format!("{}% / {ps}", f(pct(stable, n), 0)),
+                format!("{}%", f(pct(clear, n), 0)),
                 format!("{}%", f(pct(accepted, n), 0)),
                 format!("{} / {pr}", f(rounds, 2)),
                 format!("{} ms / {pt} s", f(median(&mut per_round), 1)),
@@ -595,6 +610,7 @@ fn c_fig6(
             "fingertip size",
             "#units ours / paper",
             "stable after realisation ours / paper",
+            "… and clear of the true mesh",
             "accepted by the planner",
             "mean rounds ours / paper",
             "median time per round ours / paper",
@@ -673,6 +689,7 @@ fn c_scans(
             continue;
         };
         let scene = Scene::new(&o.mesh)?;
+        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         for (vi, (views, sigma)) in [(cfg.scan_views, cfg.scan_sigma), (1, 0.0)]
             .into_iter()
             .enumerate()
@@ -695,6 +712,7 @@ fn c_scans(
                     hand,
                     cloud: &cloud,
                     scene: &scene,
+                    mesh: &mesh,
                 },
                 params,
                 cfg.scan_runs,
@@ -855,6 +873,7 @@ fn e_fig13(
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 800 + oi as u64)?;
         let scene = Scene::new(&o.mesh)?;
+        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         let Ok(space) = FingertipSpace::extract(
             &cloud,
             &UnitParams {
@@ -886,6 +905,7 @@ fn e_fig13(
                     hand,
                     cloud: &cloud,
                     scene: &scene,
+                    mesh: &mesh,
                 },
                 params,
                 cfg.e_runs,
@@ -918,6 +938,10 @@ fn e_fig13(
                 graph.node_count().to_string(),
                 f(median(&mut per_run), 1),
                 format!("{}%", f(pct(stable, n), 1)),
+                format!(
+                    "{}%",
+                    f(pct(res.iter().filter(|j| j.mesh_clear).count(), n), 1)
+                ),
                 f(median(&mut theta), 2),
                 f(median(&mut qr), 2),
                 failures(&res, params.max_residual, 2.0 * hand.hand.desc.radius),
@@ -1027,6 +1051,7 @@ fn e_fig13(
             "nodes",
             "median ms per run",
             "success",
+            "… and clear of the true mesh",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
             "failed: unstable / R / collides / off target / off surface / unstable realised",
@@ -1040,7 +1065,10 @@ fn e_fig13(
          unit triples), the palm or a proximal link in the object, a fingertip left off its contact after \
          opening a colliding finger, or realised contacts that are off the surface or lose force closure. \
          Paper E counts successful executions in its simulator; our test is geometric and strict (realised \
-         fingertips within one pad radius of the true surface, Qµ > 0 there).",
+         fingertips within one pad radius of the true surface, Qµ > 0 there). The planner checks collisions \
+         against the cloud; the exact hand–mesh check (next to the success column) is stricter still: it \
+         catches distal phalanges grazing the surface just outside the contact patches, between cloud \
+         points.",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");
