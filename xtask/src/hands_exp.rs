@@ -223,10 +223,12 @@ pub fn run_all(
          (`fixtures/hands/`, written from the manufacturers' kinematic data): reachability tables, \
          realisation (rigid fit, damped least squares on positions and normals, open colliding \
          fingers, close onto the surface) and collision checks against the object's cloud. A grasp \
-         counts as **stable after realisation** only if the planner accepted it (stable, R ≤ 0.05, \
-         collision-free, every fingertip within two pad radii of its contact) *and* the realised \
-         fingertips touch the true surface (within one pad radius) at points whose Qµ (µ = 0.5, \
-         true mesh normals) is positive.\n",
+         counts as **stable after realisation** only if the planner accepted it (stable, residual \
+         within the paper's bound, collision-free against the cloud, every fingertip within two pad \
+         radii of its contact) *and* the realised fingertips touch the true surface (within one pad \
+         radius) at points whose Qµ (the planner's µ, true mesh normals) is positive. The realisation \
+         tries the table's configuration and then the next-nearest stored ones (8 in all) until one is \
+         collision-free and on target; only the grasp fingertips' own links may touch the object.\n",
     );
     let t0 = Instant::now();
     let (barrett, tb) = load_hand(root, &cfg.barrett, cfg.seed, "Barrett")?;
