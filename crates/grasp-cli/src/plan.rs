@@ -121,7 +121,15 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     let object = match &a.mesh {
         Some(p) => {
             let (m, _) = grasp_mesh::Mesh::load(p)?;
-            hand_kin::collision::ObjectMesh::from_mesh(&m)
+            let om = hand_kin::collision::ObjectMesh::from_mesh(&m);
+            if om.is_none() {
+                eprintln!(
+                    "grasp plan: warning: {} cannot be oriented for the exact hand–mesh check; \
+                     collides_mesh is null",
+                    p.display()
+                );
+            }
+            om
         }
         None => None,
     };
