@@ -97,7 +97,9 @@ fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
         .fold(h, |h, b| (h ^ *b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// FNV-1a of the URDF's kinematics and the description, to tie a cache to its hand.
+/// FNV-1a of the URDF's kinematics, its collision geometry (the table keeps only
+/// self-collision-free samples; meshes by file name and scale) and the description, to tie a
+/// cache to its hand.
 fn fingerprint(hand: &Hand) -> u64 {
     let mut h = FNV_BASIS;
     let mut eat = |b: &[u8]| h = fnv1a(h, b);
@@ -124,6 +126,35 @@ fn fingerprint(hand: &Hand) -> u64 {
     for d in &hand.kin.dofs {
         eat(&d.lower.to_le_bytes());
         eat(&d.upper.to_le_bytes());
+    }
+    for (l, cols) in hand.kin.collisions.iter().enumerate() {
+        eat(&(l as u64).to_le_bytes());
+        for c in cols {
+            for v in c
+                .origin
+                .translation
+                .vector
+                .iter()
+                .chain(c.origin.rotation.coords.iter())
+            {
+                eat(&v.to_le_bytes());
+            }
+            let dims: Vec<f64> = match &c.shape {
+                crate::model::Shape::Box(d) => d.to_vec(),
+                crate::model::Shape::Cylinder(r, len) => vec![1.0, *r, *len],
+                crate::model::Shape::Capsule(r, len) => vec![2.0, *r, *len],
+                crate::model::Shape::Sphere(r) => vec![3.0, *r],
+                crate::model::Shape::Mesh(path, scale) => {
+                    if let Some(n) = path.file_name() {
+                        eat(n.as_encoded_bytes());
+                    }
+                    scale.to_vec()
+                }
+            };
+            for v in dims {
+                eat(&v.to_le_bytes());
+            }
+        }
     }
     for &t in &hand.grasp {
         let tip = &hand.tips[t];

@@ -127,6 +127,17 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
             .to_string()
             .contains("another hand")
     );
+    // Other collision geometry (self-collision decided which samples were kept): rejected too.
+    let mut fat = allegro();
+    if let Some(c) = fat.kin.collisions.iter_mut().flatten().next() {
+        c.shape = hand_kin::model::Shape::Sphere(0.05);
+    }
+    assert!(
+        TableHand::load(fat, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("another hand")
+    );
     // Truncated and foreign files.
     let bytes = std::fs::read(&p).unwrap();
     std::fs::write(dir.join("short.reach"), &bytes[..bytes.len() - 3]).unwrap();
