@@ -72,6 +72,9 @@ pub struct Config {
     pub scan_width: usize,
     pub scan_height: usize,
     pub scan_runs: usize,
+    /// Stored configurations a realisation tries (`TableHand::with_alternatives`; 1 is C's
+    /// single realisation).
+    pub realisation_starts: usize,
     /// Restarts allowed per grasp (both papers restart on failure).
     pub max_rounds: usize,
     /// "Reachability residual too large" (C §5.1, E's restart rule): the bound per paper. C
@@ -120,7 +123,13 @@ const C_FIG6: &[(&str, (u32, u32), (f64, f64), (f64, f64), (f64, f64))] = &[
     ),
 ];
 
-fn load_hand(root: &Path, h: &HandCfg, seed: u64, label: &str) -> Result<(TableHand, f64)> {
+fn load_hand(
+    root: &Path,
+    h: &HandCfg,
+    seed: u64,
+    starts: usize,
+    label: &str,
+) -> Result<(TableHand, f64)> {
     let hand = Hand::load(&root.join(&h.urdf), &root.join(&h.hand))
         .with_context(|| format!("loading {}", h.urdf))?;
     let params = TableParams {
@@ -139,7 +148,7 @@ fn load_hand(root: &Path, h: &HandCfg, seed: u64, label: &str) -> Result<(TableH
             .collect()
     })?;
     pb.finish_and_clear();
-    Ok((th, t.elapsed().as_secs_f64()))
+    Ok((th.with_alternatives(starts), t.elapsed().as_secs_f64()))
 }
 
 /// Object points, overlay points (hand and contacts) and a label, for [`render_points`].
@@ -227,12 +236,25 @@ pub fn run_all(
          within the paper's bound, collision-free against the cloud, every fingertip within two pad \
          radii of its contact) *and* the realised fingertips touch the true surface (within one pad \
          radius) at points whose Qµ (the planner's µ, true mesh normals) is positive. The realisation \
-         tries the table's configuration and then the next-nearest stored ones (8 in all) until one is \
+         tries the table's configuration and then the next-nearest stored ones (`realisation_starts` in \
+         all, 8 here) until one is \
          collision-free and on target; only the grasp fingertips' own links may touch the object.\n",
     );
     let t0 = Instant::now();
-    let (barrett, tb) = load_hand(root, &cfg.barrett, cfg.seed, "Barrett")?;
-    let (allegro, ta) = load_hand(root, &cfg.allegro, cfg.seed + 1, "Allegro")?;
+    let (barrett, tb) = load_hand(
+        root,
+        &cfg.barrett,
+        cfg.seed,
+        cfg.realisation_starts,
+        "Barrett",
+    )?;
+    let (allegro, ta) = load_hand(
+        root,
+        &cfg.allegro,
+        cfg.seed + 1,
+        cfg.realisation_starts,
+        "Allegro",
+    )?;
     rep.h2("Reachability tables");
     let rows = vec![
         vec![
@@ -647,20 +669,15 @@ fn c_fig6(
             &tol_rows,
         );
     }
-    if let Some((pts, overlay, label)) = picture {
-        render_points(
-            &out.join("hands_barrett.svg"),
-            &[PointPanel {
-                title: format!("Barrett grasp on {label}"),
-                points: pts,
-                overlay,
-            }],
-            Vector3::new(1.0, -1.2, 0.6),
-        )?;
-        rep.figure(
+    if let Some(pic) = picture {
+        figure(
+            rep,
+            out,
             "hands_barrett.svg",
+            "Barrett grasp on",
+            pic,
             "A stable Barrett grasp after realisation: object grey, hand blue, contacts red",
-        );
+        )?;
     }
     Ok(())
 }
@@ -810,21 +827,39 @@ fn c_scans(
          only where the surface is flattest, and when those admit no force-closed triple (last column) \
          every run ends unstable.",
     );
-    if let Some((pts, overlay, label)) = picture {
-        render_points(
-            &out.join("hands_partial.svg"),
-            &[PointPanel {
-                title: format!("Barrett grasp on {label}"),
-                points: pts,
-                overlay,
-            }],
-            Vector3::new(1.0, -1.2, 0.6),
-        )?;
-        rep.figure(
+    if let Some(pic) = picture {
+        figure(
+            rep,
+            out,
             "hands_partial.svg",
+            "Barrett grasp on",
+            pic,
             "C-fig12: a stable Barrett grasp planned on one partial view (the scanned points grey)",
-        );
+        )?;
     }
+    Ok(())
+}
+
+/// Draws a [`Picture`] as `file` in `out`, titled `title` and its label, and adds it to the
+/// report with `alt`.
+fn figure(
+    rep: &mut Report,
+    out: &Path,
+    file: &str,
+    title: &str,
+    (points, overlay, label): Picture,
+    alt: &str,
+) -> Result<()> {
+    render_points(
+        &out.join(file),
+        &[PointPanel {
+            title: format!("{title} {label}"),
+            points,
+            overlay,
+        }],
+        Vector3::new(1.0, -1.2, 0.6),
+    )?;
+    rep.figure(file, alt);
     Ok(())
 }
 
@@ -1097,20 +1132,15 @@ fn e_fig13(
             &gait_rows,
         );
     }
-    if let Some((pts, overlay, label)) = picture {
-        render_points(
-            &out.join("hands_allegro.svg"),
-            &[PointPanel {
-                title: format!("Allegro grasp on {label}"),
-                points: pts,
-                overlay,
-            }],
-            Vector3::new(1.0, -1.2, 0.6),
-        )?;
-        rep.figure(
+    if let Some(pic) = picture {
+        figure(
+            rep,
+            out,
             "hands_allegro.svg",
+            "Allegro grasp on",
+            pic,
             "A successful Allegro grasp after realisation: object grey, hand blue, contacts red",
-        );
+        )?;
     }
     Ok(())
 }

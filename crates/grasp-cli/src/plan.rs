@@ -45,6 +45,10 @@ pub struct PlanArgs {
     /// (default: the fingertip radius).
     #[arg(long = "max-error")]
     max_error: Option<f64>,
+    /// Stored configurations each realisation tries (the table's, then the next-nearest) until
+    /// one is collision-free and on target; 1 is the paper's single realisation.
+    #[arg(long, default_value_t = 8)]
+    starts: usize,
     /// Restarts allowed per grasp.
     #[arg(long, default_value_t = 10)]
     rounds: usize,
@@ -85,7 +89,8 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             },
             |n, f| (0..n).into_par_iter().map(f).collect(),
         )?,
-    };
+    }
+    .with_alternatives(a.starts);
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {

@@ -119,22 +119,48 @@ fn bench(c: &mut Criterion) {
         .take(64)
         .map(|q| (q.clone(), th.reachability(q).unwrap()))
         .collect();
+    // One realisation from the table's configuration, and the default search that tries the
+    // next-nearest stored configurations (up to 8) until one is collision-free and on target.
+    let eight = build(1_000_000).with_alternatives(8);
     let mut g = c.benchmark_group("realisation");
     g.sample_size(30);
-    g.bench_function("allegro_planner_neighbours", |b| {
+    g.bench_function("allegro_planner_neighbours_one_start", |b| {
         b.iter(|| {
             k = (k + 1) % reaches.len();
             let (q, r) = &reaches[k];
             th.realise(black_box(q), r, &cloud).is_ok()
         })
     });
+    g.bench_function("allegro_planner_neighbours_up_to_8_starts", |b| {
+        b.iter(|| {
+            k = (k + 1) % reaches.len();
+            let (q, r) = &reaches[k];
+            eight.realise(black_box(q), r, &cloud).is_ok()
+        })
+    });
     g.finish();
 
+    let mut up_to_8 = Planner::new(
+        &space,
+        &graph,
+        &eight,
+        &cloud,
+        PlannerParams {
+            max_rounds: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut g = c.benchmark_group("alg7_allegro");
     g.sample_size(20);
-    g.bench_function(format!("one_round_{}_units_m3", space.len()), |b| {
-        b.iter(|| planner.plan(&mut r).unwrap())
-    });
+    g.bench_function(
+        format!("one_round_{}_units_m3_one_start", space.len()),
+        |b| b.iter(|| planner.plan(&mut r).unwrap()),
+    );
+    g.bench_function(
+        format!("one_round_{}_units_m3_up_to_8_starts", space.len()),
+        |b| b.iter(|| up_to_8.plan(&mut r).unwrap()),
+    );
     g.finish();
 }
 

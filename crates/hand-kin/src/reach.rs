@@ -52,7 +52,7 @@ impl Default for TableParams {
             cap: 0.2,
             self_collision: true,
             // Exact: on the 10⁶-sample Allegro table the exact best-bin-first search takes
-            // ~4 µs (`cargo run --release -p hand-kin --example query_time -- TABLE`).
+            // 4–5.5 µs (`cargo run --release -p hand-kin --example query_time -- TABLE`).
             leaves: usize::MAX,
         }
     }
@@ -103,17 +103,17 @@ fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
 fn fingerprint(hand: &Hand) -> u64 {
     let mut h = FNV_BASIS;
     let mut eat = |b: &[u8]| h = fnv1a(h, b);
-    for j in &hand.kin.joints {
-        eat(j.name.as_bytes());
-        for v in j
-            .origin
-            .translation
+    let iso_bytes = |iso: &nalgebra::Isometry3<f64>| -> Vec<u8> {
+        iso.translation
             .vector
             .iter()
-            .chain(j.origin.rotation.coords.iter())
-        {
-            eat(&v.to_le_bytes());
-        }
+            .chain(iso.rotation.coords.iter())
+            .flat_map(|v| v.to_le_bytes())
+            .collect()
+    };
+    for j in &hand.kin.joints {
+        eat(j.name.as_bytes());
+        eat(&iso_bytes(&j.origin));
         for v in j.axis.iter() {
             eat(&v.to_le_bytes());
         }
@@ -130,15 +130,7 @@ fn fingerprint(hand: &Hand) -> u64 {
     for (l, cols) in hand.kin.collisions.iter().enumerate() {
         eat(&(l as u64).to_le_bytes());
         for c in cols {
-            for v in c
-                .origin
-                .translation
-                .vector
-                .iter()
-                .chain(c.origin.rotation.coords.iter())
-            {
-                eat(&v.to_le_bytes());
-            }
+            eat(&iso_bytes(&c.origin));
             let dims: Vec<f64> = match &c.shape {
                 crate::model::Shape::Box(d) => d.to_vec(),
                 crate::model::Shape::Cylinder(r, len) => vec![1.0, *r, *len],
@@ -274,7 +266,7 @@ impl TableHand {
             fingerprint,
             idle,
             body,
-            alternatives: 8,
+            alternatives: 1,
             grid: std::sync::Mutex::new(None),
         })
     }
@@ -491,10 +483,11 @@ impl HandModel for TableHand {
         object: &PointCloud,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
         let pts = object.points();
-        // Keyed by the cloud's contents (FNV-1a of the coordinates), not its address.
+        // Keyed by the cloud's contents, not its address: a word-at-a-time multiply–xor hash of
+        // the coordinates' bits (byte-wise FNV-1a cost ~1 ms per realisation on 60k points).
         let key = (
-            pts.iter().fold(FNV_BASIS, |h, p| {
-                p.iter().fold(h, |h, x| fnv1a(h, &x.to_le_bytes()))
+            pts.iter().flat_map(|p| p.iter()).fold(FNV_BASIS, |h, x| {
+                (h.rotate_left(5) ^ x.to_bits()).wrapping_mul(0x517c_c1b7_2722_0a95)
             }) as usize,
             pts.len(),
         );
@@ -579,7 +572,10 @@ impl TableHand {
 
     /// Sets how many stored configurations a realisation tries (the table's, then the
     /// next-nearest codes') until one is collision-free with every fingertip within two pad
-    /// radii of its contact; 1 tries only the table's answer.
+    /// radii of its contact. The default, 1, is C §4.4's single realisation from the table's
+    /// answer (2.4 ms on the Allegro, `cargo bench -p hand-kin --bench table`); 8 realises far
+    /// more grasps collision-free and on target (3/40 → 14/40 in the tests) at up to 8 times the
+    /// cost (16.5 ms per realisation of planner neighbourhoods).
     pub fn with_alternatives(mut self, n: usize) -> Self {
         self.alternatives = n.max(1);
         self

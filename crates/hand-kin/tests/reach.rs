@@ -216,7 +216,7 @@ fn parallel_and_sequential_tables_are_identical() {
 /// configurations never does worse than the table's first answer.
 #[test]
 fn realisation_collisions_spare_the_fingertips_and_alternatives_help() {
-    let th = table(20_000);
+    let th = table(20_000).with_alternatives(8);
     let iso = Isometry3::new(Vector3::new(0.1, 0.0, 0.0), Vector3::new(0.0, 0.3, 0.0));
     let (_, q, _) = th.table().entry(5);
     let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
@@ -234,7 +234,7 @@ fn realisation_collisions_spare_the_fingertips_and_alternatives_help() {
     assert!(!th.realise(&t, &r, &cloud).unwrap().collides);
     // Points inside the palm: a collision (for this configuration; another stored one may hold
     // the palm elsewhere).
-    let single = table(20_000).with_alternatives(1);
+    let single = table(20_000);
     let palm = (iso * ws.links[th.hand.kin.root] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
     let pts: Vec<Vector3<f64>> = (0..50)
         .map(|i| palm + Vector3::new(0.0, 0.0005 * i as f64, 0.0))
