@@ -318,6 +318,14 @@ fn fig4_5_6(
                         ),
                         0,
                     ),
+                    f(
+                        mean(
+                            &rs.iter()
+                                .map(|r| r.result.hull_evaluations as f64)
+                                .collect::<Vec<_>>(),
+                        ),
+                        0,
+                    ),
                 ]);
                 if u >= 2 {
                     rep.set(
@@ -328,6 +336,7 @@ fn fig4_5_6(
             }
             data.push(json!({"object": m.name(), "coarsenings": u, "reachable_pct": pct, "q": qs,
                              "evaluations": rs.iter().map(|r| r.result.evaluations).collect::<Vec<_>>(),
+                             "hull_evaluations": rs.iter().map(|r| r.result.hull_evaluations).collect::<Vec<_>>(),
                              "seconds": rs.iter().map(|r| r.seconds).collect::<Vec<_>>()}));
         }
         table.push(row);
@@ -395,8 +404,10 @@ fn fig4_5_6(
     if !steps_rows.is_empty() {
         rep.p(&format!(
             "B-fig6 — hill-climbing steps per level on `{}` (levels listed from the top; the last entry is the original mesh), \
-             and quality evaluations per run. Paper (bunny): 2.5–3.1 average steps per level with ≥ 2 coarsenings, 3.4 on the \
-             last level; fewer than 40,000 evaluations per run.",
+             and quality evaluations per run: grasps decided (B's count; memo hits excluded), and the share of them that needed \
+             the separation walk or the hull — the rest are settled by support bounds that prove they cannot beat the best so \
+             far. Paper (bunny): 2.5–3.1 average steps per level with ≥ 2 coarsenings, 3.4 on the last level; fewer than 40,000 \
+             evaluations per run.",
             c.steps_object
         ));
         rep.table(
@@ -405,6 +416,7 @@ fn fig4_5_6(
                 "max steps per level",
                 "mean steps per level",
                 "mean evaluations",
+                "of which walk or hull",
             ],
             &steps_rows,
         );
@@ -449,6 +461,10 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
         pb.finish_and_clear();
         let q: Vec<f64> = rs.iter().map(|r| r.result.q).collect();
         let ev: Vec<f64> = rs.iter().map(|r| r.result.evaluations as f64).collect();
+        let hulls: Vec<f64> = rs
+            .iter()
+            .map(|r| r.result.hull_evaluations as f64)
+            .collect();
         let stable = 100.0 * q.iter().filter(|x| **x > 0.0).count() as f64 / q.len().max(1) as f64;
         rows.push(vec![
             format!("{e} ({count} runs)"),
@@ -456,6 +472,7 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
             f(iqr(&q), 4),
             format!("{}%", f(stable, 0)),
             f(mean(&ev), 0),
+            f(mean(&hulls), 0),
             f(
                 mean(&rs.iter().map(|r| r.seconds).collect::<Vec<_>>()) * 1e3,
                 0,
@@ -463,6 +480,10 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
         ]);
         rep.set(&format!("B-fig9/eta={e}/median_q"), median(&q));
         rep.set(&format!("B-fig9/eta={e}/mean_evaluations"), mean(&ev));
+        rep.set(
+            &format!("B-fig9/eta={e}/mean_hull_evaluations"),
+            mean(&hulls),
+        );
         rep.set(&format!("B-fig9/eta={e}/stable_pct"), stable);
         qs.push((e.clone(), q));
         evs.push((e.clone(), ev));
@@ -483,10 +504,24 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
             "IQR of Q",
             "force-closed",
             "mean evaluations",
+            "of which walk or hull",
             "mean ms per run",
         ],
         &rows,
     );
+    if let Some(adaptive) = rep
+        .values
+        .get("B-fig9/eta=adaptive/mean_evaluations")
+        .copied()
+    {
+        rep.p(&format!(
+            "Adaptive η decides {} grasps per run against the paper's < 40,000{}. Our η-rings are vertex-sharing (a 1-ring \
+             holds ~13 faces, so one product holds ~2,200 grasps at η = 1 and far more at η ≥ 2), which makes every count \
+             larger than with edge-sharing rings; only the grasps in the last column cost a separation walk or a hull.",
+            f(adaptive, 0),
+            if adaptive < 40_000.0 { "" } else { ", more than the paper" }
+        ));
+    }
     plot::boxplots(
         &out.join("b_fig9.svg"),
         "",

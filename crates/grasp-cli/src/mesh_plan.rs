@@ -94,7 +94,7 @@ pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
             "{}",
             json!({
                 "contacts": r.contacts, "normals": r.normals, "faces": r.faces, "q": r.q, "reach": r.reach,
-                "theta": r.theta, "evaluations": r.evaluations, "levels": r.levels, "steps_per_level": r.steps_per_level,
+                "theta": r.theta, "evaluations": r.evaluations, "hull_evaluations": r.hull_evaluations, "levels": r.levels, "steps_per_level": r.steps_per_level,
                 "level_faces": h.face_counts(), "time_ms": ms,
             })
         );

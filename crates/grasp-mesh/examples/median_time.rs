@@ -17,18 +17,23 @@ fn main() {
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let mut evals = 0;
+    // Sum of θ and of the final faces: equal before and after a change that only prunes.
+    let (mut theta_sum, mut face_sum) = (0.0, 0u64);
     let mut t: Vec<f64> = (0..n)
         .map(|_| {
             let init = random_faces(h.level(h.len() - 1), 3, &mut rng);
             let s = Instant::now();
             let r = std::hint::black_box(multilevel(&h, &init, &params).unwrap());
             evals += r.evaluations;
+            theta_sum += r.theta;
+            face_sum += r.faces.iter().map(|&f| f as u64).sum::<u64>();
             s.elapsed().as_secs_f64()
         })
         .collect();
     t.sort_by(f64::total_cmp);
     println!(
-        "{}: {} faces, median {:.3} s, p25 {:.3}, p75 {:.3} over {n} runs, {:.0} evaluations per run",
+        "{}: {} faces, median {:.3} s, p25 {:.3}, p75 {:.3} over {n} runs, {:.0} evaluations per run, \
+         Σθ {theta_sum:.12}, Σfaces {face_sum}",
         m.name(),
         m.face_count(),
         t[n / 2],

@@ -3,7 +3,7 @@
 //! multilevel paradigm (Alg. 2); initialisations and the two baselines of B §5.
 
 use crate::{Hierarchy, Mesh, MeshError, Vector3};
-use grasp_wrench::{Contact, Evaluator, Grasp, Point3, QualityParams};
+use grasp_wrench::{ActiveFacet, Contact, Evaluator, Grasp, Point3, QualityParams};
 use rand::Rng;
 use rustc_hash::FxHashMap as HashMap;
 use serde::{Deserialize, Serialize};
@@ -105,6 +105,10 @@ pub fn theta(q: f64, reach: f64, r: f64, alpha: f64) -> f64 {
 
 /// How many recent weakest directions the bound tries.
 const RECENT: usize = 4;
+/// How many directions that recently certified a loss the bound tries.
+const KILLERS: usize = 32;
+/// How many of the weakest facets of the last exactly evaluated grasp the bound tries.
+const WEAK: usize = 32;
 
 /// The value of one candidate grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -129,11 +133,16 @@ pub struct LevelObjective<'a> {
     bounds: HashMap<Vec<u32>, f64>,
     recent: Vec<[f64; 6]>,
     recent_next: usize,
-    /// Quality evaluations made (memo misses).
+    killers: Vec<[f64; 6]>,
+    weak: Vec<(ActiveFacet, u32)>,
+    weak_faces: Vec<u32>,
+    faces: Vec<u32>,
+    /// Grasps whose exact θ was computed (memo misses that may beat the best so far).
     pub evaluations: usize,
-    /// Candidates skipped by the cheap upper bound (no hull built).
+    /// Grasps dismissed by a support bound alone (no separation walk, no hull).
     pub pruned: usize,
-    /// Candidates whose hull was stopped early because θ ≤ the best so far was certain.
+    /// Grasps dismissed by the separation walk or by the hull stopped early, once θ ≤ the best
+    /// so far was certain.
     pub bounded: usize,
     grasp: Grasp,
     pts: Vec<Vector3>,
@@ -152,6 +161,10 @@ impl<'a> LevelObjective<'a> {
             bounds: HashMap::default(),
             recent: Vec::with_capacity(RECENT),
             recent_next: 0,
+            killers: Vec::with_capacity(KILLERS + 1),
+            weak: Vec::with_capacity(WEAK),
+            weak_faces: Vec::new(),
+            faces: Vec::new(),
             evaluations: 0,
             pruned: 0,
             bounded: 0,
@@ -163,15 +176,11 @@ impl<'a> LevelObjective<'a> {
 
     /// θ of `faces` if it may exceed `threshold`, else `None` — exact: a grasp is skipped only
     /// when an upper bound of its θ is ≤ `threshold`. The bounds, cheapest first: the support of
-    /// the wrenches in the 12 coordinate directions and in `dirs` (Qµ is at most the support of
-    /// the wrench hull in any unit direction), then the nearest-facet-first hull stopped as soon
-    /// as one of its facets certifies it ([`Evaluator::q_if_above_built`]).
-    pub fn value_above(
-        &mut self,
-        faces: &[u32],
-        threshold: f64,
-        dirs: &[[f64; 6]],
-    ) -> Option<Value> {
+    /// the wrenches in directions that recently certified a neighbour's loss or held a
+    /// force-closed neighbour's weakest facets, then in the 12 coordinate directions (Qµ is at
+    /// most the support of the wrench hull in any unit direction), then the nearest-facet-first
+    /// hull stopped as soon as one of its facets certifies it ([`Evaluator::q_if_above_built`]).
+    pub fn value_above(&mut self, faces: &[u32], threshold: f64) -> Option<Value> {
         self.load(faces);
         if let Some(v) = self.memo.get(&self.key) {
             return Some(*v);
@@ -192,33 +201,65 @@ impl<'a> LevelObjective<'a> {
                 weakest: None,
             });
         };
-        let mut ub = f64::INFINITY;
-        for k in 0..6 {
-            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-            for p in w.points() {
-                hi = hi.max(p[k]);
-                lo = lo.min(p[k]);
+        // θ ≤ threshold is certain once Qµ ≤ limit (and Qµ ≥ 0 always).
+        let limit = threshold - pen;
+        if limit >= 0.0 {
+            // Is the support of the wrenches in `d` at most `limit`? Stops at the first wrench
+            // beyond it.
+            let below = |d: &[f64; 6]| {
+                w.points()
+                    .iter()
+                    .all(|p| (0..6).map(|k| p[k] * d[k]).sum::<f64>() <= limit)
+            };
+            let killer = self.killers.iter().position(below);
+            if let Some(i) = killer {
+                // Most recently useful first.
+                self.killers[..=i].rotate_right(1);
             }
-            ub = ub.min(hi).min(-lo);
-        }
-        for d in dirs {
-            let h = w
-                .points()
-                .iter()
-                .map(|p| (0..6).map(|k| p[k] * d[k]).sum::<f64>())
-                .fold(f64::NEG_INFINITY, f64::max);
-            ub = ub.min(h);
-        }
-        let bound = ub.max(0.0) + pen;
-        if bound <= threshold {
-            self.pruned += 1;
-            self.bounds.insert(self.key.clone(), bound);
-            return None;
+            let cut = killer.is_some()
+                || self.recent.iter().any(below)
+                || {
+                    // The same facets rebuilt from this grasp's wrenches; facets whose contacts
+                    // did not move keep their normal.
+                    let changed = (0..faces.len())
+                        .filter(|&i| self.weak_faces.get(i) != Some(&faces[i]))
+                        .fold(0u32, |m, i| m | 1 << i);
+                    let hit = self.weak.iter().position(|(f, mask)| {
+                        let d = if mask & changed == 0 {
+                            Some(f.normal)
+                        } else {
+                            f.direction_in(w)
+                        };
+                        d.is_some_and(|d| below(&d))
+                    });
+                    if let Some(i) = hit {
+                        self.weak[..=i].rotate_right(1);
+                    }
+                    hit.is_some()
+                }
+                || (0..6).any(|k| {
+                    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+                    for p in w.points() {
+                        hi = hi.max(p[k]);
+                        lo = lo.min(p[k]);
+                    }
+                    hi <= limit || -lo <= limit
+                });
+            if cut {
+                self.pruned += 1;
+                self.bounds.insert(self.key.clone(), threshold);
+                return None;
+            }
         }
         // The wrenches are built: evaluate them in place.
-        match self.eval.q_if_above_built(threshold - pen) {
+        match self.eval.q_if_above_built(limit) {
             None => {
                 self.bounded += 1;
+                if let Some(d) = self.eval.bound_direction() {
+                    // Killer directions: a neighbour that loses usually loses the same way.
+                    self.killers.insert(0, d);
+                    self.killers.truncate(KILLERS);
+                }
                 self.bounds.insert(self.key.clone(), threshold);
                 None
             }
@@ -246,6 +287,8 @@ impl<'a> LevelObjective<'a> {
         self.key.clear();
         self.key.extend_from_slice(faces);
         self.key.sort_unstable();
+        self.faces.clear();
+        self.faces.extend_from_slice(faces);
         self.pts.clear();
         for (i, &f) in faces.iter().enumerate() {
             let p = self.mesh.midpoints()[f as usize];
@@ -258,6 +301,18 @@ impl<'a> LevelObjective<'a> {
     /// Counts and memoises an exact evaluation of the loaded grasp.
     fn record(&mut self, q: f64, reach: f64) -> Value {
         let weakest = if q > 0.0 {
+            self.weak.clear();
+            let mut facets = Vec::with_capacity(WEAK);
+            self.eval.weak_facets(WEAK, &mut facets);
+            let per = (self.eval.wrench_space().points().len() / self.faces.len()).max(1);
+            self.weak.extend(facets.into_iter().map(|f| {
+                let mask = f
+                    .verts
+                    .iter()
+                    .fold(0u32, |m, &v| m | 1 << (v as usize / per));
+                (f, mask)
+            }));
+            self.weak_faces.clone_from(&self.faces);
             self.eval.weakest_direction()
         } else {
             None
@@ -308,9 +363,7 @@ pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usi
             }
             let distinct = (0..m).all(|i| (0..i).all(|j| cand[i] != cand[j]));
             if distinct {
-                let dirs = std::mem::take(&mut obj.recent);
-                let found = obj.value_above(&cand, best_v.theta, &dirs);
-                obj.recent = dirs;
+                let found = obj.value_above(&cand, best_v.theta);
                 if let Some(v) = found {
                     if let Some(w) = v.weakest {
                         // Keep the weakest directions of the last few force-closed grasps:
@@ -370,10 +423,13 @@ pub struct PlanResult {
     pub levels: Vec<usize>,
     /// Hill-climbing steps per visited level, coarsest first.
     pub steps_per_level: Vec<usize>,
-    /// Quality evaluations over all levels: grasps whose wrench hull was built, fully or until
-    /// it certified that the grasp cannot beat the best so far (memo hits and grasps dismissed by
-    /// the cheap bound without a hull are not counted).
+    /// Quality evaluations over all levels, counted as B counts them: distinct grasps whose θ was
+    /// decided (memo hits are not counted). Each is decided exactly, most of them by a bound
+    /// that proves they cannot beat the best so far.
     pub evaluations: usize,
+    /// Of those, the grasps that went past the support bounds to the separation walk and,
+    /// unless it separated the origin, the (possibly early-stopped) wrench hull.
+    pub hull_evaluations: usize,
     /// Contact positions (normalised frame) after each level, coarsest first — the paths of
     /// B-fig12.
     pub path: Vec<Vec<[f64; 3]>>,
@@ -407,7 +463,7 @@ pub fn multilevel(
     }
     let mut cur = init.to_vec();
     let (mut levels, mut steps, mut path) = (Vec::new(), Vec::new(), Vec::new());
-    let mut evaluations = 0;
+    let (mut evaluations, mut hulls) = (0, 0);
     let mut last = None;
     for l in (0..=top).rev() {
         if l < top {
@@ -420,7 +476,8 @@ pub fn multilevel(
         let mut obj = LevelObjective::new(h.level(l), *params);
         let (c, s) = hill_climb(&mut obj, &cur);
         cur = c;
-        evaluations += obj.evaluations + obj.bounded;
+        hulls += obj.evaluations + obj.bounded;
+        evaluations += obj.evaluations + obj.bounded + obj.pruned;
         levels.push(l);
         steps.push(s);
         path.push(
@@ -437,7 +494,15 @@ pub fn multilevel(
         reach: f64::INFINITY,
         weakest: None,
     });
-    Ok(result(h.level(0), cur, v, levels, steps, evaluations, path))
+    Ok(result(
+        h.level(0),
+        cur,
+        v,
+        levels,
+        steps,
+        [evaluations, hulls],
+        path,
+    ))
 }
 
 fn dedupe(mesh: &Mesh, faces: &mut [u32]) {
@@ -456,7 +521,7 @@ fn result(
     v: Value,
     levels: Vec<usize>,
     steps: Vec<usize>,
-    evaluations: usize,
+    [evaluations, hull_evaluations]: [usize; 2],
     path: Vec<Vec<[f64; 3]>>,
 ) -> PlanResult {
     let t = mesh.transform();
@@ -480,6 +545,7 @@ fn result(
         levels,
         steps_per_level: steps,
         evaluations,
+        hull_evaluations,
         path,
     }
 }
@@ -679,7 +745,15 @@ pub fn best_of_random<R: Rng + ?Sized>(
         reason: "no reachable grasp found".into(),
     })?;
     Ok((
-        result(mesh, faces, v, vec![0], vec![0], obj.evaluations, vec![]),
+        result(
+            mesh,
+            faces,
+            v,
+            vec![0],
+            vec![0],
+            [obj.evaluations; 2],
+            vec![],
+        ),
         draws,
     ))
 }
@@ -753,7 +827,7 @@ pub fn fingertip_closing(
         v,
         vec![0],
         vec![0],
-        obj.evaluations,
+        [obj.evaluations; 2],
         vec![],
     ))
 }

@@ -1,7 +1,8 @@
 //! The hierarchy and the multilevel optimisation on procedural meshes.
 
 use grasp_mesh::optimize::{
-    best_of_random, fingertip_closing, heuristic_inits, random_faces, ray_cast, reachability, theta,
+    LevelObjective, best_of_random, fingertip_closing, heuristic_inits, hill_climb, random_faces,
+    ray_cast, reachability, theta,
 };
 use grasp_mesh::shapes::ellipsoid;
 use grasp_mesh::{
@@ -222,4 +223,103 @@ fn rings_grow_and_sampling_is_area_uniform() {
     for (p, n) in s.iter().take(100) {
         assert!((n.norm() - 1.0).abs() < 1e-9 && p.norm() <= 1.0 + 1e-9);
     }
+}
+
+/// Alg. 3 as the paper states it, without any bound: every distinct grasp of the product is
+/// evaluated exactly and the first strictly best one is taken (the odometer order of
+/// `hill_climb`, first contact fastest).
+fn plain_hill_climb(
+    mesh: &grasp_mesh::Mesh,
+    params: PlanParams,
+    start: &[u32],
+) -> (Vec<u32>, usize) {
+    let mut obj = LevelObjective::new(mesh, params);
+    let mut cur = start.to_vec();
+    let mut cur_v = obj.value(&cur);
+    let mut steps = 0;
+    loop {
+        let eta = match params.neighbourhood {
+            Neighbourhood::Fixed(e) => e,
+            Neighbourhood::Adaptive => {
+                if cur_v.q > 0.0 {
+                    1
+                } else {
+                    2
+                }
+            }
+        };
+        let rings: Vec<Vec<u32>> = cur.iter().map(|&f| mesh.ring(f, eta)).collect();
+        let (mut best, mut best_v) = (cur.clone(), cur_v);
+        let mut idx = vec![0usize; cur.len()];
+        'product: loop {
+            let cand: Vec<u32> = (0..cur.len()).map(|i| rings[i][idx[i]]).collect();
+            if (0..cand.len()).all(|i| (0..i).all(|j| cand[i] != cand[j])) {
+                let v = obj.value(&cand);
+                if v.theta > best_v.theta {
+                    best_v = v;
+                    best = cand;
+                }
+            }
+            let mut k = 0;
+            loop {
+                idx[k] += 1;
+                if idx[k] < rings[k].len() {
+                    break;
+                }
+                idx[k] = 0;
+                k += 1;
+                if k == cur.len() {
+                    break 'product;
+                }
+            }
+        }
+        if best == cur || steps >= params.max_steps {
+            return (cur, steps);
+        }
+        cur = best;
+        cur_v = best_v;
+        steps += 1;
+    }
+}
+
+/// The bounds (support in killer, weakest-facet and axis directions; the separation walk; the
+/// early-stopped hull) only dismiss grasps that provably cannot beat the best so far, so hill
+/// climbing with them takes exactly the steps of the plain algorithm — on a concave object,
+/// with and without the reachability penalty, for 3 and 4 contacts.
+#[test]
+fn bounded_hill_climbing_equals_the_plain_algorithm() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fixtures/objects/quadruped.obj");
+    let (m, _) = grasp_mesh::Mesh::load(&path).unwrap();
+    let h = Hierarchy::build(&m, &HierarchyParams::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let mut pruned = 0;
+    let cases = [
+        (h.len() - 1, 3, 0.5, Neighbourhood::Adaptive),
+        (h.len() - 1, 3, 0.2, Neighbourhood::Fixed(1)),
+        (2, 3, 0.5, Neighbourhood::Fixed(1)),
+        (h.len() - 1, 4, 0.5, Neighbourhood::Fixed(1)),
+    ];
+    for (level, contacts, reach, neighbourhood) in cases {
+        let mesh = h.level(level);
+        let params = PlanParams {
+            contacts,
+            reach,
+            neighbourhood,
+            ..Default::default()
+        };
+        for _ in 0..3 {
+            let start = random_faces(mesh, contacts, &mut rng);
+            let mut obj = LevelObjective::new(mesh, params);
+            let fast = hill_climb(&mut obj, &start);
+            let plain = plain_hill_climb(mesh, params, &start);
+            assert_eq!(fast, plain, "level {level}, m = {contacts}, r = {reach}");
+            pruned += obj.pruned;
+        }
+    }
+    // The bounds did the work (otherwise the test would not test them).
+    assert!(
+        pruned > 1000,
+        "only {pruned} grasps dismissed by support bounds"
+    );
 }

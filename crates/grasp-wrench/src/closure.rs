@@ -66,6 +66,18 @@ pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
 /// [`min_norm_point`], also returning the final corral (the affinely independent points whose
 /// hull holds the nearest point; around the origin when it is [`MinNorm::NearOrigin`]).
 pub fn min_norm_point_corral(points: &[Pt], tol: f64, corral: &mut Vec<usize>) -> MinNorm {
+    min_norm_walk(points, tol, corral, &mut [0.0; MAX_DIM])
+}
+
+/// [`min_norm_point_corral`], also leaving the walk's last iterate in `last`: when the verdict
+/// is [`MinNorm::Separated`], every wrench `w` has `⟨last, w⟩ > 0`, so the support of the
+/// wrenches in the direction `−last` is negative.
+pub(crate) fn min_norm_walk(
+    points: &[Pt],
+    tol: f64,
+    corral: &mut Vec<usize>,
+    last: &mut Pt,
+) -> MinNorm {
     corral.clear();
     if points.is_empty() {
         return MinNorm::Unsure;
@@ -101,6 +113,7 @@ pub fn min_norm_point_corral(points: &[Pt], tol: f64, corral: &mut Vec<usize>) -
             }
         }
         if jmin > tol * xx.sqrt() {
+            *last = x;
             return MinNorm::Separated;
         }
         if jmin >= xx - 1e-13 * max_sq {

@@ -76,6 +76,8 @@ pub struct HullWorkspace {
     heap: BinaryHeap<(Key, u32)>,
     early: bool,
     upper: f64,
+    upper_normal: Pt,
+    bound_dir: Option<Pt>,
     stop_below: f64,
     stopped: bool,
     forced_eye: u32,
@@ -174,6 +176,7 @@ impl HullWorkspace {
         self.upper = f64::INFINITY;
         self.stop_below = threshold;
         self.stopped = false;
+        self.bound_dir = None;
         let v = self.min_offset_if_inside_inner(pts, dim, scale)?;
         Ok((v, !self.stopped))
     }
@@ -247,6 +250,44 @@ impl HullWorkspace {
             .filter(|f| f.alive)
             .min_by(|a, b| a.offset.total_cmp(&b.offset))
             .map(|f| (&f.verts[..d], &f.normal[..d], f.offset))
+    }
+
+    /// After [`Self::min_offset_above`] stopped early (`exact == false`): the unit direction
+    /// whose support certified `min λ ≤ threshold` — the normal of the facet that gave the
+    /// returned upper bound. Every point set's `min λ` is at most its support in this
+    /// direction, so it is a cheap bound for similar point sets.
+    pub fn upper_direction(&self) -> Option<Pt> {
+        self.bound_dir
+    }
+
+    /// Forgets the last early stop (for callers that may skip the hull).
+    pub(crate) fn clear_stop(&mut self) {
+        self.stopped = false;
+        self.bound_dir = None;
+    }
+
+    /// Records a direction that certified a bound without the hull (see
+    /// [`Self::upper_direction`]).
+    pub(crate) fn set_bound_direction(&mut self, d: Pt) {
+        self.bound_dir = Some(d);
+    }
+
+    /// Appends to `out` the vertex indices and unit normals of the (at most) `k` facets of the
+    /// last hull with the smallest offsets, smallest first (after an early stop or an exact
+    /// minimum: of the partial hull built so far).
+    pub fn low_facets(&self, k: usize, out: &mut Vec<([u16; MAX_DIM], Pt)>) {
+        let mut offs: Vec<(f64, u32)> = Vec::with_capacity(k + 1);
+        for (i, f) in self.facets.iter().enumerate().filter(|(_, f)| f.alive) {
+            if offs.len() < k || offs.last().is_some_and(|l| f.offset < l.0) {
+                let at = offs.partition_point(|o| o.0 <= f.offset);
+                offs.insert(at, (f.offset, i as u32));
+                offs.truncate(k);
+            }
+        }
+        out.extend(offs.iter().map(|&(_, i)| {
+            let f = &self.facets[i as usize];
+            (f.verts, f.normal)
+        }));
     }
 
     /// Number of facets created while building the last hull, deleted ones included.
@@ -719,9 +760,13 @@ impl HullWorkspace {
                     return Ok(Some(offset));
                 }
                 // The support in this facet's direction bounds the final minimum from above.
-                self.upper = self.upper.min(offset + best_d);
+                if offset + best_d < self.upper {
+                    self.upper = offset + best_d;
+                    self.upper_normal = self.facets[f as usize].normal;
+                }
                 if self.upper <= self.stop_below {
                     self.stopped = true;
+                    self.bound_dir = Some(self.upper_normal);
                     return Ok(Some(self.upper));
                 }
                 self.forced_eye = best;

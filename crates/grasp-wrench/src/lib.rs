@@ -57,7 +57,7 @@ pub use closure::ForceClosure;
 pub use cone::{FrictionCone, QualityParams};
 pub use contact::{Contact, Grasp, tangent_basis};
 pub use error::WrenchError;
-pub use quality::{Evaluator, QualityReport, force_closure, quality, signed_quality};
+pub use quality::{ActiveFacet, Evaluator, QualityReport, force_closure, quality, signed_quality};
 pub use sensitivity::{SensitivityParams, phi, sensitivity};
 pub use wrench::WrenchSpace;
 

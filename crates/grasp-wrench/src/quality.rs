@@ -1,7 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
-use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral};
+use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_walk};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
 use serde::{Deserialize, Serialize};
@@ -158,6 +158,27 @@ impl ActiveFacet {
     /// the same layout, e.g. of a slightly moved grasp), oriented like `self.normal`. `None` if
     /// the six points no longer span a hyperplane.
     pub fn offset_in(&self, w: &WrenchSpace) -> Option<f64> {
+        let n = self.normal_in(w)?;
+        let p0 = &w.points()[self.verts[0] as usize];
+        Some((0..MAX_DIM).map(|k| n[k] * p0[k]).sum())
+    }
+
+    /// Unit normal of the hyperplane through this facet's vertices taken from `w` (same layout),
+    /// oriented like `self.normal`; `None` if the six points no longer span a hyperplane. The
+    /// support of `w` in this direction bounds `w`'s `Qµ` from above, tightly while the facet
+    /// survives the move.
+    pub fn normal_in(&self, w: &WrenchSpace) -> Option<[f64; MAX_DIM]> {
+        self.normal_with(w, 2)
+    }
+
+    /// [`Self::normal_in`] with one Gram–Schmidt pass instead of two: about half the work, and
+    /// a direction that may be off the exact normal by rounding — which costs a bound its
+    /// tightness, never its validity (the direction is still normalised).
+    pub fn direction_in(&self, w: &WrenchSpace) -> Option<[f64; MAX_DIM]> {
+        self.normal_with(w, 1)
+    }
+
+    fn normal_with(&self, w: &WrenchSpace, passes: usize) -> Option<[f64; MAX_DIM]> {
         let pts = w.points();
         if self.verts.iter().any(|&v| v as usize >= pts.len()) {
             return None;
@@ -171,7 +192,7 @@ impl ActiveFacet {
             for k in 0..MAX_DIM {
                 e[k] = pts[self.verts[i] as usize][k] - p0[k];
             }
-            for _ in 0..2 {
+            for _ in 0..passes {
                 for o in ortho.iter().take(i - 1) {
                     let c = dot(&e, o);
                     for k in 0..MAX_DIM {
@@ -189,7 +210,7 @@ impl ActiveFacet {
             ortho[i - 1] = e;
         }
         let mut nrm = self.normal;
-        for _ in 0..2 {
+        for _ in 0..passes {
             for o in &ortho {
                 let c = dot(&nrm, o);
                 for k in 0..MAX_DIM {
@@ -201,7 +222,10 @@ impl ActiveFacet {
         if !(len > 1e-6) {
             return None;
         }
-        Some(dot(&nrm, &p0) / len)
+        for x in nrm.iter_mut() {
+            *x /= len;
+        }
+        Some(nrm)
     }
 }
 
@@ -267,6 +291,29 @@ impl Evaluator {
             })
     }
 
+    /// After [`Evaluator::q_if_above`] returned `None` because the hull certified
+    /// `Qµ ≤ threshold` on the way: the unit direction in which the wrenches' support is
+    /// `≤ threshold`. Like [`Evaluator::weakest_direction`], a cheap upper bound for similar
+    /// grasps (the support of their wrenches in it). When the origin was separated from the
+    /// wrenches, the separating direction (support < 0). `None` when the verdict came otherwise
+    /// (too few wrenches).
+    pub fn bound_direction(&self) -> Option<[f64; MAX_DIM]> {
+        self.hull.upper_direction()
+    }
+
+    /// After a positive [`Evaluator::q`] or [`Evaluator::q_if_above`]: appends to `out` the `k`
+    /// hull facets nearest the origin, nearest first — the directions in which the grasp resists
+    /// least. A similar grasp's Qµ is at most its support in the normal of the same facet rebuilt
+    /// from its own wrenches ([`ActiveFacet::normal_in`]).
+    pub fn weak_facets(&self, k: usize, out: &mut Vec<ActiveFacet>) {
+        let mut raw = Vec::with_capacity(k);
+        self.hull.low_facets(k, &mut raw);
+        out.extend(
+            raw.into_iter()
+                .map(|(verts, normal)| ActiveFacet { verts, normal }),
+        );
+    }
+
     /// The wrench space built by the last call (for [`ActiveFacet::offset_in`]).
     pub fn wrench_space(&self) -> &WrenchSpace {
         &self.wrenches
@@ -321,15 +368,22 @@ fn q_above(
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     let zero = if 0.0 > threshold { Some(0.0) } else { None };
+    hull.clear_stop();
     if points.len() <= MAX_DIM {
         // At most 6 wrenches never positively span R⁶.
         return zero;
     }
     let mut corral = std::mem::take(&mut hull.corral_scratch);
-    let verdict = min_norm_point_corral(points, tol, &mut corral);
+    let mut x = [0.0; MAX_DIM];
+    let verdict = min_norm_walk(points, tol, &mut corral, &mut x);
     hull.seed_simplex(&corral);
     hull.corral_scratch = corral;
     if verdict == MinNorm::Separated {
+        // −x separates: its support is negative.
+        let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if n > 0.0 && n.is_finite() {
+            hull.set_bound_direction(x.map(|v| -v / n));
+        }
         return zero;
     }
     let stop = threshold.max(tol);

@@ -445,3 +445,66 @@ fn q_if_above_is_exact_about_the_threshold() {
         "the bounded path was exercised ({stopped_early})"
     );
 }
+
+/// The directions the evaluator hands out as bounds really are: after a dismissal the wrenches'
+/// support in `bound_direction` is at most the threshold (negative when the walk separated the
+/// origin), and after an exact value the weak facets are unit directions, the first one the
+/// weakest, whose supports are ≥ Q, and whose normals rebuilt from the same wrenches agree.
+#[test]
+fn bound_directions_certify_what_they_claim() {
+    let mut ev = Evaluator::new();
+    let p = QualityParams::with_mu(1.0);
+    let grasps = sample_generic_set(23, 1500, 3, 2.0);
+    let support = |w: &WrenchSpace, d: &[f64; 6]| {
+        w.points()
+            .iter()
+            .map(|x| (0..6).map(|k| x[k] * d[k]).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (mut separated, mut hull_stops, mut exact) = (0, 0, 0);
+    for (i, g) in grasps.iter().enumerate() {
+        let q = ev.q(g, &p).unwrap();
+        for t in [0.0, 0.02, q - 1e-6] {
+            if t < 0.0 {
+                continue;
+            }
+            match ev.q_if_above(g, &p, t).unwrap() {
+                None => {
+                    let Some(d) = ev.bound_direction() else {
+                        continue;
+                    };
+                    let norm = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    assert!((norm - 1.0).abs() < 1e-9, "grasp {i}: |d| = {norm}");
+                    let h = support(ev.wrench_space(), &d);
+                    assert!(h <= t + 1e-9, "grasp {i}: support {h} > threshold {t}");
+                    if q == 0.0 && h < 0.0 {
+                        separated += 1;
+                    } else {
+                        hull_stops += 1;
+                    }
+                }
+                Some(v) => {
+                    let mut facets = Vec::new();
+                    ev.weak_facets(8, &mut facets);
+                    assert!(!facets.is_empty(), "grasp {i}");
+                    assert_eq!(Some(facets[0].normal), ev.weakest_direction(), "grasp {i}");
+                    for f in &facets {
+                        let h = support(ev.wrench_space(), &f.normal);
+                        assert!(h >= v - 1e-9, "grasp {i}: support {h} < Q {v}");
+                        let a = f.normal_in(ev.wrench_space()).unwrap();
+                        let b = f.direction_in(ev.wrench_space()).unwrap();
+                        for k in 0..6 {
+                            assert!((a[k] - f.normal[k]).abs() < 1e-6, "grasp {i}");
+                            assert!((a[k] - b[k]).abs() < 1e-6, "grasp {i}");
+                        }
+                    }
+                    exact += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        separated > 100 && hull_stops > 10 && exact > 10,
+        "separated {separated}, hull stops {hull_stops}, exact {exact}"
+    );
+}
