@@ -404,7 +404,7 @@ fn fig4_5_6(
     if !steps_rows.is_empty() {
         rep.p(&format!(
             "B-fig6 — hill-climbing steps per level on `{}` (levels listed from the top; the last entry is the original mesh), \
-             and quality evaluations per run: grasps decided (B's count; memo hits excluded), and the share of them that needed \
+             and quality evaluations per run: grasps decided (B's count; memo hits excluded), and how many of them needed \
              the separation walk or the hull — the rest are settled by support bounds that prove they cannot beat the best so \
              far. Paper (bunny): 2.5–3.1 average steps per level with ≥ 2 coarsenings, 3.4 on the last level; fewer than 40,000 \
              evaluations per run.",
@@ -514,12 +514,22 @@ fn fig9(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result<
         .get("B-fig9/eta=adaptive/mean_evaluations")
         .copied()
     {
+        let unstable = rep.values.get("B-fig9/eta=1/stable_pct").map(|s| 100.0 - s);
         rep.p(&format!(
             "Adaptive η decides {} grasps per run against the paper's < 40,000{}. Our η-rings are vertex-sharing (a 1-ring \
              holds ~13 faces, so one product holds ~2,200 grasps at η = 1 and far more at η ≥ 2), which makes every count \
-             larger than with edge-sharing rings; only the grasps in the last column cost a separation walk or a hull.",
+             larger than with edge-sharing rings; only the grasps in the before-last column cost a separation walk or a \
+             hull.{}",
             f(adaptive, 0),
-            if adaptive < 40_000.0 { "" } else { ", more than the paper" }
+            if adaptive < 40_000.0 { "" } else { ", more than the paper" },
+            match unstable {
+                Some(u) if u < 10.0 => format!(
+                    " η = 1 leaves {}% of the grasps unstable here, not many as in the paper: our 1-rings are about as large as \
+                     edge-sharing 2-rings.",
+                    f(u, 0)
+                ),
+                _ => String::new(),
+            }
         ));
     }
     plot::boxplots(
@@ -604,13 +614,19 @@ fn fig10(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result
     );
     rep.p(&format!(
         "Multilevel is {} on average ({} vs {}), as in the paper. Our best-of-{} batch takes {} s, not 85 s: each evaluation costs \
-         microseconds here, so sampling is cheap too — but it does not reach the multilevel quality at this small r.",
+         microseconds here, so sampling is cheap too — but it does not reach the multilevel quality at this small r. One \
+         multilevel run takes {}× the time of one batch (measured in this process).",
         if mean(&q_ml) > mean(&q_s) { "better" } else { "not better" },
         f(mean(&q_ml), 4),
         f(mean(&q_s), 4),
         c.samples,
-        f(per_s, 2)
+        f(per_s, 2),
+        f(per_ml / per_s.max(f64::MIN_POSITIVE), 2)
     ));
+    rep.set(
+        "B-fig10/multilevel_over_sampling_time",
+        per_ml / per_s.max(f64::MIN_POSITIVE),
+    );
     rep.set("B-fig10/multilevel_mean_q", mean(&q_ml));
     rep.set("B-fig10/sampling_mean_q", mean(&q_s));
     rep.set(
