@@ -140,13 +140,7 @@ fn load_hand(
     };
     let pb = bar(h.samples, &format!("{label} reachability table"));
     let t = Instant::now();
-    let th = TableHand::build_parallel(hand, &params, |n, f| {
-        (0..n)
-            .into_par_iter()
-            .progress_with(pb.clone())
-            .map(f)
-            .collect()
-    })?;
+    let th = TableHand::build_parallel(hand, &params, || pb.inc(1))?;
     pb.finish_and_clear();
     Ok((th.with_alternatives(starts), t.elapsed().as_secs_f64()))
 }
@@ -339,30 +333,28 @@ fn plan_runs(
 
 /// How much of the object the hand can hold stably: among `n` random triples of fingertip
 /// units, the share that is force-closed and the smallest residual among those.
-fn overlap<H: HandModel<Config = Vec<f32>>>(
-    planner: &mut Planner<'_, H>,
-    graph: &FingertipHierarchy,
-    hand: &H,
+fn overlap(
+    s: &Setup<'_>,
+    params: PlannerParams,
     n: usize,
     seed: u64,
     task: u64,
 ) -> Result<(f64, f64)> {
+    let mut planner = Planner::new(s.space, s.graph, s.hand, s.cloud, params)?;
     let mut rng = task_rng(seed, task);
-    let leaves = graph.level(0);
+    let leaves = s.graph.level(0);
     let (mut stable, mut best) = (0usize, f64::INFINITY);
     for _ in 0..n {
         let t: Vec<Target> = (0..3)
             .map(|_| {
-                let node = graph.node(leaves[rng.random_range(0..leaves.len())]);
-                Target {
-                    position: node.position,
-                    normal: node.normal,
-                }
+                s.graph
+                    .node(leaves[rng.random_range(0..leaves.len())])
+                    .target()
             })
             .collect();
         if planner.quality(&t) > 0.0 {
             stable += 1;
-            best = best.min(hand.reachability(&t)?.residual);
+            best = best.min(s.hand.reachability(&t)?.residual);
         }
     }
     Ok((pct(stable, n), best))
@@ -484,15 +476,16 @@ fn c_fig6(
                     continue;
                 }
             };
+            let setup = Setup {
+                space: &space,
+                graph: &graph,
+                hand,
+                cloud: &cloud,
+                scene: &scene,
+                mesh: &mesh,
+            };
             let res = plan_runs(
-                &Setup {
-                    space: &space,
-                    graph: &graph,
-                    hand,
-                    cloud: &cloud,
-                    scene: &scene,
-                    mesh: &mesh,
-                },
+                &setup,
                 params,
                 cfg.c_runs,
                 (cfg.seed, 20_000 + 1000 * oi as u64 + 500 * ri as u64),
@@ -502,17 +495,13 @@ fn c_fig6(
             let stable = res.iter().filter(|j| j.stable).count();
             let accepted = res.iter().filter(|j| j.outcome.accepted).count();
             let clear = res.iter().filter(|j| j.mesh_clear).count();
-            let (fc, rmin) = {
-                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
-                overlap(
-                    &mut pl,
-                    &graph,
-                    hand,
-                    20_000,
-                    cfg.seed,
-                    25_000 + 10 * oi as u64 + ri as u64,
-                )?
-            };
+            let (fc, rmin) = overlap(
+                &setup,
+                params,
+                20_000,
+                cfg.seed,
+                25_000 + 10 * oi as u64 + ri as u64,
+            )?;
             let rounds = res.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
             let mut per_round: Vec<f64> = res
                 .iter()
@@ -724,15 +713,16 @@ fn c_scans(
             let Ok((space, graph)) = c_space(cfg, &cloud, cfg.c_radii.0) else {
                 continue;
             };
+            let setup = Setup {
+                space: &space,
+                graph: &graph,
+                hand,
+                cloud: &cloud,
+                scene: &scene,
+                mesh: &mesh,
+            };
             let res = plan_runs(
-                &Setup {
-                    space: &space,
-                    graph: &graph,
-                    hand,
-                    cloud: &cloud,
-                    scene: &scene,
-                    mesh: &mesh,
-                },
+                &setup,
                 params,
                 cfg.scan_runs,
                 (cfg.seed, 50_000 + 1000 * oi as u64 + 500 * vi as u64),
@@ -741,17 +731,13 @@ fn c_scans(
             let n = res.len();
             let stable = res.iter().filter(|j| j.stable).count();
             let rounds = res.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
-            let (fc, _) = {
-                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
-                overlap(
-                    &mut pl,
-                    &graph,
-                    hand,
-                    20_000,
-                    cfg.seed,
-                    55_000 + 10 * oi as u64 + vi as u64,
-                )?
-            };
+            let (fc, _) = overlap(
+                &setup,
+                params,
+                20_000,
+                cfg.seed,
+                55_000 + 10 * oi as u64 + vi as u64,
+            )?;
             // C-fig12: a contact is on the visible side when its normal faces the camera.
             let visible = res
                 .iter()
@@ -935,15 +921,16 @@ fn e_fig13(
             if !plannable(&graph) {
                 continue;
             }
+            let setup = Setup {
+                space: &space,
+                graph: &graph,
+                hand,
+                cloud: &cloud,
+                scene: &scene,
+                mesh: &mesh,
+            };
             let res = plan_runs(
-                &Setup {
-                    space: &space,
-                    graph: &graph,
-                    hand,
-                    cloud: &cloud,
-                    scene: &scene,
-                    mesh: &mesh,
-                },
+                &setup,
                 params,
                 cfg.e_runs,
                 (cfg.seed, 40_000 + 1000 * oi as u64 + tp as u64),

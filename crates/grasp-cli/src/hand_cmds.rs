@@ -173,8 +173,6 @@ pub struct ReachTableArgs {
 
 pub fn reach_table(a: ReachTableArgs) -> Result<ExitCode> {
     use hand_kin::reach::{TableHand, TableParams};
-    use indicatif::ParallelProgressIterator;
-    use rayon::prelude::*;
     let h = Hand::load(&a.urdf, &a.hand)?;
     let params = TableParams {
         samples: a.samples,
@@ -189,13 +187,7 @@ pub fn reach_table(a: ReachTableArgs) -> Result<ExitCode> {
             .expect("static template"),
     );
     pb.set_message("sampling configurations");
-    let th = TableHand::build_parallel(h, &params, |n, f| {
-        (0..n)
-            .into_par_iter()
-            .progress_with(pb.clone())
-            .map(f)
-            .collect()
-    })?;
+    let th = TableHand::build_parallel(h, &params, || pb.inc(1))?;
     pb.finish_and_clear();
     th.save(&a.out)?;
     let out = json!({

@@ -87,7 +87,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 seed: a.seed,
                 ..Default::default()
             },
-            |n, f| (0..n).into_par_iter().map(f).collect(),
+            || (),
         )?,
     }
     .with_alternatives(a.starts);

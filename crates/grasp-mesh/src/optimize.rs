@@ -63,7 +63,7 @@ impl PlanParams {
                 reason,
             })
         };
-        if self.contacts < 2 || self.contacts > 8 {
+        if self.contacts < 2 || self.contacts > MAX_CONTACTS {
             return bad("contacts", self.contacts.to_string(), "must be 2 … 8");
         }
         if !(self.reach.is_finite() && self.reach > 0.0) {
@@ -103,8 +103,8 @@ pub fn theta(q: f64, reach: f64, r: f64, alpha: f64) -> f64 {
     }
 }
 
-/// How many recent weakest directions the bound tries.
-const RECENT: usize = 4;
+/// Most contacts a grasp may have ([`PlanParams::validate`]).
+pub const MAX_CONTACTS: usize = 8;
 /// How many directions that recently certified a loss the bound tries.
 const KILLERS: usize = 32;
 /// How many of the weakest facets of the last exactly evaluated grasp the bound tries.
@@ -119,24 +119,21 @@ pub struct Value {
     pub q: f64,
     /// R.
     pub reach: f64,
-    /// Unit normal of the wrench-hull facet nearest the origin, when force-closed.
-    #[serde(skip)]
-    pub weakest: Option<[f64; 6]>,
 }
+
+/// A grasp's faces, sorted, padded with `u32::MAX`: the memo key (no allocation per grasp).
+type Key = [u32; MAX_CONTACTS];
 
 /// Evaluates face-midpoint grasps on one level with memoisation (B §4.3's look-up table).
 pub struct LevelObjective<'a> {
     mesh: &'a Mesh,
     params: PlanParams,
     eval: Evaluator,
-    memo: HashMap<Vec<u32>, Value>,
-    bounds: HashMap<Vec<u32>, f64>,
-    recent: Vec<[f64; 6]>,
-    recent_next: usize,
+    memo: HashMap<Key, Value>,
+    bounds: HashMap<Key, f64>,
     killers: Vec<[f64; 6]>,
     weak: Vec<(ActiveFacet, u32)>,
     weak_faces: Vec<u32>,
-    faces: Vec<u32>,
     /// Grasps whose exact θ was computed (memo misses that may beat the best so far).
     pub evaluations: usize,
     /// Grasps dismissed by a support bound alone (no separation walk, no hull).
@@ -146,7 +143,7 @@ pub struct LevelObjective<'a> {
     pub bounded: usize,
     grasp: Grasp,
     pts: Vec<Vector3>,
-    key: Vec<u32>,
+    key: Key,
 }
 
 impl<'a> LevelObjective<'a> {
@@ -159,25 +156,22 @@ impl<'a> LevelObjective<'a> {
             eval: Evaluator::new(),
             memo: HashMap::default(),
             bounds: HashMap::default(),
-            recent: Vec::with_capacity(RECENT),
-            recent_next: 0,
             killers: Vec::with_capacity(KILLERS + 1),
             weak: Vec::with_capacity(WEAK),
             weak_faces: Vec::new(),
-            faces: Vec::new(),
             evaluations: 0,
             pruned: 0,
             bounded: 0,
             grasp: Grasp::new(vec![contact; params.contacts], Point3::origin()),
             pts: Vec::with_capacity(params.contacts),
-            key: Vec::with_capacity(params.contacts),
+            key: [u32::MAX; MAX_CONTACTS],
         }
     }
 
     /// θ of `faces` if it may exceed `threshold`, else `None` — exact: a grasp is skipped only
     /// when an upper bound of its θ is ≤ `threshold`. The bounds, cheapest first: the support of
-    /// the wrenches in directions that recently certified a neighbour's loss or held a
-    /// force-closed neighbour's weakest facets, then in the 12 coordinate directions (Qµ is at
+    /// the wrenches in directions that recently certified a neighbour's loss, in the weakest
+    /// facets of the last exactly evaluated grasp, then in the 12 coordinate directions (Qµ is at
     /// most the support of the wrench hull in any unit direction), then the nearest-facet-first
     /// hull stopped as soon as one of its facets certifies it ([`Evaluator::q_if_above_built`]).
     pub fn value_above(&mut self, faces: &[u32], threshold: f64) -> Option<Value> {
@@ -198,7 +192,6 @@ impl<'a> LevelObjective<'a> {
                 theta: pen,
                 q: 0.0,
                 reach,
-                weakest: None,
             });
         };
         // θ ≤ threshold is certain once Qµ ≤ limit (and Qµ ≥ 0 always).
@@ -217,7 +210,6 @@ impl<'a> LevelObjective<'a> {
                 self.killers[..=i].rotate_right(1);
             }
             let cut = killer.is_some()
-                || self.recent.iter().any(below)
                 || {
                     // The same facets rebuilt from this grasp's wrenches; facets whose contacts
                     // did not move keep their normal.
@@ -247,7 +239,7 @@ impl<'a> LevelObjective<'a> {
                 });
             if cut {
                 self.pruned += 1;
-                self.bounds.insert(self.key.clone(), threshold);
+                self.bounds.insert(self.key, threshold);
                 return None;
             }
         }
@@ -260,10 +252,10 @@ impl<'a> LevelObjective<'a> {
                     self.killers.insert(0, d);
                     self.killers.truncate(KILLERS);
                 }
-                self.bounds.insert(self.key.clone(), threshold);
+                self.bounds.insert(self.key, threshold);
                 None
             }
-            Some(q) => Some(self.record(q, reach)),
+            Some(q) => Some(self.record(faces, q, reach)),
         }
     }
 
@@ -279,16 +271,14 @@ impl<'a> LevelObjective<'a> {
             .q(&self.grasp, &self.params.quality())
             .unwrap_or(0.0);
         let reach = reachability(&self.pts);
-        self.record(q, reach)
+        self.record(faces, q, reach)
     }
 
     /// Sets the memo key, the contact points and the grasp for `faces`.
     fn load(&mut self, faces: &[u32]) {
-        self.key.clear();
-        self.key.extend_from_slice(faces);
+        self.key = [u32::MAX; MAX_CONTACTS];
+        self.key[..faces.len()].copy_from_slice(faces);
         self.key.sort_unstable();
-        self.faces.clear();
-        self.faces.extend_from_slice(faces);
         self.pts.clear();
         for (i, &f) in faces.iter().enumerate() {
             let p = self.mesh.midpoints()[f as usize];
@@ -298,33 +288,30 @@ impl<'a> LevelObjective<'a> {
         }
     }
 
-    /// Counts and memoises an exact evaluation of the loaded grasp.
-    fn record(&mut self, q: f64, reach: f64) -> Value {
-        let weakest = if q > 0.0 {
+    /// Counts and memoises an exact evaluation of the loaded grasp on `faces`; when it is
+    /// force-closed, its weakest facets become the bound's facets, each with the mask of the
+    /// contacts (slots of `faces`) its vertices belong to.
+    fn record(&mut self, faces: &[u32], q: f64, reach: f64) -> Value {
+        if q > 0.0 {
+            let per = (self.eval.wrench_space().points().len() / faces.len()).max(1);
             self.weak.clear();
-            let mut facets = Vec::with_capacity(WEAK);
-            self.eval.weak_facets(WEAK, &mut facets);
-            let per = (self.eval.wrench_space().points().len() / self.faces.len()).max(1);
-            self.weak.extend(facets.into_iter().map(|f| {
+            self.weak.extend(self.eval.weak_facets(WEAK).map(|f| {
                 let mask = f
                     .verts
                     .iter()
                     .fold(0u32, |m, &v| m | 1 << (v as usize / per));
                 (f, mask)
             }));
-            self.weak_faces.clone_from(&self.faces);
-            self.eval.weakest_direction()
-        } else {
-            None
-        };
+            self.weak_faces.clear();
+            self.weak_faces.extend_from_slice(faces);
+        }
         let v = Value {
             theta: theta(q, reach, self.params.reach, self.params.alpha),
             q,
             reach,
-            weakest,
         };
         self.evaluations += 1;
-        self.memo.insert(self.key.clone(), v);
+        self.memo.insert(self.key, v);
         v
     }
 }
@@ -363,18 +350,7 @@ pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usi
             }
             let distinct = (0..m).all(|i| (0..i).all(|j| cand[i] != cand[j]));
             if distinct {
-                let found = obj.value_above(&cand, best_v.theta);
-                if let Some(v) = found {
-                    if let Some(w) = v.weakest {
-                        // Keep the weakest directions of the last few force-closed grasps:
-                        // neighbouring candidates are weak in similar directions.
-                        if obj.recent.len() < RECENT {
-                            obj.recent.push(w);
-                        } else {
-                            obj.recent[obj.recent_next] = w;
-                        }
-                        obj.recent_next = (obj.recent_next + 1) % RECENT;
-                    }
+                if let Some(v) = obj.value_above(&cand, best_v.theta) {
                     if v.theta > best_v.theta {
                         best_v = v;
                         best.copy_from_slice(&cand);
@@ -492,7 +468,6 @@ pub fn multilevel(
         theta: f64::NEG_INFINITY,
         q: 0.0,
         reach: f64::INFINITY,
-        weakest: None,
     });
     Ok(result(
         h.level(0),
@@ -818,7 +793,6 @@ pub fn fingertip_closing(
             theta: f64::NEG_INFINITY,
             q: 0.0,
             reach: f64::NAN,
-            weakest: None,
         }
     };
     Ok(result(

@@ -60,19 +60,14 @@ fn dot6(a: &Pt, b: &Pt) -> f64 {
 /// `tol` is a distance in wrench space: the walk reports [`MinNorm::Separated`] only when the
 /// certified distance exceeds it, and [`MinNorm::NearOrigin`] when the nearest point is within it.
 pub fn min_norm_point(points: &[Pt], tol: f64) -> MinNorm {
-    min_norm_point_corral(points, tol, &mut Vec::new())
+    min_norm_point_corral(points, tol, &mut Vec::new(), &mut [0.0; MAX_DIM])
 }
 
 /// [`min_norm_point`], also returning the final corral (the affinely independent points whose
-/// hull holds the nearest point; around the origin when it is [`MinNorm::NearOrigin`]).
-pub fn min_norm_point_corral(points: &[Pt], tol: f64, corral: &mut Vec<usize>) -> MinNorm {
-    min_norm_walk(points, tol, corral, &mut [0.0; MAX_DIM])
-}
-
-/// [`min_norm_point_corral`], also leaving the walk's last iterate in `last`: when the verdict
-/// is [`MinNorm::Separated`], every wrench `w` has `⟨last, w⟩ > 0`, so the support of the
-/// wrenches in the direction `−last` is negative.
-pub(crate) fn min_norm_walk(
+/// hull holds the nearest point; around the origin when it is [`MinNorm::NearOrigin`]) and
+/// leaving the walk's last iterate in `last`: when the verdict is [`MinNorm::Separated`], every
+/// wrench `w` has `⟨last, w⟩ > 0`, so the wrenches' support in the direction `−last` is negative.
+pub fn min_norm_point_corral(
     points: &[Pt],
     tol: f64,
     corral: &mut Vec<usize>,

@@ -77,9 +77,9 @@ pub struct HullWorkspace {
     early: bool,
     upper: f64,
     upper_normal: Pt,
+    /// The direction that certified the last early stop (`Some` iff it stopped early).
     bound_dir: Option<Pt>,
     stop_below: f64,
-    stopped: bool,
     forced_eye: u32,
     visible: Vec<u32>,
     stack: Vec<u32>,
@@ -138,7 +138,7 @@ impl HullWorkspace {
     /// tolerance is `1e-12·dim·scale`.
     pub fn compute(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<(), HullError> {
         self.early = false;
-        self.stopped = false;
+        self.bound_dir = None;
         self.stop_below = f64::NEG_INFINITY;
         self.run(pts, dim, scale).map(|_| ())
     }
@@ -175,10 +175,9 @@ impl HullWorkspace {
     ) -> Result<(f64, bool), HullError> {
         self.upper = f64::INFINITY;
         self.stop_below = threshold;
-        self.stopped = false;
         self.bound_dir = None;
         let v = self.min_offset_if_inside_inner(pts, dim, scale)?;
-        Ok((v, !self.stopped))
+        Ok((v, self.bound_dir.is_none()))
     }
 
     fn min_offset_if_inside_inner(
@@ -260,34 +259,28 @@ impl HullWorkspace {
         self.bound_dir
     }
 
-    /// Forgets the last early stop (for callers that may skip the hull).
-    pub(crate) fn clear_stop(&mut self) {
-        self.stopped = false;
-        self.bound_dir = None;
+    /// Sets or forgets the direction [`Self::upper_direction`] reports, for callers that
+    /// certify a bound without the hull or skip it.
+    pub(crate) fn set_bound_direction(&mut self, d: Option<Pt>) {
+        self.bound_dir = d;
     }
 
-    /// Records a direction that certified a bound without the hull (see
-    /// [`Self::upper_direction`]).
-    pub(crate) fn set_bound_direction(&mut self, d: Pt) {
-        self.bound_dir = Some(d);
-    }
-
-    /// Appends to `out` the vertex indices and unit normals of the (at most) `k` facets of the
-    /// last hull with the smallest offsets, smallest first (after an early stop or an exact
-    /// minimum: of the partial hull built so far).
-    pub fn low_facets(&self, k: usize, out: &mut Vec<([u16; MAX_DIM], Pt)>) {
-        let mut offs: Vec<(f64, u32)> = Vec::with_capacity(k + 1);
+    /// The vertex indices and unit normals of the (at most) `k` facets of the last hull with the
+    /// smallest offsets, smallest first (after an early stop or an exact minimum: of the partial
+    /// hull built so far).
+    pub fn low_facets(&self, k: usize) -> impl Iterator<Item = ([u16; MAX_DIM], Pt)> + '_ {
+        let mut low: Vec<(f64, u32)> = Vec::with_capacity(k + 1);
         for (i, f) in self.facets.iter().enumerate().filter(|(_, f)| f.alive) {
-            if offs.len() < k || offs.last().is_some_and(|l| f.offset < l.0) {
-                let at = offs.partition_point(|o| o.0 <= f.offset);
-                offs.insert(at, (f.offset, i as u32));
-                offs.truncate(k);
+            if low.len() < k || low.last().is_some_and(|l| f.offset < l.0) {
+                let at = low.partition_point(|o| o.0 <= f.offset);
+                low.insert(at, (f.offset, i as u32));
+                low.truncate(k);
             }
         }
-        out.extend(offs.iter().map(|&(_, i)| {
+        low.into_iter().map(|(_, i)| {
             let f = &self.facets[i as usize];
             (f.verts, f.normal)
-        }));
+        })
     }
 
     /// Number of facets created while building the last hull, deleted ones included.
@@ -765,7 +758,6 @@ impl HullWorkspace {
                     self.upper_normal = self.facets[f as usize].normal;
                 }
                 if self.upper <= self.stop_below {
-                    self.stopped = true;
                     self.bound_dir = Some(self.upper_normal);
                     return Ok(Some(self.upper));
                 }

@@ -1,7 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
-use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_walk};
+use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
 use serde::{Deserialize, Serialize};
@@ -301,17 +301,14 @@ impl Evaluator {
         self.hull.upper_direction()
     }
 
-    /// After a positive [`Evaluator::q`] or [`Evaluator::q_if_above`]: appends to `out` the `k`
-    /// hull facets nearest the origin, nearest first — the directions in which the grasp resists
-    /// least. A similar grasp's Qµ is at most its support in the normal of the same facet rebuilt
-    /// from its own wrenches ([`ActiveFacet::normal_in`]).
-    pub fn weak_facets(&self, k: usize, out: &mut Vec<ActiveFacet>) {
-        let mut raw = Vec::with_capacity(k);
-        self.hull.low_facets(k, &mut raw);
-        out.extend(
-            raw.into_iter()
-                .map(|(verts, normal)| ActiveFacet { verts, normal }),
-        );
+    /// After a positive [`Evaluator::q`] or [`Evaluator::q_if_above`]: the `k` hull facets
+    /// nearest the origin, nearest first — the directions in which the grasp resists least. A
+    /// similar grasp's Qµ is at most its support in the normal of the same facet rebuilt from its
+    /// own wrenches ([`ActiveFacet::direction_in`]).
+    pub fn weak_facets(&self, k: usize) -> impl Iterator<Item = ActiveFacet> + '_ {
+        self.hull
+            .low_facets(k)
+            .map(|(verts, normal)| ActiveFacet { verts, normal })
     }
 
     /// The wrench space built by the last call (for [`ActiveFacet::offset_in`]).
@@ -368,21 +365,21 @@ fn q_above(
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     let zero = if 0.0 > threshold { Some(0.0) } else { None };
-    hull.clear_stop();
+    hull.set_bound_direction(None);
     if points.len() <= MAX_DIM {
         // At most 6 wrenches never positively span R⁶.
         return zero;
     }
     let mut corral = std::mem::take(&mut hull.corral_scratch);
     let mut x = [0.0; MAX_DIM];
-    let verdict = min_norm_walk(points, tol, &mut corral, &mut x);
+    let verdict = min_norm_point_corral(points, tol, &mut corral, &mut x);
     hull.seed_simplex(&corral);
     hull.corral_scratch = corral;
     if verdict == MinNorm::Separated {
         // −x separates: its support is negative.
         let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         if n > 0.0 && n.is_finite() {
-            hull.set_bound_direction(x.map(|v| -v / n));
+            hull.set_bound_direction(Some(x.map(|v| -v / n)));
         }
         return zero;
     }

@@ -484,8 +484,7 @@ fn bound_directions_certify_what_they_claim() {
                     }
                 }
                 Some(v) => {
-                    let mut facets = Vec::new();
-                    ev.weak_facets(8, &mut facets);
+                    let facets: Vec<_> = ev.weak_facets(8).collect();
                     assert!(!facets.is_empty(), "grasp {i}");
                     assert_eq!(Some(facets[0].normal), ev.weakest_direction(), "grasp {i}");
                     for f in &facets {

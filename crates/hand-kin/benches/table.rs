@@ -11,7 +11,6 @@ use hfts::planner::{Planner, PlannerParams};
 use hfts::product::Hfts;
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
 use rand::{Rng, SeedableRng};
-use rayon::prelude::*;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -29,10 +28,7 @@ fn build(samples: usize) -> TableHand {
         samples,
         ..Default::default()
     };
-    TableHand::build_parallel(allegro(), &params, |n, f| {
-        (0..n).into_par_iter().map(f).collect()
-    })
-    .unwrap()
+    TableHand::build_parallel(allegro(), &params, || ()).unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -56,14 +52,7 @@ fn bench(c: &mut Criterion) {
     )
     .unwrap();
     let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
-    let t = |u: &[u32]| -> Vec<Target> {
-        u.iter()
-            .map(|&i| Target {
-                position: graph.node(i).position,
-                normal: graph.node(i).normal,
-            })
-            .collect()
-    };
+    let t = |u: &[u32]| -> Vec<Target> { u.iter().map(|&i| graph.node(i).target()).collect() };
     let leaves = graph.level(0);
     let mut r = rng(2);
     let random: Vec<Vec<Target>> = (0..4096)

@@ -29,14 +29,7 @@ fn main() {
     )
     .unwrap();
     let g = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
-    let t = |u: &[u32]| -> Vec<Target> {
-        u.iter()
-            .map(|&i| Target {
-                position: g.node(i).position,
-                normal: g.node(i).normal,
-            })
-            .collect()
-    };
+    let t = |u: &[u32]| -> Vec<Target> { u.iter().map(|&i| g.node(i).target()).collect() };
     let leaves = g.level(0);
     let random: Vec<Vec<Target>> = (0..20000)
         .map(|_| {

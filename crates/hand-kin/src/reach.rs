@@ -15,6 +15,7 @@ use hfts::hand::{HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, 
 use hfts::{HftsError, PointCloud, Vector3};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3};
 use rand::Rng;
+use rayon::prelude::*;
 use std::io::{Read, Write};
 use std::path::Path;
 
@@ -175,28 +176,24 @@ impl TableHand {
     /// Samples the table (sequentially; each sample from its own seeded stream, so the table
     /// does not depend on how it is split across threads — see [`TableHand::build_parallel`]).
     pub fn build(hand: Hand, params: &TableParams) -> Result<Self, HandError> {
-        Self::build_with(hand, params, |n, f| (0..n).map(f).collect())
+        Self::build_with(hand, params, None)
     }
 
-    /// Builds with a caller-provided parallel map over sample indices (e.g. rayon's
-    /// `into_par_iter().map(f).collect()`); results are identical to [`TableHand::build`].
-    pub fn build_parallel<M>(hand: Hand, params: &TableParams, map: M) -> Result<Self, HandError>
-    where
-        M: FnOnce(
-            usize,
-            &(dyn Fn(usize) -> Option<([f64; K3], Vec<f32>, f64)> + Sync),
-        ) -> Vec<Option<([f64; K3], Vec<f32>, f64)>>,
-    {
-        Self::build_with(hand, params, map)
+    /// Samples the table on rayon's threads, calling `on_sample` after each sample (e.g. a
+    /// progress bar's `inc(1)`); the table is identical to [`TableHand::build`]'s.
+    pub fn build_parallel(
+        hand: Hand,
+        params: &TableParams,
+        on_sample: impl Fn() + Sync,
+    ) -> Result<Self, HandError> {
+        Self::build_with(hand, params, Some(&on_sample))
     }
 
-    fn build_with<M>(hand: Hand, params: &TableParams, map: M) -> Result<Self, HandError>
-    where
-        M: FnOnce(
-            usize,
-            &(dyn Fn(usize) -> Option<([f64; K3], Vec<f32>, f64)> + Sync),
-        ) -> Vec<Option<([f64; K3], Vec<f32>, f64)>>,
-    {
+    fn build_with(
+        hand: Hand,
+        params: &TableParams,
+        parallel: Option<&(dyn Fn() + Sync)>,
+    ) -> Result<Self, HandError> {
         if hand.grasp.len() != 3 {
             return Err(HandError::BadJoints(format!(
                 "the reachability table is built for 3 grasp fingertips; the description names {}",
@@ -236,7 +233,17 @@ impl TableHand {
             code_into(&pts, &ns, &mut c);
             Some((c, q.iter().map(|&x| x as f32).collect(), a))
         };
-        let entries: Vec<_> = map(params.samples, &sample).into_iter().flatten().collect();
+        let entries: Vec<_> = match parallel {
+            Some(on_sample) => (0..params.samples)
+                .into_par_iter()
+                .filter_map(|i| {
+                    let e = sample(i);
+                    on_sample();
+                    e
+                })
+                .collect(),
+            None => (0..params.samples).filter_map(sample).collect(),
+        };
         let fp = fingerprint(&hand);
         Self::from_entries(hand, collision, entries, params.samples, params, fp)
     }

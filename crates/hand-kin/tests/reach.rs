@@ -193,17 +193,13 @@ fn hfts_plans_with_the_allegro_table() {
 
 #[test]
 fn parallel_and_sequential_tables_are_identical() {
-    use rayon::prelude::*;
     let params = TableParams {
         samples: 3_000,
         seed: 5,
         ..Default::default()
     };
     let a = TableHand::build(allegro(), &params).unwrap();
-    let b = TableHand::build_parallel(allegro(), &params, |n, f| {
-        (0..n).into_par_iter().map(f).collect()
-    })
-    .unwrap();
+    let b = TableHand::build_parallel(allegro(), &params, || ()).unwrap();
     assert_eq!(a.len(), b.len());
     for i in 0..a.len() {
         assert_eq!(a.table().entry(i).0, b.table().entry(i).0);
@@ -255,13 +251,7 @@ fn realisation_collisions_spare_the_fingertips_and_alternatives_help() {
     let hf = hfts::product::Hfts::new(&graph, 3);
     for _ in 0..40 {
         let tuple = hf.random_tuple(0, &mut rng).unwrap();
-        let t: Vec<Target> = tuple
-            .iter()
-            .map(|&id| Target {
-                position: graph.node(id).position,
-                normal: graph.node(id).normal,
-            })
-            .collect();
+        let t: Vec<Target> = tuple.iter().map(|&id| graph.node(id).target()).collect();
         let r = th.reachability(&t).unwrap();
         let a = single.realise(&t, &r, &cloud).unwrap();
         let b = th.realise(&t, &r, &cloud).unwrap();

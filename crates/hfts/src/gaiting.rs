@@ -113,16 +113,7 @@ pub fn gait<H: HandModel>(
         ));
     }
     let fo = params.finger;
-    let mut targets: Vec<Target> = current
-        .iter()
-        .map(|&id| {
-            let n = graph.node(id);
-            Target {
-                position: n.position,
-                normal: n.normal,
-            }
-        })
-        .collect();
+    let mut targets: Vec<Target> = current.iter().map(|&id| graph.node(id).target()).collect();
     let mut pts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
     let objective = |pts: &[Vector3], r: f64, w: f64| -> f64 {
         let c = pts.iter().sum::<Vector3>() / pts.len() as f64;
@@ -175,10 +166,7 @@ pub fn gait<H: HandModel>(
         }
         debug_assert!(!prune(current, &cand, fo));
         let node = graph.node(id);
-        targets[fo] = Target {
-            position: node.position,
-            normal: node.normal,
-        };
+        targets[fo] = node.target();
         pts[fo] = node.position;
         explored += 1;
         let Some(reach) = oracle.within(&targets)? else {

@@ -101,6 +101,16 @@ pub struct Node {
     pub penalty: f64,
 }
 
+impl Node {
+    /// The node's representative as a contact target.
+    pub fn target(&self) -> crate::hand::Target {
+        crate::hand::Target {
+            position: self.position,
+            normal: self.normal,
+        }
+    }
+}
+
 /// Per-level measurements of E §3.1's requirements.
 #[derive(Debug, Clone, Serialize)]
 pub struct LevelProperties {

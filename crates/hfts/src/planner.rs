@@ -233,13 +233,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
     pub fn targets_of(&self, tuple: &[u32]) -> Vec<Target> {
         tuple
             .iter()
-            .map(|&id| {
-                let n = self.hfts.graph.node(id);
-                Target {
-                    position: n.position,
-                    normal: n.normal,
-                }
-            })
+            .map(|&id| self.hfts.graph.node(id).target())
             .collect()
     }
 
@@ -254,13 +248,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
     fn score(&mut self, tuple: &[u32]) -> Result<Scored<H::Config>, HftsError> {
         let mut targets = std::mem::take(&mut self.targets);
         targets.clear();
-        for &id in tuple {
-            let n = self.hfts.graph.node(id);
-            targets.push(Target {
-                position: n.position,
-                normal: n.normal,
-            });
-        }
+        targets.extend(tuple.iter().map(|&id| self.hfts.graph.node(id).target()));
         let q = self.quality(&targets);
         let reach = self.hand.reachability(&targets)?;
         self.targets = targets;
