@@ -12,9 +12,11 @@ use grasp_mesh::Vector3;
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::collision::ObjectMesh;
+use hand_kin::object::ObjectModel;
+use hand_kin::reach::MESH_SAMPLES;
 use hand_kin::reach::{TableHand, TableParams};
 use hfts::gaiting::{GaitParams, gait, rest_lengths};
-use hfts::hand::{HandModel, Target};
+use hfts::hand::{Failure, HandModel, Target};
 use hfts::planner::{PlanOutcome, Planner, PlannerParams};
 use hfts::scanner::Scene;
 use hfts::{
@@ -167,39 +169,27 @@ struct Judged {
     mesh_clear: bool,
 }
 
-/// The realised fingertips' contacts on the true surface: the nearest mesh point and its
-/// outward normal; `None` when a fingertip is farther than `touch` from the surface.
-fn realised_contacts(scene: &Scene, tips: &[Vector3], touch: f64) -> Option<Vec<Target>> {
-    tips.iter()
-        .map(|p| {
-            let (q, n) = scene.nearest_point(p)?;
-            ((q - p).norm() <= touch).then_some(Target {
-                position: q,
-                normal: n,
-            })
+/// Judges a planned grasp on the true object with the hand's acceptance test
+/// ([`TableHand::judge_on`]: pads within 2 mm of their contacts and of the true surface, force
+/// closure at the realised contacts with the true normals, penetration depths on the exact mesh,
+/// self-collision).
+fn judge(s: &Setup<'_>, outcome: PlanOutcome<Vec<f32>>) -> Judged {
+    let targets: Vec<Target> = outcome
+        .contacts
+        .iter()
+        .zip(&outcome.normals)
+        .map(|(p, n)| Target {
+            position: *p,
+            normal: *n,
         })
-        .collect()
-}
-
-fn judge<H: HandModel<Config = Vec<f32>>>(
-    planner: &mut Planner<'_, H>,
-    s: &Setup<'_>,
-    outcome: PlanOutcome<Vec<f32>>,
-    touch: f64,
-) -> Judged {
-    let scene = s.scene;
-    let r = &outcome.realisation;
-    let (stable, q, off) = if outcome.accepted && !r.collides {
-        match realised_contacts(scene, &r.fingertips, touch) {
-            Some(c) => {
-                let q = planner.quality(&c);
-                (q > 0.0, q, false)
-            }
-            None => (false, 0.0, true),
-        }
-    } else {
-        (false, 0.0, false)
-    };
+        .collect();
+    let v = s.hand.judge_on(&targets, &outcome.realisation, s.truth);
+    let stable = outcome.accepted && v.failure.is_none();
+    let off = outcome.accepted
+        && matches!(
+            v.failure,
+            Some(Failure::OffTarget { .. } | Failure::OffSurface { .. })
+        );
     let mesh_clear = stable
         && !s
             .hand
@@ -207,7 +197,7 @@ fn judge<H: HandModel<Config = Vec<f32>>>(
     Judged {
         outcome,
         stable,
-        q_realised: q,
+        q_realised: v.q,
         off_surface: off,
         mesh_clear,
     }
@@ -302,9 +292,11 @@ struct Setup<'a> {
     space: &'a FingertipSpace,
     graph: &'a FingertipHierarchy,
     hand: &'a TableHand,
-    cloud: &'a PointCloud,
-    scene: &'a Scene,
     mesh: &'a ObjectMesh,
+    /// What the planner realises against (the mesh when known, the scan otherwise).
+    object: &'a ObjectModel,
+    /// The true object, for judging.
+    truth: &'a ObjectModel,
 }
 
 /// `runs` planner calls in parallel, each with its own seeded stream (`task + k`), judged.
@@ -315,16 +307,15 @@ fn plan_runs(
     (seed, task): (u64, u64),
     msg: &str,
 ) -> Result<Vec<Judged>> {
-    let touch = s.hand.hand.desc.radius;
     let pb = bar(runs, msg);
     let v: Vec<Result<Judged>> = (0..runs)
         .into_par_iter()
         .progress_with(pb.clone())
         .map(|k| {
             let mut rng = task_rng(seed, task + k as u64);
-            let mut pl = Planner::new(s.space, s.graph, s.hand, s.cloud, params)?;
+            let mut pl = Planner::new(s.space, s.graph, s.hand, s.object, params)?;
             let o = pl.plan(&mut rng)?;
-            Ok(judge(&mut pl, s, o, touch))
+            Ok(judge(s, o))
         })
         .collect();
     pb.finish_and_clear();
@@ -340,7 +331,7 @@ fn overlap(
     seed: u64,
     task: u64,
 ) -> Result<(f64, f64)> {
-    let mut planner = Planner::new(s.space, s.graph, s.hand, s.cloud, params)?;
+    let mut planner = Planner::new(s.space, s.graph, s.hand, s.object, params)?;
     let mut rng = task_rng(seed, task);
     let leaves = s.graph.level(0);
     let (mut stable, mut best) = (0usize, f64::INFINITY);
@@ -461,8 +452,9 @@ fn c_fig6(
             continue;
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 700 + oi as u64)?;
-        let scene = Scene::new(&o.mesh)?;
+        let _ = Scene::new(&o.mesh)?;
         let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
+        let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
         let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
         for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
             let (space, graph) = match c_space(cfg, &cloud, r) {
@@ -480,9 +472,9 @@ fn c_fig6(
                 space: &space,
                 graph: &graph,
                 hand,
-                cloud: &cloud,
-                scene: &scene,
                 mesh: &mesh,
+                object: &truth,
+                truth: &truth,
             };
             let res = plan_runs(
                 &setup,
@@ -549,7 +541,7 @@ fn c_fig6(
             // 1 and 2 fingertip sizes and test stability there.
             if ri == 0 {
                 let mut rng = task_rng(cfg.seed, 30_000 + oi as u64);
-                let mut pl = Planner::new(&space, &graph, hand, &cloud, params)?;
+                let mut pl = Planner::new(&space, &graph, hand, &truth, params)?;
                 let pts = cloud.points();
                 let normals = cloud.normals().context("cloud without normals")?;
                 let mut counts = [(0usize, 0usize); 2];
@@ -698,6 +690,7 @@ fn c_scans(
         };
         let scene = Scene::new(&o.mesh)?;
         let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
+        let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
         for (vi, (views, sigma)) in [(cfg.scan_views, cfg.scan_sigma), (1, 0.0)]
             .into_iter()
             .enumerate()
@@ -713,13 +706,15 @@ fn c_scans(
             let Ok((space, graph)) = c_space(cfg, &cloud, cfg.c_radii.0) else {
                 continue;
             };
+            // The planner sees only the scan; grasps are judged on the true mesh.
+            let seen = hand.prepare_object(&cloud, None)?;
             let setup = Setup {
                 space: &space,
                 graph: &graph,
                 hand,
-                cloud: &cloud,
-                scene: &scene,
                 mesh: &mesh,
+                object: &seen,
+                truth: &truth,
             };
             let res = plan_runs(
                 &setup,
@@ -897,6 +892,7 @@ fn e_fig13(
         let cloud = cloud_of(o, cfg.density, cfg.seed, 800 + oi as u64)?;
         let scene = Scene::new(&o.mesh)?;
         let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
+        let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
         let Ok(space) = FingertipSpace::extract(
             &cloud,
             &UnitParams {
@@ -925,9 +921,9 @@ fn e_fig13(
                 space: &space,
                 graph: &graph,
                 hand,
-                cloud: &cloud,
-                scene: &scene,
                 mesh: &mesh,
+                object: &truth,
+                truth: &truth,
             };
             let res = plan_runs(
                 &setup,

@@ -867,7 +867,7 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
                 .progress_with(pb.clone())
                 .map(|k| {
                     let mut rng = task_rng(cfg.seed, 10_000 + k as u64);
-                    let mut pl = Planner::new(&space, &g, &hand, &cloud, PlannerParams::default())?;
+                    let mut pl = Planner::new(&space, &g, &hand, &(), PlannerParams::default())?;
                     let o = pl.plan(&mut rng)?;
                     let gaitv = if o.accepted {
                         let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();

@@ -1,16 +1,19 @@
 //! `grasp plan`: HFTS grasp planning with a URDF hand (Papers C and E) on a cloud or mesh.
 
 use crate::fingertip_space::input_cloud;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use hand_kin::Hand;
-use hand_kin::reach::{TableHand, TableParams};
-use hfts::planner::{Planner, PlannerParams};
+use hand_kin::reach::{TableHand, TableParams, TableSource};
+use hand_kin::realise::AcceptParams;
+use hfts::hand::HandModel;
+use hfts::planner::{PlanOutcome, Planner, PlannerParams};
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, UnitParams};
 use rayon::prelude::*;
 use serde_json::{Map, json};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct PlanArgs {
@@ -29,27 +32,38 @@ pub struct PlanArgs {
     /// Its description.
     #[arg(long)]
     hand: PathBuf,
-    /// A reachability cache from `grasp reach-table`; without it a table is sampled.
+    /// A reachability cache from `grasp reach-table`; without it the table is read from the
+    /// user's cache folder ($XDG_CACHE_HOME/dexgrasp/tables, else ~/.cache/dexgrasp/tables) or
+    /// sampled once and stored there.
     #[arg(long)]
     table: Option<PathBuf>,
-    /// Samples when no cache is given.
+    /// Never read or write the table cache (sample the table in memory).
+    #[arg(long = "no-cache")]
+    no_cache: bool,
+    /// Samples when no `--table` is given.
     #[arg(long, default_value_t = 200_000)]
     samples: usize,
-    /// Friction coefficient µ.
+    /// Friction coefficient µ (planning and the force-closure test of acceptance).
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
     /// α of θ = Q − αR.
     #[arg(long, default_value_t = 0.4)]
     alpha: f64,
-    /// Accept a grasp only if every realised fingertip is within this distance of its contact
-    /// (default: the fingertip radius).
-    #[arg(long = "max-error")]
-    max_error: Option<f64>,
-    /// Stored configurations each realisation tries (the table's, then the next-nearest) until
-    /// one is collision-free and on target; 1 is the paper's single realisation.
+    /// Accept a grasp only if every pad is within this distance of its contact (and of the
+    /// surface), in the object's units.
+    #[arg(long = "max-error", default_value_t = 0.002)]
+    max_error: f64,
+    /// Accept only if no link but the grasp fingertips' penetrates the object deeper than this.
+    #[arg(long = "max-penetration", default_value_t = 0.001)]
+    max_penetration: f64,
+    /// Accept only if no grasp fingertip's own link sinks deeper than this.
+    #[arg(long = "max-tip-penetration", default_value_t = 0.003)]
+    max_tip_penetration: f64,
+    /// Stored configurations each realisation starts from (the table's, then the
+    /// next-nearest) until one is executable; 1 is the paper's single realisation.
     #[arg(long, default_value_t = 8)]
     starts: usize,
-    /// Restarts allowed per grasp.
+    /// Restarts allowed per planning attempt.
     #[arg(long, default_value_t = 10)]
     rounds: usize,
     /// Top-down partitioning threshold Tp.
@@ -58,15 +72,41 @@ pub struct PlanArgs {
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Grasps to plan (each its own seeded stream, in parallel).
+    /// Accepted grasps wanted: planning attempts (each its own seeded stream, in parallel
+    /// batches) continue until this many are accepted or the budget is spent.
     #[arg(long, default_value_t = 1)]
     grasps: usize,
-    /// Write the object and the first grasp's hand as a coloured PLY point set.
+    /// Time budget for planning, milliseconds (table and object preparation not included).
+    #[arg(long = "budget-ms", default_value_t = 30_000)]
+    budget_ms: u64,
+    /// Also print rejected attempts, each with its reason.
+    #[arg(long = "keep-rejected")]
+    keep_rejected: bool,
+    /// Write the object and the first accepted grasp's hand (the first attempt when none was
+    /// accepted) as a coloured PLY point set.
     #[arg(long = "out-scene")]
     out_scene: Option<PathBuf>,
 }
 
+/// Exit status when fewer grasps than `--grasps` were accepted within the budget.
+pub const NOT_ENOUGH: u8 = 3;
+
 pub fn run(a: PlanArgs) -> Result<ExitCode> {
+    if a.grasps == 0 {
+        bail!("invalid option --grasps 0: ask for at least one grasp");
+    }
+    if a.budget_ms == 0 {
+        bail!("invalid option --budget-ms 0: the planner needs some time");
+    }
+    for (name, v) in [
+        ("--max-error", a.max_error),
+        ("--max-penetration", a.max_penetration),
+        ("--max-tip-penetration", a.max_tip_penetration),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            bail!("invalid option {name} {v}: must be a finite distance ≥ 0");
+        }
+    }
     let hand = Hand::load(&a.urdf, &a.hand)?;
     let radius = hand.desc.radius;
     let (cloud, _, _) = input_cloud(
@@ -80,17 +120,53 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     )?;
     let th = match &a.table {
         Some(p) => TableHand::load(hand, p)?,
-        None => TableHand::build_parallel(
-            hand,
-            &TableParams {
+        None => {
+            let params = TableParams {
                 samples: a.samples,
                 seed: a.seed,
                 ..Default::default()
-            },
-            || (),
-        )?,
+            };
+            let dir = if a.no_cache {
+                None
+            } else {
+                hand_kin::reach::default_cache_dir()
+            };
+            let pb = indicatif::ProgressBar::new(a.samples as u64).with_style(
+                indicatif::ProgressStyle::with_template(
+                    "grasp plan: sampling the reachability table {bar:40} {pos}/{len} ({eta})",
+                )
+                .expect("static template"),
+            );
+            pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+            let (th, src) = TableHand::load_or_build(hand, &params, dir.as_deref(), || {
+                if pb.is_hidden() {
+                    pb.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                }
+                pb.inc(1)
+            })?;
+            pb.finish_and_clear();
+            match src {
+                TableSource::Cache(f) => eprintln!("grasp plan: table from {}", f.display()),
+                TableSource::Built(Some(f), _) => {
+                    eprintln!("grasp plan: table sampled and cached in {}", f.display())
+                }
+                TableSource::Built(None, Some(why)) => {
+                    eprintln!("grasp plan: warning: table not cached: {why}")
+                }
+                TableSource::Built(None, None) => {}
+            }
+            th
+        }
     }
-    .with_alternatives(a.starts);
+    .with_alternatives(a.starts)
+    .with_accept_params(AcceptParams {
+        max_pad_error: a.max_error,
+        max_pad_height: a.max_error,
+        max_penetration: a.max_penetration,
+        max_tip_penetration: a.max_tip_penetration,
+        mu: a.mu,
+        ..Default::default()
+    })?;
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {
@@ -110,40 +186,69 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         mu: a.mu,
         alpha: a.alpha,
         max_rounds: a.rounds,
-        max_position_error: Some(a.max_error.unwrap_or(radius)),
+        max_position_error: Some(a.max_error),
         ..Default::default()
     };
     params.validate().context("invalid options")?;
-    let outcomes: Vec<Result<_>> = (0..a.grasps.max(1))
-        .into_par_iter()
-        .map(|k| {
-            let mut pl = Planner::new(&space, &graph, &th, &cloud, params)?;
-            let mut rng = grasp_wrench::sampling::task_rng(a.seed, k as u64);
-            Ok(pl.plan(&mut rng)?)
-        })
-        .collect();
-    // With a mesh, the exact hand–mesh check of each realised grasp.
-    let object = match &a.mesh {
-        Some(p) => {
-            let (m, _) = grasp_mesh::Mesh::load(p)?;
-            let om = hand_kin::collision::ObjectMesh::from_mesh(&m);
-            if om.is_none() {
-                eprintln!(
-                    "grasp plan: warning: {} cannot be oriented for the exact hand–mesh check; \
-                     collides_mesh is null",
-                    p.display()
-                );
-            }
-            om
-        }
+    // The object prepared once: with a mesh, acceptance is judged on its exact surface.
+    let mesh = match &a.mesh {
+        Some(p) => Some(grasp_mesh::Mesh::load(p)?.0),
         None => None,
     };
-    let mut first = None;
-    for o in outcomes {
-        let o = o?;
-        let collides_mesh = object
-            .as_ref()
-            .map(|om| th.mesh_collides(&o.realisation, om, &o.contacts));
+    let object = match th.prepare_object(&cloud, mesh.as_ref()) {
+        Ok(o) => o,
+        Err(e) if mesh.is_some() => {
+            eprintln!("grasp plan: warning: {e}; judging grasps against the sampled cloud instead");
+            th.prepare_object(&cloud, None)?
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let t0 = Instant::now();
+    let budget = Duration::from_millis(a.budget_ms);
+    // Attempts in batches of a fixed size (results do not depend on the thread count; the
+    // budget decides only how many batches run).
+    let batch = a.grasps.max(4);
+    // (attempt, outcome, milliseconds since planning started when it finished)
+    type Attempt = (usize, PlanOutcome<Vec<f32>>, f64);
+    let mut attempts: Vec<Attempt> = Vec::new();
+    let mut accepted = 0usize;
+    let mut first_ms: Option<f64> = None;
+    let mut next = 0usize;
+    while accepted < a.grasps && t0.elapsed() < budget {
+        let outcomes: Vec<Result<Attempt>> = (next..next + batch)
+            .into_par_iter()
+            .map(|k| {
+                let mut pl = Planner::new(&space, &graph, &th, &object, params)?;
+                let mut rng = grasp_wrench::sampling::task_rng(a.seed, k as u64);
+                let o = pl.plan(&mut rng)?;
+                Ok::<Attempt, anyhow::Error>((k, o, t0.elapsed().as_secs_f64() * 1e3))
+            })
+            .collect();
+        next += batch;
+        for o in outcomes {
+            let (k, o, at) = o?;
+            if o.accepted {
+                accepted += 1;
+                first_ms.get_or_insert(at);
+            }
+            attempts.push((k, o, at));
+        }
+    }
+    let mut printed = 0usize;
+    let mut first: Option<&PlanOutcome<Vec<f32>>> = None;
+    for (k, o, _) in &attempts {
+        let take = o.accepted && printed < a.grasps;
+        if take {
+            printed += 1;
+            if first.is_none_or(|f| !f.accepted) {
+                first = Some(o);
+            }
+        } else if first.is_none() {
+            first = Some(o);
+        }
+        if !(take || (a.keep_rejected && !o.accepted)) {
+            continue;
+        }
         let mut joints = Map::new();
         for (d, v) in th.hand.kin.dofs.iter().zip(&o.realisation.config) {
             joints.insert(d.name.clone(), json!(*v as f64));
@@ -151,29 +256,51 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         let p = o.realisation.pose;
         let r = p.rotation;
         let v3 = |v: &hfts::Vector3| json!([v.x, v.y, v.z]);
+        let reason = if o.accepted {
+            None
+        } else {
+            Some(rejection(o, &params))
+        };
         println!(
             "{}",
             json!({
+                "attempt": k,
+                "accepted": o.accepted,
+                "reason": reason.as_ref().map(|(_, t)| t.clone()),
+                "reason_category": reason.as_ref().map(|(c, _)| *c),
                 "contacts": o.contacts.iter().map(v3).collect::<Vec<_>>(),
                 "normals": o.normals.iter().map(|n| v3(&(-n))).collect::<Vec<_>>(),
+                "realised_contacts": o.realisation.contacts.iter().map(|c| v3(&c.position)).collect::<Vec<_>>(),
+                "realised_normals": o.realisation.contacts.iter().map(|c| v3(&(-c.normal))).collect::<Vec<_>>(),
+                "pads": o.realisation.fingertips.iter().map(v3).collect::<Vec<_>>(),
                 "joints": joints,
                 "hand_pose": {"translation": v3(&p.translation.vector), "rotation": [r.w, r.i, r.j, r.k]},
                 "q": o.q,
                 "residual": o.residual,
                 "adaptability": o.adaptability,
                 "theta": o.theta,
-                "accepted": o.accepted,
                 "collides": o.realisation.collides,
-                "collides_mesh": collides_mesh,
                 "position_errors": o.realisation.position_errors,
                 "rounds": o.rounds,
                 "time_ms": o.seconds * 1e3,
             })
         );
-        if first.is_none() {
-            first = Some(o);
-        }
     }
+    eprintln!(
+        "grasp plan: {} of {} grasps accepted in {} attempts, {:.0} ms{}{}",
+        accepted.min(a.grasps),
+        a.grasps,
+        attempts.len(),
+        t0.elapsed().as_secs_f64() * 1e3,
+        first_ms.map_or(String::new(), |t| format!(
+            " (first accepted after {t:.0} ms)"
+        )),
+        if object.has_mesh() {
+            ", judged on the mesh"
+        } else {
+            ", judged on the cloud"
+        }
+    );
     if let (Some(path), Some(o)) = (&a.out_scene, first) {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let mut ws = th.hand.workspace();
@@ -197,5 +324,31 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         hfts::cloud::write_points_ply(path, &pts, None, &colours, &[])?;
         eprintln!("grasp plan: wrote {}", path.display());
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(if accepted >= a.grasps {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(NOT_ENOUGH)
+    })
+}
+
+/// Why an attempt was not accepted: a category and a sentence.
+fn rejection(o: &PlanOutcome<Vec<f32>>, p: &PlannerParams) -> (&'static str, String) {
+    if o.q <= 0.0 {
+        (
+            "unstable_plan",
+            "the planned contacts are not force-closed".into(),
+        )
+    } else if o.residual > p.max_residual {
+        (
+            "unreachable",
+            format!(
+                "reachability residual {:.4} over the bound {}",
+                o.residual, p.max_residual
+            ),
+        )
+    } else if let Some(f) = &o.realisation.failure {
+        (f.category(), f.to_string())
+    } else {
+        ("off_target", "a pad is off its contact".into())
+    }
 }

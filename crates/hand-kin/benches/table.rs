@@ -52,6 +52,7 @@ fn bench(c: &mut Criterion) {
     )
     .unwrap();
     let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let object = th.prepare_object(&cloud, Some(&mesh)).unwrap();
     let t = |u: &[u32]| -> Vec<Target> { u.iter().map(|&i| graph.node(i).target()).collect() };
     let leaves = graph.level(0);
     let mut r = rng(2);
@@ -62,7 +63,7 @@ fn bench(c: &mut Criterion) {
         &space,
         &graph,
         &th,
-        &cloud,
+        &object,
         PlannerParams {
             max_rounds: 1,
             ..Default::default()
@@ -117,14 +118,14 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % reaches.len();
             let (q, r) = &reaches[k];
-            th.realise(black_box(q), r, &cloud).is_ok()
+            th.realise(black_box(q), r, &object).is_ok()
         })
     });
     g.bench_function("allegro_planner_neighbours_up_to_8_starts", |b| {
         b.iter(|| {
             k = (k + 1) % reaches.len();
             let (q, r) = &reaches[k];
-            eight.realise(black_box(q), r, &cloud).is_ok()
+            eight.realise(black_box(q), r, &object).is_ok()
         })
     });
     g.finish();
@@ -133,7 +134,7 @@ fn bench(c: &mut Criterion) {
         &space,
         &graph,
         &eight,
-        &cloud,
+        &object,
         PlannerParams {
             max_rounds: 1,
             ..Default::default()

@@ -29,6 +29,7 @@ fn main() {
     )
     .unwrap();
     let g = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let object = th.prepare_object(&cloud, Some(&mesh)).unwrap();
     let t = |u: &[u32]| -> Vec<Target> { u.iter().map(|&i| g.node(i).target()).collect() };
     let leaves = g.level(0);
     let random: Vec<Vec<Target>> = (0..20000)
@@ -57,7 +58,7 @@ fn main() {
         &space,
         &g,
         &th,
-        &cloud,
+        &object,
         PlannerParams {
             max_rounds: 1,
             ..Default::default()
@@ -130,7 +131,7 @@ fn main() {
     let mut fails = 0;
     for q in near.iter().take(n) {
         let r = th.reachability(q).unwrap();
-        if th.realise(q, &r, &cloud).is_err() {
+        if th.realise(q, &r, &object).is_err() {
             fails += 1;
         }
     }

@@ -269,6 +269,133 @@ impl CollisionModel {
             })
     }
 
+    /// Points on the surface of every link's collision shapes (meshes as their hulls), about
+    /// `spacing` apart (the shapes' triangulations subdivided, vertices included), in their
+    /// link's frame: `(link, points)` for every link with geometry.
+    pub fn surface_samples(&self, spacing: f64) -> Vec<(usize, Vec<Vector3>)> {
+        let s = if spacing.is_finite() && spacing > 1e-5 {
+            spacing
+        } else {
+            1e-3
+        };
+        let mut out: Vec<(usize, Vec<Vector3>)> = Vec::new();
+        for p in &self.parts {
+            let around = |r: f64| ((std::f64::consts::TAU * r / s).ceil() as u32).clamp(8, 256);
+            let sh = p.shape.as_ref();
+            let (v, idx) = if let Some(c) = sh.as_cuboid() {
+                c.to_trimesh()
+            } else if let Some(b) = sh.as_ball() {
+                b.to_trimesh(around(b.radius), around(b.radius) / 2)
+            } else if let Some(c) = sh.as_cylinder() {
+                c.to_trimesh(around(c.radius))
+            } else if let Some(c) = sh.as_capsule() {
+                c.to_trimesh(around(c.radius), around(c.radius) / 2)
+            } else if let Some(c) = sh.as_convex_polyhedron() {
+                c.to_trimesh()
+            } else {
+                continue;
+            };
+            let v: Vec<Vector3> = v.iter().map(|q| Vector3::new(q.x, q.y, q.z)).collect();
+            let mut pts: Vec<Vector3> = v.clone();
+            // Area-uniform: each triangle gets area / s² points (the fractions carried over)
+            // from a low-discrepancy sequence folded into the triangle, and each edge a point
+            // every `s` (shared edges twice: harmless).
+            let mut carry = 0.0;
+            let mut k = 0u64;
+            for t in &idx {
+                let [a, b, c] = t.map(|i| v[i as usize]);
+                for (x, y) in [(a, b), (b, c), (c, a)] {
+                    let n = (((y - x).norm() / s).ceil() as usize).min(1000);
+                    for i in 1..n {
+                        pts.push(x + (y - x) * (i as f64 / n as f64));
+                    }
+                }
+                let want = 0.5 * (b - a).cross(&(c - a)).norm() / (s * s) + carry;
+                let count = want.floor();
+                carry = want - count;
+                for _ in 0..count as usize {
+                    k += 1;
+                    // R2 sequence (Roberts 2018).
+                    let (mut u, mut w) = (
+                        (0.5 + 0.754_877_666_246_692_7 * k as f64).fract(),
+                        (0.5 + 0.569_840_290_998_053_3 * k as f64).fract(),
+                    );
+                    if u + w > 1.0 {
+                        (u, w) = (1.0 - u, 1.0 - w);
+                    }
+                    pts.push(a + (b - a) * u + (c - a) * w);
+                }
+            }
+            let o = p.origin;
+            let placed = pts
+                .into_iter()
+                .map(|q| (o * nalgebra::Point3::from(q)).coords);
+            match out.iter_mut().find(|(l, _)| *l == p.link) {
+                Some((_, v)) => v.extend(placed),
+                None => out.push((p.link, placed.collect())),
+            }
+        }
+        out
+    }
+
+    /// How deep `point` (object frame) lies inside the collision shapes of `link` with the
+    /// hand at `pose` after forward kinematics `ws` (its distance to the nearest face of the
+    /// shape containing it); `None` when no shape of the link contains it.
+    pub fn depth_in_link(
+        &self,
+        link: usize,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        point: &Vector3,
+    ) -> Option<f64> {
+        let mut best: Option<f64> = None;
+        for p in self.parts.iter().filter(|p| p.link == link) {
+            let w = pose * ws.links[link] * p.origin;
+            if (w.translation.vector - point).norm() > p.reach {
+                continue;
+            }
+            let l = w.inverse() * nalgebra::Point3::from(*point);
+            let lp = PVec::new(l.x, l.y, l.z);
+            if !p.shape.as_ref().contains_local_point(lp) {
+                continue;
+            }
+            let depth = if let Some(poly) = p.shape.as_convex_polyhedron() {
+                let pts = poly.points();
+                let adj = poly.vertices_adj_to_face();
+                poly.faces()
+                    .iter()
+                    .map(|f| {
+                        let v = pts[adj[f.first_vertex_or_edge as usize] as usize];
+                        f.normal.dot(v - lp)
+                    })
+                    .fold(f64::INFINITY, f64::min)
+                    .max(0.0)
+            } else {
+                let q = p.shape.as_ref().project_local_point(lp, false).point;
+                ((q.x - l.x).powi(2) + (q.y - l.y).powi(2) + (q.z - l.z).powi(2)).sqrt()
+            };
+            best = Some(best.map_or(depth, |b: f64| b.max(depth)));
+        }
+        best
+    }
+
+    /// Radius of a sphere about `link`'s origin containing all its shapes (0 without shapes).
+    pub fn link_reach(&self, link: usize) -> f64 {
+        self.parts
+            .iter()
+            .filter(|p| p.link == link)
+            .map(|p| p.origin.translation.vector.norm() + p.reach)
+            .fold(0.0, f64::max)
+    }
+
+    /// The first self-colliding link pair after `kin.forward`, if any.
+    pub fn self_collision(&self, ws: &Workspace) -> Option<(usize, usize)> {
+        self.pairs
+            .iter()
+            .copied()
+            .find(|&(a, b)| self.links_touch(a, b, &ws.links, &Isometry3::identity()))
+    }
+
     /// The self-collision pairs checked.
     pub fn pairs(&self) -> &[(usize, usize)] {
         &self.pairs

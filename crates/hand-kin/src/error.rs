@@ -129,4 +129,22 @@ pub enum HandError {
     /// A joint vector or joint name is wrong for this hand.
     #[error("{0}")]
     BadJoints(String),
+    /// The object (mesh or cloud) cannot be prepared for the hand.
+    #[error("object {name}: {reason}")]
+    BadObject {
+        /// The object's name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// A realisation or acceptance parameter is out of its domain.
+    #[error("invalid parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// Why.
+        reason: &'static str,
+    },
 }

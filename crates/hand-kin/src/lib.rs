@@ -17,7 +17,9 @@ pub mod collision;
 mod error;
 pub mod hand;
 pub mod model;
+pub mod object;
 pub mod reach;
+pub mod realise;
 pub mod scene;
 
 pub use error::HandError;

@@ -8,12 +8,15 @@
 //! fingertip contact patches.
 
 use crate::HandError;
-use crate::collision::{CollisionModel, grid::Grid};
-use crate::hand::{Hand, Jacobian};
+use crate::collision::CollisionModel;
+use crate::hand::Hand;
+use crate::object::ObjectModel;
+use crate::realise::{AcceptParams, RealiseParams, Realiser};
 use grasp_wrench::sampling::task_rng;
-use hfts::hand::{HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, code_into};
+use hfts::hand::{
+    Failure, HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, code_into,
+};
 use hfts::{HftsError, PointCloud, Vector3};
-use nalgebra::{DMatrix, DVector, Isometry3, Point3};
 use rand::Rng;
 use rayon::prelude::*;
 use std::io::{Read, Write};
@@ -69,23 +72,12 @@ pub struct TableHand {
     /// Samples drawn when the table was built.
     pub sampled: usize,
     fingerprint: u64,
-    /// DOFs no grasp fingertip depends on (e.g. the Allegro's ring finger), and the links they
-    /// move: the realisation parks them out of the object's way.
-    idle: (Vec<usize>, Vec<usize>),
     /// Every link but the grasp fingertips' links: what must not touch the object.
     body: Vec<usize>,
     /// Stored configurations a realisation tries (see [`TableHand::with_alternatives`]).
     alternatives: usize,
-    /// The hash grid of the last object cloud realised against (keyed by a hash of its points).
-    #[allow(clippy::type_complexity)]
-    grid: std::sync::Mutex<
-        Option<(
-            usize,
-            usize,
-            std::sync::Arc<Vec<Vector3>>,
-            std::sync::Arc<Grid>,
-        )>,
-    >,
+    /// Realisation and acceptance.
+    realiser: Realiser,
 }
 
 /// FNV-1a offset basis.
@@ -101,7 +93,7 @@ fn fnv1a(h: u64, bytes: &[u8]) -> u64 {
 /// FNV-1a of the URDF's kinematics, its collision geometry (the table keeps only
 /// self-collision-free samples; meshes by file name and scale) and the description, to tie a
 /// cache to its hand.
-fn fingerprint(hand: &Hand) -> u64 {
+pub fn fingerprint(hand: &Hand) -> u64 {
     let mut h = FNV_BASIS;
     let mut eat = |b: &[u8]| h = fnv1a(h, b);
     let iso_bytes = |iso: &nalgebra::Isometry3<f64>| -> Vec<u8> {
@@ -260,7 +252,12 @@ impl TableHand {
             .map_err(|e| HandError::BadJoints(format!("reachability table: {e}")))?
             .with_cap(params.cap)
             .with_leaf_budget(params.leaves);
-        let idle = idle_parts(&hand);
+        let realiser = Realiser::new(
+            &hand,
+            &collision,
+            RealiseParams::default(),
+            AcceptParams::default(),
+        )?;
         let tips: Vec<usize> = hand.grasp.iter().map(|&t| hand.tips[t].link).collect();
         let body = (0..hand.kin.links.len())
             .filter(|l| !tips.contains(l))
@@ -271,10 +268,9 @@ impl TableHand {
             table,
             sampled,
             fingerprint,
-            idle,
             body,
             alternatives: 1,
-            grid: std::sync::Mutex::new(None),
+            realiser,
         })
     }
 
@@ -443,6 +439,7 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
 
 impl HandModel for TableHand {
     type Config = Vec<f32>;
+    type Object = ObjectModel;
 
     fn fingertips(&self) -> usize {
         3
@@ -483,41 +480,24 @@ impl HandModel for TableHand {
         }))
     }
 
+    fn prepare_object(
+        &self,
+        cloud: &PointCloud,
+        mesh: Option<&grasp_mesh::Mesh>,
+    ) -> Result<ObjectModel, HftsError> {
+        match mesh {
+            Some(m) => ObjectModel::from_mesh(m, MESH_SAMPLES, 0),
+            None => ObjectModel::from_cloud(cloud),
+        }
+        .map_err(|e| HftsError::Hand(e.to_string()))
+    }
+
     fn realise(
         &self,
         targets: &[Target],
         start: &Reach<Vec<f32>>,
-        object: &PointCloud,
+        object: &ObjectModel,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
-        let pts = object.points();
-        // Keyed by the cloud's contents, not its address: a word-at-a-time multiply–xor hash of
-        // the coordinates' bits (byte-wise FNV-1a cost ~1 ms per realisation on 60k points).
-        let key = (
-            pts.iter().flat_map(|p| p.iter()).fold(FNV_BASIS, |h, x| {
-                (h.rotate_left(5) ^ x.to_bits()).wrapping_mul(0x517c_c1b7_2722_0a95)
-            }) as usize,
-            pts.len(),
-        );
-        // Collisions are checked against the cloud thinned to a quarter of the pad radius
-        // (3 mm for the Allegro): finer detail does not change a verdict about hand links.
-        let (pts, grid) = {
-            let mut g = self.grid.lock().unwrap_or_else(|e| e.into_inner());
-            match &*g {
-                Some((a, n, thin, grid)) if (*a, *n) == key => (thin.clone(), grid.clone()),
-                _ => {
-                    let thin: std::sync::Arc<Vec<Vector3>> = std::sync::Arc::new(
-                        object
-                            .subsample(self.hand.desc.radius / 4.0)
-                            .map(|c| c.points().to_vec())
-                            .unwrap_or_else(|_| pts.to_vec()),
-                    );
-                    let grid = std::sync::Arc::new(Grid::new(&thin, self.hand.desc.radius));
-                    *g = Some((key.0, key.1, thin.clone(), grid.clone()));
-                    (thin, grid)
-                }
-            }
-        };
-        let pts: &[Vector3] = &pts;
         // The table's configuration first, then the next-nearest stored codes: configurations
         // with nearly the same fingertip geometry can hold the palm and the other links quite
         // differently, and one of them may clear the object where the first does not.
@@ -531,32 +511,47 @@ impl HandModel for TableHand {
                 }
             }
         }
-        let good = 2.0 * self.hand.desc.radius;
-        let mut best: Option<(bool, f64, Realisation<Vec<f32>>)> = None;
+        type Ranked = ((usize, f64), Realisation<Vec<f32>>);
+        let mut best: Option<Ranked> = None;
         for cfg in &starts {
-            let r = self.realise_from(targets, cfg, pts, &grid)?;
-            let worst = r.position_errors.iter().copied().fold(0.0, f64::max);
-            let done = !r.collides && worst <= good;
-            let better = best
-                .as_ref()
-                .is_none_or(|(c, w, _)| (r.collides, worst) < (*c, *w));
-            if better {
-                best = Some((r.collides, worst, r));
+            let r = self.realise_from(targets, cfg, object)?;
+            let rank = (
+                r.failure.as_ref().map_or(0, failure_rank),
+                r.position_errors.iter().copied().fold(0.0, f64::max),
+            );
+            let done = r.failure.is_none();
+            if best.as_ref().is_none_or(|(b, _)| rank < *b) {
+                best = Some((rank, r));
             }
             if done {
                 break;
             }
         }
-        Ok(best.expect("at least one start").2)
+        Ok(best.expect("at least one start").1)
     }
 }
+
+/// Failures from worst to nearly executable (lower is better when choosing among starts).
+fn failure_rank(f: &Failure) -> usize {
+    match f {
+        Failure::OffTarget { .. } => 6,
+        Failure::OffSurface { .. } => 5,
+        Failure::SelfCollision { .. } => 4,
+        Failure::Penetration { .. } => 3,
+        Failure::FingertipPenetration { .. } => 2,
+        Failure::NotForceClosed { .. } => 1,
+    }
+}
+
+/// Surface samples of a mesh object (about 1.3 mm apart on a 20 cm box).
+pub const MESH_SAMPLES: usize = 60_000;
 
 impl TableHand {
     /// The exact check of a realised grasp against the object's mesh
     /// ([`CollisionModel::hits_mesh`]): whether any link but the grasp fingertips' own touches
     /// or sits inside the object away from the contact patches (1.5 pad radii), or the hand
-    /// collides with itself. The planner judges against the cloud; this is for when the mesh is
-    /// known.
+    /// collides with itself. A coarser, older test than [`Realiser::judge`] (which measures
+    /// penetration depths); kept for reports that compare the two.
     pub fn mesh_collides(
         &self,
         realised: &Realisation<Vec<f32>>,
@@ -578,58 +573,76 @@ impl TableHand {
     }
 
     /// Sets how many stored configurations a realisation tries (the table's, then the
-    /// next-nearest codes') until one is collision-free with every fingertip within two pad
-    /// radii of its contact. The default, 1, is C §4.4's single realisation from the table's
-    /// answer (2.4 ms on the Allegro, `cargo bench -p hand-kin --bench table`); 8 realises far
-    /// more grasps collision-free and on target (3/40 → 14/40 in the tests) at up to 8 times the
-    /// cost (16.5 ms per realisation of planner neighbourhoods).
+    /// next-nearest codes') until one is executable. The default, 1, is C §4.4's single
+    /// realisation from the table's answer.
     pub fn with_alternatives(mut self, n: usize) -> Self {
         self.alternatives = n.max(1);
         self
     }
 
-    /// One realisation from stored configuration `start`: DLS onto the targets, idle fingers
-    /// parked, fingers opened off collisions and closed onto the surface, collision verdict.
-    fn realise_from(
+    /// The realisation and acceptance of this hand.
+    pub fn realiser(&self) -> &Realiser {
+        &self.realiser
+    }
+
+    /// Sets the acceptance parameters (e.g. the planner's µ).
+    pub fn with_accept_params(mut self, accept: AcceptParams) -> Result<Self, HandError> {
+        self.realiser.set_accept_params(accept)?;
+        Ok(self)
+    }
+
+    /// The acceptance test ([`Realiser::judge`]) of a realisation against `object` — e.g. a
+    /// grasp planned on a partial scan, judged on the true mesh.
+    pub fn judge_on(
+        &self,
+        targets: &[Target],
+        realisation: &Realisation<Vec<f32>>,
+        object: &ObjectModel,
+    ) -> crate::realise::Verdict {
+        let r = crate::realise::Realised {
+            q: realisation.config.iter().map(|&x| x as f64).collect(),
+            pose: realisation.pose,
+            position_errors: realisation.position_errors.clone(),
+            normal_errors: realisation.normal_errors.clone(),
+            fingertips: realisation.fingertips.clone(),
+            cost: 0.0,
+            iterations: 0,
+        };
+        self.realiser.judge(
+            &self.hand,
+            &self.collision,
+            object,
+            targets,
+            &r,
+            1.0 / object.extent().max(1e-12),
+        )
+    }
+
+    /// One realisation from stored configuration `start` ([`Realiser::realise`]) and its
+    /// acceptance test ([`Realiser::judge`]).
+    pub fn realise_from(
         &self,
         targets: &[Target],
         start: &[f32],
-        pts: &[Vector3],
-        grid: &Grid,
+        object: &ObjectModel,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
-        let r = realise(
-            &self.hand,
-            targets,
-            start.iter().map(|&x| x as f64).collect(),
-            &RealiseParams::default(),
-        )
-        .map_err(|e| HftsError::Hand(e.to_string()))?;
-        let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-        let mut r = r;
-        park_idle(
+        let q0: Vec<f64> = start.iter().map(|&x| x as f64).collect();
+        let r = self
+            .realiser
+            .realise(&self.hand, object, targets, &q0)
+            .map_err(|e| HftsError::Hand(e.to_string()))?;
+        let v = self.realiser.judge(
             &self.hand,
             &self.collision,
-            &self.idle,
-            &mut r,
-            pts,
-            grid,
-            &contacts,
+            object,
+            targets,
+            &r,
+            1.0 / object.extent().max(1e-12),
         );
-        let r = open_and_close(&self.hand, &self.collision, r, pts, grid, targets);
-        let mut ws = self.hand.workspace();
-        self.hand.forward(&r.q, &mut ws);
-        // C §4.4: reject if the hand touches the object anywhere but at the fingertips — the
-        // grasp fingertips' own links are the contact elements and are not checked.
-        let collides = self.collision.self_collides(&ws)
-            || self.collision.hits_cloud_links(
-                &ws,
-                &r.pose,
-                pts,
-                grid,
-                &contacts,
-                1.5 * self.hand.desc.radius,
-                Some(&self.body),
-            );
+        let a = self.realiser.accept_params();
+        let collides = v.penetration.0 > a.max_penetration
+            || v.tip_penetration.0 > a.max_tip_penetration
+            || v.self_collision.is_some();
         Ok(Realisation {
             config: r.q.iter().map(|&x| x as f32).collect(),
             pose: r.pose,
@@ -637,346 +650,98 @@ impl TableHand {
             normal_errors: r.normal_errors,
             fingertips: r.fingertips,
             collides,
+            failure: v.failure,
+            contacts: v.contacts,
         })
     }
 }
 
-/// The DOFs no grasp fingertip's chain uses, and every link they move.
-fn idle_parts(hand: &Hand) -> (Vec<usize>, Vec<usize>) {
-    let used: Vec<usize> = hand
-        .grasp
-        .iter()
-        .flat_map(|&t| hand.tips[t].chain.iter())
-        .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
+/// The user's cache folder for reachability tables: `$XDG_CACHE_HOME/dexgrasp/tables`, else
+/// `$HOME/.cache/dexgrasp/tables`; `None` when neither variable is set.
+pub fn default_cache_dir() -> Option<std::path::PathBuf> {
+    let base = std::env::var_os("XDG_CACHE_HOME")
+        .filter(|v| !v.is_empty())
+        .map(std::path::PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .filter(|v| !v.is_empty())
+                .map(|h| std::path::PathBuf::from(h).join(".cache"))
+        })?;
+    Some(base.join("dexgrasp").join("tables"))
+}
+
+/// The cache file of `hand`'s table with `params` in folder `dir`: named by the hand's
+/// fingerprint, the sample count, the adaptability threshold and the seed (everything that
+/// decides the table's entries).
+pub fn cache_file(dir: &Path, hand: &Hand, params: &TableParams) -> std::path::PathBuf {
+    let safe: String = hand
+        .desc
+        .name
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
         .collect();
-    let idle: Vec<usize> = (0..hand.dof_count())
-        .filter(|d| !used.contains(d))
-        .collect();
-    // Joints are in topological order: a link moves with an idle DOF if its joint is driven
-    // by one or its parent link moves.
-    let mut moves = vec![false; hand.kin.links.len()];
-    for j in &hand.kin.joints {
-        let driven = j.drive.is_some_and(|d| idle.contains(&d.dof));
-        if driven || moves[j.parent] {
-            moves[j.child] = true;
-        }
-    }
-    let links = (0..moves.len()).filter(|&l| moves[l]).collect();
-    (idle, links)
+    dir.join(format!(
+        "{safe}-{:016x}-{}-{:x}-{}-{}.reach",
+        fingerprint(hand),
+        params.samples,
+        params.min_adaptability.to_bits(),
+        params.seed,
+        u8::from(params.self_collision),
+    ))
 }
 
-/// Parks the fingers no grasp fingertip uses (the table leaves them anywhere): straight
-/// (the joint values nearest 0), else fully flexed, else fully extended — the first posture in
-/// which their links neither touch the object nor the rest of the hand.
-fn park_idle(
-    hand: &Hand,
-    collision: &CollisionModel,
-    idle: &(Vec<usize>, Vec<usize>),
-    r: &mut Realised,
-    points: &[Vector3],
-    grid: &Grid,
-    contacts: &[Vector3],
-) {
-    let (dofs, links) = idle;
-    if dofs.is_empty() {
-        return;
-    }
-    let mut ws = hand.workspace();
-    let postures = [
-        |d: &crate::model::Dof| 0.0f64.clamp(d.lower, d.upper),
-        |d: &crate::model::Dof| d.upper,
-        |d: &crate::model::Dof| d.lower,
-    ];
-    let mut q = r.q.clone();
-    for (k, posture) in postures.iter().enumerate() {
-        for &d in dofs {
-            q[d] = posture(&hand.kin.dofs[d]);
-        }
-        hand.forward(&q, &mut ws);
-        let clear = !collision.hits_cloud_links(
-            &ws,
-            &r.pose,
-            points,
-            grid,
-            contacts,
-            1.5 * hand.desc.radius,
-            Some(links),
-        ) && !collision.self_collides(&ws);
-        if clear || k == 0 {
-            r.q.clone_from(&q);
-        }
-        if clear {
-            return;
-        }
-    }
+/// Where a table came from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TableSource {
+    /// Read from this cache file.
+    Cache(std::path::PathBuf),
+    /// Sampled now, and written to this cache file (`None`: not cached, or writing failed —
+    /// the reason is in the `String`).
+    Built(Option<std::path::PathBuf>, Option<String>),
 }
 
-/// C §4.4's last step, with the hand base fixed: every grasp finger whose links (but its
-/// fingertip link) hit the cloud (away from the contact patches) or whose pad sinks into the
-/// surface opens, and every pad off
-/// the surface closes, along the joint direction `J_fᵀ n_f` of that finger's own DOFs, until
-/// each pad rests on the surface (within 1 mm) or 40 steps have passed.
-pub fn open_and_close(
-    hand: &Hand,
-    collision: &CollisionModel,
-    mut r: Realised,
-    points: &[Vector3],
-    grid: &Grid,
-    targets: &[Target],
-) -> Realised {
-    let contacts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-    let contacts = &contacts[..];
-    let tol = 1e-3;
-    let exclude = 1.5 * hand.desc.radius;
-    let mut ws = hand.workspace();
-    let mut j = Jacobian::zeros();
-    let n = hand.dof_count();
-    // Each finger's own DOFs and links (not shared with another grasp finger).
-    let own: Vec<(Vec<usize>, Vec<usize>)> = hand
-        .grasp
-        .iter()
-        .map(|&t| {
-            let mine: Vec<usize> = hand.tips[t]
-                .chain
-                .iter()
-                .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
-                .collect();
-            let others: Vec<usize> = hand
-                .grasp
-                .iter()
-                .filter(|&&o| o != t)
-                .flat_map(|&o| {
-                    hand.tips[o]
-                        .chain
-                        .iter()
-                        .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
-                })
-                .collect();
-            let dofs: Vec<usize> = mine.into_iter().filter(|d| !others.contains(d)).collect();
-            // The finger's links but its fingertip link (the contact element, whose sinking
-            // into the surface the pad height below catches).
-            let links: Vec<usize> = hand.tips[t]
-                .chain
-                .iter()
-                .map(|&ji| hand.kin.joints[ji].child)
-                .filter(|&l| l != hand.tips[t].link)
-                .collect();
-            (dofs, links)
-        })
-        .collect();
-    for _ in 0..40 {
-        hand.forward(&r.q, &mut ws);
-        let mut moved = false;
-        for (k, &t) in hand.grasp.iter().enumerate() {
-            let (dofs, links) = &own[k];
-            if dofs.is_empty() {
-                continue;
-            }
-            let tp = hand.tip(t, &ws);
-            let pad = (r.pose * nalgebra::Point3::from(tp.position)).coords;
-            let npad = r.pose.rotation * tp.normal;
-            // Signed height of the pad over the surface (the nearest cloud point), along the
-            // object's outward normal −n_pad.
-            let d = grid
-                .nearest(points, &pad, 3.0 * hand.desc.radius)
-                .map_or(f64::INFINITY, |i| (pad - points[i]).dot(&(-npad)));
-            let hit = collision.hits_cloud_links(
-                &ws,
-                &r.pose,
-                points,
-                grid,
-                contacts,
-                exclude,
-                Some(links),
-            );
-            // Open when colliding or sunk in; close only onto surface found under the pad
-            // (within 3 pad radii), never blindly.
-            let sign = if hit || d < -tol {
-                -1.0
-            } else if d.is_finite() && d > tol {
-                1.0
-            } else {
-                continue;
-            };
-            hand.jacobian(t, &ws, &mut j);
-            let nh = tp.normal;
-            let mut dq = vec![0.0; n];
-            for &dd in dofs {
-                dq[dd] = (0..3).map(|r| j[(r, dd)] * nh[r]).sum::<f64>();
-            }
-            // Pad speed along its normal per unit step.
-            let speed: f64 = (0..3)
-                .map(|row| nh[row] * dofs.iter().map(|&dd| j[(row, dd)] * dq[dd]).sum::<f64>())
-                .sum();
-            if speed <= 1e-12 {
-                continue;
-            }
-            let step = if d.is_finite() {
-                d.abs().clamp(tol, 0.005)
-            } else {
-                0.005
-            } / speed;
-            let before = r.q.clone();
-            for &dd in dofs {
-                r.q[dd] += sign * step * dq[dd];
-            }
-            hand.clamp(&mut r.q);
-            if r.q != before {
-                moved = true;
-            }
+impl TableHand {
+    /// The table of `hand` with `params` from the cache folder `dir` when a valid cache is
+    /// there, else sampled in parallel (`on_sample` after each sample) and written there
+    /// (atomically: a temporary file renamed). A cache that cannot be read (corrupt, another
+    /// version) is rebuilt and replaced. `dir = None` never caches.
+    pub fn load_or_build(
+        hand: Hand,
+        params: &TableParams,
+        dir: Option<&Path>,
+        on_sample: impl Fn() + Sync,
+    ) -> Result<(Self, TableSource), HandError> {
+        let file = dir.map(|d| cache_file(d, &hand, params));
+        if let Some(f) = &file
+            && f.is_file()
+            && let Ok(t) = Self::load(hand.clone(), f)
+            && t.sampled == params.samples
+        {
+            return Ok((
+                t.with_leaf_budget(params.leaves),
+                TableSource::Cache(f.clone()),
+            ));
         }
-        if !moved {
-            break;
-        }
-    }
-    hand.forward(&r.q, &mut ws);
-    r.fingertips = hand
-        .grasp
-        .iter()
-        .map(|&t| (r.pose * nalgebra::Point3::from(hand.tip(t, &ws).position)).coords)
-        .collect();
-    let normals: Vec<Vector3> = hand
-        .grasp
-        .iter()
-        .map(|&t| r.pose.rotation * hand.tip(t, &ws).normal)
-        .collect();
-    (r.position_errors, r.normal_errors) =
-        hfts::hand::contact_errors(&r.fingertips, &normals, targets);
-    r
-}
-
-/// Parameters of the realisation's joint-space refinement.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RealiseParams {
-    /// Damped-least-squares iterations (each re-fits the hand pose).
-    pub iterations: usize,
-    /// Damping λ².
-    pub damping: f64,
-    /// Weight of the normal alignment against position (metres per unit normal error).
-    pub normal_weight: f64,
-}
-
-impl Default for RealiseParams {
-    fn default() -> Self {
-        Self {
-            iterations: 30,
-            damping: 1e-4,
-            normal_weight: 0.01,
-        }
-    }
-}
-
-/// A realised grasp.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Realised {
-    /// Joint values (DOFs).
-    pub q: Vec<f64>,
-    /// Hand base pose in the object frame.
-    pub pose: Isometry3<f64>,
-    /// Per grasp fingertip: distance to its target.
-    pub position_errors: Vec<f64>,
-    /// Per grasp fingertip: angle between the pad normal and the inward target normal.
-    pub normal_errors: Vec<f64>,
-    /// Fingertip positions (object frame).
-    pub fingertips: Vec<Vector3>,
-}
-
-/// C §4.4: the least-squares rigid transform of the hand onto the targets, then damped least
-/// squares on the fingertip Jacobians (positions and, weighted, normals) within the joint
-/// limits, re-fitting the pose each iteration.
-pub fn realise(
-    hand: &Hand,
-    targets: &[Target],
-    mut q: Vec<f64>,
-    params: &RealiseParams,
-) -> Result<Realised, HandError> {
-    let m = hand.grasp.len();
-    if targets.len() != m || q.len() != hand.dof_count() {
-        return Err(HandError::BadJoints(format!(
-            "{} targets and {} joints for a hand with {m} grasp fingertips and {} DOFs",
-            targets.len(),
-            q.len(),
-            hand.dof_count()
-        )));
-    }
-    let n = hand.dof_count();
-    let mut ws = hand.workspace();
-    let mut j = Jacobian::zeros();
-    let mut jn = Jacobian::zeros();
-    let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-    let fit = |ws: &crate::Workspace| -> Isometry3<f64> {
-        let tips: Vec<Vector3> = hand
-            .grasp
-            .iter()
-            .map(|&t| hand.tip(t, ws).position)
-            .collect();
-        hfts::hand::rigid_fit(&tips, &goal)
-    };
-    hand.clamp(&mut q);
-    hand.forward(&q, &mut ws);
-    let mut pose = fit(&ws);
-    for _ in 0..params.iterations {
-        // Targets in the hand frame.
-        let inv = pose.inverse();
-        let rows = 6 * m;
-        let mut a = DMatrix::<f64>::zeros(rows, n);
-        let mut b = DVector::<f64>::zeros(rows);
-        for (k, (&t, tg)) in hand.grasp.iter().zip(targets).enumerate() {
-            let tp = hand.tip(t, &ws);
-            let goal_h = (inv * Point3::from(tg.position)).coords;
-            let goal_n = inv.rotation * (-tg.normal);
-            hand.jacobian(t, &ws, &mut j);
-            for r in 0..3 {
-                for c in 0..n {
-                    a[(6 * k + r, c)] = j[(r, c)];
-                }
-                b[6 * k + r] = goal_h[r] - tp.position[r];
-            }
-            hand.normal_jacobian(t, &ws, &mut jn);
-            for r in 0..3 {
-                for c in 0..n {
-                    a[(6 * k + 3 + r, c)] = params.normal_weight * jn[(r, c)];
-                }
-            }
-            for r in 0..3 {
-                b[6 * k + 3 + r] = params.normal_weight * (goal_n[r] - tp.normal[r]);
-            }
-        }
-        let at = a.transpose();
-        let mut h = &at * &a;
-        for d in 0..n {
-            h[(d, d)] += params.damping;
-        }
-        let Some(dq) = h.lu().solve(&(&at * &b)) else {
-            break;
+        let t = Self::build_parallel(hand, params, on_sample)?;
+        let Some(f) = file else {
+            return Ok((t, TableSource::Built(None, None)));
         };
-        for d in 0..n {
-            q[d] += dq[d];
-        }
-        hand.clamp(&mut q);
-        hand.forward(&q, &mut ws);
-        pose = fit(&ws);
-        if dq.norm() < 1e-9 {
-            break;
+        let write = || -> Result<(), HandError> {
+            let dir = f.parent().unwrap_or(Path::new("."));
+            std::fs::create_dir_all(dir).map_err(|e| HandError::Io {
+                path: dir.to_path_buf(),
+                error: e,
+            })?;
+            let tmp = f.with_extension(format!("tmp{}", std::process::id()));
+            t.save(&tmp)?;
+            std::fs::rename(&tmp, &f).map_err(|e| HandError::Io {
+                path: f.clone(),
+                error: e,
+            })
+        };
+        match write() {
+            Ok(()) => Ok((t, TableSource::Built(Some(f), None))),
+            Err(e) => Ok((t, TableSource::Built(None, Some(e.to_string())))),
         }
     }
-    let fingertips: Vec<Vector3> = hand
-        .grasp
-        .iter()
-        .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
-        .collect();
-    let normals: Vec<Vector3> = hand
-        .grasp
-        .iter()
-        .map(|&t| pose.rotation * hand.tip(t, &ws).normal)
-        .collect();
-    let (position_errors, normal_errors) =
-        hfts::hand::contact_errors(&fingertips, &normals, targets);
-    Ok(Realised {
-        q,
-        pose,
-        position_errors,
-        normal_errors,
-        fingertips,
-    })
 }

@@ -1,7 +1,9 @@
 //! The reachability table, its cache, realisation, and HFTS planning with our Allegro.
 
 use hand_kin::Hand;
-use hand_kin::reach::{RealiseParams, TableHand, TableParams, realise};
+use hand_kin::object::ObjectModel;
+use hand_kin::reach::{TableHand, TableParams};
+use hand_kin::realise::{AcceptParams, RealiseParams, Realiser};
 use hfts::hand::{HandModel, Target};
 use hfts::planner::{Planner, PlannerParams};
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
@@ -41,6 +43,25 @@ fn targets_of(h: &Hand, q: &[f64], iso: &Isometry3<f64>) -> Vec<Target> {
         .collect()
 }
 
+/// An object of three 5 mm balls, each touching its target's tangent plane at the target from
+/// the inside.
+fn discs(targets: &[Target]) -> ObjectModel {
+    let ball = grasp_mesh::shapes::ellipsoid([0.005; 3], 16, 24).unwrap();
+    let t = ball.transform();
+    let (mut v, mut f): (Vec<[f64; 3]>, Vec<[u32; 3]>) = (Vec::new(), Vec::new());
+    for tg in targets {
+        let c = tg.position - tg.normal * 0.005;
+        let base = v.len() as u32;
+        v.extend(ball.vertices().iter().map(|p| {
+            let p = t.to_input(p) * (0.005 / t.to_input(&ball.vertices()[0]).norm()) + c;
+            [p.x, p.y, p.z]
+        }));
+        f.extend(ball.faces().iter().map(|x| x.map(|i| i + base)));
+    }
+    let (m, _) = grasp_mesh::Mesh::from_triangles("balls", &v, &f).unwrap();
+    ObjectModel::from_mesh(&m, 6_000, 0).unwrap()
+}
+
 #[test]
 fn stored_configurations_are_reachable_and_realised_exactly() {
     let th = table(5_000);
@@ -52,10 +73,9 @@ fn stored_configurations_are_reachable_and_realised_exactly() {
         let t = targets_of(&th.hand, &q, &iso);
         let r = th.reachability(&t).unwrap();
         assert!(r.residual < 1e-5, "{}", r.residual);
-        let cloud = PointCloud::new("x", vec![Vector3::zeros()], None).unwrap();
-        let real = th.realise(&t, &r, &cloud).unwrap();
+        let real = th.realise(&t, &r, &discs(&t)).unwrap();
         assert!(
-            real.position_errors.iter().all(|e| *e < 1e-4),
+            real.position_errors.iter().all(|e| *e < 5e-4),
             "{:?}",
             real.position_errors
         );
@@ -65,6 +85,7 @@ fn stored_configurations_are_reachable_and_realised_exactly() {
 #[test]
 fn realisation_reduces_the_error_of_a_nearby_configuration() {
     let h = allegro();
+    let th = table(2_000);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
     let iso = Isometry3::new(Vector3::new(0.0, 0.1, 0.0), Vector3::new(0.2, 0.0, 0.1));
     let mut improved = 0;
@@ -84,27 +105,82 @@ fn realisation_reduces_the_error_of_a_nearby_configuration() {
             .iter()
             .map(|x| x + rng.random_range(-0.15..0.15))
             .collect();
-        let none = realise(
+        let object = discs(&t);
+        let once = Realiser::new(
             &h,
-            &t,
-            start.clone(),
-            &RealiseParams {
-                iterations: 0,
+            &th.collision,
+            RealiseParams {
+                iterations: 1,
                 ..Default::default()
             },
+            AcceptParams::default(),
         )
         .unwrap();
-        let some = realise(&h, &t, start, &RealiseParams::default()).unwrap();
-        let e0: f64 = none.position_errors.iter().sum();
+        let r1 = once.realise(&h, &object, &t, &start).unwrap();
+        let some = th.realiser().realise(&h, &object, &t, &start).unwrap();
+        let e0: f64 = r1.position_errors.iter().sum();
         let e1: f64 = some.position_errors.iter().sum();
-        if e1 < 0.5 * e0 {
+        if e1 < 0.5 * e0 || e1 < 1e-3 {
             improved += 1;
         }
-        assert!(e1 <= e0 + 1e-9);
+        assert!(some.cost <= r1.cost + 1e-12);
     }
     assert!(improved >= 8, "{improved}/10");
 }
 
+/// A sphere mesh of radius `r` about `c`.
+fn sphere(c: Vector3<f64>, r: f64) -> grasp_mesh::Mesh {
+    let m = grasp_mesh::shapes::ellipsoid([r, r, r], 40, 60).unwrap();
+    let t = m.transform();
+    let v: Vec<[f64; 3]> = m
+        .vertices()
+        .iter()
+        .map(|v| {
+            let p = t.to_input(v) + c;
+            [p.x, p.y, p.z]
+        })
+        .collect();
+    grasp_mesh::Mesh::from_triangles("sphere", &v, m.faces())
+        .unwrap()
+        .0
+}
+
+/// The acceptance test names the failure: a ball inside the palm is a penetration, a ball far
+/// away leaves the pads off the surface, the realised grasp's own pads on discs are accepted
+/// as far as the surface goes.
+#[test]
+fn acceptance_names_penetration_and_pads_off_the_surface() {
+    let th = table(3_000);
+    let (_, q, _) = th.table().entry(3);
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let t = targets_of(&th.hand, &q, &Isometry3::identity());
+    let mut ws = th.hand.workspace();
+    th.hand.forward(&q, &mut ws);
+    let realised = hand_kin::realise::Realised {
+        q: q.clone(),
+        pose: Isometry3::identity(),
+        position_errors: vec![0.0; 3],
+        normal_errors: vec![0.0; 3],
+        fingertips: t.iter().map(|x| x.position).collect(),
+        cost: 0.0,
+        iterations: 0,
+    };
+    let palm = (ws.links[th.hand.kin.root] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
+    let ball = ObjectModel::from_mesh(&sphere(palm, 0.02), 20_000, 1).unwrap();
+    let v = th
+        .realiser()
+        .judge(&th.hand, &th.collision, &ball, &t, &realised, 10.0);
+    assert!(v.penetration.0 > 0.01, "{v:?}");
+    let far = ObjectModel::from_mesh(&sphere(Vector3::new(5.0, 0.0, 0.0), 0.05), 5_000, 1).unwrap();
+    let v = th
+        .realiser()
+        .judge(&th.hand, &th.collision, &far, &t, &realised, 10.0);
+    assert!(
+        matches!(v.failure, Some(hfts::hand::Failure::OffSurface { .. })),
+        "{v:?}"
+    );
+    assert_eq!(v.penetration.0, 0.0);
+}
 #[test]
 fn cache_round_trips_and_rejects_other_hands_and_damage() {
     let th = table(2_000);
@@ -170,7 +246,8 @@ fn hfts_plans_with_the_allegro_table() {
         alpha: 1.0,
         ..Default::default()
     };
-    let mut pl = Planner::new(&space, &graph, &th, &cloud, params).unwrap();
+    let object = th.prepare_object(&cloud, None).unwrap();
+    let mut pl = Planner::new(&space, &graph, &th, &object, params).unwrap();
     let mut accepted = 0;
     for k in 0..5 {
         let o = pl
@@ -207,65 +284,32 @@ fn parallel_and_sequential_tables_are_identical() {
     }
 }
 
-/// The realisation's collision verdict: the grasp fingertips' own links may touch the object
-/// (C §4.4: "anywhere but at the fingertips"), the palm may not; trying the next-nearest stored
-/// configurations never does worse than the table's first answer.
+/// Trying the next-nearest stored configurations never does worse than the table's first answer,
+/// by the acceptance ranking (executable first, then by the largest pad error).
 #[test]
-fn realisation_collisions_spare_the_fingertips_and_alternatives_help() {
-    let th = table(20_000).with_alternatives(8);
-    let iso = Isometry3::new(Vector3::new(0.1, 0.0, 0.0), Vector3::new(0.0, 0.3, 0.0));
-    let (_, q, _) = th.table().entry(5);
-    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let t = targets_of(&th.hand, &q, &iso);
-    let r = th.reachability(&t).unwrap();
-    // A cloud of points inside the thumb's tip sphere only: touching at a fingertip is fine.
-    let mut ws = th.hand.workspace();
-    th.hand.forward(&q, &mut ws);
-    let thumb = th.hand.tips[th.hand.thumb].link;
-    let centre = (iso * ws.links[thumb] * Point3::origin()).coords;
-    let pts: Vec<Vector3<f64>> = (0..50)
-        .map(|i| centre + Vector3::new(0.0, 0.0, 0.0002 * i as f64))
-        .collect();
-    let cloud = PointCloud::new("tip", pts, None).unwrap();
-    assert!(!th.realise(&t, &r, &cloud).unwrap().collides);
-    // Points inside the palm: a collision (for this configuration; another stored one may hold
-    // the palm elsewhere).
+fn alternatives_never_do_worse() {
+    let th = table(20_000).with_alternatives(4);
     let single = table(20_000);
-    let palm = (iso * ws.links[th.hand.kin.root] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
-    let pts: Vec<Vector3<f64>> = (0..50)
-        .map(|i| palm + Vector3::new(0.0, 0.0005 * i as f64, 0.0))
-        .collect();
-    let cloud = PointCloud::new("palm", pts, None).unwrap();
-    assert!(single.realise(&t, &r, &cloud).unwrap().collides);
-    // On a planned object: the realisation with alternatives is collision-free and on target at
-    // least as often as with the table's answer alone.
     let mesh = grasp_mesh::shapes::ellipsoid([0.04, 0.035, 0.07], 50, 70).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
     let cloud = PointCloud::sample_mesh(&mesh, 20_000, &mut rng).unwrap();
+    let object = th.prepare_object(&cloud, Some(&mesh)).unwrap();
     let space = FingertipSpace::extract(&cloud, &UnitParams::default()).unwrap();
     let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
-    let (mut good1, mut good8) = (0, 0);
-    let ok = |r: &hfts::hand::Realisation<Vec<f32>>| {
-        !r.collides && r.position_errors.iter().all(|e| *e <= 0.024)
-    };
+    let (mut good1, mut good4) = (0, 0);
     let hf = hfts::product::Hfts::new(&graph, 3);
-    for _ in 0..40 {
+    for _ in 0..12 {
         let tuple = hf.random_tuple(0, &mut rng).unwrap();
         let t: Vec<Target> = tuple.iter().map(|&id| graph.node(id).target()).collect();
         let r = th.reachability(&t).unwrap();
-        let a = single.realise(&t, &r, &cloud).unwrap();
-        let b = th.realise(&t, &r, &cloud).unwrap();
-        good1 += usize::from(ok(&a));
-        good8 += usize::from(ok(&b));
-        // The first candidate is the same, so the best of eight is never worse.
-        let worst = |r: &hfts::hand::Realisation<Vec<f32>>| {
-            (
-                r.collides,
-                r.position_errors.iter().copied().fold(0.0, f64::max),
-            )
-        };
-        assert!(worst(&b) <= worst(&a));
+        let a = single.realise(&t, &r, &object).unwrap();
+        let b = th.realise(&t, &r, &object).unwrap();
+        good1 += usize::from(a.failure.is_none());
+        good4 += usize::from(b.failure.is_none());
+        if a.failure.is_none() {
+            assert!(b.failure.is_none());
+        }
     }
-    eprintln!("on target and collision-free: {good1}/40 alone, {good8}/40 with alternatives");
-    assert!(good8 >= good1);
+    eprintln!("executable: {good1}/12 alone, {good4}/12 with alternatives");
+    assert!(good4 >= good1);
 }

@@ -55,7 +55,7 @@ fn bench(c: &mut Criterion) {
         max_rounds: 1,
         ..Default::default()
     };
-    let mut planner = Planner::new(&space, &graph, &hand, &cloud, one_round).unwrap();
+    let mut planner = Planner::new(&space, &graph, &hand, &(), one_round).unwrap();
     let mut g = c.benchmark_group("alg7");
     g.sample_size(30);
     let mut r = rng(4);
@@ -67,7 +67,7 @@ fn bench(c: &mut Criterion) {
         &space,
         &graph,
         &hand,
-        &cloud,
+        &(),
         PlannerParams {
             max_rounds: 20,
             ..Default::default()

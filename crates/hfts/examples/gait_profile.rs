@@ -23,7 +23,7 @@ fn main() {
         &space,
         &graph,
         &hand,
-        &cloud,
+        &(),
         PlannerParams {
             max_rounds: 20,
             ..Default::default()

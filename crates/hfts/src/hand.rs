@@ -52,12 +52,127 @@ pub struct Realisation<C> {
     pub fingertips: Vec<Vector3>,
     /// Whether the hand collides with the object or itself.
     pub collides: bool,
+    /// Why the hand cannot execute this grasp; `None` when it can (the hand's own acceptance
+    /// test: for `hand-kin`, pads on their contacts and on the surface, force closure at the
+    /// realised contacts, no penetration, no self-collision).
+    pub failure: Option<Failure>,
+    /// The contacts the realised pads make (surface point nearest each pad and its outward
+    /// normal); the planned targets when the hand does not measure them.
+    pub contacts: Vec<Target>,
+}
+
+/// Why a realised grasp is not executable, most basic cause first.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Failure {
+    /// A pad is farther than the tolerance from its planned contact.
+    OffTarget {
+        /// Fingertip (grasp order).
+        fingertip: usize,
+        /// Its distance from the contact (object units).
+        error: f64,
+    },
+    /// A pad is off the surface (above it or sunk in) by more than the tolerance.
+    OffSurface {
+        /// Fingertip (grasp order).
+        fingertip: usize,
+        /// Its signed height over the surface.
+        height: f64,
+    },
+    /// The realised contacts (pads on the true surface, its normals) are not force-closed.
+    NotForceClosed {
+        /// Qµ at the realised contacts.
+        q: f64,
+    },
+    /// A link other than the grasp fingertips' penetrates the object beyond the tolerance.
+    Penetration {
+        /// The link.
+        link: String,
+        /// Penetration depth.
+        depth: f64,
+    },
+    /// A grasp fingertip's own link sinks into the object beyond its (looser) tolerance.
+    FingertipPenetration {
+        /// The link.
+        link: String,
+        /// Penetration depth.
+        depth: f64,
+    },
+    /// Two links of the hand collide.
+    SelfCollision {
+        /// One link.
+        a: String,
+        /// The other.
+        b: String,
+    },
+}
+
+impl Failure {
+    /// A short category name (`off_target`, `off_surface`, `not_force_closed`, `penetration`,
+    /// `fingertip_penetration`, `self_collision`).
+    pub fn category(&self) -> &'static str {
+        match self {
+            Failure::OffTarget { .. } => "off_target",
+            Failure::OffSurface { .. } => "off_surface",
+            Failure::NotForceClosed { .. } => "not_force_closed",
+            Failure::Penetration { .. } => "penetration",
+            Failure::FingertipPenetration { .. } => "fingertip_penetration",
+            Failure::SelfCollision { .. } => "self_collision",
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::OffTarget { fingertip, error } => {
+                write!(
+                    f,
+                    "fingertip {fingertip} is {:.1} mm off its contact",
+                    error * 1e3
+                )
+            }
+            Failure::OffSurface { fingertip, height } => write!(
+                f,
+                "fingertip {fingertip} is {:.1} mm {} the surface",
+                height.abs() * 1e3,
+                if *height > 0.0 { "above" } else { "below" }
+            ),
+            Failure::NotForceClosed { q } => {
+                write!(f, "the realised contacts are not force-closed (Q = {q:.4})")
+            }
+            Failure::Penetration { link, depth } => {
+                write!(
+                    f,
+                    "link {link} penetrates the object by {:.1} mm",
+                    depth * 1e3
+                )
+            }
+            Failure::FingertipPenetration { link, depth } => write!(
+                f,
+                "fingertip link {link} sinks {:.1} mm into the object",
+                depth * 1e3
+            ),
+            Failure::SelfCollision { a, b } => write!(f, "links {a} and {b} collide"),
+        }
+    }
 }
 
 /// What the HFTS planner needs from a hand.
 pub trait HandModel: Send + Sync {
     /// A hand configuration (joint values, for a real hand).
     type Config: Clone + Debug + Send + Sync;
+
+    /// The object as this hand needs it for realisation, prepared once per plan by
+    /// [`HandModel::prepare_object`] (e.g. a distance structure over its surface).
+    type Object: Send + Sync;
+
+    /// Prepares the object once: its cloud (object frame, outward normals) and, when known, its
+    /// mesh (a `grasp-mesh` mesh; results in its input frame), which makes acceptance exact.
+    fn prepare_object(
+        &self,
+        cloud: &PointCloud,
+        mesh: Option<&grasp_mesh::Mesh>,
+    ) -> Result<Self::Object, HftsError>;
 
     /// Fingertips a grasp uses (m).
     fn fingertips(&self) -> usize;
@@ -93,13 +208,14 @@ pub trait HandModel: Send + Sync {
         Ok(Box::new(Forward { hand: self, bound }))
     }
 
-    /// Realises the grasp from the configuration a query returned: hand pose, joints, errors
-    /// and the collision verdict against `object`.
+    /// Realises the grasp from the configuration a query returned: hand pose, joints, errors,
+    /// the collision verdict against `object` and, in [`Realisation::failure`], whether the hand
+    /// can execute it.
     fn realise(
         &self,
         targets: &[Target],
         start: &Reach<Self::Config>,
-        object: &PointCloud,
+        object: &Self::Object,
     ) -> Result<Realisation<Self::Config>, HftsError>;
 }
 
@@ -784,6 +900,16 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
 
 impl HandModel for TriangleHand {
     type Config = Placement;
+    /// No body, nothing to collide: the object is not needed.
+    type Object = ();
+
+    fn prepare_object(
+        &self,
+        _cloud: &PointCloud,
+        _mesh: Option<&grasp_mesh::Mesh>,
+    ) -> Result<(), HftsError> {
+        Ok(())
+    }
 
     fn moving_oracle<'s>(
         &'s self,
@@ -833,7 +959,7 @@ impl HandModel for TriangleHand {
         &self,
         targets: &[Target],
         start: &Reach<Placement>,
-        _object: &PointCloud,
+        _object: &(),
     ) -> Result<Realisation<Placement>, HftsError> {
         let pl = &start.config;
         if targets.len() != pl.points.len() {
@@ -860,6 +986,8 @@ impl HandModel for TriangleHand {
             normal_errors,
             fingertips,
             collides: false,
+            failure: None,
+            contacts: targets.to_vec(),
         })
     }
 }

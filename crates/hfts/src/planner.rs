@@ -4,7 +4,7 @@
 
 use crate::hand::{HandModel, Reach, Realisation, Target};
 use crate::product::Hfts;
-use crate::{FingertipHierarchy, FingertipSpace, HftsError, PointCloud, Vector3};
+use crate::{FingertipHierarchy, FingertipSpace, HftsError, Vector3};
 use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
 use nalgebra::Point3;
 use rand::Rng;
@@ -143,7 +143,9 @@ pub struct PlanOutcome<C> {
     /// The realisation.
     pub realisation: Realisation<C>,
     /// Whether the grasp met every acceptance check (stable, reachable, collision-free, within
-    /// the position tolerance); when `false` after `max_rounds`, this is the last round's grasp.
+    /// the position tolerance, and executable by the hand's own test,
+    /// [`Realisation::failure`]); when `false` after `max_rounds`, this is the last round's
+    /// grasp.
     pub accepted: bool,
     /// Levels visited, top first.
     pub levels: Vec<usize>,
@@ -160,7 +162,7 @@ pub struct Planner<'a, H: HandModel> {
     space: &'a FingertipSpace,
     hfts: Hfts<'a>,
     hand: &'a H,
-    object: &'a PointCloud,
+    object: &'a H::Object,
     params: PlannerParams,
     eval: Evaluator,
     quality: QualityParams,
@@ -182,12 +184,13 @@ struct Scored<C> {
 }
 
 impl<'a, H: HandModel> Planner<'a, H> {
-    /// A planner. `object` is what the hand is checked against for collisions.
+    /// A planner. `object` is what the hand is checked against (from
+    /// [`HandModel::prepare_object`], once per object).
     pub fn new(
         space: &'a FingertipSpace,
         graph: &'a FingertipHierarchy,
         hand: &'a H,
-        object: &'a PointCloud,
+        object: &'a H::Object,
         params: PlannerParams,
     ) -> Result<Self, HftsError> {
         params.validate()?;
@@ -385,6 +388,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
             let accepted = s.q > 0.0
                 && s.reach.residual <= self.params.max_residual
                 && !realisation.collides
+                && realisation.failure.is_none()
                 && within;
             if accepted || rounds >= self.params.max_rounds {
                 let g = self.hfts.graph;

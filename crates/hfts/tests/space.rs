@@ -377,8 +377,7 @@ fn hand_free_model_codes_and_fits() {
         .collect();
     let again = hand.reachability(&moved).unwrap();
     assert!(again.residual < 1e-9, "{}", again.residual);
-    let cl = PointCloud::new("x", vec![Vector3::zeros()], None).unwrap();
-    let real = hand.realise(&moved, &again, &cl).unwrap();
+    let real = hand.realise(&moved, &again, &()).unwrap();
     assert!(real.position_errors.iter().all(|e| *e < 1e-9));
     assert!(real.normal_errors.iter().all(|e| *e < 1e-6));
     // Wrong fingertip counts and NaN contacts are errors.
@@ -433,7 +432,7 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
                 extension,
                 ..Default::default()
             };
-            let mut pl = Planner::new(&s, &g, &hand, &c, p).unwrap();
+            let mut pl = Planner::new(&s, &g, &hand, &(), p).unwrap();
             let mut accepted = 0;
             for k in 0..10 {
                 let o = pl.plan(&mut rng(100 + k)).unwrap();
@@ -462,7 +461,7 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
                 &s,
                 &g,
                 &hand,
-                &c,
+                &(),
                 PlannerParams {
                     mu,
                     ..Default::default()
@@ -476,7 +475,7 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
             &s,
             &g,
             &hand,
-            &c,
+            &(),
             PlannerParams {
                 zeta: 0.0,
                 ..Default::default()
@@ -497,7 +496,7 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
         FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
     let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
     let hand = hand();
-    let mut pl = Planner::new(&s, &g, &hand, &c, PlannerParams::default()).unwrap();
+    let mut pl = Planner::new(&s, &g, &hand, &(), PlannerParams::default()).unwrap();
     let o = pl.plan(&mut rng(7)).unwrap();
     let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
     let l = rest_lengths(&o.contacts);
@@ -714,7 +713,7 @@ fn paper_presets_plan() {
         (&ge, PlannerParams::paper_e()),
     ] {
         p.validate().unwrap();
-        let mut pl = Planner::new(&s, g, &hand, &c, p).unwrap();
+        let mut pl = Planner::new(&s, g, &hand, &(), p).unwrap();
         let o = pl.plan(&mut rng(3)).unwrap();
         assert!(o.rounds >= 1 && o.iterations > 0);
         assert_eq!(o.normals.len(), 3);

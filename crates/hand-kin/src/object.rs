@@ -1,0 +1,413 @@
+//! The object as a hand needs it, prepared once per plan: a signed distance to its surface for
+//! the realisation's penetration term, and — when the mesh is known — the exact signed distance
+//! and surface normals for acceptance.
+//!
+//! Two distances are offered:
+//! - [`ObjectModel::local_distance`]: the distance to the local tangent plane of the nearest
+//!   surface sample (a k-d tree over the cloud, or over the mesh sampled densely), blending to
+//!   the Euclidean distance away from the surface. Fast (one nearest-neighbour query) and smooth
+//!   enough for Gauss–Newton steps; what the optimisation uses.
+//! - [`ObjectModel::distance`]: with a mesh, the exact signed distance to the triangles (parry's
+//!   BVH projection; inside/outside from the oriented mesh's pseudo-normals); without one, the
+//!   local distance. What acceptance uses.
+//!
+//! Signs: positive outside, negative inside; normals point outward.
+
+use crate::HandError;
+use crate::collision::ObjectMesh;
+use hfts::{PointCloud, Vector3};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use parry3d_f64::math::Vector as PVec;
+use parry3d_f64::query::PointQuery;
+use parry3d_f64::shape::{TriMesh, TriMeshFlags};
+use rand::SeedableRng;
+use std::num::NonZero;
+
+/// The exact surface of an object mesh (input frame and units).
+struct Exact {
+    solid: TriMesh,
+    collision: ObjectMesh,
+}
+
+/// Cells per block side of the lazily filled distance grid.
+const B: usize = 8;
+
+/// The sample distance on a regular lattice, filled a block at a time on first use (blocks are
+/// `OnceLock`s: threads share them, and every value is a pure function of the lattice point,
+/// so results do not depend on who filled a block).
+struct Field {
+    origin: Vector3,
+    cell: f64,
+    /// Blocks per axis.
+    dims: [usize; 3],
+    blocks: Vec<std::sync::OnceLock<Block>>,
+    /// Bounding box of the samples.
+    lo: Vector3,
+    hi: Vector3,
+}
+
+/// A block of the lattice.
+enum Block {
+    /// Values at its (B + 1)³ lattice points.
+    Near(Box<[f32]>),
+    /// Farther from the surface than its own size: the sample distance at its centre `c`,
+    /// continued linearly along that sample's normal.
+    Far { c: Vector3, d: f64, n: Vector3 },
+}
+
+/// An object prepared for a hand (see the module docs).
+pub struct ObjectModel {
+    field: Field,
+    samples: Vec<Vector3>,
+    normals: Vec<Vector3>,
+    tree: ImmutableKdTree<f64, 3>,
+    /// Mean spacing of the samples.
+    spacing: f64,
+    exact: Option<Exact>,
+    name: String,
+    centroid: Vector3,
+    extent: f64,
+}
+
+impl std::fmt::Debug for ObjectModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ObjectModel")
+            .field("name", &self.name)
+            .field("samples", &self.samples.len())
+            .field("spacing", &self.spacing)
+            .field("exact", &self.exact.is_some())
+            .finish()
+    }
+}
+
+fn bad(name: &str, reason: impl Into<String>) -> HandError {
+    HandError::BadObject {
+        name: name.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl ObjectModel {
+    /// From a point cloud with outward normals (a scan: the local distance is all there is).
+    pub fn from_cloud(cloud: &PointCloud) -> Result<Self, HandError> {
+        let normals = cloud.normals().ok_or_else(|| {
+            bad(
+                cloud.name(),
+                "the cloud has no normals (estimate them first)",
+            )
+        })?;
+        Self::from_samples(
+            cloud.name().to_string(),
+            cloud.points().to_vec(),
+            normals.to_vec(),
+            None,
+        )
+    }
+
+    /// From a mesh (`grasp-mesh`, repaired and oriented outward; input frame and units): the
+    /// exact surface, and `samples` area-uniform surface samples (seeded) for the local
+    /// distance — about one per square millimetre is plenty for fingertip-sized features.
+    pub fn from_mesh(
+        mesh: &grasp_mesh::Mesh,
+        samples: usize,
+        seed: u64,
+    ) -> Result<Self, HandError> {
+        let name = mesh.name().to_string();
+        if samples < 4 {
+            return Err(bad(
+                &name,
+                format!("{samples} surface samples: need at least 4"),
+            ));
+        }
+        let t = mesh.transform();
+        let verts: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
+        let collision = ObjectMesh::new(verts.clone(), mesh.faces().to_vec())
+            .ok_or_else(|| bad(&name, "the mesh cannot be oriented for exact checks"))?;
+        let pv: Vec<PVec> = verts.iter().map(|v| PVec::new(v.x, v.y, v.z)).collect();
+        let solid = TriMesh::with_flags(pv, mesh.faces().to_vec(), TriMeshFlags::ORIENTED)
+            .map_err(|e| bad(&name, format!("the mesh cannot be oriented: {e}")))?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (pts, ns): (Vec<Vector3>, Vec<Vector3>) = mesh
+            .sample_surface(&mut rng, samples)
+            .into_iter()
+            .map(|(p, n)| (t.to_input(&p), n))
+            .unzip();
+        Self::from_samples(name, pts, ns, Some(Exact { solid, collision }))
+    }
+
+    fn from_samples(
+        name: String,
+        samples: Vec<Vector3>,
+        normals: Vec<Vector3>,
+        exact: Option<Exact>,
+    ) -> Result<Self, HandError> {
+        if samples.len() < 4 || samples.len() != normals.len() {
+            return Err(bad(
+                &name,
+                format!("{} surface points: too few", samples.len()),
+            ));
+        }
+        if let Some(i) = samples
+            .iter()
+            .chain(&normals)
+            .position(|v| !v.iter().all(|x| x.is_finite()))
+        {
+            return Err(bad(&name, format!("surface point {i} is not finite")));
+        }
+        let normals: Vec<Vector3> = normals
+            .iter()
+            .map(|n| {
+                let l = n.norm();
+                if l > 0.0 { n / l } else { Vector3::z() }
+            })
+            .collect();
+        let arr: Vec<[f64; 3]> = samples.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let tree = ImmutableKdTree::new_from_slice(&arr);
+        let centroid = samples.iter().sum::<Vector3>() / samples.len() as f64;
+        let extent = samples
+            .iter()
+            .map(|p| (p - centroid).norm())
+            .fold(0.0, f64::max);
+        if !(extent > 0.0 && extent.is_finite()) {
+            return Err(bad(&name, "all surface points coincide"));
+        }
+        // Mean nearest-neighbour spacing over a deterministic subset.
+        let step = (samples.len() / 256).max(1);
+        let (mut sum, mut n) = (0.0, 0usize);
+        for p in samples.iter().step_by(step) {
+            let nn = tree.nearest_n::<SquaredEuclidean>(&[p.x, p.y, p.z], NonZero::new(2).unwrap());
+            if let Some(d) = nn.get(1) {
+                sum += d.distance.sqrt();
+                n += 1;
+            }
+        }
+        let spacing = if n > 0 {
+            (sum / n as f64).max(1e-6)
+        } else {
+            1e-3
+        };
+        // The lattice: cells of 1.5 mm (coarser for large objects: at most 2¹⁸ blocks), over the
+        // bounding box grown by 3 cm (beyond it the samples are queried directly).
+        let (mut lo, mut hi) = (samples[0], samples[0]);
+        for p in &samples {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let margin = 0.03f64.max(0.1 * extent);
+        lo -= Vector3::repeat(margin);
+        hi += Vector3::repeat(margin);
+        let size = hi - lo;
+        let mut cell = 0.0015f64.max(spacing);
+        while (0..3)
+            .map(|a| (size[a] / (cell * B as f64)).ceil())
+            .product::<f64>()
+            > (1u64 << 18) as f64
+        {
+            cell *= 1.25;
+        }
+        let dims = [0, 1, 2].map(|a| ((size[a] / (cell * B as f64)).ceil() as usize).max(1));
+        let field = Field {
+            origin: lo,
+            cell,
+            dims,
+            lo: lo + Vector3::repeat(margin),
+            hi: hi - Vector3::repeat(margin),
+            blocks: (0..dims[0] * dims[1] * dims[2])
+                .map(|_| std::sync::OnceLock::new())
+                .collect(),
+        };
+        Ok(Self {
+            field,
+            samples,
+            normals,
+            tree,
+            spacing,
+            exact,
+            name,
+            centroid,
+            extent,
+        })
+    }
+
+    /// The object's name (file stem or cloud name).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Whether the exact mesh is known.
+    pub fn has_mesh(&self) -> bool {
+        self.exact.is_some()
+    }
+
+    /// Mean spacing of the surface samples.
+    pub fn spacing(&self) -> f64 {
+        self.spacing
+    }
+
+    /// Centroid of the surface samples.
+    pub fn centroid(&self) -> Vector3 {
+        self.centroid
+    }
+
+    /// Largest distance of a surface sample from the centroid.
+    pub fn extent(&self) -> f64 {
+        self.extent
+    }
+
+    /// The surface samples (the cloud's points, or the mesh's samples).
+    pub fn samples(&self) -> &[Vector3] {
+        &self.samples
+    }
+
+    /// The exact mesh for [`crate::collision::CollisionModel::hits_mesh`], when known.
+    pub fn mesh(&self) -> Option<&ObjectMesh> {
+        self.exact.as_ref().map(|e| &e.collision)
+    }
+
+    /// Local signed distance of `p` and its gradient: [`ObjectModel::sample_distance`] on a
+    /// lattice (1.5 mm cells for fingertip-sized objects), trilinearly interpolated, filled
+    /// lazily; the sample distance itself outside the lattice (3 cm or more from the object).
+    pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
+        let f = &self.field;
+        let u = (p - f.origin) / f.cell;
+        let cells = [0, 1, 2].map(|a| (f.dims[a] * B) as f64);
+        if !(0..3).all(|a| u[a] >= 0.0 && u[a] < cells[a]) {
+            // Beyond the lattice (3 cm or more outside the samples' box): the distance to the
+            // box, a lower bound of the distance to the object.
+            let q = p.sup(&f.lo).inf(&f.hi);
+            let d = p - q;
+            let l = d.norm();
+            return (l, if l > 0.0 { d / l } else { Vector3::z() });
+        }
+        let c = [0, 1, 2].map(|a| (u[a].floor() as usize).min(f.dims[a] * B - 1));
+        let b = [0, 1, 2].map(|a| c[a] / B);
+        let block = match self.block(b) {
+            Block::Near(v) => v,
+            Block::Far { c, d, n } => return (d + (p - c).dot(n), *n),
+        };
+        let l = [0, 1, 2].map(|a| c[a] - b[a] * B);
+        let t = [0, 1, 2].map(|a| u[a] - c[a] as f64);
+        let at = |i: usize, j: usize, k: usize| -> f64 {
+            block[((l[0] + i) * (B + 1) + (l[1] + j)) * (B + 1) + (l[2] + k)] as f64
+        };
+        let mut v = 0.0;
+        let mut g = Vector3::zeros();
+        for i in 0..2 {
+            for j in 0..2 {
+                for k in 0..2 {
+                    let w = at(i, j, k);
+                    let wx = if i == 1 { t[0] } else { 1.0 - t[0] };
+                    let wy = if j == 1 { t[1] } else { 1.0 - t[1] };
+                    let wz = if k == 1 { t[2] } else { 1.0 - t[2] };
+                    let sx = if i == 1 { 1.0 } else { -1.0 };
+                    let sy = if j == 1 { 1.0 } else { -1.0 };
+                    let sz = if k == 1 { 1.0 } else { -1.0 };
+                    v += w * wx * wy * wz;
+                    g += Vector3::new(sx * wy * wz, wx * sy * wz, wx * wy * sz) * w;
+                }
+            }
+        }
+        let g = g / f.cell;
+        let n = g.norm();
+        (
+            v,
+            if n > 1e-9 {
+                g / n
+            } else {
+                self.sample_distance(p).1
+            },
+        )
+    }
+
+    /// The lattice values of block `b`, computed on first use.
+    fn block(&self, b: [usize; 3]) -> &Block {
+        let f = &self.field;
+        let id = (b[0] * f.dims[1] + b[1]) * f.dims[2] + b[2];
+        f.blocks[id].get_or_init(|| {
+            let half = f.cell * B as f64 / 2.0;
+            let c = f.origin
+                + Vector3::new(b[0] as f64, b[1] as f64, b[2] as f64) * (2.0 * half)
+                + Vector3::repeat(half);
+            let (d, n) = self.sample_distance(&c);
+            // Half-diagonal plus a centimetre: no point of the block is within 1 cm of the
+            // surface.
+            if d.abs() > 3f64.sqrt() * half + 0.01 {
+                return Block::Far { c, d, n };
+            }
+            let mut out = Vec::with_capacity((B + 1).pow(3));
+            for i in 0..=B {
+                for j in 0..=B {
+                    for k in 0..=B {
+                        let p = f.origin
+                            + Vector3::new(
+                                (b[0] * B + i) as f64,
+                                (b[1] * B + j) as f64,
+                                (b[2] * B + k) as f64,
+                            ) * f.cell;
+                        out.push(self.sample_distance(&p).0 as f32);
+                    }
+                }
+            }
+            Block::Near(out.into_boxed_slice())
+        })
+    }
+
+    /// Signed distance of `p` from the nearest surface sample's tangent plane and that
+    /// sample's outward normal: the height over the plane near the surface, the Euclidean
+    /// distance (signed by the side of the plane) farther than two sample spacings along it.
+    pub fn sample_distance(&self, p: &Vector3) -> (f64, Vector3) {
+        let nn = self.tree.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]);
+        let i = nn.item as usize;
+        let n = self.normals[i];
+        let d = p - self.samples[i];
+        let h = d.dot(&n);
+        let t2 = (d.norm_squared() - h * h).max(0.0);
+        let slack = 2.0 * self.spacing;
+        let extra = (t2.sqrt() - slack).max(0.0);
+        let mag = (h * h + extra * extra).sqrt();
+        (if h < 0.0 { -mag } else { mag }, n)
+    }
+
+    /// Signed distance of `p` to the surface, the nearest surface point and its outward normal:
+    /// exact with a mesh, the local distance (nearest sample) without.
+    pub fn distance(&self, p: &Vector3) -> (f64, Vector3, Vector3) {
+        match &self.exact {
+            Some(e) => {
+                let q = PVec::new(p.x, p.y, p.z);
+                let (proj, _) = e.solid.project_local_point_and_get_feature(q);
+                let s = Vector3::new(proj.point.x, proj.point.y, proj.point.z);
+                let d = (p - s).norm();
+                let tri = e.solid.triangle(proj.subshape);
+                let nv = (tri.b - tri.a).cross(tri.c - tri.a);
+                let mut n = Vector3::new(nv.x, nv.y, nv.z);
+                n = if n.norm() > 0.0 {
+                    n.normalize()
+                } else {
+                    self.sample_distance(p).1
+                };
+                (if proj.is_inside { -d } else { d }, s, n)
+            }
+            None => {
+                let (d, n) = self.sample_distance(p);
+                (d, p - n * d, n)
+            }
+        }
+    }
+
+    /// Whether `p` is inside the object (exact with a mesh).
+    pub fn contains(&self, p: &Vector3) -> bool {
+        match &self.exact {
+            Some(e) => e.solid.contains_local_point(PVec::new(p.x, p.y, p.z)),
+            None => self.sample_distance(p).0 < 0.0,
+        }
+    }
+
+    /// Surface samples within `r` of `c` (indices into [`ObjectModel::samples`]).
+    pub fn samples_within(&self, c: &Vector3, r: f64) -> Vec<usize> {
+        self.tree
+            .within_unsorted::<SquaredEuclidean>(&[c.x, c.y, c.z], r * r)
+            .into_iter()
+            .map(|n| n.item as usize)
+            .collect()
+    }
+}

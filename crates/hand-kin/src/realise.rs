@@ -1,0 +1,907 @@
+//! Whole-hand grasp realisation (C §4.4, done as one optimisation) and the acceptance test that
+//! says whether a realised grasp is executable.
+//!
+//! **Realisation.** One bounded Levenberg–Marquardt problem over the hand's base pose (6 DOF, a
+//! left perturbation rotating about the contacts' centroid) and every actuated DOF together
+//! (couplings and mimic joints folded in, as everywhere in this crate), minimising
+//! - the pads' distances from their contacts (weight 1, metres),
+//! - the pad normals' differences from the inward surface normals (`normal_weight` metres per
+//!   unit of normal difference),
+//! - each pad's height over the object's surface (the pad rests *on* the surface, which closes
+//!   the grasp fingers onto it; weight `height_weight`),
+//! - a hinge penalty on every sample point of every link's collision shapes that lies deeper
+//!   than its allowance in the object (`penetration_weight` per metre of depth; the allowance is
+//!   `-clearance` for the body — it is pushed `clearance` off the surface — and `tip_allowance`
+//!   for the grasp fingertips' own links, whose pads press into the surface when tilted),
+//! - a weak pull of the joints toward the start configuration (`regularisation` metres per
+//!   radian), which keeps the solution near the table's self-collision-free sample.
+//!
+//! Joint limits are bounds: every step is projected onto them. The object enters through
+//! [`ObjectModel::local_distance`] (a tangent-plane distance to the nearest of dense surface
+//! samples; gradients are the sample normals). The start is the table's configuration with the
+//! fingers no grasp fingertip uses set to the least-penetrating of three postures (straight,
+//! flexed, extended) and the base pose from the least-squares rigid fit of the pads onto the
+//! contacts.
+//!
+//! Simplifications, said plainly: self-collision is not a term of the objective — it is tested
+//! in acceptance (exactly, with parry), and the regularisation keeps solutions near the
+//! self-collision-free table sample; the penetration term samples link surfaces (every
+//! `spacing`, vertices included), so a link can dip between samples by at most about
+//! `spacing²/(8 r)` for a surface of radius `r`.
+//!
+//! **Acceptance** ([`Realiser::judge`]) is stricter than the optimisation and evaluated on the
+//! true surface when the mesh is known: every pad within `max_pad_error` of its contact and
+//! within `max_pad_height` of the surface, force closure at the realised contacts (the surface
+//! points nearest the pads, with the surface's normals) at the planner's µ, no body link deeper
+//! than `max_penetration` in the object and no grasp fingertip link deeper than
+//! `max_tip_penetration` (link surface samples every `accept_spacing` against the exact signed
+//! distance, and object surface samples inside the link shapes), and no self-collision.
+
+use crate::collision::CollisionModel;
+use crate::hand::Hand;
+use crate::model::JointKind;
+use crate::object::ObjectModel;
+use crate::{HandError, Workspace};
+use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
+use hfts::Vector3;
+use hfts::hand::{Failure, Target};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion};
+use serde::{Deserialize, Serialize};
+
+/// Parameters of the realisation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RealiseParams {
+    /// Levenberg–Marquardt iterations at most.
+    pub iterations: usize,
+    /// Metres per unit of pad-normal difference.
+    pub normal_weight: f64,
+    /// Weight of each pad's height over the surface.
+    pub height_weight: f64,
+    /// Weight of penetration depth (per metre).
+    pub penetration_weight: f64,
+    /// Clearance the body links are pushed off the surface.
+    pub clearance: f64,
+    /// Depth the grasp fingertips' own links may sink in without penalty.
+    pub tip_allowance: f64,
+    /// Metres per radian pulling the joints toward the start configuration.
+    pub regularisation: f64,
+    /// Spacing of the link surface samples of the penetration term.
+    pub spacing: f64,
+}
+
+impl Default for RealiseParams {
+    fn default() -> Self {
+        Self {
+            iterations: 30,
+            normal_weight: 0.02,
+            height_weight: 1.0,
+            penetration_weight: 4.0,
+            clearance: 0.0005,
+            tip_allowance: 0.001,
+            regularisation: 0.002,
+            spacing: 0.004,
+        }
+    }
+}
+
+impl RealiseParams {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), HandError> {
+        let nonneg = [
+            ("normal_weight", self.normal_weight),
+            ("height_weight", self.height_weight),
+            ("penetration_weight", self.penetration_weight),
+            ("clearance", self.clearance),
+            ("tip_allowance", self.tip_allowance),
+            ("regularisation", self.regularisation),
+        ];
+        for (name, v) in nonneg {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(HandError::InvalidParameter {
+                    name,
+                    value: v.to_string(),
+                    reason: "must be finite and ≥ 0",
+                });
+            }
+        }
+        if !(self.spacing.is_finite() && self.spacing >= 1e-4) {
+            return Err(HandError::InvalidParameter {
+                name: "spacing",
+                value: self.spacing.to_string(),
+                reason: "must be at least 1e-4",
+            });
+        }
+        if self.iterations == 0 {
+            return Err(HandError::InvalidParameter {
+                name: "iterations",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What makes a realised grasp executable (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AcceptParams {
+    /// Largest distance of a pad from its contact.
+    pub max_pad_error: f64,
+    /// Largest distance of a pad from the surface (above or below).
+    pub max_pad_height: f64,
+    /// Deepest a link other than the grasp fingertips' may be in the object.
+    pub max_penetration: f64,
+    /// Deepest a grasp fingertip's own link may be in the object.
+    pub max_tip_penetration: f64,
+    /// Friction coefficient of the force-closure test.
+    pub mu: f64,
+    /// Friction-cone edges.
+    pub edges: usize,
+    /// Spacing of the link surface samples tested against the object.
+    pub accept_spacing: f64,
+}
+
+impl Default for AcceptParams {
+    fn default() -> Self {
+        Self {
+            max_pad_error: 0.002,
+            max_pad_height: 0.002,
+            max_penetration: 0.001,
+            max_tip_penetration: 0.003,
+            mu: 0.5,
+            edges: 8,
+            accept_spacing: 0.0015,
+        }
+    }
+}
+
+impl AcceptParams {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), HandError> {
+        for (name, v) in [
+            ("max_pad_error", self.max_pad_error),
+            ("max_pad_height", self.max_pad_height),
+            ("max_penetration", self.max_penetration),
+            ("max_tip_penetration", self.max_tip_penetration),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(HandError::InvalidParameter {
+                    name,
+                    value: v.to_string(),
+                    reason: "must be finite and ≥ 0",
+                });
+            }
+        }
+        if !(self.mu.is_finite() && self.mu > 0.0) {
+            return Err(HandError::InvalidParameter {
+                name: "mu",
+                value: self.mu.to_string(),
+                reason: "µ must be positive",
+            });
+        }
+        if self.edges < 3 {
+            return Err(HandError::InvalidParameter {
+                name: "edges",
+                value: self.edges.to_string(),
+                reason: "need at least 3",
+            });
+        }
+        if !(self.accept_spacing.is_finite() && self.accept_spacing >= 1e-4) {
+            return Err(HandError::InvalidParameter {
+                name: "accept_spacing",
+                value: self.accept_spacing.to_string(),
+                reason: "must be at least 1e-4",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A realised grasp.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Realised {
+    /// Joint values (DOFs).
+    pub q: Vec<f64>,
+    /// Hand base pose in the object frame.
+    pub pose: Isometry3<f64>,
+    /// Per grasp fingertip: distance to its target.
+    pub position_errors: Vec<f64>,
+    /// Per grasp fingertip: angle between the pad normal and the inward target normal.
+    pub normal_errors: Vec<f64>,
+    /// Fingertip (pad) positions, object frame.
+    pub fingertips: Vec<Vector3>,
+    /// Final value of the objective.
+    pub cost: f64,
+    /// Levenberg–Marquardt iterations run.
+    pub iterations: usize,
+}
+
+/// The acceptance test's findings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdict {
+    /// Why the grasp is not executable (the first failed check, in [`Failure`]'s order);
+    /// `None` when it is.
+    pub failure: Option<Failure>,
+    /// Per pad: distance from its contact.
+    pub pad_errors: Vec<f64>,
+    /// Per pad: signed height over the surface.
+    pub pad_heights: Vec<f64>,
+    /// Deepest penetration of a body link (0 when clear) and that link.
+    pub penetration: (f64, Option<usize>),
+    /// Deepest penetration of a grasp fingertip's own link and that link.
+    pub tip_penetration: (f64, Option<usize>),
+    /// Qµ at the realised contacts.
+    pub q: f64,
+    /// The realised contacts: surface points nearest the pads with outward normals.
+    pub contacts: Vec<Target>,
+    /// A self-colliding link pair, if any.
+    pub self_collision: Option<(usize, usize)>,
+}
+
+/// Sample points of one link's collision shapes, in clusters (for culling).
+struct LinkPoints {
+    link: usize,
+    /// Clusters: centre (link frame), radius, points (link frame).
+    clusters: Vec<(Vector3, f64, Vec<Vector3>)>,
+    /// Radius about the link origin containing the shapes.
+    reach: f64,
+    /// Whether this is a grasp fingertip's own link.
+    tip: bool,
+}
+
+impl LinkPoints {
+    fn len(&self) -> usize {
+        self.clusters.iter().map(|c| c.2.len()).sum()
+    }
+}
+
+/// Keeps one point per cube of side `s` (the first in order), then groups the points in cubes
+/// of side `cluster`.
+fn thin_and_cluster(points: &[Vector3], s: f64, cluster: f64) -> Vec<(Vector3, f64, Vec<Vector3>)> {
+    let key = |p: &Vector3, c: f64| [0, 1, 2].map(|a| (p[a] / c).floor() as i64);
+    let mut seen = std::collections::HashSet::new();
+    let mut groups: std::collections::BTreeMap<[i64; 3], Vec<Vector3>> = Default::default();
+    for p in points {
+        if seen.insert(key(p, s)) {
+            groups.entry(key(p, cluster)).or_default().push(*p);
+        }
+    }
+    groups
+        .into_values()
+        .map(|g| {
+            let c = g.iter().sum::<Vector3>() / g.len() as f64;
+            let r = g.iter().map(|p| (p - c).norm()).fold(0.0, f64::max);
+            (c, r, g)
+        })
+        .collect()
+}
+
+/// The realisation and acceptance of one hand: link surface samples at the optimisation's and
+/// the acceptance's spacings, the joints moving each link, and the idle fingers.
+pub struct Realiser {
+    coarse: Vec<LinkPoints>,
+    fine: Vec<LinkPoints>,
+    /// Per link: the joints moving it (root first).
+    chains: Vec<Vec<usize>>,
+    /// DOFs no grasp fingertip uses.
+    idle: Vec<usize>,
+    params: RealiseParams,
+    accept: AcceptParams,
+}
+
+impl std::fmt::Debug for Realiser {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Realiser")
+            .field(
+                "coarse_points",
+                &self.coarse.iter().map(LinkPoints::len).sum::<usize>(),
+            )
+            .field(
+                "fine_points",
+                &self.fine.iter().map(LinkPoints::len).sum::<usize>(),
+            )
+            .field("params", &self.params)
+            .field("accept", &self.accept)
+            .finish()
+    }
+}
+
+fn link_points(
+    hand: &Hand,
+    collision: &CollisionModel,
+    spacing: f64,
+    tips: &[usize],
+) -> Vec<LinkPoints> {
+    collision
+        .surface_samples(spacing)
+        .into_iter()
+        .map(|(link, points)| LinkPoints {
+            link,
+            reach: points.iter().map(|p| p.norm()).fold(0.0, f64::max),
+            clusters: thin_and_cluster(&points, spacing, 4.0 * spacing.max(0.003)),
+            tip: tips.contains(&link),
+        })
+        .filter(|l| l.len() > 0 && l.link < hand.kin.links.len())
+        .collect()
+}
+
+/// Scratch of one objective evaluation: the normal equations.
+struct Normal {
+    h: DMatrix<f64>,
+    g: DVector<f64>,
+    cost: f64,
+    row: Vec<f64>,
+}
+
+impl Normal {
+    fn new(n: usize) -> Self {
+        Self {
+            h: DMatrix::zeros(n, n),
+            g: DVector::zeros(n),
+            cost: 0.0,
+            row: vec![0.0; n],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.h.fill(0.0);
+        self.g.fill(0.0);
+        self.cost = 0.0;
+    }
+
+    /// Adds residual `r` with Jacobian row `self.row`.
+    fn add(&mut self, r: f64) {
+        self.cost += r * r;
+        let n = self.row.len();
+        for i in 0..n {
+            let ri = self.row[i];
+            if ri == 0.0 {
+                continue;
+            }
+            self.g[i] += ri * r;
+            for j in i..n {
+                self.h[(i, j)] += ri * self.row[j];
+            }
+        }
+    }
+}
+
+impl Realiser {
+    /// Samples the hand's link surfaces for the optimisation (`params.spacing`) and acceptance
+    /// (`accept.accept_spacing`).
+    pub fn new(
+        hand: &Hand,
+        collision: &CollisionModel,
+        params: RealiseParams,
+        accept: AcceptParams,
+    ) -> Result<Self, HandError> {
+        params.validate()?;
+        accept.validate()?;
+        let tips: Vec<usize> = hand.grasp.iter().map(|&t| hand.tips[t].link).collect();
+        let chains = (0..hand.kin.links.len())
+            .map(|l| hand.kin.chain(l))
+            .collect();
+        let used: Vec<usize> = hand
+            .grasp
+            .iter()
+            .flat_map(|&t| hand.tips[t].chain.iter())
+            .filter_map(|&ji| hand.kin.joints[ji].drive.map(|d| d.dof))
+            .collect();
+        let idle = (0..hand.dof_count())
+            .filter(|d| !used.contains(d))
+            .collect();
+        Ok(Self {
+            coarse: link_points(hand, collision, params.spacing, &tips),
+            fine: link_points(hand, collision, accept.accept_spacing, &tips),
+            chains,
+            idle,
+            params,
+            accept,
+        })
+    }
+
+    /// The realisation parameters.
+    pub fn params(&self) -> &RealiseParams {
+        &self.params
+    }
+
+    /// The acceptance parameters.
+    pub fn accept_params(&self) -> &AcceptParams {
+        &self.accept
+    }
+
+    /// Sets the acceptance parameters.
+    pub fn set_accept_params(&mut self, accept: AcceptParams) -> Result<(), HandError> {
+        accept.validate()?;
+        self.accept = accept;
+        Ok(())
+    }
+
+    /// Adds to `row` (length 6 + DOFs, zeroed by the caller) the derivative of `g · p` for a
+    /// point `p_h` (root frame) on `link`, `p = pose · p_h`, rotations about `centre`.
+    #[allow(clippy::too_many_arguments)]
+    fn point_row(
+        &self,
+        hand: &Hand,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        centre: &Vector3,
+        link: usize,
+        p_h: &Vector3,
+        g: &Vector3,
+        row: &mut [f64],
+    ) {
+        let p = (pose * Point3::from(*p_h)).coords;
+        row[0] += g.x;
+        row[1] += g.y;
+        row[2] += g.z;
+        let c = (p - centre).cross(g);
+        row[3] += c.x;
+        row[4] += c.y;
+        row[5] += c.z;
+        let gh = pose.rotation.inverse() * g;
+        for &ji in &self.chains[link] {
+            let j = &hand.kin.joints[ji];
+            let Some(d) = j.drive else { continue };
+            let frame = &ws.frames[ji];
+            let a = frame.rotation * j.axis.into_inner();
+            let col = match j.kind {
+                JointKind::Prismatic => a,
+                _ => a.cross(&(p_h - frame.translation.vector)),
+            };
+            row[6 + d.dof] += d.multiplier * col.dot(&gh);
+        }
+    }
+
+    /// Adds the derivative of `g · n` for the pad normal `n = R_pose n_h` of fingertip `t`.
+    #[allow(clippy::too_many_arguments)]
+    fn normal_row(
+        &self,
+        hand: &Hand,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+        t: usize,
+        n_h: &Vector3,
+        g: &Vector3,
+        row: &mut [f64],
+    ) {
+        let n = pose.rotation * n_h;
+        let c = n.cross(g);
+        row[3] += c.x;
+        row[4] += c.y;
+        row[5] += c.z;
+        let gh = pose.rotation.inverse() * g;
+        for &ji in &hand.tips[t].chain {
+            let j = &hand.kin.joints[ji];
+            let Some(d) = j.drive else { continue };
+            if j.kind == JointKind::Prismatic {
+                continue;
+            }
+            let a = ws.frames[ji].rotation * j.axis.into_inner();
+            row[6 + d.dof] += d.multiplier * a.cross(n_h).dot(&gh);
+        }
+    }
+
+    /// The objective at (`q`, `pose`) after `hand.forward(q, ws)`; with `normal`, its
+    /// Gauss–Newton normal equations too.
+    #[allow(clippy::too_many_arguments)]
+    fn objective(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        q0: &[f64],
+        q: &[f64],
+        pose: &Isometry3<f64>,
+        centre: &Vector3,
+        ws: &Workspace,
+        mut normal: Option<&mut Normal>,
+    ) -> f64 {
+        let p = &self.params;
+        let mut cost = 0.0;
+        if let Some(nm) = normal.as_deref_mut() {
+            nm.clear();
+        }
+        let mut emit = |nm: &mut Option<&mut Normal>, r: f64, fill: &dyn Fn(&mut [f64])| {
+            cost += r * r;
+            if let Some(nm) = nm.as_deref_mut() {
+                nm.row.fill(0.0);
+                fill(&mut nm.row);
+                nm.add(r);
+            }
+        };
+        let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+        for (k, (&t, tg)) in hand.grasp.iter().zip(targets).enumerate() {
+            let tip = &hand.tips[t];
+            let link = tip.link;
+            let p_h = (ws.links[link] * tip.point).coords;
+            let n_h = ws.links[link].rotation * tip.normal;
+            let pw = (pose * Point3::from(p_h)).coords;
+            let nw = pose.rotation * n_h;
+            let _ = k;
+            for g in &axes {
+                let r = (pw - tg.position).dot(g);
+                emit(&mut normal, r, &|row| {
+                    self.point_row(hand, ws, pose, centre, link, &p_h, g, row)
+                });
+            }
+            let goal_n = -tg.normal;
+            for g in &axes {
+                let r = p.normal_weight * (nw - goal_n).dot(g);
+                let gw = g * p.normal_weight;
+                emit(&mut normal, r, &|row| {
+                    self.normal_row(hand, ws, pose, t, &n_h, &gw, row)
+                });
+            }
+            if p.height_weight > 0.0 {
+                let (d, n) = object.local_distance(&pw);
+                let gw = n * p.height_weight;
+                emit(&mut normal, p.height_weight * d, &|row| {
+                    self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row)
+                });
+            }
+        }
+        if p.penetration_weight > 0.0 {
+            for lp in &self.coarse {
+                let lw = ws.links[lp.link];
+                let origin = (pose * Point3::from(lw.translation.vector)).coords;
+                let margin = if lp.tip {
+                    -p.tip_allowance
+                } else {
+                    p.clearance
+                };
+                let (dc, _) = object.local_distance(&origin);
+                if dc - lp.reach > margin + 2.0 * object.spacing() {
+                    continue;
+                }
+                let lwp = pose * lw;
+                for (cc, cr, pts) in &lp.clusters {
+                    let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                    if d - cr > margin + object.spacing() {
+                        continue;
+                    }
+                    for pl in pts {
+                        let p_h = (lw * Point3::from(*pl)).coords;
+                        let pw = (pose * Point3::from(p_h)).coords;
+                        let (d, n) = object.local_distance(&pw);
+                        if d >= margin {
+                            continue;
+                        }
+                        let r = p.penetration_weight * (margin - d);
+                        let gw = -n * p.penetration_weight;
+                        emit(&mut normal, r, &|row| {
+                            self.point_row(hand, ws, pose, centre, lp.link, &p_h, &gw, row)
+                        });
+                    }
+                }
+            }
+        }
+        if p.regularisation > 0.0 {
+            for (d, (&v, &v0)) in q.iter().zip(q0).enumerate() {
+                let r = p.regularisation * (v - v0);
+                emit(&mut normal, r, &|row| row[6 + d] = p.regularisation);
+            }
+        }
+        cost
+    }
+
+    /// Realises a grasp of `targets` (outward normals, object frame) from joint values `start`:
+    /// the bounded Levenberg–Marquardt problem of the module docs.
+    pub fn realise(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        start: &[f64],
+    ) -> Result<Realised, HandError> {
+        let m = hand.grasp.len();
+        let n = hand.dof_count();
+        if targets.len() != m || start.len() != n {
+            return Err(HandError::BadJoints(format!(
+                "{} targets and {} joints for a hand with {m} grasp fingertips and {n} DOFs",
+                targets.len(),
+                start.len(),
+            )));
+        }
+        if let Some(k) = targets.iter().position(|t| {
+            !(t.position
+                .iter()
+                .chain(t.normal.iter())
+                .all(|x| x.is_finite())
+                && (t.normal.norm() - 1.0).abs() < 1e-3)
+        }) {
+            return Err(HandError::BadJoints(format!(
+                "contact {k} is not finite or its normal is not a unit vector"
+            )));
+        }
+        if let Some(d) = start.iter().position(|x| !x.is_finite()) {
+            return Err(HandError::BadJoints(format!(
+                "start joint {d} is not finite"
+            )));
+        }
+        let mut q = start.to_vec();
+        hand.clamp(&mut q);
+        let mut ws = hand.workspace();
+        let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+        let centre = goal.iter().sum::<Vector3>() / m as f64;
+        let fit = |ws: &Workspace| -> Isometry3<f64> {
+            let tips: Vec<Vector3> = hand
+                .grasp
+                .iter()
+                .map(|&t| hand.tip(t, ws).position)
+                .collect();
+            hfts::hand::rigid_fit(&tips, &goal)
+        };
+        // Idle fingers: the least-penetrating of straight, flexed, extended.
+        if !self.idle.is_empty() {
+            let postures: [fn(&crate::model::Dof) -> f64; 3] =
+                [|d| 0.0f64.clamp(d.lower, d.upper), |d| d.upper, |d| d.lower];
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            for posture in postures {
+                let mut qq = q.clone();
+                for &d in &self.idle {
+                    qq[d] = posture(&hand.kin.dofs[d]);
+                }
+                hand.forward(&qq, &mut ws);
+                let pose = fit(&ws);
+                let c = self.objective(hand, object, targets, &qq, &qq, &pose, &centre, &ws, None);
+                if best.as_ref().is_none_or(|(b, _)| c < *b) {
+                    best = Some((c, qq));
+                }
+            }
+            q = best.expect("three postures").1;
+        }
+        let q0 = q.clone();
+        hand.forward(&q, &mut ws);
+        let mut pose = fit(&ws);
+        let dim = 6 + n;
+        let mut nm = Normal::new(dim);
+        let mut cost = self.objective(
+            hand,
+            object,
+            targets,
+            &q0,
+            &q,
+            &pose,
+            &centre,
+            &ws,
+            Some(&mut nm),
+        );
+        let mut lambda = 1e-3;
+        let mut iterations = 0;
+        let mut trial_ws = hand.workspace();
+        while iterations < self.params.iterations && cost > 1e-14 {
+            iterations += 1;
+            // Symmetrise (only the upper triangle was accumulated).
+            for i in 0..dim {
+                for j in 0..i {
+                    nm.h[(i, j)] = nm.h[(j, i)];
+                }
+            }
+            let mut improved = false;
+            for _ in 0..8 {
+                let mut a = nm.h.clone();
+                for i in 0..dim {
+                    a[(i, i)] += lambda * (nm.h[(i, i)] + 1e-9);
+                }
+                let Some(ch) = a.cholesky() else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let step = ch.solve(&(-&nm.g));
+                let mut qt = q.clone();
+                for d in 0..n {
+                    qt[d] += step[6 + d];
+                }
+                hand.clamp(&mut qt);
+                let w = nalgebra::Vector3::new(step[3], step[4], step[5]);
+                let rot = UnitQuaternion::from_scaled_axis(w);
+                let v = nalgebra::Vector3::new(step[0], step[1], step[2]);
+                let pt = Translation3::from(centre + v) * rot * Translation3::from(-centre) * pose;
+                hand.forward(&qt, &mut trial_ws);
+                let ct = self.objective(
+                    hand, object, targets, &q0, &qt, &pt, &centre, &trial_ws, None,
+                );
+                if ct < cost {
+                    // Converged when the objective moves by less than (10 µm)².
+                    let small = cost - ct < 1e-10 || step.norm() < 1e-9;
+                    q = qt;
+                    pose = pt;
+                    std::mem::swap(&mut ws, &mut trial_ws);
+                    cost = self.objective(
+                        hand,
+                        object,
+                        targets,
+                        &q0,
+                        &q,
+                        &pose,
+                        &centre,
+                        &ws,
+                        Some(&mut nm),
+                    );
+                    lambda = (lambda / 3.0).max(1e-9);
+                    improved = !small;
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            if !improved {
+                break;
+            }
+        }
+        let fingertips: Vec<Vector3> = hand
+            .grasp
+            .iter()
+            .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
+            .collect();
+        let normals: Vec<Vector3> = hand
+            .grasp
+            .iter()
+            .map(|&t| pose.rotation * hand.tip(t, &ws).normal)
+            .collect();
+        let (position_errors, normal_errors) =
+            hfts::hand::contact_errors(&fingertips, &normals, targets);
+        Ok(Realised {
+            q,
+            pose,
+            position_errors,
+            normal_errors,
+            fingertips,
+            cost,
+            iterations,
+        })
+    }
+
+    /// The acceptance test of a realised grasp (see the module docs); `torque_scale` is the
+    /// quality measure's (1 / the object's extent, as the planner's).
+    pub fn judge(
+        &self,
+        hand: &Hand,
+        collision: &CollisionModel,
+        object: &ObjectModel,
+        targets: &[Target],
+        r: &Realised,
+        torque_scale: f64,
+    ) -> Verdict {
+        let a = &self.accept;
+        let mut ws = hand.workspace();
+        hand.forward(&r.q, &mut ws);
+        let pose = &r.pose;
+        // Pads and realised contacts.
+        let mut pad_heights = Vec::with_capacity(targets.len());
+        let mut contacts = Vec::with_capacity(targets.len());
+        for p in &r.fingertips {
+            let (d, s, n) = object.distance(p);
+            pad_heights.push(d);
+            contacts.push(Target {
+                position: s,
+                normal: n,
+            });
+        }
+        let pad_errors = r.position_errors.clone();
+        if let Some((k, e)) = pad_errors
+            .iter()
+            .enumerate()
+            .find(|(_, e)| **e > a.max_pad_error)
+        {
+            // Off target: the rest is not measured (penetration 0 and Q 0 stand for "not
+            // measured" here).
+            return Verdict {
+                failure: Some(Failure::OffTarget {
+                    fingertip: k,
+                    error: *e,
+                }),
+                pad_errors,
+                pad_heights,
+                penetration: (0.0, None),
+                tip_penetration: (0.0, None),
+                q: 0.0,
+                contacts,
+                self_collision: None,
+            };
+        }
+        // Force closure at the realised contacts.
+        let grasp = Grasp::new(
+            contacts
+                .iter()
+                .map(|c| Contact::new(Point3::from(c.position), -c.normal))
+                .collect(),
+            Point3::from(object.centroid()),
+        );
+        let qp = QualityParams {
+            mu: a.mu,
+            edges: a.edges,
+            torque_scale,
+        };
+        let q = Evaluator::new().q(&grasp, &qp).unwrap_or(0.0);
+        // Penetration: link samples against the object's signed distance (exact with a mesh;
+        // evaluated where the local distance says the sample is within 5 mm of the surface),
+        // then object samples inside the link shapes.
+        let mut pen = (0.0f64, None);
+        let mut tip_pen = (0.0f64, None);
+        for lp in &self.fine {
+            let lw = ws.links[lp.link];
+            let origin = (pose * Point3::from(lw.translation.vector)).coords;
+            let (dc, _) = object.local_distance(&origin);
+            if dc - lp.reach > 0.005 {
+                continue;
+            }
+            let mut deepest = 0.0f64;
+            let lwp = pose * lw;
+            for (cc, cr, pts) in &lp.clusters {
+                let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                if d - cr > 0.005 {
+                    continue;
+                }
+                for pl in pts {
+                    let pw = (lwp * Point3::from(*pl)).coords;
+                    let (dl, _) = object.local_distance(&pw);
+                    if dl > 0.005 {
+                        continue;
+                    }
+                    let (d, _, _) = object.distance(&pw);
+                    deepest = deepest.max(-d);
+                }
+            }
+            for i in object.samples_within(&origin, lp.reach) {
+                if let Some(d) = collision.depth_in_link(lp.link, &ws, pose, &object.samples()[i]) {
+                    deepest = deepest.max(d);
+                }
+            }
+            let slot = if lp.tip { &mut tip_pen } else { &mut pen };
+            if deepest > slot.0 {
+                *slot = (deepest, Some(lp.link));
+            }
+        }
+        let self_collision = collision.self_collision(&ws);
+        let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
+        let failure = if let Some((k, e)) = pad_errors
+            .iter()
+            .enumerate()
+            .find(|(_, e)| **e > a.max_pad_error)
+        {
+            Some(Failure::OffTarget {
+                fingertip: k,
+                error: *e,
+            })
+        } else if let Some((k, h)) = pad_heights
+            .iter()
+            .enumerate()
+            .find(|(_, h)| h.abs() > a.max_pad_height)
+        {
+            Some(Failure::OffSurface {
+                fingertip: k,
+                height: *h,
+            })
+        } else if q <= 0.0 {
+            Some(Failure::NotForceClosed { q })
+        } else if pen.0 > a.max_penetration {
+            Some(Failure::Penetration {
+                link: name(pen.1),
+                depth: pen.0,
+            })
+        } else if tip_pen.0 > a.max_tip_penetration {
+            Some(Failure::FingertipPenetration {
+                link: name(tip_pen.1),
+                depth: tip_pen.0,
+            })
+        } else {
+            self_collision.map(|(x, y)| Failure::SelfCollision {
+                a: hand.kin.links[x].clone(),
+                b: hand.kin.links[y].clone(),
+            })
+        };
+        Verdict {
+            failure,
+            pad_errors,
+            pad_heights,
+            penetration: pen,
+            tip_penetration: tip_pen,
+            q,
+            contacts,
+            self_collision,
+        }
+    }
+}
