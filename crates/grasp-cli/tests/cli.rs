@@ -549,18 +549,30 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
             &format!("{dir}/allegro_right.ron"),
             "--samples",
             "20000",
+            "--no-cache",
+            "--budget-ms",
+            "4000",
             "--grasps",
             "2",
             "--rounds",
             "2",
+            "--keep-rejected",
             "--out-scene",
             scene.to_str().unwrap(),
         ],
         "",
     );
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(out.len(), 2);
+    // Exit 0 with two accepted grasps, or 3 (fewer accepted within the budget), each rejected
+    // attempt with its reason.
+    assert!(code == 0 || code == 3, "{err}");
+    assert!(err.contains("grasps accepted in") && err.contains("judged on the cloud"), "{err}");
+    let accepted = out.iter().filter(|o| o["accepted"] == true).count();
+    assert_eq!(accepted >= 2, code == 0, "{err}");
+    assert!(!out.is_empty());
     for o in &out {
+        if o["accepted"] == false {
+            assert!(o["reason"].is_string() && o["reason_category"].is_string(), "{o}");
+        }
         for key in [
             "contacts",
             "normals",
@@ -576,8 +588,7 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
         assert_eq!(o["joints"].as_object().unwrap().len(), 16);
         assert_eq!(o["contacts"].as_array().unwrap().len(), 3);
         assert_eq!(o["hand_pose"]["rotation"].as_array().unwrap().len(), 4);
-        // A cloud has no mesh to check exactly.
-        assert!(o["collides_mesh"].is_null());
+        assert_eq!(o["realised_contacts"].as_array().unwrap().len(), 3);
     }
     assert!(std::fs::read_to_string(&scene).unwrap().starts_with("ply"));
     // With a mesh: the exact hand–mesh verdict too.
@@ -596,13 +607,17 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
             &format!("{dir}/allegro_right.ron"),
             "--samples",
             "20000",
+            "--no-cache",
+            "--budget-ms",
+            "4000",
             "--rounds",
             "2",
         ],
         "",
     );
-    assert_eq!(code, 0, "{err}");
-    assert!(out[0]["collides_mesh"].is_boolean(), "{}", out[0]);
+    assert!(code == 0 || code == 3, "{err}");
+    assert!(err.contains("judged on the mesh"), "{err}");
+    assert!(out.iter().all(|o| o["accepted"] == true));
     // A missing table file is a typed error.
     let (code, _, err) = run(
         &[
