@@ -565,13 +565,19 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
     // Exit 0 with two accepted grasps, or 3 (fewer accepted within the budget), each rejected
     // attempt with its reason.
     assert!(code == 0 || code == 3, "{err}");
-    assert!(err.contains("grasps accepted in") && err.contains("judged on the cloud"), "{err}");
+    assert!(
+        err.contains("grasps accepted in") && err.contains("judged on the cloud"),
+        "{err}"
+    );
     let accepted = out.iter().filter(|o| o["accepted"] == true).count();
     assert_eq!(accepted >= 2, code == 0, "{err}");
     assert!(!out.is_empty());
     for o in &out {
         if o["accepted"] == false {
-            assert!(o["reason"].is_string() && o["reason_category"].is_string(), "{o}");
+            assert!(
+                o["reason"].is_string() && o["reason_category"].is_string(),
+                "{o}"
+            );
         }
         for key in [
             "contacts",

@@ -29,7 +29,8 @@
 //! let space = FingertipSpace::extract(&cloud, &UnitParams { radius: 0.01, ..Default::default() }).unwrap();
 //! let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
 //! let hand = TriangleHand::sample(&TriangleHandParams { samples: 20_000, ..Default::default() }, &mut rng).unwrap();
-//! let mut planner = Planner::new(&space, &graph, &hand, &cloud, PlannerParams::default()).unwrap();
+//! // The hand-free model needs no object (`()`); URDF hands take `hand.prepare_object(&cloud, …)`.
+//! let mut planner = Planner::new(&space, &graph, &hand, &(), PlannerParams::default()).unwrap();
 //! let grasp = planner.plan(&mut rng).unwrap();
 //! assert_eq!(grasp.contacts.len(), 3);
 //! ```
