@@ -13,8 +13,8 @@ use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::collision::ObjectMesh;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::MESH_SAMPLES;
-use hand_kin::reach::{TableHand, TableParams};
+use hand_kin::reach::{MESH_SAMPLES, TableHand, TableParams};
+use hand_kin::realise::AcceptParams;
 use hfts::gaiting::{GaitParams, gait, rest_lengths};
 use hfts::hand::{Failure, HandModel, Target};
 use hfts::planner::{PlanOutcome, Planner, PlannerParams};
@@ -125,11 +125,11 @@ const C_FIG6: &[(&str, (u32, u32), (f64, f64), (f64, f64), (f64, f64))] = &[
     ),
 ];
 
+/// The hand with its table; acceptance tests force closure at `mu` (the planner's µ).
 fn load_hand(
     root: &Path,
     h: &HandCfg,
-    seed: u64,
-    starts: usize,
+    (seed, starts, mu): (u64, usize, f64),
     label: &str,
 ) -> Result<(TableHand, f64)> {
     let hand = Hand::load(&root.join(&h.urdf), &root.join(&h.hand))
@@ -144,7 +144,13 @@ fn load_hand(
     let t = Instant::now();
     let th = TableHand::build_parallel(hand, &params, || pb.inc(1))?;
     pb.finish_and_clear();
-    Ok((th.with_alternatives(starts), t.elapsed().as_secs_f64()))
+    let th = th
+        .with_alternatives(starts)
+        .with_accept_params(AcceptParams {
+            mu,
+            ..Default::default()
+        })?;
+    Ok((th, t.elapsed().as_secs_f64()))
 }
 
 /// Object points, overlay points (hand and contacts) and a label, for [`render_points`].
@@ -157,48 +163,45 @@ type Picture = (
 /// One planned grasp, judged after realisation.
 struct Judged {
     outcome: PlanOutcome<Vec<f32>>,
-    /// Realised fingertips on the surface (within a pad radius), collision-free, and Qµ > 0
-    /// at the surface points they touch (true mesh normals).
+    /// Accepted by the planner and executable on the true object: the hand's acceptance test
+    /// ([`hand_kin::realise::Realiser::judge`]) on the true mesh.
     stable: bool,
-    /// Qµ at the realised contacts.
-    q_realised: f64,
-    /// Accepted and collision-free, but a realised fingertip is off the true surface.
-    off_surface: bool,
-    /// Stable, and clear of the true mesh too (the exact hand–mesh check, stricter than the
-    /// planner's cloud check: it also catches links grazing the surface between points).
+    /// Why not, on the true object when the planner accepted it, else why the planner did not.
+    failure: Option<Failure>,
+    /// Qµ at the realised contacts on the true surface, when measured.
+    q_realised: Option<f64>,
+    /// Stable, and no link but the grasp fingertips' touches the true mesh at all outside the
+    /// contact patches (zero tolerance: [`TableHand::mesh_collides`]).
     mesh_clear: bool,
 }
 
-/// Judges a planned grasp on the true object with the hand's acceptance test
-/// ([`TableHand::judge_on`]: pads within 2 mm of their contacts and of the true surface, force
-/// closure at the realised contacts with the true normals, penetration depths on the exact mesh,
-/// self-collision).
+/// Judges a planned grasp on the true object. When the planner realised against the true mesh
+/// its verdict is already that; otherwise (scans) accepted grasps are judged again on the mesh
+/// ([`TableHand::judge_on`]).
 fn judge(s: &Setup<'_>, outcome: PlanOutcome<Vec<f32>>) -> Judged {
-    let targets: Vec<Target> = outcome
-        .contacts
-        .iter()
-        .zip(&outcome.normals)
-        .map(|(p, n)| Target {
-            position: *p,
-            normal: *n,
-        })
-        .collect();
-    let v = s.hand.judge_on(&targets, &outcome.realisation, s.truth);
-    let stable = outcome.accepted && v.failure.is_none();
-    let off = outcome.accepted
-        && matches!(
-            v.failure,
-            Some(Failure::OffTarget { .. } | Failure::OffSurface { .. })
-        );
-    let mesh_clear = stable
-        && !s
-            .hand
-            .mesh_collides(&outcome.realisation, s.mesh, &outcome.contacts);
+    let r = &outcome.realisation;
+    let (failure, q) = if outcome.accepted && !std::ptr::eq(s.object, s.truth) {
+        let targets: Vec<Target> = outcome
+            .contacts
+            .iter()
+            .zip(&outcome.normals)
+            .map(|(p, n)| Target {
+                position: *p,
+                normal: *n,
+            })
+            .collect();
+        let v = s.hand.judge_on(&targets, r, s.truth);
+        (v.failure, v.measured.map(|m| m.q))
+    } else {
+        (r.failure.clone(), r.contact_quality)
+    };
+    let stable = outcome.accepted && failure.is_none();
+    let mesh_clear = stable && !s.hand.mesh_collides(r, s.mesh, &outcome.contacts);
     Judged {
         outcome,
         stable,
-        q_realised: v.q,
-        off_surface: off,
+        failure,
+        q_realised: q,
         mesh_clear,
     }
 }
@@ -214,29 +217,27 @@ pub fn run_all(
         "\n# Papers C and E with real hands\n\n\
          The HFTS planner with our Barrett BH8-282 (paper C) and Allegro (paper E) URDFs \
          (`fixtures/hands/`, written from the manufacturers' kinematic data): reachability tables, \
-         realisation (rigid fit, damped least squares on positions and normals, open colliding \
-         fingers, close onto the surface) and collision checks against the object's cloud. A grasp \
-         counts as **stable after realisation** only if the planner accepted it (stable, residual \
-         within the paper's bound, collision-free against the cloud, every fingertip within two pad \
-         radii of its contact) *and* the realised fingertips touch the true surface (within one pad \
-         radius) at points whose Qµ (the planner's µ, true mesh normals) is positive. The realisation \
-         tries the table's configuration and then the next-nearest stored ones (`realisation_starts` in \
-         all, 8 here) until one is \
-         collision-free and on target; only the grasp fingertips' own links may touch the object.\n",
+         and a whole-hand realisation (one bounded Levenberg–Marquardt problem over the wrist pose \
+         and all joints: pads onto their contacts and the surface, pad normals, link surfaces kept \
+         out of the object). A grasp counts as **stable after realisation** only if the planner \
+         accepted it (planned contacts force-closed, residual within the paper's bound) *and* the \
+         hand's acceptance test passes on the true mesh: every pad within 2 mm of its contact and of \
+         the surface, the realised contacts force-closed at the planner's µ with the true normals, no \
+         link but the grasp fingertips' deeper than 1 mm in the object, the fingertip links no deeper \
+         than 3 mm, no self-collision. The realisation tries the table's configuration and then the \
+         next-nearest stored ones (`realisation_starts` in all, 8 here) until one passes.\n",
     );
     let t0 = Instant::now();
     let (barrett, tb) = load_hand(
         root,
         &cfg.barrett,
-        cfg.seed,
-        cfg.realisation_starts,
+        (cfg.seed, cfg.realisation_starts, cfg.c_mu),
         "Barrett",
     )?;
     let (allegro, ta) = load_hand(
         root,
         &cfg.allegro,
-        cfg.seed + 1,
-        cfg.realisation_starts,
+        (cfg.seed + 1, cfg.realisation_starts, cfg.e_mu),
         "Allegro",
     )?;
     rep.h2("Reachability tables");
@@ -351,32 +352,33 @@ fn overlap(
     Ok((pct(stable, n), best))
 }
 
-/// Why the failed runs' last grasps failed: unstable (Qµ = 0), residual over the bound, hand
-/// collides, a fingertip off its contact, a realised fingertip off the true surface, or
-/// unstable at the realised contacts.
-fn failures(res: &[Judged], max_residual: f64, max_error: f64) -> String {
-    let mut c = [0usize; 6];
+/// The columns of [`failures`].
+const FAILED: &str = "failed: unstable / R / off target / off surface / not force-closed / link in object / fingertip link in object / self-collision";
+
+/// Why the failed runs' last grasps failed: planned contacts not force-closed, residual over
+/// the bound, then the first failed check of the hand's acceptance test ([`Failure`]).
+fn failures(res: &[Judged], max_residual: f64) -> String {
+    let mut c = [0usize; 8];
     for j in res.iter().filter(|j| !j.stable) {
         let o = &j.outcome;
         let k = if o.q <= 0.0 {
             0
         } else if o.residual > max_residual {
             1
-        } else if o.realisation.collides {
-            2
-        } else if o.realisation.position_errors.iter().any(|e| *e > max_error) {
-            3
-        } else if j.off_surface {
-            4
         } else {
-            5
+            match &j.failure {
+                // No failure of the hand's test left: the planner's own position tolerance.
+                Some(Failure::OffTarget { .. }) | None => 2,
+                Some(Failure::OffSurface { .. }) => 3,
+                Some(Failure::NotForceClosed { .. }) => 4,
+                Some(Failure::Penetration { .. }) => 5,
+                Some(Failure::FingertipPenetration { .. }) => 6,
+                Some(Failure::SelfCollision { .. }) => 7,
+            }
         };
         c[k] += 1;
     }
-    format!(
-        "{} / {} / {} / {} / {} / {}",
-        c[0], c[1], c[2], c[3], c[4], c[5]
-    )
+    c.map(|n| n.to_string()).join(" / ")
 }
 
 /// Whether the planner can run on `g` with 3 fingertips (enough nodes under the root).
@@ -452,9 +454,8 @@ fn c_fig6(
             continue;
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 700 + oi as u64)?;
-        let _ = Scene::new(&o.mesh)?;
-        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
+        let mesh = truth.mesh().context("the object mesh cannot be oriented")?;
         let paper = C_FIG6.iter().find(|p| p.0 == o.analogue);
         for (ri, r) in [cfg.c_radii.0, cfg.c_radii.1].into_iter().enumerate() {
             let (space, graph) = match c_space(cfg, &cloud, r) {
@@ -472,7 +473,7 @@ fn c_fig6(
                 space: &space,
                 graph: &graph,
                 hand,
-                mesh: &mesh,
+                mesh,
                 object: &truth,
                 truth: &truth,
             };
@@ -534,7 +535,7 @@ fn c_fig6(
                 format!("{} / {pr}", f(rounds, 2)),
                 format!("{} ms / {pt} s", f(median(&mut per_round), 1)),
                 f(median(&mut err), 1),
-                failures(&res, params.max_residual, 2.0 * radius),
+                failures(&res, params.max_residual),
                 format!("{}% / {}", f(fc, 1), f(rmin, 3)),
             ]);
             // C-fig9: move every contact of each stable grasp to a random surface point within
@@ -599,10 +600,11 @@ fn c_fig6(
     }
     rep.h2("C-fig6 — the Barrett BH8-282 with Alg. 4 (ours / paper)");
     rep.p(&format!(
-        "Alg. 4 (best child, no penalties, α = 0.4, µ = 0.5, maxIter 100 per level, up to {} rounds) on \
+        "Alg. 4 (best child, no penalties, α = 0.4, µ = {}, maxIter 100 per level, up to {} rounds) on \
          complete-linkage hierarchies of variance-criterion units (λ = {}) for the two fingertip sizes, {} runs \
          each on one core per run; the Barrett table holds {} configurations. Time per round includes the \
          realisation. ({:.1} s)",
+        cfg.c_mu,
         cfg.max_rounds,
         cfg.c_lambda,
         cfg.c_runs,
@@ -620,7 +622,7 @@ fn c_fig6(
             "mean rounds ours / paper",
             "median time per round ours / paper",
             "median fingertip error mm (accepted)",
-            "failed: unstable / R / collides / off target / off surface / unstable realised",
+            FAILED,
             "random unit triples force-closed / their least R",
         ],
         &rows,
@@ -689,8 +691,8 @@ fn c_scans(
             continue;
         };
         let scene = Scene::new(&o.mesh)?;
-        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
+        let mesh = truth.mesh().context("the object mesh cannot be oriented")?;
         for (vi, (views, sigma)) in [(cfg.scan_views, cfg.scan_sigma), (1, 0.0)]
             .into_iter()
             .enumerate()
@@ -712,7 +714,7 @@ fn c_scans(
                 space: &space,
                 graph: &graph,
                 hand,
-                mesh: &mesh,
+                mesh,
                 object: &seen,
                 truth: &truth,
             };
@@ -760,7 +762,7 @@ fn c_scans(
                 } else {
                     "–".into()
                 },
-                failures(&res, params.max_residual, 2.0 * radius),
+                failures(&res, params.max_residual),
                 format!("{}%", f(fc, 1)),
             ]);
             if vi == 1
@@ -798,7 +800,7 @@ fn c_scans(
             "stable after realisation",
             "mean rounds",
             "contacts on the visible side",
-            "failed: unstable / R / collides / off target / off surface / unstable realised",
+            FAILED,
             "random unit triples force-closed",
         ],
         &rows,
@@ -891,8 +893,8 @@ fn e_fig13(
         };
         let cloud = cloud_of(o, cfg.density, cfg.seed, 800 + oi as u64)?;
         let scene = Scene::new(&o.mesh)?;
-        let mesh = ObjectMesh::from_mesh(&o.mesh).context("the object mesh cannot be oriented")?;
         let truth = ObjectModel::from_mesh(&o.mesh, MESH_SAMPLES, 0)?;
+        let mesh = truth.mesh().context("the object mesh cannot be oriented")?;
         let Ok(space) = FingertipSpace::extract(
             &cloud,
             &UnitParams {
@@ -921,7 +923,7 @@ fn e_fig13(
                 space: &space,
                 graph: &graph,
                 hand,
-                mesh: &mesh,
+                mesh,
                 object: &truth,
                 truth: &truth,
             };
@@ -943,7 +945,7 @@ fn e_fig13(
             let mut qr: Vec<f64> = res
                 .iter()
                 .filter(|j| j.stable)
-                .map(|j| j.q_realised * 100.0)
+                .filter_map(|j| j.q_realised.map(|q| q * 100.0))
                 .collect();
             let key = format!("hands/e_fig13/{}/tp{tp}", o.label);
             rep.set(&format!("{key}/success_pct"), pct(stable, n));
@@ -964,7 +966,7 @@ fn e_fig13(
                 ),
                 f(median(&mut theta), 2),
                 f(median(&mut qr), 2),
-                failures(&res, params.max_residual, 2.0 * hand.hand.desc.radius),
+                failures(&res, params.max_residual),
             ]);
             if picture.is_none()
                 && let Some(j) = res.iter().find(|j| j.stable)
@@ -1052,9 +1054,10 @@ fn e_fig13(
     rep.h2("E-fig13 — the Allegro with Alg. 7");
     rep.p(&format!(
         "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4 (E \
-         gives no value; C's), µ = 0.5, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
+         gives no value; C's), µ = {}, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
          one core per run. Success = stable after realisation. Paper E (Python, Allegro): 3–6 levels, SR \
          87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². ({:.1} s)",
+        cfg.e_mu,
         cfg.max_rounds,
         cfg.e_kappa,
         cfg.e_radius * 1e3,
@@ -1074,7 +1077,7 @@ fn e_fig13(
             "… and clear of the true mesh",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
-            "failed: unstable / R / collides / off target / off surface / unstable realised",
+            FAILED,
         ],
         &rows,
     );
@@ -1082,13 +1085,11 @@ fn e_fig13(
         "Our success rates are below paper E's; the failure columns show where the last round's grasp of a \
          failed run went wrong: a residual above 0.05 (our planned grasps' residuals are several times E's, \
          whose stopCondition is R < 0.006 — our 10⁶-sample table leaves a median residual of 0.05 for random \
-         unit triples), the palm or a proximal link in the object, a fingertip left off its contact after \
-         opening a colliding finger, or realised contacts that are off the surface or lose force closure. \
-         Paper E counts successful executions in its simulator; our test is geometric and strict (realised \
-         fingertips within one pad radius of the true surface, Qµ > 0 there). The planner checks collisions \
-         against the cloud; the exact hand–mesh check (next to the success column) is stricter still: it \
-         catches distal phalanges grazing the surface just outside the contact patches, between cloud \
-         points.",
+         unit triples), or the first check of the acceptance test it failed: a pad more than 2 mm off its \
+         contact or the surface, realised contacts that lose force closure, a link in the object. Paper E \
+         counts successful executions in its simulator; our test is geometric and strict (see the section's \
+         introduction). The column after the success rate is stricter still: no link but the fingertips' may \
+         touch the true mesh at all outside the contact patches.",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");

@@ -234,18 +234,16 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             attempts.push((k, o, at));
         }
     }
+    // The scene shows the first accepted grasp, else the first attempt.
+    let first = attempts
+        .iter()
+        .map(|(_, o, _)| o)
+        .find(|o| o.accepted)
+        .or(attempts.first().map(|(_, o, _)| o));
     let mut printed = 0usize;
-    let mut first: Option<&PlanOutcome<Vec<f32>>> = None;
     for (k, o, _) in &attempts {
         let take = o.accepted && printed < a.grasps;
-        if take {
-            printed += 1;
-            if first.is_none_or(|f| !f.accepted) {
-                first = Some(o);
-            }
-        } else if first.is_none() {
-            first = Some(o);
-        }
+        printed += usize::from(take);
         if !(take || (a.keep_rejected && !o.accepted)) {
             continue;
         }

@@ -61,6 +61,28 @@ pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f6
     Ok(v)
 }
 
+/// Whether `lp` (in the part's shape frame) is inside the part's shape, and its distance to the
+/// shape's boundary. parry projects a point inside a convex polyhedron onto itself even when
+/// asked for the boundary, so inside a polyhedron the depth is measured to the nearest face plane.
+fn boundary_distance(p: &Part, lp: PVec) -> (bool, f64) {
+    let inside = p.shape.as_ref().contains_local_point(lp);
+    if inside && let Some(poly) = p.shape.as_convex_polyhedron() {
+        let pts = poly.points();
+        let adj = poly.vertices_adj_to_face();
+        let d = poly
+            .faces()
+            .iter()
+            .map(|f| {
+                let v = pts[adj[f.first_vertex_or_edge as usize] as usize];
+                f.normal.dot(v - lp)
+            })
+            .fold(f64::INFINITY, f64::min);
+        return (true, d.max(0.0));
+    }
+    let q = p.shape.as_ref().project_local_point(lp, false).point;
+    (inside, (q - lp).length())
+}
+
 /// The collision model of a hand.
 pub struct CollisionModel {
     parts: Vec<Part>,
@@ -186,25 +208,7 @@ impl CollisionModel {
             .filter(|p| p.link == link)
             .map(|p| {
                 let l = p.origin.inverse() * point;
-                let lp = PVec::new(l.x, l.y, l.z);
-                // parry projects a point inside a convex polyhedron onto itself even when asked
-                // for the boundary: measure the depth to the nearest face plane instead.
-                if let Some(poly) = p.shape.as_convex_polyhedron()
-                    && p.shape.as_ref().contains_local_point(lp)
-                {
-                    let pts = poly.points();
-                    let adj = poly.vertices_adj_to_face();
-                    return poly
-                        .faces()
-                        .iter()
-                        .map(|f| {
-                            let v = pts[adj[f.first_vertex_or_edge as usize] as usize];
-                            f.normal.dot(v - lp)
-                        })
-                        .fold(f64::INFINITY, f64::min);
-                }
-                let q = p.shape.as_ref().project_local_point(lp, false).point;
-                ((q.x - l.x).powi(2) + (q.y - l.y).powi(2) + (q.z - l.z).powi(2)).sqrt()
+                boundary_distance(p, PVec::new(l.x, l.y, l.z)).1
             })
             .min_by(f64::total_cmp)
     }
@@ -355,37 +359,13 @@ impl CollisionModel {
                 continue;
             }
             let l = w.inverse() * nalgebra::Point3::from(*point);
-            let lp = PVec::new(l.x, l.y, l.z);
-            if !p.shape.as_ref().contains_local_point(lp) {
+            let (inside, depth) = boundary_distance(p, PVec::new(l.x, l.y, l.z));
+            if !inside {
                 continue;
             }
-            let depth = if let Some(poly) = p.shape.as_convex_polyhedron() {
-                let pts = poly.points();
-                let adj = poly.vertices_adj_to_face();
-                poly.faces()
-                    .iter()
-                    .map(|f| {
-                        let v = pts[adj[f.first_vertex_or_edge as usize] as usize];
-                        f.normal.dot(v - lp)
-                    })
-                    .fold(f64::INFINITY, f64::min)
-                    .max(0.0)
-            } else {
-                let q = p.shape.as_ref().project_local_point(lp, false).point;
-                ((q.x - l.x).powi(2) + (q.y - l.y).powi(2) + (q.z - l.z).powi(2)).sqrt()
-            };
             best = Some(best.map_or(depth, |b: f64| b.max(depth)));
         }
         best
-    }
-
-    /// Radius of a sphere about `link`'s origin containing all its shapes (0 without shapes).
-    pub fn link_reach(&self, link: usize) -> f64 {
-        self.parts
-            .iter()
-            .filter(|p| p.link == link)
-            .map(|p| p.origin.translation.vector.norm() + p.reach)
-            .fold(0.0, f64::max)
     }
 
     /// The first self-colliding link pair after `kin.forward`, if any.
@@ -433,9 +413,7 @@ impl CollisionModel {
 
     /// Whether the hand collides with itself after `kin.forward`.
     pub fn self_collides(&self, ws: &Workspace) -> bool {
-        self.pairs
-            .iter()
-            .any(|&(a, b)| self.links_touch(a, b, &ws.links, &Isometry3::identity()))
+        self.self_collision(ws).is_some()
     }
 
     /// Whether the hand at `pose` (object frame) collides with cloud points `tree`/`points`,
@@ -502,7 +480,8 @@ impl CollisionModel {
 pub struct ObjectMesh {
     vertices: Vec<Vector3>,
     triangles: Vec<[u32; 3]>,
-    solid: parry3d_f64::shape::TriMesh,
+    /// The whole mesh, oriented (pseudo-normals: inside tests and signed distances).
+    pub(crate) solid: parry3d_f64::shape::TriMesh,
 }
 
 impl ObjectMesh {

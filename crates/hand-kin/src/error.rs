@@ -148,3 +148,14 @@ pub enum HandError {
         reason: &'static str,
     },
 }
+
+impl HandError {
+    /// A parameter error.
+    pub fn param(name: &'static str, value: impl ToString, reason: &'static str) -> Self {
+        Self::InvalidParameter {
+            name,
+            value: value.to_string(),
+            reason,
+        }
+    }
+}

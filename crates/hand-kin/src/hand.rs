@@ -2,7 +2,7 @@
 //! forward kinematics, positional Jacobians and the adaptability of E Eq. 12.
 
 use crate::HandError;
-use crate::model::{Coupling, JointKind, Kinematics, Workspace};
+use crate::model::{Coupling, Kinematics, Workspace};
 use nalgebra::{Matrix2, Point3, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -272,16 +272,10 @@ impl Hand {
         out.fill(0.0);
         let p = self.tip(t, ws).position;
         for &ji in &self.tips[t].chain {
-            let j = &self.kin.joints[ji];
-            let Some(d) = j.drive else { continue };
-            let frame = &ws.frames[ji];
-            let a = frame.rotation * j.axis.into_inner();
-            let col = match j.kind {
-                JointKind::Prismatic => a,
-                _ => a.cross(&(p - frame.translation.vector)),
-            };
-            for r in 0..3 {
-                out[(r, d.dof)] += d.multiplier * col[r];
+            if let Some((dof, m, col)) = self.kin.point_column(ji, ws, &p) {
+                for r in 0..3 {
+                    out[(r, dof)] += m * col[r];
+                }
             }
         }
     }
@@ -292,15 +286,10 @@ impl Hand {
         out.fill(0.0);
         let n = self.tip(t, ws).normal;
         for &ji in &self.tips[t].chain {
-            let j = &self.kin.joints[ji];
-            let Some(d) = j.drive else { continue };
-            if j.kind == JointKind::Prismatic {
-                continue;
-            }
-            let a = ws.frames[ji].rotation * j.axis.into_inner();
-            let col = a.cross(&n);
-            for r in 0..3 {
-                out[(r, d.dof)] += d.multiplier * col[r];
+            if let Some((dof, m, col)) = self.kin.direction_column(ji, ws, &n) {
+                for r in 0..3 {
+                    out[(r, dof)] += m * col[r];
+                }
             }
         }
     }

@@ -573,6 +573,43 @@ pub struct Workspace {
 }
 
 impl Kinematics {
+    /// For joint `ji` after [`Kinematics::forward`]: its DOF, its multiplier, and the velocity
+    /// of point `p` (root frame) per unit of joint motion; `None` for undriven joints.
+    pub(crate) fn point_column(
+        &self,
+        ji: usize,
+        ws: &Workspace,
+        p: &Vector3<f64>,
+    ) -> Option<(usize, f64, Vector3<f64>)> {
+        let j = &self.joints[ji];
+        let d = j.drive?;
+        let frame = &ws.frames[ji];
+        let a = frame.rotation * j.axis.into_inner();
+        let col = match j.kind {
+            JointKind::Prismatic => a,
+            _ => a.cross(&(p - frame.translation.vector)),
+        };
+        Some((d.dof, d.multiplier, col))
+    }
+
+    /// For joint `ji` after [`Kinematics::forward`]: its DOF, its multiplier, and the rate of
+    /// change of direction `n` (root frame) per unit of joint motion; `None` for undriven and
+    /// prismatic joints (which do not turn directions).
+    pub(crate) fn direction_column(
+        &self,
+        ji: usize,
+        ws: &Workspace,
+        n: &Vector3<f64>,
+    ) -> Option<(usize, f64, Vector3<f64>)> {
+        let j = &self.joints[ji];
+        let d = j.drive?;
+        if j.kind == JointKind::Prismatic {
+            return None;
+        }
+        let a = ws.frames[ji].rotation * j.axis.into_inner();
+        Some((d.dof, d.multiplier, a.cross(n)))
+    }
+
     /// Buffers for [`Kinematics::forward`].
     pub fn workspace(&self) -> Workspace {
         Workspace {

@@ -19,15 +19,11 @@ use hfts::{PointCloud, Vector3};
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::PointQuery;
-use parry3d_f64::shape::{TriMesh, TriMeshFlags};
 use rand::SeedableRng;
 use std::num::NonZero;
 
-/// The exact surface of an object mesh (input frame and units).
-struct Exact {
-    solid: TriMesh,
-    collision: ObjectMesh,
-}
+/// Most surface samples [`ObjectModel::from_mesh`] draws.
+pub const MAX_SAMPLES: usize = 10_000_000;
 
 /// Cells per block side of the lazily filled distance grid.
 const B: usize = 8;
@@ -63,7 +59,8 @@ pub struct ObjectModel {
     tree: ImmutableKdTree<f64, 3>,
     /// Mean spacing of the samples.
     spacing: f64,
-    exact: Option<Exact>,
+    /// The exact mesh (input frame and units), when known.
+    exact: Option<ObjectMesh>,
     name: String,
     centroid: Vector3,
     extent: f64,
@@ -113,33 +110,30 @@ impl ObjectModel {
         seed: u64,
     ) -> Result<Self, HandError> {
         let name = mesh.name().to_string();
-        if samples < 4 {
+        if !(4..=MAX_SAMPLES).contains(&samples) {
             return Err(bad(
                 &name,
-                format!("{samples} surface samples: need at least 4"),
+                format!("{samples} surface samples: need 4 to {MAX_SAMPLES}"),
             ));
         }
         let t = mesh.transform();
         let verts: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
-        let collision = ObjectMesh::new(verts.clone(), mesh.faces().to_vec())
+        let exact = ObjectMesh::new(verts, mesh.faces().to_vec())
             .ok_or_else(|| bad(&name, "the mesh cannot be oriented for exact checks"))?;
-        let pv: Vec<PVec> = verts.iter().map(|v| PVec::new(v.x, v.y, v.z)).collect();
-        let solid = TriMesh::with_flags(pv, mesh.faces().to_vec(), TriMeshFlags::ORIENTED)
-            .map_err(|e| bad(&name, format!("the mesh cannot be oriented: {e}")))?;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let (pts, ns): (Vec<Vector3>, Vec<Vector3>) = mesh
             .sample_surface(&mut rng, samples)
             .into_iter()
             .map(|(p, n)| (t.to_input(&p), n))
             .unzip();
-        Self::from_samples(name, pts, ns, Some(Exact { solid, collision }))
+        Self::from_samples(name, pts, ns, Some(exact))
     }
 
     fn from_samples(
         name: String,
         samples: Vec<Vector3>,
         normals: Vec<Vector3>,
-        exact: Option<Exact>,
+        exact: Option<ObjectMesh>,
     ) -> Result<Self, HandError> {
         if samples.len() < 4 || samples.len() != normals.len() {
             return Err(bad(
@@ -261,12 +255,13 @@ impl ObjectModel {
 
     /// The exact mesh for [`crate::collision::CollisionModel::hits_mesh`], when known.
     pub fn mesh(&self) -> Option<&ObjectMesh> {
-        self.exact.as_ref().map(|e| &e.collision)
+        self.exact.as_ref()
     }
 
     /// Local signed distance of `p` and its gradient: [`ObjectModel::sample_distance`] on a
     /// lattice (1.5 mm cells for fingertip-sized objects), trilinearly interpolated, filled
-    /// lazily; the sample distance itself outside the lattice (3 cm or more from the object).
+    /// lazily; beyond the lattice (3 cm or more outside the samples' box) the distance to that
+    /// box. A non-finite `p` gives a NaN distance.
     pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
         let f = &self.field;
         let u = (p - f.origin) / f.cell;
@@ -391,14 +386,6 @@ impl ObjectModel {
                 let (d, n) = self.sample_distance(p);
                 (d, p - n * d, n)
             }
-        }
-    }
-
-    /// Whether `p` is inside the object (exact with a mesh).
-    pub fn contains(&self, p: &Vector3) -> bool {
-        match &self.exact {
-            Some(e) => e.solid.contains_local_point(PVec::new(p.x, p.y, p.z)),
-            None => self.sample_distance(p).0 < 0.0,
         }
     }
 

@@ -489,7 +489,7 @@ impl HandModel for TableHand {
             Some(m) => ObjectModel::from_mesh(m, MESH_SAMPLES, 0),
             None => ObjectModel::from_cloud(cloud),
         }
-        .map_err(|e| HftsError::Hand(e.to_string()))
+        .map_err(|e| HftsError::HandModel(Box::new(e)))
     }
 
     fn realise(
@@ -630,7 +630,7 @@ impl TableHand {
         let r = self
             .realiser
             .realise(&self.hand, object, targets, &q0)
-            .map_err(|e| HftsError::Hand(e.to_string()))?;
+            .map_err(|e| HftsError::HandModel(Box::new(e)))?;
         let v = self.realiser.judge(
             &self.hand,
             &self.collision,
@@ -640,9 +640,11 @@ impl TableHand {
             1.0 / object.extent().max(1e-12),
         );
         let a = self.realiser.accept_params();
-        let collides = v.penetration.0 > a.max_penetration
-            || v.tip_penetration.0 > a.max_tip_penetration
-            || v.self_collision.is_some();
+        let collides = v.measured.is_some_and(|m| {
+            m.penetration.depth > a.max_penetration
+                || m.tip_penetration.depth > a.max_tip_penetration
+                || m.self_collision.is_some()
+        });
         Ok(Realisation {
             config: r.q.iter().map(|&x| x as f32).collect(),
             pose: r.pose,
@@ -652,6 +654,7 @@ impl TableHand {
             collides,
             failure: v.failure,
             contacts: v.contacts,
+            contact_quality: v.measured.map(|m| m.q),
         })
     }
 }

@@ -39,7 +39,6 @@
 
 use crate::collision::CollisionModel;
 use crate::hand::Hand;
-use crate::model::JointKind;
 use crate::object::ObjectModel;
 use crate::{HandError, Workspace};
 use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
@@ -98,26 +97,18 @@ impl RealiseParams {
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(HandError::InvalidParameter {
-                    name,
-                    value: v.to_string(),
-                    reason: "must be finite and ≥ 0",
-                });
+                return Err(HandError::param(name, v, "must be finite and ≥ 0"));
             }
         }
         if !(self.spacing.is_finite() && self.spacing >= 1e-4) {
-            return Err(HandError::InvalidParameter {
-                name: "spacing",
-                value: self.spacing.to_string(),
-                reason: "must be at least 1e-4",
-            });
+            return Err(HandError::param(
+                "spacing",
+                self.spacing,
+                "must be at least 1e-4",
+            ));
         }
         if self.iterations == 0 {
-            return Err(HandError::InvalidParameter {
-                name: "iterations",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(HandError::param("iterations", 0, "must be at least 1"));
         }
         Ok(())
     }
@@ -167,33 +158,21 @@ impl AcceptParams {
             ("max_tip_penetration", self.max_tip_penetration),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(HandError::InvalidParameter {
-                    name,
-                    value: v.to_string(),
-                    reason: "must be finite and ≥ 0",
-                });
+                return Err(HandError::param(name, v, "must be finite and ≥ 0"));
             }
         }
         if !(self.mu.is_finite() && self.mu > 0.0) {
-            return Err(HandError::InvalidParameter {
-                name: "mu",
-                value: self.mu.to_string(),
-                reason: "µ must be positive",
-            });
+            return Err(HandError::param("mu", self.mu, "µ must be positive"));
         }
         if self.edges < 3 {
-            return Err(HandError::InvalidParameter {
-                name: "edges",
-                value: self.edges.to_string(),
-                reason: "need at least 3",
-            });
+            return Err(HandError::param("edges", self.edges, "need at least 3"));
         }
         if !(self.accept_spacing.is_finite() && self.accept_spacing >= 1e-4) {
-            return Err(HandError::InvalidParameter {
-                name: "accept_spacing",
-                value: self.accept_spacing.to_string(),
-                reason: "must be at least 1e-4",
-            });
+            return Err(HandError::param(
+                "accept_spacing",
+                self.accept_spacing,
+                "must be at least 1e-4",
+            ));
         }
         Ok(())
     }
@@ -228,16 +207,33 @@ pub struct Verdict {
     pub pad_errors: Vec<f64>,
     /// Per pad: signed height over the surface.
     pub pad_heights: Vec<f64>,
-    /// Deepest penetration of a body link (0 when clear) and that link.
-    pub penetration: (f64, Option<usize>),
-    /// Deepest penetration of a grasp fingertip's own link and that link.
-    pub tip_penetration: (f64, Option<usize>),
-    /// Qµ at the realised contacts.
-    pub q: f64,
     /// The realised contacts: surface points nearest the pads with outward normals.
     pub contacts: Vec<Target>,
+    /// The rest of the test; `None` when a pad is off its contact (the test stops there: the
+    /// grasp is rejected whatever the rest says).
+    pub measured: Option<Measured>,
+}
+
+/// What the acceptance test measures once the pads are on their contacts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measured {
+    /// Deepest penetration of a body link (0 when clear).
+    pub penetration: Depth,
+    /// Deepest penetration of a grasp fingertip's own link.
+    pub tip_penetration: Depth,
+    /// Qµ at the realised contacts.
+    pub q: f64,
     /// A self-colliding link pair, if any.
     pub self_collision: Option<(usize, usize)>,
+}
+
+/// A penetration depth and the link that reaches it (`None` when nothing penetrates).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Depth {
+    /// Depth (object units, ≥ 0).
+    pub depth: f64,
+    /// The deepest link.
+    pub link: Option<usize>,
 }
 
 /// Sample points of one link's collision shapes, in clusters (for culling).
@@ -443,15 +439,9 @@ impl Realiser {
         row[5] += c.z;
         let gh = pose.rotation.inverse() * g;
         for &ji in &self.chains[link] {
-            let j = &hand.kin.joints[ji];
-            let Some(d) = j.drive else { continue };
-            let frame = &ws.frames[ji];
-            let a = frame.rotation * j.axis.into_inner();
-            let col = match j.kind {
-                JointKind::Prismatic => a,
-                _ => a.cross(&(p_h - frame.translation.vector)),
-            };
-            row[6 + d.dof] += d.multiplier * col.dot(&gh);
+            if let Some((dof, m, col)) = hand.kin.point_column(ji, ws, p_h) {
+                row[6 + dof] += m * col.dot(&gh);
+            }
         }
     }
 
@@ -474,13 +464,9 @@ impl Realiser {
         row[5] += c.z;
         let gh = pose.rotation.inverse() * g;
         for &ji in &hand.tips[t].chain {
-            let j = &hand.kin.joints[ji];
-            let Some(d) = j.drive else { continue };
-            if j.kind == JointKind::Prismatic {
-                continue;
+            if let Some((dof, m, col)) = hand.kin.direction_column(ji, ws, n_h) {
+                row[6 + dof] += m * col.dot(&gh);
             }
-            let a = ws.frames[ji].rotation * j.axis.into_inner();
-            row[6 + d.dof] += d.multiplier * a.cross(n_h).dot(&gh);
         }
     }
 
@@ -513,14 +499,13 @@ impl Realiser {
             }
         };
         let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
-        for (k, (&t, tg)) in hand.grasp.iter().zip(targets).enumerate() {
+        for (&t, tg) in hand.grasp.iter().zip(targets) {
             let tip = &hand.tips[t];
             let link = tip.link;
             let p_h = (ws.links[link] * tip.point).coords;
             let n_h = ws.links[link].rotation * tip.normal;
             let pw = (pose * Point3::from(p_h)).coords;
             let nw = pose.rotation * n_h;
-            let _ = k;
             for g in &axes {
                 let r = (pw - tg.position).dot(g);
                 emit(&mut normal, r, &|row| {
@@ -786,8 +771,6 @@ impl Realiser {
             .enumerate()
             .find(|(_, e)| **e > a.max_pad_error)
         {
-            // Off target: the rest is not measured (penetration 0 and Q 0 stand for "not
-            // measured" here).
             return Verdict {
                 failure: Some(Failure::OffTarget {
                     fingertip: k,
@@ -795,11 +778,8 @@ impl Realiser {
                 }),
                 pad_errors,
                 pad_heights,
-                penetration: (0.0, None),
-                tip_penetration: (0.0, None),
-                q: 0.0,
                 contacts,
-                self_collision: None,
+                measured: None,
             };
         }
         // Force closure at the realised contacts.
@@ -815,12 +795,13 @@ impl Realiser {
             edges: a.edges,
             torque_scale,
         };
+        // A wrench error (non-finite realised contacts) fails the test as Q = 0.
         let q = Evaluator::new().q(&grasp, &qp).unwrap_or(0.0);
         // Penetration: link samples against the object's signed distance (exact with a mesh;
         // evaluated where the local distance says the sample is within 5 mm of the surface),
         // then object samples inside the link shapes.
-        let mut pen = (0.0f64, None);
-        let mut tip_pen = (0.0f64, None);
+        let mut pen = Depth::default();
+        let mut tip_pen = Depth::default();
         for lp in &self.fine {
             let lw = ws.links[lp.link];
             let origin = (pose * Point3::from(lw.translation.vector)).coords;
@@ -851,22 +832,16 @@ impl Realiser {
                 }
             }
             let slot = if lp.tip { &mut tip_pen } else { &mut pen };
-            if deepest > slot.0 {
-                *slot = (deepest, Some(lp.link));
+            if deepest > slot.depth {
+                *slot = Depth {
+                    depth: deepest,
+                    link: Some(lp.link),
+                };
             }
         }
         let self_collision = collision.self_collision(&ws);
         let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
-        let failure = if let Some((k, e)) = pad_errors
-            .iter()
-            .enumerate()
-            .find(|(_, e)| **e > a.max_pad_error)
-        {
-            Some(Failure::OffTarget {
-                fingertip: k,
-                error: *e,
-            })
-        } else if let Some((k, h)) = pad_heights
+        let failure = if let Some((k, h)) = pad_heights
             .iter()
             .enumerate()
             .find(|(_, h)| h.abs() > a.max_pad_height)
@@ -877,15 +852,15 @@ impl Realiser {
             })
         } else if q <= 0.0 {
             Some(Failure::NotForceClosed { q })
-        } else if pen.0 > a.max_penetration {
+        } else if pen.depth > a.max_penetration {
             Some(Failure::Penetration {
-                link: name(pen.1),
-                depth: pen.0,
+                link: name(pen.link),
+                depth: pen.depth,
             })
-        } else if tip_pen.0 > a.max_tip_penetration {
+        } else if tip_pen.depth > a.max_tip_penetration {
             Some(Failure::FingertipPenetration {
-                link: name(tip_pen.1),
-                depth: tip_pen.0,
+                link: name(tip_pen.link),
+                depth: tip_pen.depth,
             })
         } else {
             self_collision.map(|(x, y)| Failure::SelfCollision {
@@ -897,11 +872,13 @@ impl Realiser {
             failure,
             pad_errors,
             pad_heights,
-            penetration: pen,
-            tip_penetration: tip_pen,
-            q,
             contacts,
-            self_collision,
+            measured: Some(Measured {
+                penetration: pen,
+                tip_penetration: tip_pen,
+                q,
+                self_collision,
+            }),
         }
     }
 }

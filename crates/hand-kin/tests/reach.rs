@@ -170,7 +170,7 @@ fn acceptance_names_penetration_and_pads_off_the_surface() {
     let v = th
         .realiser()
         .judge(&th.hand, &th.collision, &ball, &t, &realised, 10.0);
-    assert!(v.penetration.0 > 0.01, "{v:?}");
+    assert!(v.measured.unwrap().penetration.depth > 0.01, "{v:?}");
     let far = ObjectModel::from_mesh(&sphere(Vector3::new(5.0, 0.0, 0.0), 0.05), 5_000, 1).unwrap();
     let v = th
         .realiser()
@@ -179,7 +179,7 @@ fn acceptance_names_penetration_and_pads_off_the_surface() {
         matches!(v.failure, Some(hfts::hand::Failure::OffSurface { .. })),
         "{v:?}"
     );
-    assert_eq!(v.penetration.0, 0.0);
+    assert_eq!(v.measured.unwrap().penetration.depth, 0.0);
 }
 #[test]
 fn cache_round_trips_and_rejects_other_hands_and_damage() {
@@ -312,4 +312,135 @@ fn alternatives_never_do_worse() {
     }
     eprintln!("executable: {good1}/12 alone, {good4}/12 with alternatives");
     assert!(good4 >= good1);
+}
+
+/// Accepted grasps pass a check that shares none of the acceptance test's geometry code: pads by
+/// the `k` crate's forward kinematics, distances and normals from `hfts::scanner::Scene`'s BVH
+/// projection (sign from the nearest triangle's plane), link surfaces sampled by
+/// `hand_kin::scene::hand_points`, force closure by `grasp-wrench` at the surface points under
+/// the pads — the thresholds: pads within 2 mm of their contacts and of the surface,
+/// force-closed at µ = 0.5, body links at most 1 mm and grasp fingertip links at most 3 mm deep.
+#[test]
+fn accepted_grasps_pass_an_independent_check() {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let urdf = d.join("hands/allegro/allegro_right.urdf");
+    let th = table(50_000).with_alternatives(8);
+    let (mesh, _) = grasp_mesh::Mesh::load(&d.join("objects/pebble.obj")).unwrap();
+    // The fixture pebble is in normalised units; scale it to a 12 cm stone.
+    let t = mesh.transform();
+    let v: Vec<[f64; 3]> = mesh
+        .vertices()
+        .iter()
+        .map(|p| {
+            let p = t.to_input(p);
+            let s = 0.06
+                / mesh
+                    .vertices()
+                    .iter()
+                    .map(|q| t.to_input(q).norm())
+                    .fold(0.0, f64::max);
+            [p.x * s, p.y * s, p.z * s]
+        })
+        .collect();
+    let (mesh, _) = grasp_mesh::Mesh::from_triangles("stone", &v, mesh.faces()).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
+    let object = th.prepare_object(&cloud, Some(&mesh)).unwrap();
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius: th.hand.desc.radius,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let mut pl = Planner::new(&space, &graph, &th, &object, PlannerParams::default()).unwrap();
+    let scene = hfts::scanner::Scene::new(&mesh).unwrap();
+    let signed = |p: &Vector3<f64>| -> (f64, Vector3<f64>, Vector3<f64>) {
+        let (q, n) = scene.nearest_point(p).unwrap();
+        let d = (p - q).norm();
+        (if (p - q).dot(&n) < 0.0 { -d } else { d }, q, n)
+    };
+    let chain = k::Chain::<f64>::from_urdf_file(&urdf).unwrap();
+    let names: Vec<String> = chain.iter_joints().map(|j| j.name.clone()).collect();
+    let tips: Vec<usize> = th
+        .hand
+        .grasp
+        .iter()
+        .map(|&t| th.hand.tips[t].link)
+        .collect();
+    let mut accepted = 0;
+    for seed in 0..8 {
+        let o = pl
+            .plan(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+            .unwrap();
+        if !o.accepted {
+            continue;
+        }
+        accepted += 1;
+        let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
+        let pose = o.realisation.pose;
+        // Pads by k's forward kinematics.
+        let joint_values = th.hand.kin.joint_values(&q);
+        let kq: Vec<f64> = names
+            .iter()
+            .map(|n| {
+                let ji = th
+                    .hand
+                    .kin
+                    .joints
+                    .iter()
+                    .position(|j| &j.name == n)
+                    .unwrap();
+                joint_values[ji]
+            })
+            .collect();
+        chain.set_joint_positions_clamped(&kq);
+        chain.update_transforms();
+        let mut contacts = Vec::new();
+        for (k, &t) in th.hand.grasp.iter().enumerate() {
+            let tip = &th.hand.tips[t];
+            let link = &th.hand.kin.links[tip.link];
+            let node = chain
+                .iter()
+                .find(|n| n.link().as_ref().is_some_and(|l| &l.name == link))
+                .unwrap_or_else(|| panic!("link {link} in k's chain"));
+            let w = node.world_transform().unwrap();
+            let pk = w * k::nalgebra::Point3::new(tip.point.x, tip.point.y, tip.point.z);
+            let pad = (pose * nalgebra::Point3::new(pk.x, pk.y, pk.z)).coords;
+            assert!(
+                (pad - o.contacts[k]).norm() <= 0.002,
+                "pad {k} {:.4} m off its contact",
+                (pad - o.contacts[k]).norm()
+            );
+            let (h, s, n) = signed(&pad);
+            assert!(h.abs() <= 0.002, "pad {k} {h:.4} m off the surface");
+            contacts.push(grasp_wrench::Contact::new(nalgebra::Point3::from(s), -n));
+        }
+        let g = grasp_wrench::Grasp::new(contacts, nalgebra::Point3::from(object.centroid()));
+        let qp = grasp_wrench::QualityParams {
+            mu: 0.5,
+            edges: 8,
+            torque_scale: 1.0 / object.extent(),
+        };
+        assert!(
+            grasp_wrench::quality(&g, &qp).unwrap() > 0.0,
+            "not force-closed"
+        );
+        // Link surfaces against the true surface.
+        let mut ws = th.hand.workspace();
+        th.hand.forward(&q, &mut ws);
+        for (p, l) in hand_kin::scene::hand_points(&th.hand, &ws, &pose, 0.0015) {
+            let depth = -signed(&p).0;
+            let limit = if tips.contains(&l) { 0.003 } else { 0.001 };
+            assert!(
+                depth <= limit,
+                "link {} {depth:.4} m deep (limit {limit})",
+                th.hand.kin.links[l]
+            );
+        }
+    }
+    eprintln!("{accepted}/8 accepted, all pass the independent check");
+    assert!(accepted >= 1, "{accepted}/8");
 }

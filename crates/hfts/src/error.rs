@@ -100,6 +100,9 @@ pub enum HftsError {
     /// The hand model failed (reachability or realisation).
     #[error("hand: {0}")]
     Hand(String),
+    /// The hand model's own typed error (e.g. `hand_kin::HandError`; downcast to inspect it).
+    #[error("hand: {0}")]
+    HandModel(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
 impl HftsError {

@@ -50,7 +50,8 @@ pub struct Realisation<C> {
     pub normal_errors: Vec<f64>,
     /// Fingertip positions reached, object frame.
     pub fingertips: Vec<Vector3>,
-    /// Whether the hand collides with the object or itself.
+    /// Whether the hand collides with the object or itself (`false` when the hand's test did
+    /// not get that far: see [`Realisation::failure`]).
     pub collides: bool,
     /// Why the hand cannot execute this grasp; `None` when it can (the hand's own acceptance
     /// test: for `hand-kin`, pads on their contacts and on the surface, force closure at the
@@ -59,6 +60,9 @@ pub struct Realisation<C> {
     /// The contacts the realised pads make (surface point nearest each pad and its outward
     /// normal); the planned targets when the hand does not measure them.
     pub contacts: Vec<Target>,
+    /// Qµ at [`Realisation::contacts`] as the hand's acceptance test measured it; `None` when
+    /// not measured (no test, or it stopped at a pad off its contact).
+    pub contact_quality: Option<f64>,
 }
 
 /// Why a realised grasp is not executable, most basic cause first.
@@ -988,6 +992,7 @@ impl HandModel for TriangleHand {
             collides: false,
             failure: None,
             contacts: targets.to_vec(),
+            contact_quality: None,
         })
     }
 }
