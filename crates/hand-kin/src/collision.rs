@@ -61,12 +61,14 @@ pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f6
     Ok(v)
 }
 
-/// Whether `lp` (in the part's shape frame) is inside the part's shape, and its distance to the
-/// shape's boundary. parry projects a point inside a convex polyhedron onto itself even when
-/// asked for the boundary, so inside a polyhedron the depth is measured to the nearest face plane.
-fn boundary_distance(p: &Part, lp: PVec) -> (bool, f64) {
-    let inside = p.shape.as_ref().contains_local_point(lp);
-    if inside && let Some(poly) = p.shape.as_convex_polyhedron() {
+/// How deep `lp` (in the part's shape frame) lies inside the part's shape (its distance to the
+/// boundary), `None` when outside. parry projects a point inside a convex polyhedron onto itself
+/// even when asked for the boundary, so there the depth is measured to the nearest face plane.
+fn inside_depth(p: &Part, lp: PVec) -> Option<f64> {
+    if !p.shape.as_ref().contains_local_point(lp) {
+        return None;
+    }
+    if let Some(poly) = p.shape.as_convex_polyhedron() {
         let pts = poly.points();
         let adj = poly.vertices_adj_to_face();
         let d = poly
@@ -77,10 +79,10 @@ fn boundary_distance(p: &Part, lp: PVec) -> (bool, f64) {
                 f.normal.dot(v - lp)
             })
             .fold(f64::INFINITY, f64::min);
-        return (true, d.max(0.0));
+        return Some(d.max(0.0));
     }
     let q = p.shape.as_ref().project_local_point(lp, false).point;
-    (inside, (q - lp).length())
+    Some((q - lp).length())
 }
 
 /// The collision model of a hand.
@@ -208,7 +210,10 @@ impl CollisionModel {
             .filter(|p| p.link == link)
             .map(|p| {
                 let l = p.origin.inverse() * point;
-                boundary_distance(p, PVec::new(l.x, l.y, l.z)).1
+                let lp = PVec::new(l.x, l.y, l.z);
+                inside_depth(p, lp).unwrap_or_else(|| {
+                    (p.shape.as_ref().project_local_point(lp, false).point - lp).length()
+                })
             })
             .min_by(f64::total_cmp)
     }
@@ -359,10 +364,9 @@ impl CollisionModel {
                 continue;
             }
             let l = w.inverse() * nalgebra::Point3::from(*point);
-            let (inside, depth) = boundary_distance(p, PVec::new(l.x, l.y, l.z));
-            if !inside {
+            let Some(depth) = inside_depth(p, PVec::new(l.x, l.y, l.z)) else {
                 continue;
-            }
+            };
             best = Some(best.map_or(depth, |b: f64| b.max(depth)));
         }
         best
