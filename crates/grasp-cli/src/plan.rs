@@ -7,13 +7,13 @@ use hand_kin::Hand;
 use hand_kin::reach::{TableHand, TableParams, TableSource};
 use hand_kin::realise::AcceptParams;
 use hfts::hand::HandModel;
-use hfts::planner::{PlanOutcome, Planner, PlannerParams};
+use hfts::planner::{PlanOutcome, PlannerParams};
+use hfts::search::SearchParams;
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, UnitParams};
-use rayon::prelude::*;
 use serde_json::{Map, json};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[derive(Args, Debug)]
 pub struct PlanArgs {
@@ -203,45 +203,33 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         }
         Err(e) => return Err(e.into()),
     };
-    let t0 = Instant::now();
-    let budget = Duration::from_millis(a.budget_ms);
-    // Attempts in batches of a fixed size (results do not depend on the thread count; the
-    // budget decides only how many batches run).
-    let batch = a.grasps.max(4);
-    // (attempt, outcome, milliseconds since planning started when it finished)
-    type Attempt = (usize, PlanOutcome<Vec<f32>>, f64);
-    let mut attempts: Vec<Attempt> = Vec::new();
-    let mut accepted = 0usize;
-    let mut first_ms: Option<f64> = None;
-    let mut next = 0usize;
-    while accepted < a.grasps && t0.elapsed() < budget {
-        let outcomes: Vec<Result<Attempt>> = (next..next + batch)
-            .into_par_iter()
-            .map(|k| {
-                let mut pl = Planner::new(&space, &graph, &th, &object, params)?;
-                let mut rng = grasp_wrench::sampling::task_rng(a.seed, k as u64);
-                let o = pl.plan(&mut rng)?;
-                Ok::<Attempt, anyhow::Error>((k, o, t0.elapsed().as_secs_f64() * 1e3))
-            })
-            .collect();
-        next += batch;
-        for o in outcomes {
-            let (k, o, at) = o?;
-            if o.accepted {
-                accepted += 1;
-                first_ms.get_or_insert(at);
-            }
-            attempts.push((k, o, at));
-        }
-    }
+    let found = hfts::search::search(
+        &space,
+        &graph,
+        &th,
+        &object,
+        params,
+        &SearchParams {
+            wanted: a.grasps,
+            budget: Duration::from_millis(a.budget_ms),
+            seed: a.seed,
+            ..Default::default()
+        },
+    )?;
+    let accepted = found.accepted;
+    let attempts: Vec<(usize, &PlanOutcome<Vec<f32>>)> = found
+        .attempts
+        .iter()
+        .map(|t| (t.index, &t.outcome))
+        .collect();
     // The scene shows the first accepted grasp, else the first attempt.
     let first = attempts
         .iter()
-        .map(|(_, o, _)| o)
+        .map(|&(_, o)| o)
         .find(|o| o.accepted)
-        .or(attempts.first().map(|(_, o, _)| o));
+        .or(attempts.first().map(|&(_, o)| o));
     let mut printed = 0usize;
-    for (k, o, _) in &attempts {
+    for &(k, o) in &attempts {
         let take = o.accepted && printed < a.grasps;
         printed += usize::from(take);
         if !(take || (a.keep_rejected && !o.accepted)) {
@@ -254,18 +242,14 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         let p = o.realisation.pose;
         let r = p.rotation;
         let v3 = |v: &hfts::Vector3| json!([v.x, v.y, v.z]);
-        let reason = if o.accepted {
-            None
-        } else {
-            Some(rejection(o, &params))
-        };
+        let reason = o.rejection(&params);
         println!(
             "{}",
             json!({
                 "attempt": k,
                 "accepted": o.accepted,
-                "reason": reason.as_ref().map(|(_, t)| t.clone()),
-                "reason_category": reason.as_ref().map(|(c, _)| *c),
+                "reason": reason.as_ref().map(|r| r.to_string()),
+                "reason_category": reason.as_ref().map(|r| r.category()),
                 "contacts": o.contacts.iter().map(v3).collect::<Vec<_>>(),
                 "normals": o.normals.iter().map(|n| v3(&(-n))).collect::<Vec<_>>(),
                 "realised_contacts": o.realisation.contacts.iter().map(|c| v3(&c.position)).collect::<Vec<_>>(),
@@ -289,9 +273,10 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         accepted.min(a.grasps),
         a.grasps,
         attempts.len(),
-        t0.elapsed().as_secs_f64() * 1e3,
-        first_ms.map_or(String::new(), |t| format!(
-            " (first accepted after {t:.0} ms)"
+        found.elapsed.as_secs_f64() * 1e3,
+        found.first_accepted.map_or(String::new(), |t| format!(
+            " (first accepted after {:.0} ms)",
+            t.as_secs_f64() * 1e3
         )),
         if object.has_mesh() {
             ", judged on the mesh"
@@ -327,26 +312,4 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     } else {
         ExitCode::from(NOT_ENOUGH)
     })
-}
-
-/// Why an attempt was not accepted: a category and a sentence.
-fn rejection(o: &PlanOutcome<Vec<f32>>, p: &PlannerParams) -> (&'static str, String) {
-    if o.q <= 0.0 {
-        (
-            "unstable_plan",
-            "the planned contacts are not force-closed".into(),
-        )
-    } else if o.residual > p.max_residual {
-        (
-            "unreachable",
-            format!(
-                "reachability residual {:.4} over the bound {}",
-                o.residual, p.max_residual
-            ),
-        )
-    } else if let Some(f) = &o.realisation.failure {
-        (f.category(), f.to_string())
-    } else {
-        ("off_target", "a pad is off its contact".into())
-    }
 }

@@ -11,7 +11,9 @@ use crate::model::{Kinematics, Shape, Workspace};
 use hfts::Vector3;
 use nalgebra::Isometry3;
 use parry3d_f64::math::{Pose, Rotation, Vector as PVec};
-use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, SharedShape};
+use parry3d_f64::shape::{
+    Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, SharedShape, SupportMap,
+};
 
 /// A link's collision shape, ready for parry.
 struct Part {
@@ -19,46 +21,189 @@ struct Part {
     /// Pose of the shape in its link frame (including the URDF-cylinder-to-parry-axis turn).
     origin: Isometry3<f64>,
     shape: SharedShape,
-    /// Radius of a sphere around the shape's origin that contains it.
+    /// Centre (in the shape frame) and radius of a sphere that contains the shape: the
+    /// bounding-volume prefilter of the pair tests.
+    centre: PVec,
     reach: f64,
+    /// The hull's support function by hill climbing, for meshes.
+    hull: Option<ClimbingHull>,
 }
 
-/// The finite vertices of a mesh file, scaled by the URDF `scale`: OBJ, STL and PLY through
-/// `grasp-mesh`'s readers, COLLADA (`.dae`) through mesh-loader (every geometry of the document,
-/// with its `<unit>` and the instancing nodes' transforms applied — mesh-loader 0.1 scales the
-/// vertices by the unit but not the nodes' translations, which matters only for documents in
-/// units other than metres that also translate their nodes). The error is a reason for
-/// [`HandError::BadMesh`].
-pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f64; 3]>, String> {
+impl Part {
+    /// The shape's support map: the hill-climbing hull for meshes, parry's own otherwise.
+    fn support(&self) -> &dyn SupportMap {
+        match &self.hull {
+            Some(h) => h,
+            None => self
+                .shape
+                .as_ref()
+                .as_support_map()
+                .expect("hand parts are convex primitives or hulls"),
+        }
+    }
+}
+
+/// A convex hull's support function by hill climbing over its vertex graph, exact (on a convex
+/// polytope a vertex no edge improves on is a maximum) and sublinear: parry's
+/// `ConvexPolyhedron` scans every vertex per call, and scanned fingertip meshes give hulls of
+/// thousands of vertices (the LEAP's fingertips: 6254), where the scan was 90 % of a table
+/// build. The climb starts from the best of the support vertices of 26 fixed directions.
+struct ClimbingHull {
+    points: Vec<PVec>,
+    /// Neighbours of vertex `i`: `adj[start[i]..start[i + 1]]`.
+    start: Vec<u32>,
+    adj: Vec<u32>,
+    seeds: Vec<u32>,
+}
+
+impl ClimbingHull {
+    fn new(poly: &ConvexPolyhedron) -> Self {
+        let points = poly.points().to_vec();
+        let n = points.len();
+        let mut nb: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for e in poly.edges() {
+            let [a, b] = e.vertices;
+            nb[a as usize].push(b);
+            nb[b as usize].push(a);
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut adj = Vec::new();
+        for v in &mut nb {
+            v.sort_unstable();
+            v.dedup();
+            start.push(adj.len() as u32);
+            adj.extend_from_slice(v);
+        }
+        start.push(adj.len() as u32);
+        let mut seeds: Vec<u32> = Vec::new();
+        for x in -1i32..=1 {
+            for y in -1i32..=1 {
+                for z in -1i32..=1 {
+                    if x == 0 && y == 0 && z == 0 {
+                        continue;
+                    }
+                    let d = PVec::new(x as f64, y as f64, z as f64);
+                    let best = (0..n)
+                        .max_by(|&i, &j| points[i].dot(d).total_cmp(&points[j].dot(d)))
+                        .unwrap_or(0) as u32;
+                    if !seeds.contains(&best) {
+                        seeds.push(best);
+                    }
+                }
+            }
+        }
+        Self {
+            points,
+            start,
+            adj,
+            seeds,
+        }
+    }
+}
+
+impl SupportMap for ClimbingHull {
+    fn local_support_point(&self, dir: PVec) -> PVec {
+        let mut at = self.seeds[0] as usize;
+        let mut best = self.points[at].dot(dir);
+        for &s in &self.seeds[1..] {
+            let v = self.points[s as usize].dot(dir);
+            if v > best {
+                best = v;
+                at = s as usize;
+            }
+        }
+        // Each step strictly increases the support value, so the climb ends.
+        loop {
+            let mut next = at;
+            for &j in &self.adj[self.start[at] as usize..self.start[at + 1] as usize] {
+                let v = self.points[j as usize].dot(dir);
+                if v > best {
+                    best = v;
+                    next = j as usize;
+                }
+            }
+            if next == at {
+                return self.points[at];
+            }
+            at = next;
+        }
+    }
+}
+
+/// The vertices and triangles of a mesh file, scaled by the URDF `scale`: OBJ, STL and PLY
+/// through `grasp-mesh`'s readers (polygons fanned into triangles), COLLADA (`.dae`) through
+/// mesh-loader (every geometry of the document, with its `<unit>` and the instancing nodes'
+/// transforms applied — mesh-loader 0.1 scales the vertices by the unit but not the nodes'
+/// translations, which matters only for documents in units other than metres that also
+/// translate their nodes). Triangles touching a non-finite vertex or out of range are dropped.
+/// The error is a reason for [`HandError::BadMesh`].
+pub fn mesh_triangles(
+    path: &std::path::Path,
+    scale: &[f64; 3],
+) -> Result<(Vec<[f64; 3]>, Vec<[u32; 3]>), String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    let raw: Vec<[f64; 3]> = if ext == "dae" {
+    let (raw, tris): (Vec<[f64; 3]>, Vec<[u32; 3]>) = if ext == "dae" {
         let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
         let scene =
             mesh_loader::collada::from_slice(&bytes).map_err(|e| format!("COLLADA: {e}"))?;
-        scene
-            .meshes
-            .iter()
-            .flat_map(|m| m.vertices.iter())
-            .map(|v| [v[0] as f64, v[1] as f64, v[2] as f64])
-            .collect()
+        let mut v = Vec::new();
+        let mut t = Vec::new();
+        for m in &scene.meshes {
+            let base = v.len() as u32;
+            v.extend(
+                m.vertices
+                    .iter()
+                    .map(|p| [p[0] as f64, p[1] as f64, p[2] as f64]),
+            );
+            t.extend(
+                m.faces
+                    .iter()
+                    .map(|f| [f[0] + base, f[1] + base, f[2] + base]),
+            );
+        }
+        (v, t)
     } else {
-        grasp_mesh::io::read_raw(path)
-            .map_err(|e| e.to_string())?
-            .positions
+        let r = grasp_mesh::io::read_raw(path).map_err(|e| e.to_string())?;
+        let mut t = Vec::new();
+        for poly in &r.polygons {
+            for k in 1..poly.len().saturating_sub(1) {
+                let idx = [poly[0], poly[k], poly[k + 1]];
+                if idx.iter().all(|&i| i <= u32::MAX as u64) {
+                    t.push(idx.map(|i| i as u32));
+                }
+            }
+        }
+        (r.positions, t)
     };
-    let v: Vec<[f64; 3]> = raw
+    let finite: Vec<bool> = raw
         .iter()
-        .filter(|p| p.iter().all(|x| x.is_finite()))
-        .map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]])
+        .map(|p| p.iter().all(|x| x.is_finite()))
         .collect();
-    if v.is_empty() {
+    if !finite.iter().any(|&f| f) {
         return Err("the mesh has no finite vertices".into());
     }
-    Ok(v)
+    let v: Vec<[f64; 3]> = raw
+        .iter()
+        .map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]])
+        .collect();
+    let t = tris
+        .into_iter()
+        .filter(|t| t.iter().all(|&i| finite.get(i as usize) == Some(&true)))
+        .collect();
+    Ok((v, t))
+}
+
+/// The finite vertices of a mesh file, scaled by the URDF `scale` (read as
+/// [`mesh_triangles`]). The error is a reason for [`HandError::BadMesh`].
+pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f64; 3]>, String> {
+    let (v, _) = mesh_triangles(path, scale)?;
+    Ok(v.into_iter()
+        .filter(|p| p.iter().all(|x| x.is_finite()))
+        .collect())
 }
 
 /// How deep `lp` (in the part's shape frame) lies inside the part's shape (its distance to the
@@ -90,6 +235,11 @@ pub struct CollisionModel {
     parts: Vec<Part>,
     /// Link pairs checked for self-collision.
     pairs: Vec<(usize, usize)>,
+}
+
+/// The centre of `p`'s bounding sphere at shape pose `w`.
+fn centre_of(w: &Isometry3<f64>, p: &Part) -> nalgebra::Point3<f64> {
+    w * nalgebra::Point3::new(p.centre.x, p.centre.y, p.centre.z)
 }
 
 fn to_pose(iso: &Isometry3<f64>) -> Pose {
@@ -150,15 +300,32 @@ impl CollisionModel {
                         let hull = ConvexPolyhedron::from_convex_hull(&pts).ok_or_else(|| {
                             bad("no convex hull (fewer than 4 points not on a plane)".into())
                         })?;
-                        let reach = pts.iter().map(|p| p.length()).fold(0.0, f64::max);
-                        (SharedShape::new(hull), Isometry3::identity(), reach)
+                        (SharedShape::new(hull), Isometry3::identity(), 0.0)
                     }
+                };
+                let (centre, reach, hull) = match shape.as_convex_polyhedron() {
+                    Some(poly) => {
+                        let pts = poly.points();
+                        let (lo, hi) = pts.iter().fold(
+                            (PVec::splat(f64::INFINITY), PVec::splat(f64::NEG_INFINITY)),
+                            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+                        );
+                        let centre = (lo + hi) * 0.5;
+                        let r = pts
+                            .iter()
+                            .map(|p| (*p - centre).length())
+                            .fold(0.0, f64::max);
+                        (centre, r, Some(ClimbingHull::new(poly)))
+                    }
+                    None => (PVec::ZERO, reach, None),
                 };
                 parts.push(Part {
                     link: l,
                     origin: c.origin * turn,
                     shape,
+                    centre,
                     reach,
+                    hull,
                 });
             }
         }
@@ -360,7 +527,7 @@ impl CollisionModel {
         let mut best: Option<f64> = None;
         for p in self.parts.iter().filter(|p| p.link == link) {
             let w = pose * ws.links[link] * p.origin;
-            if (w.translation.vector - point).norm() > p.reach {
+            if (centre_of(&w, p).coords - point).norm() > p.reach {
                 continue;
             }
             let l = w.inverse() * nalgebra::Point3::from(*point);
@@ -396,18 +563,16 @@ impl CollisionModel {
             let wa = base * links[a] * pa.origin;
             for pb in self.parts.iter().filter(|p| p.link == b) {
                 let wb = base * links[b] * pb.origin;
-                if (wa.translation.vector - wb.translation.vector).norm() > pa.reach + pb.reach {
+                let (ca, cb) = (centre_of(&wa, pa), centre_of(&wb, pb));
+                if (ca - cb).norm() > pa.reach + pb.reach {
                     continue;
                 }
-                let hit = parry3d_f64::query::intersection_test(
-                    &to_pose(&wa),
-                    pa.shape.as_ref(),
-                    &to_pose(&wb),
-                    pb.shape.as_ref(),
-                )
-                .map(|r| r.intersecting)
-                .unwrap_or(false);
-                if hit {
+                let pos12 = to_pose(&(wa.inverse() * wb));
+                if parry3d_f64::query::details::intersection_test_support_map_support_map(
+                    &pos12,
+                    pa.support(),
+                    pb.support(),
+                ) {
                     return true;
                 }
             }
@@ -453,7 +618,7 @@ impl CollisionModel {
             .filter(|p| links.is_none_or(|l| l.contains(&p.link)))
         {
             let w = pose * ws.links[p.link] * p.origin;
-            let c = w.translation.vector;
+            let c = centre_of(&w, p).coords;
             let inv = w.inverse();
             let mut hit = false;
             tree.within(points, &c, p.reach, |i| {

@@ -80,6 +80,91 @@ pub struct TableHand {
     realiser: Realiser,
 }
 
+/// How far apart the grasp fingertips' pads can be, over the table's configurations: the
+/// largest pairwise pad distance of each configuration, at its smallest (`closed`: the hand
+/// cannot bring its pads nearer together than this) and at its largest (`open`: its widest
+/// grip).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Span {
+    /// Smallest, over configurations, of the largest pairwise pad distance.
+    pub closed: f64,
+    /// Largest pairwise pad distance of any configuration.
+    pub open: f64,
+}
+
+/// Whether a hand can span an object at all (see [`Span::fit`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fit {
+    /// The object's size is within the hand's span.
+    Spannable,
+    /// The object's smallest width (over all directions) exceeds the hand's widest grip.
+    TooLarge {
+        /// The object's smallest width.
+        width: f64,
+        /// [`Span::open`].
+        open: f64,
+    },
+    /// The object's largest extent (its diameter) is below the hand's closest pad spread.
+    TooSmall {
+        /// The object's diameter.
+        extent: f64,
+        /// [`Span::closed`].
+        closed: f64,
+    },
+}
+
+impl Span {
+    /// The rule for objects a hand cannot span. Three contacts on an object lie within its
+    /// diameter of each other, so an object whose diameter is below `closed` cannot be grasped
+    /// with the three pads (*too small*, strict). An object whose smallest width exceeds `open`
+    /// cannot be held across any of its widths (*too large*): near-strict for convex objects
+    /// (three contacts in a patch narrower than the object face nearly the same way), a
+    /// heuristic for non-convex ones (a handle thinner than the body can still be pinched) —
+    /// which is why the report still plans in such cells and says when a grasp was found
+    /// anyway. Widths are measured over 2000 directions of a half-sphere (error well below
+    /// 0.1 % of the extent). Fewer than two finite points give `Spannable`.
+    pub fn fit(&self, points: &[Vector3]) -> Fit {
+        let pts: Vec<&Vector3> = points
+            .iter()
+            .filter(|p| p.iter().all(|x| x.is_finite()))
+            .collect();
+        if pts.len() < 2 {
+            return Fit::Spannable;
+        }
+        let n = 2000;
+        let mut width = f64::INFINITY;
+        let mut extent: f64 = 0.0;
+        for k in 0..n {
+            // A Fibonacci half-sphere of directions (a width is the same along ±d).
+            let z = 1.0 - (k as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).max(0.0).sqrt();
+            let t = k as f64 * 2.399_963_229_728_653;
+            let d = Vector3::new(r * t.cos(), r * t.sin(), z);
+            let (lo, hi) = pts
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                    let v = p.dot(&d);
+                    (lo.min(v), hi.max(v))
+                });
+            width = width.min(hi - lo);
+            extent = extent.max(hi - lo);
+        }
+        if width > self.open {
+            Fit::TooLarge {
+                width,
+                open: self.open,
+            }
+        } else if extent < self.closed {
+            Fit::TooSmall {
+                extent,
+                closed: self.closed,
+            }
+        } else {
+            Fit::Spannable
+        }
+    }
+}
+
 /// FNV-1a offset basis.
 const FNV_BASIS: u64 = 0xcbf2_9ce4_8422_2325;
 
@@ -570,6 +655,17 @@ impl TableHand {
                 1.5 * self.hand.desc.radius,
                 Some(&self.body),
             )
+    }
+
+    /// How far apart the grasp fingertips' pads can be over the stored configurations.
+    pub fn span(&self) -> Span {
+        let (mut closed, mut open) = (f64::INFINITY, 0.0f64);
+        for c in self.table.codes() {
+            let widest = c[0].max(c[1]).max(c[2]);
+            closed = closed.min(widest);
+            open = open.max(widest);
+        }
+        Span { closed, open }
     }
 
     /// Sets how many stored configurations a realisation tries (the table's, then the

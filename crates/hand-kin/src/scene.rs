@@ -85,3 +85,150 @@ fn sphere(r: f64, spacing: f64, c: Vector3, push: &mut impl FnMut(Vector3)) {
         push(c + Vector3::new(rr * a.cos(), rr * a.sin(), z) * r);
     }
 }
+
+/// One collision shape of a link as a triangle mesh, in the link's frame.
+#[derive(Debug, Clone)]
+pub struct LinkMesh {
+    /// The link's index.
+    pub link: usize,
+    /// Vertices in the link frame (the URDF collision origin applied).
+    pub vertices: Vec<Vector3>,
+    /// Triangles (vertex indices, counter-clockwise seen from outside where the file is).
+    pub triangles: Vec<[u32; 3]>,
+}
+
+/// The hand's collision geometry as triangle meshes (mesh files as they are, primitives
+/// tessellated), for pictures, scene files and surface checks; read once.
+#[derive(Debug, Clone)]
+pub struct HandMeshes {
+    /// Every collision shape of every link.
+    pub parts: Vec<LinkMesh>,
+}
+
+impl HandMeshes {
+    /// Reads the mesh files of `hand`'s collision shapes and tessellates its primitives
+    /// (`segments` around circles, at least 8).
+    pub fn load(hand: &Hand, segments: u32) -> Result<Self, crate::HandError> {
+        use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder};
+        let around = segments.max(8);
+        let kin = &hand.kin;
+        let mut parts = Vec::new();
+        for (l, cols) in kin.collisions.iter().enumerate() {
+            for c in cols {
+                let (v, t): (Vec<Vector3>, Vec<[u32; 3]>) = match &c.shape {
+                    Shape::Mesh(path, scale) => {
+                        let (v, t) =
+                            crate::collision::mesh_triangles(path, scale).map_err(|reason| {
+                                crate::HandError::BadMesh {
+                                    path: kin.path.clone(),
+                                    link: kin.links[l].clone(),
+                                    mesh: path.clone(),
+                                    reason,
+                                }
+                            })?;
+                        (
+                            v.iter().map(|p| Vector3::new(p[0], p[1], p[2])).collect(),
+                            t,
+                        )
+                    }
+                    Shape::Box(d) => from_parry(
+                        Cuboid::new(parry3d_f64::math::Vector::new(d[0], d[1], d[2]) * 0.5)
+                            .to_trimesh(),
+                        None,
+                    ),
+                    Shape::Sphere(r) => {
+                        from_parry(Ball::new(*r).to_trimesh(around, around / 2), None)
+                    }
+                    // parry's cylinders and this capsule constructor run along y; URDF's along z.
+                    Shape::Cylinder(r, len) => from_parry(
+                        Cylinder::new(len / 2.0, *r).to_trimesh(around),
+                        Some(Isometry3::rotation(
+                            nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2,
+                        )),
+                    ),
+                    Shape::Capsule(r, len) => from_parry(
+                        Capsule::new_z(len / 2.0, *r).to_trimesh(around, around / 2),
+                        None,
+                    ),
+                };
+                let vertices = v
+                    .iter()
+                    .map(|p| (c.origin * Point3::from(*p)).coords)
+                    .collect();
+                parts.push(LinkMesh {
+                    link: l,
+                    vertices,
+                    triangles: t,
+                });
+            }
+        }
+        Ok(Self { parts })
+    }
+
+    /// Every part's vertices placed by forward kinematics (`ws`) and the hand pose (object
+    /// frame), with its triangles.
+    pub fn posed<'a>(
+        &'a self,
+        ws: &'a Workspace,
+        pose: &'a Isometry3<f64>,
+    ) -> impl Iterator<Item = (usize, Vec<Vector3>, &'a [[u32; 3]])> + 'a {
+        self.parts.iter().map(move |p| {
+            let f = pose * ws.links[p.link];
+            (
+                p.link,
+                p.vertices
+                    .iter()
+                    .map(|v| (f * Point3::from(*v)).coords)
+                    .collect(),
+                p.triangles.as_slice(),
+            )
+        })
+    }
+
+    /// Points on every triangle at most about `spacing` apart (vertices, edge points and a
+    /// triangular lattice inside), in the link frames: `(link, point)`.
+    pub fn surface_points(&self, spacing: f64) -> Vec<(usize, Vector3)> {
+        let s = if spacing.is_finite() && spacing > 1e-5 {
+            spacing
+        } else {
+            1e-3
+        };
+        let mut out = Vec::new();
+        for p in &self.parts {
+            for v in &p.vertices {
+                out.push((p.link, *v));
+            }
+            for t in &p.triangles {
+                let [a, b, c] = t.map(|i| p.vertices[i as usize]);
+                let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+                let n = (longest / s).ceil() as usize;
+                if n < 2 {
+                    continue;
+                }
+                let n = n.min(200);
+                for i in 0..=n {
+                    for j in 0..=(n - i) {
+                        let (u, w) = (i as f64 / n as f64, j as f64 / n as f64);
+                        out.push((p.link, a + (b - a) * u + (c - a) * w));
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A parry tessellation (vertices, triangles) as ours, turned by `turn` when given.
+fn from_parry(
+    (v, t): (Vec<parry3d_f64::math::Vector>, Vec<[u32; 3]>),
+    turn: Option<Isometry3<f64>>,
+) -> (Vec<Vector3>, Vec<[u32; 3]>) {
+    let v = v
+        .iter()
+        .map(|p| {
+            let q = Point3::new(p.x, p.y, p.z);
+            turn.map_or(q, |t| t * q).coords
+        })
+        .collect();
+    (v, t)
+}

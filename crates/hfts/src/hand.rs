@@ -397,6 +397,11 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         self.codes.len()
     }
 
+    /// The stored codes (see [`code_into`]), in entry order.
+    pub fn codes(&self) -> &[[f64; K]] {
+        &self.codes
+    }
+
     /// Never true (construction rejects empty tables).
     pub fn is_empty(&self) -> bool {
         self.codes.is_empty()

@@ -48,6 +48,7 @@ pub mod planner;
 pub mod product;
 pub mod scanner;
 pub mod scene;
+pub mod search;
 pub mod units;
 
 pub use cloud::{NanPolicy, PointCloud};

@@ -157,6 +157,79 @@ pub struct PlanOutcome<C> {
     pub seconds: f64,
 }
 
+/// Why a grasp was not accepted, in the order the checks run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Rejection {
+    /// The planned contacts are not force-closed (Qµ ≤ 0).
+    UnstablePlan,
+    /// The reachability residual exceeds the bound.
+    Unreachable {
+        /// The residual R.
+        residual: f64,
+        /// The bound.
+        bound: f64,
+    },
+    /// The hand's acceptance test failed.
+    Hand(crate::hand::Failure),
+    /// The hand reported a collision (`Realisation::collides`) without a finer reason.
+    Collides,
+    /// A pad is farther from its contact than the planner's own tolerance.
+    OffTarget,
+}
+
+impl Rejection {
+    /// A short machine-readable name (`unstable_plan`, `unreachable`, the hand failure's
+    /// [`crate::hand::Failure::category`], `collides`, `off_target`).
+    pub fn category(&self) -> &'static str {
+        match self {
+            Rejection::UnstablePlan => "unstable_plan",
+            Rejection::Unreachable { .. } => "unreachable",
+            Rejection::Hand(f) => f.category(),
+            Rejection::Collides => "collides",
+            Rejection::OffTarget => "off_target",
+        }
+    }
+}
+
+impl std::fmt::Display for Rejection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Rejection::UnstablePlan => write!(f, "the planned contacts are not force-closed"),
+            Rejection::Unreachable { residual, bound } => {
+                write!(
+                    f,
+                    "reachability residual {residual:.4} over the bound {bound}"
+                )
+            }
+            Rejection::Hand(h) => write!(f, "{h}"),
+            Rejection::Collides => write!(f, "the hand collides with the object"),
+            Rejection::OffTarget => write!(f, "a pad is off its contact"),
+        }
+    }
+}
+
+impl<C> PlanOutcome<C> {
+    /// Why this grasp was not accepted under `params` (the planner's), `None` when it was.
+    pub fn rejection(&self, params: &PlannerParams) -> Option<Rejection> {
+        if self.accepted {
+            None
+        } else if self.q <= 0.0 {
+            Some(Rejection::UnstablePlan)
+        } else if self.residual > params.max_residual {
+            Some(Rejection::Unreachable {
+                residual: self.residual,
+                bound: params.max_residual,
+            })
+        } else if let Some(f) = &self.realisation.failure {
+            Some(Rejection::Hand(f.clone()))
+        } else if self.realisation.collides {
+            Some(Rejection::Collides)
+        } else {
+            Some(Rejection::OffTarget)
+        }
+    }
+}
+
 /// The planner: a fingertip space, its hierarchy, a hand and the object's cloud.
 pub struct Planner<'a, H: HandModel> {
     space: &'a FingertipSpace,
