@@ -93,7 +93,7 @@ pub struct Object {
     pub real: bool,
 }
 
-fn scaled(mesh: &Mesh, longest: f64) -> Result<Mesh> {
+pub fn scaled(mesh: &Mesh, longest: f64) -> Result<Mesh> {
     let t = mesh.transform();
     let v: Vec<Vector3> = mesh.vertices().iter().map(|p| t.to_input(p)).collect();
     let (lo, hi) = hfts::cloud::bounds(&v);

@@ -5,11 +5,14 @@
 //! `--quick` mode it checks every figure against its stored tolerance band
 //! (`fixtures/experiments/paper-a-quick-bands.ron`) and fails when one leaves it.
 
+mod check;
 mod hands_exp;
 mod hfts_exp;
+mod matrix_exp;
 mod paper_a;
 mod paper_b;
 mod plot;
+mod raster;
 mod render;
 mod report;
 
@@ -255,6 +258,18 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             let objs = hfts_exp::objects(&hcfg, &objects, scans.as_deref())?;
             hands_exp::run_all(&kcfg, &root, &objs, &mut rep, &out)?;
         }
+    }
+    if wanted("matrix") {
+        let path = root.join("fixtures/experiments/matrix.ron");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let file: matrix_exp::ConfigFile =
+            ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
+        let mut mcfg = if args.quick { file.quick } else { file.full };
+        if let Some(s) = args.seed {
+            mcfg.seed = s;
+        }
+        matrix_exp::run_all(&mcfg, &root, &mut rep, &out)?;
     }
     let total = t0.elapsed().as_secs_f64();
     rep.markdown

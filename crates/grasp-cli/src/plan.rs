@@ -83,7 +83,8 @@ pub struct PlanArgs {
     #[arg(long = "keep-rejected")]
     keep_rejected: bool,
     /// Write the object and the first accepted grasp's hand (the first attempt when none was
-    /// accepted) as a coloured PLY point set.
+    /// accepted): `.glb` as binary glTF 2.0 (the object mesh, each link's collision meshes as a
+    /// named node, contact spheres), any other name as a coloured PLY point set.
     #[arg(long = "out-scene")]
     out_scene: Option<PathBuf>,
 }
@@ -288,6 +289,39 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let mut ws = th.hand.workspace();
         th.hand.forward(&q, &mut ws);
+        let glb = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
+        if glb {
+            let meshes = hand_kin::scene::HandMeshes::load(&th.hand, 24)?;
+            let (verts, tris): (Vec<hfts::Vector3>, Vec<[u32; 3]>) = match &mesh {
+                Some(m) => {
+                    let t = m.transform();
+                    (
+                        m.vertices().iter().map(|v| t.to_input(v)).collect(),
+                        m.faces().to_vec(),
+                    )
+                }
+                None => (cloud.points().to_vec(), Vec::new()),
+            };
+            hand_kin::glb::GraspScene {
+                object: (&verts, &tris),
+                hand: &th.hand,
+                meshes: &meshes,
+                ws: &ws,
+                pose: &o.realisation.pose,
+                contacts: &o.contacts,
+                marker_radius: 0.004,
+            }
+            .write(path)?;
+            eprintln!("grasp plan: wrote {}", path.display());
+            return Ok(if accepted >= a.grasps {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(NOT_ENOUGH)
+            });
+        }
         let hp = hand_kin::scene::hand_points(&th.hand, &ws, &o.realisation.pose, 0.003);
         let mut pts: Vec<hfts::Vector3> = cloud.points().to_vec();
         let mut colours = vec![[190u8, 190, 190]; pts.len()];

@@ -30,6 +30,20 @@ struct Part {
 }
 
 impl Part {
+    /// Whether the shape contains `lp` (shape frame): GJK on the climbing hull for meshes.
+    fn contains(&self, lp: PVec) -> bool {
+        match &self.hull {
+            Some(h) => parry3d_f64::query::details::local_point_projection_on_support_map(
+                h,
+                &mut parry3d_f64::query::gjk::VoronoiSimplex::new(),
+                lp,
+                true,
+            )
+            .is_inside,
+            None => self.shape.as_ref().contains_local_point(lp),
+        }
+    }
+
     /// The shape's support map: the hill-climbing hull for meshes, parry's own otherwise.
     fn support(&self) -> &dyn SupportMap {
         match &self.hull {
@@ -210,7 +224,7 @@ pub fn mesh_vertices(path: &std::path::Path, scale: &[f64; 3]) -> Result<Vec<[f6
 /// boundary), `None` when outside. parry projects a point inside a convex polyhedron onto itself
 /// even when asked for the boundary, so there the depth is measured to the nearest face plane.
 fn inside_depth(p: &Part, lp: PVec) -> Option<f64> {
-    if !p.shape.as_ref().contains_local_point(lp) {
+    if !p.contains(lp) {
         return None;
     }
     if let Some(poly) = p.shape.as_convex_polyhedron() {
@@ -627,10 +641,7 @@ impl CollisionModel {
                     return false;
                 }
                 let l = inv * nalgebra::Point3::from(q);
-                if p.shape
-                    .as_ref()
-                    .contains_local_point(PVec::new(l.x, l.y, l.z))
-                {
+                if p.contains(PVec::new(l.x, l.y, l.z)) {
                     hit = true;
                     return true;
                 }

@@ -15,6 +15,7 @@
 
 pub mod collision;
 mod error;
+pub mod glb;
 pub mod hand;
 pub mod model;
 pub mod object;

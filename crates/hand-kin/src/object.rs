@@ -20,13 +20,19 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::PointQuery;
 use rand::SeedableRng;
+use rayon::prelude::*;
 use std::num::NonZero;
 
 /// Most surface samples [`ObjectModel::from_mesh`] draws.
 pub const MAX_SAMPLES: usize = 10_000_000;
 
-/// Cells per block side of the lazily filled distance grid.
+/// Cells per block side of the distance lattice.
 const B: usize = 8;
+
+/// Blocks farther than this (plus their half-diagonal) from the surface keep only their
+/// centre's distance, continued linearly: no point in them is within 4 mm of the surface, more
+/// than every clearance and tolerance of the realisation (at most 3 mm).
+const NEAR: f64 = 0.004;
 
 /// The sample distance on a regular lattice, filled a block at a time on first use (blocks are
 /// `OnceLock`s: threads share them, and every value is a pure function of the lattice point,
@@ -56,7 +62,11 @@ pub struct ObjectModel {
     field: Field,
     samples: Vec<Vector3>,
     normals: Vec<Vector3>,
-    tree: ImmutableKdTree<f64, 3>,
+    /// Over the samples relative to `origin`, in f32 (sub-micrometre at object sizes; half the
+    /// query time of f64).
+    tree: ImmutableKdTree<f32, 3>,
+    /// Where the tree's coordinates start.
+    origin: Vector3,
     /// Mean spacing of the samples.
     spacing: f64,
     /// The exact mesh (input frame and units), when known.
@@ -155,9 +165,14 @@ impl ObjectModel {
                 if l > 0.0 { n / l } else { Vector3::z() }
             })
             .collect();
-        let arr: Vec<[f64; 3]> = samples.iter().map(|p| [p.x, p.y, p.z]).collect();
-        let tree = ImmutableKdTree::new_from_slice(&arr);
         let centroid = samples.iter().sum::<Vector3>() / samples.len() as f64;
+        let origin = centroid;
+        let rel = |p: &Vector3| -> [f32; 3] {
+            let d = p - origin;
+            [d.x as f32, d.y as f32, d.z as f32]
+        };
+        let arr: Vec<[f32; 3]> = samples.iter().map(rel).collect();
+        let tree = ImmutableKdTree::new_from_slice(&arr);
         let extent = samples
             .iter()
             .map(|p| (p - centroid).norm())
@@ -169,9 +184,9 @@ impl ObjectModel {
         let step = (samples.len() / 256).max(1);
         let (mut sum, mut n) = (0.0, 0usize);
         for p in samples.iter().step_by(step) {
-            let nn = tree.nearest_n::<SquaredEuclidean>(&[p.x, p.y, p.z], NonZero::new(2).unwrap());
+            let nn = tree.nearest_n::<SquaredEuclidean>(&rel(p), NonZero::new(2).unwrap());
             if let Some(d) = nn.get(1) {
-                sum += d.distance.sqrt();
+                sum += (d.distance as f64).sqrt();
                 n += 1;
             }
         }
@@ -210,17 +225,29 @@ impl ObjectModel {
                 .map(|_| std::sync::OnceLock::new())
                 .collect(),
         };
-        Ok(Self {
+        let model = Self {
             field,
             samples,
             normals,
             tree,
+            origin,
             spacing,
             exact,
             name,
             centroid,
             extent,
-        })
+        };
+        // Fill the lattice now, on every thread: a block's values depend on the samples only,
+        // so the result is the same whatever the thread count, and no planning attempt pays
+        // for the blocks the first attempts would otherwise fill.
+        let [_, d1, d2] = model.field.dims;
+        (0..model.field.blocks.len())
+            .into_par_iter()
+            .with_min_len(8)
+            .for_each(|id| {
+                model.block([id / (d1 * d2), (id / d2) % d1, id % d2]);
+            });
+        Ok(model)
     }
 
     /// The object's name (file stem or cloud name).
@@ -260,7 +287,7 @@ impl ObjectModel {
 
     /// Local signed distance of `p` and its gradient: [`ObjectModel::sample_distance`] on a
     /// lattice (1.5 mm cells for fingertip-sized objects), trilinearly interpolated, filled
-    /// lazily; beyond the lattice (3 cm or more outside the samples' box) the distance to that
+    /// when the object is prepared; beyond the lattice (3 cm or more outside the samples' box) the distance to that
     /// box. A non-finite `p` gives a NaN distance.
     pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
         let f = &self.field;
@@ -324,9 +351,9 @@ impl ObjectModel {
                 + Vector3::new(b[0] as f64, b[1] as f64, b[2] as f64) * (2.0 * half)
                 + Vector3::repeat(half);
             let (d, n) = self.sample_distance(&c);
-            // Half-diagonal plus a centimetre: no point of the block is within 1 cm of the
-            // surface.
-            if d.abs() > 3f64.sqrt() * half + 0.01 {
+            // Half-diagonal plus NEAR: no point of the block is within NEAR of the surface,
+            // where the linear continuation stays beyond every margin the realiser uses.
+            if d.abs() > 3f64.sqrt() * half + NEAR {
                 return Block::Far { c, d, n };
             }
             let mut out = Vec::with_capacity((B + 1).pow(3));
@@ -351,7 +378,10 @@ impl ObjectModel {
     /// sample's outward normal: the height over the plane near the surface, the Euclidean
     /// distance (signed by the side of the plane) farther than two sample spacings along it.
     pub fn sample_distance(&self, p: &Vector3) -> (f64, Vector3) {
-        let nn = self.tree.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]);
+        let d = p - self.origin;
+        let nn = self
+            .tree
+            .nearest_one::<SquaredEuclidean>(&[d.x as f32, d.y as f32, d.z as f32]);
         let i = nn.item as usize;
         let n = self.normals[i];
         let d = p - self.samples[i];
@@ -391,8 +421,12 @@ impl ObjectModel {
 
     /// Surface samples within `r` of `c` (indices into [`ObjectModel::samples`]).
     pub fn samples_within(&self, c: &Vector3, r: f64) -> Vec<usize> {
+        let d = c - self.origin;
         self.tree
-            .within_unsorted::<SquaredEuclidean>(&[c.x, c.y, c.z], r * r)
+            .within_unsorted::<SquaredEuclidean>(
+                &[d.x as f32, d.y as f32, d.z as f32],
+                (r * r) as f32,
+            )
             .into_iter()
             .map(|n| n.item as usize)
             .collect()

@@ -241,7 +241,8 @@ struct LinkPoints {
     link: usize,
     /// Clusters: centre (link frame), radius, points (link frame).
     clusters: Vec<(Vector3, f64, Vec<Vector3>)>,
-    /// Radius about the link origin containing the shapes.
+    /// Centre (link frame) and radius of a sphere containing the points.
+    centre: Vector3,
     reach: f64,
     /// Whether this is a grasp fingertip's own link.
     tip: bool,
@@ -313,11 +314,23 @@ fn link_points(
     collision
         .surface_samples(spacing)
         .into_iter()
-        .map(|(link, points)| LinkPoints {
-            link,
-            reach: points.iter().map(|p| p.norm()).fold(0.0, f64::max),
-            clusters: thin_and_cluster(&points, spacing, 4.0 * spacing.max(0.003)),
-            tip: tips.contains(&link),
+        .map(|(link, points)| {
+            let (lo, hi) = points.iter().fold(
+                (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)),
+                |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+            );
+            let centre = if points.is_empty() {
+                Vector3::zeros()
+            } else {
+                (lo + hi) / 2.0
+            };
+            LinkPoints {
+                link,
+                centre,
+                reach: points.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max),
+                clusters: thin_and_cluster(&points, spacing, 4.0 * spacing.max(0.003)),
+                tip: tips.contains(&link),
+            }
         })
         .filter(|l| l.len() > 0 && l.link < hand.kin.links.len())
         .collect()
@@ -531,7 +544,7 @@ impl Realiser {
         if p.penetration_weight > 0.0 {
             for lp in &self.coarse {
                 let lw = ws.links[lp.link];
-                let origin = (pose * Point3::from(lw.translation.vector)).coords;
+                let origin = (pose * lw * Point3::from(lp.centre)).coords;
                 let margin = if lp.tip {
                     -p.tip_allowance
                 } else {
@@ -804,7 +817,7 @@ impl Realiser {
         let mut tip_pen = Depth::default();
         for lp in &self.fine {
             let lw = ws.links[lp.link];
-            let origin = (pose * Point3::from(lw.translation.vector)).coords;
+            let origin = (pose * lw * Point3::from(lp.centre)).coords;
             let (dc, _) = object.local_distance(&origin);
             if dc - lp.reach > 0.005 {
                 continue;

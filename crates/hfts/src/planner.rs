@@ -452,6 +452,13 @@ impl<'a, H: HandModel> Planner<'a, H> {
             rounds += 1;
             let (s, levels, it) = self.round(rng)?;
             iterations += it;
+            // A round whose plan fails the planner's own tests is not realised (realisation is
+            // the costly step and could not make it acceptable), except the last round's, which
+            // is returned.
+            let planned = s.q > 0.0 && s.reach.residual <= self.params.max_residual;
+            if !planned && rounds < self.params.max_rounds {
+                continue;
+            }
             let targets = self.targets_of(&s.tuple);
             let realisation = self.hand.realise(&targets, &s.reach, self.object)?;
             let within = self
