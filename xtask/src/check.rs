@@ -10,6 +10,7 @@
 
 use anyhow::{Context, Result, anyhow};
 use grasp_mesh::Vector3;
+use hand_kin::object::ObjectModel;
 use hand_kin::reach::TableHand;
 use hand_kin::scene::HandMeshes;
 use hfts::planner::PlanOutcome;
@@ -20,6 +21,76 @@ pub const PAD_TOL: f64 = 0.002;
 pub const BODY_TOL: f64 = 0.001;
 pub const TIP_TOL: f64 = 0.003;
 pub const MU: f64 = 0.5;
+
+/// The true object: its triangles (input units) and a nearest-triangle index.
+pub struct Truth {
+    pub scene: Scene,
+    pub vertices: Vec<Vector3>,
+    pub faces: Vec<[u32; 3]>,
+    pub centroid: Vector3,
+    /// Largest distance of a vertex from the centroid.
+    pub radius: f64,
+}
+
+impl Truth {
+    pub fn new(mesh: &grasp_mesh::Mesh) -> Result<Self> {
+        let t = mesh.transform();
+        let vertices: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
+        let centroid = vertices.iter().sum::<Vector3>() / vertices.len().max(1) as f64;
+        let radius = vertices
+            .iter()
+            .map(|v| (v - centroid).norm())
+            .fold(0.0, f64::max);
+        Ok(Self {
+            scene: Scene::new(mesh)?,
+            faces: mesh.faces().to_vec(),
+            vertices,
+            centroid,
+            radius,
+        })
+    }
+
+    /// Whether `p` is inside by ray parity: crossings of three fixed rays with the triangles
+    /// (Möller–Trumbore, brute force), the majority of the three parities. Independent of the
+    /// nearest-triangle sign, which flips near sharp edges and spikes.
+    fn inside_by_parity(&self, p: &Vector3) -> bool {
+        let dirs = [
+            Vector3::new(0.577, 0.577, 0.579).normalize(),
+            Vector3::new(-0.71, 0.33, -0.62).normalize(),
+            Vector3::new(0.21, -0.93, 0.30).normalize(),
+        ];
+        let votes = dirs
+            .iter()
+            .filter(|d| {
+                let mut n = 0usize;
+                for f in &self.faces {
+                    let [a, b, c] = f.map(|i| self.vertices[i as usize]);
+                    let (e1, e2) = (b - a, c - a);
+                    let h = d.cross(&e2);
+                    let det = e1.dot(&h);
+                    if det.abs() < 1e-15 {
+                        continue;
+                    }
+                    let s = p - a;
+                    let u = s.dot(&h) / det;
+                    if !(0.0..=1.0).contains(&u) {
+                        continue;
+                    }
+                    let q = s.cross(&e1);
+                    let v = d.dot(&q) / det;
+                    if v < 0.0 || u + v > 1.0 {
+                        continue;
+                    }
+                    if e2.dot(&q) / det > 0.0 {
+                        n += 1;
+                    }
+                }
+                n % 2 == 1
+            })
+            .count();
+        votes >= 2
+    }
+}
 
 /// The checker of one hand.
 pub struct Checker {
@@ -65,16 +136,25 @@ impl Checker {
     pub fn check(
         &self,
         th: &TableHand,
-        scene: &Scene,
-        (centroid, extent): (Vector3, f64),
+        truth: &Truth,
         o: &PlanOutcome<Vec<f32>>,
+        object: &ObjectModel,
     ) -> Result<(), String> {
+        let (scene, centroid, extent) = (&truth.scene, truth.centroid, truth.radius);
         let kin = &th.hand.kin;
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let pose = o.realisation.pose;
         let values = kin.joint_values(&q);
         let kq: Vec<f64> = self.order.iter().map(|&j| values[j]).collect();
-        self.chain.set_joint_positions_clamped(&kq);
+        // Unchecked: our descriptions may replace a URDF's placeholder limits (the Robotiq's
+        // 0..π); the limits checked here are the description's.
+        for (d, dof) in kin.dofs.iter().enumerate() {
+            // The realised configuration is stored in f32: allow its rounding.
+            if !(dof.lower - 1e-6..=dof.upper + 1e-6).contains(&q[d]) {
+                return Err(format!("joint {} = {:.4} outside its limits", dof.name, q[d]));
+            }
+        }
+        self.chain.set_joint_positions_unchecked(&kq);
         self.chain.update_transforms();
         let frame_of = |link: &str| -> Option<k::nalgebra::Isometry3<f64>> {
             self.chain
@@ -124,7 +204,9 @@ impl Checker {
             .iter()
             .map(|&t| th.hand.tips[t].link)
             .collect();
-        let mut worst: Option<(f64, usize)> = None;
+        // Points deeper than their limit by the nearest-triangle sign, deepest first; each is
+        // confirmed inside by ray parity before the grasp fails (up to 200 tried).
+        let mut flagged: Vec<(f64, usize, Vector3)> = Vec::new();
         for (l, p) in &self.surface {
             let Some(w) = &frames[*l] else { continue };
             let pk = w * k::nalgebra::Point3::new(p.x, p.y, p.z);
@@ -132,30 +214,31 @@ impl Checker {
             if (x - centroid).norm() > extent {
                 continue;
             }
-            let Some((h, _, _)) = signed(&x) else {
-                continue;
-            };
-            let depth = -h;
-            let limit = if tip_ids.contains(l) {
-                TIP_TOL
-            } else {
-                BODY_TOL
-            };
-            if depth > limit && worst.is_none_or(|(d, _)| depth - limit > d) {
-                worst = Some((depth - limit, *l));
+            let Some((h, _, _)) = signed(&x) else { continue };
+            let limit = if tip_ids.contains(l) { TIP_TOL } else { BODY_TOL };
+            if -h > limit {
+                flagged.push((-h - limit, *l, x));
             }
         }
-        if let Some((excess, l)) = worst {
-            let limit = if tip_ids.contains(&l) {
-                TIP_TOL
-            } else {
-                BODY_TOL
-            };
+        flagged.sort_by(|a, b| b.0.total_cmp(&a.0));
+        for (k, (excess, l, x)) in flagged.iter().enumerate() {
+            if k == 200 {
+                return Err(format!(
+                    "{} link points flagged inside, the first 200 not confirmed by ray parity",
+                    flagged.len()
+                ));
+            }
+            if !truth.inside_by_parity(x) {
+                continue;
+            }
+            let limit = if tip_ids.contains(l) { TIP_TOL } else { BODY_TOL };
             return Err(format!(
-                "link {} {:.1} mm deep in the object (limit {:.0} mm)",
-                kin.links[l],
+                "link {} {:.1} mm deep in the object (limit {:.0} mm; the acceptance test's \
+                 exact distance there: {:.1} mm)",
+                kin.links[*l],
                 (excess + limit) * 1e3,
-                limit * 1e3
+                limit * 1e3,
+                object.distance(x).0 * 1e3
             ));
         }
         Ok(())

@@ -6,7 +6,7 @@
 //! to the first accepted grasp is a one-core time. Every accepted grasp is then judged by the
 //! independent check ([`crate::check`]): the matrix's precision.
 
-use crate::check::Checker;
+use crate::check::{Checker, Truth};
 use crate::hfts_exp::median;
 use crate::raster::{Panel, Tri, render_grid};
 use crate::report::{Report, bar, f};
@@ -19,7 +19,6 @@ use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::hand::HandModel;
 use hfts::planner::{PlanOutcome, PlannerParams};
-use hfts::scanner::Scene;
 use hfts::search::{SearchParams, search};
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
 use indicatif::ParallelProgressIterator;
@@ -50,10 +49,16 @@ pub struct Config {
     /// Table samples per hand.
     pub samples: usize,
     pub runs: usize,
+    /// Each run stops at its first accepted grasp, after `max_attempts` attempts, or when
+    /// `budget_ms` is spent — whichever comes first (the attempt cap keeps the matrix the same
+    /// on any machine; the budget is the user's deadline).
+    pub max_attempts: usize,
     pub budget_ms: u64,
     /// Points sampled from each mesh (as `grasp plan --points`).
     pub points: usize,
     pub starts: usize,
+    /// The planner's bound on the reachability residual (E: 0.05).
+    pub max_residual: f64,
     pub hands: Vec<MatrixHand>,
     /// Our fixture objects (stem in fixtures/objects, longest extent in metres).
     pub fixtures: Vec<(String, f64)>,
@@ -220,18 +225,13 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         Ok(x) => x,
         Err(e) => return fail(format!("object: {e}")),
     };
-    let scene = match Scene::new(&o.mesh) {
+    let truth = match Truth::new(&o.mesh) {
         Ok(s) => s,
         Err(e) => return fail(format!("scene: {e}")),
     };
-    let verts = input_vertices(&o.mesh);
-    let centroid = verts.iter().sum::<Vector3>() / verts.len().max(1) as f64;
-    let radius = verts
-        .iter()
-        .map(|v| (v - centroid).norm())
-        .fold(0.0, f64::max);
     let params = PlannerParams {
         max_position_error: Some(AcceptParams::default().max_pad_error),
+        max_residual: cfg.max_residual,
         ..Default::default()
     };
     let mut runs = Vec::new();
@@ -239,6 +239,7 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         let s = SearchParams {
             wanted: 1,
             budget: Duration::from_millis(cfg.budget_ms),
+            max_attempts: Some(cfg.max_attempts.max(1)),
             batch: 1,
             seed: cfg.seed ^ (task << 16) ^ r as u64,
             ..Default::default()
@@ -252,7 +253,28 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                     }
                 }
                 let grasp = found.accepted().next().map(|a| {
-                    let v = checker.check(th, &scene, (centroid, radius), &a.outcome);
+                    let v = checker
+                        .check(th, &truth, &a.outcome, &object)
+                        .map_err(|e| {
+                            // Acceptance again on this grasp, for the record.
+                            let targets: Vec<hfts::hand::Target> = a
+                                .outcome
+                                .contacts
+                                .iter()
+                                .zip(&a.outcome.normals)
+                                .map(|(p, n)| hfts::hand::Target {
+                                    position: *p,
+                                    normal: *n,
+                                })
+                                .collect();
+                            let v = th.judge_on(&targets, &a.outcome.realisation, &object);
+                            format!(
+                                "{e}; acceptance again: {}, deepest link {:.1} mm, fingertip link {:.1} mm",
+                                v.failure.map_or("passes".to_string(), |f| f.to_string()),
+                                v.measured.as_ref().map_or(f64::NAN, |m| m.penetration.depth * 1e3),
+                                v.measured.as_ref().map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3),
+                            )
+                        });
                     (a.outcome.clone(), v)
                 });
                 runs.push(Run {

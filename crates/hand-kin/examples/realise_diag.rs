@@ -1,0 +1,112 @@
+//! Diagnostics of the realisation on one hand and mesh: for planned grasps, the pad errors
+//! after realisation with the default parameters and with variants (more iterations, no
+//! penetration term), from the table's configuration.
+//! `cargo run --release -p hand-kin --example realise_diag -- URDF DESCRIPTION MESH TABLE`
+use hand_kin::Hand;
+use hand_kin::reach::TableHand;
+use hand_kin::realise::{AcceptParams, RealiseParams, Realiser};
+use hfts::hand::HandModel;
+use hfts::planner::{Planner, PlannerParams};
+use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
+use rand::SeedableRng;
+use std::path::Path;
+
+fn main() {
+    let a: Vec<String> = std::env::args().skip(1).collect();
+    let hand = Hand::load(Path::new(&a[0]), Path::new(&a[1])).expect("hand");
+    let th = TableHand::load(hand, Path::new(&a[3])).expect("table");
+    let (mesh, _) = grasp_mesh::Mesh::load(Path::new(&a[2])).expect("mesh");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).expect("cloud");
+    let object = th.prepare_object(&cloud, Some(&mesh)).expect("object");
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius: th.hand.desc.radius,
+            ..Default::default()
+        },
+    )
+    .expect("space");
+    let g = FingertipHierarchy::build(&space, &HierarchyParams::default()).expect("graph");
+    let params = PlannerParams {
+        max_rounds: 1,
+        ..Default::default()
+    };
+    let mut pl = Planner::new(&space, &g, &th, &object, params).expect("pl");
+    let variants: Vec<(&str, RealiseParams)> = vec![
+        ("default", RealiseParams::default()),
+        (
+            "no pen",
+            RealiseParams {
+                penetration_weight: 0.0,
+                normal_weight: 0.0,
+                iterations: 100,
+                ..Default::default()
+            },
+        ),
+        (
+            "pen 0.5",
+            RealiseParams {
+                penetration_weight: 0.5,
+                ..Default::default()
+            },
+        ),
+    ];
+    let realisers: Vec<Realiser> = variants
+        .iter()
+        .map(|(_, p)| Realiser::new(&th.hand, &th.collision, *p, AcceptParams::default()).expect("r"))
+        .collect();
+    for seed in 0..12 {
+        let o = pl
+            .plan(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+            .expect("plan");
+        if o.q <= 0.0 {
+            println!("seed {seed}: unstable plan");
+            continue;
+        }
+        let targets: Vec<_> = o
+            .contacts
+            .iter()
+            .zip(&o.normals)
+            .map(|(p, n)| hfts::hand::Target {
+                position: *p,
+                normal: *n,
+            })
+            .collect();
+        let q0: Vec<f64> = o.reach.config.iter().map(|&x| x as f64).collect();
+        print!("seed {seed} residual {:.3}:", o.residual);
+        let mut staged = q0.clone();
+        for (vi, ((name, _), r)) in variants.iter().zip(&realisers).enumerate() {
+            let x = r.realise(&th.hand, &object, &targets, &q0).expect("realise");
+            if vi == 1 {
+                staged = x.q.clone();
+                let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+                let m = v.measured.as_ref();
+                print!(" [no-pen verdict: {:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
+                    v.failure.as_ref().map(|f| f.to_string()),
+                    m.and_then(|m| m.penetration.link).map(|l| th.hand.kin.links[l].clone()),
+                    m.map_or(f64::NAN, |m| m.penetration.depth * 1e3),
+                    m.and_then(|m| m.tip_penetration.link).map(|l| th.hand.kin.links[l].clone()),
+                    m.map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3));
+            }
+            let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+            print!(
+                " | {name}: {:?} mm, {} it, {}",
+                x.position_errors.iter().map(|e| (e * 1e3).round()).collect::<Vec<_>>(),
+                x.iterations,
+                v.failure.map_or("ok".to_string(), |f| f.category().to_string())
+            );
+        }
+        for (name, r) in [("staged 0.5", &realisers[2]), ("staged 4", &realisers[0])] {
+            let x = r.realise(&th.hand, &object, &targets, &staged).expect("realise");
+            let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+            print!(
+                " | {name}: {:?}, {}",
+                x.position_errors.iter().map(|e| (e * 1e3).round()).collect::<Vec<_>>(),
+                v.failure.map_or("ok".to_string(), |f| f.category().to_string())
+            );
+            staged = x.q.clone();
+        }
+        println!();
+    }
+}
