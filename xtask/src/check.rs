@@ -151,7 +151,10 @@ impl Checker {
         for (d, dof) in kin.dofs.iter().enumerate() {
             // The realised configuration is stored in f32: allow its rounding.
             if !(dof.lower - 1e-6..=dof.upper + 1e-6).contains(&q[d]) {
-                return Err(format!("joint {} = {:.4} outside its limits", dof.name, q[d]));
+                return Err(format!(
+                    "joint {} = {:.4} outside its limits",
+                    dof.name, q[d]
+                ));
             }
         }
         self.chain.set_joint_positions_unchecked(&kq);
@@ -214,8 +217,14 @@ impl Checker {
             if (x - centroid).norm() > extent {
                 continue;
             }
-            let Some((h, _, _)) = signed(&x) else { continue };
-            let limit = if tip_ids.contains(l) { TIP_TOL } else { BODY_TOL };
+            let Some((h, _, _)) = signed(&x) else {
+                continue;
+            };
+            let limit = if tip_ids.contains(l) {
+                TIP_TOL
+            } else {
+                BODY_TOL
+            };
             if -h > limit {
                 flagged.push((-h - limit, *l, x));
             }
@@ -231,7 +240,11 @@ impl Checker {
             if !truth.inside_by_parity(x) {
                 continue;
             }
-            let limit = if tip_ids.contains(l) { TIP_TOL } else { BODY_TOL };
+            let limit = if tip_ids.contains(l) {
+                TIP_TOL
+            } else {
+                BODY_TOL
+            };
             return Err(format!(
                 "link {} {:.1} mm deep in the object (limit {:.0} mm; the acceptance test's \
                  exact distance there: {:.1} mm)",

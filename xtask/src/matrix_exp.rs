@@ -609,9 +609,10 @@ fn pictures(
                         }));
                     }
                     markers.extend(g.contacts.iter().map(|c| (*c, [230u8, 30, 30])));
-                    format!("{} · {}", h.label, o.label)
+                    let first = cells[hi][oi].runs.iter().find_map(|r| r.first_ms);
+                    first.map_or(String::new(), |t| format!("first accepted after {t:.0} ms"))
                 }
-                None => format!("{} · {} (none accepted)", h.label, o.label),
+                None => "none accepted".to_string(),
             };
             panels.push(Panel {
                 title,
@@ -621,12 +622,14 @@ fn pictures(
         }
     }
     let file = "matrix_grasps.svg";
+    let rows: Vec<String> = hands.iter().map(|h| h.label.clone()).collect();
+    let cols: Vec<String> = picked.iter().map(|&i| objects[i].label.clone()).collect();
     render_grid(
         &out.join(file),
         &panels,
-        picked.len(),
+        (&rows, &cols),
         Vector3::new(1.0, -1.3, -0.7),
-        260,
+        240,
     )?;
     rep.figure(
         file,

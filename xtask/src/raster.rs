@@ -153,36 +153,57 @@ fn png_bytes(img: &[u8], size: usize) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// Renders the panels in a grid of `cols` columns, each `size` px square under a title line,
-/// into an SVG at `path`.
+/// Renders the panels in a grid of `cols.len()` columns under column titles, with a row title
+/// left of each row; each panel `size` px square with its own caption under it, into an SVG at
+/// `path`.
 pub fn render_grid(
     path: &Path,
     panels: &[Panel],
-    cols: usize,
+    (rows, cols): (&[String], &[String]),
     view: Vector3,
     size: usize,
 ) -> Result<()> {
-    let cols = cols.max(1);
-    let rows = panels.len().div_ceil(cols);
-    let (cw, ch) = (size as f64, size as f64 + 22.0);
+    let ncols = cols.len().max(1);
+    let nrows = panels.len().div_ceil(ncols);
+    let (left, top, cap) = (175.0, 22.0, 18.0);
+    let (cw, ch) = (size as f64, size as f64 + cap);
+    let (w, h) = (left + cw * ncols as f64, top + ch * nrows as f64);
+    let esc = |t: &str| t.replace('&', "&amp;").replace('<', "&lt;");
     let mut s = String::new();
     let _ = writeln!(
         s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}"><rect width="100%" height="100%" fill="white"/>"#,
-        w = cw * cols as f64,
-        h = ch * rows as f64
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}"><rect width="100%" height="100%" fill="white"/>"#
     );
+    for (c, t) in cols.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="15" font-family="sans-serif" font-size="13" font-weight="bold" text-anchor="middle">{}</text>"#,
+            left + (c as f64 + 0.5) * cw,
+            esc(t)
+        );
+    }
+    for (r, t) in rows.iter().enumerate().take(nrows) {
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}" font-family="sans-serif" font-size="13" font-weight="bold" text-anchor="end">{}</text>"#,
+            left - 8.0,
+            top + r as f64 * ch + cw / 2.0,
+            esc(t)
+        );
+    }
     for (k, p) in panels.iter().enumerate() {
-        let (x, y) = ((k % cols) as f64 * cw, (k / cols) as f64 * ch);
+        let (x, y) = (
+            left + (k % ncols) as f64 * cw,
+            top + (k / ncols) as f64 * ch,
+        );
         let img = png_bytes(&raster(p, view, size), size)?;
         let b64 = base64::engine::general_purpose::STANDARD.encode(img);
         let _ = writeln!(
             s,
-            r#"<text x="{}" y="{}" font-family="sans-serif" font-size="12" text-anchor="middle">{}</text><image x="{x}" y="{}" width="{size}" height="{size}" href="data:image/png;base64,{b64}"/>"#,
+            r#"<image x="{x}" y="{y}" width="{size}" height="{size}" href="data:image/png;base64,{b64}"/><text x="{}" y="{}" font-family="sans-serif" font-size="11" fill="dimgray" text-anchor="middle">{}</text>"#,
             x + cw / 2.0,
-            y + 15.0,
-            p.title.replace('&', "&amp;").replace('<', "&lt;"),
-            y + 22.0
+            y + size as f64 + 13.0,
+            esc(&p.title)
         );
     }
     s.push_str("</svg>\n");

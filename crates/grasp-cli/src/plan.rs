@@ -63,6 +63,12 @@ pub struct PlanArgs {
     /// next-nearest) until one is executable; 1 is the paper's single realisation.
     #[arg(long, default_value_t = 8)]
     starts: usize,
+    /// Largest reachability residual R a planned grasp may keep (E's bound is 0.05). The
+    /// realisation and the acceptance test decide executability; a looser bound realises more
+    /// of the planner's grasps, which the report's matrix measured to find grasps sooner on
+    /// most hands.
+    #[arg(long = "max-residual", default_value_t = 0.15)]
+    max_residual: f64,
     /// Restarts allowed per planning attempt.
     #[arg(long, default_value_t = 10)]
     rounds: usize,
@@ -187,6 +193,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         mu: a.mu,
         alpha: a.alpha,
         max_rounds: a.rounds,
+        max_residual: a.max_residual,
         max_position_error: Some(a.max_error),
         ..Default::default()
     };

@@ -597,7 +597,8 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
         assert_eq!(o["realised_contacts"].as_array().unwrap().len(), 3);
     }
     assert!(std::fs::read_to_string(&scene).unwrap().starts_with("ply"));
-    // With a mesh: the exact hand–mesh verdict too.
+    // With a mesh: the exact hand–mesh verdict too, and a glTF scene.
+    let glb = tmp.join("scene.glb");
     let mesh = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../fixtures/objects/pebble.obj"
@@ -618,12 +619,36 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
             "4000",
             "--rounds",
             "2",
+            "--out-scene",
+            glb.to_str().unwrap(),
         ],
         "",
     );
     assert!(code == 0 || code == 3, "{err}");
     assert!(err.contains("judged on the mesh"), "{err}");
     assert!(out.iter().all(|o| o["accepted"] == true));
+    // The scene is binary glTF 2.0: header, JSON chunk naming the object and the links.
+    let bytes = std::fs::read(&glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    assert_eq!(u32::from_le_bytes(bytes[4..8].try_into().unwrap()), 2);
+    assert_eq!(
+        u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize,
+        bytes.len()
+    );
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    assert_eq!(&bytes[16..20], b"JSON");
+    let doc: Value = serde_json::from_slice(&bytes[20..20 + json_len]).unwrap();
+    let names: Vec<&str> = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|n| n["name"].as_str())
+        .collect();
+    assert!(
+        names.contains(&"object") && names.contains(&"contact_0"),
+        "{names:?}"
+    );
+    assert!(names.len() > 10, "{names:?}");
     // A missing table file is a typed error.
     let (code, _, err) = run(
         &[

@@ -54,7 +54,9 @@ fn main() {
     ];
     let realisers: Vec<Realiser> = variants
         .iter()
-        .map(|(_, p)| Realiser::new(&th.hand, &th.collision, *p, AcceptParams::default()).expect("r"))
+        .map(|(_, p)| {
+            Realiser::new(&th.hand, &th.collision, *p, AcceptParams::default()).expect("r")
+        })
         .collect();
     for seed in 0..12 {
         let o = pl
@@ -77,33 +79,70 @@ fn main() {
         print!("seed {seed} residual {:.3}:", o.residual);
         let mut staged = q0.clone();
         for (vi, ((name, _), r)) in variants.iter().zip(&realisers).enumerate() {
-            let x = r.realise(&th.hand, &object, &targets, &q0).expect("realise");
+            let x = r
+                .realise(&th.hand, &object, &targets, &q0)
+                .expect("realise");
             if vi == 1 {
                 staged = x.q.clone();
-                let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+                let v = r.judge(
+                    &th.hand,
+                    &th.collision,
+                    &object,
+                    &targets,
+                    &x,
+                    1.0 / object.extent(),
+                );
                 let m = v.measured.as_ref();
-                print!(" [no-pen verdict: {:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
+                print!(
+                    " [no-pen verdict: {:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
                     v.failure.as_ref().map(|f| f.to_string()),
-                    m.and_then(|m| m.penetration.link).map(|l| th.hand.kin.links[l].clone()),
+                    m.and_then(|m| m.penetration.link)
+                        .map(|l| th.hand.kin.links[l].clone()),
                     m.map_or(f64::NAN, |m| m.penetration.depth * 1e3),
-                    m.and_then(|m| m.tip_penetration.link).map(|l| th.hand.kin.links[l].clone()),
-                    m.map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3));
+                    m.and_then(|m| m.tip_penetration.link)
+                        .map(|l| th.hand.kin.links[l].clone()),
+                    m.map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3)
+                );
             }
-            let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+            let v = r.judge(
+                &th.hand,
+                &th.collision,
+                &object,
+                &targets,
+                &x,
+                1.0 / object.extent(),
+            );
             print!(
                 " | {name}: {:?} mm, {} it, {}",
-                x.position_errors.iter().map(|e| (e * 1e3).round()).collect::<Vec<_>>(),
+                x.position_errors
+                    .iter()
+                    .map(|e| (e * 1e3).round())
+                    .collect::<Vec<_>>(),
                 x.iterations,
-                v.failure.map_or("ok".to_string(), |f| f.category().to_string())
+                v.failure
+                    .map_or("ok".to_string(), |f| f.category().to_string())
             );
         }
         for (name, r) in [("staged 0.5", &realisers[2]), ("staged 4", &realisers[0])] {
-            let x = r.realise(&th.hand, &object, &targets, &staged).expect("realise");
-            let v = r.judge(&th.hand, &th.collision, &object, &targets, &x, 1.0 / object.extent());
+            let x = r
+                .realise(&th.hand, &object, &targets, &staged)
+                .expect("realise");
+            let v = r.judge(
+                &th.hand,
+                &th.collision,
+                &object,
+                &targets,
+                &x,
+                1.0 / object.extent(),
+            );
             print!(
                 " | {name}: {:?}, {}",
-                x.position_errors.iter().map(|e| (e * 1e3).round()).collect::<Vec<_>>(),
-                v.failure.map_or("ok".to_string(), |f| f.category().to_string())
+                x.position_errors
+                    .iter()
+                    .map(|e| (e * 1e3).round())
+                    .collect::<Vec<_>>(),
+                v.failure
+                    .map_or("ok".to_string(), |f| f.category().to_string())
             );
             staged = x.q.clone();
         }

@@ -45,7 +45,10 @@ fn main() {
         })
         .collect();
     let q0: Vec<f64> = o.reach.config.iter().map(|&x| x as f64).collect();
-    let n: usize = std::env::var("REPS").ok().and_then(|s| s.parse().ok()).unwrap_or(10);
+    let n: usize = std::env::var("REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
     let t = Instant::now();
     let mut r = None;
     for _ in 0..n {

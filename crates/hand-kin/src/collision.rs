@@ -33,13 +33,15 @@ impl Part {
     /// Whether the shape contains `lp` (shape frame): GJK on the climbing hull for meshes.
     fn contains(&self, lp: PVec) -> bool {
         match &self.hull {
-            Some(h) => parry3d_f64::query::details::local_point_projection_on_support_map(
-                h,
-                &mut parry3d_f64::query::gjk::VoronoiSimplex::new(),
-                lp,
-                true,
-            )
-            .is_inside,
+            Some(h) => {
+                parry3d_f64::query::details::local_point_projection_on_support_map(
+                    h,
+                    &mut parry3d_f64::query::gjk::VoronoiSimplex::new(),
+                    lp,
+                    true,
+                )
+                .is_inside
+            }
             None => self.shape.as_ref().contains_local_point(lp),
         }
     }
@@ -770,6 +772,99 @@ pub mod grid {
                     }
                 }
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Points on a bumpy closed surface: a hull with many vertices and near-coplanar faces.
+    fn bumpy(n: usize, seed: u64) -> Vec<PVec> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| {
+                let d = PVec::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize();
+                d * PVec::new(0.01, 0.02, 0.012) * (1.0 + 0.01 * rng.random_range(-1.0..1.0))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn climbing_support_is_the_exact_hull_support() {
+        for seed in 0..4 {
+            let hull = ConvexPolyhedron::from_convex_hull(&bumpy(3000, seed)).unwrap();
+            let climb = ClimbingHull::new(&hull);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(100 + seed);
+            for _ in 0..2000 {
+                let d = PVec::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                let a = climb.local_support_point(d).dot(d);
+                let b = hull.local_support_point(d).dot(d);
+                assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn climbing_containment_and_pair_tests_match_parry() {
+        let hull = ConvexPolyhedron::from_convex_hull(&bumpy(2000, 7)).unwrap();
+        let shape = SharedShape::new(hull.clone());
+        let part = Part {
+            link: 0,
+            origin: Isometry3::identity(),
+            shape: shape.clone(),
+            centre: PVec::ZERO,
+            reach: 0.03,
+            hull: Some(ClimbingHull::new(&hull)),
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let mut inside = 0;
+        for _ in 0..3000 {
+            let p = PVec::new(
+                rng.random_range(-0.012..0.012),
+                rng.random_range(-0.022..0.022),
+                rng.random_range(-0.014..0.014),
+            );
+            let ours = part.contains(p);
+            assert_eq!(ours, shape.as_ref().contains_local_point(p), "{p:?}");
+            inside += usize::from(ours);
+        }
+        assert!(inside > 300 && inside < 2700, "{inside}");
+        // Pair tests against a ball at random poses: GJK on the climbing support agrees with
+        // parry's dispatch.
+        let ball = Ball::new(0.006);
+        for _ in 0..2000 {
+            let t = PVec::new(
+                rng.random_range(-0.02..0.02),
+                rng.random_range(-0.03..0.03),
+                rng.random_range(-0.02..0.02),
+            );
+            let pos12 = Pose::from_parts(t, Rotation::IDENTITY);
+            let ours = parry3d_f64::query::details::intersection_test_support_map_support_map(
+                &pos12,
+                part.support(),
+                &ball,
+            );
+            let theirs = parry3d_f64::query::intersection_test(
+                &Pose::IDENTITY,
+                shape.as_ref(),
+                &pos12,
+                &ball,
+            )
+            .unwrap()
+            .intersecting;
+            assert_eq!(ours, theirs, "{t:?}");
         }
     }
 }

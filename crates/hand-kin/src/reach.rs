@@ -121,8 +121,10 @@ impl Span {
     /// (three contacts in a patch narrower than the object face nearly the same way), a
     /// heuristic for non-convex ones (a handle thinner than the body can still be pinched) —
     /// which is why the report still plans in such cells and says when a grasp was found
-    /// anyway. Widths are measured over 2000 directions of a half-sphere (error well below
-    /// 0.1 % of the extent). Fewer than two finite points give `Spannable`.
+    /// anyway. Widths are measured along the face normals of the points' convex hull and 2000
+    /// directions of a half-sphere: the smallest width is exact for boxes and most polytopes
+    /// (it can lie between two edges, then within about 2 % above), the diameter within 0.2 %.
+    /// Fewer than two finite points give `Spannable`.
     pub fn fit(&self, points: &[Vector3]) -> Fit {
         let pts: Vec<&Vector3> = points
             .iter()
@@ -131,19 +133,34 @@ impl Span {
         if pts.len() < 2 {
             return Fit::Spannable;
         }
+        // Directions: the face normals of the points' convex hull (where the smallest width of
+        // a polytope is found, unless between two edges) and 2000 of a Fibonacci half-sphere.
+        let mut dirs: Vec<Vector3> = Vec::new();
+        let pv: Vec<parry3d_f64::math::Vector> = pts
+            .iter()
+            .map(|p| parry3d_f64::math::Vector::new(p.x, p.y, p.z))
+            .collect();
+        if let Some(h) = parry3d_f64::shape::ConvexPolyhedron::from_convex_hull(&pv) {
+            dirs.extend(
+                h.faces()
+                    .iter()
+                    .map(|f| Vector3::new(f.normal.x, f.normal.y, f.normal.z)),
+            );
+        }
         let n = 2000;
-        let mut width = f64::INFINITY;
-        let mut extent: f64 = 0.0;
         for k in 0..n {
-            // A Fibonacci half-sphere of directions (a width is the same along ±d).
             let z = 1.0 - (k as f64 + 0.5) / n as f64;
             let r = (1.0 - z * z).max(0.0).sqrt();
             let t = k as f64 * 2.399_963_229_728_653;
-            let d = Vector3::new(r * t.cos(), r * t.sin(), z);
+            dirs.push(Vector3::new(r * t.cos(), r * t.sin(), z));
+        }
+        let mut width = f64::INFINITY;
+        let mut extent: f64 = 0.0;
+        for d in &dirs {
             let (lo, hi) = pts
                 .iter()
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                    let v = p.dot(&d);
+                    let v = p.dot(d);
                     (lo.min(v), hi.max(v))
                 });
             width = width.min(hi - lo);

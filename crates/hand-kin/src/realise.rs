@@ -316,7 +316,10 @@ fn link_points(
         .into_iter()
         .map(|(link, points)| {
             let (lo, hi) = points.iter().fold(
-                (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY)),
+                (
+                    Vector3::repeat(f64::INFINITY),
+                    Vector3::repeat(f64::NEG_INFINITY),
+                ),
                 |(lo, hi), p| (lo.inf(p), hi.sup(p)),
             );
             let centre = if points.is_empty() {
@@ -327,7 +330,10 @@ fn link_points(
             LinkPoints {
                 link,
                 centre,
-                reach: points.iter().map(|p| (p - centre).norm()).fold(0.0, f64::max),
+                reach: points
+                    .iter()
+                    .map(|p| (p - centre).norm())
+                    .fold(0.0, f64::max),
                 clusters: thin_and_cluster(&points, spacing, 4.0 * spacing.max(0.003)),
                 tip: tips.contains(&link),
             }

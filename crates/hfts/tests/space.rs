@@ -719,3 +719,81 @@ fn paper_presets_plan() {
         assert_eq!(o.normals.len(), 3);
     }
 }
+
+#[test]
+fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
+    use hfts::search::{SearchParams, search};
+    use std::time::Duration;
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 20_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let hand = hand();
+    let p = PlannerParams::default();
+    let sp = SearchParams {
+        wanted: 3,
+        budget: Duration::from_secs(600),
+        max_attempts: Some(40),
+        batch: 4,
+        seed: 9,
+    };
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| search(&s, &g, &hand, &(), p, &sp).unwrap())
+    };
+    let one = run(1);
+    let two = run(2);
+    assert!(one.accepted >= 3, "{}", one.accepted);
+    // Batches of 4 until 3 are accepted: the attempts made are a whole number of batches.
+    assert_eq!(one.attempts.len() % 4, 0);
+    assert!(one.first_accepted.is_some());
+    let key = |o: &hfts::search::SearchOutcome<_>| -> Vec<(usize, Vec<u32>, bool)> {
+        o.attempts
+            .iter()
+            .map(|a| (a.index, a.outcome.units.clone(), a.outcome.accepted))
+            .collect()
+    };
+    assert_eq!(key(&one), key(&two));
+    assert!(
+        one.attempts
+            .windows(2)
+            .all(|w| w[0].index + 1 == w[1].index)
+    );
+    // Rejections are named for every attempt that was not accepted.
+    for a in &one.attempts {
+        assert_eq!(a.outcome.rejection(&p).is_none(), a.outcome.accepted);
+    }
+    // The attempt cap holds when nothing is accepted soon enough.
+    let capped = search(
+        &s,
+        &g,
+        &hand,
+        &(),
+        p,
+        &SearchParams {
+            wanted: 1000,
+            max_attempts: Some(6),
+            ..sp
+        },
+    )
+    .unwrap();
+    assert_eq!(capped.attempts.len(), 6);
+    // Bad requests.
+    for bad in [
+        SearchParams { wanted: 0, ..sp },
+        SearchParams {
+            budget: Duration::ZERO,
+            ..sp
+        },
+        SearchParams {
+            max_attempts: Some(0),
+            ..sp
+        },
+    ] {
+        assert!(search(&s, &g, &hand, &(), p, &bad).is_err());
+    }
+}
