@@ -282,6 +282,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             "paper-b-quick-bands.ron",
             "hfts-quick-bands.ron",
             "hands-quick-bands.ron",
+            "matrix-quick-bands.ron",
         ] {
             failures.extend(report::check_bands(
                 &root.join("fixtures/experiments").join(name),

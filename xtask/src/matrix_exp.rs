@@ -74,6 +74,9 @@ struct Obj {
     real: bool,
 }
 
+/// An accepted grasp and the independent check's verdict.
+type Graded = (PlanOutcome<Vec<f32>>, Result<(), String>);
+
 /// One run of one cell.
 struct Run {
     accepted: bool,
@@ -82,7 +85,7 @@ struct Run {
     /// Rejection categories of the run's attempts.
     reasons: BTreeMap<&'static str, usize>,
     /// The first accepted grasp, with the independent check's verdict.
-    grasp: Option<(PlanOutcome<Vec<f32>>, Result<(), String>)>,
+    grasp: Option<Graded>,
 }
 
 /// One (hand, object) cell.
@@ -242,7 +245,6 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
             max_attempts: Some(cfg.max_attempts.max(1)),
             batch: 1,
             seed: cfg.seed ^ (task << 16) ^ r as u64,
-            ..Default::default()
         };
         match search(&space, &graph, th, &object, params, &s) {
             Ok(found) => {
@@ -482,7 +484,7 @@ fn report_matrix(
             );
         }
         let mut top: Vec<(&str, usize)> = reasons.into_iter().collect();
-        top.sort_by(|a, b| b.1.cmp(&a.1));
+        top.sort_by_key(|t| std::cmp::Reverse(t.1));
         let total_rej: usize = top.iter().map(|t| t.1).sum();
         rows.push(vec![
             h.label.clone(),

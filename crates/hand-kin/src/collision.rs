@@ -146,6 +146,9 @@ impl SupportMap for ClimbingHull {
     }
 }
 
+/// Vertices and triangles (vertex indices).
+pub type MeshData = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
 /// The vertices and triangles of a mesh file, scaled by the URDF `scale`: OBJ, STL and PLY
 /// through `grasp-mesh`'s readers (polygons fanned into triangles), COLLADA (`.dae`) through
 /// mesh-loader (every geometry of the document, with its `<unit>` and the instancing nodes'
@@ -156,13 +159,13 @@ impl SupportMap for ClimbingHull {
 pub fn mesh_triangles(
     path: &std::path::Path,
     scale: &[f64; 3],
-) -> Result<(Vec<[f64; 3]>, Vec<[u32; 3]>), String> {
+) -> Result<MeshData, String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
-    let (raw, tris): (Vec<[f64; 3]>, Vec<[u32; 3]>) = if ext == "dae" {
+    let (raw, tris): MeshData = if ext == "dae" {
         let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
         let scene =
             mesh_loader::collada::from_slice(&bytes).map_err(|e| format!("COLLADA: {e}"))?;
