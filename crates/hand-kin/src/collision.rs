@@ -156,10 +156,7 @@ pub type MeshData = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 /// translations, which matters only for documents in units other than metres that also
 /// translate their nodes). Triangles touching a non-finite vertex or out of range are dropped.
 /// The error is a reason for [`HandError::BadMesh`].
-pub fn mesh_triangles(
-    path: &std::path::Path,
-    scale: &[f64; 3],
-) -> Result<MeshData, String> {
+pub fn mesh_triangles(path: &std::path::Path, scale: &[f64; 3]) -> Result<MeshData, String> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())

@@ -34,6 +34,10 @@ const B: usize = 8;
 /// than every clearance and tolerance of the realisation (at most 3 mm).
 const NEAR: f64 = 0.004;
 
+/// Within this of the surface (by the linear continuation), [`ObjectModel::pad_distance`] asks
+/// the nearest sample instead.
+const EXACT_WITHIN: f64 = 0.02;
+
 /// The sample distance on a regular lattice, filled a block at a time on first use (blocks are
 /// `OnceLock`s: threads share them, and every value is a pure function of the lattice point,
 /// so results do not depend on who filled a block).
@@ -339,6 +343,20 @@ impl ObjectModel {
                 self.sample_distance(p).1
             },
         )
+    }
+
+    /// [`ObjectModel::local_distance`] for the few points whose distance must stay accurate
+    /// several millimetres off the surface (the pads while the realisation brings them in): in
+    /// a far block, the linear continuation is a plane through the block's centre, poor within
+    /// a couple of centimetres of a curved surface, so there the nearest sample is asked (one
+    /// k-d tree query).
+    pub fn pad_distance(&self, p: &Vector3) -> (f64, Vector3) {
+        let (d, n) = self.local_distance(p);
+        if d.abs() > NEAR && d.abs() < EXACT_WITHIN {
+            self.sample_distance(p)
+        } else {
+            (d, n)
+        }
     }
 
     /// The lattice values of block `b`, computed on first use.

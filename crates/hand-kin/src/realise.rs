@@ -540,7 +540,7 @@ impl Realiser {
                 });
             }
             if p.height_weight > 0.0 {
-                let (d, n) = object.local_distance(&pw);
+                let (d, n) = object.pad_distance(&pw);
                 let gw = n * p.height_weight;
                 emit(&mut normal, p.height_weight * d, &|row| {
                     self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row)

@@ -227,7 +227,8 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
 
 #[test]
 fn hfts_plans_with_the_allegro_table() {
-    let th = table(200_000);
+    // As `grasp plan` plans: 8 realisation starts, the residual bound 0.15.
+    let th = table(200_000).with_alternatives(8);
     let mesh = grasp_mesh::shapes::ellipsoid([0.03, 0.028, 0.06], 50, 70).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
     let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
@@ -244,6 +245,7 @@ fn hfts_plans_with_the_allegro_table() {
     // about as much as Q (E: "α accounts for the hand size").
     let params = PlannerParams {
         alpha: 1.0,
+        max_residual: 0.15,
         ..Default::default()
     };
     let object = th.prepare_object(&cloud, None).unwrap();
