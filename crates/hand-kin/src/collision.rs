@@ -9,7 +9,7 @@
 use crate::HandError;
 use crate::model::{Kinematics, Shape, Workspace};
 use hfts::Vector3;
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3};
 use parry3d_f64::math::{Pose, Rotation, Vector as PVec};
 use parry3d_f64::shape::{
     Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, SharedShape, SupportMap,
@@ -249,6 +249,8 @@ fn inside_depth(p: &Part, lp: PVec) -> Option<f64> {
 /// The collision model of a hand.
 pub struct CollisionModel {
     parts: Vec<Part>,
+    /// Indices into `parts` of each link's shapes.
+    by_link: Vec<Vec<usize>>,
     /// Link pairs checked for self-collision.
     pairs: Vec<(usize, usize)>,
 }
@@ -345,8 +347,13 @@ impl CollisionModel {
                 });
             }
         }
+        let mut by_link = vec![Vec::new(); kin.links.len()];
+        for (i, p) in parts.iter().enumerate() {
+            by_link[p.link].push(i);
+        }
         let mut model = Self {
             parts,
+            by_link,
             pairs: Vec::new(),
         };
         // Geometric parent: the nearest ancestor with geometry.
@@ -541,7 +548,13 @@ impl CollisionModel {
         point: &Vector3,
     ) -> Option<f64> {
         let mut best: Option<f64> = None;
-        for p in self.parts.iter().filter(|p| p.link == link) {
+        for p in self
+            .by_link
+            .get(link)
+            .into_iter()
+            .flatten()
+            .map(|&i| &self.parts[i])
+        {
             let w = pose * ws.links[link] * p.origin;
             if (centre_of(&w, p).coords - point).norm() > p.reach {
                 continue;
@@ -575,14 +588,16 @@ impl CollisionModel {
         links: &[Isometry3<f64>],
         base: &Isometry3<f64>,
     ) -> bool {
-        for pa in self.parts.iter().filter(|p| p.link == a) {
+        for pa in self.by_link[a].iter().map(|&i| &self.parts[i]) {
             let wa = base * links[a] * pa.origin;
-            for pb in self.parts.iter().filter(|p| p.link == b) {
-                let wb = base * links[b] * pb.origin;
-                let (ca, cb) = (centre_of(&wa, pa), centre_of(&wb, pb));
-                if (ca - cb).norm() > pa.reach + pb.reach {
+            let ca = centre_of(&wa, pa);
+            for pb in self.by_link[b].iter().map(|&i| &self.parts[i]) {
+                // The sphere test first: the pose products only for pairs that may touch.
+                let cb = links[b] * pb.origin * Point3::new(pb.centre.x, pb.centre.y, pb.centre.z);
+                if (ca - base * cb).norm() > pa.reach + pb.reach {
                     continue;
                 }
+                let wb = base * links[b] * pb.origin;
                 let pos12 = to_pose(&(wa.inverse() * wb));
                 if parry3d_f64::query::details::intersection_test_support_map_support_map(
                     &pos12,

@@ -709,8 +709,10 @@ impl Realiser {
                     hand, object, targets, &q0, &qt, &pt, &centre, &trial_ws, None,
                 );
                 if ct < cost {
-                    // Converged when the objective moves by less than (10 µm)².
-                    let small = cost - ct < 1e-10 || step.norm() < 1e-9;
+                    // Converged when a step gains less than 1 % of the objective (or (10 µm)²):
+                    // the soft normal and regularisation terms otherwise keep it crawling
+                    // for the full iteration budget with the pads already in place.
+                    let small = cost - ct < 1e-10f64.max(1e-2 * cost) || step.norm() < 1e-9;
                     q = qt;
                     pose = pt;
                     std::mem::swap(&mut ws, &mut trial_ws);
