@@ -208,7 +208,10 @@ impl Checker {
             .map(|&t| th.hand.tips[t].link)
             .collect();
         // Points deeper than their limit by the nearest-triangle sign, deepest first; each is
-        // confirmed inside by ray parity before the grasp fails (up to 200 tried).
+        // confirmed inside by ray parity before the grasp fails (the sign of the nearest
+        // triangle's plane is wrong near sharp edges, thin parts and badly wound scans, which
+        // flags hundreds of points outside; parity is brute force, a few tenths of a second for
+        // a thousand points on a 16k-face scan).
         let mut flagged: Vec<(f64, usize, Vector3)> = Vec::new();
         for (l, p) in &self.surface {
             let Some(w) = &frames[*l] else { continue };
@@ -230,13 +233,7 @@ impl Checker {
             }
         }
         flagged.sort_by(|a, b| b.0.total_cmp(&a.0));
-        for (k, (excess, l, x)) in flagged.iter().enumerate() {
-            if k == 200 {
-                return Err(format!(
-                    "{} link points flagged inside, the first 200 not confirmed by ray parity",
-                    flagged.len()
-                ));
-            }
+        for (excess, l, x) in &flagged {
             if !truth.inside_by_parity(x) {
                 continue;
             }

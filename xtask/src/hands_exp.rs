@@ -5,7 +5,7 @@
 //! explored nodes), and pictures of realised grasps.
 
 use crate::hfts_exp::{Object, cloud_of, find, median};
-use crate::render::{PointPanel, render_points};
+use crate::raster::{Panel, Tri, render_grid};
 use crate::report::{Report, bar, f};
 use anyhow::{Context, Result};
 use grasp_mesh::Vector3;
@@ -15,6 +15,7 @@ use hand_kin::collision::ObjectMesh;
 use hand_kin::object::ObjectModel;
 use hand_kin::reach::{MESH_SAMPLES, TableHand, TableParams};
 use hand_kin::realise::AcceptParams;
+use hand_kin::scene::HandMeshes;
 use hfts::gaiting::{GaitParams, gait, rest_lengths};
 use hfts::hand::{Failure, HandModel, Target};
 use hfts::planner::{PlanOutcome, Planner, PlannerParams};
@@ -153,12 +154,8 @@ fn load_hand(
     Ok((th, t.elapsed().as_secs_f64()))
 }
 
-/// Object points, overlay points (hand and contacts) and a label, for [`render_points`].
-type Picture = (
-    Vec<(Vector3, Vector3, String)>,
-    Vec<(Vector3, Vector3, String)>,
-    String,
-);
+/// A shaded grasp panel and its label, for [`figure`].
+type Picture = (Panel, String);
 
 /// One planned grasp, judged after realisation.
 struct Judged {
@@ -590,7 +587,7 @@ fn c_fig6(
                 if picture.is_none()
                     && let Some(j) = res.iter().find(|j| j.stable)
                 {
-                    picture = Some(grasp_picture(hand, &cloud, j, &o.label)?);
+                    picture = Some(grasp_picture(hand, &o.mesh, j, &o.label)?);
                 }
             }
         }
@@ -659,7 +656,7 @@ fn c_fig6(
             "hands_barrett.svg",
             "Barrett grasp on",
             pic,
-            "A stable Barrett grasp after realisation: object grey, hand blue, contacts red",
+            "A stable Barrett grasp after realisation: object grey, the hand's collision meshes by link, contacts red",
         )?;
     }
     Ok(())
@@ -771,7 +768,7 @@ fn c_scans(
             {
                 picture = Some(grasp_picture(
                     hand,
-                    &cloud,
+                    &o.mesh,
                     j,
                     &format!("{} (one view)", o.label),
                 )?);
@@ -817,56 +814,77 @@ fn c_scans(
             "hands_partial.svg",
             "Barrett grasp on",
             pic,
-            "C-fig12: a stable Barrett grasp planned on one partial view (the scanned points grey)",
+            "C-fig12: a stable Barrett grasp planned on one partial view, shown on the true mesh (grey) with the hand's collision meshes",
         )?;
     }
     Ok(())
 }
 
-/// Draws a [`Picture`] as `file` in `out`, titled `title` and its label, and adds it to the
+/// Draws a grasp picture as `file` in `out`, titled `title` and its label, and adds it to the
 /// report with `alt`.
 fn figure(
     rep: &mut Report,
     out: &Path,
     file: &str,
     title: &str,
-    (points, overlay, label): Picture,
+    (panel, label): Picture,
     alt: &str,
 ) -> Result<()> {
-    render_points(
+    render_grid(
         &out.join(file),
-        &[PointPanel {
-            title: format!("{title} {label}"),
-            points,
-            overlay,
-        }],
-        Vector3::new(1.0, -1.2, 0.6),
+        &[panel],
+        (&[String::new()], &[format!("{title} {label}")]),
+        Vector3::new(1.0, -1.3, -0.7),
+        360,
     )?;
     rep.figure(file, alt);
     Ok(())
 }
 
-/// Object points (grey), hand shape points (blue) and the realised fingertips (red).
-fn grasp_picture(hand: &TableHand, cloud: &PointCloud, j: &Judged, label: &str) -> Result<Picture> {
+/// The true object mesh (grey), the hand's collision meshes at the realised pose (a colour per
+/// link, shaded with depth) and the planned contacts (red).
+fn grasp_picture(
+    hand: &TableHand,
+    mesh: &grasp_mesh::Mesh,
+    j: &Judged,
+    label: &str,
+) -> Result<Picture> {
     let r = &j.outcome.realisation;
     let q: Vec<f64> = r.config.iter().map(|&x| x as f64).collect();
     let mut ws = hand.hand.workspace();
     hand.hand.forward(&q, &mut ws);
-    let pts = hand_kin::scene::hand_points(&hand.hand, &ws, &r.pose, 0.004);
-    let normals = cloud.normals().context("cloud without normals")?;
-    let step = (cloud.len() / 6000).max(1);
-    let obj: Vec<_> = (0..cloud.len())
-        .step_by(step)
-        .map(|i| (cloud.points()[i], normals[i], "#b0b0b0".to_string()))
-        .collect();
-    let mut overlay: Vec<_> = pts
+    let t = mesh.transform();
+    let verts: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
+    let mut tris: Vec<Tri> = mesh
+        .faces()
         .iter()
-        .map(|(p, _)| (*p, Vector3::z(), "#3b6fd8".to_string()))
+        .map(|f| Tri {
+            p: f.map(|i| verts[i as usize]),
+            colour: [200, 200, 200],
+        })
         .collect();
-    for p in &r.fingertips {
-        overlay.push((*p, Vector3::z(), "#e0312b".to_string()));
+    let meshes = HandMeshes::load(&hand.hand, 20)?;
+    for (link, v, t) in meshes.posed(&ws, &r.pose) {
+        let c = hfts::scene::palette(link);
+        tris.extend(t.iter().map(|t| Tri {
+            p: t.map(|i| v[i as usize]),
+            colour: c,
+        }));
     }
-    Ok((obj, overlay, label.to_string()))
+    let markers = j
+        .outcome
+        .contacts
+        .iter()
+        .map(|c| (*c, [230u8, 30, 30]))
+        .collect();
+    Ok((
+        Panel {
+            title: String::new(),
+            tris,
+            markers,
+        },
+        label.to_string(),
+    ))
 }
 
 fn e_fig13(
@@ -971,7 +989,7 @@ fn e_fig13(
             if picture.is_none()
                 && let Some(j) = res.iter().find(|j| j.stable)
             {
-                picture = Some(grasp_picture(hand, &cloud, j, &o.label)?);
+                picture = Some(grasp_picture(hand, &o.mesh, j, &o.label)?);
             }
             // E-fig21: gaiting from each successful grasp (fingertip 1 toward 0.85 × its rest
             // length), with the Allegro table as the one-fingertip oracle.
@@ -1123,7 +1141,7 @@ fn e_fig13(
             "hands_allegro.svg",
             "Allegro grasp on",
             pic,
-            "A successful Allegro grasp after realisation: object grey, hand blue, contacts red",
+            "A successful Allegro grasp after realisation: object grey, the hand's collision meshes by link, contacts red",
         )?;
     }
     Ok(())

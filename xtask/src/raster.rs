@@ -165,7 +165,12 @@ pub fn render_grid(
 ) -> Result<()> {
     let ncols = cols.len().max(1);
     let nrows = panels.len().div_ceil(ncols);
-    let (left, top, cap) = (175.0, 22.0, 18.0);
+    let left = if rows.iter().all(|r| r.is_empty()) {
+        0.0
+    } else {
+        175.0
+    };
+    let (top, cap) = (22.0, 18.0);
     let (cw, ch) = (size as f64, size as f64 + cap);
     let (w, h) = (left + cw * ncols as f64, top + ch * nrows as f64);
     let esc = |t: &str| t.replace('&', "&amp;").replace('<', "&lt;");
