@@ -31,12 +31,14 @@ use std::path::Path;
 use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub full: Config,
     pub quick: Config,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct HandCfg {
     /// URDF and description, relative to the repository root.
     pub urdf: String,
@@ -48,6 +50,7 @@ pub struct HandCfg {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Points sampled per cm² of surface.

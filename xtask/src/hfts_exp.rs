@@ -23,12 +23,14 @@ use std::path::Path;
 use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub full: Config,
     pub quick: Config,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Cloud density: points sampled per cm² of surface.
@@ -69,6 +71,7 @@ impl Config {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Noise {
     pub objects: Vec<String>,
     /// Depth-noise standard deviations along the view ray (metres).
@@ -79,6 +82,7 @@ pub struct Noise {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Plan {
     pub objects: Vec<String>,
     pub runs: usize,

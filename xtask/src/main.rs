@@ -329,3 +329,33 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every experiment configuration and band file parses, with unknown fields refused (a
+    /// typo'd key would otherwise fall back to a default silently).
+    #[test]
+    fn configs_and_bands_parse_strictly() {
+        let dir = workspace_root().join("fixtures/experiments");
+        let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
+        ron::from_str::<paper_a::ConfigFile>(&read("paper-a.ron")).unwrap();
+        ron::from_str::<paper_b::ConfigFile>(&read("paper-b.ron")).unwrap();
+        ron::from_str::<hfts_exp::ConfigFile>(&read("hfts.ron")).unwrap();
+        ron::from_str::<hands_exp::ConfigFile>(&read("hands.ron")).unwrap();
+        ron::from_str::<matrix_exp::ConfigFile>(&read("matrix.ron")).unwrap();
+        for bands in [
+            "paper-a-quick-bands.ron",
+            "paper-b-quick-bands.ron",
+            "hfts-quick-bands.ron",
+            "hands-quick-bands.ron",
+            "matrix-quick-bands.ron",
+        ] {
+            ron::from_str::<Vec<report::Band>>(&read(bands)).unwrap();
+        }
+        let typo = read("matrix.ron").replacen("budget_ms:", "budget:", 1);
+        let e = ron::from_str::<matrix_exp::ConfigFile>(&typo).unwrap_err();
+        assert!(e.to_string().contains("budget"), "{e}");
+    }
+}

@@ -29,12 +29,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub full: Config,
     pub quick: Config,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MatrixHand {
     pub label: String,
     /// URDF and description, relative to the repository root (third-party URDFs under
@@ -44,6 +46,7 @@ pub struct MatrixHand {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Table samples per hand.

@@ -20,12 +20,14 @@ use std::path::Path;
 use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub full: Config,
     pub quick: Config,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     pub fig2: Fig2,
@@ -37,6 +39,7 @@ pub struct Config {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig2 {
     pub sets: usize,
     pub per_set: usize,
@@ -45,6 +48,7 @@ pub struct Fig2 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig3 {
     pub grasps: usize,
     pub threshold: f64,
@@ -54,11 +58,13 @@ pub struct Fig3 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig6 {
     pub contacts: usize,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig7 {
     pub box_size: f64,
     pub q_range: (f64, f64),
@@ -70,6 +76,7 @@ pub struct Fig7 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig10 {
     pub contacts: usize,
     pub repetitions: usize,
@@ -83,6 +90,7 @@ pub struct Fig10 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Speed {
     pub sets: usize,
 }

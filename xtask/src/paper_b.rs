@@ -17,12 +17,14 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub full: Config,
     pub quick: Config,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Objects of B-fig4/5 (file stems in the objects folder; empty = all).
@@ -39,6 +41,7 @@ pub struct Config {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig4 {
     pub coarsenings: Vec<usize>,
     pub runs: usize,
@@ -47,6 +50,7 @@ pub struct Fig4 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig9 {
     pub object: String,
     pub reach: f64,
@@ -58,6 +62,7 @@ pub struct Fig9 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig10 {
     pub object: String,
     pub reach: f64,
@@ -67,11 +72,13 @@ pub struct Fig10 {
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig11 {
     pub reach: f64,
 }
 
 #[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Fig13 {
     pub object: String,
     pub reach: f64,

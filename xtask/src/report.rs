@@ -50,6 +50,7 @@ impl Report {
 
 /// A stored tolerance band for one quick-mode figure.
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Band {
     pub key: String,
     pub min: f64,

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// One fingertip in its link's frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct FingertipSpec {
     /// A name (`thumb`, `index`, …).
     pub name: String,
@@ -22,6 +23,7 @@ pub struct FingertipSpec {
 
 /// The hand description that sits beside a URDF (RON).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Description {
     /// A name for reports.
     pub name: String,
@@ -47,6 +49,7 @@ pub struct Description {
 
 /// A joint range the description imposes over the URDF's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LimitOverride {
     /// The joint (an actuated DOF).
     pub joint: String,
@@ -200,6 +203,12 @@ impl Hand {
         if grasp.len() < 2 {
             return Err(bad("a grasp needs at least 2 fingertips".into()));
         }
+        if let Some(k) = (1..grasp.len()).find(|&k| grasp[..k].contains(&grasp[k])) {
+            return Err(bad(format!(
+                "`{}` is named twice among the grasp fingertips",
+                desc.grasp[k]
+            )));
+        }
         let thumb = find(&desc.thumb)?;
         if !grasp.contains(&thumb) {
             return Err(bad(format!(
@@ -223,10 +232,21 @@ impl Hand {
                     l.joint
                 ))
             })?;
-            if !(l.lower.is_finite() && l.upper.is_finite() && l.lower <= l.upper) {
+            // Revolute ranges beyond a few turns and prismatic ones beyond 100 m are typos (and
+            // overflow sampling: ±1e308 makes the range's width infinite).
+            if !(l.lower.is_finite()
+                && l.upper.is_finite()
+                && l.lower <= l.upper
+                && (l.upper - l.lower).is_finite()
+                && l.lower.abs() <= crate::MAX_JOINT_RANGE
+                && l.upper.abs() <= crate::MAX_JOINT_RANGE)
+            {
                 return Err(bad(format!(
-                    "limit of `{}`: [{}, {}] is not a finite range",
-                    l.joint, l.lower, l.upper
+                    "limit of `{}`: [{}, {}] is not a finite range within ±{}",
+                    l.joint,
+                    l.lower,
+                    l.upper,
+                    crate::MAX_JOINT_RANGE
                 )));
             }
             kin.dofs[d].lower = l.lower;

@@ -26,3 +26,7 @@ pub mod scene;
 pub use error::HandError;
 pub use hand::{Description, Hand, LimitOverride, TipPose};
 pub use model::{Coupling, Kinematics, Workspace};
+
+/// The largest joint limit accepted, radians or metres: a wider range is a typo (and its width
+/// overflows sampling for values near `f64::MAX`).
+pub const MAX_JOINT_RANGE: f64 = 100.0;

@@ -254,14 +254,32 @@ impl Kinematics {
             }
             let axis = Unit::new_normalize(if a.norm() < 1e-12 { Vector3::x() } else { a });
             let (lo, hi) = (j.limit.lower, j.limit.upper);
-            if kind != JointKind::Fixed
-                && kind != JointKind::Continuous
-                && (!lo.is_finite() || !hi.is_finite() || lo > hi)
+            let limited = kind == JointKind::Revolute || kind == JointKind::Prismatic;
+            // Ranges beyond ±MAX_JOINT_RANGE are typos and overflow sampling (±1e308 makes the
+            // width infinite).
+            if limited
+                && (!lo.is_finite()
+                    || !hi.is_finite()
+                    || lo > hi
+                    || !(hi - lo).is_finite()
+                    || lo.abs() > crate::MAX_JOINT_RANGE
+                    || hi.abs() > crate::MAX_JOINT_RANGE)
             {
                 return Err(HandError::InvalidValue {
                     path: p,
                     element: format!("joint `{}`", j.name),
                     field: "limit",
+                    value: format!("[{lo}, {hi}]"),
+                });
+            }
+            // urdf-rs reads a missing <limit> as [0, 0]: a revolute or prismatic joint needs
+            // one (URDF), and a silently locked joint is worse than an error.
+            if limited && lo == 0.0 && hi == 0.0 {
+                return Err(HandError::InvalidValue {
+                    path: p,
+                    element: format!("joint `{}`", j.name),
+                    field: "limit (missing, or [0, 0]: give the range, lock the joint in the \
+                            description's `limits`, or make it fixed)",
                     value: format!("[{lo}, {hi}]"),
                 });
             }
@@ -394,10 +412,19 @@ impl Kinematics {
         }
         // Resolve mimic chains to (dof, multiplier, offset).
         let resolve = |name: &str| -> Result<Drive, HandError> {
-            let (mut mult, mut off) = (1.0, 0.0);
+            let (mut mult, mut off) = (1.0f64, 0.0f64);
             let mut cur = name.to_string();
             for _ in 0..=mimic.len() {
                 if let Some(&d) = dof_of.get(&cur) {
+                    // A chain of large multipliers can overflow: the joint would move by ∞.
+                    if !(mult.is_finite() && off.is_finite() && mult.abs() <= 1e6) {
+                        return Err(HandError::Mimic {
+                            path: p.clone(),
+                            joint: name.to_string(),
+                            leader: mimic[name].0.clone(),
+                            reason: "the mimic chain's multiplier or offset overflows (|multiplier| over 10⁶)",
+                        });
+                    }
                     return Ok(Drive {
                         dof: d,
                         multiplier: mult,

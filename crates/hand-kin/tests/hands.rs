@@ -450,6 +450,8 @@ fn description_limits_override_and_are_checked() {
         ("nope", 0.0, 1.0, "nope"),
         ("joint_1.0", 1.0, 0.0, "joint_1.0"),
         ("joint_1.0", f64::NAN, 0.0, "joint_1.0"),
+        ("joint_1.0", -1e308, 1e308, "joint_1.0"),
+        ("joint_1.0", 0.0, 1e3, "joint_1.0"),
     ] {
         desc.limits = vec![hand_kin::LimitOverride {
             joint: joint.into(),
@@ -463,4 +465,75 @@ fn description_limits_override_and_are_checked() {
             other => panic!("{joint}: {:?}", other.err()),
         }
     }
+}
+
+/// A description with a typo'd field, or naming a grasp fingertip twice, is refused with the
+/// reason; URDF limits of ±1e308, a missing <limit> and overflowing mimic chains too.
+#[test]
+fn typos_duplicates_and_absurd_values_are_refused() {
+    let d = root().join("fixtures/hands/barrett");
+    let text = std::fs::read_to_string(d.join("bh8_282.ron")).unwrap();
+    let tmp = std::env::temp_dir().join(format!("hk-typo-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    // `coupling:` for `couplings:` used to be ignored silently (8 DOFs instead of 4).
+    assert!(text.contains("grasp:"));
+    let typo = tmp.join("typo.ron");
+    std::fs::write(
+        &typo,
+        text.replacen("grasp:", "coupling: [],\n    grasp:", 1),
+    )
+    .unwrap();
+    let e = Description::load(&typo).unwrap_err();
+    assert!(
+        e.to_string().contains("coupling") && e.to_string().contains("typo.ron"),
+        "{e}"
+    );
+    let mut desc = Description::load(&d.join("bh8_282.ron")).unwrap();
+    let first = desc.grasp[0].clone();
+    desc.grasp[1] = first.clone();
+    let kin = Kinematics::load(&d.join("bh8_282.urdf"), &[], &desc.couplings).unwrap();
+    let e = Hand::new(kin, desc, Path::new("x.ron")).unwrap_err();
+    assert!(
+        e.to_string().contains("twice") && e.to_string().contains(&first),
+        "{e}"
+    );
+    // URDF values.
+    let urdf =
+        std::fs::read_to_string(root().join("fixtures/hands/allegro/allegro_right.urdf")).unwrap();
+    let p = Path::new("bad.urdf");
+    let limit = regex_free_first_limit(&urdf);
+    for (bad, needle) in [
+        (
+            urdf.replacen(
+                &limit,
+                r#"<limit lower="-1e308" upper="1e308" effort="1" velocity="1"/>"#,
+                1,
+            ),
+            "limit",
+        ),
+        (urdf.replacen(&limit, "", 1), "limit"),
+    ] {
+        let e = Kinematics::from_str(&bad, p, &[], &[]).unwrap_err();
+        assert!(
+            e.to_string().contains(needle) && e.to_string().contains("bad.urdf"),
+            "{e}"
+        );
+    }
+    let chain = r#"<robot name="m"><link name="base"/><link name="a"/><link name="b"/><link name="c"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="j1" multiplier="1e200"/></joint>
+  <joint name="j3" type="revolute"><parent link="b"/><child link="c"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/><mimic joint="j2" multiplier="1e200"/></joint>
+</robot>"#;
+    let e = Kinematics::from_str(chain, p, &[], &[]).unwrap_err();
+    assert!(e.to_string().contains("overflows"), "{e}");
+}
+
+/// The first `<limit .../>` element of a URDF text.
+fn regex_free_first_limit(urdf: &str) -> String {
+    let a = urdf.find("<limit").unwrap();
+    let b = a + urdf[a..].find("/>").unwrap() + 2;
+    urdf[a..b].to_string()
 }
