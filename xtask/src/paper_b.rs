@@ -667,7 +667,7 @@ fn fig11(cfg: &Config, objects: &[Mesh], rep: &mut Report, out: &Path) -> Result
         let h = Hierarchy::build(m, &HierarchyParams::default())?;
         let top = h.level(h.len() - 1);
         let mut rng = task_rng(cfg.seed, 8000);
-        let inits = heuristic_inits(top, &params, 6, &mut rng);
+        let inits = heuristic_inits(top, &params, 6, &mut rng)?;
         let pairs: Vec<(f64, f64)> = inits
             .par_iter()
             .map(|init| {

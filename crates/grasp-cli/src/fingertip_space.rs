@@ -101,6 +101,11 @@ pub fn input_cloud(
 }
 
 pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
+    crate::refuse_overwrite(
+        "--out-scene",
+        a.out_scene.as_deref(),
+        &[a.cloud.as_deref(), a.mesh.as_deref()],
+    )?;
     let t0 = Instant::now();
     let criterion = match a.criterion.as_str() {
         "curvature" => Criterion::Curvature {

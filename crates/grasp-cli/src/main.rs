@@ -74,3 +74,25 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// Refuses an output file that is one of the command's inputs (`--out-scene` pointed at the
+/// mesh would overwrite it).
+pub fn refuse_overwrite(
+    option: &str,
+    out: Option<&std::path::Path>,
+    inputs: &[Option<&std::path::Path>],
+) -> anyhow::Result<()> {
+    let Some(out) = out else { return Ok(()) };
+    let Ok(o) = out.canonicalize() else {
+        return Ok(()); // does not exist yet: cannot be an input
+    };
+    for i in inputs.iter().flatten() {
+        if i.canonicalize().is_ok_and(|c| c == o) {
+            anyhow::bail!(
+                "invalid option {option} {}: it is an input of this command and would be overwritten",
+                out.display()
+            );
+        }
+    }
+    Ok(())
+}

@@ -50,6 +50,11 @@ pub struct MeshPlanArgs {
 }
 
 pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
+    crate::refuse_overwrite(
+        "--out-scene",
+        a.out_scene.as_deref(),
+        &[Some(a.mesh.as_path())],
+    )?;
     let neighbourhood = match a.eta.as_str() {
         "adaptive" => Neighbourhood::Adaptive,
         n => Neighbourhood::Fixed(
@@ -82,7 +87,8 @@ pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
         "random" => (0..a.runs)
             .map(|_| random_faces(top, a.contacts, &mut rng))
             .collect(),
-        "heuristic" => heuristic_inits(top, &params, 6, &mut rng),
+        // B clusters into 6; more contacts need at least one cluster each.
+        "heuristic" => heuristic_inits(top, &params, a.contacts.max(6), &mut rng)?,
         other => bail!("--init must be `random` or `heuristic`, got {other:?}"),
     };
     let mut best: Option<PlanResult> = None;

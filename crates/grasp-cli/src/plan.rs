@@ -99,6 +99,17 @@ pub struct PlanArgs {
 pub const NOT_ENOUGH: u8 = 3;
 
 pub fn run(a: PlanArgs) -> Result<ExitCode> {
+    crate::refuse_overwrite(
+        "--out-scene",
+        a.out_scene.as_deref(),
+        &[
+            a.cloud.as_deref(),
+            a.mesh.as_deref(),
+            Some(a.urdf.as_path()),
+            Some(a.hand.as_path()),
+            a.table.as_deref(),
+        ],
+    )?;
     if a.grasps == 0 {
         bail!("invalid option --grasps 0: ask for at least one grasp");
     }

@@ -604,14 +604,31 @@ pub fn kmeans_faces<R: Rng + ?Sized>(mesh: &Mesh, k: usize, rng: &mut R) -> Vec<
     assign
 }
 
-/// The heuristic initialisation of B §5.6: k-means (k = 6) on the top level's `(δ, n)`, and for
-/// every combination of m clusters the best grasp (by θ) with one face from each cluster.
+/// Most grasps [`heuristic_inits`] evaluates per combination of clusters: beyond it, that many
+/// seeded random tuples of the combination's product stand in for the exhaustive search (five
+/// contacts over clusters of 20 faces would otherwise be 3.2 million evaluations per
+/// combination).
+pub const HEURISTIC_PRODUCT_CAP: usize = 20_000;
+
+/// The heuristic initialisation of B §5.6: k-means (k clusters, B: 6) on the top level's
+/// `(δ, n)`, and for every combination of m clusters the best grasp (by θ) with one face from
+/// each cluster — exhaustively while the combination's product has at most
+/// [`HEURISTIC_PRODUCT_CAP`] grasps, else the best of that many seeded random ones (our cap;
+/// B's meshes were small enough not to need one). `m` contacts need `k ≥ m` clusters.
 pub fn heuristic_inits<R: Rng + ?Sized>(
     mesh: &Mesh,
     params: &PlanParams,
     k: usize,
     rng: &mut R,
-) -> Vec<Vec<u32>> {
+) -> Result<Vec<Vec<u32>>, MeshError> {
+    let m = params.contacts;
+    if m == 0 || k < m || k > 64 {
+        return Err(MeshError::InvalidParameter {
+            name: "clusters",
+            value: format!("{k} for {m} contacts"),
+            reason: "the heuristic initialisation needs at least as many clusters as contacts (and at most 64)",
+        });
+    }
     let assign = kmeans_faces(mesh, k, rng);
     let clusters: Vec<Vec<u32>> = (0..k)
         .map(|c| {
@@ -621,33 +638,48 @@ pub fn heuristic_inits<R: Rng + ?Sized>(
         })
         .collect();
     let mut obj = LevelObjective::new(mesh, *params);
-    let m = params.contacts;
     let mut out = Vec::new();
     let mut combo: Vec<usize> = (0..m).collect();
     loop {
         if combo.iter().all(|&c| !clusters[c].is_empty()) {
-            let mut idx = vec![0usize; m];
+            let product = combo
+                .iter()
+                .try_fold(1usize, |acc, &c| acc.checked_mul(clusters[c].len()));
             let mut best: Option<(f64, Vec<u32>)> = None;
             let mut cand = vec![0u32; m];
-            'p: loop {
-                for i in 0..m {
-                    cand[i] = clusters[combo[i]][idx[i]];
-                }
-                let v = obj.value(&cand).theta;
+            let mut consider = |cand: &[u32], best: &mut Option<(f64, Vec<u32>)>| {
+                let v = obj.value(cand).theta;
                 if best.as_ref().is_none_or(|b| v > b.0) {
-                    best = Some((v, cand.clone()));
+                    *best = Some((v, cand.to_vec()));
                 }
-                let mut j = 0;
-                loop {
-                    idx[j] += 1;
-                    if idx[j] < clusters[combo[j]].len() {
-                        break;
+            };
+            if product.is_some_and(|p| p <= HEURISTIC_PRODUCT_CAP) {
+                let mut idx = vec![0usize; m];
+                'p: loop {
+                    for i in 0..m {
+                        cand[i] = clusters[combo[i]][idx[i]];
                     }
-                    idx[j] = 0;
-                    j += 1;
-                    if j == m {
-                        break 'p;
+                    consider(&cand, &mut best);
+                    let mut j = 0;
+                    loop {
+                        idx[j] += 1;
+                        if idx[j] < clusters[combo[j]].len() {
+                            break;
+                        }
+                        idx[j] = 0;
+                        j += 1;
+                        if j == m {
+                            break 'p;
+                        }
                     }
+                }
+            } else {
+                for _ in 0..HEURISTIC_PRODUCT_CAP {
+                    for i in 0..m {
+                        let c = &clusters[combo[i]];
+                        cand[i] = c[rng.random_range(0..c.len())];
+                    }
+                    consider(&cand, &mut best);
                 }
             }
             if let Some((_, g)) = best {
@@ -658,7 +690,7 @@ pub fn heuristic_inits<R: Rng + ?Sized>(
         let mut i = m;
         loop {
             if i == 0 {
-                return out;
+                return Ok(out);
             }
             i -= 1;
             if combo[i] < k - m + i {

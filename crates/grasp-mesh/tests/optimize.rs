@@ -165,8 +165,20 @@ fn heuristic_initialisation_and_baselines() {
         ..Default::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(5);
-    let inits = heuristic_inits(h.level(h.len() - 1), &params, 6, &mut rng);
+    let inits = heuristic_inits(h.level(h.len() - 1), &params, 6, &mut rng).unwrap();
     assert_eq!(inits.len(), 20, "C(6,3) cluster triples");
+    // More contacts than clusters is an error, not an index out of bounds; five contacts over
+    // six clusters stay bounded (seeded sampling past the product cap).
+    let five = PlanParams {
+        contacts: 5,
+        ..params
+    };
+    assert!(heuristic_inits(h.level(h.len() - 1), &five, 4, &mut rng).is_err());
+    let t = std::time::Instant::now();
+    let inits5 = heuristic_inits(h.level(h.len() - 1), &five, 6, &mut rng).unwrap();
+    assert_eq!(inits5.len(), 6, "C(6,5)");
+    assert!(inits5.iter().all(|g| g.len() == 5));
+    eprintln!("five contacts: {:.2} s", t.elapsed().as_secs_f64());
     let closing = fingertip_closing(h.level(h.len() - 1), h.level(0), &inits[0], &params).unwrap();
     assert_eq!(closing.faces.len(), 3, "every fingertip touches the egg");
     let (best, draws) = best_of_random(h.level(0), &params, 2000, &mut rng).unwrap();

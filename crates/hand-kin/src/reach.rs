@@ -264,7 +264,25 @@ impl std::fmt::Debug for TableHand {
 }
 
 const MAGIC: &[u8; 8] = b"HKREACH1";
-const VERSION: u32 = 1;
+/// Version 2 appends an FNV-1a checksum of everything before it.
+const VERSION: u32 = 2;
+
+/// A writer that keeps the FNV-1a hash of what passes through.
+struct Hashing<W> {
+    inner: W,
+    hash: u64,
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hash = fnv1a(self.hash, &buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
 
 impl TableHand {
     /// Samples the table (sequentially; each sample from its own seeded stream, so the table
@@ -404,7 +422,10 @@ impl TableHand {
             error: e,
         };
         let f = std::fs::File::create(path).map_err(io)?;
-        let mut w = std::io::BufWriter::new(f);
+        let mut w = Hashing {
+            inner: std::io::BufWriter::new(f),
+            hash: FNV_BASIS,
+        };
         let dofs = self.hand.dof_count();
         let res = (|| -> std::io::Result<()> {
             w.write_all(MAGIC)?;
@@ -425,6 +446,8 @@ impl TableHand {
                 }
                 w.write_all(&a.to_le_bytes())?;
             }
+            let sum = w.hash;
+            w.inner.write_all(&sum.to_le_bytes())?;
             w.flush()
         })();
         res.map_err(io)
@@ -444,6 +467,18 @@ impl TableHand {
                 path: path.to_path_buf(),
                 error: e,
             })?;
+        // The checksum first: flipped bytes anywhere are refused before anything is parsed.
+        if bytes.len() < 16 {
+            return Err(bad("truncated".into()));
+        }
+        let (body, sum) = bytes.split_at(bytes.len() - 8);
+        if body.get(..8) == Some(MAGIC.as_slice())
+            && body.get(8..12) == Some(VERSION.to_le_bytes().as_slice())
+            && fnv1a(FNV_BASIS, body) != u64::from_le_bytes(sum.try_into().unwrap())
+        {
+            return Err(bad("checksum mismatch: the file is damaged".into()));
+        }
+        let bytes = body;
         let mut pos = 0usize;
         let mut take = |n: usize| -> Result<&[u8], HandError> {
             let s = bytes
@@ -477,8 +512,17 @@ impl TableHand {
         let tie = f64::from_le_bytes(take(8)?.try_into().unwrap());
         let cap = f64::from_le_bytes(take(8)?.try_into().unwrap());
         let entry = K3 * 8 + dofs * 4 + 8;
-        if n == 0 || bytes.len() != 8 + 4 + 8 + 4 + 8 + 8 + 8 + 8 + n * entry {
+        // Untrusted count: checked, so a huge `n` cannot wrap the size test.
+        let expected = n
+            .checked_mul(entry)
+            .and_then(|x| x.checked_add(8 + 4 + 8 + 4 + 8 + 8 + 8 + 8));
+        if n == 0 || expected != Some(bytes.len()) {
             return Err(bad(format!("size does not match {n} entries")));
+        }
+        if !(tie.is_finite() && tie >= 0.0 && !cap.is_nan() && cap > 0.0) {
+            return Err(bad(format!(
+                "lookup parameters tie {tie}, cap {cap} are invalid"
+            )));
         }
         let mut entries = Vec::with_capacity(n);
         for _ in 0..n {

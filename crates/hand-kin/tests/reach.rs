@@ -220,6 +220,19 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
     assert!(TableHand::load(allegro(), &dir.join("short.reach")).is_err());
     std::fs::write(dir.join("junk.reach"), b"not a table").unwrap();
     assert!(TableHand::load(allegro(), &dir.join("junk.reach")).is_err());
+    // A flipped byte in an entry (it would still parse: a changed joint value) fails the
+    // checksum; so does a count field that would wrap the size test.
+    let mut flipped = bytes.clone();
+    let k = flipped.len() / 2;
+    flipped[k] ^= 0x10;
+    std::fs::write(dir.join("flipped.reach"), &flipped).unwrap();
+    let e = TableHand::load(allegro(), &dir.join("flipped.reach")).unwrap_err();
+    assert!(e.to_string().contains("checksum"), "{e}");
+    let mut huge = bytes.clone();
+    // The entry count sits after magic (8), version (4), fingerprint (8), DOFs (4), sampled (8).
+    huge[32..40].copy_from_slice(&(u64::MAX / 3).to_le_bytes());
+    std::fs::write(dir.join("huge.reach"), &huge).unwrap();
+    assert!(TableHand::load(allegro(), &dir.join("huge.reach")).is_err());
     // Same seed, same table.
     let again = table(2_000);
     assert_eq!(again.table().entry(1234).0, th.table().entry(1234).0);

@@ -617,9 +617,29 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
             ));
         }
     }
-    let n = npoints
-        .or(width.map(|w| w * height))
-        .ok_or_else(|| parse_err(path, "no POINTS or WIDTH"))?;
+    let n = match npoints {
+        Some(n) => n,
+        None => width
+            .ok_or_else(|| parse_err(path, "no POINTS or WIDTH"))?
+            .checked_mul(height)
+            .ok_or_else(|| parse_err(path, "WIDTH × HEIGHT overflows"))?,
+    };
+    // Untrusted sizes: every point takes at least one byte of the file, and the record size
+    // and the value table must not overflow (a header claiming 10¹¹ points for a small file
+    // must not allocate before the data is read).
+    let body_len = bytes.len().saturating_sub(pos);
+    if n > body_len {
+        return Err(parse_err(
+            path,
+            format!("POINTS = {n}, but the data holds only {body_len} bytes"),
+        ));
+    }
+    let record = fields
+        .iter()
+        .try_fold(0usize, |acc, f| {
+            acc.checked_add(f.size.checked_mul(f.count)?)
+        })
+        .ok_or_else(|| parse_err(path, "the fields' SIZE × COUNT overflows"))?;
     let col = |name: &str| fields.iter().position(|f| f.name == name);
     let (ix, iy, iz) = match (col("x"), col("y"), col("z")) {
         (Some(a), Some(b), Some(c)) => (a, b, c),
@@ -645,8 +665,21 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
     };
     // Values: first element of each field per point.
     let nfields = fields.len();
-    let mut vals = vec![0.0f64; n * nfields];
-    let record: usize = fields.iter().map(|f| f.size * f.count).sum();
+    let cells = n
+        .checked_mul(nfields)
+        .ok_or_else(|| parse_err(path, "POINTS × fields overflows"))?;
+    let bytes_needed = n
+        .checked_mul(record)
+        .ok_or_else(|| parse_err(path, "POINTS × record size overflows"))?;
+    if data != "ascii" && data != "binary_compressed" && bytes_needed > body_len {
+        return Err(parse_err(
+            path,
+            format!(
+                "binary data has {body_len} bytes, {n} points of {record} bytes need {bytes_needed}"
+            ),
+        ));
+    }
+    let mut vals = vec![0.0f64; cells];
     match data.as_str() {
         "ascii" => {
             let text = std::str::from_utf8(&bytes[pos..])
@@ -688,17 +721,6 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
         }
         "binary" => {
             let body = &bytes[pos..];
-            if body.len() < n * record {
-                return Err(parse_err(
-                    path,
-                    format!(
-                        "binary data has {} bytes, {} points of {record} bytes need {}",
-                        body.len(),
-                        n,
-                        n * record
-                    ),
-                ));
-            }
             for i in 0..n {
                 let mut off = i * record;
                 for (fi, f) in fields.iter().enumerate() {
@@ -714,7 +736,8 @@ fn read_pcd(path: &Path) -> Result<Raw, HftsError> {
             }
             let csize = u32::from_le_bytes(body[0..4].try_into().unwrap()) as usize;
             let usize_ = u32::from_le_bytes(body[4..8].try_into().unwrap()) as usize;
-            if body.len() < 8 + csize || usize_ != n * record {
+            // LZF expands at most ~100× (a back-reference of up to 264 bytes costs 2–3).
+            if body.len() < 8 + csize || usize_ != bytes_needed || usize_ > 300 * csize + 64 {
                 return Err(parse_err(
                     path,
                     format!(

@@ -119,6 +119,12 @@ fn bad_clouds_are_typed_errors() {
         (write("noxyz.pcd", b"VERSION 0.7\nFIELDS a b\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n"), "x, y and z"),
         (write("lines.pcd", format!("{header}DATA ascii\n1 2 3\n").as_bytes()), "POINTS = 2"),
         (write("noheader.pcd", b"VERSION 0.7\n"), "DATA"),
+        // Untrusted sizes: 10¹¹ points claimed for a few bytes, POINTS × fields wrapping
+        // around, a record size that overflows, WIDTH × HEIGHT overflowing.
+        (write("huge.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 100000000000\nDATA ascii\n1 2 3\n"), "POINTS = 100000000000"),
+        (write("wrap.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 6148914691236517206\nDATA binary\n"), "POINTS"),
+        (write("record.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 2305843009213693952\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA binary\n0123456789abcdef"), "overflows"),
+        (write("wh.pcd", b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4294967296\nHEIGHT 4294967296\nDATA ascii\n1 2 3\n"), "overflows"),
         (write("bad.ply", b"ply\nformat ascii 1.0\nend_header\n"), "vertex"),
         (write("zero.xyz", b"0 0 0 0 0 0\n1 0 0 0 0 1\n"), "zero normal"),
         (write("c.obj", b"v 0 0 0\n"), "unsupported"),
