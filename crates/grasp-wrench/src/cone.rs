@@ -40,10 +40,10 @@ impl QualityParams {
 
     /// Checks every field, so later code can rely on them.
     pub fn validate(&self) -> Result<(), WrenchError> {
-        if !self.mu.is_finite() || self.mu < 0.0 {
+        if !self.mu.is_finite() || self.mu < 0.0 || self.mu > crate::MAX_MU {
             return Err(WrenchError::InvalidFriction { mu: self.mu });
         }
-        if self.edges < 3 {
+        if !(3..=crate::MAX_EDGES).contains(&self.edges) {
             return Err(WrenchError::TooFewEdges { edges: self.edges });
         }
         if !self.torque_scale.is_finite() || self.torque_scale <= 0.0 {
@@ -64,7 +64,7 @@ pub struct FrictionCone {
 impl FrictionCone {
     /// The cone directions for `edges` edges.
     pub fn new(edges: usize) -> Result<Self, WrenchError> {
-        if edges < 3 {
+        if !(3..=crate::MAX_EDGES).contains(&edges) {
             return Err(WrenchError::TooFewEdges { edges });
         }
         let dirs = (0..edges)

@@ -43,14 +43,21 @@ pub enum WrenchError {
     /// The centre of mass contains NaN or infinity.
     #[error("the centre of mass is not finite")]
     NonFiniteCom,
-    /// The friction coefficient is negative or not finite.
-    #[error("friction coefficient µ = {mu} is invalid: it must be finite and ≥ 0")]
+    /// The friction coefficient is negative, not finite, or beyond [`crate::MAX_MU`].
+    #[error(
+        "friction coefficient µ = {mu} is invalid: it must be finite, ≥ 0 and at most {}",
+        crate::MAX_MU
+    )]
     InvalidFriction {
         /// The value given.
         mu: f64,
     },
-    /// The friction cone needs at least three edges to be a cone.
-    #[error("a linearised friction cone needs at least 3 edges, got {edges}")]
+    /// The friction cone needs at least three edges to be a cone, and at most
+    /// [`crate::MAX_EDGES`] (the wrench hull's size grows with them).
+    #[error(
+        "a linearised friction cone needs 3 to {} edges, got {edges}",
+        crate::MAX_EDGES
+    )]
     TooFewEdges {
         /// The value given.
         edges: usize,

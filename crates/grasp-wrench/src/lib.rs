@@ -65,3 +65,12 @@ pub use wrench::WrenchSpace;
 pub type Point3 = nalgebra::Point3<f64>;
 /// A vector in R³.
 pub type Vector3 = nalgebra::Vector3<f64>;
+
+/// The largest friction coefficient accepted: beyond it the cone is a half-space for any
+/// purpose, and cone edges of size µ overflow the hull's arithmetic (µ = 10¹⁰¹ used to turn
+/// into a silent Q = 0).
+pub const MAX_MU: f64 = 100.0;
+
+/// The most friction-cone edges accepted: the wrench hull of m contacts has m·l points in R⁶,
+/// and its cost grows steeply with l (1000 edges used to hang `grasp quality`).
+pub const MAX_EDGES: usize = 64;
