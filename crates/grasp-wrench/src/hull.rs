@@ -51,6 +51,13 @@ pub enum HullError {
     /// Rounding produced an inconsistent facet structure (never seen on wrench sets; the
     /// caller retries on slightly perturbed points).
     Numerical,
+    /// The dimension is outside 2..=6, or there are 65,535 points or more.
+    BadInput {
+        /// The dimension asked for.
+        dim: usize,
+        /// The number of points given.
+        points: usize,
+    },
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -194,11 +201,15 @@ impl HullWorkspace {
     }
 
     fn run(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<Option<f64>, HullError> {
-        assert!(
-            (2..=MAX_DIM).contains(&dim),
-            "hull dimension {dim} out of range"
-        );
-        assert!(pts.len() < NONE as usize && pts.len() <= u16::MAX as usize);
+        if !(2..=MAX_DIM).contains(&dim)
+            || pts.len() >= NONE as usize
+            || pts.len() >= u16::MAX as usize
+        {
+            return Err(HullError::BadInput {
+                dim,
+                points: pts.len(),
+            });
+        }
         self.dim = dim;
         let scale = if scale > 0.0 { scale } else { 1.0 };
         self.eps = 1e-12 * dim as f64 * scale;
@@ -895,5 +906,27 @@ impl HullWorkspace {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_dimensions_and_sizes_are_errors_not_panics() {
+        let mut h = HullWorkspace::default();
+        let pts = vec![[0.0; MAX_DIM]; 10];
+        for dim in [0, 1, 7] {
+            assert_eq!(
+                h.compute(&pts, dim, 1.0),
+                Err(HullError::BadInput { dim, points: 10 })
+            );
+        }
+        let many = vec![[0.0; MAX_DIM]; u16::MAX as usize];
+        assert!(matches!(
+            h.compute(&many, 6, 1.0),
+            Err(HullError::BadInput { .. })
+        ));
     }
 }

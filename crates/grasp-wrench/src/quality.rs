@@ -527,6 +527,8 @@ fn signed_in(
             (rel.min(-perp), r)
         }
         Err(HullError::Numerical) => unreachable!("compute_with_retries never returns Numerical"),
+        // The callers bound the point count (`WrenchError::TooManyPoints`) and the dimension.
+        Err(HullError::BadInput { .. }) => unreachable!("hull input validated by the callers"),
     }
 }
 

@@ -81,17 +81,23 @@ impl<const K: usize> Ord for Pending<K> {
 impl<const K: usize> BbfTree<K> {
     /// Builds the tree (median splits on the widest dimension; leaves of at most 16 points).
     /// `points` must be finite and non-empty.
-    pub fn new(points: &[[f32; K]]) -> Self {
-        assert!(!points.is_empty(), "BbfTree::new: no points");
+    pub fn new(points: &[[f32; K]]) -> Result<Self, crate::HftsError> {
+        if points.is_empty() || points.len() >= u32::MAX as usize {
+            return Err(crate::HftsError::param(
+                "points",
+                points.len(),
+                "a best-bin-first tree needs 1 to 2³² − 1 points",
+            ));
+        }
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
         Self::build(points, &mut order, 0, &mut nodes);
         let pts = order.iter().map(|&i| points[i as usize]).collect();
-        Self {
+        Ok(Self {
             nodes,
             points: pts,
             index: order,
-        }
+        })
     }
 
     fn build(points: &[[f32; K]], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
@@ -287,7 +293,7 @@ mod tests {
         let pts: Vec<[f32; 6]> = (0..20_000)
             .map(|_| std::array::from_fn(|k| rng.random_range(0.0..if k < 3 { 0.2 } else { 2.0 })))
             .collect();
-        let tree = BbfTree::new(&pts);
+        let tree = BbfTree::new(&pts).unwrap();
         let mut hits = 0;
         for _ in 0..300 {
             let q: [f32; 6] =
@@ -319,7 +325,8 @@ mod tests {
         // Best-bin-first finds the true nearest within 8 leaves most of the time.
         assert!(hits > 150, "{hits}");
         // Duplicates and a single point.
-        let one = BbfTree::new(&[[1.0f32; 6]; 40]);
+        let one = BbfTree::new(&[[1.0f32; 6]; 40]).unwrap();
+        assert!(BbfTree::<6>::new(&[]).is_err());
         assert_eq!(one.nearest(&[0.0; 6], usize::MAX).item, 0);
     }
 }

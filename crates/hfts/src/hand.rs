@@ -244,7 +244,7 @@ impl<H: HandModel + ?Sized> MoveOracle<H::Config> for Forward<'_, H> {
 /// Indices of the code coordinates that involve contact `f` of `m` (its distances and normal
 /// differences), in [`code_into`]'s order.
 pub fn code_dims_of(m: usize, f: usize) -> Vec<usize> {
-    let pairs = m * (m - 1) / 2;
+    let pairs = m * m.saturating_sub(1) / 2;
     let mut out = Vec::new();
     let mut k = 0;
     for i in 0..m {
@@ -368,7 +368,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             .collect();
         Ok(Self {
             tree: ImmutableKdTree::new_from_slice(&codes32),
-            bbf: crate::bbf::BbfTree::new(&codes32),
+            bbf: crate::bbf::BbfTree::new(&codes32)?,
             codes,
             configs,
             adaptability,
