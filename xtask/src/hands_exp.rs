@@ -890,6 +890,9 @@ fn grasp_picture(
     ))
 }
 
+/// `grasp plan`'s default residual bound, for the E-fig13 column a CLI user would get.
+const LOOSE_RESIDUAL: f64 = 0.15;
+
 fn e_fig13(
     cfg: &Config,
     hand: &TableHand,
@@ -957,6 +960,21 @@ fn e_fig13(
             )?;
             let n = res.len();
             let stable = res.iter().filter(|j| j.stable).count();
+            // The same runs with `grasp plan`'s residual bound: what a user of the CLI gets.
+            let loose = plan_runs(
+                &setup,
+                PlannerParams {
+                    max_residual: LOOSE_RESIDUAL,
+                    ..params
+                },
+                cfg.e_runs,
+                (cfg.seed, 40_000 + 1000 * oi as u64 + tp as u64),
+                &format!(
+                    "E-fig13 Allegro on {} (Tp = {tp}, R ≤ {LOOSE_RESIDUAL})",
+                    o.label
+                ),
+            )?;
+            let loose_stable = loose.iter().filter(|j| j.stable).count();
             let mut per_run: Vec<f64> = res.iter().map(|j| j.outcome.seconds * 1e3).collect();
             let mut theta: Vec<f64> = res
                 .iter()
@@ -970,6 +988,10 @@ fn e_fig13(
                 .collect();
             let key = format!("hands/e_fig13/{}/tp{tp}", o.label);
             rep.set(&format!("{key}/success_pct"), pct(stable, n));
+            rep.set(
+                &format!("{key}/success_loose_pct"),
+                pct(loose_stable, loose.len()),
+            );
             rep.set(&format!("{key}/median_ms_per_run"), median(&mut per_run));
             rep.set(&format!("{key}/levels"), graph.levels() as f64);
             rows.push(vec![
@@ -981,6 +1003,7 @@ fn e_fig13(
                 graph.node_count().to_string(),
                 f(median(&mut per_run), 1),
                 format!("{}%", f(pct(stable, n), 1)),
+                format!("{}%", f(pct(loose_stable, loose.len()), 1)),
                 format!(
                     "{}%",
                     f(pct(res.iter().filter(|j| j.mesh_clear).count(), n), 1)
@@ -1095,6 +1118,7 @@ fn e_fig13(
             "nodes",
             "median ms per run",
             "success",
+            "success with R ≤ 0.15 (grasp plan's bound)",
             "… and clear of the true mesh",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
@@ -1103,7 +1127,9 @@ fn e_fig13(
         &rows,
     );
     rep.p(
-        "Our success rates are below paper E's; the failure columns show where the last round's grasp of a \
+        "Our success rates are below paper E's. The column after the success rate repeats the runs (same \
+         seeds) with `grasp plan`'s residual bound 0.15, which leaves executability to the realisation and \
+         the acceptance test. The failure columns show where the last round's grasp of a \
          failed run went wrong: a residual above 0.05 (our planned grasps' residuals are several times E's, \
          whose stopCondition is R < 0.006 — our 10⁶-sample table leaves a median residual of 0.05 for random \
          unit triples), or the first check of the acceptance test it failed: a pad more than 2 mm off its \
