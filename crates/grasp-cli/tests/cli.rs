@@ -667,3 +667,51 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
     assert_eq!(code, 2);
     assert!(err.contains("nonexistent") && !err.contains("panicked"));
 }
+
+#[test]
+fn quality_fields_select_outputs_and_bad_bytes_stay_on_their_line() {
+    let input = format!("{TRIPOD}\n{PINCH}\n");
+    let (code, out, err) = run(&["quality", "--fields", "force_closure,q"], &input);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.len(), 2);
+    for o in &out {
+        let keys: Vec<&str> = o.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(keys, ["force_closure", "line", "q"], "{o}");
+    }
+    assert_eq!(out[0]["force_closure"], true);
+    assert_eq!(out[1]["force_closure"], false);
+    // The same answers as the full analysis.
+    let (_, full, _) = run(&["quality"], &input);
+    for (a, b) in out.iter().zip(&full) {
+        assert_eq!(a["force_closure"], b["force_closure"]);
+        assert!((a["q"].as_f64().unwrap() - b["q"].as_f64().unwrap()).abs() < 1e-12);
+    }
+    let (code, _, err) = run(&["quality", "--fields", "volume"], &input);
+    assert_eq!(code, 2);
+    assert!(err.contains("volume"), "{err}");
+    // A line of invalid UTF-8 is that line's error; the lines around it are still evaluated.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_grasp"))
+        .arg("quality")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut bytes = TRIPOD.as_bytes().to_vec();
+    bytes.extend_from_slice(b"\n\xff\xfe\n");
+    bytes.extend_from_slice(PINCH.as_bytes());
+    bytes.push(b'\n');
+    child.stdin.take().unwrap().write_all(&bytes).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let lines: Vec<Value> = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[0]["line"], 1);
+    assert!(lines[0].get("q").is_some());
+    assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"));
+    assert_eq!(lines[2]["line"], 3);
+}
