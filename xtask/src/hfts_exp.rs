@@ -819,12 +819,10 @@ fn surface_errors(scene: &Scene, space: &FingertipSpace) -> (f64, f64) {
     (median(&mut d), median(&mut a))
 }
 
+/// The workspace median (`grasp_wrench::stats`: finite values, even lengths averaged), NaN
+/// for an empty sample.
 pub fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    grasp_wrench::stats::median(v).unwrap_or(f64::NAN)
 }
 
 /// A planned grasp and, when accepted, its gaiting search's (seconds, explored fraction).

@@ -96,15 +96,7 @@ pub struct Speed {
 }
 
 fn mean_std(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    if v.len() < 2 {
-        return (m, 0.0);
-    }
-    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (v.len() - 1) as f64;
-    (m, var.sqrt())
+    grasp_wrench::stats::mean_std(v).unwrap_or((f64::NAN, f64::NAN))
 }
 
 /// Smallest `i` in `0..n` with `pred(i)`, for a monotone predicate; `None` if none.

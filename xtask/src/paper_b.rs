@@ -85,36 +85,17 @@ pub struct Fig13 {
     pub runs: usize,
 }
 
+/// Workspace statistics (`grasp_wrench::stats`), NaN for an empty sample.
 fn median(v: &[f64]) -> f64 {
-    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
+    grasp_wrench::stats::median(v).unwrap_or(f64::NAN)
 }
 
 fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
+    grasp_wrench::stats::mean(v).unwrap_or(f64::NAN)
 }
 
 fn iqr(v: &[f64]) -> f64 {
-    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.len() < 2 {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let q = |p: f64| v[((v.len() - 1) as f64 * p).round() as usize];
-    q(0.75) - q(0.25)
+    grasp_wrench::stats::iqr(v).unwrap_or(0.0)
 }
 
 /// The meshes of a folder (sorted by name), or only the named ones.

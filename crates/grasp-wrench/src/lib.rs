@@ -50,6 +50,7 @@ pub mod hull;
 pub mod quality;
 pub mod sampling;
 pub mod sensitivity;
+pub mod stats;
 pub mod surface;
 pub mod wrench;
 
