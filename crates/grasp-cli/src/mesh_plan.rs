@@ -50,6 +50,9 @@ pub struct MeshPlanArgs {
 }
 
 pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
+    if a.runs == 0 {
+        anyhow::bail!("invalid option --runs 0: ask for at least one run");
+    }
     crate::refuse_overwrite(
         "--out-scene",
         a.out_scene.as_deref(),

@@ -391,6 +391,11 @@ impl Mesh {
         let mut start = 0;
         for _ in 0..eta {
             let end = out.len();
+            // The ring stopped growing (the whole component is in it): larger η adds nothing,
+            // so a huge η ends here instead of looping.
+            if start == end {
+                break;
+            }
             for i in start..end {
                 let g = out[i];
                 for &h in self.ring1(g) {
