@@ -286,6 +286,24 @@ fn mesh_plan_rejects_bad_files_and_options() {
         "",
     );
     assert_eq!(code, 2);
+    // No runs, more contacts than the heuristic can cluster, and a scene over the input.
+    let m = mesh.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["mesh-plan", "--mesh", m, "--runs", "0"], "--runs"),
+        (
+            vec!["mesh-plan", "--mesh", m, "--out-scene", m],
+            "would be overwritten",
+        ),
+    ] {
+        let (code, _, err) = run(&args, "");
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle) && !err.contains("panicked"), "{err}");
+    }
+    assert_eq!(
+        std::fs::read_to_string(&mesh).unwrap(),
+        sphere_obj(),
+        "the input is intact"
+    );
 }
 
 #[test]
