@@ -32,13 +32,6 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub full: Config,
-    pub quick: Config,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct HandCfg {
     /// URDF and description, relative to the repository root.
     pub urdf: String,
@@ -1176,6 +1169,12 @@ fn e_fig13(
     Ok(())
 }
 
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1184,8 +1183,9 @@ mod tests {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let read =
             |f: &str| std::fs::read_to_string(root.join("fixtures/experiments").join(f)).unwrap();
-        let hf: crate::hfts_exp::ConfigFile = ron::from_str(&read("hfts.ron")).unwrap();
-        let file: ConfigFile = ron::from_str(&read("hands.ron")).unwrap();
+        let hf: crate::report::Modes<crate::hfts_exp::Config> =
+            ron::from_str(&read("hfts.ron")).unwrap();
+        let file: crate::report::Modes<Config> = ron::from_str(&read("hands.ron")).unwrap();
         let mut cfg = file.quick;
         cfg.c_objects = vec!["pebble".into()];
         cfg.e_objects = vec!["pebble".into()];

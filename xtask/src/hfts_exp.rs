@@ -24,13 +24,6 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub full: Config,
-    pub quick: Config,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Cloud density: points sampled per cm² of surface.
@@ -970,13 +963,19 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
     Ok(())
 }
 
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn run(threads: usize, out: &Path) -> std::collections::BTreeMap<String, f64> {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let file: ConfigFile = ron::from_str(
+        let file: crate::report::Modes<Config> = ron::from_str(
             &std::fs::read_to_string(root.join("fixtures/experiments/hfts.ron")).unwrap(),
         )
         .unwrap();

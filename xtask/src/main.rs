@@ -127,14 +127,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         .config
         .clone()
         .unwrap_or_else(|| root.join("fixtures/experiments/paper-a.ron"));
-    let text = std::fs::read_to_string(&config_path)
-        .with_context(|| format!("cannot read {}", config_path.display()))?;
-    let file: paper_a::ConfigFile =
-        ron::from_str(&text).with_context(|| format!("cannot parse {}", config_path.display()))?;
-    let mut cfg = if args.quick { file.quick } else { file.full };
-    if let Some(s) = args.seed {
-        cfg.seed = s;
-    }
+    let cfg: paper_a::Config = report::load_config(&config_path, args.quick, args.seed)?;
     let out = if args.out.is_absolute() {
         args.out.clone()
     } else {
@@ -179,15 +172,11 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         paper_a::speed(&cfg.speed, cfg.seed, &mut rep, &out)?;
     }
     if wanted("paper-b") {
-        let path = root.join("fixtures/experiments/paper-b.ron");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let file: paper_b::ConfigFile =
-            ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
-        let mut bcfg = if args.quick { file.quick } else { file.full };
-        if let Some(s) = args.seed {
-            bcfg.seed = s;
-        }
+        let mut bcfg: paper_b::Config = report::load_config(
+            &root.join("fixtures/experiments/paper-b.ron"),
+            args.quick,
+            args.seed,
+        )?;
         let custom = args.objects.is_some();
         if custom {
             bcfg.objects.clear();
@@ -222,15 +211,11 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         paper_b::run_all(&bcfg, &objects, scans.as_deref(), &mut rep, &out)?;
     }
     if wanted("hfts") || wanted("hands") {
-        let path = root.join("fixtures/experiments/hfts.ron");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let file: hfts_exp::ConfigFile =
-            ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
-        let mut hcfg = if args.quick { file.quick } else { file.full };
-        if let Some(s) = args.seed {
-            hcfg.seed = s;
-        }
+        let hcfg: hfts_exp::Config = report::load_config(
+            &root.join("fixtures/experiments/hfts.ron"),
+            args.quick,
+            args.seed,
+        )?;
         let scans = root.join("../shared/fixtures/objects");
         let scans = scans.is_dir().then_some(scans);
         if scans.is_none() {
@@ -247,28 +232,17 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
                 .hands_config
                 .clone()
                 .unwrap_or_else(|| root.join("fixtures/experiments/hands.ron"));
-            let text = std::fs::read_to_string(&path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            let file: hands_exp::ConfigFile =
-                ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
-            let mut kcfg = if args.quick { file.quick } else { file.full };
-            if let Some(s) = args.seed {
-                kcfg.seed = s;
-            }
+            let kcfg: hands_exp::Config = report::load_config(&path, args.quick, args.seed)?;
             let objs = hfts_exp::objects(&hcfg, &objects, scans.as_deref())?;
             hands_exp::run_all(&kcfg, &root, &objs, &mut rep, &out)?;
         }
     }
     if wanted("matrix") {
-        let path = root.join("fixtures/experiments/matrix.ron");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let file: matrix_exp::ConfigFile =
-            ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
-        let mut mcfg = if args.quick { file.quick } else { file.full };
-        if let Some(s) = args.seed {
-            mcfg.seed = s;
-        }
+        let mcfg: matrix_exp::Config = report::load_config(
+            &root.join("fixtures/experiments/matrix.ron"),
+            args.quick,
+            args.seed,
+        )?;
         matrix_exp::run_all(&mcfg, &root, &mut rep, &out)?;
     }
     let total = t0.elapsed().as_secs_f64();
@@ -340,11 +314,11 @@ mod tests {
     fn configs_and_bands_parse_strictly() {
         let dir = workspace_root().join("fixtures/experiments");
         let read = |name: &str| std::fs::read_to_string(dir.join(name)).unwrap();
-        ron::from_str::<paper_a::ConfigFile>(&read("paper-a.ron")).unwrap();
-        ron::from_str::<paper_b::ConfigFile>(&read("paper-b.ron")).unwrap();
-        ron::from_str::<hfts_exp::ConfigFile>(&read("hfts.ron")).unwrap();
-        ron::from_str::<hands_exp::ConfigFile>(&read("hands.ron")).unwrap();
-        ron::from_str::<matrix_exp::ConfigFile>(&read("matrix.ron")).unwrap();
+        ron::from_str::<report::Modes<paper_a::Config>>(&read("paper-a.ron")).unwrap();
+        ron::from_str::<report::Modes<paper_b::Config>>(&read("paper-b.ron")).unwrap();
+        ron::from_str::<report::Modes<hfts_exp::Config>>(&read("hfts.ron")).unwrap();
+        ron::from_str::<report::Modes<hands_exp::Config>>(&read("hands.ron")).unwrap();
+        ron::from_str::<report::Modes<matrix_exp::Config>>(&read("matrix.ron")).unwrap();
         for bands in [
             "paper-a-quick-bands.ron",
             "paper-b-quick-bands.ron",
@@ -355,7 +329,7 @@ mod tests {
             ron::from_str::<Vec<report::Band>>(&read(bands)).unwrap();
         }
         let typo = read("matrix.ron").replacen("budget_ms:", "budget:", 1);
-        let e = ron::from_str::<matrix_exp::ConfigFile>(&typo).unwrap_err();
+        let e = ron::from_str::<report::Modes<matrix_exp::Config>>(&typo).unwrap_err();
         assert!(e.to_string().contains("budget"), "{e}");
     }
 }

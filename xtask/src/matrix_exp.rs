@@ -30,13 +30,6 @@ use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub full: Config,
-    pub quick: Config,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct MatrixHand {
     pub label: String,
     /// URDF and description, relative to the repository root (third-party URDFs under
@@ -642,4 +635,10 @@ fn pictures(
          shaded with depth; red dots are the planned contacts",
     );
     Ok(())
+}
+
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
 }

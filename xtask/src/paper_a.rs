@@ -21,13 +21,6 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub full: Config,
-    pub quick: Config,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     pub fig2: Fig2,
@@ -1050,6 +1043,12 @@ fn run_scipy(script: &Path, input: &str, out: &Path) -> Option<f64> {
     let text = String::from_utf8_lossy(&o.stderr);
     let v: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
     v["seconds_per_hull"].as_f64()
+}
+
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
 }
 
 #[cfg(test)]

@@ -18,13 +18,6 @@ use std::time::Instant;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ConfigFile {
-    pub full: Config,
-    pub quick: Config,
-}
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
 pub struct Config {
     pub seed: u64,
     /// Objects of B-fig4/5 (file stems in the objects folder; empty = all).
@@ -823,19 +816,25 @@ fn scans_section(cfg: &Config, scans: &[Mesh], rep: &mut Report, out: &Path) -> 
     Ok(())
 }
 
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     /// Every shipped experiment configuration and band file parses.
     #[test]
     fn shipped_configurations_parse() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures/experiments");
-        let b: super::ConfigFile =
+        let b: crate::report::Modes<super::Config> =
             ron::from_str(&std::fs::read_to_string(root.join("paper-b.ron")).unwrap()).unwrap();
         assert!(!b.full.objects.is_empty() && b.full.fig9.large_eta_runs.is_some());
-        let a: crate::paper_a::ConfigFile =
+        let a: crate::report::Modes<crate::paper_a::Config> =
             ron::from_str(&std::fs::read_to_string(root.join("paper-a.ron")).unwrap()).unwrap();
         assert_eq!(a.full.fig3.grasps, 1_000_000);
-        let h: crate::hfts_exp::ConfigFile =
+        let h: crate::report::Modes<crate::hfts_exp::Config> =
             ron::from_str(&std::fs::read_to_string(root.join("hfts.ron")).unwrap()).unwrap();
         assert!(!h.full.fixtures.is_empty() && h.quick.tps == vec![10, 40]);
         for bands in [

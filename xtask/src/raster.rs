@@ -24,14 +24,9 @@ pub struct Panel {
 /// Renders `panel` seen along `view` (from the viewer toward the scene) into an RGB image of
 /// `size` × `size` pixels.
 fn raster(panel: &Panel, view: Vector3, size: usize) -> Vec<u8> {
-    let v = view.normalize();
-    let up0 = if v.z.abs() < 0.9 {
-        Vector3::z()
-    } else {
-        Vector3::y()
-    };
-    let right = v.cross(&up0).normalize();
-    let up = right.cross(&v);
+    // The same screen axes as the flat pictures', for the opposite convention of `view`.
+    let (back, right, up) = crate::render::view_basis(-view);
+    let v = -back;
     let light = (-v * 0.7 + up * 0.5 - right * 0.3).normalize();
     let mut img = vec![255u8; size * size * 3];
     if panel.tris.is_empty() {
@@ -68,30 +63,8 @@ fn raster(panel: &Panel, view: Vector3, size: usize) -> Vec<u8> {
         }
         let lambert = (n / nn).dot(&light).abs();
         let q = t.p.map(|p| to_px(&p));
-        let (x0, x1) = (
-            q.iter()
-                .map(|a| a.0)
-                .fold(f64::INFINITY, f64::min)
-                .floor()
-                .max(0.0) as usize,
-            q.iter()
-                .map(|a| a.0)
-                .fold(f64::NEG_INFINITY, f64::max)
-                .ceil()
-                .min(size as f64 - 1.0) as usize,
-        );
-        let (y0, y1) = (
-            q.iter()
-                .map(|a| a.1)
-                .fold(f64::INFINITY, f64::min)
-                .floor()
-                .max(0.0) as usize,
-            q.iter()
-                .map(|a| a.1)
-                .fold(f64::NEG_INFINITY, f64::max)
-                .ceil()
-                .min(size as f64 - 1.0) as usize,
-        );
+        let (x0, x1) = pixels([q[0].0, q[1].0, q[2].0], size);
+        let (y0, y1) = pixels([q[0].1, q[1].1, q[2].1], size);
         let area = (q[1].0 - q[0].0) * (q[2].1 - q[0].1) - (q[2].0 - q[0].0) * (q[1].1 - q[0].1);
         if area.abs() < 1e-12 {
             continue;
@@ -139,6 +112,14 @@ fn raster(panel: &Panel, view: Vector3, size: usize) -> Vec<u8> {
         }
     }
     img
+}
+
+/// The pixel range covering coordinates `c`, clamped to an image of `size` pixels.
+fn pixels(c: [f64; 3], size: usize) -> (usize, usize) {
+    let top = size as f64 - 1.0;
+    let lo = c.iter().copied().fold(f64::INFINITY, f64::min).floor();
+    let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max).ceil();
+    (lo.clamp(0.0, top) as usize, hi.clamp(0.0, top) as usize)
 }
 
 fn png_bytes(img: &[u8], size: usize) -> Result<Vec<u8>> {

@@ -5,6 +5,21 @@ use grasp_mesh::{Mesh, Vector3};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The orthographic frame of a picture seen from `view` (the direction toward the viewer):
+/// `view` normalised, and the screen's right and up axes (up as near world z as the view
+/// allows).
+pub fn view_basis(view: Vector3) -> (Vector3, Vector3, Vector3) {
+    let v = view.normalize();
+    let up0 = if v.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::y()
+    };
+    let right = up0.cross(&v).normalize();
+    let up = v.cross(&right);
+    (v, right, up)
+}
+
 /// One picture: a mesh (normalised frame) seen along `view`, with contact points and paths.
 pub struct Scene<'a> {
     pub mesh: &'a Mesh,
@@ -27,14 +42,7 @@ pub fn render(path: &Path, scenes: &[Scene<'_>], view: Vector3) -> Result<()> {
         size * scenes.len() as f64,
         size + 24.0
     );
-    let v = view.normalize();
-    let up0 = if v.z.abs() < 0.9 {
-        Vector3::z()
-    } else {
-        Vector3::y()
-    };
-    let right = up0.cross(&v).normalize();
-    let up = v.cross(&right);
+    let (v, right, up) = view_basis(view);
     let light = (v * 0.8 + up * 0.4 + right * 0.2).normalize();
     let proj = |p: &Vector3, ox: f64| -> (f64, f64) {
         (
@@ -128,14 +136,7 @@ pub fn render_points(path: &Path, panels: &[PointPanel], view: Vector3) -> Resul
         size + 24.0,
         size + 24.0
     );
-    let v = view.normalize();
-    let up0 = if v.z.abs() < 0.9 {
-        Vector3::z()
-    } else {
-        Vector3::y()
-    };
-    let right = up0.cross(&v).normalize();
-    let up = v.cross(&right);
+    let (v, right, up) = view_basis(view);
     for (k, panel) in panels.iter().enumerate() {
         let ox = k as f64 * size;
         let _ = writeln!(

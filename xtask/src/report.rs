@@ -48,6 +48,37 @@ impl Report {
     }
 }
 
+/// An experiment configuration file: the paper's sizes and CI's.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Modes<C> {
+    pub full: C,
+    pub quick: C,
+}
+
+/// The `quick` or `full` configuration of the file at `path`, with `seed` replacing its seed
+/// when given.
+pub fn load_config<C: serde::de::DeserializeOwned + Seeded>(
+    path: &Path,
+    quick: bool,
+    seed: Option<u64>,
+) -> Result<C> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let file: Modes<C> =
+        ron::from_str(&text).with_context(|| format!("cannot parse {}", path.display()))?;
+    let mut cfg = if quick { file.quick } else { file.full };
+    if let Some(s) = seed {
+        cfg.set_seed(s);
+    }
+    Ok(cfg)
+}
+
+/// A configuration with a seed the command line can replace.
+pub trait Seeded {
+    fn set_seed(&mut self, seed: u64);
+}
+
 /// A stored tolerance band for one quick-mode figure.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -65,8 +65,8 @@ pub struct PlanArgs {
     starts: usize,
     /// Largest reachability residual R a planned grasp may keep (E's bound is 0.05). The
     /// realisation and the acceptance test decide executability; a looser bound realises more
-    /// of the planner's grasps, which the report's matrix measured to find grasps sooner on
-    /// most hands.
+    /// of the planner's grasps (E-fig13 at quick size: equal or higher success with 0.15 on
+    /// every row; see the README).
     #[arg(long = "max-residual", default_value_t = 0.15)]
     max_residual: f64,
     /// Restarts allowed per planning attempt.
@@ -333,30 +333,9 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 marker_radius: 0.004,
             }
             .write(path)?;
-            eprintln!("grasp plan: wrote {}", path.display());
-            return Ok(if accepted >= a.grasps {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(NOT_ENOUGH)
-            });
+        } else {
+            write_ply_scene(path, &th, &ws, o, &cloud)?;
         }
-        let hp = hand_kin::scene::hand_points(&th.hand, &ws, &o.realisation.pose, 0.003);
-        let mut pts: Vec<hfts::Vector3> = cloud.points().to_vec();
-        let mut colours = vec![[190u8, 190, 190]; pts.len()];
-        for (p, l) in hp {
-            pts.push(p);
-            colours.push(hfts::scene::palette(l));
-        }
-        for c in &o.contacts {
-            for k in 0..200 {
-                let z = 1.0 - 2.0 * (k as f64 + 0.5) / 200.0;
-                let rr = (1.0 - z * z).sqrt();
-                let t = k as f64 * 2.399_963_229_728_653;
-                pts.push(c + hfts::Vector3::new(rr * t.cos(), rr * t.sin(), z) * 0.004);
-                colours.push([230, 20, 20]);
-            }
-        }
-        hfts::cloud::write_points_ply(path, &pts, None, &colours, &[])?;
         eprintln!("grasp plan: wrote {}", path.display());
     }
     Ok(if accepted >= a.grasps {
@@ -364,4 +343,32 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     } else {
         ExitCode::from(NOT_ENOUGH)
     })
+}
+
+/// The object's points, the hand's shape points coloured by link and contact spheres, as PLY.
+fn write_ply_scene(
+    path: &std::path::Path,
+    th: &TableHand,
+    ws: &hand_kin::model::Workspace,
+    o: &PlanOutcome<Vec<f32>>,
+    cloud: &hfts::PointCloud,
+) -> Result<()> {
+    let hp = hand_kin::scene::hand_points(&th.hand, ws, &o.realisation.pose, 0.003);
+    let mut pts: Vec<hfts::Vector3> = cloud.points().to_vec();
+    let mut colours = vec![[190u8, 190, 190]; pts.len()];
+    for (p, l) in hp {
+        pts.push(p);
+        colours.push(hfts::scene::palette(l));
+    }
+    for c in &o.contacts {
+        for k in 0..200 {
+            let z = 1.0 - 2.0 * (k as f64 + 0.5) / 200.0;
+            let rr = (1.0 - z * z).sqrt();
+            let t = k as f64 * 2.399_963_229_728_653;
+            pts.push(c + hfts::Vector3::new(rr * t.cos(), rr * t.sin(), z) * 0.004);
+            colours.push([230, 20, 20]);
+        }
+    }
+    hfts::cloud::write_points_ply(path, &pts, None, &colours, &[])?;
+    Ok(())
 }

@@ -77,72 +77,58 @@ fn main() {
             .collect();
         let q0: Vec<f64> = o.reach.config.iter().map(|&x| x as f64).collect();
         print!("seed {seed} residual {:.3}:", o.residual);
+        // One realisation from `start` and its verdict.
+        let run = |r: &Realiser, start: &[f64]| {
+            let x = r
+                .realise(&th.hand, &object, &targets, start)
+                .expect("realise");
+            let v = r.judge(
+                &th.hand,
+                &th.collision,
+                &object,
+                &targets,
+                &x,
+                1.0 / object.extent(),
+            );
+            (x, v)
+        };
+        let mm = |e: &[f64]| e.iter().map(|e| (e * 1e3).round()).collect::<Vec<_>>();
+        let verdict = |v: &hand_kin::realise::Verdict| {
+            v.failure
+                .as_ref()
+                .map_or("ok".to_string(), |f| f.category().to_string())
+        };
         let mut staged = q0.clone();
         for (vi, ((name, _), r)) in variants.iter().zip(&realisers).enumerate() {
-            let x = r
-                .realise(&th.hand, &object, &targets, &q0)
-                .expect("realise");
+            let (x, v) = run(r, &q0);
+            print!(
+                " | {name}: {:?} mm, {} it, {}",
+                mm(&x.position_errors),
+                x.iterations,
+                verdict(&v)
+            );
             if vi == 1 {
+                // Which links the pads' placement without the penetration term puts inside.
                 staged = x.q.clone();
-                let v = r.judge(
-                    &th.hand,
-                    &th.collision,
-                    &object,
-                    &targets,
-                    &x,
-                    1.0 / object.extent(),
-                );
                 let m = v.measured.as_ref();
+                let link = |l: Option<usize>| l.map(|l| th.hand.kin.links[l].clone());
                 print!(
-                    " [no-pen verdict: {:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
+                    " [{:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
                     v.failure.as_ref().map(|f| f.to_string()),
-                    m.and_then(|m| m.penetration.link)
-                        .map(|l| th.hand.kin.links[l].clone()),
+                    link(m.and_then(|m| m.penetration.link)),
                     m.map_or(f64::NAN, |m| m.penetration.depth * 1e3),
-                    m.and_then(|m| m.tip_penetration.link)
-                        .map(|l| th.hand.kin.links[l].clone()),
+                    link(m.and_then(|m| m.tip_penetration.link)),
                     m.map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3)
                 );
             }
-            let v = r.judge(
-                &th.hand,
-                &th.collision,
-                &object,
-                &targets,
-                &x,
-                1.0 / object.extent(),
-            );
-            print!(
-                " | {name}: {:?} mm, {} it, {}",
-                x.position_errors
-                    .iter()
-                    .map(|e| (e * 1e3).round())
-                    .collect::<Vec<_>>(),
-                x.iterations,
-                v.failure
-                    .map_or("ok".to_string(), |f| f.category().to_string())
-            );
         }
+        // From the no-penetration result, the penetration term switched on in stages.
         for (name, r) in [("staged 0.5", &realisers[2]), ("staged 4", &realisers[0])] {
-            let x = r
-                .realise(&th.hand, &object, &targets, &staged)
-                .expect("realise");
-            let v = r.judge(
-                &th.hand,
-                &th.collision,
-                &object,
-                &targets,
-                &x,
-                1.0 / object.extent(),
-            );
+            let (x, v) = run(r, &staged);
             print!(
-                " | {name}: {:?}, {}",
-                x.position_errors
-                    .iter()
-                    .map(|e| (e * 1e3).round())
-                    .collect::<Vec<_>>(),
-                v.failure
-                    .map_or("ok".to_string(), |f| f.category().to_string())
+                " | {name}: {:?} mm, {}",
+                mm(&x.position_errors),
+                verdict(&v)
             );
             staged = x.q.clone();
         }
