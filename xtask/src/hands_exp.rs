@@ -848,7 +848,7 @@ fn grasp_picture(
     let r = &j.outcome.realisation;
     let q: Vec<f64> = r.config.iter().map(|&x| x as f64).collect();
     let mut ws = hand.hand.workspace();
-    hand.hand.forward(&q, &mut ws);
+    hand.hand.forward(&q, &mut ws)?;
     let t = mesh.transform();
     let verts: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
     let mut tris: Vec<Tri> = mesh

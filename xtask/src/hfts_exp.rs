@@ -10,10 +10,9 @@ use grasp_wrench::sampling::task_rng;
 use hfts::gaiting::{GaitParams, gait, rest_lengths};
 use hfts::hand::{TriangleHand, TriangleHandParams};
 use hfts::planner::{Planner, PlannerParams};
-use hfts::scanner::{Camera, ScanParams, Scene};
+use hfts::scanner::{ScanParams, Scene, ViewRing};
 use hfts::{
-    Builder, Criterion, FingertipHierarchy, FingertipSpace, HierarchyParams, Orientation,
-    PointCloud, UnitParams, estimate_normals,
+    Builder, Criterion, FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams,
 };
 use indicatif::ParallelProgressIterator;
 use rayon::prelude::*;
@@ -551,10 +550,8 @@ pub fn find<'a>(objects: &'a [Object], name: &str) -> Option<&'a Object> {
     objects.iter().find(|o| o.label == name)
 }
 
-/// Neighbours for the scans' PCA normals: enough to average the depth noise out.
-const NORMAL_K: usize = 30;
-
-/// Views around the object, each with normals estimated toward its sensor, merged.
+/// Views around the object (see [`Scene::scan_views`]): cameras at three times the object's
+/// normalisation scale, PCA normals from 30 neighbours (enough to average the depth noise out).
 pub fn scan_views(
     scene: &Scene,
     o: &Object,
@@ -564,28 +561,18 @@ pub fn scan_views(
     seed: u64,
 ) -> Result<(PointCloud, Vec<Vector3>)> {
     let t = o.mesh.transform();
-    let centre = t.to_input(&Vector3::zeros());
-    let dist = 3.0 * t.scale;
+    let ring = ViewRing {
+        views,
+        distance: 3.0 * t.scale,
+        ..Default::default()
+    };
     let params = ScanParams {
         width: cfg.width,
         height: cfg.height,
         noise: sigma,
         ..Default::default()
     };
-    let mut merged: Option<PointCloud> = None;
-    let mut eyes = Vec::new();
-    for v in 0..views {
-        let az = 0.4 + v as f64 * std::f64::consts::TAU / views as f64;
-        let cam = Camera::orbit(centre, dist, az, 0.35);
-        eyes.push(Vector3::from(cam.eye));
-        let c = scene.scan(&cam, &params, &mut task_rng(seed, v as u64))?;
-        let c = estimate_normals(&c, NORMAL_K, Orientation::Auto)?;
-        merged = Some(match merged {
-            None => c,
-            Some(m) => m.merge(&c)?,
-        });
-    }
-    Ok((merged.context("no views")?, eyes))
+    Ok(scene.scan_views(t.to_input(&Vector3::zeros()), &ring, &params, seed)?)
 }
 
 fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Path) -> Result<()> {
@@ -699,7 +686,7 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         cfg.noise.width,
         cfg.noise.height,
         cfg.noise.views,
-        NORMAL_K,
+        ViewRing::default().normal_k,
         cfg.c_radii.1 * 1e3,
         t0.elapsed().as_secs_f64()
     ));

@@ -598,7 +598,7 @@ fn pictures(
                 Some(g) => {
                     let q: Vec<f64> = g.realisation.config.iter().map(|&x| x as f64).collect();
                     let mut ws = h.th.hand.workspace();
-                    h.th.hand.forward(&q, &mut ws);
+                    h.th.hand.forward(&q, &mut ws)?;
                     for (link, v, t) in meshes.posed(&ws, &g.realisation.pose) {
                         let c = hfts::scene::palette(link);
                         tris.extend(t.iter().map(|t| Tri {

@@ -7,10 +7,11 @@ use grasp_wrench::ascent::{
     AscentParams, LowFrictionParams, ascend_signed_quality, gradient_ascent, grasp_at,
     phi_objective, synthesize_low_friction,
 };
+use grasp_wrench::critical::{CriticalMu, MuGrid};
 use grasp_wrench::dirichlet::{Dirichlet, EnclosingTriangle, chi_square_test};
 use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
 use grasp_wrench::surface::{ParametricSurface, StarSurface, paper_a_surfaces, sample_uniform};
-use grasp_wrench::{Evaluator, ForceClosure, Grasp, QualityParams, SensitivityParams, WrenchSpace};
+use grasp_wrench::{Evaluator, Grasp, QualityParams, SensitivityParams, WrenchSpace};
 use indicatif::ParallelProgressIterator;
 use plotters::style::{Color, RGBAColor};
 use rayon::prelude::*;
@@ -92,22 +93,6 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     grasp_wrench::stats::mean_std(v).unwrap_or((f64::NAN, f64::NAN))
 }
 
-/// Smallest `i` in `0..n` with `pred(i)`, for a monotone predicate; `None` if none.
-fn first_true(n: usize, lo: usize, mut pred: impl FnMut(usize) -> bool) -> Option<usize> {
-    if lo >= n || !pred(n - 1) {
-        return None;
-    }
-    let (mut lo, mut hi) = (lo, n - 1);
-    if pred(lo) {
-        return Some(lo);
-    }
-    while hi - lo > 1 {
-        let mid = (lo + hi) / 2;
-        if pred(mid) { hi = mid } else { lo = mid }
-    }
-    Some(hi)
-}
-
 fn triples(n: usize) -> Vec<[usize; 3]> {
     let mut t = Vec::new();
     for i in 0..n {
@@ -123,8 +108,8 @@ fn triples(n: usize) -> Vec<[usize; 3]> {
 /// A-fig2: % of stable grasps from D(2) against µ.
 pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
     let t0 = Instant::now();
-    let steps = (cfg.mu_max / cfg.mu_step).round() as usize;
-    let mus: Vec<f64> = (0..=steps).map(|i| i as f64 * cfg.mu_step).collect();
+    let grid = MuGrid::new(cfg.mu_step, cfg.mu_max)?;
+    let mus: Vec<f64> = (0..grid.len()).map(|i| grid.mu(i)).collect();
     let n = mus.len();
     let mut strict_pct = vec![Vec::new(); n];
     let mut closed_pct = vec![Vec::new(); n];
@@ -136,14 +121,14 @@ pub fn fig2(cfg: &Fig2, seed: u64, rep: &mut Report, out: &Path) -> Result<()> {
             .par_iter()
             .progress_with(pb.clone())
             .map_init(Evaluator::new, |ev, g| {
-                let mut verdict = |i: usize| {
-                    ev.force_closure(g, &QualityParams::with_mu(mus[i]))
-                        .unwrap_or(ForceClosure::Outside)
-                };
-                let closed = first_true(n, 0, |i| verdict(i).in_closed_hull());
-                let strict =
-                    closed.and_then(|c| first_true(n, c, |i| verdict(i).is_force_closed()));
-                (strict, closed)
+                // A grasp whose verdict fails counts as never closed (as an `Outside` verdict).
+                let c = ev
+                    .critical_mu(g, &QualityParams::default(), &grid)
+                    .unwrap_or(CriticalMu {
+                        closed: None,
+                        strict: None,
+                    });
+                (c.strict, c.closed)
             })
             .collect();
         // Census of the boundary cases at µ = 0.5: does a pair of contacts alone reach equilibrium?
@@ -1113,14 +1098,5 @@ mod tests {
         assert!(!one.is_empty());
         assert_eq!(one, two);
         std::fs::remove_dir_all(&dir).ok();
-    }
-
-    #[test]
-    fn first_true_finds_the_threshold() {
-        for t in 0..10 {
-            assert_eq!(first_true(10, 0, |i| i >= t), Some(t));
-        }
-        assert_eq!(first_true(10, 0, |_| false), None);
-        assert_eq!(first_true(10, 4, |i| i >= 2), Some(4));
     }
 }

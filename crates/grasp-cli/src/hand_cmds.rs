@@ -58,7 +58,7 @@ pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
             .iter()
             .map(|d| rng.random_range(d.lower..=d.upper))
             .collect();
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws)?;
         for t in 0..h.tips.len() {
             let p = h.tip(t, &ws).position;
             for k in 0..3 {
@@ -122,7 +122,7 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
     };
     let q = kin.dofs_from_names(&values)?;
     let mut ws = kin.workspace();
-    kin.forward(&q, &mut ws);
+    kin.forward(&q, &mut ws)?;
     let mut links = Map::new();
     for (i, name) in kin.links.iter().enumerate() {
         let p = ws.links[i];

@@ -306,7 +306,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     if let (Some(path), Some(o)) = (&a.out_scene, first) {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let mut ws = th.hand.workspace();
-        th.hand.forward(&q, &mut ws);
+        th.hand.forward(&q, &mut ws)?;
         let glb = path
             .extension()
             .and_then(|e| e.to_str())

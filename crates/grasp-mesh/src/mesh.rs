@@ -359,14 +359,19 @@ impl Mesh {
         &self.transform
     }
 
-    /// Faces sharing at least one vertex with `f`, `f` included (the 1-ring, η = 1).
+    /// Faces sharing at least one vertex with `f`, `f` included (the 1-ring, η = 1); empty
+    /// when `f` is not a face.
     pub fn ring1(&self, f: u32) -> &[u32] {
-        &self.ring
-            [self.ring_offsets[f as usize] as usize..self.ring_offsets[f as usize + 1] as usize]
+        let f = f as usize;
+        match (self.ring_offsets.get(f), self.ring_offsets.get(f + 1)) {
+            (Some(&a), Some(&b)) => &self.ring[a as usize..b as usize],
+            _ => &[],
+        }
     }
 
     /// The η-ring `N_η(f)`: faces reachable from `f` in at most η vertex-sharing steps,
-    /// `f` included, in breadth-first order. `mark` is scratch of length `face_count()`.
+    /// `f` included, in breadth-first order (empty when `f` is not a face). `mark` is scratch of
+    /// length `face_count()`.
     pub fn ring_into(
         &self,
         f: u32,
@@ -386,6 +391,9 @@ impl Mesh {
             *epoch = 1;
         }
         out.clear();
+        if f as usize >= self.faces.len() {
+            return;
+        }
         out.push(f);
         mark[f as usize] = *epoch;
         let mut start = 0;

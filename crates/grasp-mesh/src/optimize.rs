@@ -147,10 +147,11 @@ pub struct LevelObjective<'a> {
 }
 
 impl<'a> LevelObjective<'a> {
-    /// An objective on `mesh`.
-    pub fn new(mesh: &'a Mesh, params: PlanParams) -> Self {
+    /// An objective on `mesh`; errors when `params` are out of range ([`PlanParams::validate`]).
+    pub fn new(mesh: &'a Mesh, params: PlanParams) -> Result<Self, MeshError> {
+        params.validate()?;
         let contact = Contact::new(Point3::origin(), Vector3::z());
-        Self {
+        Ok(Self {
             mesh,
             params,
             eval: Evaluator::new(),
@@ -165,7 +166,27 @@ impl<'a> LevelObjective<'a> {
             grasp: Grasp::new(vec![contact; params.contacts], Point3::origin()),
             pts: Vec::with_capacity(params.contacts),
             key: [u32::MAX; MAX_CONTACTS],
+        })
+    }
+
+    /// Checks that `faces` holds one face of the mesh per contact.
+    fn check(&self, faces: &[u32]) -> Result<(), MeshError> {
+        if faces.len() != self.params.contacts {
+            return Err(MeshError::InvalidParameter {
+                name: "faces",
+                value: faces.len().to_string(),
+                reason: "one face per contact (PlanParams::contacts)",
+            });
         }
+        let n = self.mesh.faces().len();
+        if let Some(f) = faces.iter().find(|&&f| f as usize >= n) {
+            return Err(MeshError::InvalidParameter {
+                name: "face",
+                value: f.to_string(),
+                reason: "not a face of this mesh level",
+            });
+        }
+        Ok(())
     }
 
     /// θ of `faces` if it may exceed `threshold`, else `None` — exact: a grasp is skipped only
@@ -174,7 +195,18 @@ impl<'a> LevelObjective<'a> {
     /// facets of the last exactly evaluated grasp, then in the 12 coordinate directions (Qµ is at
     /// most the support of the wrench hull in any unit direction), then the nearest-facet-first
     /// hull stopped as soon as one of its facets certifies it ([`Evaluator::q_if_above_built`]).
-    pub fn value_above(&mut self, faces: &[u32], threshold: f64) -> Option<Value> {
+    ///
+    /// Errors: `faces` not one face of the mesh per contact.
+    pub fn value_above(
+        &mut self,
+        faces: &[u32],
+        threshold: f64,
+    ) -> Result<Option<Value>, MeshError> {
+        self.check(faces)?;
+        Ok(self.value_above_unchecked(faces, threshold))
+    }
+
+    fn value_above_unchecked(&mut self, faces: &[u32], threshold: f64) -> Option<Value> {
         self.load(faces);
         if let Some(v) = self.memo.get(&self.key) {
             return Some(*v);
@@ -260,8 +292,14 @@ impl<'a> LevelObjective<'a> {
     }
 
     /// θ, Q and R of the grasp on faces `faces` (contacts at the midpoints, inward normals,
-    /// centre of mass at the normalised origin).
-    pub fn value(&mut self, faces: &[u32]) -> Value {
+    /// centre of mass at the normalised origin). Errors: `faces` not one face of the mesh per
+    /// contact.
+    pub fn value(&mut self, faces: &[u32]) -> Result<Value, MeshError> {
+        self.check(faces)?;
+        Ok(self.value_unchecked(faces))
+    }
+
+    fn value_unchecked(&mut self, faces: &[u32]) -> Value {
         self.load(faces);
         if let Some(v) = self.memo.get(&self.key) {
             return *v;
@@ -316,13 +354,48 @@ impl<'a> LevelObjective<'a> {
     }
 }
 
+/// Most candidate grasps one hill-climbing step enumerates (the product of the contacts'
+/// η-rings). A vertex of high valence (a cone's apex) or a large η makes the rings' product
+/// explode; beyond this cap each ring is cut to its faces nearest the current face (rings are
+/// in breadth-first order, so the cut keeps the inner rings), evenly, until the product fits.
+/// On B's meshes and ours the products stay far below it (η = 1–2, m ≤ 4).
+pub const MAX_NEIGHBOURHOOD: usize = 1 << 21;
+
 /// Alg. 3: hill climbing until no grasp of the neighbourhood improves θ. Returns the final faces
-/// and the number of improving steps.
-pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usize) {
+/// and the number of improving steps. Errors: `start` not one face of the mesh per contact.
+///
+/// The neighbourhood is the product of the contacts' η-rings, capped at [`MAX_NEIGHBOURHOOD`]
+/// candidates per step.
+pub fn hill_climb(
+    obj: &mut LevelObjective<'_>,
+    start: &[u32],
+) -> Result<(Vec<u32>, usize), MeshError> {
+    obj.check(start)?;
+    Ok(hill_climb_unchecked(obj, start))
+}
+
+/// Cuts the longest rings until their product is at most [`MAX_NEIGHBOURHOOD`].
+fn cap_rings(rings: &mut [Vec<u32>]) {
+    let product = |rings: &[Vec<u32>]| {
+        rings
+            .iter()
+            .try_fold(1usize, |p, r| p.checked_mul(r.len().max(1)))
+            .unwrap_or(usize::MAX)
+    };
+    while product(rings) > MAX_NEIGHBOURHOOD {
+        let Some(longest) = rings.iter_mut().max_by_key(|r| r.len()) else {
+            return;
+        };
+        let cut = (longest.len() * 3 / 4).max(1);
+        longest.truncate(cut);
+    }
+}
+
+fn hill_climb_unchecked(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usize) {
     let mesh = obj.mesh;
     let m = start.len();
     let mut cur = start.to_vec();
-    let mut cur_v = obj.value(&cur);
+    let mut cur_v = obj.value_unchecked(&cur);
     let mut steps = 0;
     let (mut mark, mut epoch) = (Vec::new(), 0u32);
     let mut rings: Vec<Vec<u32>> = vec![Vec::new(); m];
@@ -342,6 +415,7 @@ pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usi
         for i in 0..m {
             mesh.ring_into(cur[i], eta, &mut mark, &mut epoch, &mut rings[i]);
         }
+        cap_rings(&mut rings);
         let (mut best, mut best_v) = (cur.clone(), cur_v);
         idx.iter_mut().for_each(|x| *x = 0);
         'product: loop {
@@ -350,7 +424,7 @@ pub fn hill_climb(obj: &mut LevelObjective<'_>, start: &[u32]) -> (Vec<u32>, usi
             }
             let distinct = (0..m).all(|i| (0..i).all(|j| cand[i] != cand[j]));
             if distinct {
-                if let Some(v) = obj.value_above(&cand, best_v.theta) {
+                if let Some(v) = obj.value_above_unchecked(&cand, best_v.theta) {
                     if v.theta > best_v.theta {
                         best_v = v;
                         best.copy_from_slice(&cand);
@@ -449,8 +523,8 @@ pub fn multilevel(
             // Two contacts may land on the same face; nudge duplicates to a ring neighbour.
             dedupe(h.level(l), &mut cur);
         }
-        let mut obj = LevelObjective::new(h.level(l), *params);
-        let (c, s) = hill_climb(&mut obj, &cur);
+        let mut obj = LevelObjective::new(h.level(l), *params)?;
+        let (c, s) = hill_climb_unchecked(&mut obj, &cur);
         cur = c;
         hulls += obj.evaluations + obj.bounded;
         evaluations += obj.evaluations + obj.bounded + obj.pruned;
@@ -462,7 +536,7 @@ pub fn multilevel(
                 .map(|p| [p.x, p.y, p.z])
                 .collect(),
         );
-        last = Some(obj.value(&cur));
+        last = Some(obj.value_unchecked(&cur));
     }
     let v = last.unwrap_or(Value {
         theta: f64::NEG_INFINITY,
@@ -637,7 +711,7 @@ pub fn heuristic_inits<R: Rng + ?Sized>(
                 .collect()
         })
         .collect();
-    let mut obj = LevelObjective::new(mesh, *params);
+    let mut obj = LevelObjective::new(mesh, *params)?;
     let mut out = Vec::new();
     let mut combo: Vec<usize> = (0..m).collect();
     loop {
@@ -648,7 +722,7 @@ pub fn heuristic_inits<R: Rng + ?Sized>(
             let mut best: Option<(f64, Vec<u32>)> = None;
             let mut cand = vec![0u32; m];
             let mut consider = |cand: &[u32], best: &mut Option<(f64, Vec<u32>)>| {
-                let v = obj.value(cand).theta;
+                let v = obj.value_unchecked(cand).theta;
                 if best.as_ref().is_none_or(|b| v > b.0) {
                     *best = Some((v, cand.to_vec()));
                 }
@@ -717,7 +791,7 @@ pub fn best_of_random<R: Rng + ?Sized>(
     params.validate()?;
     let m = params.contacts;
     let radius = m as f64 * params.reach;
-    let mut obj = LevelObjective::new(mesh, *params);
+    let mut obj = LevelObjective::new(mesh, *params)?;
     let mut best: Option<(Value, Vec<u32>)> = None;
     let (mut kept, mut draws) = (0usize, 0usize);
     let mids = mesh.midpoints();
@@ -742,7 +816,7 @@ pub fn best_of_random<R: Rng + ?Sized>(
             continue;
         }
         kept += 1;
-        let v = obj.value(&faces);
+        let v = obj.value_unchecked(&faces);
         if best.as_ref().is_none_or(|b| v.q > b.0.q) {
             best = Some((v, faces));
         }
@@ -808,6 +882,13 @@ pub fn fingertip_closing(
     params: &PlanParams,
 ) -> Result<PlanResult, MeshError> {
     params.validate()?;
+    if init.len() != params.contacts || init.iter().any(|&f| f as usize >= coarse.face_count()) {
+        return Err(MeshError::InvalidParameter {
+            name: "init",
+            value: format!("{init:?}"),
+            reason: "needs one face of the coarse mesh per contact",
+        });
+    }
     let mut faces = Vec::new();
     for &f in init {
         let (p, n) = (coarse.midpoints()[f as usize], coarse.normals()[f as usize]);
@@ -815,11 +896,11 @@ pub fn fingertip_closing(
             faces.push(hit);
         }
     }
-    let mut obj = LevelObjective::new(fine, *params);
+    let mut obj = LevelObjective::new(fine, *params)?;
     let v = if faces.len() == params.contacts
         && (0..faces.len()).all(|i| (0..i).all(|j| faces[i] != faces[j]))
     {
-        obj.value(&faces)
+        obj.value_unchecked(&faces)
     } else {
         Value {
             theta: f64::NEG_INFINITY,

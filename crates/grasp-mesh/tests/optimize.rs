@@ -245,9 +245,9 @@ fn plain_hill_climb(
     params: PlanParams,
     start: &[u32],
 ) -> (Vec<u32>, usize) {
-    let mut obj = LevelObjective::new(mesh, params);
+    let mut obj = LevelObjective::new(mesh, params).unwrap();
     let mut cur = start.to_vec();
-    let mut cur_v = obj.value(&cur);
+    let mut cur_v = obj.value(&cur).unwrap();
     let mut steps = 0;
     loop {
         let eta = match params.neighbourhood {
@@ -266,7 +266,7 @@ fn plain_hill_climb(
         'product: loop {
             let cand: Vec<u32> = (0..cur.len()).map(|i| rings[i][idx[i]]).collect();
             if (0..cand.len()).all(|i| (0..i).all(|j| cand[i] != cand[j])) {
-                let v = obj.value(&cand);
+                let v = obj.value(&cand).unwrap();
                 if v.theta > best_v.theta {
                     best_v = v;
                     best = cand;
@@ -322,8 +322,8 @@ fn bounded_hill_climbing_equals_the_plain_algorithm() {
         };
         for _ in 0..3 {
             let start = random_faces(mesh, contacts, &mut rng);
-            let mut obj = LevelObjective::new(mesh, params);
-            let fast = hill_climb(&mut obj, &start);
+            let mut obj = LevelObjective::new(mesh, params).unwrap();
+            let fast = hill_climb(&mut obj, &start).unwrap();
             let plain = plain_hill_climb(mesh, params, &start);
             assert_eq!(fast, plain, "level {level}, m = {contacts}, r = {reach}");
             pruned += obj.pruned;
@@ -334,4 +334,81 @@ fn bounded_hill_climbing_equals_the_plain_algorithm() {
         pruned > 1000,
         "only {pruned} grasps dismissed by support bounds"
     );
+}
+
+/// A cone whose apex is shared by `n` faces, with a fan base: every face touches the apex or
+/// the base centre, so each 1-ring holds about half the mesh.
+fn cone(n: usize) -> grasp_mesh::Mesh {
+    let mut v = vec![[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]];
+    for i in 0..n {
+        let a = i as f64 * std::f64::consts::TAU / n as f64;
+        v.push([0.5 * a.cos(), 0.5 * a.sin(), 0.0]);
+    }
+    let mut f = Vec::new();
+    for i in 0..n as u32 {
+        let (a, b) = (2 + i, 2 + (i + 1) % n as u32);
+        f.push([0, a, b]);
+        f.push([1, b, a]);
+    }
+    grasp_mesh::Mesh::from_triangles("cone", &v, &f).unwrap().0
+}
+
+/// High-valence vertices cap the neighbourhood instead of enumerating ring products of
+/// hundreds of faces per contact (a 600-face cone used to take minutes with η = 2).
+#[test]
+fn high_valence_vertices_keep_hill_climbing_bounded() {
+    let mesh = cone(300);
+    assert_eq!(mesh.face_count(), 600);
+    let ring = mesh.ring(0, 1).len();
+    assert!(ring > 250, "the apex ring holds {ring} faces");
+    // One step (`max_steps: 0` evaluates the start's neighbourhood once): the rings' product
+    // is about 300³ without the cap.
+    let params = PlanParams {
+        neighbourhood: Neighbourhood::Fixed(1),
+        max_steps: 0,
+        ..Default::default()
+    };
+    let mut obj = LevelObjective::new(&mesh, params).unwrap();
+    let (faces, steps) = hill_climb(&mut obj, &[0, 200, 401]).unwrap();
+    assert_eq!((faces, steps), (vec![0, 200, 401], 0));
+    let evaluated = obj.evaluations + obj.bounded + obj.pruned;
+    assert!(
+        evaluated <= grasp_mesh::optimize::MAX_NEIGHBOURHOOD,
+        "{evaluated} candidates in one step"
+    );
+    assert!(evaluated > 1000, "{evaluated} candidates in one step");
+}
+
+/// The objective and the hill climbing refuse faces that are not one face of the mesh per
+/// contact.
+#[test]
+fn objectives_refuse_bad_faces() {
+    let mesh = egg();
+    let n = mesh.face_count() as u32;
+    assert!(
+        LevelObjective::new(
+            &mesh,
+            PlanParams {
+                contacts: 9,
+                ..Default::default()
+            }
+        )
+        .is_err()
+    );
+    let mut obj = LevelObjective::new(&mesh, PlanParams::default()).unwrap();
+    for faces in [
+        vec![0, 1],
+        vec![0, 1, 2, 3],
+        vec![0, 1, n],
+        vec![u32::MAX, 0, 1],
+    ] {
+        assert!(obj.value(&faces).is_err(), "{faces:?}");
+        assert!(obj.value_above(&faces, 0.0).is_err(), "{faces:?}");
+        assert!(hill_climb(&mut obj, &faces).is_err(), "{faces:?}");
+    }
+    assert!(obj.value(&[0, 1, 2]).is_ok());
+    assert!(mesh.ring(n, 2).is_empty());
+    assert!(mesh.ring1(n).is_empty());
+    let coarse = egg();
+    assert!(fingertip_closing(&coarse, &mesh, &[0, 1, n + 5], &PlanParams::default()).is_err());
 }

@@ -9,6 +9,8 @@
 //! * [`Evaluator`] computes `Qµ`, the signed `Q̃µ` (A §3.3) and the [`ForceClosure`] verdict
 //!   with reusable scratch space; the hull is our own six-dimensional quickhull
 //!   ([`hull`]), the cheap separation test a minimum-norm-point walk ([`closure`]).
+//! * [`critical`]: the critical friction coefficient (least µ with force closure) by
+//!   bisection.
 //! * [`mod@sensitivity`]: `Sⁿ_{a,b}` (A Def. 3.1) and the score `Φ`.
 //! * [`sampling`]: the generic grasp distribution `D(r)` and seeded parallel streams.
 //! * [`surface`]: parametric surfaces (A §3.3) and four of our own objects.
@@ -44,6 +46,7 @@ pub mod ascent;
 pub mod closure;
 pub mod cone;
 pub mod contact;
+pub mod critical;
 pub mod dirichlet;
 mod error;
 pub mod hull;

@@ -27,7 +27,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("allegro_fk_and_jacobians_4_tips", |b| {
         b.iter(|| {
             k = (k + 1) % qs.len();
-            h.forward(black_box(&qs[k]), &mut ws);
+            h.forward(black_box(&qs[k]), &mut ws).unwrap();
             let mut s = 0.0;
             for t in 0..h.tips.len() {
                 s += h.tip(t, &ws).position.x;
@@ -40,7 +40,7 @@ fn bench(c: &mut Criterion) {
     c.bench_function("allegro_adaptability_3_tips", |b| {
         b.iter(|| {
             k = (k + 1) % qs.len();
-            h.forward(black_box(&qs[k]), &mut ws);
+            h.forward(black_box(&qs[k]), &mut ws).unwrap();
             h.adaptability(&h.grasp, &ws)
         })
     });

@@ -376,7 +376,7 @@ impl CollisionModel {
             .map(|d| 0f64.clamp(d.lower, d.upper))
             .collect();
         let mut ws = kin.workspace();
-        kin.forward(&q0, &mut ws);
+        kin.forward_unchecked(&q0, &mut ws);
         for (i, &a) in geo.iter().enumerate() {
             for &b in &geo[i + 1..] {
                 if gparent(a) == Some(b) || gparent(b) == Some(a) {

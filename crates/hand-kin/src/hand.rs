@@ -271,9 +271,15 @@ impl Hand {
         self.kin.dofs.len()
     }
 
-    /// Forward kinematics of every link for DOF vector `q` (length [`Hand::dof_count`]).
-    pub fn forward(&self, q: &[f64], ws: &mut Workspace) {
-        self.kin.forward(q, ws);
+    /// Forward kinematics of every link for DOF vector `q` (length [`Hand::dof_count`], finite)
+    /// into `ws` (from [`Hand::workspace`]).
+    pub fn forward(&self, q: &[f64], ws: &mut Workspace) -> Result<(), HandError> {
+        self.kin.forward(q, ws)
+    }
+
+    /// [`Hand::forward`] for callers that built `q` and `ws` for this hand.
+    pub(crate) fn forward_unchecked(&self, q: &[f64], ws: &mut Workspace) {
+        self.kin.forward_unchecked(q, ws);
     }
 
     /// Pose of fingertip `t` after [`Hand::forward`].

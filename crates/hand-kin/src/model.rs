@@ -645,9 +645,39 @@ impl Kinematics {
         }
     }
 
-    /// Forward kinematics of every link for DOF vector `q` (length [`Kinematics::dof_count`]),
-    /// allocation-free.
-    pub fn forward(&self, q: &[f64], ws: &mut Workspace) {
+    /// Forward kinematics of every link for DOF vector `q` (length [`Kinematics::dof_count`],
+    /// finite values) into `ws` (from [`Kinematics::workspace`] of this model), allocation-free.
+    pub fn forward(&self, q: &[f64], ws: &mut Workspace) -> Result<(), HandError> {
+        if q.len() != self.dofs.len() {
+            return Err(HandError::BadJoints(format!(
+                "{}: {} joint values for {} DOFs",
+                self.name,
+                q.len(),
+                self.dofs.len()
+            )));
+        }
+        if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+            return Err(HandError::BadJoints(format!(
+                "{}: DOF {} ({}) is {}",
+                self.name, i, self.dofs[i].name, q[i]
+            )));
+        }
+        if ws.links.len() != self.links.len() || ws.frames.len() != self.joints.len() {
+            return Err(HandError::BadJoints(format!(
+                "{}: a workspace for {} links and {} joints, not this model's {} and {}",
+                self.name,
+                ws.links.len(),
+                ws.frames.len(),
+                self.links.len(),
+                self.joints.len()
+            )));
+        }
+        self.forward_unchecked(q, ws);
+        Ok(())
+    }
+
+    /// [`Kinematics::forward`] for callers that built `q` and `ws` for this model.
+    pub(crate) fn forward_unchecked(&self, q: &[f64], ws: &mut Workspace) {
         debug_assert_eq!(q.len(), self.dofs.len());
         ws.links[self.root] = Isometry3::identity();
         for (ji, j) in self.joints.iter().enumerate() {

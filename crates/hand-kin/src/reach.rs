@@ -329,7 +329,7 @@ impl TableHand {
                 .map(|d| rng.random_range(d.lower..=d.upper))
                 .collect();
             let mut ws = hand.workspace();
-            hand.forward(&q, &mut ws);
+            hand.forward_unchecked(&q, &mut ws);
             let a = hand.adaptability(&hand.grasp, &ws);
             if a <= params.min_adaptability || (check && collision.self_collides(&ws)) {
                 return None;
@@ -342,7 +342,7 @@ impl TableHand {
                 ns[k] = tp.normal;
             }
             let mut c = [0.0; K3];
-            code_into(&pts, &ns, &mut c);
+            code_into(&pts, &ns, &mut c).ok()?;
             Some((c, q.iter().map(|&x| x as f32).collect(), a))
         };
         let entries: Vec<_> = match parallel {
@@ -436,8 +436,7 @@ impl TableHand {
             w.write_all(&(self.table.len() as u64).to_le_bytes())?;
             w.write_all(&self.table.tie.to_le_bytes())?;
             w.write_all(&self.table.cap.to_le_bytes())?;
-            for i in 0..self.table.len() {
-                let (c, q, a) = self.table.entry(i);
+            for (c, q, a) in (0..self.table.len()).filter_map(|i| self.table.entry(i)) {
                 for v in c {
                     w.write_all(&v.to_le_bytes())?;
                 }
@@ -563,7 +562,7 @@ impl TableHand {
         let mut ns = [Vector3::zeros(); 3];
         hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
         let mut c = [0.0; K3];
-        code_into(&pts, &ns, &mut c);
+        code_into(&pts, &ns, &mut c)?;
         Ok(c)
     }
 }
@@ -579,7 +578,7 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
         Ok(self
             .table
             .query_subset(&self.sub, &c)
-            .map(|(i, r)| self.table.reach(i, r)))
+            .and_then(|(i, r)| self.table.reach(i, r)))
     }
 }
 
@@ -594,7 +593,12 @@ impl HandModel for TableHand {
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
         let c = Self::code_of(targets)?;
         let (i, r) = self.table.query(&c);
-        Ok(self.table.reach(i, r))
+        self.table.reach(i, r).ok_or_else(|| {
+            HftsError::Hand(format!(
+                "the table answered entry {i} of {}",
+                self.table.len()
+            ))
+        })
     }
 
     fn reachability_within(
@@ -606,7 +610,7 @@ impl HandModel for TableHand {
         Ok(self
             .table
             .query_within(&c, bound)
-            .map(|(i, r)| self.table.reach(i, r)))
+            .and_then(|(i, r)| self.table.reach(i, r)))
     }
 
     fn moving_oracle<'s>(
@@ -651,7 +655,9 @@ impl HandModel for TableHand {
         if self.alternatives > 1 {
             let c = Self::code_of(targets)?;
             for (i, _) in self.table.nearest_k(&c, self.alternatives) {
-                let cfg = self.table.entry(i).1;
+                let Some((_, cfg, _)) = self.table.entry(i) else {
+                    continue;
+                };
                 if starts.len() < self.alternatives && !starts.contains(cfg) {
                     starts.push(cfg.clone());
                 }
@@ -706,7 +712,7 @@ impl TableHand {
     ) -> bool {
         let q: Vec<f64> = realised.config.iter().map(|&x| x as f64).collect();
         let mut ws = self.hand.workspace();
-        self.hand.forward(&q, &mut ws);
+        self.hand.forward_unchecked(&q, &mut ws);
         self.collision.self_collides(&ws)
             || self.collision.hits_mesh(
                 &ws,

@@ -489,7 +489,7 @@ impl Realiser {
         }
     }
 
-    /// The objective at (`q`, `pose`) after `hand.forward(q, ws)`; with `normal`, its
+    /// The objective at (`q`, `pose`) after `hand.forward_unchecked(q, ws)`; with `normal`, its
     /// Gauss–Newton normal equations too.
     #[allow(clippy::too_many_arguments)]
     fn objective(
@@ -648,7 +648,7 @@ impl Realiser {
                 for &d in &self.idle {
                     qq[d] = posture(&hand.kin.dofs[d]);
                 }
-                hand.forward(&qq, &mut ws);
+                hand.forward_unchecked(&qq, &mut ws);
                 let pose = fit(&ws);
                 let c = self.objective(hand, object, targets, &qq, &qq, &pose, &centre, &ws, None);
                 if best.as_ref().is_none_or(|(b, _)| c < *b) {
@@ -658,7 +658,7 @@ impl Realiser {
             q = best.expect("three postures").1;
         }
         let q0 = q.clone();
-        hand.forward(&q, &mut ws);
+        hand.forward_unchecked(&q, &mut ws);
         let mut pose = fit(&ws);
         let dim = 6 + n;
         let mut nm = Normal::new(dim);
@@ -704,7 +704,7 @@ impl Realiser {
                 let rot = UnitQuaternion::from_scaled_axis(w);
                 let v = nalgebra::Vector3::new(step[0], step[1], step[2]);
                 let pt = Translation3::from(centre + v) * rot * Translation3::from(-centre) * pose;
-                hand.forward(&qt, &mut trial_ws);
+                hand.forward_unchecked(&qt, &mut trial_ws);
                 let ct = self.objective(
                     hand, object, targets, &q0, &qt, &pt, &centre, &trial_ws, None,
                 );
@@ -773,7 +773,7 @@ impl Realiser {
     ) -> Verdict {
         let a = &self.accept;
         let mut ws = hand.workspace();
-        hand.forward(&r.q, &mut ws);
+        hand.forward_unchecked(&r.q, &mut ws);
         let pose = &r.pose;
         // Pads and realised contacts.
         let mut pad_heights = Vec::with_capacity(targets.len());

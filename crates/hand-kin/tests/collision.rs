@@ -22,12 +22,12 @@ fn fingers_that_cross_collide_and_parallel_ones_do_not() {
     // Palm–finger pairs are adjacent; only a–b is checked.
     assert_eq!(cm.pairs(), &[(1, 2)]);
     let mut ws = kin.workspace();
-    kin.forward(&[0.0, 0.0], &mut ws);
+    kin.forward(&[0.0, 0.0], &mut ws).unwrap();
     assert!(!cm.self_collides(&ws));
     // Tilt them toward each other (a about +y toward +x, b toward −x): the tips meet.
-    kin.forward(&[0.6, -0.6], &mut ws);
+    kin.forward(&[0.6, -0.6], &mut ws).unwrap();
     assert!(cm.self_collides(&ws));
-    kin.forward(&[-0.6, 0.6], &mut ws);
+    kin.forward(&[-0.6, 0.6], &mut ws).unwrap();
     assert!(!cm.self_collides(&ws));
 }
 
@@ -36,7 +36,7 @@ fn the_hand_hits_a_cloud_except_at_its_contacts() {
     let kin = Kinematics::from_str(TWO_FINGERS, Path::new("two.urdf"), &[], &[]).unwrap();
     let cm = CollisionModel::new(&kin).unwrap();
     let mut ws = kin.workspace();
-    kin.forward(&[0.0, 0.0], &mut ws);
+    kin.forward(&[0.0, 0.0], &mut ws).unwrap();
     let pose = Isometry3::translation(1.0, 0.0, 0.0);
     // A point inside finger a (at x = −0.02 + 1, z = 0.03).
     let inside = vec![Vector3::new(0.98, 0.0, 0.03)];
@@ -70,7 +70,7 @@ fn our_allegro_is_free_in_its_neutral_pose_and_meshes_load() {
         .iter()
         .map(|d| 0f64.clamp(d.lower, d.upper))
         .collect();
-    h.forward(&q, &mut ws);
+    h.forward(&q, &mut ws).unwrap();
     assert!(!cm.self_collides(&ws));
     // Index spread fully toward the middle finger and middle toward the index, both flexed: they cross.
     let mut q2 = q.clone();
@@ -78,7 +78,7 @@ fn our_allegro_is_free_in_its_neutral_pose_and_meshes_load() {
     q2[h.kin.dof("joint_4.0").unwrap()] = 0.47;
     q2[h.kin.dof("joint_1.0").unwrap()] = 1.0;
     q2[h.kin.dof("joint_5.0").unwrap()] = 1.0;
-    h.forward(&q2, &mut ws);
+    h.forward(&q2, &mut ws).unwrap();
     assert!(cm.self_collides(&ws));
     // The third-party hands' meshes (OBJ/STL, scaled) hull and load.
     let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/fixtures/hands");
@@ -204,7 +204,7 @@ fn the_hand_hits_a_mesh_exactly() {
     let kin = Kinematics::from_str(TWO_FINGERS, Path::new("two.urdf"), &[], &[]).unwrap();
     let cm = CollisionModel::new(&kin).unwrap();
     let mut ws = kin.workspace();
-    kin.forward(&[0.0, 0.0], &mut ws);
+    kin.forward(&[0.0, 0.0], &mut ws).unwrap();
     let id = Isometry3::identity();
     // Finger `a` stands at x = −0.02 from z = 0 to 0.06, 10 mm square.
     let boxed = |c: Vector3<f64>, h: Vector3<f64>| {

@@ -74,7 +74,7 @@ fn our_barrett_matches_the_published_dh_chain() {
                 ("finger_3_inner_joint", inner[2]),
             ],
         );
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws).unwrap();
         for (k, (r, j)) in [(-1.0, 1.0), (1.0, 1.0), (0.0, -1.0)]
             .into_iter()
             .enumerate()
@@ -112,7 +112,7 @@ fn our_sdh_has_the_published_geometry() {
             .translation
             .vector
     };
-    h.forward(&[0.0; 7], &mut ws);
+    h.forward(&[0.0; 7], &mut ws).unwrap();
     let b: Vec<Vector3<f64>> = ["finger_1", "thumb", "finger_3"]
         .iter()
         .map(|n| base(&ws, n))
@@ -123,13 +123,13 @@ fn our_sdh_has_the_published_geometry() {
         assert!((b[i].z - 0.091).abs() < 1e-9);
     }
     let q = q_of(&h, &[("knuckle", std::f64::consts::FRAC_PI_2)]);
-    h.forward(&q, &mut ws);
+    h.forward(&q, &mut ws).unwrap();
     let (f1, f3) = (h.tip(1, &ws), h.tip(2, &ws));
     assert!(f1.normal.dot(&(f3.position - f1.position).normalize()) > 0.99);
     assert!(f3.normal.dot(&(f1.position - f3.position).normalize()) > 0.99);
     let total = 0.0165 + 0.0865 + 0.0685;
     let tip = h.kin.link("finger_1_distal").unwrap();
-    h.forward(&[0.0; 7], &mut ws);
+    h.forward(&[0.0; 7], &mut ws).unwrap();
     let end = ws.links[tip] * Point3::new(0.0, 0.0, 0.0685);
     assert!((end.z - (0.0745 + total)).abs() < 1e-9);
 }
@@ -280,7 +280,7 @@ fn pads_lie_on_their_links_and_oppose_the_thumb() {
         }
         let q = q_of(&h, &c.pose);
         let mut ws = h.workspace();
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws).unwrap();
         let thumb = h.tip(h.thumb, &ws);
         for &g in h.grasp.iter().filter(|&&g| g != h.thumb) {
             let f = h.tip(g, &ws);
@@ -299,7 +299,7 @@ fn pads_lie_on_their_links_and_oppose_the_thumb() {
 /// Pairwise distances between the grasp pads, then between the grasp fingertip links' origins
 /// (for the Barrett and SDH: the distal joints).
 fn pad_distances(h: &Hand, q: &[f64], ws: &mut hand_kin::Workspace) -> Vec<f64> {
-    h.forward(q, ws);
+    h.forward(q, ws).unwrap();
     let o: Vec<Vector3<f64>> = h
         .grasp
         .iter()

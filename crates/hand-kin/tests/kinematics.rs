@@ -30,7 +30,7 @@ fn check_jacobians(h: &Hand, seed: u64) {
     let eps = 1e-6;
     for _ in 0..20 {
         let q = random_q(h, &mut rng);
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws).unwrap();
         for t in 0..h.tips.len() {
             h.jacobian(t, &ws, &mut j);
             for d in 0..h.dof_count() {
@@ -38,9 +38,9 @@ fn check_jacobians(h: &Hand, seed: u64) {
                 a[d] += eps;
                 b[d] -= eps;
                 let mut w2 = h.workspace();
-                h.forward(&a, &mut w2);
+                h.forward(&a, &mut w2).unwrap();
                 let pa = h.tip(t, &w2).position;
-                h.forward(&b, &mut w2);
+                h.forward(&b, &mut w2).unwrap();
                 let pb = h.tip(t, &w2).position;
                 let fd = (pa - pb) / (2.0 * eps);
                 for r in 0..3 {
@@ -67,7 +67,7 @@ fn our_allegro_loads_with_published_geometry() {
     assert_eq!(h.tips.len(), 4);
     assert_eq!(h.grasp.len(), 3);
     let mut ws = h.workspace();
-    h.forward(&[0.0; 16], &mut ws);
+    h.forward(&[0.0; 16], &mut ws).unwrap();
     // Middle finger straight: joint 4 at (0, 0, 0.0007), segments 16.4 + 54 + 38.4 + 26.7 mm
     // along z, pad 12 mm toward +x.
     let m = h.tip(1, &ws);
@@ -80,7 +80,7 @@ fn our_allegro_loads_with_published_geometry() {
     // Flexing joint 5 (about +y) swings the tip toward +x, the palm side.
     let mut q = vec![0.0; 16];
     q[h.kin.dof("joint_5.0").unwrap()] = 0.5;
-    h.forward(&q, &mut ws);
+    h.forward(&q, &mut ws).unwrap();
     assert!(h.tip(1, &ws).position.x > 0.05);
     check_jacobians(&h, 1);
 }
@@ -101,7 +101,7 @@ fn thumb_opposes_the_fingers_in_a_grasping_pose() {
     for k in [1, 2, 3, 5, 6, 7] {
         q[h.kin.dof(&format!("joint_{k}.0")).unwrap()] = 0.4;
     }
-    h.forward(&q, &mut ws);
+    h.forward(&q, &mut ws).unwrap();
     let thumb = h.tip(h.thumb, &ws);
     let index = h.tip(h.grasp[1], &ws);
     assert!(
@@ -121,7 +121,7 @@ fn adaptability_does_not_depend_on_the_tangent_basis() {
     let mut j = Jacobian::zeros();
     for _ in 0..10 {
         let q = random_q(&h, &mut rng);
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws).unwrap();
         let a = h.adaptability(&h.grasp, &ws);
         let mut b = 0.0;
         for &t in &h.grasp {
@@ -303,7 +303,7 @@ fn forward_kinematics_matches_the_k_crate() {
             .unwrap();
             let h = Hand::new(kin.clone(), desc, Path::new("x.ron")).unwrap();
             let mut ws = h.workspace();
-            h.forward(&q, &mut ws);
+            h.forward(&q, &mut ws).unwrap();
             for node in chain.iter() {
                 // One guard at a time: k's nodes lock on every access.
                 let name = node.joint().name.clone();
@@ -375,16 +375,16 @@ fn normal_jacobians_match_finite_differences() {
     let mut j = Jacobian::zeros();
     for _ in 0..10 {
         let q = random_q(&h, &mut rng);
-        h.forward(&q, &mut ws);
+        h.forward(&q, &mut ws).unwrap();
         for t in 0..h.tips.len() {
             h.normal_jacobian(t, &ws, &mut j);
             for d in 0..h.dof_count() {
                 let (mut a, mut b) = (q.clone(), q.clone());
                 a[d] += 1e-6;
                 b[d] -= 1e-6;
-                h.forward(&a, &mut w2);
+                h.forward(&a, &mut w2).unwrap();
                 let na = h.tip(t, &w2).normal;
-                h.forward(&b, &mut w2);
+                h.forward(&b, &mut w2).unwrap();
                 let nb = h.tip(t, &w2).normal;
                 let fd = (na - nb) / 2e-6;
                 for r in 0..3 {
@@ -422,8 +422,8 @@ fn third_party_allegro_description_matches_our_allegro() {
             .map(|(d, v)| (d.name.clone(), *v))
             .collect();
         let q2 = theirs.kin.dofs_from_names(&names).unwrap();
-        ours.forward(&q, &mut wa);
-        theirs.forward(&q2, &mut wb);
+        ours.forward(&q, &mut wa).unwrap();
+        theirs.forward(&q2, &mut wb).unwrap();
         // Their base link is 0 here too (palm 65 mm further down is a separate fixed link).
         for t in 0..4 {
             let (a, b) = (ours.tip(t, &wa), theirs.tip(t, &wb));
@@ -436,4 +436,30 @@ fn third_party_allegro_description_matches_our_allegro() {
             );
         }
     }
+}
+
+/// Forward kinematics refuses a joint vector of the wrong length, non-finite values and a
+/// workspace built for another model, instead of indexing out of bounds or posing garbage.
+#[test]
+fn forward_refuses_bad_joint_vectors() {
+    let h = allegro();
+    let mut ws = h.workspace();
+    let n = h.dof_count();
+    for q in [vec![0.0; n - 1], vec![0.0; n + 1], Vec::new()] {
+        let e = h.forward(&q, &mut ws).unwrap_err();
+        assert!(matches!(e, HandError::BadJoints(_)), "{e}");
+        assert!(e.to_string().contains("joint values"), "{e}");
+    }
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        let mut q = vec![0.0; n];
+        q[3] = bad;
+        let e = h.forward(&q, &mut ws).unwrap_err();
+        assert!(e.to_string().contains("DOF 3"), "{e}");
+    }
+    let mut small = hand_kin::model::Workspace {
+        links: Vec::new(),
+        frames: Vec::new(),
+    };
+    assert!(h.forward(&vec![0.0; n], &mut small).is_err());
+    h.forward(&vec![0.0; n], &mut ws).unwrap();
 }

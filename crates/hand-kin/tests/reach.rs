@@ -30,7 +30,7 @@ fn table(samples: usize) -> TableHand {
 /// Targets of the grasp fingertips of configuration `q`, moved by `iso`.
 fn targets_of(h: &Hand, q: &[f64], iso: &Isometry3<f64>) -> Vec<Target> {
     let mut ws = h.workspace();
-    h.forward(q, &mut ws);
+    h.forward(q, &mut ws).unwrap();
     h.grasp
         .iter()
         .map(|&t| {
@@ -68,7 +68,7 @@ fn stored_configurations_are_reachable_and_realised_exactly() {
     assert!(th.len() > 2_000 && th.len() <= 5_000, "{}", th.len());
     let iso = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.5, 0.1, -0.4));
     for i in [0, 17, th.len() - 1] {
-        let (_, q, _) = th.table().entry(i);
+        let (_, q, _) = th.table().entry(i).unwrap();
         let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
         let t = targets_of(&th.hand, &q, &iso);
         let r = th.reachability(&t).unwrap();
@@ -151,11 +151,11 @@ fn sphere(c: Vector3<f64>, r: f64) -> grasp_mesh::Mesh {
 #[test]
 fn acceptance_names_penetration_and_pads_off_the_surface() {
     let th = table(3_000);
-    let (_, q, _) = th.table().entry(3);
+    let (_, q, _) = th.table().entry(3).unwrap();
     let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
     let t = targets_of(&th.hand, &q, &Isometry3::identity());
     let mut ws = th.hand.workspace();
-    th.hand.forward(&q, &mut ws);
+    th.hand.forward(&q, &mut ws).unwrap();
     let realised = hand_kin::realise::Realised {
         q: q.clone(),
         pose: Isometry3::identity(),
@@ -191,7 +191,10 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
     let back = TableHand::load(allegro(), &p).unwrap();
     assert_eq!(back.len(), th.len());
     for i in [0, 999] {
-        assert_eq!(back.table().entry(i).0, th.table().entry(i).0);
+        assert_eq!(
+            back.table().entry(i).unwrap().0,
+            th.table().entry(i).unwrap().0
+        );
     }
     // Another description: the fingerprint differs.
     let mut other = allegro();
@@ -235,7 +238,10 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
     assert!(TableHand::load(allegro(), &dir.join("huge.reach")).is_err());
     // Same seed, same table.
     let again = table(2_000);
-    assert_eq!(again.table().entry(1234).0, th.table().entry(1234).0);
+    assert_eq!(
+        again.table().entry(1234).unwrap().0,
+        th.table().entry(1234).unwrap().0
+    );
 }
 
 #[test]
@@ -294,8 +300,8 @@ fn parallel_and_sequential_tables_are_identical() {
     let b = TableHand::build_parallel(allegro(), &params, || ()).unwrap();
     assert_eq!(a.len(), b.len());
     for i in 0..a.len() {
-        assert_eq!(a.table().entry(i).0, b.table().entry(i).0);
-        assert_eq!(a.table().entry(i).1, b.table().entry(i).1);
+        assert_eq!(a.table().entry(i).unwrap().0, b.table().entry(i).unwrap().0);
+        assert_eq!(a.table().entry(i).unwrap().1, b.table().entry(i).unwrap().1);
     }
 }
 
@@ -445,7 +451,7 @@ fn accepted_grasps_pass_an_independent_check() {
         );
         // Link surfaces against the true surface.
         let mut ws = th.hand.workspace();
-        th.hand.forward(&q, &mut ws);
+        th.hand.forward(&q, &mut ws).unwrap();
         for (p, l) in hand_kin::scene::hand_points(&th.hand, &ws, &pose, 0.0015) {
             let depth = -signed(&p).0;
             let limit = if tips.contains(&l) { 0.003 } else { 0.001 };

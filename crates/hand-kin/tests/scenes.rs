@@ -47,7 +47,7 @@ fn glb_scenes_read_back_with_every_link_as_a_named_node() {
     assert!(!meshes.parts.is_empty());
     let mut ws = hand.workspace();
     let q = vec![0.2; hand.dof_count()];
-    hand.forward(&q, &mut ws);
+    hand.forward(&q, &mut ws).unwrap();
     let pose = Isometry3::translation(0.0, 0.0, 0.1);
     let (v, f) = cube(0.03);
     let contacts = [Vector3::new(0.03, 0.0, 0.0), Vector3::new(-0.03, 0.0, 0.0)];
@@ -104,7 +104,7 @@ fn glb_refuses_non_finite_or_out_of_range_geometry() {
     let hand = allegro();
     let meshes = HandMeshes::load(&hand, 16).unwrap();
     let mut ws = hand.workspace();
-    hand.forward(&vec![0.0; hand.dof_count()], &mut ws);
+    hand.forward(&vec![0.0; hand.dof_count()], &mut ws).unwrap();
     let pose = Isometry3::identity();
     let (mut v, f) = cube(0.03);
     v[3].x = f64::NAN;

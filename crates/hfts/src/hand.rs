@@ -290,13 +290,40 @@ pub fn pads_of(
 
 /// Length of the code of `m` contacts: pairwise distances and normal differences.
 pub const fn code_len(m: usize) -> usize {
-    m * (m - 1)
+    m * m.saturating_sub(1)
 }
 
 /// The affine-invariant code of m contacts (D Eq. 1 for m = 3; pairwise distances then pairwise
 /// normal differences for any m — 6 values for 3 contacts, 12 for 4, as E's `6 × (m − 2)`),
 /// written into `out`. Pairs are taken in the order (0,1), (0,2), …, (1,2), ….
-pub fn code_into(points: &[Vector3], normals: &[Vector3], out: &mut [f64]) {
+///
+/// Errors: `normals` not as many as `points`, or `out` shorter than [`code_len`]`(m)`.
+pub fn code_into(
+    points: &[Vector3],
+    normals: &[Vector3],
+    out: &mut [f64],
+) -> Result<(), HftsError> {
+    let m = points.len();
+    if normals.len() != m {
+        return Err(HftsError::param(
+            "normals",
+            normals.len(),
+            "one normal per contact point",
+        ));
+    }
+    if out.len() < code_len(m) {
+        return Err(HftsError::param(
+            "code buffer",
+            out.len(),
+            "shorter than code_len(contacts) = contacts × (contacts − 1)",
+        ));
+    }
+    code_unchecked(points, normals, out);
+    Ok(())
+}
+
+/// [`code_into`] for buffers sized by the caller.
+pub(crate) fn code_unchecked(points: &[Vector3], normals: &[Vector3], out: &mut [f64]) {
     let m = points.len();
     let mut k = 0;
     for i in 0..m {
@@ -407,9 +434,9 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         self.codes.is_empty()
     }
 
-    /// Entry `i`: code, configuration, adaptability.
-    pub fn entry(&self, i: usize) -> (&[f64; K], &C, f64) {
-        (&self.codes[i], &self.configs[i], self.adaptability[i])
+    /// Entry `i`: code, configuration, adaptability; `None` beyond [`ReachTable::len`].
+    pub fn entry(&self, i: usize) -> Option<(&[f64; K], &C, f64)> {
+        Some((self.codes.get(i)?, &self.configs[i], self.adaptability[i]))
     }
 
     /// Nearest stored code to `code`: `(index, residual)`, the most adaptable among entries
@@ -606,13 +633,13 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         Some(pick)
     }
 
-    /// The [`Reach`] of entry `i` at residual `r`.
-    pub fn reach(&self, i: usize, r: f64) -> Reach<C> {
-        Reach {
+    /// The [`Reach`] of entry `i` at residual `r`; `None` beyond [`ReachTable::len`].
+    pub fn reach(&self, i: usize, r: f64) -> Option<Reach<C>> {
+        Some(Reach {
             residual: r,
-            config: self.configs[i].clone(),
+            config: self.configs.get(i)?.clone(),
             adaptability: self.adaptability[i],
-        }
+        })
     }
 }
 
@@ -781,7 +808,7 @@ fn entries<const K: usize>(placements: &[Placement]) -> Vec<([f64; K], Placement
         .iter()
         .map(|p| {
             let mut c = [0.0; K];
-            code_into(&p.points, &p.normals, &mut c);
+            code_unchecked(&p.points, &p.normals, &mut c);
             (c, p.clone(), 0.0)
         })
         .collect()
@@ -863,12 +890,12 @@ impl TriangleHand {
             bound: Option<f64>,
         ) -> Option<Reach<Placement>> {
             let mut c = [0.0; K];
-            code_into(pts, ns, &mut c);
+            code_unchecked(pts, ns, &mut c);
             let (i, r) = match bound {
                 None => Some(t.query(&c)),
                 Some(b) => t.query_within(&c, b),
             }?;
-            Some(t.reach(i, r))
+            t.reach(i, r)
         }
         Ok(match &self.table {
             Table::Three(t) => ask(t, &pts[..3], &ns[..3], bound),
@@ -894,13 +921,13 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
         Ok(match (&self.hand.table, &self.sub) {
             (Table::Three(t), SubsetOf::Three(s)) => {
                 let mut c = [0.0; 6];
-                code_into(&pts[..m], &ns[..m], &mut c);
-                t.query_subset(s, &c).map(|(i, r)| t.reach(i, r))
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
+                t.query_subset(s, &c).and_then(|(i, r)| t.reach(i, r))
             }
             (Table::Four(t), SubsetOf::Four(s)) => {
                 let mut c = [0.0; 12];
-                code_into(&pts[..m], &ns[..m], &mut c);
-                t.query_subset(s, &c).map(|(i, r)| t.reach(i, r))
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
+                t.query_subset(s, &c).and_then(|(i, r)| t.reach(i, r))
             }
             _ => unreachable!("the oracle is built from its hand's table"),
         })
@@ -935,12 +962,12 @@ impl HandModel for TriangleHand {
         let sub = match &self.table {
             Table::Three(t) => {
                 let mut c = [0.0; 6];
-                code_into(&pts[..m], &ns[..m], &mut c);
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
                 SubsetOf::Three(t.subset(&c, &free, bound))
             }
             Table::Four(t) => {
                 let mut c = [0.0; 12];
-                code_into(&pts[..m], &ns[..m], &mut c);
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
                 SubsetOf::Four(t.subset(&c, &free, bound))
             }
         };

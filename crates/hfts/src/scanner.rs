@@ -1,8 +1,10 @@
 //! A virtual depth scanner: a pinhole camera casting one ray per pixel at a mesh (parry's BVH),
 //! with Gaussian noise along the view ray — C §5.4/5.5's noisy and partial views.
 
+use crate::normals::{Orientation, estimate_normals};
 use crate::{HftsError, PointCloud, Vector3};
 use grasp_mesh::Mesh;
+use grasp_wrench::sampling::task_rng;
 use parry3d_f64::math::Vector as PVec;
 use parry3d_f64::query::{Ray, RayCast};
 use parry3d_f64::shape::TriMesh;
@@ -210,5 +212,95 @@ impl Scene {
             }
         }
         Ok((pts, normals))
+    }
+
+    /// Several depth images from cameras on a ring around `target` ([`ViewRing`]), each with
+    /// PCA normals estimated toward its own sensor ([`estimate_normals`] with `ring.normal_k`
+    /// neighbours), merged into one cloud; also returns the camera centres. View `v` draws its
+    /// noise from stream `v` of `seed` ([`task_rng`]), so the result does not depend on the
+    /// order or thread the views are taken in.
+    pub fn scan_views(
+        &self,
+        target: Vector3,
+        ring: &ViewRing,
+        params: &ScanParams,
+        seed: u64,
+    ) -> Result<(PointCloud, Vec<Vector3>), HftsError> {
+        ring.validate()?;
+        let mut merged: Option<PointCloud> = None;
+        let mut eyes = Vec::with_capacity(ring.views);
+        for v in 0..ring.views {
+            let az = ring.azimuth + v as f64 * std::f64::consts::TAU / ring.views as f64;
+            let cam = Camera::orbit(target, ring.distance, az, ring.elevation);
+            eyes.push(Vector3::from(cam.eye));
+            let c = self.scan(&cam, params, &mut task_rng(seed, v as u64))?;
+            let c = estimate_normals(&c, ring.normal_k, Orientation::Auto)?;
+            merged = Some(match merged {
+                None => c,
+                Some(m) => m.merge(&c)?,
+            });
+        }
+        let cloud = merged.ok_or_else(|| HftsError::param("views", 0, "must be positive"))?;
+        Ok((cloud, eyes))
+    }
+}
+
+/// Cameras evenly spaced in azimuth on a circle around the object, for [`Scene::scan_views`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ViewRing {
+    /// Number of views (≥ 1).
+    pub views: usize,
+    /// Camera distance from the target (the mesh's units).
+    pub distance: f64,
+    /// Azimuth of the first view, radians.
+    pub azimuth: f64,
+    /// Elevation of every view above the target's horizontal plane, radians.
+    pub elevation: f64,
+    /// Neighbours of the PCA normal estimate (enough to average the depth noise out).
+    pub normal_k: usize,
+}
+
+impl Default for ViewRing {
+    fn default() -> Self {
+        Self {
+            views: 4,
+            distance: 1.0,
+            azimuth: 0.4,
+            elevation: 0.35,
+            normal_k: 30,
+        }
+    }
+}
+
+impl ViewRing {
+    /// Checks the ring: at least one view, a finite positive distance, finite angles, `normal_k
+    /// ≥ 3`.
+    pub fn validate(&self) -> Result<(), HftsError> {
+        if self.views == 0 || self.views > 10_000 {
+            return Err(HftsError::param(
+                "views",
+                self.views,
+                "must be in 1..=10000",
+            ));
+        }
+        if !(self.distance.is_finite() && self.distance > 0.0) {
+            return Err(HftsError::param(
+                "distance",
+                self.distance,
+                "must be finite and positive",
+            ));
+        }
+        if !(self.azimuth.is_finite() && self.elevation.is_finite()) {
+            return Err(HftsError::param(
+                "azimuth/elevation",
+                format!("{}/{}", self.azimuth, self.elevation),
+                "must be finite",
+            ));
+        }
+        if self.normal_k < 3 {
+            return Err(HftsError::param("normal_k", self.normal_k, "must be ≥ 3"));
+        }
+        Ok(())
     }
 }

@@ -345,16 +345,21 @@ fn hand_free_model_codes_and_fits() {
     let n = [Vector3::z(), Vector3::x(), Vector3::y()];
     let iso = nalgebra::Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.3, -0.5, 0.2));
     let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
-    code_into(&p, &n, &mut a);
+    code_into(&p, &n, &mut a).unwrap();
     let pm: Vec<Vector3> = p
         .iter()
         .map(|x| (iso * nalgebra::Point3::from(*x)).coords)
         .collect();
     let nm: Vec<Vector3> = n.iter().map(|x| iso.rotation * x).collect();
-    code_into(&pm, &nm, &mut b);
+    code_into(&pm, &nm, &mut b).unwrap();
     for k in 0..6 {
         assert!((a[k] - b[k]).abs() < 1e-12);
     }
+    // Short buffers and mismatched normals are errors, not out-of-bounds writes.
+    assert!(code_into(&p, &n, &mut [0.0; 5]).is_err());
+    assert!(code_into(&p, &n[..2], &mut a).is_err());
+    assert!(code_into(&[], &[], &mut []).is_ok());
+    assert_eq!(hfts::hand::code_len(0), 0);
     let fit = rigid_fit(&p, &pm);
     for (x, y) in p.iter().zip(&pm) {
         assert!(((fit * nalgebra::Point3::from(*x)).coords - y).norm() < 1e-9);
