@@ -69,6 +69,14 @@ pub fn input_cloud(
     normals_k: usize,
     seed: u64,
 ) -> Result<(PointCloud, String, bool)> {
+    if mesh.is_some() && points == 0 {
+        bail!("invalid option --points 0: sample at least one point from the mesh");
+    }
+    if normals_k < 3 {
+        bail!(
+            "invalid option --normals-k {normals_k}: normal estimation needs at least 3 neighbours"
+        );
+    }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let (c, source) = match (cloud, mesh) {
         (Some(p), _) => {
@@ -92,6 +100,12 @@ pub fn input_cloud(
         (None, None) => bail!("give --cloud or --mesh"),
     };
     let estimated = c.normals().is_none();
+    if estimated && c.len() < normals_k {
+        bail!(
+            "{source}: {} points, fewer than --normals-k {normals_k} (the neighbours each normal is estimated from)",
+            c.len()
+        );
+    }
     let c = if estimated {
         estimate_normals(&c, normals_k, Orientation::Auto)?
     } else {
@@ -106,6 +120,12 @@ pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
         a.out_scene.as_deref(),
         &[a.cloud.as_deref(), a.mesh.as_deref()],
     )?;
+    if !(a.radius.is_finite() && a.radius > 0.0) {
+        bail!(
+            "invalid option --radius {}: the fingertip radius must be a finite distance > 0",
+            a.radius
+        );
+    }
     let t0 = Instant::now();
     let criterion = match a.criterion.as_str() {
         "curvature" => Criterion::Curvature {

@@ -93,6 +93,10 @@ pub enum MeshWarning {
     FlippedComponents(usize),
     /// Vertices no face uses (ignored).
     UnreferencedVertices(usize),
+    /// The mesh lies more than 10⁶ of its sizes from the origin: its coordinates keep only
+    /// about this many significant decimal digits of its shape (welding, degenerate faces and
+    /// normals then work at that resolution). Move it near the origin before saving.
+    FarFromOrigin(u32),
 }
 
 impl std::fmt::Display for MeshWarning {
@@ -109,6 +113,11 @@ impl std::fmt::Display for MeshWarning {
             }
             MeshWarning::FlippedComponents(n) => write!(f, "flipped {n} inward-facing components"),
             MeshWarning::UnreferencedVertices(n) => write!(f, "{n} unreferenced vertices ignored"),
+            MeshWarning::FarFromOrigin(d) => write!(
+                f,
+                "the mesh lies more than 10⁶ of its sizes from the origin: its coordinates keep \
+                 about {d} significant digits of its shape"
+            ),
         }
     }
 }

@@ -98,6 +98,36 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
 
 fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+    // A binary STL (no leading `solid`) is an 80-byte header, a triangle count and 50 bytes per
+    // triangle: a count that disagrees with the size means a truncated file or a wrong header,
+    // and reading it would use only part of the triangles (or run past the data).
+    let len = file.metadata().map_err(|e| io_err(path, e))?.len();
+    let mut head = [0u8; 84];
+    {
+        use std::io::Read;
+        let mut f = &file;
+        let mut got = 0;
+        while got < 84 {
+            match f.read(&mut head[got..]).map_err(|e| io_err(path, e))? {
+                0 => break,
+                n => got += n,
+            }
+        }
+        if got == 84 && !head.starts_with(b"solid") {
+            let count = u32::from_le_bytes([head[80], head[81], head[82], head[83]]) as u64;
+            if 84 + 50 * count != len {
+                return Err(parse_err(
+                    path,
+                    format!(
+                        "binary STL: the header counts {count} triangles but the file's {len} bytes \
+                         hold {:.1} (84 + 50 per triangle): truncated, or a wrong header",
+                        (len as f64 - 84.0) / 50.0
+                    ),
+                ));
+            }
+        }
+    }
+    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
     let mut reader = BufReader::new(file);
     let mesh = stl_io::read_stl(&mut reader).map_err(|e| parse_err(path, e))?;
     Ok(RawMesh {
@@ -140,14 +170,21 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
         .read_ply(&mut reader)
         .map_err(|e| parse_err(path, e))?;
     let scalar = ply_scalar;
-    let list = |p: &Property| -> Option<Vec<u64>> {
+    // Signed index lists: a negative index is an error of its own (it used to wrap and be
+    // reported as index 18446744073709551611).
+    let signed = |v: Vec<i64>| -> Result<Vec<u64>, i64> {
+        v.into_iter()
+            .map(|x| u64::try_from(x).map_err(|_| x))
+            .collect()
+    };
+    let list = |p: &Property| -> Option<Result<Vec<u64>, i64>> {
         Some(match p {
-            Property::ListChar(v) => v.iter().map(|&x| x as i64 as u64).collect(),
-            Property::ListUChar(v) => v.iter().map(|&x| x as u64).collect(),
-            Property::ListShort(v) => v.iter().map(|&x| x as i64 as u64).collect(),
-            Property::ListUShort(v) => v.iter().map(|&x| x as u64).collect(),
-            Property::ListInt(v) => v.iter().map(|&x| x as i64 as u64).collect(),
-            Property::ListUInt(v) => v.iter().map(|&x| x as u64).collect(),
+            Property::ListChar(v) => signed(v.iter().map(|&x| x as i64).collect()),
+            Property::ListUChar(v) => Ok(v.iter().map(|&x| x as u64).collect()),
+            Property::ListShort(v) => signed(v.iter().map(|&x| x as i64).collect()),
+            Property::ListUShort(v) => Ok(v.iter().map(|&x| x as u64).collect()),
+            Property::ListInt(v) => signed(v.iter().map(|&x| x as i64).collect()),
+            Property::ListUInt(v) => Ok(v.iter().map(|&x| x as u64).collect()),
             _ => return None,
         })
     };
@@ -172,7 +209,10 @@ fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
                 .get("vertex_indices")
                 .or_else(|| f.get("vertex_index"))
                 .and_then(list)
-                .ok_or_else(|| parse_err(path, format!("face {i} has no `vertex_indices` list")))?;
+                .ok_or_else(|| parse_err(path, format!("face {i} has no `vertex_indices` list")))?
+                .map_err(|x| {
+                    parse_err(path, format!("face {i} has a negative vertex index {x}"))
+                })?;
             raw.polygons.push(idx);
         }
     }

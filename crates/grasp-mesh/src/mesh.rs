@@ -78,7 +78,17 @@ impl Mesh {
         {
             return Err(MeshError::NonFinite { path, vertex });
         }
-        let nv = raw.positions.len();
+        // Work in coordinates scaled by a power of two (exact: the same bits as the input up to
+        // the exponent) so that squares and cross products of huge or tiny coordinates neither
+        // overflow nor underflow (areas of a mesh in 1e80 units used to be inf, its centre NaN).
+        let s = pow2_scale(
+            raw.positions
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, x| m.max(x.abs())),
+        );
+        let positions: Vec<[f64; 3]> = raw.positions.iter().map(|p| p.map(|x| x / s)).collect();
+        let nv = positions.len();
         let mut tris: Vec<[u32; 3]> = Vec::with_capacity(raw.polygons.len());
         let mut triangulated = 0;
         for (face, poly) in raw.polygons.iter().enumerate() {
@@ -111,7 +121,7 @@ impl Mesh {
         }
         // Weld vertices on a grid of 1e-9 of the bounding-box diagonal.
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in &raw.positions {
+        for p in &positions {
             for k in 0..3 {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
@@ -124,6 +134,15 @@ impl Mesh {
                 path,
                 reason: "all vertices coincide".into(),
             });
+        }
+        let offset = lo
+            .iter()
+            .zip(&hi)
+            .map(|(a, b)| a.abs().max(b.abs()))
+            .fold(0.0f64, f64::max);
+        if offset > 1e6 * diag {
+            let digits = (f64::EPSILON.log10().abs() - (offset / diag).log10()).max(0.0);
+            warnings.push(MeshWarning::FarFromOrigin(digits.floor() as u32));
         }
         let cell = diag * 1e-9;
         let mut remap = vec![u32::MAX; nv];
@@ -142,14 +161,17 @@ impl Mesh {
         if unreferenced > 0 {
             warnings.push(MeshWarning::UnreferencedVertices(unreferenced));
         }
-        for (i, p) in raw.positions.iter().enumerate() {
+        for (i, p) in positions.iter().enumerate() {
             if !used[i] {
                 continue;
             }
+            // Relative to the box corner: at most 1e9 cells per axis, so the key never
+            // saturates (absolute keys of a mesh translated to 2e9 units did, welding
+            // unrelated vertices).
             let key = [
-                (p[0] / cell).round() as i64,
-                (p[1] / cell).round() as i64,
-                (p[2] / cell).round() as i64,
+                ((p[0] - lo[0]) / cell).round() as i64,
+                ((p[1] - lo[1]) / cell).round() as i64,
+                ((p[2] - lo[2]) / cell).round() as i64,
             ];
             let id = *grid.entry(key).or_insert_with(|| {
                 welded.push(Vector3::new(p[0], p[1], p[2]));
@@ -206,7 +228,19 @@ impl Mesh {
             });
         }
         orient(&welded, &mut faces, &mut warnings);
-        Ok((Self::assemble(name, welded, faces, None), warnings))
+        let mut mesh = Self::assemble(name, welded, faces, None);
+        // Back to the input's units (exact: a power of two).
+        mesh.transform.centre = mesh.transform.centre.map(|c| c * s);
+        mesh.transform.scale *= s;
+        if !(mesh.transform.scale.is_finite()
+            && mesh.transform.centre.iter().all(|c| c.is_finite()))
+        {
+            return Err(MeshError::Empty {
+                path,
+                reason: "the mesh's size overflows in its units".into(),
+            });
+        }
+        Ok((mesh, warnings))
     }
 
     /// Builds the derived data and normalises (unless `transform` is given, in which case the
@@ -457,6 +491,15 @@ impl Mesh {
 
 /// Makes the winding consistent across manifold edges (breadth-first per component) and then
 /// points each component outward (positive signed volume).
+/// The power of two nearest below `m` (1 for 0): dividing by it is exact.
+fn pow2_scale(m: f64) -> f64 {
+    if !(m > 0.0 && m.is_finite()) {
+        return 1.0;
+    }
+    let e = m.log2().floor().clamp(-1022.0, 1023.0) as i64;
+    f64::from_bits(((e + 1023) as u64) << 52)
+}
+
 fn orient(v: &[Vector3], faces: &mut [[u32; 3]], warnings: &mut Vec<MeshWarning>) {
     let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
     for (fi, f) in faces.iter().enumerate() {

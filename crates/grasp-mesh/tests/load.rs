@@ -144,6 +144,12 @@ fn malformed_files_give_typed_errors_naming_the_file() {
         ),
         "{e}"
     );
+    let p = write(
+        "negative.ply",
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -5\n",
+    );
+    let e = Mesh::load(&p).unwrap_err().to_string();
+    assert!(e.contains("negative vertex index -5"), "{e}");
     let p = write("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
     assert!(matches!(
         Mesh::load(&p).unwrap_err(),
@@ -210,6 +216,20 @@ fn stl_and_ply_ascii_and_binary_agree_with_obj() {
     let dir = std::env::temp_dir().join(format!("grasp-mesh-test-{}", std::process::id()));
     std::fs::write(dir.join("tb.stl"), &b).unwrap();
     let (bs, _) = Mesh::load(&dir.join("tb.stl")).unwrap();
+    // A header count that disagrees with the file's size is refused, naming both.
+    for count in [2u32, 5, 0, u32::MAX] {
+        let mut bad = b.clone();
+        bad[80..84].copy_from_slice(&count.to_le_bytes());
+        std::fs::write(dir.join("tb_bad.stl"), &bad).unwrap();
+        let e = Mesh::load(&dir.join("tb_bad.stl")).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("counts {count} triangles")) && e.contains("4.0"),
+            "{e}"
+        );
+    }
+    // So is a truncated file.
+    std::fs::write(dir.join("tb_cut.stl"), &b[..b.len() - 7]).unwrap();
+    assert!(Mesh::load(&dir.join("tb_cut.stl")).is_err());
     // Binary little-endian PLY.
     let mut p = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
     for q in &v {
@@ -230,4 +250,59 @@ fn stl_and_ply_ascii_and_binary_agree_with_obj() {
         assert!((m.area() - obj.area()).abs() < 1e-6);
         assert!((m.transform().scale - obj.transform().scale).abs() < 1e-6);
     }
+}
+
+/// An ellipsoid scaled by `s` and translated by `t`, through `from_triangles`.
+fn scaled_ellipsoid(s: f64, t: f64) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
+    let e = grasp_mesh::shapes::ellipsoid([0.06, 0.04, 0.03], 12, 24).unwrap();
+    let tr = e.transform();
+    let v: Vec<[f64; 3]> = e
+        .vertices()
+        .iter()
+        .map(|p| {
+            let q = tr.to_input(p);
+            [q.x * s + t, q.y * s + t, q.z * s + t]
+        })
+        .collect();
+    Mesh::from_triangles("scaled", &v, e.faces())
+}
+
+/// Meshes in any units load to the same normalised shape: huge and tiny coordinates neither
+/// overflow (areas of a mesh in 1e80 units were inf and its centre NaN) nor underflow; a mesh
+/// far from the origin is welded correctly (absolute weld keys saturated at ~2e9 units) and
+/// warned about.
+#[test]
+fn scale_and_translation_do_not_change_the_mesh() {
+    let (base, w) = scaled_ellipsoid(1.0, 0.0).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    for s in [1e-150, 1e-20, 1e3, 1e80, 1e300] {
+        let (m, w) = scaled_ellipsoid(s, 0.0).unwrap();
+        assert!(w.is_empty(), "scale {s}: {w:?}");
+        assert_eq!(m.faces(), base.faces(), "scale {s}");
+        for (a, b) in m.vertices().iter().zip(base.vertices()) {
+            assert!((a - b).norm() < 1e-12, "scale {s}");
+        }
+        assert!((m.transform().scale / (s * base.transform().scale) - 1.0).abs() < 1e-12);
+        assert!(m.areas().iter().all(|a| a.is_finite() && *a > 0.0));
+    }
+    let (m, w) = scaled_ellipsoid(1.0, 2e9).unwrap();
+    assert_eq!(m.face_count(), base.face_count(), "{w:?}");
+    assert!(
+        !w.iter()
+            .any(|w| matches!(w, MeshWarning::WeldedVertices(_))),
+        "{w:?}"
+    );
+    assert!(
+        w.iter().any(|w| matches!(w, MeshWarning::FarFromOrigin(_))),
+        "{w:?}"
+    );
+    let far = w
+        .iter()
+        .find(|w| matches!(w, MeshWarning::FarFromOrigin(_)))
+        .unwrap();
+    assert!(far.to_string().contains("significant digits"), "{far}");
+    // A span beyond f64's range (3.4e308) still loads: the work happens at a power-of-two scale.
+    let v = [[-1.7e308, 0.0, 0.0], [1.7e308, 0.0, 0.0], [0.0, 1e308, 0.0]];
+    let (m, _) = Mesh::from_triangles("wide", &v, &[[0, 1, 2]]).unwrap();
+    assert!(m.transform().scale.is_finite() && m.areas()[0] > 0.0);
 }

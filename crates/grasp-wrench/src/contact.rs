@@ -144,10 +144,17 @@ impl CanonicalContact {
             });
         }
         let len = c.normal.norm();
-        if !(len > 1e-12) || !len.is_finite() {
-            return Err(WrenchError::ZeroNormal { index });
-        }
-        let normal = c.normal / len;
+        let normal = if len.is_finite() {
+            if !(len > 1e-12) {
+                return Err(WrenchError::ZeroNormal { index });
+            }
+            c.normal / len
+        } else {
+            // Finite components whose squares overflow (~1e200): a direction all the same,
+            // scaled by the largest component first (it used to be called "zero length").
+            let scaled = c.normal / c.normal.amax();
+            scaled / scaled.norm()
+        };
         let (t1, t2) = match &c.tangents {
             None => tangent_basis(&normal),
             Some([a, b]) => {

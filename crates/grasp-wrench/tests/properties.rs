@@ -161,6 +161,11 @@ fn bad_input_gives_typed_errors() {
     let mut g = good.clone();
     g.contacts[2].normal = Vector3::zeros();
     assert_eq!(ev.q(&g, &p), Err(WrenchError::ZeroNormal { index: 2 }));
+    // A huge but finite normal is the same direction, not "zero length".
+    let mut g = good.clone();
+    g.contacts[2].normal *= 1e200;
+    let (a, b) = (ev.q(&g, &p).unwrap(), ev.q(&good, &p).unwrap());
+    assert!((a - b).abs() < 1e-12, "{a} vs {b}");
     let mut g = good.clone();
     g.contacts[0].normal.y = f64::INFINITY;
     assert_eq!(

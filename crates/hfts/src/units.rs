@@ -161,7 +161,7 @@ impl FingertipSpace {
             return Err(HftsError::TooFewPoints {
                 what: cloud.name().to_string(),
                 points: pts.len(),
-                reason: "a fingertip neighbourhood needs min_neighbours points",
+                reason: "too few for fingertip units (each needs `min_neighbours` points within its radius: 6 by default); sample or scan more points",
             });
         }
         let (lo, hi) = crate::cloud::bounds(pts);
