@@ -1,7 +1,7 @@
 //! `grasp`: the command-line front of the dexgrasp toolkit.
 //!
 //! ```text
-//! grasp quality [FILE] [--mu 0.5] [--edges 8] [--torque-scale 1] [--sensitivity a,b,n]
+//! grasp [--threads N] quality [FILE] [--mu 0.5] [--edges 8] [--torque-scale 1] [--sensitivity a,b,n] [--fields q,…]
 //! grasp mesh-plan --mesh FILE [--contacts 3] [--reach 0.5] [--mu 1] [--levels 4] [--seed S] [--runs N] [--out-scene F]
 //! grasp fingertip-space (--cloud FILE | --mesh FILE) [--radius R] [--criterion variance|curvature] [--tp N] [--out-scene F]
 //! grasp hand-info --urdf FILE --hand FILE.ron
@@ -26,6 +26,10 @@ use std::process::ExitCode;
     about = "Dexterous grasping toolkit (Hang 2016) on the command line"
 )]
 struct Cli {
+    /// Worker threads for the parallel parts (`grasp quality`'s lines, table building, the
+    /// planner's streams); all cores by default. Results do not depend on it.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
     #[command(subcommand)]
     command: Command,
 }
@@ -57,6 +61,19 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(n) = cli.threads {
+        if n == 0 {
+            eprintln!("grasp: error: invalid option --threads 0: use at least one thread");
+            return ExitCode::from(2);
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+        {
+            eprintln!("grasp: error: cannot start {n} threads: {e}");
+            return ExitCode::from(2);
+        }
+    }
     let result = match cli.command {
         Command::Quality(args) => quality::run(args),
         Command::MeshPlan(args) => mesh_plan::run(args),

@@ -8,14 +8,12 @@
 //! that cannot be read or evaluated yields `{"line": N, "error": "…"}` in its place and a
 //! message on stderr; the others are still evaluated, and the exit status is then 1.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::Args;
-use grasp_wrench::{
-    Contact, Evaluator, Grasp, Point3, QualityParams, SensitivityParams, Vector3, phi,
-};
+use grasp_wrench::record::GraspRecord;
+use grasp_wrench::{Evaluator, Grasp, QualityParams, SensitivityParams, phi};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde::Deserialize;
 use serde_json::{Value, json};
 use std::io::{BufRead, BufWriter, Write};
 use std::process::ExitCode;
@@ -91,53 +89,8 @@ fn parse_sensitivity(s: &str) -> Result<SensitivityParams, String> {
     Ok(sp)
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct GraspLine {
-    contacts: Vec<[f64; 3]>,
-    normals: Vec<[f64; 3]>,
-    #[serde(default)]
-    com: Option<[f64; 3]>,
-    #[serde(default)]
-    tangents: Option<Vec<[[f64; 3]; 2]>>,
-}
-
 fn to_grasp(line: &str) -> Result<Grasp> {
-    let g: GraspLine = serde_json::from_str(line).context("not a grasp object")?;
-    if g.contacts.len() != g.normals.len() {
-        bail!(
-            "{} contacts but {} normals",
-            g.contacts.len(),
-            g.normals.len()
-        );
-    }
-    if let Some(t) = &g.tangents {
-        if t.len() != g.contacts.len() {
-            bail!(
-                "{} contacts but {} tangent pairs",
-                g.contacts.len(),
-                t.len()
-            );
-        }
-    }
-    let v = |a: [f64; 3]| Vector3::new(a[0], a[1], a[2]);
-    let contacts = g
-        .contacts
-        .iter()
-        .zip(&g.normals)
-        .enumerate()
-        .map(|(i, (c, n))| {
-            let mut contact = Contact::new(Point3::from(v(*c)), v(*n));
-            if let Some(t) = &g.tangents {
-                contact.tangents = Some([v(t[i][0]), v(t[i][1])]);
-            }
-            contact
-        })
-        .collect();
-    Ok(Grasp::new(
-        contacts,
-        Point3::from(v(g.com.unwrap_or([0.0; 3]))),
-    ))
+    Ok(GraspRecord::parse(line)?)
 }
 
 fn evaluate(

@@ -733,3 +733,27 @@ fn quality_fields_select_outputs_and_bad_bytes_stay_on_their_line() {
     assert!(lines[1]["error"].as_str().unwrap().contains("UTF-8"));
     assert_eq!(lines[2]["line"], 3);
 }
+
+/// `--threads` changes how many workers evaluate the lines, not the output or its order.
+#[test]
+fn quality_output_is_the_same_for_any_thread_count() {
+    let mut input = String::new();
+    for i in 0..200 {
+        let a = i as f64 * 0.05;
+        input.push_str(&format!(
+            "{{\"contacts\": [[1,0,0],[-0.5,0.86,{a}],[-0.5,-0.86,0]], \"normals\": [[-1,0,0],[0.5,-0.86,{}],[0.5,0.86,0]]}}\n",
+            -a
+        ));
+        if i % 37 == 0 {
+            input.push_str("not json\n");
+        }
+    }
+    let (c1, one, _) = run(&["--threads", "1", "quality"], &input);
+    let (c2, two, _) = run(&["quality", "--threads", "2"], &input);
+    assert_eq!((c1, c2), (1, 1));
+    assert_eq!(one.len(), 206);
+    assert_eq!(one, two);
+    let (code, _, err) = run(&["--threads", "0", "quality"], &input);
+    assert_eq!(code, 2);
+    assert!(err.contains("--threads 0"), "{err}");
+}

@@ -1,8 +1,8 @@
-//! Reading OBJ (tobj), STL ASCII/binary (stl_io) and PLY ASCII/binary (ply-rs) into raw
+//! Reading OBJ (tobj), STL ASCII/binary (stl_io) and PLY ASCII/binary ([`crate::ply`]) into raw
 //! polygon soups, and writing PLY scenes.
 
 use crate::MeshError;
-use std::io::{BufReader, Write};
+use std::io::Write;
 use std::path::Path;
 
 /// Vertices and polygons as read from a file, before any validation.
@@ -14,20 +14,53 @@ pub struct RawMesh {
     pub polygons: Vec<Vec<u64>>,
 }
 
+/// A mesh file format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ (polygons are fan-triangulated; materials ignored).
+    Obj,
+    /// STL, ASCII or binary.
+    Stl,
+    /// PLY, ASCII or binary.
+    Ply,
+}
+
+impl MeshFormat {
+    /// The format of a path's extension (`.obj`, `.stl`, `.ply`, case-insensitive).
+    pub fn of_path(path: &Path) -> Option<Self> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .unwrap_or("")
+            .to_ascii_lowercase();
+        match ext.as_str() {
+            "obj" => Some(Self::Obj),
+            "stl" => Some(Self::Stl),
+            "ply" => Some(Self::Ply),
+            _ => None,
+        }
+    }
+}
+
 /// Reads a mesh file by extension (`.obj`, `.stl`, `.ply`, case-insensitive).
 pub fn read_raw(path: &Path) -> Result<RawMesh, MeshError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
-    match ext.as_str() {
-        "obj" => read_obj(path),
-        "stl" => read_stl(path),
-        "ply" => read_ply(path),
-        _ => Err(MeshError::UnsupportedFormat {
-            path: path.to_path_buf(),
-        }),
+    let format = MeshFormat::of_path(path).ok_or_else(|| MeshError::UnsupportedFormat {
+        path: path.to_path_buf(),
+    })?;
+    let bytes = std::fs::read(path).map_err(|e| io_err(path, e))?;
+    read_raw_bytes(&bytes, format, path)
+}
+
+/// Reads a mesh from memory; `origin` names it in errors.
+pub fn read_raw_bytes(
+    bytes: &[u8],
+    format: MeshFormat,
+    origin: &Path,
+) -> Result<RawMesh, MeshError> {
+    match format {
+        MeshFormat::Obj => read_obj(bytes, origin),
+        MeshFormat::Stl => read_stl(bytes, origin),
+        MeshFormat::Ply => read_ply(bytes, origin),
     }
 }
 
@@ -45,27 +78,18 @@ fn parse_err(path: &Path, reason: impl std::fmt::Display) -> MeshError {
     }
 }
 
-fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
-    if !path.exists() {
-        return Err(io_err(
-            path,
-            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
-        ));
-    }
+fn read_obj(bytes: &[u8], path: &Path) -> Result<RawMesh, MeshError> {
     let opts = tobj::LoadOptions {
         single_index: false,
         triangulate: false,
         ignore_points: true,
         ignore_lines: true,
     };
-    // Materials are irrelevant to geometry; a missing .mtl is not an error.
-    let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| match e {
-        tobj::LoadError::OpenFileFailed => io_err(
-            path,
-            std::io::Error::new(std::io::ErrorKind::NotFound, "cannot open"),
-        ),
-        other => parse_err(path, other),
-    })?;
+    // Materials are irrelevant to geometry: `mtllib` lines are not followed.
+    let (models, _materials) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
+        Err(tobj::LoadError::OpenFileFailed)
+    })
+    .map_err(|e| parse_err(path, e))?;
     let mut raw = RawMesh::default();
     for m in models {
         let mesh = m.mesh;
@@ -96,39 +120,25 @@ fn read_obj(path: &Path) -> Result<RawMesh, MeshError> {
     Ok(raw)
 }
 
-fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+fn read_stl(bytes: &[u8], path: &Path) -> Result<RawMesh, MeshError> {
     // A binary STL (no leading `solid`) is an 80-byte header, a triangle count and 50 bytes per
     // triangle: a count that disagrees with the size means a truncated file or a wrong header,
     // and reading it would use only part of the triangles (or run past the data).
-    let len = file.metadata().map_err(|e| io_err(path, e))?.len();
-    let mut head = [0u8; 84];
-    {
-        use std::io::Read;
-        let mut f = &file;
-        let mut got = 0;
-        while got < 84 {
-            match f.read(&mut head[got..]).map_err(|e| io_err(path, e))? {
-                0 => break,
-                n => got += n,
-            }
-        }
-        if got == 84 && !head.starts_with(b"solid") {
-            let count = u32::from_le_bytes([head[80], head[81], head[82], head[83]]) as u64;
-            if 84 + 50 * count != len {
-                return Err(parse_err(
-                    path,
-                    format!(
-                        "binary STL: the header counts {count} triangles but the file's {len} bytes \
-                         hold {:.1} (84 + 50 per triangle): truncated, or a wrong header",
-                        (len as f64 - 84.0) / 50.0
-                    ),
-                ));
-            }
+    let len = bytes.len() as u64;
+    if bytes.len() >= 84 && !bytes.starts_with(b"solid") {
+        let count = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as u64;
+        if 84 + 50 * count != len {
+            return Err(parse_err(
+                path,
+                format!(
+                    "binary STL: the header counts {count} triangles but the file's {len} bytes \
+                     hold {:.1} (84 + 50 per triangle): truncated, or a wrong header",
+                    (len as f64 - 84.0) / 50.0
+                ),
+            ));
         }
     }
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let mut reader = BufReader::new(file);
+    let mut reader = std::io::Cursor::new(bytes);
     let mesh = stl_io::read_stl(&mut reader).map_err(|e| parse_err(path, e))?;
     Ok(RawMesh {
         positions: mesh
@@ -144,75 +154,45 @@ fn read_stl(path: &Path) -> Result<RawMesh, MeshError> {
     })
 }
 
-/// A numeric PLY property as f64 (`None` for lists); shared with the point-cloud reader of `hfts`.
-pub fn ply_scalar(p: &ply_rs::ply::Property) -> Option<f64> {
-    use ply_rs::ply::Property;
-    Some(match p {
-        Property::Char(v) => *v as f64,
-        Property::UChar(v) => *v as f64,
-        Property::Short(v) => *v as f64,
-        Property::UShort(v) => *v as f64,
-        Property::Int(v) => *v as f64,
-        Property::UInt(v) => *v as f64,
-        Property::Float(v) => *v as f64,
-        Property::Double(v) => *v,
-        _ => return None,
-    })
-}
-
-fn read_ply(path: &Path) -> Result<RawMesh, MeshError> {
-    use ply_rs::parser::Parser;
-    use ply_rs::ply::{DefaultElement, Property};
-    let file = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-    let mut reader = BufReader::new(file);
-    let parser = Parser::<DefaultElement>::new();
-    let ply = parser
-        .read_ply(&mut reader)
-        .map_err(|e| parse_err(path, e))?;
-    let scalar = ply_scalar;
-    // Signed index lists: a negative index is an error of its own (it used to wrap and be
-    // reported as index 18446744073709551611).
-    let signed = |v: Vec<i64>| -> Result<Vec<u64>, i64> {
-        v.into_iter()
-            .map(|x| u64::try_from(x).map_err(|_| x))
-            .collect()
-    };
-    let list = |p: &Property| -> Option<Result<Vec<u64>, i64>> {
-        Some(match p {
-            Property::ListChar(v) => signed(v.iter().map(|&x| x as i64).collect()),
-            Property::ListUChar(v) => Ok(v.iter().map(|&x| x as u64).collect()),
-            Property::ListShort(v) => signed(v.iter().map(|&x| x as i64).collect()),
-            Property::ListUShort(v) => Ok(v.iter().map(|&x| x as u64).collect()),
-            Property::ListInt(v) => signed(v.iter().map(|&x| x as i64).collect()),
-            Property::ListUInt(v) => Ok(v.iter().map(|&x| x as u64).collect()),
-            _ => return None,
-        })
-    };
-    let mut raw = RawMesh::default();
+fn read_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, MeshError> {
+    let ply = crate::ply::Ply::parse(bytes).map_err(|e| parse_err(path, e))?;
     let vertices = ply
-        .payload
-        .get("vertex")
+        .element("vertex")
         .ok_or_else(|| parse_err(path, "no `vertex` element"))?;
-    for (i, v) in vertices.iter().enumerate() {
-        let mut p = [0.0; 3];
-        for (k, name) in ["x", "y", "z"].iter().enumerate() {
-            p[k] = v
-                .get(*name)
-                .and_then(scalar)
-                .ok_or_else(|| parse_err(path, format!("vertex {i} has no numeric `{name}`")))?;
-        }
-        raw.positions.push(p);
-    }
-    if let Some(faces) = ply.payload.get("face") {
-        for (i, f) in faces.iter().enumerate() {
-            let idx = f
-                .get("vertex_indices")
-                .or_else(|| f.get("vertex_index"))
-                .and_then(list)
-                .ok_or_else(|| parse_err(path, format!("face {i} has no `vertex_indices` list")))?
-                .map_err(|x| {
-                    parse_err(path, format!("face {i} has a negative vertex index {x}"))
-                })?;
+    let coord = |name: &str| {
+        vertices
+            .scalar(name)
+            .ok_or_else(|| parse_err(path, format!("vertices have no numeric `{name}`")))
+    };
+    let (x, y, z) = (coord("x")?, coord("y")?, coord("z")?);
+    let mut raw = RawMesh {
+        positions: (0..vertices.rows).map(|i| [x[i], y[i], z[i]]).collect(),
+        polygons: Vec::new(),
+    };
+    if let Some(faces) = ply.element("face") {
+        let lists = faces
+            .list("vertex_indices")
+            .or_else(|| faces.list("vertex_index"))
+            .ok_or_else(|| parse_err(path, "faces have no `vertex_indices` list"))?;
+        raw.polygons.reserve(faces.rows);
+        for (i, l) in lists.enumerate() {
+            let idx = l
+                .iter()
+                .map(|&v| {
+                    // A negative index is an error of its own (it used to wrap and be reported
+                    // as index 18446744073709551611).
+                    if v < 0.0 || v.fract() != 0.0 {
+                        Err(parse_err(
+                            path,
+                            format!(
+                                "face {i} has a negative vertex index {v} (or not a whole number)"
+                            ),
+                        ))
+                    } else {
+                        Ok(v as u64)
+                    }
+                })
+                .collect::<Result<Vec<u64>, MeshError>>()?;
             raw.polygons.push(idx);
         }
     }

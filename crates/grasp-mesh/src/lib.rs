@@ -35,6 +35,7 @@ pub mod hierarchy;
 pub mod io;
 mod mesh;
 pub mod optimize;
+pub mod ply;
 pub mod shapes;
 
 pub use error::{MeshError, MeshWarning};

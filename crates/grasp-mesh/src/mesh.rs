@@ -63,6 +63,18 @@ impl Mesh {
         Self::from_raw(&name, raw, path)
     }
 
+    /// Loads, validates, repairs and normalises a mesh held in memory (`name` names it in
+    /// errors and becomes its name).
+    pub fn from_bytes(
+        name: &str,
+        bytes: &[u8],
+        format: crate::io::MeshFormat,
+    ) -> Result<(Mesh, Vec<MeshWarning>), MeshError> {
+        let origin = Path::new(name);
+        let raw = crate::io::read_raw_bytes(bytes, format, origin)?;
+        Self::from_raw(name, raw, origin)
+    }
+
     /// Builds a mesh from raw data (`origin` names the source in errors).
     pub fn from_raw(
         name: &str,

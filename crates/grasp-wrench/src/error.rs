@@ -110,4 +110,10 @@ pub enum WrenchError {
         /// What the allowed range is.
         reason: &'static str,
     },
+    /// A grasp record (a JSON line) cannot be read.
+    #[error("{reason}")]
+    BadRecord {
+        /// What is wrong with it.
+        reason: String,
+    },
 }

@@ -12,6 +12,7 @@
 //! * [`critical`]: the critical friction coefficient (least µ with force closure) by
 //!   bisection.
 //! * [`mod@sensitivity`]: `Sⁿ_{a,b}` (A Def. 3.1) and the score `Φ`.
+//! * [`record`]: grasps as JSON records (one per line), the format of `grasp quality`.
 //! * [`sampling`]: the generic grasp distribution `D(r)` and seeded parallel streams.
 //! * [`surface`]: parametric surfaces (A §3.3) and four of our own objects.
 //! * [`ascent`]: fixed-step gradient ascent and Alg. 1 (synthesis at low friction).
@@ -51,6 +52,7 @@ pub mod dirichlet;
 mod error;
 pub mod hull;
 pub mod quality;
+pub mod record;
 pub mod sampling;
 pub mod sensitivity;
 pub mod stats;

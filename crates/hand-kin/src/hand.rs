@@ -66,7 +66,13 @@ impl Description {
             path: path.to_path_buf(),
             error: e,
         })?;
-        ron::from_str(&text).map_err(|e| HandError::Description {
+        Self::from_ron(&text, path)
+    }
+
+    /// Parses RON text; `path` names it in errors. Unknown fields are errors (a typo such as
+    /// `coupling:` for `couplings:` must not be ignored).
+    pub fn from_ron(text: &str, path: &Path) -> Result<Self, HandError> {
+        ron::from_str(text).map_err(|e| HandError::Description {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })

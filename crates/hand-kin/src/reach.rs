@@ -455,10 +455,6 @@ impl TableHand {
     /// Reads a cache written by [`TableHand::save`] for this very hand; anything else (another
     /// hand, another version, a truncated or corrupt file) is an error.
     pub fn load(hand: Hand, path: &Path) -> Result<Self, HandError> {
-        let bad = |reason: String| HandError::BadDescription {
-            path: path.to_path_buf(),
-            reason: format!("reachability cache: {reason}"),
-        };
         let mut bytes = Vec::new();
         std::fs::File::open(path)
             .and_then(|mut f| f.read_to_end(&mut bytes))
@@ -466,6 +462,15 @@ impl TableHand {
                 path: path.to_path_buf(),
                 error: e,
             })?;
+        Self::from_bytes(hand, &bytes, path)
+    }
+
+    /// [`TableHand::load`] from memory; `path` names the cache in errors.
+    pub fn from_bytes(hand: Hand, bytes: &[u8], path: &Path) -> Result<Self, HandError> {
+        let bad = |reason: String| HandError::BadDescription {
+            path: path.to_path_buf(),
+            reason: format!("reachability cache: {reason}"),
+        };
         // The checksum first: flipped bytes anywhere are refused before anything is parsed.
         if bytes.len() < 16 {
             return Err(bad("truncated".into()));

@@ -51,7 +51,7 @@ pub mod scene;
 pub mod search;
 pub mod units;
 
-pub use cloud::{NanPolicy, PointCloud};
+pub use cloud::{CloudFormat, NanPolicy, PointCloud};
 pub use error::HftsError;
 pub use hand::HandModel;
 pub use hierarchy::{Builder, FingertipHierarchy, HierarchyParams};

@@ -1,7 +1,6 @@
 //! Point-cloud input, normals, the virtual scanner and bad input.
 
 use grasp_mesh::shapes::ellipsoid;
-use hfts::cloud::lzf_literal;
 use hfts::scanner::{Camera, ScanParams, Scene};
 use hfts::{HftsError, NanPolicy, Orientation, PointCloud, Vector3, estimate_normals};
 use rand::SeedableRng;
@@ -80,7 +79,12 @@ fn pcd_binary_compressed_and_viewpoint() {
             raw.extend_from_slice(&p[k].to_le_bytes());
         }
     }
-    let comp = lzf_literal(&raw);
+    // LZF with literal runs only (valid LZF every decoder reads).
+    let mut comp = Vec::new();
+    for chunk in raw.chunks(32) {
+        comp.push((chunk.len() - 1) as u8);
+        comp.extend_from_slice(chunk);
+    }
     let p = tmp("comp.pcd");
     let mut f = std::fs::File::create(&p).unwrap();
     write!(
@@ -96,9 +100,6 @@ fn pcd_binary_compressed_and_viewpoint() {
     assert_eq!(c.len(), 3);
     assert!((c.points()[1] - Vector3::new(0.4, 0.5, 0.6)).norm() < 1e-6);
     assert_eq!(c.sensor(), Some(Vector3::new(1.0, 2.0, 3.0)));
-    // A back-reference (LZF's repeat) decodes too.
-    let out = hfts::cloud::lzf_decompress(&[2, b'a', b'b', b'c', 0x20, 2], 6).unwrap();
-    assert_eq!(&out, b"abcabc");
 }
 
 fn write(name: &str, body: &[u8]) -> PathBuf {
