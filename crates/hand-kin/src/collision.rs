@@ -774,6 +774,22 @@ pub mod grid {
             let lo = Self::key(&(c - Vector3::repeat(r)), self.cell);
             let hi = Self::key(&(c + Vector3::repeat(r)), self.cell);
             let r2 = r * r;
+            // A ball spanning more cells than the grid holds (a huge `r`, far coordinates):
+            // visit the occupied cells instead of the ball's.
+            let span = (0..3).try_fold(1u64, |n, k| {
+                let w = hi[k].checked_sub(lo[k])?.checked_add(1)?;
+                n.checked_mul(u64::try_from(w).ok()?)
+            });
+            if span.is_none_or(|n| n > self.cells.len() as u64) {
+                for v in self.cells.values() {
+                    for &i in v {
+                        if (points[i as usize] - c).norm_squared() <= r2 && f(i as usize) {
+                            return;
+                        }
+                    }
+                }
+                return;
+            }
             for x in lo[0]..=hi[0] {
                 for y in lo[1]..=hi[1] {
                     for z in lo[2]..=hi[2] {

@@ -286,11 +286,14 @@ impl PointCloud {
         if !(spacing.is_finite() && spacing > 0.0) {
             return Err(HftsError::param("spacing", spacing, "must be positive"));
         }
+        // Cells relative to the box corner, neighbours by saturating steps: far or huge
+        // coordinates (1e300 with a 1 mm spacing) saturate the key instead of overflowing.
+        let (lo, _) = bounds(&self.points);
         let cell = |p: &Vector3| -> [i64; 3] {
             [
-                (p.x / spacing).floor() as i64,
-                (p.y / spacing).floor() as i64,
-                (p.z / spacing).floor() as i64,
+                ((p.x - lo.x) / spacing).floor() as i64,
+                ((p.y - lo.y) / spacing).floor() as i64,
+                ((p.z - lo.z) / spacing).floor() as i64,
             ]
         };
         let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
@@ -302,7 +305,11 @@ impl PointCloud {
             'n: for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
-                        if let Some(v) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        if let Some(v) = grid.get(&[
+                            c[0].saturating_add(dx),
+                            c[1].saturating_add(dy),
+                            c[2].saturating_add(dz),
+                        ]) {
                             if v.iter()
                                 .any(|&j| (self.points[j as usize] - p).norm_squared() < s2)
                             {
