@@ -107,23 +107,23 @@ impl Checker {
     pub fn new(th: &TableHand, urdf: &Path) -> Result<Self> {
         let chain = k::Chain::<f64>::from_urdf_file(urdf)
             .map_err(|e| anyhow!("k cannot read {}: {e}", urdf.display()))?;
-        let kin = &th.hand.kin;
+        let kin = &th.hand().kin();
         let order = chain
             .iter_joints()
             .map(|j| {
-                kin.joints
+                kin.joints()
                     .iter()
                     .position(|o| o.name == j.name)
                     .with_context(|| format!("joint {} of k's chain not in ours", j.name))
             })
             .collect::<Result<Vec<_>>>()?;
         let tip_links = th
-            .hand
-            .grasp
+            .hand()
+            .grasp()
             .iter()
-            .map(|&t| kin.links[th.hand.tips[t].link].clone())
+            .map(|&t| kin.links()[th.hand().tips()[t].link].clone())
             .collect();
-        let surface = HandMeshes::load(&th.hand, 24)?.surface_points(0.0015);
+        let surface = HandMeshes::load(th.hand(), 24)?.surface_points(0.0015);
         Ok(Self {
             chain,
             order,
@@ -141,14 +141,14 @@ impl Checker {
         object: &ObjectModel,
     ) -> Result<(), String> {
         let (scene, centroid, extent) = (&truth.scene, truth.centroid, truth.radius);
-        let kin = &th.hand.kin;
+        let kin = &th.hand().kin();
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let pose = o.realisation.pose;
         let values = kin.joint_values(&q);
         let kq: Vec<f64> = self.order.iter().map(|&j| values[j]).collect();
         // Unchecked: our descriptions may replace a URDF's placeholder limits (the Robotiq's
         // 0..π); the limits checked here are the description's.
-        for (d, dof) in kin.dofs.iter().enumerate() {
+        for (d, dof) in kin.dofs().iter().enumerate() {
             // The realised configuration is stored in f32: allow its rounding.
             if !(dof.lower - 1e-6..=dof.upper + 1e-6).contains(&q[d]) {
                 return Err(format!(
@@ -171,8 +171,8 @@ impl Checker {
             Some((if (p - s).dot(&n) < 0.0 { -d } else { d }, s, n))
         };
         let mut contacts = Vec::new();
-        for (k, &t) in th.hand.grasp.iter().enumerate() {
-            let tip = &th.hand.tips[t];
+        for (k, &t) in th.hand().grasp().iter().enumerate() {
+            let tip = &th.hand().tips()[t];
             let w = frame_of(&self.tip_links[k])
                 .ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
             let pk = w * k::nalgebra::Point3::new(tip.point.x, tip.point.y, tip.point.z);
@@ -200,12 +200,12 @@ impl Checker {
         }
         // Link meshes against the true surface, placed by k's transforms.
         let frames: Vec<Option<k::nalgebra::Isometry3<f64>>> =
-            kin.links.iter().map(|l| frame_of(l)).collect();
+            kin.links().iter().map(|l| frame_of(l)).collect();
         let tip_ids: Vec<usize> = th
-            .hand
-            .grasp
+            .hand()
+            .grasp()
             .iter()
-            .map(|&t| th.hand.tips[t].link)
+            .map(|&t| th.hand().tips()[t].link)
             .collect();
         // Points deeper than their limit by the nearest-triangle sign, deepest first; each is
         // confirmed inside by ray parity before the grasp fails (the sign of the nearest
@@ -245,7 +245,7 @@ impl Checker {
             return Err(format!(
                 "link {} {:.1} mm deep in the object (limit {:.0} mm; the acceptance test's \
                  exact distance there: {:.1} mm)",
-                kin.links[*l],
+                kin.links()[*l],
                 (excess + limit) * 1e3,
                 limit * 1e3,
                 object.distance(x).0 * 1e3

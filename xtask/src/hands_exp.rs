@@ -236,15 +236,15 @@ pub fn run_all(
     rep.h2("Reachability tables");
     let rows = vec![
         vec![
-            barrett.hand.desc.name.clone(),
-            barrett.hand.dof_count().to_string(),
+            barrett.hand().desc().name.clone(),
+            barrett.hand().dof_count().to_string(),
             cfg.barrett.samples.to_string(),
             barrett.len().to_string(),
             f(tb, 2),
         ],
         vec![
-            allegro.hand.desc.name.clone(),
-            allegro.hand.dof_count().to_string(),
+            allegro.hand().desc().name.clone(),
+            allegro.hand().dof_count().to_string(),
             cfg.allegro.samples.to_string(),
             allegro.len().to_string(),
             f(ta, 2),
@@ -440,7 +440,7 @@ fn c_fig6(
     let mut rows = Vec::new();
     let mut tol_rows = Vec::new();
     let mut picture: Option<Picture> = None;
-    let radius = hand.hand.desc.radius;
+    let radius = hand.hand().desc().radius;
     let params = c_params(cfg, radius);
     for (oi, name) in cfg.c_objects.iter().enumerate() {
         let Some(o) = find(objects, name) else {
@@ -668,7 +668,7 @@ fn c_scans(
     out: &Path,
 ) -> Result<()> {
     let t0 = Instant::now();
-    let radius = hand.hand.desc.radius;
+    let radius = hand.hand().desc().radius;
     let params = c_params(cfg, radius);
     let noise = crate::hfts_exp::Noise {
         objects: Vec::new(),
@@ -847,8 +847,8 @@ fn grasp_picture(
 ) -> Result<Picture> {
     let r = &j.outcome.realisation;
     let q: Vec<f64> = r.config.iter().map(|&x| x as f64).collect();
-    let mut ws = hand.hand.workspace();
-    hand.hand.forward(&q, &mut ws)?;
+    let mut ws = hand.hand().workspace();
+    hand.hand().forward(&q, &mut ws)?;
     let t = mesh.transform();
     let verts: Vec<Vector3> = mesh.vertices().iter().map(|v| t.to_input(v)).collect();
     let mut tris: Vec<Tri> = mesh
@@ -859,7 +859,7 @@ fn grasp_picture(
             colour: [200, 200, 200],
         })
         .collect();
-    let meshes = HandMeshes::load(&hand.hand, 20)?;
+    let meshes = HandMeshes::load(hand.hand(), 20)?;
     for (link, v, t) in meshes.posed(&ws, &r.pose) {
         let c = hfts::scene::palette(link);
         tris.extend(t.iter().map(|t| Tri {
@@ -901,7 +901,7 @@ fn e_fig13(
         max_rounds: cfg.max_rounds,
         max_residual: cfg.e_max_residual,
         mu: cfg.e_mu,
-        max_position_error: Some(2.0 * hand.hand.desc.radius),
+        max_position_error: Some(2.0 * hand.hand().desc().radius),
         ..PlannerParams::paper_e()
     };
     for (oi, name) in cfg.e_objects.iter().enumerate() {

@@ -271,7 +271,7 @@ fn units_and_hierarchies(
             Ok(Stats {
                 units_c,
                 units_e: e.len(),
-                candidates_e: e.candidates,
+                candidates_e: e.candidates(),
                 hier,
                 props,
                 points: cloud.len(),
@@ -471,7 +471,7 @@ fn units_and_hierarchies(
         )?;
         let pc = hfts::scene::penalty_colours(&space);
         let rejected: Vec<(Vector3, Vector3, String)> = space
-            .rejected
+            .rejected()
             .iter()
             .map(|p| {
                 (
@@ -482,7 +482,7 @@ fn units_and_hierarchies(
             })
             .collect();
         let pen: Vec<_> = (0..space.len())
-            .map(|k| (space.points[k], space.normals[k], rgb(pc[k])))
+            .map(|k| (space.points()[k], space.normals()[k], rgb(pc[k])))
             .collect();
         let level = g.levels() - 2;
         let coloured = |l: usize| -> Vec<(Vector3, Vector3, String)> {
@@ -490,7 +490,7 @@ fn units_and_hierarchies(
             (0..space.len())
                 .map(|k| {
                     let c = rgb(hfts::scene::palette(lab[k] as usize));
-                    (space.points[k], space.normals[k], c)
+                    (space.points()[k], space.normals()[k], c)
                 })
                 .collect()
         };
@@ -647,7 +647,7 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         let space = FingertipSpace::extract(&cloud, &unit)?;
         let eye = eyes[0];
         let visible = space
-            .points
+            .points()
             .iter()
             .filter(|p| {
                 scene
@@ -728,7 +728,7 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
     );
     if let Some((name, full_cloud, full, part_cloud, part, eye)) = picture {
         // Seen from 70° beside the single view's camera: the observed side and where it ends.
-        let c = part.centroid;
+        let c = part.centroid();
         let to_eye = (eye - c).normalize();
         let (sa, ca) = 70f64.to_radians().sin_cos();
         let side = Vector3::new(
@@ -746,8 +746,8 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         let a: Vec<_> = (0..full.len())
             .map(|k| {
                 (
-                    full.points[k],
-                    full.normals[k],
+                    full.points()[k],
+                    full.normals()[k],
                     "rgb(200,40,40)".to_string(),
                 )
             })
@@ -755,8 +755,8 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
         let b: Vec<_> = (0..part.len())
             .map(|k| {
                 (
-                    part.points[k],
-                    part.normals[k],
+                    part.points()[k],
+                    part.normals()[k],
                     "rgb(30,90,200)".to_string(),
                 )
             })
@@ -790,7 +790,7 @@ fn noise_and_views(cfg: &Config, objects: &[Object], rep: &mut Report, out: &Pat
 fn surface_errors(scene: &Scene, space: &FingertipSpace) -> (f64, f64) {
     let mut d = Vec::with_capacity(space.len());
     let mut a = Vec::with_capacity(space.len());
-    for (p, n) in space.points.iter().zip(&space.normals) {
+    for (p, n) in space.points().iter().zip(space.normals()) {
         if let Some((dist, sn)) = scene.nearest(p) {
             d.push(dist);
             a.push(n.dot(&sn).clamp(-1.0, 1.0).acos().to_degrees());

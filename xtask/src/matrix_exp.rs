@@ -203,7 +203,7 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
     let space = match FingertipSpace::extract(
         &cloud,
         &UnitParams {
-            radius: th.hand.desc.radius,
+            radius: th.hand().desc().radius,
             ..Default::default()
         },
     ) {
@@ -347,13 +347,13 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             let s = h.th.span();
             vec![
                 h.label.clone(),
-                h.th.hand.dof_count().to_string(),
+                h.th.hand().dof_count().to_string(),
                 cfg.samples.to_string(),
                 h.th.len().to_string(),
                 f(h.build_s, 1),
                 f(s.closed * 1e3, 0),
                 f(s.open * 1e3, 0),
-                f(h.th.hand.desc.radius * 1e3, 0),
+                f(h.th.hand().desc().radius * 1e3, 0),
             ]
         })
         .collect();
@@ -576,7 +576,7 @@ fn pictures(
     }
     let mut panels = Vec::new();
     for (hi, h) in hands.iter().enumerate() {
-        let meshes = HandMeshes::load(&h.th.hand, 20)?;
+        let meshes = HandMeshes::load(h.th.hand(), 20)?;
         for &oi in &picked {
             let o = &objects[oi];
             let grasp = cells[hi][oi]
@@ -597,8 +597,8 @@ fn pictures(
             let title = match grasp {
                 Some(g) => {
                     let q: Vec<f64> = g.realisation.config.iter().map(|&x| x as f64).collect();
-                    let mut ws = h.th.hand.workspace();
-                    h.th.hand.forward(&q, &mut ws)?;
+                    let mut ws = h.th.hand().workspace();
+                    h.th.hand().forward(&q, &mut ws)?;
                     for (link, v, t) in meshes.posed(&ws, &g.realisation.pose) {
                         let c = hfts::scene::palette(link);
                         tris.extend(t.iter().map(|t| Tri {

@@ -48,54 +48,54 @@ pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
     let mut ws = h.workspace();
     let n = a.samples.max(1);
-    let mut lo = vec![[f64::INFINITY; 3]; h.tips.len()];
-    let mut hi = vec![[f64::NEG_INFINITY; 3]; h.tips.len()];
+    let mut lo = vec![[f64::INFINITY; 3]; h.tips().len()];
+    let mut hi = vec![[f64::NEG_INFINITY; 3]; h.tips().len()];
     let mut adapt = 0.0;
     for _ in 0..n {
         let q: Vec<f64> = h
-            .kin
-            .dofs
+            .kin()
+            .dofs()
             .iter()
             .map(|d| rng.random_range(d.lower..=d.upper))
             .collect();
         h.forward(&q, &mut ws)?;
-        for t in 0..h.tips.len() {
+        for t in 0..h.tips().len() {
             let p = h.tip(t, &ws).position;
             for k in 0..3 {
                 lo[t][k] = lo[t][k].min(p[k]);
                 hi[t][k] = hi[t][k].max(p[k]);
             }
         }
-        adapt += h.adaptability(&h.grasp, &ws);
+        adapt += h.adaptability(h.grasp(), &ws);
     }
     let couplings: Vec<Value> = h
-        .kin
-        .joints
+        .kin()
+        .joints()
         .iter()
         .filter_map(|j| {
             let d = j.drive?;
-            (h.kin.dofs[d.dof].name != j.name).then(|| {
-                json!({"joint": j.name, "leader": h.kin.dofs[d.dof].name,
+            (h.kin().dofs()[d.dof].name != j.name).then(|| {
+                json!({"joint": j.name, "leader": h.kin().dofs()[d.dof].name,
                        "multiplier": d.multiplier, "offset": d.offset})
             })
         })
         .collect();
-    let col = hand_kin::collision::CollisionModel::new(&h.kin)?;
+    let col = hand_kin::collision::CollisionModel::new(h.kin())?;
     let out = json!({
-        "name": h.kin.name,
-        "description": h.desc.name,
-        "links": h.kin.links.len(),
-        "joints": h.kin.joints.len(),
-        "dofs": h.kin.dofs.iter().map(|d| json!({"name": d.name, "lower": d.lower, "upper": d.upper})).collect::<Vec<_>>(),
+        "name": h.kin().name(),
+        "description": h.desc().name,
+        "links": h.kin().links().len(),
+        "joints": h.kin().joints().len(),
+        "dofs": h.kin().dofs().iter().map(|d| json!({"name": d.name, "lower": d.lower, "upper": d.upper})).collect::<Vec<_>>(),
         "followers": couplings,
-        "fingertips": h.tips.iter().enumerate().map(|(t, tip)| json!({
-            "name": tip.name, "link": h.kin.links[tip.link], "chain_dofs": tip.chain.len(),
+        "fingertips": h.tips().iter().enumerate().map(|(t, tip)| json!({
+            "name": tip.name, "link": h.kin().links()[tip.link], "chain_dofs": tip.chain.len(),
             // A description check: how far the pad lies from its link's collision surface.
             "pad_off_surface_m": col.surface_distance(tip.link, &tip.point),
             "workspace_min": lo[t], "workspace_max": hi[t]})).collect::<Vec<_>>(),
-        "grasp": h.desc.grasp,
-        "thumb": h.desc.thumb,
-        "radius": h.desc.radius,
+        "grasp": h.desc().grasp,
+        "thumb": h.desc().thumb,
+        "radius": h.desc().radius,
         "samples": n,
         "mean_adaptability": adapt / n as f64,
     });
@@ -116,7 +116,7 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
     let (kin, desc) = match &a.hand {
         Some(d) => {
             let h = Hand::load(&a.urdf, d)?;
-            (h.kin.clone(), Some(h))
+            (h.kin().clone(), Some(h))
         }
         None => (Kinematics::load(&a.urdf, &[], &[])?, None),
     };
@@ -124,7 +124,7 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
     let mut ws = kin.workspace();
     kin.forward(&q, &mut ws)?;
     let mut links = Map::new();
-    for (i, name) in kin.links.iter().enumerate() {
+    for (i, name) in kin.links().iter().enumerate() {
         let p = ws.links[i];
         let r = p.rotation;
         links.insert(
@@ -134,11 +134,11 @@ pub fn fk(a: FkArgs) -> Result<ExitCode> {
     }
     let mut out = json!({"links": links});
     if let Some(h) = desc {
-        let tips: Map<String, Value> = (0..h.tips.len())
+        let tips: Map<String, Value> = (0..h.tips().len())
             .map(|t| {
                 let tp = h.tip(t, &ws);
                 (
-                    h.tips[t].name.clone(),
+                    h.tips()[t].name.clone(),
                     json!({"position": v3(&tp.position), "normal": v3(&tp.normal)}),
                 )
             })
@@ -191,8 +191,8 @@ pub fn reach_table(a: ReachTableArgs) -> Result<ExitCode> {
     pb.finish_and_clear();
     th.save(&a.out)?;
     let out = json!({
-        "hand": th.hand.kin.name,
-        "sampled": th.sampled,
+        "hand": th.hand().kin().name(),
+        "sampled": th.sampled(),
         "kept": th.len(),
         "seconds": t0.elapsed().as_secs_f64(),
         "out": a.out.display().to_string(),

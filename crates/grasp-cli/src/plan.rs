@@ -126,7 +126,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         }
     }
     let hand = Hand::load(&a.urdf, &a.hand)?;
-    let radius = hand.desc.radius;
+    let radius = hand.desc().radius;
     let (cloud, _, _) = input_cloud(
         "plan",
         a.cloud.as_deref(),
@@ -255,7 +255,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             continue;
         }
         let mut joints = Map::new();
-        for (d, v) in th.hand.kin.dofs.iter().zip(&o.realisation.config) {
+        for (d, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
             joints.insert(d.name.clone(), json!(*v as f64));
         }
         let p = o.realisation.pose;
@@ -305,14 +305,14 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     );
     if let (Some(path), Some(o)) = (&a.out_scene, first) {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
-        let mut ws = th.hand.workspace();
-        th.hand.forward(&q, &mut ws)?;
+        let mut ws = th.hand().workspace();
+        th.hand().forward(&q, &mut ws)?;
         let glb = path
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
         if glb {
-            let meshes = hand_kin::scene::HandMeshes::load(&th.hand, 24)?;
+            let meshes = hand_kin::scene::HandMeshes::load(th.hand(), 24)?;
             let (verts, tris): (Vec<hfts::Vector3>, Vec<[u32; 3]>) = match &mesh {
                 Some(m) => {
                     let t = m.transform();
@@ -325,7 +325,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             };
             hand_kin::glb::GraspScene {
                 object: (&verts, &tris),
-                hand: &th.hand,
+                hand: th.hand(),
                 meshes: &meshes,
                 ws: &ws,
                 pose: &o.realisation.pose,
@@ -353,7 +353,7 @@ fn write_ply_scene(
     o: &PlanOutcome<Vec<f32>>,
     cloud: &hfts::PointCloud,
 ) -> Result<()> {
-    let hp = hand_kin::scene::hand_points(&th.hand, ws, &o.realisation.pose, 0.003);
+    let hp = hand_kin::scene::hand_points(th.hand(), ws, &o.realisation.pose, 0.003);
     let mut pts: Vec<hfts::Vector3> = cloud.points().to_vec();
     let mut colours = vec![[190u8, 190, 190]; pts.len()];
     for (p, l) in hp {

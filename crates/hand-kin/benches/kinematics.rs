@@ -14,8 +14,8 @@ fn bench(c: &mut Criterion) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let qs: Vec<Vec<f64>> = (0..64)
         .map(|_| {
-            h.kin
-                .dofs
+            h.kin()
+                .dofs()
                 .iter()
                 .map(|d| rng.random_range(d.lower..=d.upper))
                 .collect()
@@ -29,7 +29,7 @@ fn bench(c: &mut Criterion) {
             k = (k + 1) % qs.len();
             h.forward(black_box(&qs[k]), &mut ws).unwrap();
             let mut s = 0.0;
-            for t in 0..h.tips.len() {
+            for t in 0..h.tips().len() {
                 s += h.tip(t, &ws).position.x;
                 h.jacobian(t, &ws, &mut j);
                 s += j[(0, 0)];
@@ -41,7 +41,7 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             k = (k + 1) % qs.len();
             h.forward(black_box(&qs[k]), &mut ws).unwrap();
-            h.adaptability(&h.grasp, &ws)
+            h.adaptability(h.grasp(), &ws)
         })
     });
 }

@@ -102,7 +102,7 @@ fn main() {
         s.elapsed().as_secs_f64() / sample.len() as f64 * 1e6
     );
     for budget in [4usize, 8, 16, 32, 64, usize::MAX] {
-        let b = TableHand::load(exact.hand.clone(), Path::new(&path))
+        let b = TableHand::load(exact.hand().clone(), Path::new(&path))
             .unwrap()
             .with_leaf_budget(budget);
         let s = Instant::now();

@@ -22,7 +22,7 @@ fn main() {
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {
-            radius: th.hand.desc.radius,
+            radius: th.hand().desc().radius,
             ..Default::default()
         },
     )
@@ -55,7 +55,7 @@ fn main() {
     let realisers: Vec<Realiser> = variants
         .iter()
         .map(|(_, p)| {
-            Realiser::new(&th.hand, &th.collision, *p, AcceptParams::default()).expect("r")
+            Realiser::new(th.hand(), th.collision(), *p, AcceptParams::default()).expect("r")
         })
         .collect();
     for seed in 0..12 {
@@ -80,11 +80,11 @@ fn main() {
         // One realisation from `start` and its verdict.
         let run = |r: &Realiser, start: &[f64]| {
             let x = r
-                .realise(&th.hand, &object, &targets, start)
+                .realise(th.hand(), &object, &targets, start)
                 .expect("realise");
             let v = r.judge(
-                &th.hand,
-                &th.collision,
+                th.hand(),
+                th.collision(),
                 &object,
                 &targets,
                 &x,
@@ -111,7 +111,7 @@ fn main() {
                 // Which links the pads' placement without the penetration term puts inside.
                 staged = x.q.clone();
                 let m = v.measured.as_ref();
-                let link = |l: Option<usize>| l.map(|l| th.hand.kin.links[l].clone());
+                let link = |l: Option<usize>| l.map(|l| th.hand().kin().links()[l].clone());
                 print!(
                     " [{:?}; deepest body {:?} {:.1} mm, tip {:?} {:.1} mm]",
                     v.failure.as_ref().map(|f| f.to_string()),

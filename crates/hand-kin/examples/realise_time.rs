@@ -26,7 +26,7 @@ fn main() {
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {
-            radius: th.hand.desc.radius,
+            radius: th.hand().desc().radius,
             ..Default::default()
         },
     )
@@ -54,7 +54,7 @@ fn main() {
     for _ in 0..n {
         r = Some(
             th.realiser()
-                .realise(&th.hand, &object, &targets, &q0)
+                .realise(th.hand(), &object, &targets, &q0)
                 .expect("realise"),
         );
     }
@@ -70,8 +70,8 @@ fn main() {
     let mut v = None;
     for _ in 0..n {
         v = Some(th.realiser().judge(
-            &th.hand,
-            &th.collision,
+            th.hand(),
+            th.collision(),
             &object,
             &targets,
             &r,

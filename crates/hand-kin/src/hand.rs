@@ -114,15 +114,43 @@ pub type Jacobian = SMatrix<f64, 3, MAX_DOFS>;
 #[derive(Debug, Clone)]
 pub struct Hand {
     /// Kinematics.
-    pub kin: Kinematics,
+    pub(crate) kin: Kinematics,
     /// The description.
-    pub desc: Description,
+    pub(crate) desc: Description,
     /// Fingertips, in the description's order.
-    pub tips: Vec<Fingertip>,
+    pub(crate) tips: Vec<Fingertip>,
     /// Indices into `tips` of the grasp fingertips, in order.
-    pub grasp: Vec<usize>,
+    pub(crate) grasp: Vec<usize>,
     /// Index into `tips` of the thumb.
-    pub thumb: usize,
+    pub(crate) thumb: usize,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl Hand {
+    /// Kinematics.
+    pub fn kin(&self) -> &Kinematics {
+        &self.kin
+    }
+
+    /// The description.
+    pub fn desc(&self) -> &Description {
+        &self.desc
+    }
+
+    /// Fingertips, in the description's order.
+    pub fn tips(&self) -> &[Fingertip] {
+        &self.tips
+    }
+
+    /// Indices into `tips` of the grasp fingertips, in order.
+    pub fn grasp(&self) -> &[usize] {
+        &self.grasp
+    }
+
+    /// Index into `tips` of the thumb.
+    pub fn thumb(&self) -> usize {
+        self.thumb
+    }
 }
 
 impl Hand {

@@ -103,21 +103,64 @@ pub struct Coupling {
 #[derive(Debug, Clone)]
 pub struct Kinematics {
     /// The robot's name.
-    pub name: String,
+    pub(crate) name: String,
     /// Link names.
-    pub links: Vec<String>,
+    pub(crate) links: Vec<String>,
     /// Joints, parents before children.
-    pub joints: Vec<Joint>,
+    pub(crate) joints: Vec<Joint>,
     /// Actuated DOFs.
-    pub dofs: Vec<Dof>,
+    pub(crate) dofs: Vec<Dof>,
     /// Index of the root link.
-    pub root: usize,
+    pub(crate) root: usize,
     /// For each link, the joint whose child it is.
-    pub parent_joint: Vec<Option<usize>>,
+    pub(crate) parent_joint: Vec<Option<usize>>,
     /// Collision elements per link.
-    pub collisions: Vec<Vec<Collision>>,
+    pub(crate) collisions: Vec<Vec<Collision>>,
     /// The URDF file.
-    pub path: PathBuf,
+    pub(crate) path: PathBuf,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl Kinematics {
+    /// The robot's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Link names.
+    pub fn links(&self) -> &[String] {
+        &self.links
+    }
+
+    /// Joints, parents before children.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// Actuated DOFs.
+    pub fn dofs(&self) -> &[Dof] {
+        &self.dofs
+    }
+
+    /// Index of the root link.
+    pub fn root(&self) -> usize {
+        self.root
+    }
+
+    /// For each link, the joint whose child it is.
+    pub fn parent_joint(&self) -> &[Option<usize>] {
+        &self.parent_joint
+    }
+
+    /// Collision elements per link.
+    pub fn collisions(&self) -> &[Vec<Collision>] {
+        &self.collisions
+    }
+
+    /// The URDF file.
+    pub fn path(&self) -> &std::path::Path {
+        &self.path
+    }
 }
 
 fn finite3(v: &[f64; 3]) -> bool {

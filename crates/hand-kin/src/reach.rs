@@ -65,12 +65,12 @@ impl Default for TableParams {
 /// A URDF hand with its reachability table: the `hfts::HandModel` for real hands.
 pub struct TableHand {
     /// The hand.
-    pub hand: Hand,
+    pub(crate) hand: Hand,
     /// Its collision model.
-    pub collision: CollisionModel,
+    pub(crate) collision: CollisionModel,
     table: ReachTable<Vec<f32>, K3>,
     /// Samples drawn when the table was built.
-    pub sampled: usize,
+    pub(crate) sampled: usize,
     fingerprint: u64,
     /// Every link but the grasp fingertips' links: what must not touch the object.
     body: Vec<usize>,
@@ -78,6 +78,24 @@ pub struct TableHand {
     alternatives: usize,
     /// Realisation and acceptance.
     realiser: Realiser,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl TableHand {
+    /// The hand.
+    pub fn hand(&self) -> &Hand {
+        &self.hand
+    }
+
+    /// Its collision model.
+    pub fn collision(&self) -> &CollisionModel {
+        &self.collision
+    }
+
+    /// Samples drawn when the table was built.
+    pub fn sampled(&self) -> usize {
+        self.sampled
+    }
 }
 
 /// How far apart the grasp fingertips' pads can be, over the table's configurations: the
@@ -434,8 +452,8 @@ impl TableHand {
             w.write_all(&(dofs as u32).to_le_bytes())?;
             w.write_all(&(self.sampled as u64).to_le_bytes())?;
             w.write_all(&(self.table.len() as u64).to_le_bytes())?;
-            w.write_all(&self.table.tie.to_le_bytes())?;
-            w.write_all(&self.table.cap.to_le_bytes())?;
+            w.write_all(&self.table.tie().to_le_bytes())?;
+            w.write_all(&self.table.cap().to_le_bytes())?;
             for (c, q, a) in (0..self.table.len()).filter_map(|i| self.table.entry(i)) {
                 for v in c {
                     w.write_all(&v.to_le_bytes())?;

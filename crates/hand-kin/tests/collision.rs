@@ -61,12 +61,12 @@ fn the_hand_hits_a_cloud_except_at_its_contacts() {
 fn our_allegro_is_free_in_its_neutral_pose_and_meshes_load() {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
     let h = Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap();
-    let cm = CollisionModel::new(&h.kin).unwrap();
+    let cm = CollisionModel::new(h.kin()).unwrap();
     assert!(!cm.pairs().is_empty());
     let mut ws = h.workspace();
     let q: Vec<f64> = h
-        .kin
-        .dofs
+        .kin()
+        .dofs()
         .iter()
         .map(|d| 0f64.clamp(d.lower, d.upper))
         .collect();
@@ -74,10 +74,10 @@ fn our_allegro_is_free_in_its_neutral_pose_and_meshes_load() {
     assert!(!cm.self_collides(&ws));
     // Index spread fully toward the middle finger and middle toward the index, both flexed: they cross.
     let mut q2 = q.clone();
-    q2[h.kin.dof("joint_0.0").unwrap()] = -0.47;
-    q2[h.kin.dof("joint_4.0").unwrap()] = 0.47;
-    q2[h.kin.dof("joint_1.0").unwrap()] = 1.0;
-    q2[h.kin.dof("joint_5.0").unwrap()] = 1.0;
+    q2[h.kin().dof("joint_0.0").unwrap()] = -0.47;
+    q2[h.kin().dof("joint_4.0").unwrap()] = 0.47;
+    q2[h.kin().dof("joint_1.0").unwrap()] = 1.0;
+    q2[h.kin().dof("joint_5.0").unwrap()] = 1.0;
     h.forward(&q2, &mut ws).unwrap();
     assert!(cm.self_collides(&ws));
     // The third-party hands' meshes (OBJ/STL, scaled) hull and load.

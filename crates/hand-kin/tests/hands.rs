@@ -33,7 +33,7 @@ fn ours(dir: &str, name: &str) -> Hand {
 
 fn q_of(h: &Hand, values: &[(&str, f64)]) -> Vec<f64> {
     let names: Vec<(String, f64)> = values.iter().map(|(n, v)| (n.to_string(), *v)).collect();
-    let mut q = h.kin.dofs_from_names(&names).unwrap();
+    let mut q = h.kin().dofs_from_names(&names).unwrap();
     h.clamp(&mut q);
     q
 }
@@ -85,7 +85,7 @@ fn our_barrett_matches_the_published_dh_chain() {
                 * dh(a1, std::f64::consts::FRAC_PI_2, 0.0, th)
                 * dh(a2, 0.0, 0.0, th / 3.0 + phi3)
                 * dh(a3, -std::f64::consts::FRAC_PI_2, d3, 0.0);
-            let link = h.kin.link(&format!("finger_{}_tip", k + 1)).unwrap();
+            let link = h.kin().link(&format!("finger_{}_tip", k + 1)).unwrap();
             let got = ws.links[link];
             assert!(
                 (got.translation.vector - t.translation.vector).norm() < 1e-8,
@@ -108,7 +108,7 @@ fn our_sdh_has_the_published_geometry() {
     assert_eq!(h.dof_count(), 7);
     let mut ws = h.workspace();
     let base = |ws: &hand_kin::Workspace, n: &str| {
-        ws.links[h.kin.link(&format!("{n}_proximal")).unwrap()]
+        ws.links[h.kin().link(&format!("{n}_proximal")).unwrap()]
             .translation
             .vector
     };
@@ -128,7 +128,7 @@ fn our_sdh_has_the_published_geometry() {
     assert!(f1.normal.dot(&(f3.position - f1.position).normalize()) > 0.99);
     assert!(f3.normal.dot(&(f1.position - f3.position).normalize()) > 0.99);
     let total = 0.0165 + 0.0865 + 0.0685;
-    let tip = h.kin.link("finger_1_distal").unwrap();
+    let tip = h.kin().link("finger_1_distal").unwrap();
     h.forward(&[0.0; 7], &mut ws).unwrap();
     let end = ws.links[tip] * Point3::new(0.0, 0.0, 0.0685);
     assert!((end.z - (0.0745 + total)).abs() < 1e-9);
@@ -269,10 +269,10 @@ fn cases() -> Vec<Case> {
 fn pads_lie_on_their_links_and_oppose_the_thumb() {
     for c in cases() {
         let h = Hand::load(&c.urdf, &c.ron).unwrap_or_else(|e| panic!("{e}"));
-        let name = &h.desc.name;
+        let name = &h.desc().name;
         assert_eq!(h.dof_count(), c.dofs, "{name}");
-        let col = CollisionModel::new(&h.kin).unwrap();
-        for t in &h.tips {
+        let col = CollisionModel::new(h.kin()).unwrap();
+        for t in h.tips() {
             let d = col
                 .surface_distance(t.link, &t.point)
                 .unwrap_or_else(|| panic!("{name}: `{}` has no collision geometry", t.name));
@@ -281,16 +281,16 @@ fn pads_lie_on_their_links_and_oppose_the_thumb() {
         let q = q_of(&h, &c.pose);
         let mut ws = h.workspace();
         h.forward(&q, &mut ws).unwrap();
-        let thumb = h.tip(h.thumb, &ws);
-        for &g in h.grasp.iter().filter(|&&g| g != h.thumb) {
+        let thumb = h.tip(h.thumb(), &ws);
+        for &g in h.grasp().iter().filter(|&&g| g != h.thumb()) {
             let f = h.tip(g, &ws);
             let u = (f.position - thumb.position).normalize();
             let (a, b) = (thumb.normal.dot(&u), -f.normal.dot(&u));
-            eprintln!("{name}: thumb–{} facing {a:.2} / {b:.2}", h.tips[g].name);
+            eprintln!("{name}: thumb–{} facing {a:.2} / {b:.2}", h.tips()[g].name);
             assert!(
                 a > 0.3 && b > 0.3,
                 "{name}: thumb and `{}` do not face each other ({a:.2}, {b:.2})",
-                h.tips[g].name
+                h.tips()[g].name
             );
         }
     }
@@ -301,11 +301,11 @@ fn pads_lie_on_their_links_and_oppose_the_thumb() {
 fn pad_distances(h: &Hand, q: &[f64], ws: &mut hand_kin::Workspace) -> Vec<f64> {
     h.forward(q, ws).unwrap();
     let o: Vec<Vector3<f64>> = h
-        .grasp
+        .grasp()
         .iter()
-        .map(|&g| ws.links[h.tips[g].link].translation.vector)
+        .map(|&g| ws.links[h.tips()[g].link].translation.vector)
         .collect();
-    let p: Vec<Vector3<f64>> = h.grasp.iter().map(|&g| h.tip(g, ws).position).collect();
+    let p: Vec<Vector3<f64>> = h.grasp().iter().map(|&g| h.tip(g, ws).position).collect();
     vec![
         (o[0] - o[1]).norm(),
         (o[1] - o[2]).norm(),
@@ -443,8 +443,11 @@ fn description_limits_override_and_are_checked() {
         upper: 0.0,
     }];
     let h = Hand::new(kin(), desc.clone(), Path::new("x.ron")).unwrap();
-    let d0 = h.kin.dof("joint_0.0").unwrap();
-    assert_eq!((h.kin.dofs[d0].lower, h.kin.dofs[d0].upper), (0.0, 0.0));
+    let d0 = h.kin().dof("joint_0.0").unwrap();
+    assert_eq!(
+        (h.kin().dofs()[d0].lower, h.kin().dofs()[d0].upper),
+        (0.0, 0.0)
+    );
     for (joint, lo, hi, needle) in [
         ("joint_0.0_tip", 0.0, 1.0, "joint_0.0_tip"),
         ("nope", 0.0, 1.0, "nope"),

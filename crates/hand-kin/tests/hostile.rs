@@ -39,8 +39,8 @@ fn texts(which: usize) -> (PathBuf, String, PathBuf, String) {
 /// A hand that loaded must pose every link finitely at its limits' midpoints.
 fn pose(hand: &Hand) {
     let q: Vec<f64> = hand
-        .kin
-        .dofs
+        .kin()
+        .dofs()
         .iter()
         .map(|d| 0.5 * (d.lower + d.upper))
         .collect();

@@ -16,8 +16,8 @@ fn allegro() -> Hand {
 }
 
 fn random_q<R: Rng>(h: &Hand, rng: &mut R) -> Vec<f64> {
-    h.kin
-        .dofs
+    h.kin()
+        .dofs()
         .iter()
         .map(|d| rng.random_range(d.lower..=d.upper))
         .collect()
@@ -31,7 +31,7 @@ fn check_jacobians(h: &Hand, seed: u64) {
     for _ in 0..20 {
         let q = random_q(h, &mut rng);
         h.forward(&q, &mut ws).unwrap();
-        for t in 0..h.tips.len() {
+        for t in 0..h.tips().len() {
             h.jacobian(t, &ws, &mut j);
             for d in 0..h.dof_count() {
                 let (mut a, mut b) = (q.clone(), q.clone());
@@ -47,7 +47,7 @@ fn check_jacobians(h: &Hand, seed: u64) {
                     assert!(
                         (fd[r] - j[(r, d)]).abs() < 1e-7,
                         "{}: tip {t} dof {d}: {} vs {}",
-                        h.kin.name,
+                        h.kin().name(),
                         fd[r],
                         j[(r, d)]
                     );
@@ -64,8 +64,8 @@ fn check_jacobians(h: &Hand, seed: u64) {
 fn our_allegro_loads_with_published_geometry() {
     let h = allegro();
     assert_eq!(h.dof_count(), 16);
-    assert_eq!(h.tips.len(), 4);
-    assert_eq!(h.grasp.len(), 3);
+    assert_eq!(h.tips().len(), 4);
+    assert_eq!(h.grasp().len(), 3);
     let mut ws = h.workspace();
     h.forward(&[0.0; 16], &mut ws).unwrap();
     // Middle finger straight: joint 4 at (0, 0, 0.0007), segments 16.4 + 54 + 38.4 + 26.7 mm
@@ -79,7 +79,7 @@ fn our_allegro_loads_with_published_geometry() {
     assert!((m.normal - Vector3::x()).norm() < 1e-12);
     // Flexing joint 5 (about +y) swings the tip toward +x, the palm side.
     let mut q = vec![0.0; 16];
-    q[h.kin.dof("joint_5.0").unwrap()] = 0.5;
+    q[h.kin().dof("joint_5.0").unwrap()] = 0.5;
     h.forward(&q, &mut ws).unwrap();
     assert!(h.tip(1, &ws).position.x > 0.05);
     check_jacobians(&h, 1);
@@ -96,21 +96,21 @@ fn thumb_opposes_the_fingers_in_a_grasping_pose() {
         ("joint_14.0", 0.3),
         ("joint_15.0", 0.3),
     ] {
-        q[h.kin.dof(name).unwrap()] = v;
+        q[h.kin().dof(name).unwrap()] = v;
     }
     for k in [1, 2, 3, 5, 6, 7] {
-        q[h.kin.dof(&format!("joint_{k}.0")).unwrap()] = 0.4;
+        q[h.kin().dof(&format!("joint_{k}.0")).unwrap()] = 0.4;
     }
     h.forward(&q, &mut ws).unwrap();
-    let thumb = h.tip(h.thumb, &ws);
-    let index = h.tip(h.grasp[1], &ws);
+    let thumb = h.tip(h.thumb(), &ws);
+    let index = h.tip(h.grasp()[1], &ws);
     assert!(
         thumb.normal.dot(&index.normal) < 0.0,
         "{} vs {}",
         thumb.normal,
         index.normal
     );
-    assert!(h.adaptability(&h.grasp, &ws) > 0.0);
+    assert!(h.adaptability(h.grasp(), &ws) > 0.0);
 }
 
 #[test]
@@ -122,9 +122,9 @@ fn adaptability_does_not_depend_on_the_tangent_basis() {
     for _ in 0..10 {
         let q = random_q(&h, &mut rng);
         h.forward(&q, &mut ws).unwrap();
-        let a = h.adaptability(&h.grasp, &ws);
+        let a = h.adaptability(h.grasp(), &ws);
         let mut b = 0.0;
-        for &t in &h.grasp {
+        for &t in h.grasp() {
             h.jacobian(t, &ws, &mut j);
             let n = h.tip(t, &ws).normal;
             // Another tangent basis: rotate by 1 rad about the normal.
@@ -283,7 +283,7 @@ fn forward_kinematics_matches_the_k_crate() {
         let chain = k::Chain::<f64>::from_urdf_file(&f).unwrap();
         for _ in 0..5 {
             let q: Vec<f64> = kin
-                .dofs
+                .dofs()
                 .iter()
                 .map(|d| rng.random_range(d.lower..=d.upper))
                 .collect();
@@ -298,7 +298,7 @@ fn forward_kinematics_matches_the_k_crate() {
                 r#"(name: "x", fingertips: [(name: "a", link: "{}", point: (0, 0, 0), normal: (0, 0, 1)),
                    (name: "b", link: "{}", point: (0, 0, 0), normal: (0, 0, 1))],
                    radius: 0.01, grasp: ["a", "b"], thumb: "a")"#,
-                kin.links[0], kin.links[0]
+                kin.links()[0], kin.links()[0]
             ))
             .unwrap();
             let h = Hand::new(kin.clone(), desc, Path::new("x.ron")).unwrap();
@@ -307,10 +307,10 @@ fn forward_kinematics_matches_the_k_crate() {
             for node in chain.iter() {
                 // One guard at a time: k's nodes lock on every access.
                 let name = node.joint().name.clone();
-                let Some(ji) = kin.joints.iter().position(|x| x.name == name) else {
+                let Some(ji) = kin.joints().iter().position(|x| x.name == name) else {
                     continue;
                 };
-                let ours = ws.links[kin.joints[ji].child];
+                let ours = ws.links[kin.joints()[ji].child];
                 let theirs = node.world_transform().unwrap();
                 let dt = (ours.translation.vector
                     - Vector3::new(
@@ -349,7 +349,7 @@ fn shared_hands_load_with_their_meshes() {
         let dir = shared.join(f.split('/').next().unwrap());
         let kin = Kinematics::load(&p, &[dir], &[]).unwrap_or_else(|e| panic!("{e}"));
         let meshes = kin
-            .collisions
+            .collisions()
             .iter()
             .flatten()
             .filter(|c| matches!(c.shape, hand_kin::model::Shape::Mesh(..)))
@@ -357,7 +357,7 @@ fn shared_hands_load_with_their_meshes() {
         eprintln!(
             "{f}: {} DOFs, {} links, {meshes} collision meshes",
             kin.dof_count(),
-            kin.links.len()
+            kin.links().len()
         );
         if dofs > 0 {
             assert_eq!(kin.dof_count(), dofs, "{f}");
@@ -376,7 +376,7 @@ fn normal_jacobians_match_finite_differences() {
     for _ in 0..10 {
         let q = random_q(&h, &mut rng);
         h.forward(&q, &mut ws).unwrap();
-        for t in 0..h.tips.len() {
+        for t in 0..h.tips().len() {
             h.normal_jacobian(t, &ws, &mut j);
             for d in 0..h.dof_count() {
                 let (mut a, mut b) = (q.clone(), q.clone());
@@ -415,13 +415,13 @@ fn third_party_allegro_description_matches_our_allegro() {
     for _ in 0..20 {
         let q = random_q(&ours, &mut rng);
         let names: Vec<(String, f64)> = ours
-            .kin
-            .dofs
+            .kin()
+            .dofs()
             .iter()
             .zip(&q)
             .map(|(d, v)| (d.name.clone(), *v))
             .collect();
-        let q2 = theirs.kin.dofs_from_names(&names).unwrap();
+        let q2 = theirs.kin().dofs_from_names(&names).unwrap();
         ours.forward(&q, &mut wa).unwrap();
         theirs.forward(&q2, &mut wb).unwrap();
         // Their base link is 0 here too (palm 65 mm further down is a separate fixed link).

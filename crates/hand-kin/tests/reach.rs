@@ -31,7 +31,7 @@ fn table(samples: usize) -> TableHand {
 fn targets_of(h: &Hand, q: &[f64], iso: &Isometry3<f64>) -> Vec<Target> {
     let mut ws = h.workspace();
     h.forward(q, &mut ws).unwrap();
-    h.grasp
+    h.grasp()
         .iter()
         .map(|&t| {
             let tp = h.tip(t, &ws);
@@ -70,7 +70,7 @@ fn stored_configurations_are_reachable_and_realised_exactly() {
     for i in [0, 17, th.len() - 1] {
         let (_, q, _) = th.table().entry(i).unwrap();
         let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-        let t = targets_of(&th.hand, &q, &iso);
+        let t = targets_of(th.hand(), &q, &iso);
         let r = th.reachability(&t).unwrap();
         assert!(r.residual < 1e-5, "{}", r.residual);
         let real = th.realise(&t, &r, &discs(&t)).unwrap();
@@ -91,8 +91,8 @@ fn realisation_reduces_the_error_of_a_nearby_configuration() {
     let mut improved = 0;
     for _ in 0..10 {
         let q: Vec<f64> = h
-            .kin
-            .dofs
+            .kin()
+            .dofs()
             .iter()
             .map(|d| {
                 rng.random_range(
@@ -108,7 +108,7 @@ fn realisation_reduces_the_error_of_a_nearby_configuration() {
         let object = discs(&t);
         let once = Realiser::new(
             &h,
-            &th.collision,
+            th.collision(),
             RealiseParams {
                 iterations: 1,
                 ..Default::default()
@@ -153,9 +153,9 @@ fn acceptance_names_penetration_and_pads_off_the_surface() {
     let th = table(3_000);
     let (_, q, _) = th.table().entry(3).unwrap();
     let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let t = targets_of(&th.hand, &q, &Isometry3::identity());
-    let mut ws = th.hand.workspace();
-    th.hand.forward(&q, &mut ws).unwrap();
+    let t = targets_of(th.hand(), &q, &Isometry3::identity());
+    let mut ws = th.hand().workspace();
+    th.hand().forward(&q, &mut ws).unwrap();
     let realised = hand_kin::realise::Realised {
         q: q.clone(),
         pose: Isometry3::identity(),
@@ -165,16 +165,16 @@ fn acceptance_names_penetration_and_pads_off_the_surface() {
         cost: 0.0,
         iterations: 0,
     };
-    let palm = (ws.links[th.hand.kin.root] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
+    let palm = (ws.links[th.hand().kin().root()] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
     let ball = ObjectModel::from_mesh(&sphere(palm, 0.02), 20_000, 1).unwrap();
     let v = th
         .realiser()
-        .judge(&th.hand, &th.collision, &ball, &t, &realised, 10.0);
+        .judge(th.hand(), th.collision(), &ball, &t, &realised, 10.0);
     assert!(v.measured.unwrap().penetration.depth > 0.01, "{v:?}");
     let far = ObjectModel::from_mesh(&sphere(Vector3::new(5.0, 0.0, 0.0), 0.05), 5_000, 1).unwrap();
     let v = th
         .realiser()
-        .judge(&th.hand, &th.collision, &far, &t, &realised, 10.0);
+        .judge(th.hand(), th.collision(), &far, &t, &realised, 10.0);
     assert!(
         matches!(v.failure, Some(hfts::hand::Failure::OffSurface { .. })),
         "{v:?}"
@@ -197,9 +197,12 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
         );
     }
     // Another description: the fingerprint differs.
-    let mut other = allegro();
-    other.desc.grasp.swap(1, 2);
-    other.grasp.swap(1, 2);
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
+    let (urdf, ron) = (d.join("allegro_right.urdf"), d.join("allegro_right.ron"));
+    let mut desc = hand_kin::Description::load(&ron).unwrap();
+    desc.grasp.swap(1, 2);
+    let kin = hand_kin::Kinematics::load(&urdf, &[], &desc.couplings).unwrap();
+    let other = Hand::new(kin, desc, &ron).unwrap();
     assert!(
         TableHand::load(other, &p)
             .unwrap_err()
@@ -207,10 +210,16 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
             .contains("another hand")
     );
     // Other collision geometry (self-collision decided which samples were kept): rejected too.
-    let mut fat = allegro();
-    if let Some(c) = fat.kin.collisions.iter_mut().flatten().next() {
-        c.shape = hand_kin::model::Shape::Sphere(0.05);
-    }
+    let text = std::fs::read_to_string(&urdf).unwrap();
+    let fat_text = text.replacen(
+        r#"<geometry><box size="0.0408 0.113 0.095"/></geometry>"#,
+        r#"<geometry><sphere radius="0.05"/></geometry>"#,
+        1,
+    );
+    assert_ne!(fat_text, text);
+    let desc = hand_kin::Description::load(&ron).unwrap();
+    let kin = hand_kin::Kinematics::from_str(&fat_text, &urdf, &[], &desc.couplings).unwrap();
+    let fat = Hand::new(kin, desc, &ron).unwrap();
     assert!(
         TableHand::load(fat, &p)
             .unwrap_err()
@@ -370,7 +379,7 @@ fn accepted_grasps_pass_an_independent_check() {
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {
-            radius: th.hand.desc.radius,
+            radius: th.hand().desc().radius,
             ..Default::default()
         },
     )
@@ -386,10 +395,10 @@ fn accepted_grasps_pass_an_independent_check() {
     let chain = k::Chain::<f64>::from_urdf_file(&urdf).unwrap();
     let names: Vec<String> = chain.iter_joints().map(|j| j.name.clone()).collect();
     let tips: Vec<usize> = th
-        .hand
-        .grasp
+        .hand()
+        .grasp()
         .iter()
-        .map(|&t| th.hand.tips[t].link)
+        .map(|&t| th.hand().tips()[t].link)
         .collect();
     let mut accepted = 0;
     for seed in 0..8 {
@@ -403,14 +412,14 @@ fn accepted_grasps_pass_an_independent_check() {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
         let pose = o.realisation.pose;
         // Pads by k's forward kinematics.
-        let joint_values = th.hand.kin.joint_values(&q);
+        let joint_values = th.hand().kin().joint_values(&q);
         let kq: Vec<f64> = names
             .iter()
             .map(|n| {
                 let ji = th
-                    .hand
-                    .kin
-                    .joints
+                    .hand()
+                    .kin()
+                    .joints()
                     .iter()
                     .position(|j| &j.name == n)
                     .unwrap();
@@ -420,9 +429,9 @@ fn accepted_grasps_pass_an_independent_check() {
         chain.set_joint_positions_clamped(&kq);
         chain.update_transforms();
         let mut contacts = Vec::new();
-        for (k, &t) in th.hand.grasp.iter().enumerate() {
-            let tip = &th.hand.tips[t];
-            let link = &th.hand.kin.links[tip.link];
+        for (k, &t) in th.hand().grasp().iter().enumerate() {
+            let tip = &th.hand().tips()[t];
+            let link = &th.hand().kin().links()[tip.link];
             let node = chain
                 .iter()
                 .find(|n| n.link().as_ref().is_some_and(|l| &l.name == link))
@@ -450,15 +459,15 @@ fn accepted_grasps_pass_an_independent_check() {
             "not force-closed"
         );
         // Link surfaces against the true surface.
-        let mut ws = th.hand.workspace();
-        th.hand.forward(&q, &mut ws).unwrap();
-        for (p, l) in hand_kin::scene::hand_points(&th.hand, &ws, &pose, 0.0015) {
+        let mut ws = th.hand().workspace();
+        th.hand().forward(&q, &mut ws).unwrap();
+        for (p, l) in hand_kin::scene::hand_points(th.hand(), &ws, &pose, 0.0015) {
             let depth = -signed(&p).0;
             let limit = if tips.contains(&l) { 0.003 } else { 0.001 };
             assert!(
                 depth <= limit,
                 "link {} {depth:.4} m deep (limit {limit})",
-                th.hand.kin.links[l]
+                th.hand().kin().links()[l]
             );
         }
     }

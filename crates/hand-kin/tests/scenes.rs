@@ -72,7 +72,7 @@ fn glb_scenes_read_back_with_every_link_as_a_named_node() {
     let with_geometry: std::collections::BTreeSet<&str> = meshes
         .parts
         .iter()
-        .map(|p| hand.kin.links[p.link].as_str())
+        .map(|p| hand.kin().links()[p.link].as_str())
         .collect();
     for l in &with_geometry {
         assert!(names.iter().any(|n| n == l), "link {l} has no node");

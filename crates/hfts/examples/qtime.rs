@@ -36,8 +36,8 @@ fn main() {
                     .map(|_| {
                         let u = rng.random_range(0..n);
                         Target {
-                            position: space.points[u],
-                            normal: space.normals[u],
+                            position: space.points()[u],
+                            normal: space.normals()[u],
                         }
                     })
                     .collect()

@@ -350,15 +350,33 @@ pub struct ReachTable<C, const K: usize> {
     configs: Vec<C>,
     adaptability: Vec<f64>,
     /// Near-tie tolerance on the residual.
-    pub tie: f64,
+    pub(crate) tie: f64,
     /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
-    pub cap: f64,
+    pub(crate) cap: f64,
     /// Leaf budget of [`ReachTable::query`]'s best-bin-first search (`usize::MAX`: exact).
-    pub leaves: usize,
+    pub(crate) leaves: usize,
     bbf: crate::bbf::BbfTree<K>,
     uniform_adaptability: bool,
     /// Per coordinate: the values sorted ascending and the entries in that order.
     sorted: Vec<(Vec<f64>, Vec<u32>)>,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl<C, const K: usize> ReachTable<C, K> {
+    /// Near-tie tolerance on the residual.
+    pub fn tie(&self) -> f64 {
+        self.tie
+    }
+
+    /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
+    pub fn cap(&self) -> f64 {
+        self.cap
+    }
+
+    /// Leaf budget of [`ReachTable::query`]'s best-bin-first search (`usize::MAX`: exact).
+    pub fn leaves(&self) -> usize {
+        self.leaves
+    }
 }
 
 impl<C: Clone, const K: usize> ReachTable<C, K> {

@@ -128,23 +128,71 @@ impl UnitParams {
 pub struct FingertipSpace {
     name: String,
     /// Unit positions.
-    pub points: Vec<Vector3>,
+    pub(crate) points: Vec<Vector3>,
     /// Unit outward normals.
-    pub normals: Vec<Vector3>,
+    pub(crate) normals: Vec<Vector3>,
     /// E Eq. 2 penalties `wᵢ ∈ [0.5, 1]` (1 = far from rejected points).
-    pub penalties: Vec<f64>,
+    pub(crate) penalties: Vec<f64>,
     /// The criterion's value per unit.
-    pub scores: Vec<f64>,
+    pub(crate) scores: Vec<f64>,
     /// Candidate points that were rejected.
-    pub rejected: Vec<Vector3>,
+    pub(crate) rejected: Vec<Vector3>,
     /// Candidates judged (after subsampling).
-    pub candidates: usize,
+    pub(crate) candidates: usize,
     /// The parameters used.
-    pub params: UnitParams,
+    pub(crate) params: UnitParams,
     /// Centroid of the whole cloud (the centre of mass for grasp quality).
-    pub centroid: Vector3,
+    pub(crate) centroid: Vector3,
     /// Largest distance of a cloud point from the centroid (the torque scale for quality).
-    pub extent: f64,
+    pub(crate) extent: f64,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl FingertipSpace {
+    /// Unit positions.
+    pub fn points(&self) -> &[Vector3] {
+        &self.points
+    }
+
+    /// Unit outward normals.
+    pub fn normals(&self) -> &[Vector3] {
+        &self.normals
+    }
+
+    /// E Eq. 2 penalties `wᵢ ∈ [0.5, 1]` (1 = far from rejected points).
+    pub fn penalties(&self) -> &[f64] {
+        &self.penalties
+    }
+
+    /// The criterion's value per unit.
+    pub fn scores(&self) -> &[f64] {
+        &self.scores
+    }
+
+    /// Candidate points that were rejected.
+    pub fn rejected(&self) -> &[Vector3] {
+        &self.rejected
+    }
+
+    /// Candidates judged (after subsampling).
+    pub fn candidates(&self) -> usize {
+        self.candidates
+    }
+
+    /// The parameters used.
+    pub fn params(&self) -> &UnitParams {
+        &self.params
+    }
+
+    /// Centroid of the whole cloud (the centre of mass for grasp quality).
+    pub fn centroid(&self) -> Vector3 {
+        self.centroid
+    }
+
+    /// Largest distance of a cloud point from the centroid (the torque scale for quality).
+    pub fn extent(&self) -> f64 {
+        self.extent
+    }
 }
 
 impl FingertipSpace {

@@ -64,11 +64,11 @@ fn units_avoid_edges_on_a_cube_for_both_criteria() {
     ] {
         let s = FingertipSpace::extract(&c, &params(0.01, crit)).unwrap();
         assert!(
-            s.len() > 50 && !s.rejected.is_empty(),
+            s.len() > 50 && !s.rejected().is_empty(),
             "{crit:?}: {}",
             s.len()
         );
-        for (p, n) in s.points.iter().zip(&s.normals) {
+        for (p, n) in s.points().iter().zip(s.normals()) {
             // Units sit on faces, at least most of a radius away from every edge, with the
             // face's normal.
             let k = (0..3)
@@ -85,15 +85,15 @@ fn units_avoid_edges_on_a_cube_for_both_criteria() {
             assert!(n[k].abs() > 0.999);
         }
         // Penalties: in [0.5, 1), larger away from rejected points.
-        assert!(s.penalties.iter().all(|w| (0.5..=1.0).contains(w)));
+        assert!(s.penalties().iter().all(|w| (0.5..=1.0).contains(w)));
         let centre = (0..s.len())
             .max_by(|&a, &b| {
-                let ea = s.points[a]
+                let ea = s.points()[a]
                     .abs()
                     .iter()
                     .copied()
                     .fold(f64::INFINITY, f64::min);
-                let eb = s.points[b]
+                let eb = s.points()[b]
                     .abs()
                     .iter()
                     .copied()
@@ -101,8 +101,8 @@ fn units_avoid_edges_on_a_cube_for_both_criteria() {
                 eb.total_cmp(&ea)
             })
             .unwrap();
-        let w_min = s.penalties.iter().copied().fold(1.0, f64::min);
-        assert!(s.penalties[centre] > w_min);
+        let w_min = s.penalties().iter().copied().fold(1.0, f64::min);
+        assert!(s.penalties()[centre] > w_min);
     }
 }
 
@@ -111,7 +111,7 @@ fn smooth_objects_give_many_units_and_rough_ones_an_error() {
     let sphere = cloud(&ellipsoid([0.06; 3], 40, 60).unwrap(), 20_000);
     let s = FingertipSpace::extract(&sphere, &params(0.01, Criterion::Curvature { kappa: 0.02 }))
         .unwrap();
-    assert!(s.len() as f64 > 0.9 * s.candidates as f64);
+    assert!(s.len() as f64 > 0.9 * s.candidates() as f64);
     // A fingertip larger than the object's curvature allows: no unit, a typed error.
     let e = FingertipSpace::extract(&sphere, &params(0.05, Criterion::Variance { lambda: 0.05 }))
         .unwrap_err();
@@ -450,7 +450,7 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
                 assert!((o.theta - (o.q - p.alpha * o.residual)).abs() < 1e-12);
                 // Contacts are units of Φ.
                 for (u, x) in o.units.iter().zip(&o.contacts) {
-                    assert_eq!(s.points[*u as usize], *x);
+                    assert_eq!(s.points()[*u as usize], *x);
                 }
                 let again = pl.plan(&mut rng(100 + k)).unwrap();
                 assert_eq!(again.units, o.units, "same seed, same grasp");
