@@ -10,7 +10,7 @@
 //!
 //! The object a hand grasps is prepared once ([`object`]: its cloud, and its mesh when known,
 //! for exact acceptance); [`realise`] turns planned contacts into joints and a wrist pose and
-//! judges them ([`realise::Failure`] says why a grasp was refused); [`glb`] writes the grasp
+//! judges them ([`hfts::hand::Failure`] says why a grasp was refused); [`glb`] writes the grasp
 //! as a glTF scene.
 //!
 //! Our URDFs of the thesis's hands (Barrett BH8-282, Schunk SDH-2, Allegro) and descriptions of

@@ -11,10 +11,12 @@
 
 use crate::hand::{HandModel, Target};
 use crate::{FingertipHierarchy, HftsError, Vector3};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Parameters of one gaiting search.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GaitParams {
     /// Index of the fingertip to move.
     pub finger: usize,

@@ -12,10 +12,12 @@ use crate::planner::{PlanOutcome, Planner, PlannerParams};
 use crate::{FingertipHierarchy, FingertipSpace, HftsError};
 use grasp_wrench::sampling::task_rng;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::time::{Duration, Instant};
 
 /// How many grasps to look for, and for how long.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SearchParams {
     /// Accepted grasps wanted (≥ 1).
     pub wanted: usize,

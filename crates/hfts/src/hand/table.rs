@@ -1,0 +1,348 @@
+//! A generic reachability table: codes in a best-bin-first k-d tree, E's prioritised lookup.
+
+use super::*;
+use crate::HftsError;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use std::fmt::Debug;
+use std::num::NonZero;
+
+/// A reachability table: stored configurations with their contact codes (dimension `K =
+/// m(m−1)`) in a k-d tree, queried for the nearest code; among codes within `tie` of the
+/// nearest, the most adaptable wins (E's prioritised lookup).
+#[derive(Debug, Clone)]
+pub struct ReachTable<C, const K: usize> {
+    tree: ImmutableKdTree<f32, K>,
+    codes: Vec<[f64; K]>,
+    configs: Vec<C>,
+    adaptability: Vec<f64>,
+    /// Near-tie tolerance on the residual.
+    pub(crate) tie: f64,
+    /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
+    pub(crate) cap: f64,
+    /// Leaf budget of [`ReachTable::query`]'s best-bin-first search (`usize::MAX`: exact).
+    pub(crate) leaves: usize,
+    bbf: crate::bbf::BbfTree<K>,
+    uniform_adaptability: bool,
+    /// Per coordinate: the values sorted ascending and the entries in that order.
+    sorted: Vec<(Vec<f64>, Vec<u32>)>,
+}
+
+/// Read access to the fields (their invariants are kept by the constructors).
+impl<C, const K: usize> ReachTable<C, K> {
+    /// Near-tie tolerance on the residual.
+    pub fn tie(&self) -> f64 {
+        self.tie
+    }
+
+    /// Residuals are exact up to this; beyond it the query is bounded (see [`ReachTable::query`]).
+    pub fn cap(&self) -> f64 {
+        self.cap
+    }
+
+    /// Leaf budget of [`ReachTable::query`]'s best-bin-first search (`usize::MAX`: exact).
+    pub fn leaves(&self) -> usize {
+        self.leaves
+    }
+}
+
+impl<C: Clone, const K: usize> ReachTable<C, K> {
+    /// A table from `(code, config, adaptability)` entries.
+    pub fn new(entries: Vec<([f64; K], C, f64)>, tie: f64) -> Result<Self, HftsError> {
+        if entries.is_empty() {
+            return Err(HftsError::Hand("the reachability table is empty".into()));
+        }
+        if let Some(i) = entries
+            .iter()
+            .position(|(c, _, a)| !c.iter().all(|x| x.is_finite()) || !a.is_finite())
+        {
+            return Err(HftsError::Hand(format!(
+                "reachability entry {i} has a non-finite code or adaptability"
+            )));
+        }
+        let mut codes = Vec::with_capacity(entries.len());
+        let mut configs = Vec::with_capacity(entries.len());
+        let mut adaptability = Vec::with_capacity(entries.len());
+        for (c, cfg, a) in entries {
+            codes.push(c);
+            configs.push(cfg);
+            adaptability.push(a);
+        }
+        let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
+        let codes32: Vec<[f32; K]> = codes.iter().map(|c| c.map(|x| x as f32)).collect();
+        let sorted = (0..K)
+            .map(|k| {
+                let mut order: Vec<u32> = (0..codes.len() as u32).collect();
+                order.sort_by(|&a, &b| codes[a as usize][k].total_cmp(&codes[b as usize][k]));
+                let vals = order.iter().map(|&i| codes[i as usize][k]).collect();
+                (vals, order)
+            })
+            .collect();
+        Ok(Self {
+            tree: ImmutableKdTree::new_from_slice(&codes32),
+            bbf: crate::bbf::BbfTree::new(&codes32)?,
+            codes,
+            configs,
+            adaptability,
+            tie,
+            cap: f64::INFINITY,
+            leaves: usize::MAX,
+            uniform_adaptability,
+            sorted,
+        })
+    }
+
+    /// Sets the exactness cap of residuals (NaN or ≤ 0 means none).
+    pub fn with_cap(mut self, cap: f64) -> Self {
+        self.cap = if cap > 0.0 { cap } else { f64::INFINITY };
+        self
+    }
+
+    /// Sets the leaf budget of [`ReachTable::query`] (0 or `usize::MAX`: exact search).
+    pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
+        self.leaves = if leaves == 0 { usize::MAX } else { leaves };
+        self
+    }
+
+    /// Entries.
+    pub fn len(&self) -> usize {
+        self.codes.len()
+    }
+
+    /// The stored codes (see [`code_into`]), in entry order.
+    pub fn codes(&self) -> &[[f64; K]] {
+        &self.codes
+    }
+
+    /// Never true (construction rejects empty tables).
+    pub fn is_empty(&self) -> bool {
+        self.codes.is_empty()
+    }
+
+    /// Entry `i`: code, configuration, adaptability; `None` beyond [`ReachTable::len`].
+    pub fn entry(&self, i: usize) -> Option<(&[f64; K], &C, f64)> {
+        Some((self.codes.get(i)?, &self.configs[i], self.adaptability[i]))
+    }
+
+    /// Nearest stored code to `code`: `(index, residual)`, the most adaptable among entries
+    /// within `tie` of the nearest. The residual is always the true f64 distance to the
+    /// returned entry's code.
+    ///
+    /// The search is best-bin-first ([`crate::bbf`]): cells in order of their distance to the
+    /// query, so the nearest code is usually met within a few leaves and the rest of the search
+    /// only proves it. Two bounds make it approximate, both documented on the table:
+    /// * [`ReachTable::leaves`] (default exact): stop after that many leaves of 16 codes and
+    ///   answer the best code met. FLANN's `checks`; what the thesis's k-d tree lookups used.
+    ///   Measured on the 10⁶-sample Allegro table (`cargo run --release -p hand-kin --example
+    ///   query_time`), the budget our tables use finds the exact nearest code for most queries
+    ///   and a residual within a few per cent of it for the rest (see the table's docs).
+    /// * [`ReachTable::cap`]: once no unvisited cell is within `cap` and the best code met lies
+    ///   beyond it, stop — such grasps are unreachable anyway, and proving their nearest code
+    ///   visits most of the table (45 µs on 10⁵ codes in 6-D with an exact search).
+    ///
+    /// Near-ties are taken among the codes the search met.
+    pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
+        let q = code.map(|x| x as f32);
+        let use_tie = self.tie > 0.0 && !self.uniform_adaptability;
+        // Slack for f32 rounding so no f64 tie is missed.
+        let tie = if use_tie {
+            self.tie as f32 * (1.0 + 1e-4) + 1e-6
+        } else {
+            1e-6
+        };
+        let cap = if self.cap.is_finite() {
+            self.cap as f32 * (1.0 + 1e-4)
+        } else {
+            f32::INFINITY
+        };
+        let mut ties = Vec::with_capacity(8);
+        let found = self.bbf.search(&q, self.leaves, tie, cap, Some(&mut ties));
+        // The nearest in f64 among the f32 candidates, then E's tie rule.
+        let mut nearest = (found.item, self.distance(found.item, code));
+        for &(_, i) in &ties {
+            let d = self.distance(i as usize, code);
+            if d < nearest.1 || (d == nearest.1 && (i as usize) < nearest.0) {
+                nearest = (i as usize, d);
+            }
+        }
+        if !use_tie {
+            return nearest;
+        }
+        let mut pick = nearest;
+        for &(_, i) in &ties {
+            let i = i as usize;
+            let d = self.distance(i, code);
+            if d > nearest.1 + self.tie {
+                continue;
+            }
+            let a = (self.adaptability[i], std::cmp::Reverse(i));
+            if a > (self.adaptability[pick.0], std::cmp::Reverse(pick.0)) {
+                pick = (i, d);
+            }
+        }
+        pick
+    }
+
+    /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`.
+    /// Exact (a k-d tree search; slower than [`ReachTable::query`] for far codes — for
+    /// occasional use such as trying alternative configurations in a realisation).
+    pub fn nearest_k(&self, code: &[f64; K], k: usize) -> Vec<(usize, f64)> {
+        let Some(k) = NonZero::new(k.min(self.codes.len())) else {
+            return Vec::new();
+        };
+        let q = code.map(|x| x as f32);
+        let mut v: Vec<(usize, f64)> = self
+            .tree
+            .nearest_n::<SquaredEuclidean>(&q, k)
+            .into_iter()
+            .map(|n| (n.item as usize, self.distance(n.item as usize, code)))
+            .collect();
+        v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        v
+    }
+
+    /// Residual against entry `i`, in f64.
+    fn distance(&self, i: usize, code: &[f64; K]) -> f64 {
+        self.codes[i]
+            .iter()
+            .zip(code)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// E's prioritised lookup: the most adaptable entry within `tie` of the nearest (and within
+    /// `bound`).
+    fn prefer_adaptable(&self, code: &[f64; K], nearest: (usize, f64), bound: f64) -> (usize, f64) {
+        let mut pick = nearest;
+        if self.tie > 0.0 && !self.uniform_adaptability {
+            let r = (nearest.1 + self.tie).min(bound) as f32 * (1.0 + 1e-4);
+            let q = code.map(|x| x as f32);
+            for c in self.tree.within_unsorted::<SquaredEuclidean>(&q, r * r) {
+                let i = c.item as usize;
+                let d = self.distance(i, code);
+                if d > nearest.1 + self.tie || d > bound {
+                    continue;
+                }
+                let a = (self.adaptability[i], std::cmp::Reverse(i));
+                if a > (self.adaptability[pick.0], std::cmp::Reverse(pick.0)) {
+                    pick = (i, d);
+                }
+            }
+        }
+        pick
+    }
+
+    /// Nearest stored code within `bound` of `code` (tie rule as in [`ReachTable::query`]), or
+    /// `None`. Exact, and fast when `bound` is small.
+    pub fn query_within(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
+        let q = code.map(|x| x as f32);
+        let b = bound as f32 * (1.0 + 1e-4);
+        let nn = self.tree.nearest_n_within::<SquaredEuclidean>(
+            &q,
+            b * b,
+            NonZero::new(1).expect("1"),
+            false,
+        );
+        let i = nn.first()?.item as usize;
+        let d = self.distance(i, code);
+        if d > bound {
+            return None;
+        }
+        Some(self.prefer_adaptable(code, (i, d), bound))
+    }
+
+    /// The entries whose coordinates outside `free` are all within `bound` of `code`'s: the
+    /// only candidates for `query_within(c, bound)` of any code `c` that agrees with `code`
+    /// outside `free`.
+    pub fn subset(&self, code: &[f64; K], free: &[usize], bound: f64) -> Subset<K> {
+        let fixed: Vec<usize> = (0..K).filter(|k| !free.contains(k)).collect();
+        let b2 = bound * bound;
+        // Scan only the entries whose most selective fixed coordinate is within the bound
+        // (a range of that coordinate's sorted order).
+        let range = |k: usize| {
+            let (vals, order) = &self.sorted[k];
+            let lo = vals.partition_point(|v| *v < code[k] - bound);
+            let hi = vals.partition_point(|v| *v <= code[k] + bound);
+            (lo, hi, order)
+        };
+        let (lo, hi, order) = fixed
+            .iter()
+            .map(|&k| range(k))
+            .min_by_key(|(lo, hi, _)| hi - lo)
+            .unwrap_or((0, self.codes.len(), &self.sorted[0].1));
+        let mut idx = Vec::new();
+        let mut codes = Vec::new();
+        for &i in &order[lo..hi] {
+            let c = &self.codes[i as usize];
+            let f: f64 = fixed
+                .iter()
+                .map(|&k| (c[k] - code[k]) * (c[k] - code[k]))
+                .sum();
+            if f <= b2 {
+                idx.push(i);
+                codes.push(*c);
+            }
+        }
+        Subset {
+            tree: (!codes.is_empty()).then(|| ImmutableKdTree::new_from_slice(&codes)),
+            idx,
+            bound,
+        }
+    }
+
+    /// [`ReachTable::query_within`] restricted to a [`Subset`] (its own small k-d tree, f64).
+    /// Exact for codes that agree with the subset's code outside its free coordinates.
+    pub fn query_subset(&self, sub: &Subset<K>, code: &[f64; K]) -> Option<(usize, f64)> {
+        let tree = sub.tree.as_ref()?;
+        let nn = tree.nearest_n_within::<SquaredEuclidean>(
+            code,
+            sub.bound * sub.bound,
+            NonZero::new(1).expect("1"),
+            false,
+        );
+        let first = nn.first()?;
+        let nearest = first.distance.sqrt();
+        let mut pick = (sub.idx[first.item as usize] as usize, nearest);
+        if self.tie > 0.0 && !self.uniform_adaptability {
+            let lim = (nearest + self.tie).min(sub.bound);
+            for c in tree.within_unsorted::<SquaredEuclidean>(code, lim * lim) {
+                let i = sub.idx[c.item as usize] as usize;
+                if (self.adaptability[i], std::cmp::Reverse(i))
+                    > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
+                {
+                    pick = (i, c.distance.sqrt());
+                }
+            }
+        }
+        Some(pick)
+    }
+
+    /// The [`Reach`] of entry `i` at residual `r`; `None` beyond [`ReachTable::len`].
+    pub fn reach(&self, i: usize, r: f64) -> Option<Reach<C>> {
+        Some(Reach {
+            residual: r,
+            config: self.configs.get(i)?.clone(),
+            adaptability: self.adaptability[i],
+        })
+    }
+}
+
+/// A pre-selected part of a [`ReachTable`] (see [`ReachTable::subset`]).
+#[derive(Debug)]
+pub struct Subset<const K: usize> {
+    tree: Option<ImmutableKdTree<f64, K>>,
+    idx: Vec<u32>,
+    bound: f64,
+}
+
+impl<const K: usize> Subset<K> {
+    /// Entries selected.
+    pub fn len(&self) -> usize {
+        self.idx.len()
+    }
+
+    /// Whether none was selected.
+    pub fn is_empty(&self) -> bool {
+        self.idx.is_empty()
+    }
+}
