@@ -272,169 +272,11 @@ impl Kinematics {
                 });
             }
             parent_of[child] = Some(raw.len());
-            let kind = match j.joint_type {
-                urdf_rs::JointType::Revolute => JointKind::Revolute,
-                urdf_rs::JointType::Continuous => JointKind::Continuous,
-                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                urdf_rs::JointType::Fixed => JointKind::Fixed,
-                ref other => {
-                    return Err(HandError::UnsupportedJoint {
-                        path: p,
-                        joint: j.name.clone(),
-                        kind: format!("{other:?}").to_lowercase(),
-                    });
-                }
-            };
-            let origin = pose(&p, &format!("joint `{}`", j.name), &j.origin)?;
-            let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-            if kind != JointKind::Fixed && (!a.iter().all(|x| x.is_finite()) || a.norm() < 1e-12) {
-                return Err(HandError::InvalidValue {
-                    path: p,
-                    element: format!("joint `{}`", j.name),
-                    field: "axis",
-                    value: format!("{:?}", *j.axis.xyz),
-                });
-            }
-            let axis = Unit::new_normalize(if a.norm() < 1e-12 { Vector3::x() } else { a });
-            let (lo, hi) = (j.limit.lower, j.limit.upper);
-            let limited = kind == JointKind::Revolute || kind == JointKind::Prismatic;
-            // Ranges beyond ±MAX_JOINT_RANGE are typos and overflow sampling (±1e308 makes the
-            // width infinite).
-            if limited
-                && (!lo.is_finite()
-                    || !hi.is_finite()
-                    || lo > hi
-                    || !(hi - lo).is_finite()
-                    || lo.abs() > crate::MAX_JOINT_RANGE
-                    || hi.abs() > crate::MAX_JOINT_RANGE)
-            {
-                return Err(HandError::InvalidValue {
-                    path: p,
-                    element: format!("joint `{}`", j.name),
-                    field: "limit",
-                    value: format!("[{lo}, {hi}]"),
-                });
-            }
-            // urdf-rs reads a missing <limit> as [0, 0]: a revolute or prismatic joint needs
-            // one (URDF), and a silently locked joint is worse than an error.
-            if limited && lo == 0.0 && hi == 0.0 {
-                return Err(HandError::InvalidValue {
-                    path: p,
-                    element: format!("joint `{}`", j.name),
-                    field: "limit (missing, or [0, 0]: give the range, lock the joint in the \
-                            description's `limits`, or make it fixed)",
-                    value: format!("[{lo}, {hi}]"),
-                });
-            }
+            let (kind, origin, axis) = joint_geometry(&p, j)?;
             raw.push((j, kind, parent, child, origin, axis));
         }
-        // Exactly one root, no cycles: walk up from every link.
-        let roots: Vec<usize> = (0..n).filter(|&l| parent_of[l].is_none()).collect();
-        if roots.len() != 1 {
-            return Err(HandError::NotATree {
-                path: p,
-                reason: if roots.is_empty() {
-                    "every link has a parent: the joints form a cycle".into()
-                } else {
-                    format!(
-                        "{} roots: {}",
-                        roots.len(),
-                        roots
-                            .iter()
-                            .map(|&r| format!("`{}`", robot.links[r].name))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )
-                },
-            });
-        }
-        let root = roots[0];
-        // Topological order by depth-first from the root.
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
-        for (ji, r) in raw.iter().enumerate() {
-            children[r.2].push(ji);
-        }
-        let mut order = Vec::with_capacity(raw.len());
-        let mut stack = vec![root];
-        let mut visited = vec![false; n];
-        while let Some(l) = stack.pop() {
-            if visited[l] {
-                continue;
-            }
-            visited[l] = true;
-            for &ji in children[l].iter().rev() {
-                order.push(ji);
-                stack.push(raw[ji].3);
-            }
-        }
-        if let Some(l) = (0..n).find(|&l| !visited[l]) {
-            return Err(HandError::NotATree {
-                path: p,
-                reason: format!(
-                    "link `{}` is on a cycle, unreachable from the root",
-                    robot.links[l].name
-                ),
-            });
-        }
-        // Mimic rules: URDF mimic tags, then the description's couplings.
-        let mut mimic: HashMap<String, (String, f64, f64)> = HashMap::new();
-        for r in &raw {
-            if let Some(m) = &r.0.mimic {
-                let mult = m.multiplier.unwrap_or(1.0);
-                let off = m.offset.unwrap_or(0.0);
-                if !mult.is_finite() || !off.is_finite() {
-                    return Err(HandError::InvalidValue {
-                        path: p,
-                        element: format!("joint `{}`", r.0.name),
-                        field: "mimic",
-                        value: format!("multiplier {mult} offset {off}"),
-                    });
-                }
-                mimic.insert(r.0.name.clone(), (m.joint.clone(), mult, off));
-            }
-        }
-        for c in couplings {
-            mimic.insert(c.joint.clone(), (c.leader.clone(), c.multiplier, c.offset));
-        }
-        let joint_pos: HashMap<&str, usize> = raw
-            .iter()
-            .enumerate()
-            .map(|(i, r)| (r.0.name.as_str(), i))
-            .collect();
-        for (f, (leader, mult, off)) in &mimic {
-            let Some(&fi) = joint_pos.get(f.as_str()) else {
-                return Err(HandError::Mimic {
-                    path: p,
-                    joint: f.clone(),
-                    leader: leader.clone(),
-                    reason: "the follower joint does not exist",
-                });
-            };
-            let Some(&li) = joint_pos.get(leader.as_str()) else {
-                return Err(HandError::Mimic {
-                    path: p,
-                    joint: f.clone(),
-                    leader: leader.clone(),
-                    reason: "the leader joint does not exist",
-                });
-            };
-            if raw[li].1 == JointKind::Fixed || raw[fi].1 == JointKind::Fixed {
-                return Err(HandError::Mimic {
-                    path: p,
-                    joint: f.clone(),
-                    leader: leader.clone(),
-                    reason: "a fixed joint cannot lead or follow",
-                });
-            }
-            if !mult.is_finite() || !off.is_finite() {
-                return Err(HandError::Mimic {
-                    path: p,
-                    joint: f.clone(),
-                    leader: leader.clone(),
-                    reason: "multiplier and offset must be finite",
-                });
-            }
-        }
+        let (root, order) = topological_order(&p, &robot, &raw, &parent_of)?;
+        let mimic = mimic_rules(&p, &raw, couplings)?;
         // DOFs: movable joints that follow nobody, in the URDF's order.
         let mut dofs = Vec::new();
         let mut dof_of: HashMap<String, usize> = HashMap::new();
@@ -511,52 +353,7 @@ impl Kinematics {
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut collisions = Vec::with_capacity(n);
         for l in &robot.links {
-            let mut v = Vec::new();
-            for c in &l.collision {
-                let origin = pose(&p, &format!("link `{}` collision", l.name), &c.origin)?;
-                let bad = |field: &'static str, value: String| HandError::InvalidValue {
-                    path: p.clone(),
-                    element: format!("link `{}` collision", l.name),
-                    field,
-                    value,
-                };
-                let pos = |x: f64| x.is_finite() && x > 0.0;
-                let shape = match &c.geometry {
-                    urdf_rs::Geometry::Box { size } => {
-                        if !size.iter().all(|x| pos(*x)) {
-                            return Err(bad("box size", format!("{:?}", **size)));
-                        }
-                        Shape::Box(**size)
-                    }
-                    urdf_rs::Geometry::Cylinder { radius, length } => {
-                        if !pos(*radius) || !pos(*length) {
-                            return Err(bad("cylinder", format!("r {radius} l {length}")));
-                        }
-                        Shape::Cylinder(*radius, *length)
-                    }
-                    urdf_rs::Geometry::Capsule { radius, length } => {
-                        if !(pos(*radius) && length.is_finite() && *length >= 0.0) {
-                            return Err(bad("capsule", format!("r {radius} l {length}")));
-                        }
-                        Shape::Capsule(*radius, *length)
-                    }
-                    urdf_rs::Geometry::Sphere { radius } => {
-                        if !pos(*radius) {
-                            return Err(bad("sphere radius", radius.to_string()));
-                        }
-                        Shape::Sphere(*radius)
-                    }
-                    urdf_rs::Geometry::Mesh { filename, scale } => {
-                        let s = scale.map(|s| *s).unwrap_or([1.0; 3]);
-                        if !s.iter().all(|x| x.is_finite() && *x != 0.0) {
-                            return Err(bad("mesh scale", format!("{s:?}")));
-                        }
-                        Shape::Mesh(resolve_uri(&p, &l.name, filename, &base, search)?, s)
-                    }
-                };
-                v.push(Collision { origin, shape });
-            }
-            collisions.push(v);
+            collisions.push(link_collisions(&p, l, &base, search)?);
         }
         Ok(Self {
             name: robot.name.clone(),
@@ -741,6 +538,265 @@ impl Kinematics {
             ws.links[j.child] = frame * motion;
         }
     }
+}
+
+/// A joint as parsed: its URDF element, kind, parent and child link, origin and unit axis.
+type RawJoint<'a> = (
+    &'a urdf_rs::Joint,
+    JointKind,
+    usize,
+    usize,
+    Isometry3<f64>,
+    Unit<Vector3<f64>>,
+);
+
+/// A joint's kind, origin and unit axis.
+type JointGeometry = (JointKind, Isometry3<f64>, Unit<Vector3<f64>>);
+
+/// A joint's kind, origin and axis, with its limits checked.
+fn joint_geometry(
+    p: &Path,
+    j: &urdf_rs::Joint,
+) -> Result<JointGeometry, HandError> {
+    let kind = match j.joint_type {
+        urdf_rs::JointType::Revolute => JointKind::Revolute,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        ref other => {
+            return Err(HandError::UnsupportedJoint {
+                path: p.to_path_buf(),
+                joint: j.name.clone(),
+                kind: format!("{other:?}").to_lowercase(),
+            });
+        }
+    };
+    let origin = pose(p, &format!("joint `{}`", j.name), &j.origin)?;
+    let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    if kind != JointKind::Fixed && (!a.iter().all(|x| x.is_finite()) || a.norm() < 1e-12) {
+        return Err(HandError::InvalidValue {
+            path: p.to_path_buf(),
+            element: format!("joint `{}`", j.name),
+            field: "axis",
+            value: format!("{:?}", *j.axis.xyz),
+        });
+    }
+    let axis = Unit::new_normalize(if a.norm() < 1e-12 { Vector3::x() } else { a });
+    let (lo, hi) = (j.limit.lower, j.limit.upper);
+    let limited = kind == JointKind::Revolute || kind == JointKind::Prismatic;
+    // Ranges beyond ±MAX_JOINT_RANGE are typos and overflow sampling (±1e308 makes the
+    // width infinite).
+    if limited
+        && (!lo.is_finite()
+            || !hi.is_finite()
+            || lo > hi
+            || !(hi - lo).is_finite()
+            || lo.abs() > crate::MAX_JOINT_RANGE
+            || hi.abs() > crate::MAX_JOINT_RANGE)
+    {
+        return Err(HandError::InvalidValue {
+            path: p.to_path_buf(),
+            element: format!("joint `{}`", j.name),
+            field: "limit",
+            value: format!("[{lo}, {hi}]"),
+        });
+    }
+    // urdf-rs reads a missing <limit> as [0, 0]: a revolute or prismatic joint needs
+    // one (URDF), and a silently locked joint is worse than an error.
+    if limited && lo == 0.0 && hi == 0.0 {
+        return Err(HandError::InvalidValue {
+            path: p.to_path_buf(),
+            element: format!("joint `{}`", j.name),
+            field: "limit (missing, or [0, 0]: give the range, lock the joint in the \
+                    description's `limits`, or make it fixed)",
+            value: format!("[{lo}, {hi}]"),
+        });
+    }
+    Ok((kind, origin, axis))
+}
+
+/// The joints in topological order (parents before children), checking that the links form one
+/// tree: exactly one root and no cycles.
+fn topological_order(
+    p: &Path,
+    robot: &urdf_rs::Robot,
+    raw: &[RawJoint<'_>],
+    parent_of: &[Option<usize>],
+) -> Result<(usize, Vec<usize>), HandError> {
+    let n = parent_of.len();
+    // Exactly one root, no cycles: walk up from every link.
+    let roots: Vec<usize> = (0..n).filter(|&l| parent_of[l].is_none()).collect();
+    if roots.len() != 1 {
+        return Err(HandError::NotATree {
+            path: p.to_path_buf(),
+            reason: if roots.is_empty() {
+                "every link has a parent: the joints form a cycle".into()
+            } else {
+                format!(
+                    "{} roots: {}",
+                    roots.len(),
+                    roots
+                        .iter()
+                        .map(|&r| format!("`{}`", robot.links[r].name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            },
+        });
+    }
+    let root = roots[0];
+    // Topological order by depth-first from the root.
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (ji, r) in raw.iter().enumerate() {
+        children[r.2].push(ji);
+    }
+    let mut order = Vec::with_capacity(raw.len());
+    let mut stack = vec![root];
+    let mut visited = vec![false; n];
+    while let Some(l) = stack.pop() {
+        if visited[l] {
+            continue;
+        }
+        visited[l] = true;
+        for &ji in children[l].iter().rev() {
+            order.push(ji);
+            stack.push(raw[ji].3);
+        }
+    }
+    if let Some(l) = (0..n).find(|&l| !visited[l]) {
+        return Err(HandError::NotATree {
+            path: p.to_path_buf(),
+            reason: format!(
+                "link `{}` is on a cycle, unreachable from the root",
+                robot.links[l].name
+            ),
+        });
+    }
+    Ok((root, order))
+}
+
+/// Mimic rules (follower → leader, multiplier, offset): the URDF's mimic tags, then the
+/// description's couplings, each checked.
+fn mimic_rules(
+    p: &Path,
+    raw: &[RawJoint<'_>],
+    couplings: &[Coupling],
+) -> Result<HashMap<String, (String, f64, f64)>, HandError> {
+    // Mimic rules: URDF mimic tags, then the description's couplings.
+    let mut mimic: HashMap<String, (String, f64, f64)> = HashMap::new();
+    for r in raw {
+        if let Some(m) = &r.0.mimic {
+            let mult = m.multiplier.unwrap_or(1.0);
+            let off = m.offset.unwrap_or(0.0);
+            if !mult.is_finite() || !off.is_finite() {
+                return Err(HandError::InvalidValue {
+                    path: p.to_path_buf(),
+                    element: format!("joint `{}`", r.0.name),
+                    field: "mimic",
+                    value: format!("multiplier {mult} offset {off}"),
+                });
+            }
+            mimic.insert(r.0.name.clone(), (m.joint.clone(), mult, off));
+        }
+    }
+    for c in couplings {
+        mimic.insert(c.joint.clone(), (c.leader.clone(), c.multiplier, c.offset));
+    }
+    let joint_pos: HashMap<&str, usize> = raw
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (r.0.name.as_str(), i))
+        .collect();
+    for (f, (leader, mult, off)) in &mimic {
+        let Some(&fi) = joint_pos.get(f.as_str()) else {
+            return Err(HandError::Mimic {
+                path: p.to_path_buf(),
+                joint: f.clone(),
+                leader: leader.clone(),
+                reason: "the follower joint does not exist",
+            });
+        };
+        let Some(&li) = joint_pos.get(leader.as_str()) else {
+            return Err(HandError::Mimic {
+                path: p.to_path_buf(),
+                joint: f.clone(),
+                leader: leader.clone(),
+                reason: "the leader joint does not exist",
+            });
+        };
+        if raw[li].1 == JointKind::Fixed || raw[fi].1 == JointKind::Fixed {
+            return Err(HandError::Mimic {
+                path: p.to_path_buf(),
+                joint: f.clone(),
+                leader: leader.clone(),
+                reason: "a fixed joint cannot lead or follow",
+            });
+        }
+        if !mult.is_finite() || !off.is_finite() {
+            return Err(HandError::Mimic {
+                path: p.to_path_buf(),
+                joint: f.clone(),
+                leader: leader.clone(),
+                reason: "multiplier and offset must be finite",
+            });
+        }
+    }
+    Ok(mimic)
+}
+
+/// A link's collision elements, checked, mesh URIs resolved.
+fn link_collisions(
+    p: &Path,
+    l: &urdf_rs::Link,
+    base: &Path,
+    search: &[PathBuf],
+) -> Result<Vec<Collision>, HandError> {
+    let mut v = Vec::new();
+    for c in &l.collision {
+        let origin = pose(p, &format!("link `{}` collision", l.name), &c.origin)?;
+        let bad = |field: &'static str, value: String| HandError::InvalidValue {
+            path: p.to_path_buf(),
+            element: format!("link `{}` collision", l.name),
+            field,
+            value,
+        };
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Box { size } => {
+                if !size.iter().all(|x| pos(*x)) {
+                    return Err(bad("box size", format!("{:?}", **size)));
+                }
+                Shape::Box(**size)
+            }
+            urdf_rs::Geometry::Cylinder { radius, length } => {
+                if !pos(*radius) || !pos(*length) {
+                    return Err(bad("cylinder", format!("r {radius} l {length}")));
+                }
+                Shape::Cylinder(*radius, *length)
+            }
+            urdf_rs::Geometry::Capsule { radius, length } => {
+                if !(pos(*radius) && length.is_finite() && *length >= 0.0) {
+                    return Err(bad("capsule", format!("r {radius} l {length}")));
+                }
+                Shape::Capsule(*radius, *length)
+            }
+            urdf_rs::Geometry::Sphere { radius } => {
+                if !pos(*radius) {
+                    return Err(bad("sphere radius", radius.to_string()));
+                }
+                Shape::Sphere(*radius)
+            }
+            urdf_rs::Geometry::Mesh { filename, scale } => {
+                let s = scale.map(|s| *s).unwrap_or([1.0; 3]);
+                if !s.iter().all(|x| x.is_finite() && *x != 0.0) {
+                    return Err(bad("mesh scale", format!("{s:?}")));
+                }
+                Shape::Mesh(resolve_uri(p, &l.name, filename, base, search)?, s)
+            }
+        };
+        v.push(Collision { origin, shape });
+    }
+    Ok(v)
 }
 
 /// Resolves a URDF mesh URI (`package://pkg/path`, `file://path`, relative or absolute path).
