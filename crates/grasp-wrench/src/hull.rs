@@ -396,7 +396,7 @@ impl HullWorkspace {
     }
 
     /// Points to start the initial simplex from in the next computation (consumed by it).
-    pub fn seed_simplex(&mut self, indices: &[usize]) {
+    pub(crate) fn seed_simplex(&mut self, indices: &[usize]) {
         self.seed.clear();
         self.seed.extend_from_slice(indices);
     }
@@ -681,8 +681,12 @@ impl HullWorkspace {
             *x /= (d + 1) as f64;
         }
         self.interior = c;
-        let simplex = self.simplex.clone();
-        let planes = self.simplex_planes::<D>(pts, &simplex);
+        // A copy on the stack (at most MAX_DIM + 1 indices): no allocation per hull.
+        let mut held = [0usize; MAX_DIM + 1];
+        let ns = self.simplex.len().min(MAX_DIM + 1);
+        held[..ns].copy_from_slice(&self.simplex[..ns]);
+        let simplex = &held[..ns];
+        let planes = self.simplex_planes::<D>(pts, simplex);
         for k in 0..=d {
             let mut verts = [0u16; MAX_DIM];
             let mut n = 0;

@@ -8,7 +8,10 @@
 //!   describe a grasp; [`WrenchSpace`] holds its primitive wrenches (A §2.1).
 //! * [`Evaluator`] computes `Qµ`, the signed `Q̃µ` (A §3.3) and the [`ForceClosure`] verdict
 //!   with reusable scratch space; the hull is our own six-dimensional quickhull
-//!   ([`hull`]), the cheap separation test a minimum-norm-point walk ([`closure`]).
+//!   ([`hull`]), the cheap separation test a minimum-norm-point walk ([`closure`]). For search
+//!   code that prunes candidates by upper bounds (`grasp-mesh`'s hill climbing), the evaluator
+//!   also exposes its hull's weakest facets and bound directions ([`quality::ActiveFacet`],
+//!   [`Evaluator::q_if_above`]).
 //! * [`critical`]: the critical friction coefficient (least µ with force closure) by
 //!   bisection.
 //! * [`mod@sensitivity`]: `Sⁿ_{a,b}` (A Def. 3.1) and the score `Φ`.
@@ -63,7 +66,7 @@ pub use closure::ForceClosure;
 pub use cone::{FrictionCone, QualityParams};
 pub use contact::{Contact, Grasp, tangent_basis};
 pub use error::WrenchError;
-pub use quality::{ActiveFacet, Evaluator, QualityReport, force_closure, quality, signed_quality};
+pub use quality::{Evaluator, QualityReport, force_closure, quality, signed_quality};
 pub use sensitivity::{SensitivityParams, phi, sensitivity};
 pub use wrench::WrenchSpace;
 

@@ -404,7 +404,11 @@ fn closure_of(
 ) -> ForceClosure {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
-    match min_norm_point(points, tol) {
+    // The walk's corral in the workspace's scratch buffer (no allocation per verdict).
+    let mut corral = std::mem::take(&mut hull.corral_scratch);
+    let verdict = min_norm_point_corral(points, tol, &mut corral, &mut [0.0; MAX_DIM]);
+    hull.corral_scratch = corral;
+    match verdict {
         MinNorm::Separated => ForceClosure::Outside,
         MinNorm::NearOrigin => {
             // The origin is within tol of the hull: strictly inside or on the boundary.
@@ -498,10 +502,14 @@ fn signed_in(
     match compute_with_retries(points, dim, scale, hull, jog) {
         Ok(()) => (hull.min_offset(), dim),
         Err(HullError::Flat { rank }) => {
-            let basis: Vec<Pt> = hull.basis.clone();
+            // The flat set's basis, copied to the stack (rank < MAX_DIM).
+            let mut held = [[0.0; MAX_DIM]; MAX_DIM];
+            let nb = hull.basis.len().min(MAX_DIM);
+            held[..nb].copy_from_slice(&hull.basis[..nb]);
+            let basis = &held[..nb];
             let base = hull.base;
             let mut foot = base;
-            for b in &basis {
+            for b in basis {
                 let c: f64 = (0..dim).map(|k| base[k] * b[k]).sum();
                 for k in 0..dim {
                     foot[k] -= c * b[k];

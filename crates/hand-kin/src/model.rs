@@ -554,10 +554,7 @@ type RawJoint<'a> = (
 type JointGeometry = (JointKind, Isometry3<f64>, Unit<Vector3<f64>>);
 
 /// A joint's kind, origin and axis, with its limits checked.
-fn joint_geometry(
-    p: &Path,
-    j: &urdf_rs::Joint,
-) -> Result<JointGeometry, HandError> {
+fn joint_geometry(p: &Path, j: &urdf_rs::Joint) -> Result<JointGeometry, HandError> {
     let kind = match j.joint_type {
         urdf_rs::JointType::Revolute => JointKind::Revolute,
         urdf_rs::JointType::Continuous => JointKind::Continuous,

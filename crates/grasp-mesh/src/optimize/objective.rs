@@ -2,7 +2,8 @@
 
 use super::*;
 use crate::{Mesh, MeshError, Vector3};
-use grasp_wrench::{ActiveFacet, Contact, Evaluator, Grasp, Point3};
+use grasp_wrench::quality::ActiveFacet;
+use grasp_wrench::{Contact, Evaluator, Grasp, Point3};
 use rustc_hash::FxHashMap as HashMap;
 use serde::Serialize;
 
