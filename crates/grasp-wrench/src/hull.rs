@@ -98,6 +98,8 @@ pub struct HullWorkspace {
     seed: Vec<usize>,
     /// Scratch for callers' separation-test corrals.
     pub(crate) corral_scratch: Vec<usize>,
+    /// Projection buffers for the nested evaluations of flat (lower-dimensional) sets, reused.
+    pub(crate) nested_scratch: Vec<Vec<Pt>>,
     /// Orthonormal basis of the affine hull found by the last initial-simplex search.
     pub(crate) basis: Vec<Pt>,
     /// First point of that affine hull.
@@ -371,6 +373,9 @@ impl HullWorkspace {
                 }
             }
             if best == usize::MAX {
+                // Keep the seed buffer's capacity (no allocation on the next seeding).
+                self.seed = seed;
+                self.seed.clear();
                 return Err(HullError::Flat { rank: k });
             }
             let mut r = sub(&pts[best], &pts[i0]);

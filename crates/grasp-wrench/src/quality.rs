@@ -528,8 +528,10 @@ fn signed_in(
                 proj.push(q);
             }
             let sub = std::mem::take(proj);
-            let mut inner = Vec::new();
+            let mut inner = hull.nested_scratch.pop().unwrap_or_default();
             let (rel, r) = signed_in(&sub, rank, scale, hull, &mut inner, jog);
+            inner.clear();
+            hull.nested_scratch.push(inner);
             *proj = sub;
             // A flat set never contains a ball: cap at −d⊥ ≤ 0.
             (rel.min(-perp), r)

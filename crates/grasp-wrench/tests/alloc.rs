@@ -1,10 +1,11 @@
 //! ARCHITECTURE's invariant: an evaluation through a reused `Evaluator` does not allocate once
 //! its buffers have grown. A counting global allocator watches `q`, `force_closure`,
-//! `q_if_above` and `sensitivity` on grasps of the sizes it has seen. (One test in this binary:
+//! `q_if_above` and `sensitivity` on grasps of the sizes it has seen, flat wrench sets
+//! (antipodal pinches) included. (One test in this binary:
 //! the counter is global.)
 
 use grasp_wrench::sampling::{sample_generic, task_rng};
-use grasp_wrench::{Evaluator, QualityParams, SensitivityParams};
+use grasp_wrench::{Evaluator, Point3, QualityParams, SensitivityParams, Vector3};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -32,9 +33,19 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn a_reused_evaluator_does_not_allocate() {
     let mut rng = task_rng(11, 0);
-    let grasps: Vec<_> = (0..300)
+    let mut grasps: Vec<_> = (0..300)
         .map(|i| sample_generic(&mut rng, 3 + i % 3, 2.0))
         .collect();
+    // Flat wrench sets too: antipodal pinches and planar grasps (lower-dimensional hulls).
+    for i in 0..20 {
+        let a = i as f64 * 0.3;
+        let (c, s) = (a.cos(), a.sin());
+        grasps.push(grasp_wrench::Grasp::from_points(
+            &[Point3::new(c, s, 0.0), Point3::new(-c, -s, 0.0)],
+            &[Vector3::new(-c, -s, 0.0), Vector3::new(c, s, 0.0)],
+            Point3::origin(),
+        ));
+    }
     let p = QualityParams::with_mu(0.5);
     let sp = SensitivityParams {
         a: 0.1,
@@ -61,6 +72,6 @@ fn a_reused_evaluator_does_not_allocate() {
     assert_eq!(first, again);
     assert_eq!(
         during, 0,
-        "{during} allocations in 1,200 evaluations after warm-up"
+        "{during} allocations in 1,280 evaluations after warm-up"
     );
 }
