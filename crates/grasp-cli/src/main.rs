@@ -8,8 +8,10 @@
 //! grasp fk --urdf FILE [--hand FILE.ron] --joints JSON
 //! grasp reach-table --urdf FILE --hand FILE.ron --samples N --out FILE [--seed S]
 //! grasp plan (--cloud FILE | --mesh FILE) --urdf FILE --hand FILE.ron [--table FILE] [--mu] [--seed S] [--grasps N]
+//! grasp batch --objects DIR --urdf FILE --hand FILE.ron --out DIR [--shard i/n] [--grasps N] [--attempts N]
 //! ```
 
+mod batch;
 mod fingertip_space;
 mod hand_cmds;
 mod mesh_plan;
@@ -54,6 +56,9 @@ enum Command {
     /// HFTS grasp planning with a URDF hand on a cloud or mesh: one JSON object per grasp.
     #[command(allow_negative_numbers = true)]
     Plan(plan::PlanArgs),
+    /// A grasp database: plan with one hand on every mesh of a folder, one result file per
+    /// object, sharded (`--shard i/n`) and resumable.
+    Batch(batch::BatchArgs),
     /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
     #[command(allow_negative_numbers = true)]
     Fk(hand_cmds::FkArgs),
@@ -82,6 +87,7 @@ fn main() -> ExitCode {
         Command::Fk(args) => hand_cmds::fk(args),
         Command::ReachTable(args) => hand_cmds::reach_table(args),
         Command::Plan(args) => plan::run(args),
+        Command::Batch(args) => batch::run(args),
     };
     match result {
         Ok(code) => code,

@@ -136,55 +136,21 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         12,
         a.seed,
     )?;
-    let th = match &a.table {
-        Some(p) => TableHand::load(hand, p)?,
-        None => {
-            let params = TableParams {
-                samples: a.samples,
-                seed: a.seed,
-                ..Default::default()
-            };
-            let dir = if a.no_cache {
-                None
-            } else {
-                hand_kin::reach::default_cache_dir()
-            };
-            let pb = indicatif::ProgressBar::new(a.samples as u64).with_style(
-                indicatif::ProgressStyle::with_template(
-                    "grasp plan: sampling the reachability table {bar:40} {pos}/{len} ({eta})",
-                )
-                .expect("static template"),
-            );
-            pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-            let (th, src) = TableHand::load_or_build(hand, &params, dir.as_deref(), || {
-                if pb.is_hidden() {
-                    pb.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-                }
-                pb.inc(1)
-            })?;
-            pb.finish_and_clear();
-            match src {
-                TableSource::Cache(f) => eprintln!("grasp plan: table from {}", f.display()),
-                TableSource::Built(Some(f), _) => {
-                    eprintln!("grasp plan: table sampled and cached in {}", f.display())
-                }
-                TableSource::Built(None, Some(why)) => {
-                    eprintln!("grasp plan: warning: table not cached: {why}")
-                }
-                TableSource::Built(None, None) => {}
-            }
-            th
-        }
-    }
-    .with_alternatives(a.starts)
-    .with_accept_params(AcceptParams {
-        max_pad_error: a.max_error,
-        max_pad_height: a.max_error,
-        max_penetration: a.max_penetration,
-        max_tip_penetration: a.max_tip_penetration,
-        mu: a.mu,
-        ..Default::default()
-    })?;
+    let th = load_table(
+        "plan",
+        hand,
+        a.table.as_deref(),
+        (a.samples, a.seed, a.no_cache),
+        a.starts,
+        AcceptParams {
+            max_pad_error: a.max_error,
+            max_pad_height: a.max_error,
+            max_penetration: a.max_penetration,
+            max_tip_penetration: a.max_tip_penetration,
+            mu: a.mu,
+            ..Default::default()
+        },
+    )?;
     let space = FingertipSpace::extract(
         &cloud,
         &UnitParams {
@@ -254,38 +220,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         if !(take || (a.keep_rejected && !o.accepted)) {
             continue;
         }
-        let mut joints = Map::new();
-        for (d, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
-            joints.insert(d.name.clone(), json!(*v as f64));
-        }
-        let p = o.realisation.pose;
-        let r = p.rotation;
-        let v3 = |v: &hfts::Vector3| json!([v.x, v.y, v.z]);
-        let reason = o.rejection(&params);
-        println!(
-            "{}",
-            json!({
-                "attempt": k,
-                "accepted": o.accepted,
-                "reason": reason.as_ref().map(|r| r.to_string()),
-                "reason_category": reason.as_ref().map(|r| r.category()),
-                "contacts": o.contacts.iter().map(v3).collect::<Vec<_>>(),
-                "normals": o.normals.iter().map(|n| v3(&(-n))).collect::<Vec<_>>(),
-                "realised_contacts": o.realisation.contacts.iter().map(|c| v3(&c.position)).collect::<Vec<_>>(),
-                "realised_normals": o.realisation.contacts.iter().map(|c| v3(&(-c.normal))).collect::<Vec<_>>(),
-                "pads": o.realisation.fingertips.iter().map(v3).collect::<Vec<_>>(),
-                "joints": joints,
-                "hand_pose": {"translation": v3(&p.translation.vector), "rotation": [r.w, r.i, r.j, r.k]},
-                "q": o.q,
-                "residual": o.residual,
-                "adaptability": o.adaptability,
-                "theta": o.theta,
-                "collides": o.realisation.collides,
-                "position_errors": o.realisation.position_errors,
-                "rounds": o.rounds,
-                "time_ms": o.seconds * 1e3,
-            })
-        );
+        println!("{}", grasp_json(&th, k, o, &params));
     }
     eprintln!(
         "grasp plan: {} of {} grasps accepted in {} attempts, {:.0} ms{}{}",
@@ -342,6 +277,100 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(NOT_ENOUGH)
+    })
+}
+
+/// The hand's table: `table` if given, else the user's cache (built once with a progress bar;
+/// `no_cache` samples it in memory), with `starts` realisation starts and `accept`.
+pub(crate) fn load_table(
+    command: &str,
+    hand: Hand,
+    table: Option<&std::path::Path>,
+    (samples, seed, no_cache): (usize, u64, bool),
+    starts: usize,
+    accept: AcceptParams,
+) -> Result<TableHand> {
+    let th = match table {
+        Some(p) => TableHand::load(hand, p)?,
+        None => {
+            let params = TableParams {
+                samples,
+                seed,
+                ..Default::default()
+            };
+            let dir = if no_cache {
+                None
+            } else {
+                hand_kin::reach::default_cache_dir()
+            };
+            let pb = indicatif::ProgressBar::new(samples as u64).with_style(
+                indicatif::ProgressStyle::with_template(&format!(
+                    "grasp {command}: sampling the reachability table {{bar:40}} {{pos}}/{{len}} ({{eta}})"
+                ))
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            pb.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+            let (th, src) = TableHand::load_or_build(hand, &params, dir.as_deref(), || {
+                if pb.is_hidden() {
+                    pb.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                }
+                pb.inc(1)
+            })?;
+            pb.finish_and_clear();
+            match src {
+                TableSource::Cache(f) => eprintln!("grasp {command}: table from {}", f.display()),
+                TableSource::Built(Some(f), _) => {
+                    eprintln!(
+                        "grasp {command}: table sampled and cached in {}",
+                        f.display()
+                    )
+                }
+                TableSource::Built(None, Some(why)) => {
+                    eprintln!("grasp {command}: warning: table not cached: {why}")
+                }
+                TableSource::Built(None, None) => {}
+            }
+            th
+        }
+    };
+    Ok(th.with_alternatives(starts).with_accept_params(accept)?)
+}
+
+/// One planning attempt as a JSON object (the line `grasp plan` and `grasp batch` print).
+pub(crate) fn grasp_json(
+    th: &TableHand,
+    k: usize,
+    o: &PlanOutcome<Vec<f32>>,
+    params: &PlannerParams,
+) -> serde_json::Value {
+    let mut joints = Map::new();
+    for (d, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
+        joints.insert(d.name.clone(), json!(*v as f64));
+    }
+    let p = o.realisation.pose;
+    let r = p.rotation;
+    let v3 = |v: &hfts::Vector3| json!([v.x, v.y, v.z]);
+    let reason = o.rejection(params);
+    json!({
+        "attempt": k,
+        "accepted": o.accepted,
+        "reason": reason.as_ref().map(|r| r.to_string()),
+        "reason_category": reason.as_ref().map(|r| r.category()),
+        "contacts": o.contacts.iter().map(v3).collect::<Vec<_>>(),
+        "normals": o.normals.iter().map(|n| v3(&(-n))).collect::<Vec<_>>(),
+        "realised_contacts": o.realisation.contacts.iter().map(|c| v3(&c.position)).collect::<Vec<_>>(),
+        "realised_normals": o.realisation.contacts.iter().map(|c| v3(&(-c.normal))).collect::<Vec<_>>(),
+        "pads": o.realisation.fingertips.iter().map(v3).collect::<Vec<_>>(),
+        "joints": joints,
+        "hand_pose": {"translation": v3(&p.translation.vector), "rotation": [r.w, r.i, r.j, r.k]},
+        "q": o.q,
+        "residual": o.residual,
+        "adaptability": o.adaptability,
+        "theta": o.theta,
+        "collides": o.realisation.collides,
+        "position_errors": o.realisation.position_errors,
+        "rounds": o.rounds,
+        "time_ms": o.seconds * 1e3,
     })
 }
 

@@ -757,3 +757,132 @@ fn quality_output_is_the_same_for_any_thread_count() {
     assert_eq!(code, 2);
     assert!(err.contains("--threads 0"), "{err}");
 }
+
+/// The result files of a batch output folder, timing fields removed.
+fn batch_results(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<Value>> {
+    let mut out = std::collections::BTreeMap::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().and_then(|e| e.to_str()) != Some("jsonl") {
+            continue;
+        }
+        let lines: Vec<Value> = std::fs::read_to_string(&p)
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let mut v: Value = serde_json::from_str(l).unwrap();
+                if let Some(m) = v.as_object_mut() {
+                    m.remove("time_ms");
+                    m.remove("elapsed_ms");
+                }
+                v
+            })
+            .collect();
+        out.insert(p.file_name().unwrap().to_str().unwrap().to_string(), lines);
+    }
+    out
+}
+
+/// `grasp batch`: one complete result file per object (an unreadable mesh recorded as an error,
+/// the batch going on), shards that together give exactly the unsharded results, re-runs that
+/// skip complete files and redo partial ones, and clear errors for bad shard specs and output
+/// folders.
+#[test]
+fn batch_shards_resume_and_report_bad_objects() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let tmp = std::env::temp_dir().join(format!("grasp-cli-batch-{}", std::process::id()));
+    let objects = tmp.join("objects");
+    std::fs::create_dir_all(&objects).unwrap();
+    // Two ellipsoids of household size and a broken file.
+    for (name, r) in [
+        ("egg", [0.03, 0.025, 0.04]),
+        ("ball", [0.035, 0.035, 0.035]),
+    ] {
+        let m = grasp_mesh::shapes::ellipsoid(r, 24, 32).unwrap();
+        let t = m.transform();
+        let mut s = String::new();
+        for v in m.vertices() {
+            let p = t.to_input(v);
+            s.push_str(&format!("v {} {} {}\n", p.x, p.y, p.z));
+        }
+        for f in m.faces() {
+            s.push_str(&format!("f {} {} {}\n", f[0] + 1, f[1] + 1, f[2] + 1));
+        }
+        std::fs::write(objects.join(format!("{name}.obj")), s).unwrap();
+    }
+    std::fs::write(objects.join("broken.obj"), "v 0 0 0\nf 1 1 1\n").unwrap();
+    let urdf = format!("{dir}/allegro_right.urdf");
+    let ron = format!("{dir}/allegro_right.ron");
+    let batch = |out: &std::path::Path, shard: &str| {
+        run(
+            &[
+                "batch",
+                "--objects",
+                objects.to_str().unwrap(),
+                "--urdf",
+                &urdf,
+                "--hand",
+                &ron,
+                "--out",
+                out.to_str().unwrap(),
+                "--shard",
+                shard,
+                "--samples",
+                "20000",
+                "--no-cache",
+                "--grasps",
+                "1",
+                "--attempts",
+                "4",
+                "--points",
+                "8000",
+            ],
+            "",
+        )
+    };
+    let all = tmp.join("all");
+    let (code, _, err) = batch(&all, "0/1");
+    assert_eq!(code, 1, "the broken mesh makes the exit status 1: {err}");
+    assert!(err.contains("broken") && err.contains("error"), "{err}");
+    let results = batch_results(&all);
+    assert_eq!(results.len(), 3, "{results:?}");
+    for (name, lines) in &results {
+        assert_eq!(lines[0]["schema"], "dexgrasp.batch.v1", "{name}");
+        let last = lines.last().unwrap();
+        assert_eq!(last["done"], true, "{name}");
+        if name == "broken.jsonl" {
+            assert!(last["error"].is_string(), "{last}");
+        } else {
+            assert_eq!(
+                last["accepted"].as_u64().unwrap() as usize,
+                lines.len() - 2,
+                "{name}"
+            );
+        }
+    }
+    // Two shards give the same files.
+    let sharded = tmp.join("sharded");
+    let (c0, _, e0) = batch(&sharded, "0/2");
+    let (c1, _, e1) = batch(&sharded, "1/2");
+    assert!(c0 <= 1 && c1 <= 1, "{e0}\n{e1}");
+    assert_eq!(batch_results(&sharded), results);
+    // A re-run skips complete files; a damaged one is redone.
+    let egg = sharded.join("egg.jsonl");
+    let text = std::fs::read_to_string(&egg).unwrap();
+    std::fs::write(&egg, &text[..text.len() / 2]).unwrap();
+    let (_, _, err) = batch(&sharded, "0/1");
+    assert!(err.contains("2 skipped as complete"), "{err}");
+    assert_eq!(batch_results(&sharded), results);
+    // Bad shard specs and output folders are clear errors; nothing is planned.
+    for bad in ["3/2", "0/0", "2/2", "a/b", "1", "1/-2"] {
+        let (code, _, err) = batch(&tmp.join("never"), bad);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert!(err.contains("--shard"), "{bad}: {err}");
+    }
+    let file = tmp.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let (code, _, err) = batch(&file, "0/1");
+    assert_eq!(code, 2);
+    assert!(err.contains("output folder"), "{err}");
+    std::fs::remove_dir_all(&tmp).ok();
+}
