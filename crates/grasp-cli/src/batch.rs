@@ -13,16 +13,16 @@
 //! (no time budget by default), so the grasps do not depend on the sharding, the thread count
 //! or the machine's speed.
 
-use crate::plan::{grasp_json, load_table};
+use crate::plan::{TableArgs, grasp_json, load_table, space_and_graph};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hand_kin::Hand;
 use hand_kin::reach::TableHand;
 use hand_kin::realise::AcceptParams;
+use hfts::PointCloud;
 use hfts::hand::HandModel;
 use hfts::planner::PlannerParams;
 use hfts::search::SearchParams;
-use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
 use rand::SeedableRng;
 use serde_json::json;
 use std::io::Write;
@@ -50,15 +50,8 @@ pub struct BatchArgs {
     /// This job's part, `i/n` (0 ≤ i < n): objects whose index mod n is i.
     #[arg(long, default_value = "0/1")]
     shard: String,
-    /// A reachability cache; without it the user's cache folder is used (see `grasp plan`).
-    #[arg(long)]
-    table: Option<PathBuf>,
-    /// Never read or write the table cache.
-    #[arg(long = "no-cache")]
-    no_cache: bool,
-    /// Table samples when no `--table` is given.
-    #[arg(long, default_value_t = 200_000)]
-    samples: usize,
+    #[command(flatten)]
+    table: TableArgs,
     /// Accepted grasps wanted per object.
     #[arg(long, default_value_t = 4)]
     grasps: usize,
@@ -80,6 +73,9 @@ pub struct BatchArgs {
     /// Stored configurations each realisation starts from.
     #[arg(long, default_value_t = 8)]
     starts: usize,
+    /// Top-down partitioning threshold Tp.
+    #[arg(long, default_value_t = 10)]
+    tp: usize,
     /// Base seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -180,8 +176,8 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
     let th = load_table(
         "batch",
         hand,
-        a.table.as_deref(),
-        (a.samples, a.seed, a.no_cache),
+        a.table.table.as_deref(),
+        (a.table.samples, a.seed, a.table.no_cache),
         a.starts,
         AcceptParams {
             mu: a.mu,
@@ -329,20 +325,7 @@ fn plan_object(
     let (mesh, _) = grasp_mesh::Mesh::load(path)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let cloud = PointCloud::sample_mesh(&mesh, a.points, &mut rng)?;
-    let space = FingertipSpace::extract(
-        &cloud,
-        &UnitParams {
-            radius,
-            ..Default::default()
-        },
-    )?;
-    let graph = FingertipHierarchy::build(
-        &space,
-        &HierarchyParams {
-            seed,
-            ..Default::default()
-        },
-    )?;
+    let (space, graph) = space_and_graph(&cloud, radius, a.tp, seed)?;
     let object = th.prepare_object(&cloud, Some(&mesh))?;
     let found = hfts::search::search(
         &space,

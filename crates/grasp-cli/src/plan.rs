@@ -32,17 +32,8 @@ pub struct PlanArgs {
     /// Its description.
     #[arg(long)]
     hand: PathBuf,
-    /// A reachability cache from `grasp reach-table`; without it the table is read from the
-    /// user's cache folder ($XDG_CACHE_HOME/dexgrasp/tables, else ~/.cache/dexgrasp/tables) or
-    /// sampled once and stored there.
-    #[arg(long)]
-    table: Option<PathBuf>,
-    /// Never read or write the table cache (sample the table in memory).
-    #[arg(long = "no-cache")]
-    no_cache: bool,
-    /// Samples when no `--table` is given.
-    #[arg(long, default_value_t = 200_000)]
-    samples: usize,
+    #[command(flatten)]
+    table: TableArgs,
     /// Friction coefficient µ (planning and the force-closure test of acceptance).
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
@@ -95,6 +86,22 @@ pub struct PlanArgs {
     out_scene: Option<PathBuf>,
 }
 
+/// Where a command's reachability table comes from (`grasp plan`, `grasp batch`).
+#[derive(Args, Debug)]
+pub struct TableArgs {
+    /// A reachability cache from `grasp reach-table`; without it the table is read from the
+    /// user's cache folder ($XDG_CACHE_HOME/dexgrasp/tables, else ~/.cache/dexgrasp/tables) or
+    /// sampled once and stored there.
+    #[arg(long)]
+    pub table: Option<PathBuf>,
+    /// Never read or write the table cache (sample the table in memory).
+    #[arg(long = "no-cache")]
+    pub no_cache: bool,
+    /// Samples when no `--table` is given.
+    #[arg(long, default_value_t = 200_000)]
+    pub samples: usize,
+}
+
 /// Exit status when fewer grasps than `--grasps` were accepted within the budget.
 pub const NOT_ENOUGH: u8 = 3;
 
@@ -107,7 +114,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             a.mesh.as_deref(),
             Some(a.urdf.as_path()),
             Some(a.hand.as_path()),
-            a.table.as_deref(),
+            a.table.table.as_deref(),
         ],
     )?;
     if a.grasps == 0 {
@@ -139,8 +146,8 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     let th = load_table(
         "plan",
         hand,
-        a.table.as_deref(),
-        (a.samples, a.seed, a.no_cache),
+        a.table.table.as_deref(),
+        (a.table.samples, a.seed, a.table.no_cache),
         a.starts,
         AcceptParams {
             max_pad_error: a.max_error,
@@ -151,21 +158,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             ..Default::default()
         },
     )?;
-    let space = FingertipSpace::extract(
-        &cloud,
-        &UnitParams {
-            radius,
-            ..Default::default()
-        },
-    )?;
-    let graph = FingertipHierarchy::build(
-        &space,
-        &HierarchyParams {
-            builder: hfts::Builder::TopDown { tp: a.tp },
-            seed: a.seed,
-            ..Default::default()
-        },
-    )?;
+    let (space, graph) = space_and_graph(&cloud, radius, a.tp, a.seed)?;
     let params = PlannerParams {
         mu: a.mu,
         alpha: a.alpha,
@@ -334,6 +327,31 @@ pub(crate) fn load_table(
         }
     };
     Ok(th.with_alternatives(starts).with_accept_params(accept)?)
+}
+
+/// The fingertip space of `cloud` for pads of `radius` and its top-down hierarchy (`tp`, `seed`).
+pub(crate) fn space_and_graph(
+    cloud: &hfts::PointCloud,
+    radius: f64,
+    tp: usize,
+    seed: u64,
+) -> Result<(FingertipSpace, FingertipHierarchy)> {
+    let space = FingertipSpace::extract(
+        cloud,
+        &UnitParams {
+            radius,
+            ..Default::default()
+        },
+    )?;
+    let graph = FingertipHierarchy::build(
+        &space,
+        &HierarchyParams {
+            builder: hfts::Builder::TopDown { tp },
+            seed,
+            ..Default::default()
+        },
+    )?;
+    Ok((space, graph))
 }
 
 /// One planning attempt as a JSON object (the line `grasp plan` and `grasp batch` print).
