@@ -1,0 +1,25 @@
+"""dexgrasp: dexterous grasping (K. Hang, KTH 2016) in Rust.
+
+Grasp quality batched over numpy arrays (`quality`, `critical_mu`), meshes and Paper B's
+multilevel contact optimisation (`load_mesh`, `plan_mesh`), and URDF hands (`Hand`). Errors of
+the toolkit raise `DexgraspError` (a `ValueError`) with the Rust message.
+"""
+
+from ._dexgrasp import (  # noqa: F401
+    DexgraspError,
+    Hand,
+    __version__,
+    critical_mu,
+    load_mesh,
+    plan_mesh,
+    quality,
+)
+
+__all__ = [
+    "DexgraspError",
+    "Hand",
+    "critical_mu",
+    "load_mesh",
+    "plan_mesh",
+    "quality",
+]

@@ -1,0 +1,64 @@
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class DexgraspError(ValueError): ...
+
+def quality(
+    contacts: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+    com: Optional[npt.NDArray[np.float64]] = None,
+    mu: float = 0.5,
+    edges: int = 8,
+    torque_scale: float = 1.0,
+) -> Dict[str, np.ndarray]:
+    """Qµ, Q̃µ, strict force closure and rank of G grasps.
+
+    `contacts` and inward `normals` have shape (G, m, 3), `com` (G, 3). Returns arrays `q`,
+    `q_signed` (float64), `force_closure` (bool), `rank` (uint32), each of length G.
+    """
+
+def critical_mu(
+    contacts: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+    com: Optional[npt.NDArray[np.float64]] = None,
+    step: float = 0.01,
+    max: float = 1.0,
+    edges: int = 8,
+) -> npt.NDArray[np.float64]:
+    """Least grid µ with strict force closure per grasp (nan when none up to `max`)."""
+
+def load_mesh(
+    path: str,
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32], List[str]]:
+    """Vertices (V, 3) in the file's frame and units, faces (F, 3) and the loader's warnings."""
+
+def plan_mesh(
+    path: str,
+    contacts: int = 3,
+    reach: float = 0.5,
+    mu: float = 1.0,
+    levels: int = 4,
+    top_faces: int = 100,
+    runs: int = 1,
+    seed: int = 0,
+) -> Dict[str, object]:
+    """Paper B's multilevel optimisation: `contacts`/`normals` (m, 3), `faces`, `q`, `reach`, `theta`."""
+
+class Hand:
+    def __init__(self, urdf: str, description: str) -> None: ...
+    @property
+    def dof_names(self) -> List[str]: ...
+    @property
+    def limits(self) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    @property
+    def fingertip_names(self) -> List[str]: ...
+    def forward(self, q: List[float]) -> Dict[str, npt.NDArray[np.float64]]:
+        """Every link's 4×4 pose in the hand's root frame."""
+    def fingertips(
+        self, q: List[float]
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Pad positions and outward pad normals, (n, 3) each."""

@@ -1,0 +1,360 @@
+//! # grasp-py
+//!
+//! Python bindings of the toolkit (`import dexgrasp`): grasp quality batched over numpy arrays
+//! (Qµ, Q̃µ, force closure, the critical friction coefficient), meshes and Paper B's multilevel
+//! contact optimisation, and URDF hands (forward kinematics, fingertips). Every Rust error
+//! becomes a `dexgrasp.DexgraspError` (a `ValueError`) carrying the Rust message; long calls
+//! release the interpreter (`Python::detach`) and run on rayon's threads.
+//!
+//! Build and install: `pip install maturin && maturin build --release -m
+//! crates/grasp-py/Cargo.toml && pip install target/wheels/dexgrasp-*.whl` (abi3: one wheel for
+//! CPython ≥ 3.9). Type stubs are in `python/dexgrasp/__init__.pyi`.
+
+use grasp_wrench::critical::MuGrid;
+use grasp_wrench::{Evaluator, Grasp, Point3, QualityParams, Vector3};
+use numpy::ndarray::{Array2, ArrayView3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArray3};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use rand::SeedableRng;
+use rayon::prelude::*;
+use std::path::Path;
+
+create_exception!(
+    _dexgrasp,
+    DexgraspError,
+    PyValueError,
+    "An error of the dexgrasp toolkit (bad input, unreadable file, unreachable request)."
+);
+
+/// Vertices, faces and the loader's warnings.
+type MeshArrays<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<u32>>,
+    Vec<String>,
+);
+
+/// Two `(n, 3)` arrays.
+type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    DexgraspError::new_err(e.to_string())
+}
+
+/// Grasps from `(G, m, 3)` contact and normal arrays and an optional `(G, 3)` centre of mass.
+fn grasps(
+    contacts: ArrayView3<'_, f64>,
+    normals: ArrayView3<'_, f64>,
+    com: Option<numpy::ndarray::ArrayView2<'_, f64>>,
+) -> PyResult<Vec<Grasp>> {
+    let (g, m, d) = contacts.dim();
+    if d != 3 || normals.dim() != (g, m, 3) {
+        return Err(err(format!(
+            "contacts and normals must both have shape (grasps, contacts, 3); got {:?} and {:?}",
+            contacts.shape(),
+            normals.shape()
+        )));
+    }
+    if let Some(c) = &com
+        && c.dim() != (g, 3)
+    {
+        return Err(err(format!(
+            "com must have shape (grasps, 3) = ({g}, 3); got {:?}",
+            c.shape()
+        )));
+    }
+    Ok((0..g)
+        .map(|i| {
+            let pos: Vec<Point3> = (0..m)
+                .map(|k| {
+                    Point3::new(
+                        contacts[[i, k, 0]],
+                        contacts[[i, k, 1]],
+                        contacts[[i, k, 2]],
+                    )
+                })
+                .collect();
+            let nrm: Vec<Vector3> = (0..m)
+                .map(|k| Vector3::new(normals[[i, k, 0]], normals[[i, k, 1]], normals[[i, k, 2]]))
+                .collect();
+            let c = com.as_ref().map_or(Point3::origin(), |c| {
+                Point3::new(c[[i, 0]], c[[i, 1]], c[[i, 2]])
+            });
+            Grasp::from_points(&pos, &nrm, c)
+        })
+        .collect())
+}
+
+/// Qµ, the signed Q̃µ and strict force closure of `G` grasps (`contacts`, inward `normals`:
+/// arrays of shape `(G, m, 3)`; `com`: `(G, 3)`, the origin if omitted). Returns a dict of
+/// arrays `q`, `q_signed`, `force_closure`, `rank`. Parallel, without the interpreter lock.
+#[pyfunction]
+#[pyo3(signature = (contacts, normals, com=None, mu=0.5, edges=8, torque_scale=1.0))]
+fn quality<'py>(
+    py: Python<'py>,
+    contacts: PyReadonlyArray3<'py, f64>,
+    normals: PyReadonlyArray3<'py, f64>,
+    com: Option<PyReadonlyArray2<'py, f64>>,
+    mu: f64,
+    edges: usize,
+    torque_scale: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let params = QualityParams {
+        mu,
+        edges,
+        torque_scale,
+    };
+    params.validate().map_err(err)?;
+    let gs = grasps(
+        contacts.as_array(),
+        normals.as_array(),
+        com.as_ref().map(|c| c.as_array()),
+    )?;
+    let out: Result<Vec<(f64, f64, bool, usize)>, grasp_wrench::WrenchError> = py.detach(|| {
+        gs.par_iter()
+            .map_init(Evaluator::new, |ev, g| {
+                let r = ev.analyse(g, &params)?;
+                Ok((r.q, r.q_signed, r.closure.is_force_closed(), r.rank))
+            })
+            .collect()
+    });
+    let out = out.map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item(
+        "q",
+        out.iter().map(|o| o.0).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "q_signed",
+        out.iter().map(|o| o.1).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "force_closure",
+        out.iter().map(|o| o.2).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "rank",
+        out.iter()
+            .map(|o| o.3 as u32)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+/// The least friction coefficient on the grid `0, step, 2·step, … ≤ max` at which each grasp is
+/// strictly force-closed (`nan` when none is). Arrays as in `quality`.
+#[pyfunction]
+#[pyo3(signature = (contacts, normals, com=None, step=0.01, max=1.0, edges=8))]
+fn critical_mu<'py>(
+    py: Python<'py>,
+    contacts: PyReadonlyArray3<'py, f64>,
+    normals: PyReadonlyArray3<'py, f64>,
+    com: Option<PyReadonlyArray2<'py, f64>>,
+    step: f64,
+    max: f64,
+    edges: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let grid = MuGrid::new(step, max).map_err(err)?;
+    let params = QualityParams {
+        edges,
+        ..Default::default()
+    };
+    let gs = grasps(
+        contacts.as_array(),
+        normals.as_array(),
+        com.as_ref().map(|c| c.as_array()),
+    )?;
+    let out: Result<Vec<f64>, grasp_wrench::WrenchError> = py.detach(|| {
+        gs.par_iter()
+            .map_init(Evaluator::new, |ev, g| {
+                let c = ev.critical_mu(g, &params, &grid)?;
+                Ok(c.strict.map_or(f64::NAN, |i| grid.mu(i)))
+            })
+            .collect()
+    });
+    Ok(out.map_err(err)?.into_pyarray(py))
+}
+
+/// A mesh file's vertices `(V, 3)` in its own frame and units and faces `(F, 3)`, after the
+/// loader's repairs (welding, degenerate faces, orientation). Returns `(vertices, faces,
+/// warnings)`.
+#[pyfunction]
+fn load_mesh<'py>(py: Python<'py>, path: &str) -> PyResult<MeshArrays<'py>> {
+    let (mesh, warnings) = grasp_mesh::Mesh::load(Path::new(path)).map_err(err)?;
+    let t = mesh.transform();
+    let v = mesh.vertices();
+    let verts = Array2::from_shape_fn((v.len(), 3), |(i, k)| t.to_input(&v[i])[k]);
+    let f = mesh.faces();
+    let faces = Array2::from_shape_fn((f.len(), 3), |(i, k)| f[i][k]);
+    Ok((
+        verts.into_pyarray(py),
+        faces.into_pyarray(py),
+        warnings.iter().map(|w| w.to_string()).collect(),
+    ))
+}
+
+/// Paper B's multilevel contact optimisation on a mesh file: `runs` random initialisations
+/// (seeded), the best by θ. Returns a dict with `contacts` and inward `normals` `(m, 3)` in the
+/// mesh's frame and units, `faces`, and `q`, `reach`, `theta` in the paper's normalised frame.
+#[pyfunction]
+#[pyo3(signature = (path, contacts=3, reach=0.5, mu=1.0, levels=4, top_faces=100, runs=1, seed=0))]
+#[allow(clippy::too_many_arguments)]
+fn plan_mesh<'py>(
+    py: Python<'py>,
+    path: &str,
+    contacts: usize,
+    reach: f64,
+    mu: f64,
+    levels: usize,
+    top_faces: usize,
+    runs: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use grasp_mesh::optimize::random_faces;
+    use grasp_mesh::{Hierarchy, HierarchyParams, PlanParams, multilevel};
+    if runs == 0 {
+        return Err(err("runs must be at least 1"));
+    }
+    let params = PlanParams {
+        contacts,
+        reach,
+        mu,
+        neighbourhood: grasp_mesh::Neighbourhood::Adaptive,
+        ..Default::default()
+    };
+    params.validate().map_err(err)?;
+    let best = py.detach(|| -> Result<grasp_mesh::PlanResult, String> {
+        let (mesh, _) = grasp_mesh::Mesh::load(Path::new(path)).map_err(|e| e.to_string())?;
+        let h = Hierarchy::build(
+            &mesh,
+            &HierarchyParams {
+                top_faces,
+                coarsenings: levels,
+            },
+        )
+        .map_err(|e| e.to_string())?;
+        let top = h.level(h.len() - 1);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut best: Option<grasp_mesh::PlanResult> = None;
+        for _ in 0..runs {
+            let init = random_faces(top, contacts, &mut rng);
+            let r = multilevel(&h, &init, &params).map_err(|e| e.to_string())?;
+            if best.as_ref().is_none_or(|b| r.theta > b.theta) {
+                best = Some(r);
+            }
+        }
+        best.ok_or_else(|| "no run".to_string())
+    });
+    let best = best.map_err(err)?;
+    let to2 = |v: &[[f64; 3]]| Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]);
+    let d = PyDict::new(py);
+    d.set_item("contacts", to2(&best.contacts).into_pyarray(py))?;
+    d.set_item("normals", to2(&best.normals).into_pyarray(py))?;
+    d.set_item("faces", best.faces.clone())?;
+    d.set_item("q", best.q)?;
+    d.set_item("reach", best.reach)?;
+    d.set_item("theta", best.theta)?;
+    Ok(d)
+}
+
+/// A URDF hand with its RON description (fingertip pads, grasp fingers, couplings).
+#[pyclass(frozen)]
+struct Hand {
+    inner: hand_kin::Hand,
+}
+
+#[pymethods]
+impl Hand {
+    #[new]
+    fn new(urdf: &str, description: &str) -> PyResult<Self> {
+        Ok(Self {
+            inner: hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?,
+        })
+    }
+
+    /// The actuated DOFs' names, in joint-vector order.
+    #[getter]
+    fn dof_names(&self) -> Vec<String> {
+        self.inner
+            .kin()
+            .dofs()
+            .iter()
+            .map(|d| d.name.clone())
+            .collect()
+    }
+
+    /// Lower and upper joint limits, arrays of length `dof_count`.
+    #[getter]
+    fn limits<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let d = self.inner.kin().dofs();
+        (
+            d.iter()
+                .map(|d| d.lower)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+            d.iter()
+                .map(|d| d.upper)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )
+    }
+
+    /// The fingertips' names, in the description's order.
+    #[getter]
+    fn fingertip_names(&self) -> Vec<String> {
+        self.inner.tips().iter().map(|t| t.name.clone()).collect()
+    }
+
+    /// Every link's pose for joint vector `q`: a dict link name → 4×4 homogeneous matrix (the
+    /// hand's root frame).
+    fn forward<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        let mut ws = self.inner.workspace();
+        self.inner.forward(&q, &mut ws).map_err(err)?;
+        let d = PyDict::new(py);
+        for (name, iso) in self.inner.kin().links().iter().zip(&ws.links) {
+            let m = iso.to_homogeneous();
+            let a = Array2::from_shape_fn((4, 4), |(i, j)| m[(i, j)]);
+            d.set_item(name, a.into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+
+    /// Fingertip pad positions and outward pad normals for joint vector `q`: two `(n, 3)`
+    /// arrays.
+    fn fingertips<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<Pair<'py>> {
+        let mut ws = self.inner.workspace();
+        self.inner.forward(&q, &mut ws).map_err(err)?;
+        let n = self.inner.tips().len();
+        let poses: Vec<_> = (0..n).map(|t| self.inner.tip(t, &ws)).collect();
+        let p = Array2::from_shape_fn((n, 3), |(i, k)| poses[i].position[k]);
+        let nn = Array2::from_shape_fn((n, 3), |(i, k)| poses[i].normal[k]);
+        Ok((p.into_pyarray(py), nn.into_pyarray(py)))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Hand({:?}, {} DOFs, {} fingertips)",
+            self.inner.desc().name,
+            self.inner.dof_count(),
+            self.inner.tips().len()
+        )
+    }
+}
+
+#[pymodule]
+fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("DexgraspError", m.py().get_type::<DexgraspError>())?;
+    m.add_function(wrap_pyfunction!(quality, m)?)?;
+    m.add_function(wrap_pyfunction!(critical_mu, m)?)?;
+    m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
+    m.add_class::<Hand>()?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,94 @@
+"""pytest suite of the Python bindings (run by .ci/run after `maturin build`)."""
+
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+import dexgrasp
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+ALLEGRO = ROOT / "fixtures" / "hands" / "allegro"
+PEBBLE = ROOT / "fixtures" / "objects" / "pebble.obj"
+
+
+def tripod(n: int):
+    """n symmetric three-finger grasps on the unit circle, tilted by growing angles."""
+    a = np.linspace(0, 2 * np.pi, 4)[:3]
+    p = np.stack([np.cos(a), np.sin(a), np.zeros(3)], axis=1)
+    contacts = np.repeat(p[None], n, axis=0)
+    normals = -contacts.copy()
+    normals[:, :, 2] = np.linspace(0.0, 2.0, n)[:, None]
+    return contacts, normals
+
+
+def test_quality_matches_force_closure_and_is_batched():
+    c, n = tripod(50)
+    r = dexgrasp.quality(c, n, mu=0.5)
+    assert set(r) == {"q", "q_signed", "force_closure", "rank"}
+    assert r["q"].shape == (50,) and r["force_closure"].dtype == bool
+    assert r["force_closure"][0] and r["q"][0] > 0
+    # Q > 0 exactly when force-closed; Q̃ equals Q where positive.
+    assert np.array_equal(r["force_closure"], r["q"] > 0)
+    pos = r["q"] > 0
+    assert np.allclose(r["q"][pos], r["q_signed"][pos])
+    # Frictionless, a planar tripod resists nothing out of its plane.
+    assert not dexgrasp.quality(c[:1], n[:1], mu=0.0)["force_closure"][0]
+
+
+def test_critical_mu_is_monotone_in_the_tilt():
+    c, n = tripod(8)
+    mu = dexgrasp.critical_mu(c, n, step=0.01, max=2.0)
+    finite = mu[np.isfinite(mu)]
+    assert len(finite) >= 2
+    assert np.all(np.diff(finite) >= -1e-12)
+    r = dexgrasp.quality(c, n, mu=float(np.nanmax(mu)))
+    assert r["force_closure"][np.isfinite(mu)].all()
+
+
+def test_bad_input_raises_the_toolkit_error():
+    c, n = tripod(2)
+    with pytest.raises(dexgrasp.DexgraspError, match="friction"):
+        dexgrasp.quality(c, n, mu=-1.0)
+    with pytest.raises(dexgrasp.DexgraspError, match="shape"):
+        dexgrasp.quality(c, n[:, :2])
+    bad = n.copy()
+    bad[0, 0] = np.nan
+    with pytest.raises(dexgrasp.DexgraspError, match="not finite"):
+        dexgrasp.quality(c, bad)
+    with pytest.raises(dexgrasp.DexgraspError):
+        dexgrasp.load_mesh("/no/such/mesh.obj")
+    with pytest.raises(dexgrasp.DexgraspError, match="joint values"):
+        dexgrasp.Hand(str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron")).forward([0.0])
+    assert issubclass(dexgrasp.DexgraspError, ValueError)
+
+
+def test_meshes_and_multilevel_planning():
+    v, f, warnings = dexgrasp.load_mesh(str(PEBBLE))
+    assert v.shape[1] == 3 and f.shape[1] == 3 and f.dtype == np.uint32
+    assert f.max() < len(v)
+    r = dexgrasp.plan_mesh(str(PEBBLE), contacts=3, levels=2, runs=2, seed=1)
+    assert r["contacts"].shape == (3, 3) and r["normals"].shape == (3, 3)
+    assert np.allclose(np.linalg.norm(r["normals"], axis=1), 1.0)
+    # Contacts lie on the mesh: each is a face midpoint of the input.
+    mids = v[f].mean(axis=1)
+    for p in r["contacts"]:
+        assert np.min(np.linalg.norm(mids - p, axis=1)) < 1e-9
+    again = dexgrasp.plan_mesh(str(PEBBLE), contacts=3, levels=2, runs=2, seed=1)
+    assert again["faces"] == r["faces"], "seeded runs repeat"
+
+
+def test_hand_kinematics():
+    h = dexgrasp.Hand(str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron"))
+    lo, hi = h.limits
+    assert len(h.dof_names) == 16 == len(lo) == len(hi)
+    q = list((lo + hi) / 2)
+    poses = h.forward(q)
+    assert all(m.shape == (4, 4) for m in poses.values())
+    for m in poses.values():
+        assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)
+    p, n = h.fingertips(q)
+    assert p.shape == (len(h.fingertip_names), 3)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
+    assert "16 DOFs" in repr(h)
