@@ -347,6 +347,180 @@ impl Hand {
     }
 }
 
+/// A hand with its reachability table, ready to plan HFTS grasps on meshes (Papers C and E):
+/// the table is read from the user's cache folder or sampled once and stored there
+/// (`cache=False`: in memory only; `table`: a file from `grasp reach-table`). `mu` is the
+/// friction coefficient of planning and of the acceptance test.
+#[pyclass(frozen)]
+struct HandPlanner {
+    inner: hand_kin::reach::TableHand,
+    mu: f64,
+}
+
+#[pymethods]
+impl HandPlanner {
+    #[new]
+    #[pyo3(signature = (urdf, description, mu=0.5, samples=200_000, seed=0, cache=true, table=None, starts=8))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        urdf: &str,
+        description: &str,
+        mu: f64,
+        samples: usize,
+        seed: u64,
+        cache: bool,
+        table: Option<&str>,
+        starts: usize,
+    ) -> PyResult<Self> {
+        let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
+        let th = py.detach(
+            || -> Result<hand_kin::reach::TableHand, hand_kin::HandError> {
+                let th = match table {
+                    Some(t) => hand_kin::reach::TableHand::load(hand, Path::new(t))?,
+                    None => {
+                        let params = hand_kin::reach::TableParams {
+                            samples,
+                            seed,
+                            ..Default::default()
+                        };
+                        let dir = if cache {
+                            hand_kin::reach::default_cache_dir()
+                        } else {
+                            None
+                        };
+                        hand_kin::reach::TableHand::load_or_build(
+                            hand,
+                            &params,
+                            dir.as_deref(),
+                            || {},
+                        )?
+                        .0
+                    }
+                };
+                th.with_alternatives(starts)
+                    .with_accept_params(hand_kin::realise::AcceptParams {
+                        mu,
+                        ..Default::default()
+                    })
+            },
+        );
+        Ok(Self {
+            inner: th.map_err(err)?,
+            mu,
+        })
+    }
+
+    /// Plans on a mesh file (metres): planning attempts, each realised and judged on the true
+    /// mesh, until `grasps` are accepted or `attempts` were made. Returns the accepted grasps,
+    /// each a dict: `contacts` and inward `normals` `(3, 3)`, `pads` `(3, 3)`, `joints` (DOF name
+    /// → value), `hand_pose` (`translation` (3,), `rotation` quaternion `[w, x, y, z]`), `q`,
+    /// `residual`, `position_errors`.
+    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=0.15, points=30_000, seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: &str,
+        grasps: usize,
+        attempts: usize,
+        max_residual: f64,
+        points: usize,
+        seed: u64,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        use hfts::hand::HandModel;
+        if grasps == 0 || attempts == 0 || points == 0 {
+            return Err(err("grasps, attempts and points must be at least 1"));
+        }
+        let th = &self.inner;
+        let params = hfts::planner::PlannerParams {
+            mu: self.mu,
+            max_residual,
+            max_position_error: Some(hand_kin::realise::AcceptParams::default().max_pad_error),
+            ..Default::default()
+        };
+        params.validate().map_err(err)?;
+        let found = py.detach(|| -> Result<_, String> {
+            let s = |e: &dyn std::fmt::Display| e.to_string();
+            let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| s(&e))?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let cloud = hfts::PointCloud::sample_mesh(&m, points, &mut rng).map_err(|e| s(&e))?;
+            let space = hfts::FingertipSpace::extract(
+                &cloud,
+                &hfts::UnitParams {
+                    radius: th.hand().desc().radius,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| s(&e))?;
+            let graph = hfts::FingertipHierarchy::build(
+                &space,
+                &hfts::HierarchyParams {
+                    seed,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| s(&e))?;
+            let object = th.prepare_object(&cloud, Some(&m)).map_err(|e| s(&e))?;
+            hfts::search::search(
+                &space,
+                &graph,
+                th,
+                &object,
+                params,
+                &hfts::search::SearchParams {
+                    wanted: grasps,
+                    budget: std::time::Duration::from_secs(u32::MAX as u64),
+                    max_attempts: Some(attempts),
+                    batch: 4,
+                    seed,
+                },
+            )
+            .map_err(|e| s(&e))
+        });
+        let found = found.map_err(err)?;
+        let to2 = |v: &[Vector3]| Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]);
+        let mut out = Vec::new();
+        for a in found.accepted().take(grasps) {
+            let o = &a.outcome;
+            let d = PyDict::new(py);
+            d.set_item("contacts", to2(&o.contacts).into_pyarray(py))?;
+            let inward: Vec<Vector3> = o.normals.iter().map(|n| -n).collect();
+            d.set_item("normals", to2(&inward).into_pyarray(py))?;
+            d.set_item("pads", to2(&o.realisation.fingertips).into_pyarray(py))?;
+            let joints = PyDict::new(py);
+            for (dof, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
+                joints.set_item(&dof.name, *v as f64)?;
+            }
+            d.set_item("joints", joints)?;
+            let p = o.realisation.pose;
+            let r = p.rotation;
+            let pose = PyDict::new(py);
+            pose.set_item(
+                "translation",
+                p.translation
+                    .vector
+                    .iter()
+                    .copied()
+                    .collect::<Vec<f64>>()
+                    .into_pyarray(py),
+            )?;
+            pose.set_item("rotation", vec![r.w, r.i, r.j, r.k].into_pyarray(py))?;
+            d.set_item("hand_pose", pose)?;
+            d.set_item("q", o.q)?;
+            d.set_item("residual", o.residual)?;
+            d.set_item("position_errors", o.realisation.position_errors.clone())?;
+            out.push(d);
+        }
+        Ok(out)
+    }
+
+    /// The table's size (stored self-collision-free configurations).
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+}
+
 #[pymodule]
 fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DexgraspError", m.py().get_type::<DexgraspError>())?;
@@ -355,6 +529,7 @@ fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
     m.add_class::<Hand>()?;
+    m.add_class::<HandPlanner>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

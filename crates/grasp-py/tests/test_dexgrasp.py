@@ -92,3 +92,42 @@ def test_hand_kinematics():
     assert p.shape == (len(h.fingertip_names), 3)
     assert np.allclose(np.linalg.norm(n, axis=1), 1.0)
     assert "16 DOFs" in repr(h)
+
+
+def test_hfts_planning_with_a_hand_on_a_mesh(tmp_path):
+    # A 7 cm egg as an OBJ in metres.
+    n, m = 24, 32
+    verts, faces = [], []
+    for i in range(n + 1):
+        t = np.pi * i / n
+        for j in range(m):
+            p = 2 * np.pi * j / m
+            verts.append((0.03 * np.sin(t) * np.cos(p), 0.025 * np.sin(t) * np.sin(p), 0.04 * np.cos(t)))
+    for i in range(n):
+        for j in range(m):
+            a, b = i * m + j, i * m + (j + 1) % m
+            c, d = a + m, b + m
+            faces += [(a, c, b), (b, c, d)]
+    obj = tmp_path / "egg.obj"
+    obj.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
+    )
+    planner = dexgrasp.HandPlanner(
+        str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron"), samples=20000, cache=False
+    )
+    assert len(planner) > 1000
+    grasps = planner.plan(str(obj), grasps=1, attempts=8, points=8000, seed=3)
+    again = planner.plan(str(obj), grasps=1, attempts=8, points=8000, seed=3)
+    assert len(grasps) == 1, "a seeded plan on an egg finds a grasp within 8 attempts"
+    assert [g["joints"] for g in grasps] == [g["joints"] for g in again], "seeded plans repeat"
+    for g in grasps:
+        assert g["contacts"].shape == (3, 3) and g["pads"].shape == (3, 3)
+        # Accepted: every pad within 2 mm of its contact.
+        assert np.all(np.linalg.norm(g["pads"] - g["contacts"], axis=1) <= 0.002 + 1e-9)
+        assert set(g["joints"]) == set(dexgrasp.Hand(str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron")).dof_names)
+        assert np.isclose(np.linalg.norm(g["hand_pose"]["rotation"]), 1.0)
+    with pytest.raises(dexgrasp.DexgraspError):
+        planner.plan("/no/such.obj")
+    with pytest.raises(dexgrasp.DexgraspError):
+        planner.plan(str(obj), grasps=0)

@@ -1,13 +1,14 @@
 """dexgrasp: dexterous grasping (K. Hang, KTH 2016) in Rust.
 
 Grasp quality batched over numpy arrays (`quality`, `critical_mu`), meshes and Paper B's
-multilevel contact optimisation (`load_mesh`, `plan_mesh`), and URDF hands (`Hand`). Errors of
+multilevel contact optimisation (`load_mesh`, `plan_mesh`), URDF hands (`Hand`) and HFTS grasp planning with a hand on meshes (`HandPlanner`). Errors of
 the toolkit raise `DexgraspError` (a `ValueError`) with the Rust message.
 """
 
 from ._dexgrasp import (  # noqa: F401
     DexgraspError,
     Hand,
+    HandPlanner,
     __version__,
     critical_mu,
     load_mesh,
@@ -18,6 +19,7 @@ from ._dexgrasp import (  # noqa: F401
 __all__ = [
     "DexgraspError",
     "Hand",
+    "HandPlanner",
     "critical_mu",
     "load_mesh",
     "plan_mesh",

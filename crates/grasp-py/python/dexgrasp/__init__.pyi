@@ -62,3 +62,29 @@ class Hand:
         self, q: List[float]
     ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Pad positions and outward pad normals, (n, 3) each."""
+
+class HandPlanner:
+    """A hand with its reachability table (cached in the user's cache folder unless `cache=False`)."""
+    def __init__(
+        self,
+        urdf: str,
+        description: str,
+        mu: float = 0.5,
+        samples: int = 200000,
+        seed: int = 0,
+        cache: bool = True,
+        table: Optional[str] = None,
+        starts: int = 8,
+    ) -> None: ...
+    def plan(
+        self,
+        mesh: str,
+        grasps: int = 1,
+        attempts: int = 24,
+        max_residual: float = 0.15,
+        points: int = 30000,
+        seed: int = 0,
+    ) -> List[Dict[str, object]]:
+        """Accepted grasps (realised and judged on the true mesh): contacts, normals, pads,
+        joints, hand_pose, q, residual, position_errors."""
+    def __len__(self) -> int: ...
