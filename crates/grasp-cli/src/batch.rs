@@ -13,17 +13,14 @@
 //! (no time budget by default), so the grasps do not depend on the sharding, the thread count
 //! or the machine's speed.
 
-use crate::plan::{TableArgs, grasp_json, load_table, space_and_graph};
+use crate::plan::{TableArgs, grasp_json, load_table};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hand_kin::Hand;
-use hand_kin::reach::TableHand;
+use hand_kin::reach::{MeshPlan, TableHand};
 use hand_kin::realise::AcceptParams;
-use hfts::PointCloud;
-use hfts::hand::HandModel;
 use hfts::planner::PlannerParams;
 use hfts::search::SearchParams;
-use rand::SeedableRng;
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -151,6 +148,10 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
             a.objects.display()
         );
     }
+    let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+    if canon(&a.out) == canon(&a.objects) {
+        bail!("--out is the objects folder: results go to a folder of their own");
+    }
     // The output folder must be writable before any planning starts.
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the output folder {}", a.out.display()))?;
@@ -160,10 +161,6 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
     std::fs::write(&probe, b"")
         .with_context(|| format!("the output folder {} is not writable", a.out.display()))?;
     std::fs::remove_file(&probe).ok();
-    let canon = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
-    if canon(&a.out) == canon(&a.objects) {
-        bail!("--out is the objects folder: results go to a folder of their own");
-    }
     let mine: Vec<&PathBuf> = objects
         .iter()
         .enumerate()
@@ -172,7 +169,6 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
         .collect();
     let hand = Hand::load(&a.urdf, &a.hand)?;
     let hand_name = hand.desc().name.clone();
-    let radius = hand.desc().radius;
     let th = load_table(
         "batch",
         hand,
@@ -232,7 +228,7 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
             "attempts": a.attempts,
         });
         let t0 = Instant::now();
-        let (lines, row) = match plan_object(&th, path, seed, &a, radius, &params) {
+        let (lines, row) = match plan_object(&th, path, seed, &a, &params) {
             Ok((grasps, attempts)) => {
                 let accepted = grasps.len();
                 let mut lines = grasps;
@@ -319,19 +315,16 @@ fn plan_object(
     path: &Path,
     seed: u64,
     a: &BatchArgs,
-    radius: f64,
     params: &PlannerParams,
 ) -> Result<(Vec<serde_json::Value>, usize)> {
     let (mesh, _) = grasp_mesh::Mesh::load(path)?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let cloud = PointCloud::sample_mesh(&mesh, a.points, &mut rng)?;
-    let (space, graph) = space_and_graph(&cloud, radius, a.tp, seed)?;
-    let object = th.prepare_object(&cloud, Some(&mesh))?;
-    let found = hfts::search::search(
-        &space,
-        &graph,
-        th,
-        &object,
+    let found = th.plan_on_mesh(
+        &mesh,
+        &MeshPlan {
+            points: a.points,
+            tp: a.tp,
+            seed,
+        },
         *params,
         &SearchParams {
             wanted: a.grasps,
@@ -344,9 +337,7 @@ fn plan_object(
         },
     )?;
     let grasps = found
-        .attempts
-        .iter()
-        .filter(|t| t.outcome.accepted)
+        .accepted()
         .take(a.grasps)
         .map(|t| grasp_json(th, t.index, &t.outcome, params))
         .collect();

@@ -428,7 +428,6 @@ impl HandPlanner {
         points: usize,
         seed: u64,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        use hfts::hand::HandModel;
         if grasps == 0 || attempts == 0 || points == 0 {
             return Err(err("grasps, attempts and points must be at least 1"));
         }
@@ -441,32 +440,14 @@ impl HandPlanner {
         };
         params.validate().map_err(err)?;
         let found = py.detach(|| -> Result<_, String> {
-            let s = |e: &dyn std::fmt::Display| e.to_string();
-            let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| s(&e))?;
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let cloud = hfts::PointCloud::sample_mesh(&m, points, &mut rng).map_err(|e| s(&e))?;
-            let space = hfts::FingertipSpace::extract(
-                &cloud,
-                &hfts::UnitParams {
-                    radius: th.hand().desc().radius,
-                    ..Default::default()
-                },
-            )
-            .map_err(|e| s(&e))?;
-            let graph = hfts::FingertipHierarchy::build(
-                &space,
-                &hfts::HierarchyParams {
+            let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| e.to_string())?;
+            th.plan_on_mesh(
+                &m,
+                &hand_kin::reach::MeshPlan {
+                    points,
                     seed,
                     ..Default::default()
                 },
-            )
-            .map_err(|e| s(&e))?;
-            let object = th.prepare_object(&cloud, Some(&m)).map_err(|e| s(&e))?;
-            hfts::search::search(
-                &space,
-                &graph,
-                th,
-                &object,
                 params,
                 &hfts::search::SearchParams {
                     wanted: grasps,
@@ -476,7 +457,7 @@ impl HandPlanner {
                     seed,
                 },
             )
-            .map_err(|e| s(&e))
+            .map_err(|e| e.to_string())
         });
         let found = found.map_err(err)?;
         let to2 = |v: &[Vector3]| Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]);

@@ -8,12 +8,14 @@
 //! fingertip contact patches.
 //!
 //! Files: the table and the `HandModel` implementation here, `span.rs` (which objects a hand
-//! can span), `cache.rs` (the binary cache, the hand's fingerprint, the user's cache folder).
+//! can span), `plan.rs` (the planning pipeline on a mesh), `cache.rs` (the binary cache, the hand's fingerprint, the user's cache folder).
 
 mod cache;
+mod plan;
 mod span;
 
 pub use cache::{TableSource, cache_file, default_cache_dir, fingerprint};
+pub use plan::MeshPlan;
 pub use span::{Fit, Span};
 
 use crate::HandError;
