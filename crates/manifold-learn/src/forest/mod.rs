@@ -1,0 +1,373 @@
+//! The regression forest of D §3.3 (Criminisi, Shotton, Konukoglu 2012): `T` trees mapping an
+//! input (D: the contact code `C(γ)`, plus `r` for R*) to a Gaussian posterior over outputs
+//! (D: the hand configuration `Θ`).
+//!
+//! * Tree growth ([`tree`]): randomised node optimisation, information gain of Gaussian outputs.
+//! * Leaves ([`leaf`]): Bayesian linear regression with a full output covariance.
+//! * The forest posterior is the mean of the trees' (D Eq. 8), a mixture of `T` Gaussians; its
+//!   mean is `Θ_γ = E[Θ | C(γ)]` (Eq. 9) and its density there `R(γ) = p(Θ_γ | C(γ))` (Eq. 10).
+//!
+//! Inputs and outputs are standardised (per coordinate: mean 0, standard deviation 1; a constant
+//! coordinate keeps scale 1) before training; results come back in the caller's units. Trees
+//! train in parallel, tree `t` with its own stream `task_rng(seed, t)`, so a forest is the same
+//! on any thread count.
+
+pub mod leaf;
+pub mod tree;
+
+pub(crate) use crate::gmm::{LN_2PI, cholesky, half_log_det, log_sum_exp, whiten_in_place};
+use crate::{LearnError, Samples};
+use grasp_wrench::sampling::task_rng;
+use rand::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+pub use tree::{Node, Tree};
+
+/// Forest parameters (D: T = 10, depth ≤ 10, ≥ 20 samples to split).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ForestParams {
+    /// Trees T (≥ 1).
+    pub trees: usize,
+    /// Deepest split level (0: a single leaf).
+    pub max_depth: usize,
+    /// A node with fewer samples is a leaf (≥ 2).
+    pub min_split: usize,
+    /// Least samples on each side of a split (≥ 1).
+    pub min_leaf: usize,
+    /// Input coordinates tried per node (`None`: all).
+    pub features: Option<usize>,
+    /// Random thresholds tried per coordinate (≥ 1).
+    pub thresholds: usize,
+    /// Train each tree on a bootstrap resample (Criminisi's randomised node optimisation needs
+    /// none; off by default).
+    pub bagging: bool,
+    /// Prior precision λ of the leaves' regression weights, relative to the noise (> 0).
+    pub ridge: f64,
+    /// Added to every covariance's diagonal, standardised units (> 0).
+    pub covariance_floor: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for ForestParams {
+    fn default() -> Self {
+        ForestParams {
+            trees: 10,
+            max_depth: 10,
+            min_split: 20,
+            min_leaf: 5,
+            features: None,
+            thresholds: 16,
+            bagging: false,
+            ridge: 1e-3,
+            covariance_floor: 1e-6,
+            seed: 0,
+        }
+    }
+}
+
+impl ForestParams {
+    fn validate(&self) -> Result<(), LearnError> {
+        if self.trees == 0 {
+            return Err(LearnError::param("trees", 0, "at least 1"));
+        }
+        if self.min_split < 2 {
+            return Err(LearnError::param("min_split", self.min_split, "at least 2"));
+        }
+        if self.min_leaf == 0 {
+            return Err(LearnError::param("min_leaf", 0, "at least 1"));
+        }
+        if self.thresholds == 0 {
+            return Err(LearnError::param("thresholds", 0, "at least 1"));
+        }
+        if self.features == Some(0) {
+            return Err(LearnError::param("features", 0, "at least 1 (or all)"));
+        }
+        if !(self.ridge.is_finite() && self.ridge > 0.0) {
+            return Err(LearnError::param("ridge", self.ridge, "finite and > 0"));
+        }
+        if !(self.covariance_floor.is_finite() && self.covariance_floor > 0.0) {
+            return Err(LearnError::param(
+                "covariance_floor",
+                self.covariance_floor,
+                "finite and > 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Per-coordinate affine standardisation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scaling {
+    /// Means.
+    pub mean: Vec<f64>,
+    /// Standard deviations (1 for a constant coordinate).
+    pub scale: Vec<f64>,
+}
+
+impl Scaling {
+    fn of(s: &Samples) -> Scaling {
+        let d = s.dim();
+        let mean = s.mean();
+        let mut var = vec![0.0; d];
+        for r in s.rows() {
+            for j in 0..d {
+                var[j] += (r[j] - mean[j]).powi(2);
+            }
+        }
+        let n = s.len().max(1) as f64;
+        let scale = var
+            .iter()
+            .zip(&mean)
+            .map(|(v, m)| {
+                let sd = (v / n).sqrt();
+                if sd > 1e-12 * m.abs().max(1e-300) && sd > 0.0 { sd } else { 1.0 }
+            })
+            .collect();
+        Scaling { mean, scale }
+    }
+
+    fn apply(&self, s: &Samples) -> Vec<f64> {
+        let d = self.mean.len();
+        let mut out = s.as_slice().to_vec();
+        for r in out.chunks_exact_mut(d) {
+            for j in 0..d {
+                r[j] = (r[j] - self.mean[j]) / self.scale[j];
+            }
+        }
+        out
+    }
+}
+
+/// A trained regression forest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Forest {
+    input: Scaling,
+    output: Scaling,
+    trees: Vec<Tree>,
+    params: ForestParams,
+}
+
+/// Scratch for allocation-free queries ([`Forest::query_into`]).
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    x: Vec<f64>,
+    phi: Vec<f64>,
+    means: Vec<f64>,
+    scales: Vec<f64>,
+    z: Vec<f64>,
+    theta: Vec<f64>,
+    logs: Vec<f64>,
+}
+
+/// One tree's Gaussian posterior at an input, caller's units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreePosterior {
+    /// Mean.
+    pub mean: Vec<f64>,
+    /// Covariance, row-major.
+    pub covariance: Vec<f64>,
+}
+
+impl Forest {
+    /// Trains a forest from `inputs` to `outputs` (the same number of samples, at least one).
+    pub fn fit(
+        inputs: &Samples,
+        outputs: &Samples,
+        params: &ForestParams,
+    ) -> Result<Forest, LearnError> {
+        params.validate()?;
+        if inputs.is_empty() {
+            return Err(LearnError::Empty {
+                what: "the training set",
+            });
+        }
+        if inputs.len() != outputs.len() {
+            return Err(LearnError::Dimension {
+                what: "training outputs (one per input)",
+                got: outputs.len(),
+                expected: inputs.len(),
+            });
+        }
+        let (p, q, n) = (inputs.dim(), outputs.dim(), inputs.len());
+        let input = Scaling::of(inputs);
+        let output = Scaling::of(outputs);
+        let x = input.apply(inputs);
+        let y = output.apply(outputs);
+        let trees = (0..params.trees)
+            .into_par_iter()
+            .map(|t| {
+                let mut rng = task_rng(params.seed, t as u64);
+                let idx: Vec<u32> = if params.bagging {
+                    (0..n).map(|_| rng.random_range(0..n as u32)).collect()
+                } else {
+                    (0..n as u32).collect()
+                };
+                tree::grow(&x, p, &y, q, idx, params, &mut rng)
+            })
+            .collect();
+        Ok(Forest {
+            input,
+            output,
+            trees,
+            params: params.clone(),
+        })
+    }
+
+    /// Input dimension.
+    pub fn input_dim(&self) -> usize {
+        self.input.mean.len()
+    }
+
+    /// Output dimension.
+    pub fn output_dim(&self) -> usize {
+        self.output.mean.len()
+    }
+
+    /// The trees (standardised units).
+    pub fn trees(&self) -> &[Tree] {
+        &self.trees
+    }
+
+    /// The parameters it was trained with.
+    pub fn params(&self) -> &ForestParams {
+        &self.params
+    }
+
+    fn check(&self, x: &[f64]) -> Result<(), LearnError> {
+        if x.len() != self.input_dim() {
+            return Err(LearnError::Dimension {
+                what: "forest input",
+                got: x.len(),
+                expected: self.input_dim(),
+            });
+        }
+        crate::samples::check_finite("forest input", x.len(), x)
+    }
+
+    /// Every tree's leaf prediction at `x` into the scratch (standardised units).
+    fn leaves_into(&self, x: &[f64], s: &mut Scratch) {
+        let (p, q, t) = (self.input_dim(), self.output_dim(), self.trees.len());
+        s.x.resize(p, 0.0);
+        for j in 0..p {
+            s.x[j] = (x[j] - self.input.mean[j]) / self.input.scale[j];
+        }
+        s.phi.resize(p + 1, 0.0);
+        s.means.resize(t * q, 0.0);
+        s.scales.resize(t, 0.0);
+        for (k, tree) in self.trees.iter().enumerate() {
+            let leaf = tree.leaf(&s.x);
+            s.scales[k] = leaf.predict(&s.x, &mut s.phi, &mut s.means[k * q..(k + 1) * q]);
+        }
+    }
+
+    /// `ln p(θ | x)` of the standardised θ in `s.z` — consumes `s.z` as scratch.
+    fn log_density_std(&self, theta: &[f64], s: &mut Scratch) -> f64 {
+        let q = self.output_dim();
+        s.z.resize(q, 0.0);
+        s.logs.resize(self.trees.len(), 0.0);
+        let jac: f64 = self.output.scale.iter().map(|v| v.ln()).sum();
+        for (k, tree) in self.trees.iter().enumerate() {
+            let leaf = tree.leaf(&s.x);
+            let c = s.scales[k];
+            for j in 0..q {
+                s.z[j] = (theta[j] - s.means[k * q + j]) / c.sqrt();
+            }
+            let maha = whiten_in_place(&leaf.chol_cov, q, &mut s.z);
+            s.logs[k] = -0.5 * (q as f64 * (LN_2PI + c.ln()) + maha) - leaf.half_log_det();
+        }
+        log_sum_exp(&s.logs) - (self.trees.len() as f64).ln() - jac
+    }
+
+    /// `Θ = E[Θ | x]` into `mean` and `ln p(Θ | x)` (D Eq. 9–10: the heuristic value is its
+    /// exponential), allocation-free once `scratch` has grown.
+    pub fn query_into(
+        &self,
+        x: &[f64],
+        mean: &mut [f64],
+        scratch: &mut Scratch,
+    ) -> Result<f64, LearnError> {
+        self.check(x)?;
+        let q = self.output_dim();
+        if mean.len() != q {
+            return Err(LearnError::Dimension {
+                what: "forest output buffer",
+                got: mean.len(),
+                expected: q,
+            });
+        }
+        self.leaves_into(x, scratch);
+        let t = self.trees.len() as f64;
+        let mut theta = std::mem::take(&mut scratch.theta);
+        theta.resize(q, 0.0);
+        for (j, th) in theta.iter_mut().enumerate() {
+            *th = (0..self.trees.len())
+                .map(|k| scratch.means[k * q + j])
+                .sum::<f64>()
+                / t;
+        }
+        let lp = self.log_density_std(&theta, scratch);
+        for j in 0..q {
+            mean[j] = self.output.mean[j] + self.output.scale[j] * theta[j];
+        }
+        scratch.theta = theta;
+        Ok(lp)
+    }
+
+    /// `(E[Θ | x], ln p(E[Θ | x] | x))`.
+    pub fn query(&self, x: &[f64]) -> Result<(Vec<f64>, f64), LearnError> {
+        let mut mean = vec![0.0; self.output_dim()];
+        let lp = self.query_into(x, &mut mean, &mut Scratch::default())?;
+        Ok((mean, lp))
+    }
+
+    /// `ln p(θ | x)` of any output θ (caller's units).
+    pub fn log_density(&self, x: &[f64], theta: &[f64]) -> Result<f64, LearnError> {
+        self.check(x)?;
+        let q = self.output_dim();
+        if theta.len() != q {
+            return Err(LearnError::Dimension {
+                what: "forest output",
+                got: theta.len(),
+                expected: q,
+            });
+        }
+        crate::samples::check_finite("forest output", q, theta)?;
+        let mut s = Scratch::default();
+        self.leaves_into(x, &mut s);
+        let t: Vec<f64> = (0..q)
+            .map(|j| (theta[j] - self.output.mean[j]) / self.output.scale[j])
+            .collect();
+        Ok(self.log_density_std(&t, &mut s))
+    }
+
+    /// Each tree's Gaussian posterior at `x`, caller's units.
+    pub fn tree_posteriors(&self, x: &[f64]) -> Result<Vec<TreePosterior>, LearnError> {
+        self.check(x)?;
+        let q = self.output_dim();
+        let mut s = Scratch::default();
+        self.leaves_into(x, &mut s);
+        Ok(self
+            .trees
+            .iter()
+            .enumerate()
+            .map(|(k, tree)| {
+                let leaf = tree.leaf(&s.x);
+                let sc = &self.output.scale;
+                TreePosterior {
+                    mean: (0..q)
+                        .map(|j| self.output.mean[j] + sc[j] * s.means[k * q + j])
+                        .collect(),
+                    covariance: (0..q * q)
+                        .map(|ij| {
+                            let (i, j) = (ij / q, ij % q);
+                            s.scales[k] * leaf.covariance[ij] * sc[i] * sc[j]
+                        })
+                        .collect(),
+                }
+            })
+            .collect())
+    }
+}
+
