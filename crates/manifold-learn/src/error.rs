@@ -79,7 +79,11 @@ pub enum LearnError {
 
 impl LearnError {
     /// A [`LearnError::Param`] from any printable value.
-    pub fn param(name: &'static str, value: impl std::fmt::Display, expected: &'static str) -> Self {
+    pub fn param(
+        name: &'static str,
+        value: impl std::fmt::Display,
+        expected: &'static str,
+    ) -> Self {
         LearnError::Param {
             name,
             value: value.to_string(),

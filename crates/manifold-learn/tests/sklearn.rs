@@ -41,9 +41,24 @@ fn data(n: usize, seed: u64) -> Samples {
             -1.0, 1.0, 1.0, 2.0,
         ],
         [
-            [[1.0, 0.3, 0.0, 0.1], [0.3, 0.5, 0.1, 0.0], [0.0, 0.1, 0.8, 0.2], [0.1, 0.0, 0.2, 0.4]],
-            [[0.3, -0.1, 0.0, 0.0], [-0.1, 0.6, 0.0, 0.0], [0.0, 0.0, 0.2, 0.05], [0.0, 0.0, 0.05, 0.3]],
-            [[0.5, 0.0, 0.2, 0.0], [0.0, 0.5, 0.0, 0.0], [0.2, 0.0, 0.5, 0.0], [0.0, 0.0, 0.0, 0.1]],
+            [
+                [1.0, 0.3, 0.0, 0.1],
+                [0.3, 0.5, 0.1, 0.0],
+                [0.0, 0.1, 0.8, 0.2],
+                [0.1, 0.0, 0.2, 0.4],
+            ],
+            [
+                [0.3, -0.1, 0.0, 0.0],
+                [-0.1, 0.6, 0.0, 0.0],
+                [0.0, 0.0, 0.2, 0.05],
+                [0.0, 0.0, 0.05, 0.3],
+            ],
+            [
+                [0.5, 0.0, 0.2, 0.0],
+                [0.0, 0.5, 0.0, 0.0],
+                [0.2, 0.0, 0.5, 0.0],
+                [0.0, 0.0, 0.0, 0.1],
+            ],
         ]
         .iter()
         .flatten()
@@ -102,7 +117,10 @@ fn em_agrees_with_scikit_learn_from_the_same_start() {
         let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let score = r["score"].as_f64().unwrap();
         let bic = r["bic"].as_f64().unwrap();
-        assert_eq!(r["iterations"].as_u64().unwrap() as usize, fit.report.iterations);
+        assert_eq!(
+            r["iterations"].as_u64().unwrap() as usize,
+            fit.report.iterations
+        );
         eprintln!(
             "k = {k}: mean log-likelihood {} vs scikit-learn {score} (rel {:.1e}); BIC {} vs {bic} (rel {:.1e})",
             fit.report.mean_log_likelihood,
@@ -124,7 +142,10 @@ fn em_agrees_with_scikit_learn_from_the_same_start() {
         for c in 0..k {
             for ij in 0..16 {
                 let theirs = covs[c * 16 + ij].as_f64().unwrap();
-                assert!((fit.gmm.covariance(c)[ij] - theirs).abs() < 1e-6, "cov {c},{ij}");
+                assert!(
+                    (fit.gmm.covariance(c)[ij] - theirs).abs() < 1e-6,
+                    "cov {c},{ij}"
+                );
             }
         }
     }

@@ -34,7 +34,11 @@ pub struct Leaf {
 impl Leaf {
     /// Feature dimension.
     pub fn features(&self) -> usize {
-        if self.linear { self.centre.len() + 1 } else { 1 }
+        if self.linear {
+            self.centre.len() + 1
+        } else {
+            1
+        }
     }
 
     /// Fits the leaf to samples `idx` of row-major inputs `x` (dimension `p`) and outputs `y`

@@ -122,7 +122,11 @@ impl Scaling {
             .zip(&mean)
             .map(|(v, m)| {
                 let sd = (v / n).sqrt();
-                if sd > 1e-12 * m.abs().max(1e-300) && sd > 0.0 { sd } else { 1.0 }
+                if sd > 1e-12 * m.abs().max(1e-300) && sd > 0.0 {
+                    sd
+                } else {
+                    1.0
+                }
             })
             .collect();
         Scaling { mean, scale }
@@ -370,4 +374,3 @@ impl Forest {
             .collect())
     }
 }
-

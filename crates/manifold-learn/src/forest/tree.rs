@@ -72,7 +72,9 @@ impl Tree {
     pub fn depth(&self) -> usize {
         fn go(t: &Tree, n: usize) -> usize {
             match t.nodes[n] {
-                Node::Split { left, right, .. } => 1 + go(t, left as usize).max(go(t, right as usize)),
+                Node::Split { left, right, .. } => {
+                    1 + go(t, left as usize).max(go(t, right as usize))
+                }
                 Node::Leaf(_) => 0,
             }
         }
@@ -132,7 +134,18 @@ pub(crate) fn grow<R: Rng>(
         let split = if depth >= params.max_depth || n < params.min_split.max(2) {
             None
         } else {
-            best_split(x, p, y, q, &idx[a..b], params, rng, pq, &mut full, &mut centred)
+            best_split(
+                x,
+                p,
+                y,
+                q,
+                &idx[a..b],
+                params,
+                rng,
+                pq,
+                &mut full,
+                &mut centred,
+            )
         };
         match split {
             None => {
@@ -232,10 +245,12 @@ fn best_split<R: Rng>(
     let mut r1 = vec![0.0; q];
     let mut r2 = vec![0.0; pq];
     for f in feats {
-        let (lo, hi) = s.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &i| {
-            let v = x[i as usize * p + f];
-            (lo.min(v), hi.max(v))
-        });
+        let (lo, hi) = s
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &i| {
+                let v = x[i as usize * p + f];
+                (lo.min(v), hi.max(v))
+            });
         if hi <= lo {
             continue;
         }

@@ -27,12 +27,12 @@ pub fn em_step(g: &Gmm, data: &Samples, reg_covar: f64) -> Result<(Gmm, f64), Le
         let row = &mut resp[i * k..(i + 1) * k];
         for c in 0..k {
             let v = &x - DVector::from_column_slice(g.mean(c));
-            let z = ls[c]
-                .solve_lower_triangular(&v)
-                .ok_or_else(|| LearnError::NotPositiveDefinite {
+            let z = ls[c].solve_lower_triangular(&v).ok_or_else(|| {
+                LearnError::NotPositiveDefinite {
                     component: c,
                     detail: "zero on the factor's diagonal".into(),
-                })?;
+                }
+            })?;
             row[c] = norms[c] - 0.5 * z.norm_squared();
         }
         let lse = log_sum_exp(row);

@@ -317,7 +317,11 @@ pub(crate) fn m_step(
             let mut w = vec![0.0; x.len()];
             for c in 0..k {
                 let mu = &means[c * d..(c + 1) * d];
-                for ((wi, xi), ri) in w.chunks_exact_mut(d).zip(x.chunks_exact(d)).zip(r.chunks_exact(k)) {
+                for ((wi, xi), ri) in w
+                    .chunks_exact_mut(d)
+                    .zip(x.chunks_exact(d))
+                    .zip(r.chunks_exact(k))
+                {
                     let s = ri[c].sqrt();
                     for ((a, b), m) in wi.iter_mut().zip(xi).zip(mu) {
                         *a = s * (b - m);
@@ -379,7 +383,11 @@ pub(crate) fn m_step(
     let total: f64 = nk.iter().sum();
     let weights: Vec<f64> = nk.iter().map(|v| v / total).collect();
     debug_assert!(n > 0);
-    Ok((Gmm::from_factored(d, weights, means, cov, chol), floored, emptied))
+    Ok((
+        Gmm::from_factored(d, weights, means, cov, chol),
+        floored,
+        emptied,
+    ))
 }
 
 fn dist2(a: &[f64], b: &[f64]) -> f64 {
@@ -435,11 +443,11 @@ pub fn kmeans(data: &Samples, k: usize, iters: usize, seed: u64) -> Vec<usize> {
                 best
             })
             .collect();
-        let changed = assign
-            .iter()
-            .zip(&labels)
-            .any(|((a, _), b)| a != b);
-        labels.iter_mut().zip(&assign).for_each(|(l, (a, _))| *l = *a);
+        let changed = assign.iter().zip(&labels).any(|((a, _), b)| a != b);
+        labels
+            .iter_mut()
+            .zip(&assign)
+            .for_each(|(l, (a, _))| *l = *a);
         if !changed {
             break;
         }
@@ -455,12 +463,16 @@ pub fn kmeans(data: &Samples, k: usize, iters: usize, seed: u64) -> Vec<usize> {
         for c in 0..k {
             if counts[c] == 0 {
                 // The sample farthest from its centre starts the empty cluster.
-                let (far, _) = assign
-                    .iter()
-                    .enumerate()
-                    .fold((0, f64::NEG_INFINITY), |b, (i, (_, v))| {
-                        if *v > b.1 { (i, *v) } else { b }
-                    });
+                let (far, _) =
+                    assign
+                        .iter()
+                        .enumerate()
+                        .fold(
+                            (0, f64::NEG_INFINITY),
+                            |b, (i, (_, v))| {
+                                if *v > b.1 { (i, *v) } else { b }
+                            },
+                        );
                 centres[c * d..(c + 1) * d].copy_from_slice(data.row(far));
                 labels[far] = c;
                 assign[far].1 = f64::NEG_INFINITY;

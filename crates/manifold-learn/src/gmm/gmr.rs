@@ -89,12 +89,11 @@ impl Gmr {
             let gain = x.transpose();
             let cov = &sbb - &gain * &sab;
             let cov = (&cov + cov.transpose()) * 0.5;
-            let chol_aa = cholesky(saa.as_slice(), da).ok_or_else(|| {
-                LearnError::NotPositiveDefinite {
+            let chol_aa =
+                cholesky(saa.as_slice(), da).ok_or_else(|| LearnError::NotPositiveDefinite {
                     component: k,
                     detail: "its input block Σ_AA".into(),
-                }
-            })?;
+                })?;
             let mu = g.mean(k);
             parts.push(Part {
                 log_norm: g.weights()[k].ln()

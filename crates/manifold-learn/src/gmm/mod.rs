@@ -164,7 +164,11 @@ impl Gmm {
         }
         let total: f64 = weights.iter().sum();
         if (total - 1.0).abs() > 1e-9 {
-            return Err(LearnError::param("sum of weights", total, "1 (within 1e-9)"));
+            return Err(LearnError::param(
+                "sum of weights",
+                total,
+                "1 (within 1e-9)",
+            ));
         }
         crate::samples::check_finite("means", dim, &means)?;
         let weights: Vec<f64> = weights.iter().map(|w| w / total).collect();
@@ -395,8 +399,8 @@ impl Gmm {
                 *a = b - m;
             }
             let maha = whiten_in_place(&l, d, &mut v);
-            sum += self.weights[k]
-                * (-0.5 * (d as f64 * LN_2PI + maha) - half_log_det(&l, d)).exp();
+            sum +=
+                self.weights[k] * (-0.5 * (d as f64 * LN_2PI + maha) - half_log_det(&l, d)).exp();
         }
         Ok(sum)
     }
