@@ -362,6 +362,166 @@ pub fn fixture_objects() -> Vec<FixtureObject> {
     ]
 }
 
+/// Exact distance to a capped cylinder along z (`z0 ≤ z ≤ z1`, radius `r`, axis through
+/// `(cx, cy)`).
+pub fn cylinder_sdf(p: [f64; 3], c: [f64; 2], z0: f64, z1: f64, r: f64) -> f64 {
+    let radial = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt() - r;
+    let axial = (z0 - p[2]).max(p[2] - z1);
+    let outside = (radial.max(0.0).powi(2) + axial.max(0.0).powi(2)).sqrt();
+    outside + radial.max(axial).min(0.0)
+}
+
+/// Exact distance to an axis-aligned box with half-sizes `h` centred at `c`, edges rounded by
+/// `round` (the box grows by it).
+pub fn box_sdf(p: [f64; 3], c: [f64; 3], h: [f64; 3], round: f64) -> f64 {
+    let q = [
+        (p[0] - c[0]).abs() - h[0],
+        (p[1] - c[1]).abs() - h[1],
+        (p[2] - c[2]).abs() - h[2],
+    ];
+    let outside = (q[0].max(0.0).powi(2) + q[1].max(0.0).powi(2) + q[2].max(0.0).powi(2)).sqrt();
+    outside + q[0].max(q[1]).max(q[2]).min(0.0) - round
+}
+
+/// Exact distance to a torus in the xz-plane (axis y) centred at `c`, radii `big`, `small`.
+pub fn torus_y_sdf(p: [f64; 3], c: [f64; 3], big: f64, small: f64) -> f64 {
+    let (x, y, z) = (p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+    let ring = (x * x + z * z).sqrt() - big;
+    (ring * ring + y * y).sqrt() - small
+}
+
+/// Paper D's rivella bottle (metres): a 0.5 l PET bottle, body Ø 66 mm, 230 mm tall with its
+/// shoulder, neck and cap.
+fn rivella(p: [f64; 3]) -> f64 {
+    let body = cylinder_sdf(p, [0.0, 0.0], 0.004, 0.150, 0.029) - 0.004;
+    let shoulder = capsule_sdf(p, [0.0, 0.0, 0.150], [0.0, 0.0, 0.185], 0.018);
+    let neck = cylinder_sdf(p, [0.0, 0.0], 0.180, 0.230, 0.0135) - 0.001;
+    // A blend of 8 mm widens the body by at most 2 mm at the shoulder.
+    smin(smin(body, shoulder, 0.008), neck, 0.006)
+}
+
+fn rivella_big(p: [f64; 3]) -> f64 {
+    4.0 * rivella([p[0] / 4.0, p[1] / 4.0, p[2] / 4.0])
+}
+
+/// A cereal-box-like box, 60 × 95 × 150 mm, 3 mm edge rounding.
+fn d_box(p: [f64; 3]) -> f64 {
+    box_sdf(p, [0.0, 0.0, 0.075], [0.027, 0.0445, 0.072], 0.003)
+}
+
+/// A pen: Ø 11 mm, 145 mm long, rounded ends.
+fn pen(p: [f64; 3]) -> f64 {
+    capsule_sdf(p, [-0.067, 0.0, 0.0], [0.067, 0.0, 0.0], 0.0055)
+}
+
+/// A jug: Ø 110 mm body 150 mm tall, a rolled lip and a handle ring on its side.
+fn jug(p: [f64; 3]) -> f64 {
+    let body = cylinder_sdf(p, [0.0, 0.0], 0.005, 0.150, 0.050) - 0.005;
+    let lip = torus_y_sdf([p[0], p[2] - 0.150, p[1]], [0.0, 0.0, 0.0], 0.052, 0.006);
+    let handle = torus_y_sdf(p, [0.068, 0.0, 0.085], 0.038, 0.009);
+    smin(smin(body, lip, 0.006), handle, 0.012)
+}
+
+/// A ball, Ø 70 mm.
+fn ball(p: [f64; 3]) -> f64 {
+    (p[0] * p[0] + p[1] * p[1] + (p[2] - 0.035).powi(2)).sqrt() - 0.035
+}
+
+/// A door key, 4 mm thick: a Ø 28 mm bow and a 45 mm blade with three teeth, every edge
+/// rounded by 1 mm (no hole through the bow: the simplifier tore the thin ring around it).
+fn key(p: [f64; 3]) -> f64 {
+    let (t, r) = (0.0005, 0.001);
+    let bow = cylinder_sdf(p, [-0.02, 0.0], -t, t, 0.013);
+    let blade = box_sdf(p, [0.0165, 0.0, 0.0], [0.0225, 0.003, t], 0.0);
+    let mut d = smin(bow, blade, 0.003);
+    for x in [0.012, 0.022, 0.032] {
+        d = smin(
+            d,
+            box_sdf(p, [x, -0.0065, 0.0], [0.0015, 0.002, t], 0.0),
+            0.0015,
+        );
+    }
+    d - r
+}
+
+/// A large disk: Ø 240 mm, 25 mm thick (the SDH must spread its coupled joint to span it).
+fn disk(p: [f64; 3]) -> f64 {
+    cylinder_sdf(p, [0.0, 0.0], 0.0, 0.025, 0.117) - 0.003
+}
+
+/// Paper D's objects (§4, Fig. 5 and 8), in metres: the two the manifold evolves on (rivella,
+/// box), four it is evaluated on (pen, jug, ball, key) and the two that continue the evolution
+/// (rivellabig = rivella × 4, disk). D gives no dimensions; these are everyday sizes, stated in
+/// each shape's comment.
+pub fn paper_d_objects() -> Vec<FixtureObject> {
+    vec![
+        FixtureObject {
+            name: "rivella",
+            role: "Paper D's rivella bottle (Ø 66 mm, 230 mm)",
+            shape: rivella,
+            bounds: ([-0.04, -0.04, -0.005], [0.04, 0.04, 0.24]),
+            resolution: 150,
+            faces: 4_000,
+        },
+        FixtureObject {
+            name: "box",
+            role: "Paper D's box (60 × 95 × 150 mm)",
+            shape: d_box,
+            bounds: ([-0.036, -0.054, -0.006], [0.036, 0.054, 0.156]),
+            resolution: 120,
+            faces: 2_000,
+        },
+        FixtureObject {
+            name: "pen",
+            role: "Paper D's pen (Ø 11 mm, 145 mm)",
+            shape: pen,
+            bounds: ([-0.08, -0.01, -0.01], [0.08, 0.01, 0.01]),
+            resolution: 240,
+            faces: 3_000,
+        },
+        FixtureObject {
+            name: "jug",
+            role: "Paper D's jug (Ø 117 mm at the lip, 157 mm tall, with a handle)",
+            shape: jug,
+            bounds: ([-0.065, -0.065, -0.002], [0.125, 0.065, 0.165]),
+            resolution: 160,
+            faces: 6_000,
+        },
+        FixtureObject {
+            name: "ball",
+            role: "Paper D's ball (Ø 70 mm)",
+            shape: ball,
+            bounds: ([-0.04, -0.04, -0.005], [0.04, 0.04, 0.075]),
+            resolution: 100,
+            faces: 3_000,
+        },
+        FixtureObject {
+            name: "key",
+            role: "Paper D's key (74 × 28 mm, 4 mm thick)",
+            shape: key,
+            bounds: ([-0.038, -0.016, -0.004], [0.044, 0.016, 0.004]),
+            resolution: 330,
+            faces: 8_000,
+        },
+        FixtureObject {
+            name: "rivellabig",
+            role: "Paper D's rivellabig (the rivella bottle × 4)",
+            shape: rivella_big,
+            bounds: ([-0.16, -0.16, -0.02], [0.16, 0.16, 0.96]),
+            resolution: 150,
+            faces: 4_000,
+        },
+        FixtureObject {
+            name: "disk",
+            role: "Paper D's large disk (Ø 240 mm, 31 mm)",
+            shape: disk,
+            bounds: ([-0.125, -0.125, -0.008], [0.125, 0.125, 0.033]),
+            resolution: 200,
+            faces: 2_400,
+        },
+    ]
+}
+
 /// Generates a fixture object: marching tetrahedra, then quadric simplification to its face
 /// count. Deterministic.
 pub fn generate(obj: &FixtureObject) -> Result<Mesh, MeshError> {
@@ -381,6 +541,17 @@ pub fn generate(obj: &FixtureObject) -> Result<Mesh, MeshError> {
 
 /// Writes a mesh (input frame) as OBJ with six decimals: byte-identical for identical meshes.
 pub fn write_obj(path: &std::path::Path, mesh: &Mesh, header: &str) -> Result<(), MeshError> {
+    write_obj_with(path, mesh, header, 6)
+}
+
+/// [`write_obj`] with `decimals` decimals (objects in metres need more than six: rounding a
+/// millimetre-sized feature to 1 µm can collapse its thinnest triangles).
+pub fn write_obj_with(
+    path: &std::path::Path,
+    mesh: &Mesh,
+    header: &str,
+    decimals: usize,
+) -> Result<(), MeshError> {
     use std::fmt::Write as _;
     let t = mesh.transform();
     let mut s = String::new();
@@ -389,7 +560,11 @@ pub fn write_obj(path: &std::path::Path, mesh: &Mesh, header: &str) -> Result<()
     }
     for v in mesh.vertices() {
         let p = t.to_input(v);
-        let _ = writeln!(s, "v {:.6} {:.6} {:.6}", p.x, p.y, p.z);
+        let _ = writeln!(
+            s,
+            "v {:.*} {:.*} {:.*}",
+            decimals, p.x, decimals, p.y, decimals, p.z
+        );
     }
     for f in mesh.faces() {
         let _ = writeln!(s, "f {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1);
