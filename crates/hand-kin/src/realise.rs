@@ -760,6 +760,48 @@ impl Realiser {
         })
     }
 
+    /// One realisation from joint values `start` ([`Realiser::realise`]) and its acceptance
+    /// test ([`Realiser::judge`], torque scale 1 / the object's extent), as the planner's
+    /// [`hfts::hand::Realisation`]: what every `HandModel` built on a URDF hand returns.
+    pub fn realise_judged(
+        &self,
+        hand: &Hand,
+        collision: &CollisionModel,
+        object: &ObjectModel,
+        targets: &[Target],
+        start: &[f32],
+    ) -> Result<hfts::hand::Realisation<Vec<f32>>, hfts::HftsError> {
+        let q0: Vec<f64> = start.iter().map(|&x| x as f64).collect();
+        let r = self
+            .realise(hand, object, targets, &q0)
+            .map_err(|e| hfts::HftsError::HandModel(Box::new(e)))?;
+        let v = self.judge(
+            hand,
+            collision,
+            object,
+            targets,
+            &r,
+            1.0 / object.extent().max(1e-12),
+        );
+        let a = &self.accept;
+        let collides = v.measured.is_some_and(|m| {
+            m.penetration.depth > a.max_penetration
+                || m.tip_penetration.depth > a.max_tip_penetration
+                || m.self_collision.is_some()
+        });
+        Ok(hfts::hand::Realisation {
+            config: r.q.iter().map(|&x| x as f32).collect(),
+            pose: r.pose,
+            position_errors: r.position_errors,
+            normal_errors: r.normal_errors,
+            fingertips: r.fingertips,
+            collides,
+            failure: v.failure,
+            contacts: v.contacts,
+            contact_quality: v.measured.map(|m| m.q),
+        })
+    }
+
     /// The acceptance test of a realised grasp (see the module docs); `torque_scale` is the
     /// quality measure's (1 / the object's extent, as the planner's).
     pub fn judge(

@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 /// Everything `manifold-learn` can refuse, each naming the value at fault.
-#[derive(Debug, Error, Clone, PartialEq)]
+#[derive(Debug, Error)]
 pub enum LearnError {
     /// A data set with no samples where samples are needed.
     #[error("{what} is empty")]
@@ -67,6 +67,12 @@ pub enum LearnError {
         /// What is wrong with it.
         detail: String,
     },
+    /// The hand refused (its model, a configuration, a realisation).
+    #[error(transparent)]
+    Hand(#[from] hand_kin::HandError),
+    /// The planner refused (its input, a parameter).
+    #[error(transparent)]
+    Planner(#[from] hfts::HftsError),
     /// An I/O error, with the file it concerns.
     #[error("{path}: {detail}")]
     Io {

@@ -14,12 +14,23 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod dream;
 mod error;
+pub mod evolve;
+pub mod execute;
 pub mod forest;
 pub mod gmm;
+pub mod hand;
+pub mod heuristic;
+pub mod memory;
+mod persist;
 mod samples;
 
+pub use dream::{DreamParams, dream};
 pub use error::LearnError;
 pub use forest::{Forest, ForestParams};
 pub use gmm::Gmm;
+pub use hand::LearnedHand;
+pub use heuristic::Heuristic;
+pub use memory::Memory;
 pub use samples::Samples;

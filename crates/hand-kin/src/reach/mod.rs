@@ -15,7 +15,7 @@ mod plan;
 mod span;
 
 pub use cache::{TableSource, cache_file, default_cache_dir, fingerprint};
-pub use plan::MeshPlan;
+pub use plan::{MeshInput, MeshPlan, plan_on_mesh, prepare_mesh};
 pub use span::{Fit, Span};
 
 use crate::HandError;
@@ -488,35 +488,7 @@ impl TableHand {
         start: &[f32],
         object: &ObjectModel,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
-        let q0: Vec<f64> = start.iter().map(|&x| x as f64).collect();
-        let r = self
-            .realiser
-            .realise(&self.hand, object, targets, &q0)
-            .map_err(|e| HftsError::HandModel(Box::new(e)))?;
-        let v = self.realiser.judge(
-            &self.hand,
-            &self.collision,
-            object,
-            targets,
-            &r,
-            1.0 / object.extent().max(1e-12),
-        );
-        let a = self.realiser.accept_params();
-        let collides = v.measured.is_some_and(|m| {
-            m.penetration.depth > a.max_penetration
-                || m.tip_penetration.depth > a.max_tip_penetration
-                || m.self_collision.is_some()
-        });
-        Ok(Realisation {
-            config: r.q.iter().map(|&x| x as f32).collect(),
-            pose: r.pose,
-            position_errors: r.position_errors,
-            normal_errors: r.normal_errors,
-            fingertips: r.fingertips,
-            collides,
-            failure: v.failure,
-            contacts: v.contacts,
-            contact_quality: v.measured.map(|m| m.q),
-        })
+        self.realiser
+            .realise_judged(&self.hand, &self.collision, object, targets, start)
     }
 }

@@ -1,5 +1,5 @@
-//! The whole planning pipeline on a mesh for a `TableHand`, the one `grasp batch` and the
-//! Python `HandPlanner` run: sample the mesh, extract the fingertip space, build the hierarchy,
+//! The whole planning pipeline on a mesh for any `HandModel` (a `TableHand` in `grasp batch` and
+//! the Python `HandPlanner`, a learned model in `manifold-learn`): sample the mesh, extract the fingertip space, build the hierarchy,
 //! prepare the object with its mesh (so acceptance is exact) and search.
 
 use super::TableHand;
@@ -36,9 +36,7 @@ impl Default for MeshPlan {
 }
 
 impl TableHand {
-    /// Plans on `mesh` (metres): `plan.points` seeded samples, the fingertip space for the
-    /// hand's pad radius, the top-down hierarchy, the object prepared with the mesh (acceptance
-    /// judged on its exact surface), then [`hfts::search::search`] with `params` and `search`.
+    /// Plans on `mesh` (metres) with this hand: [`plan_on_mesh`] with the hand's pad radius.
     pub fn plan_on_mesh(
         &self,
         mesh: &Mesh,
@@ -46,27 +44,84 @@ impl TableHand {
         params: PlannerParams,
         search_params: &SearchParams,
     ) -> Result<SearchOutcome<Vec<f32>>, HftsError> {
-        if plan.points == 0 {
-            return Err(HftsError::param("points", 0, "sample at least one point"));
-        }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(plan.seed);
-        let cloud = PointCloud::sample_mesh(mesh, plan.points, &mut rng)?;
-        let space = FingertipSpace::extract(
-            &cloud,
-            &UnitParams {
-                radius: self.hand.desc.radius,
-                ..Default::default()
-            },
-        )?;
-        let graph = FingertipHierarchy::build(
-            &space,
-            &HierarchyParams {
-                builder: Builder::TopDown { tp: plan.tp },
-                seed: plan.seed,
-                ..Default::default()
-            },
-        )?;
-        let object = self.prepare_object(&cloud, Some(mesh))?;
-        search(&space, &graph, self, &object, params, search_params)
+        plan_on_mesh(
+            self,
+            self.hand.desc.radius,
+            mesh,
+            plan,
+            params,
+            search_params,
+        )
     }
+}
+
+/// The planner's input on a mesh: the seeded cloud, the fingertip space for pad radius
+/// `radius`, its top-down hierarchy and the object prepared with the mesh by `hand`.
+pub struct MeshInput<O> {
+    /// Points sampled from the mesh with its faces' normals.
+    pub cloud: PointCloud,
+    /// The fingertip space.
+    pub space: FingertipSpace,
+    /// Its hierarchy.
+    pub graph: FingertipHierarchy,
+    /// The object as the hand needs it (acceptance judged on the exact mesh).
+    pub object: O,
+}
+
+/// Prepares `mesh` (metres) for planning with `hand`: `plan.points` seeded samples, the
+/// fingertip space for `radius`, the top-down hierarchy, the object prepared with the mesh.
+pub fn prepare_mesh<H: HandModel>(
+    hand: &H,
+    radius: f64,
+    mesh: &Mesh,
+    plan: &MeshPlan,
+) -> Result<MeshInput<H::Object>, HftsError> {
+    if plan.points == 0 {
+        return Err(HftsError::param("points", 0, "sample at least one point"));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(plan.seed);
+    let cloud = PointCloud::sample_mesh(mesh, plan.points, &mut rng)?;
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius,
+            ..Default::default()
+        },
+    )?;
+    let graph = FingertipHierarchy::build(
+        &space,
+        &HierarchyParams {
+            builder: Builder::TopDown { tp: plan.tp },
+            seed: plan.seed,
+            ..Default::default()
+        },
+    )?;
+    let object = hand.prepare_object(&cloud, Some(mesh))?;
+    Ok(MeshInput {
+        cloud,
+        space,
+        graph,
+        object,
+    })
+}
+
+/// The whole pipeline on a mesh for any hand model: [`prepare_mesh`], then
+/// [`hfts::search::search`] with `params` and `search_params`.
+pub fn plan_on_mesh<H: HandModel>(
+    hand: &H,
+    radius: f64,
+    mesh: &Mesh,
+    plan: &MeshPlan,
+    params: PlannerParams,
+    search_params: &SearchParams,
+) -> Result<SearchOutcome<H::Config>, HftsError> {
+    let input = prepare_mesh(hand, radius, mesh, plan)?;
+    search(
+        &input.space,
+        &input.graph,
+        hand,
+        &input.object,
+        params,
+        search_params,
+    )
 }
