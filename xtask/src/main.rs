@@ -11,6 +11,7 @@ mod hfts_exp;
 mod matrix_exp;
 mod paper_a;
 mod paper_b;
+mod paper_d;
 mod plot;
 mod raster;
 mod render;
@@ -49,7 +50,7 @@ struct ReproduceArgs {
     /// Output directory.
     #[arg(long, default_value = "target/paper")]
     out: PathBuf,
-    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts, hands); default all.
+    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts, hands, paper-d, matrix); default all.
     #[arg(long)]
     only: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
@@ -255,6 +256,14 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             hands_exp::run_all(&kcfg, &root, &objs, &mut rep, &out)?;
         }
     }
+    if wanted("paper-d") {
+        let dcfg: paper_d::Config = report::load_config(
+            &root.join("fixtures/experiments/paper-d.ron"),
+            args.quick,
+            args.seed,
+        )?;
+        paper_d::run_all(&dcfg, &root, &mut rep, &out)?;
+    }
     if wanted("matrix") {
         let mcfg: matrix_exp::Config = report::load_config(
             &root.join("fixtures/experiments/matrix.ron"),
@@ -275,6 +284,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             "hfts-quick-bands.ron",
             "hands-quick-bands.ron",
             "matrix-quick-bands.ron",
+            "paper-d-quick-bands.ron",
         ] {
             failures.extend(report::check_bands(
                 &root.join("fixtures/experiments").join(name),
@@ -337,12 +347,14 @@ mod tests {
         ron::from_str::<report::Modes<hfts_exp::Config>>(&read("hfts.ron")).unwrap();
         ron::from_str::<report::Modes<hands_exp::Config>>(&read("hands.ron")).unwrap();
         ron::from_str::<report::Modes<matrix_exp::Config>>(&read("matrix.ron")).unwrap();
+        ron::from_str::<report::Modes<paper_d::Config>>(&read("paper-d.ron")).unwrap();
         for bands in [
             "paper-a-quick-bands.ron",
             "paper-b-quick-bands.ron",
             "hfts-quick-bands.ron",
             "hands-quick-bands.ron",
             "matrix-quick-bands.ron",
+            "paper-d-quick-bands.ron",
         ] {
             ron::from_str::<Vec<report::Band>>(&read(bands)).unwrap();
         }

@@ -3,12 +3,15 @@
 
 use grasp_mesh::Mesh;
 use hand_kin::Hand;
-use manifold_learn::evolve::{EvolveParams, Evolution};
+use manifold_learn::evolve::{Evolution, EvolveParams};
 use std::path::Path;
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<usize> = std::env::args().skip(1).map(|a| a.parse().unwrap()).collect();
+    let args: Vec<usize> = std::env::args()
+        .skip(1)
+        .map(|a| a.parse().unwrap())
+        .collect();
     let gens = args.first().copied().unwrap_or(3);
     let n_i = args.get(1).copied().unwrap_or(5000);
     let per = args.get(2).copied().unwrap_or(5);

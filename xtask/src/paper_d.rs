@@ -1,0 +1,445 @@
+//! Paper D: the evolving grasping manifold with the SDH (D-fig6, D-fig7).
+//!
+//! Three evolutions (balanced, aggressive, conservative β) gather experiences on rivella and box
+//! with the learned heuristic, dream (Alg. 5) and retrain it. D-fig6 is `|S_n|` per generation;
+//! D-fig7 the positioning error `ε = ‖γ − T_O(F(Θ_γ), H)‖` of the balanced evolution's heuristic
+//! on six objects per generation, beside the k-d table heuristic of C (same number of samples).
+
+use crate::plot;
+use crate::report::{Report, bar, f};
+use anyhow::{Context, Result};
+use grasp_mesh::Mesh;
+use grasp_wrench::stats::median;
+use hand_kin::Hand;
+use hand_kin::reach::{TableHand, TableParams};
+use manifold_learn::dream::DreamParams;
+use manifold_learn::evolve::{Evolution, EvolveParams, Object};
+use manifold_learn::execute::trials;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// Sizes of the experiments.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub seed: u64,
+    /// `N_i`, and the k-d table's sample count.
+    pub samples: usize,
+    /// Generations per evolution.
+    pub generations: usize,
+    /// Experiences per training object and generation (D: 20).
+    pub per_object: usize,
+    /// Planning attempts per object and generation at most.
+    pub max_attempts: usize,
+    /// Grasps planned per object and generation for D-fig7 (D: 100).
+    pub eval_trials: usize,
+    /// Largest mixture tried by Alg. 6.
+    pub max_components: usize,
+    /// Points sampled per object.
+    pub points: usize,
+}
+
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+}
+
+const TRAIN: [&str; 2] = ["rivella", "box"];
+const EVAL: [&str; 6] = ["rivella", "box", "pen", "jug", "ball", "key"];
+
+struct Run {
+    label: &'static str,
+    beta: f64,
+    new_samples: Vec<usize>,
+    components: Vec<usize>,
+    dream_s: Vec<f64>,
+    gather_acc: Vec<(usize, usize)>,
+    /// Per evaluated object: median ε (mm) per generation (balanced run only).
+    eps: Vec<Vec<f64>>,
+    /// Per evaluated object: accepted share per generation.
+    acc: Vec<Vec<f64>>,
+    seconds: f64,
+}
+
+pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Result<()> {
+    let t0 = Instant::now();
+    rep.markdown.push_str(
+        "\n# Paper D — grasping manifolds (SDH)\n\n\
+         The execution module plans with HFTS (C's Alg. 4) and the learned heuristic `R` as the planner's hand \
+         model; a grasp counts as an experience only when the hand executes it (hand-kin's acceptance on the \
+         true mesh: pads within 2 mm, force closure at the realised contacts, no penetration, no self-collision) \
+         and the experience is its post-optimised configuration. Dreaming is Alg. 5 with Alg. 6 (least BIC, \
+         components tried until two in a row do not improve), `σ_ii = π/36`, `ρ = 2`; `R` is a 10-tree forest \
+         (depth ≤ 10, ≥ 20 samples to split) from codes to the SDH's 7 joints. Objects: `fixtures/objects/paper-d` \
+         (procedural, everyday sizes; D states none).\n",
+    );
+    let hand_path = |f: &str| root.join("fixtures/hands/sdh").join(f);
+    let load_hand = || Hand::load(&hand_path("sdh.urdf"), &hand_path("sdh.ron"));
+    let meshes: Vec<(String, Mesh)> = EVAL
+        .iter()
+        .map(|n| {
+            let p = root.join(format!("fixtures/objects/paper-d/{n}.obj"));
+            Mesh::load(&p)
+                .map(|(m, _)| (n.to_string(), m))
+                .with_context(|| format!("loading {}", p.display()))
+        })
+        .collect::<Result<_>>()?;
+    let params = |beta_of: fn() -> DreamParams| -> EvolveParams {
+        let mut p = EvolveParams {
+            per_object: cfg.per_object,
+            max_attempts: cfg.max_attempts,
+            ..EvolveParams::default()
+        };
+        p.dream = DreamParams {
+            samples: cfg.samples,
+            seed: cfg.seed,
+            ..beta_of()
+        };
+        p.dream.select.max_components = cfg.max_components;
+        p.plan.points = cfg.points;
+        p.plan.seed = cfg.seed;
+        p.forest.seed = cfg.seed;
+        p
+    };
+    let mut runs = Vec::new();
+    let mut table_eps: Vec<Option<f64>> = Vec::new();
+    let mut skipped: Vec<(String, String)> = Vec::new();
+    for (label, preset) in [
+        ("balanced", DreamParams::balanced as fn() -> DreamParams),
+        ("aggressive", DreamParams::aggressive),
+        ("conservative", DreamParams::conservative),
+    ] {
+        let t = Instant::now();
+        let p = params(preset);
+        let beta = p.dream.beta;
+        let mut evo = Evolution::start(load_hand()?, p)?;
+        let evaluate = label == "balanced";
+        let mut objects: Vec<Option<Object>> = Vec::new();
+        for (name, mesh) in &meshes {
+            if !evaluate && !TRAIN.contains(&name.as_str()) {
+                objects.push(None);
+                continue;
+            }
+            match evo.prepare(name, mesh) {
+                Ok(o) => objects.push(Some(o)),
+                Err(e) => {
+                    if evaluate {
+                        skipped.push((name.clone(), e.to_string()));
+                    }
+                    objects.push(None);
+                }
+            }
+        }
+        if evaluate {
+            // The k-d table heuristic of C with as many samples as the manifold.
+            let th = TableHand::build(
+                load_hand()?,
+                &TableParams {
+                    samples: cfg.samples,
+                    seed: cfg.seed,
+                    ..Default::default()
+                },
+            )?;
+            for o in &objects {
+                table_eps.push(match o {
+                    None => None,
+                    Some(o) => {
+                        let tr = trials(
+                            &th,
+                            th.hand(),
+                            &o.input,
+                            &o.com,
+                            evo.params().planner,
+                            cfg.eval_trials,
+                            cfg.eval_trials,
+                            cfg.seed ^ 0x7ab1e,
+                        )?;
+                        let e: Vec<f64> = tr.iter().map(|t| t.positioning_error * 1e3).collect();
+                        median(&e)
+                    }
+                });
+            }
+        }
+        let mut run = Run {
+            label,
+            beta,
+            new_samples: Vec::new(),
+            components: Vec::new(),
+            dream_s: Vec::new(),
+            gather_acc: Vec::new(),
+            eps: vec![Vec::new(); EVAL.len()],
+            acc: vec![Vec::new(); EVAL.len()],
+            seconds: 0.0,
+        };
+        let pb = bar(cfg.generations, &format!("Paper D, {label} evolution"));
+        for g in 0..=cfg.generations {
+            if evaluate {
+                for (k, o) in objects.iter().enumerate() {
+                    let Some(o) = o else {
+                        run.eps[k].push(f64::NAN);
+                        run.acc[k].push(f64::NAN);
+                        continue;
+                    };
+                    let tr = evo.evaluate(o, cfg.eval_trials, cfg.seed + 1000 + g as u64)?;
+                    let e: Vec<f64> = tr.iter().map(|t| t.positioning_error * 1e3).collect();
+                    run.eps[k].push(median(&e).unwrap_or(f64::NAN));
+                    run.acc[k].push(
+                        tr.iter().filter(|t| t.accepted).count() as f64 / tr.len().max(1) as f64,
+                    );
+                }
+            }
+            if g == cfg.generations {
+                break;
+            }
+            let train: Vec<&Object> = objects
+                .iter()
+                .zip(&meshes)
+                .filter(|(_, (n, _))| TRAIN.contains(&n.as_str()))
+                .filter_map(|(o, _)| o.as_ref())
+                .collect();
+            let mut tried = 0;
+            let mut got = 0;
+            for o in train {
+                let tr = evo.gather(std::slice::from_ref(o), cfg.seed + g as u64)?;
+                tried += tr.iter().map(|v| v.len()).sum::<usize>();
+                got += tr
+                    .iter()
+                    .map(|v| v.iter().filter(|t| t.accepted).count().min(cfg.per_object))
+                    .sum::<usize>();
+            }
+            run.gather_acc.push((got, tried));
+            if evo.memory().experiences.is_empty() {
+                // Nothing executed this generation: the manifold stays as it is.
+                run.new_samples.push(0);
+                run.components.push(0);
+                run.dream_s.push(0.0);
+            } else {
+                let d = evo.dream()?;
+                run.new_samples.push(d.record.new_samples);
+                run.components.push(d.record.components);
+                run.dream_s.push(d.record.seconds);
+            }
+            pb.inc(1);
+        }
+        pb.finish_and_clear();
+        run.seconds = t.elapsed().as_secs_f64();
+        runs.push(run);
+    }
+
+    // D-fig6.
+    rep.h2("D-fig6 — new samples |S_n| per generation");
+    let series: Vec<plot::Series> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| plot::Series {
+            name: format!("{} (β = {})", r.label, r.beta),
+            points: r
+                .new_samples
+                .iter()
+                .enumerate()
+                .map(|(g, &n)| ((g + 1) as f64, n as f64))
+                .collect(),
+            err: None,
+            color: plot::PALETTE[i],
+        })
+        .collect();
+    let top = runs
+        .iter()
+        .flat_map(|r| r.new_samples.iter())
+        .copied()
+        .max()
+        .unwrap_or(1) as f64
+        * 1.1;
+    plot::line_chart(
+        &out.join("d_fig6.svg"),
+        &[(
+            "|S_n| per generation".into(),
+            (0.5, cfg.generations as f64 + 0.5),
+            (0.0, top.max(1.0)),
+        )],
+        "generation",
+        "|S_n|",
+        &series,
+    )?;
+    rep.figure("d_fig6.svg", "D-fig6");
+    let rows: Vec<Vec<String>> = runs
+        .iter()
+        .map(|r| {
+            let first = r.new_samples.first().copied().unwrap_or(0);
+            let last = r.new_samples.last().copied().unwrap_or(0);
+            vec![
+                r.label.to_string(),
+                format!("{}", r.beta),
+                format!("{first}"),
+                format!("{last}"),
+                r.components
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                r.gather_acc
+                    .iter()
+                    .map(|(a, t)| format!("{a}/{t}"))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+                f(
+                    r.dream_s.iter().sum::<f64>() / r.dream_s.len().max(1) as f64,
+                    2,
+                ),
+                f(r.seconds, 1),
+            ]
+        })
+        .collect();
+    rep.table(
+        &[
+            "evolution",
+            "β",
+            "|S_n| gen 1",
+            "|S_n| last",
+            "components per generation",
+            "executed / planned per generation",
+            "dreaming s/gen",
+            "run s",
+        ],
+        &rows,
+    );
+    rep.p(&format!(
+        "Paper D: |S_n| decreases as the manifold evolves; stable after 73 (balanced), 67 (balanced, random |M_E|), \
+         41 (aggressive) and 85 (conservative) generations of 100, with N_i = 10⁵. Ours: {} generations with \
+         N_i = {}, {} experiences per object — too short to reach D's stable point; the comparison is the trend \
+         (|S_n| last against gen 1) and the order of the speeds.",
+        cfg.generations, cfg.samples, cfg.per_object
+    ));
+    for r in &runs {
+        let first = r.new_samples.first().copied().unwrap_or(0) as f64;
+        let last = r.new_samples.last().copied().unwrap_or(0) as f64;
+        rep.set(
+            &format!("d_fig6.{}.last_over_first", r.label),
+            if first > 0.0 { last / first } else { f64::NAN },
+        );
+        rep.set(&format!("d_fig6.{}.first", r.label), first);
+    }
+
+    // D-fig7.
+    rep.h2("D-fig7 — positioning error ε per generation (balanced evolution)");
+    let bal = &runs[0];
+    let mut series = Vec::new();
+    for (k, name) in EVAL.iter().enumerate() {
+        if bal.eps[k].iter().all(|v| !v.is_finite()) {
+            continue;
+        }
+        series.push(plot::Series {
+            name: format!("{name} (learned R)"),
+            points: bal.eps[k]
+                .iter()
+                .enumerate()
+                .map(|(g, &e)| (g as f64, e))
+                .collect(),
+            err: None,
+            color: plot::PALETTE[k % plot::PALETTE.len()],
+        });
+        if let Some(Some(t)) = table_eps.get(k) {
+            series.push(plot::Series {
+                name: format!("{name} (k-d table)"),
+                points: vec![(0.0, *t), (cfg.generations as f64, *t)],
+                err: None,
+                color: plot::PALETTE[k % plot::PALETTE.len()],
+            });
+        }
+    }
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, f64::max)
+        * 1.1;
+    plot::line_chart(
+        &out.join("d_fig7.svg"),
+        &[(
+            "median ε per generation (flat lines: k-d table)".into(),
+            (-0.2, cfg.generations as f64 + 0.2),
+            (0.0, ymax),
+        )],
+        "generation",
+        "ε (mm)",
+        &series,
+    )?;
+    rep.figure("d_fig7.svg", "D-fig7");
+    let mut rows = Vec::new();
+    for (k, name) in EVAL.iter().enumerate() {
+        if let Some((_, why)) = skipped.iter().find(|(n, _)| n == name) {
+            rows.push(vec![
+                name.to_string(),
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                "—".into(),
+                format!("not planned: {why}"),
+            ]);
+            continue;
+        }
+        let e = &bal.eps[k];
+        let (first, last) = (
+            e.first().copied().unwrap_or(f64::NAN),
+            e.last().copied().unwrap_or(f64::NAN),
+        );
+        let t = table_eps.get(k).copied().flatten().unwrap_or(f64::NAN);
+        let a = &bal.acc[k];
+        rows.push(vec![
+            name.to_string(),
+            f(first, 1),
+            f(last, 1),
+            f(t, 1),
+            format!(
+                "{} → {}",
+                f(100.0 * a.first().copied().unwrap_or(f64::NAN), 0),
+                f(100.0 * a.last().copied().unwrap_or(f64::NAN), 0)
+            ),
+            if TRAIN.contains(name) {
+                "trained on"
+            } else {
+                "unseen"
+            }
+            .to_string(),
+        ]);
+        rep.set(&format!("d_fig7.{name}.eps_first_mm"), first);
+        rep.set(&format!("d_fig7.{name}.eps_last_mm"), last);
+        rep.set(&format!("d_fig7.{name}.eps_table_mm"), t);
+    }
+    rep.table(
+        &[
+            "object",
+            "ε gen 0 (mm)",
+            "ε last (mm)",
+            "ε k-d table (mm)",
+            "executed % (gen 0 → last)",
+            "",
+        ],
+        &rows,
+    );
+    rep.p(
+        "Paper D: ε starts above the k-d-tree heuristic of [14] and falls below it for all six objects, including \
+         the four the evolution never saw. ε here is the median over the evaluation grasps of \
+         `√Σ‖p_i − c_i‖²` for the heuristic's configuration rigidly fitted onto the planned contacts, before the \
+         realisation's post-optimisation.",
+    );
+    rep.data.insert(
+        "paper_d".into(),
+        serde_json::json!({
+            "runs": runs.iter().map(|r| serde_json::json!({
+                "label": r.label, "beta": r.beta, "new_samples": r.new_samples,
+                "components": r.components, "eps_mm": r.eps, "executed_share": r.acc,
+                "seconds": r.seconds,
+            })).collect::<Vec<_>>(),
+            "table_eps_mm": table_eps,
+            "objects": EVAL,
+        }),
+    );
+    rep.p(&format!(
+        "Paper D section: {:.1} s.",
+        t0.elapsed().as_secs_f64()
+    ));
+    Ok(())
+}
