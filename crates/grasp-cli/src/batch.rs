@@ -339,7 +339,7 @@ fn plan_object(
     let grasps = found
         .accepted()
         .take(a.grasps)
-        .map(|t| grasp_json(th, t.index, &t.outcome, params))
+        .map(|t| grasp_json(th.hand(), t.index, &t.outcome, params))
         .collect();
     Ok((grasps, found.attempts.len()))
 }

@@ -9,11 +9,14 @@
 //! grasp reach-table --urdf FILE --hand FILE.ron --samples N --out FILE [--seed S]
 //! grasp plan (--cloud FILE | --mesh FILE) --urdf FILE --hand FILE.ron [--table FILE] [--mu] [--seed S] [--grasps N]
 //! grasp batch --objects DIR --urdf FILE --hand FILE.ron --out DIR [--shard i/n] [--grasps N] [--attempts N]
+//! grasp manifold evolve --urdf FILE --hand FILE.ron --objects DIR --generations N --state DIR [--samples N]
+//! grasp plan … --heuristic STATE/heuristic.json
 //! ```
 
 mod batch;
 mod fingertip_space;
 mod hand_cmds;
+mod manifold;
 mod mesh_plan;
 mod plan;
 mod quality;
@@ -59,6 +62,8 @@ enum Command {
     /// A grasp database: plan with one hand on every mesh of a folder, one result file per
     /// object, sharded (`--shard i/n`) and resumable.
     Batch(batch::BatchArgs),
+    /// Paper D's learned grasping manifold: `grasp manifold evolve`.
+    Manifold(manifold::ManifoldArgs),
     /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
     #[command(allow_negative_numbers = true)]
     Fk(hand_cmds::FkArgs),
@@ -88,6 +93,7 @@ fn main() -> ExitCode {
         Command::ReachTable(args) => hand_cmds::reach_table(args),
         Command::Plan(args) => plan::run(args),
         Command::Batch(args) => batch::run(args),
+        Command::Manifold(args) => manifold::run(args),
     };
     match result {
         Ok(code) => code,

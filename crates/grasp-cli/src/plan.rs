@@ -34,6 +34,11 @@ pub struct PlanArgs {
     hand: PathBuf,
     #[command(flatten)]
     table: TableArgs,
+    /// Plan with a learned reachability heuristic (Paper D's R, from `grasp manifold evolve`:
+    /// its `heuristic.json`) instead of the k-d table; the realisation starts from the
+    /// heuristic's configuration (`--starts` does not apply).
+    #[arg(long, conflicts_with = "table")]
+    heuristic: Option<PathBuf>,
     /// Friction coefficient µ (planning and the force-closure test of acceptance).
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
@@ -143,21 +148,14 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         12,
         a.seed,
     )?;
-    let th = load_table(
-        "plan",
-        hand,
-        a.table.table.as_deref(),
-        (a.table.samples, a.seed, a.table.no_cache),
-        a.starts,
-        AcceptParams {
-            max_pad_error: a.max_error,
-            max_pad_height: a.max_error,
-            max_penetration: a.max_penetration,
-            max_tip_penetration: a.max_tip_penetration,
-            mu: a.mu,
-            ..Default::default()
-        },
-    )?;
+    let accept = AcceptParams {
+        max_pad_error: a.max_error,
+        max_pad_height: a.max_error,
+        max_penetration: a.max_penetration,
+        max_tip_penetration: a.max_tip_penetration,
+        mu: a.mu,
+        ..Default::default()
+    };
     let (space, graph) = space_and_graph(&cloud, radius, a.tp, a.seed)?;
     let params = PlannerParams {
         mu: a.mu,
@@ -173,18 +171,62 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         Some(p) => Some(grasp_mesh::Mesh::load(p)?.0),
         None => None,
     };
-    let object = match th.prepare_object(&cloud, mesh.as_ref()) {
+    let input = Input {
+        cloud: &cloud,
+        mesh: mesh.as_ref(),
+        space: &space,
+        graph: &graph,
+        params,
+    };
+    match &a.heuristic {
+        Some(path) => {
+            let h = manifold_learn::Heuristic::load(path, &hand)
+                .with_context(|| format!("invalid option --heuristic {}", path.display()))?;
+            let model = manifold_learn::LearnedHand::new(hand, h)?.with_accept_params(accept)?;
+            let hand = model.hand().clone();
+            plan_with(&a, &model, &hand, &input)
+        }
+        None => {
+            let th = load_table(
+                "plan",
+                hand,
+                a.table.table.as_deref(),
+                (a.table.samples, a.seed, a.table.no_cache),
+                a.starts,
+                accept,
+            )?;
+            plan_with(&a, &th, th.hand(), &input)
+        }
+    }
+}
+
+/// What `grasp plan` prepared before choosing the hand model.
+struct Input<'a> {
+    cloud: &'a hfts::PointCloud,
+    mesh: Option<&'a grasp_mesh::Mesh>,
+    space: &'a FingertipSpace,
+    graph: &'a FingertipHierarchy,
+    params: PlannerParams,
+}
+
+/// The search, the printed grasps and the scene, with either hand model.
+fn plan_with<H>(a: &PlanArgs, model: &H, hand: &Hand, input: &Input) -> Result<ExitCode>
+where
+    H: HandModel<Config = Vec<f32>, Object = hand_kin::object::ObjectModel> + Sync,
+{
+    let (cloud, mesh, params) = (input.cloud, input.mesh, input.params);
+    let object = match model.prepare_object(cloud, mesh) {
         Ok(o) => o,
         Err(e) if mesh.is_some() => {
             eprintln!("grasp plan: warning: {e}; judging grasps against the sampled cloud instead");
-            th.prepare_object(&cloud, None)?
+            model.prepare_object(cloud, None)?
         }
         Err(e) => return Err(e.into()),
     };
     let found = hfts::search::search(
-        &space,
-        &graph,
-        &th,
+        input.space,
+        input.graph,
+        model,
         &object,
         params,
         &SearchParams {
@@ -213,7 +255,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         if !(take || (a.keep_rejected && !o.accepted)) {
             continue;
         }
-        println!("{}", grasp_json(&th, k, o, &params));
+        println!("{}", grasp_json(hand, k, o, &params));
     }
     eprintln!(
         "grasp plan: {} of {} grasps accepted in {} attempts, {:.0} ms{}{}",
@@ -233,15 +275,15 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     );
     if let (Some(path), Some(o)) = (&a.out_scene, first) {
         let q: Vec<f64> = o.realisation.config.iter().map(|&x| x as f64).collect();
-        let mut ws = th.hand().workspace();
-        th.hand().forward(&q, &mut ws)?;
+        let mut ws = hand.workspace();
+        hand.forward(&q, &mut ws)?;
         let glb = path
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case("glb"));
         if glb {
-            let meshes = hand_kin::scene::HandMeshes::load(th.hand(), 24)?;
-            let (verts, tris): (Vec<hfts::Vector3>, Vec<[u32; 3]>) = match &mesh {
+            let meshes = hand_kin::scene::HandMeshes::load(hand, 24)?;
+            let (verts, tris): (Vec<hfts::Vector3>, Vec<[u32; 3]>) = match mesh {
                 Some(m) => {
                     let t = m.transform();
                     (
@@ -253,7 +295,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             };
             hand_kin::glb::GraspScene {
                 object: (&verts, &tris),
-                hand: th.hand(),
+                hand,
                 meshes: &meshes,
                 ws: &ws,
                 pose: &o.realisation.pose,
@@ -262,7 +304,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
             }
             .write(path)?;
         } else {
-            write_ply_scene(path, &th, &ws, o, &cloud)?;
+            write_ply_scene(path, hand, &ws, o, cloud)?;
         }
         eprintln!("grasp plan: wrote {}", path.display());
     }
@@ -356,13 +398,13 @@ pub(crate) fn space_and_graph(
 
 /// One planning attempt as a JSON object (the line `grasp plan` and `grasp batch` print).
 pub(crate) fn grasp_json(
-    th: &TableHand,
+    hand: &Hand,
     k: usize,
     o: &PlanOutcome<Vec<f32>>,
     params: &PlannerParams,
 ) -> serde_json::Value {
     let mut joints = Map::new();
-    for (d, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
+    for (d, v) in hand.kin().dofs().iter().zip(&o.realisation.config) {
         joints.insert(d.name.clone(), json!(*v as f64));
     }
     let p = o.realisation.pose;
@@ -395,12 +437,12 @@ pub(crate) fn grasp_json(
 /// The object's points, the hand's shape points coloured by link and contact spheres, as PLY.
 fn write_ply_scene(
     path: &std::path::Path,
-    th: &TableHand,
+    hand: &Hand,
     ws: &hand_kin::model::Workspace,
     o: &PlanOutcome<Vec<f32>>,
     cloud: &hfts::PointCloud,
 ) -> Result<()> {
-    let hp = hand_kin::scene::hand_points(th.hand(), ws, &o.realisation.pose, 0.003);
+    let hp = hand_kin::scene::hand_points(hand, ws, &o.realisation.pose, 0.003);
     let mut pts: Vec<hfts::Vector3> = cloud.points().to_vec();
     let mut colours = vec![[190u8, 190, 190]; pts.len()];
     for (p, l) in hp {

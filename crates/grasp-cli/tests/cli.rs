@@ -886,3 +886,90 @@ fn batch_shards_resume_and_report_bad_objects() {
     assert!(err.contains("output folder"), "{err}");
     std::fs::remove_dir_all(&tmp).ok();
 }
+
+#[test]
+fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!("grasp-manifold-{}", std::process::id()));
+    let objects = dir.join("objects");
+    let state = dir.join("state");
+    std::fs::create_dir_all(&objects).unwrap();
+    std::fs::copy(
+        format!("{root}/fixtures/objects/paper-d/rivella.obj"),
+        objects.join("rivella.obj"),
+    )
+    .unwrap();
+    let urdf = format!("{root}/fixtures/hands/sdh/sdh.urdf");
+    let hand = format!("{root}/fixtures/hands/sdh/sdh.ron");
+    let evolve = |generations: &str| {
+        run(
+            &[
+                "manifold", "evolve", "--urdf", &urdf, "--hand", &hand, "--objects",
+                objects.to_str().unwrap(), "--generations", generations, "--state",
+                state.to_str().unwrap(), "--samples", "2000", "--per-object", "4",
+                "--max-attempts", "16", "--points", "15000",
+            ],
+            "",
+        )
+    };
+    let (code, out, err) = evolve("1");
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out[0]["generation"], 1, "{err}");
+    assert!(state.join("memory.json").exists() && state.join("heuristic.json").exists());
+    let (code, out, err) = evolve("2");
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("resuming at generation 1"), "{err}");
+    assert_eq!(out[0]["generation"], 2);
+    assert_eq!(out[0]["history"].as_array().unwrap().len(), 2);
+    // Asking for fewer generations than the state has: nothing to do.
+    let (code, out, _) = evolve("1");
+    assert_eq!(code, 0);
+    assert_eq!(out[0]["generation"], 2);
+    let heuristic = state.join("heuristic.json");
+    let (code, out, err) = run(
+        &[
+            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
+            &urdf, "--hand", &hand, "--heuristic", heuristic.to_str().unwrap(), "--grasps", "2",
+            "--seed", "3", "--points", "15000",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(out.len(), 2);
+    assert!(out.iter().all(|g| g["accepted"] == true));
+    // A heuristic for another hand, a truncated one, a missing objects folder: clear errors.
+    let (code, _, err) = run(
+        &[
+            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
+            &format!("{root}/fixtures/hands/allegro/allegro_right.urdf"), "--hand",
+            &format!("{root}/fixtures/hands/allegro/allegro_right.ron"), "--heuristic",
+            heuristic.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("made for another hand"), "{err}");
+    let cut = dir.join("cut.json");
+    let bytes = std::fs::read(&heuristic).unwrap();
+    std::fs::write(&cut, &bytes[..1000]).unwrap();
+    let (code, _, err) = run(
+        &[
+            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
+            &urdf, "--hand", &hand, "--heuristic", cut.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("cut.json") && err.contains("truncated"), "{err}");
+    let (code, _, err) = run(
+        &[
+            "manifold", "evolve", "--urdf", &urdf, "--hand", &hand, "--objects",
+            dir.join("absent").to_str().unwrap(), "--generations", "1", "--state",
+            state.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 2);
+    assert!(err.contains("--objects"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
