@@ -904,10 +904,26 @@ fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
     let evolve = |generations: &str| {
         run(
             &[
-                "manifold", "evolve", "--urdf", &urdf, "--hand", &hand, "--objects",
-                objects.to_str().unwrap(), "--generations", generations, "--state",
-                state.to_str().unwrap(), "--samples", "2000", "--per-object", "4",
-                "--max-attempts", "16", "--points", "15000",
+                "manifold",
+                "evolve",
+                "--urdf",
+                &urdf,
+                "--hand",
+                &hand,
+                "--objects",
+                objects.to_str().unwrap(),
+                "--generations",
+                generations,
+                "--state",
+                state.to_str().unwrap(),
+                "--samples",
+                "2000",
+                "--per-object",
+                "4",
+                "--max-attempts",
+                "16",
+                "--points",
+                "15000",
             ],
             "",
         )
@@ -928,9 +944,21 @@ fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
     let heuristic = state.join("heuristic.json");
     let (code, out, err) = run(
         &[
-            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
-            &urdf, "--hand", &hand, "--heuristic", heuristic.to_str().unwrap(), "--grasps", "2",
-            "--seed", "3", "--points", "15000",
+            "plan",
+            "--mesh",
+            &format!("{root}/fixtures/objects/paper-d/rivella.obj"),
+            "--urdf",
+            &urdf,
+            "--hand",
+            &hand,
+            "--heuristic",
+            heuristic.to_str().unwrap(),
+            "--grasps",
+            "2",
+            "--seed",
+            "3",
+            "--points",
+            "15000",
         ],
         "",
     );
@@ -940,9 +968,14 @@ fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
     // A heuristic for another hand, a truncated one, a missing objects folder: clear errors.
     let (code, _, err) = run(
         &[
-            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
-            &format!("{root}/fixtures/hands/allegro/allegro_right.urdf"), "--hand",
-            &format!("{root}/fixtures/hands/allegro/allegro_right.ron"), "--heuristic",
+            "plan",
+            "--mesh",
+            &format!("{root}/fixtures/objects/paper-d/rivella.obj"),
+            "--urdf",
+            &format!("{root}/fixtures/hands/allegro/allegro_right.urdf"),
+            "--hand",
+            &format!("{root}/fixtures/hands/allegro/allegro_right.ron"),
+            "--heuristic",
             heuristic.to_str().unwrap(),
         ],
         "",
@@ -954,17 +987,36 @@ fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
     std::fs::write(&cut, &bytes[..1000]).unwrap();
     let (code, _, err) = run(
         &[
-            "plan", "--mesh", &format!("{root}/fixtures/objects/paper-d/rivella.obj"), "--urdf",
-            &urdf, "--hand", &hand, "--heuristic", cut.to_str().unwrap(),
+            "plan",
+            "--mesh",
+            &format!("{root}/fixtures/objects/paper-d/rivella.obj"),
+            "--urdf",
+            &urdf,
+            "--hand",
+            &hand,
+            "--heuristic",
+            cut.to_str().unwrap(),
         ],
         "",
     );
     assert_eq!(code, 2);
-    assert!(err.contains("cut.json") && err.contains("truncated"), "{err}");
+    assert!(
+        err.contains("cut.json") && err.contains("truncated"),
+        "{err}"
+    );
     let (code, _, err) = run(
         &[
-            "manifold", "evolve", "--urdf", &urdf, "--hand", &hand, "--objects",
-            dir.join("absent").to_str().unwrap(), "--generations", "1", "--state",
+            "manifold",
+            "evolve",
+            "--urdf",
+            &urdf,
+            "--hand",
+            &hand,
+            "--objects",
+            dir.join("absent").to_str().unwrap(),
+            "--generations",
+            "1",
+            "--state",
             state.to_str().unwrap(),
         ],
         "",

@@ -144,13 +144,41 @@ impl Scaling {
     }
 }
 
-/// A trained regression forest.
+/// A trained regression forest. Deserialising checks its structure (dimensions, child and leaf
+/// indices, positive factors), so a damaged file is an error, not a panic at query time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawForest")]
 pub struct Forest {
     input: Scaling,
     output: Scaling,
     trees: Vec<Tree>,
     params: ForestParams,
+}
+
+#[derive(Deserialize)]
+struct RawForest {
+    input: Scaling,
+    output: Scaling,
+    trees: Vec<Tree>,
+    params: ForestParams,
+}
+
+impl TryFrom<RawForest> for Forest {
+    type Error = String;
+    fn try_from(r: RawForest) -> Result<Self, String> {
+        let f = Forest {
+            input: r.input,
+            output: r.output,
+            trees: r.trees,
+            params: r.params,
+        };
+        f.validate()?;
+        Ok(f)
+    }
+}
+
+fn positive_factor(l: &[f64], d: usize) -> bool {
+    l.len() == d * d && l.iter().all(|v| v.is_finite()) && (0..d).all(|i| l[i * d + i] > 0.0)
 }
 
 /// Scratch for allocation-free queries ([`Forest::query_into`]).
@@ -175,6 +203,66 @@ pub struct TreePosterior {
 }
 
 impl Forest {
+    /// Checks the structure: what deserialisation relies on.
+    fn validate(&self) -> Result<(), String> {
+        let (p, q) = (self.input.mean.len(), self.output.mean.len());
+        if p == 0 || q == 0 || self.trees.is_empty() {
+            return Err("a forest needs inputs, outputs and at least one tree".into());
+        }
+        for s in [&self.input, &self.output] {
+            if s.scale.len() != s.mean.len()
+                || !s.mean.iter().all(|v| v.is_finite())
+                || !s.scale.iter().all(|v| v.is_finite() && *v > 0.0)
+            {
+                return Err("a scaling with a bad length, value or scale".into());
+            }
+        }
+        for (t, tree) in self.trees.iter().enumerate() {
+            if tree.nodes.is_empty() {
+                return Err(format!("tree {t} has no nodes"));
+            }
+            for (i, n) in tree.nodes.iter().enumerate() {
+                match *n {
+                    Node::Split {
+                        feature,
+                        threshold,
+                        left,
+                        right,
+                    } => {
+                        // Children come after their parent: no cycles.
+                        let ok = (feature as usize) < p
+                            && threshold.is_finite()
+                            && (left as usize) > i
+                            && (right as usize) > i
+                            && (left as usize) < tree.nodes.len()
+                            && (right as usize) < tree.nodes.len();
+                        if !ok {
+                            return Err(format!("tree {t}, node {i}: a split out of range"));
+                        }
+                    }
+                    Node::Leaf(l) if (l as usize) >= tree.leaves.len() => {
+                        return Err(format!("tree {t}, node {i}: no leaf {l}"));
+                    }
+                    Node::Leaf(_) => {}
+                }
+            }
+            for (k, leaf) in tree.leaves.iter().enumerate() {
+                let fdim = leaf.features();
+                let ok = leaf.centre.len() == p
+                    && leaf.weights.len() == fdim * q
+                    && leaf.weights.iter().all(|v| v.is_finite())
+                    && leaf.centre.iter().all(|v| v.is_finite())
+                    && leaf.covariance.len() == q * q
+                    && positive_factor(&leaf.chol_a, fdim)
+                    && positive_factor(&leaf.chol_cov, q);
+                if !ok {
+                    return Err(format!("tree {t}, leaf {k}: inconsistent model"));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Trains a forest from `inputs` to `outputs` (the same number of samples, at least one).
     pub fn fit(
         inputs: &Samples,
