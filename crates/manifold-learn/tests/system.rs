@@ -190,7 +190,8 @@ fn files_are_versioned_and_refused_when_foreign() {
     let hand = sdh();
     let col = CollisionModel::new(hand.kin()).unwrap();
     let mut m = Memory::bootstrap(&hand, &col, 300, 4).unwrap();
-    m.add_experience(&m.manifold.row(3).to_vec()).unwrap();
+    let q3 = m.manifold.row(3).to_vec();
+    m.add_experience(&q3).unwrap();
     let path = tmp("memory.json");
     m.save(&path, &hand).unwrap();
     assert_eq!(Memory::load(&path, &hand).unwrap(), m);
