@@ -61,6 +61,35 @@ struct Run {
     /// Per evaluated object: accepted share per generation.
     acc: Vec<Vec<f64>>,
     seconds: f64,
+    /// D-fig9 (balanced run only): per evaluated object, (R, R*) summaries.
+    star: Vec<Option<(Summary, Summary)>>,
+    /// Executed grasps R* was trained on.
+    star_trained: usize,
+}
+
+/// One heuristic's trials on one object, summarised.
+#[derive(Debug, Clone, Serialize)]
+struct Summary {
+    eps_mm: f64,
+    realised_q: f64,
+    executed: f64,
+    ms_per_grasp: f64,
+}
+
+fn summary(tr: &[manifold_learn::execute::Trial]) -> Summary {
+    let e: Vec<f64> = tr.iter().map(|t| t.positioning_error * 1e3).collect();
+    let q: Vec<f64> = tr
+        .iter()
+        .filter(|t| t.accepted)
+        .filter_map(|t| t.realised_q)
+        .collect();
+    let ms: Vec<f64> = tr.iter().map(|t| t.seconds * 1e3).collect();
+    Summary {
+        eps_mm: median(&e).unwrap_or(f64::NAN),
+        realised_q: median(&q).unwrap_or(f64::NAN),
+        executed: tr.iter().filter(|t| t.accepted).count() as f64 / tr.len().max(1) as f64,
+        ms_per_grasp: ms.iter().sum::<f64>() / ms.len().max(1) as f64,
+    }
 }
 
 pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Result<()> {
@@ -172,7 +201,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             eps: vec![Vec::new(); EVAL.len()],
             acc: vec![Vec::new(); EVAL.len()],
             seconds: 0.0,
+            star: Vec::new(),
+            star_trained: 0,
         };
+        // Executed grasps of the whole run (configuration, r, Qµ): R*'s training set.
+        let (mut ex_q, mut ex_r, mut ex_quality) = (Vec::new(), Vec::new(), Vec::new());
         let pb = bar(cfg.generations, &format!("Paper D, {label} evolution"));
         for g in 0..=cfg.generations {
             if evaluate {
@@ -203,6 +236,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             let mut got = 0;
             for o in train {
                 let tr = evo.gather(std::slice::from_ref(o), cfg.seed + g as u64)?;
+                for t in tr.iter().flatten().filter(|t| t.accepted) {
+                    ex_q.extend_from_slice(&t.executed);
+                    ex_r.push(t.r);
+                    ex_quality.push(t.q);
+                }
                 tried += tr.iter().map(|v| v.len()).sum::<usize>();
                 got += tr
                     .iter()
@@ -224,6 +262,40 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             pb.inc(1);
         }
         pb.finish_and_clear();
+        if evaluate && !ex_r.is_empty() {
+            // D-fig9: R against R* (trained on every grasp executed during the run).
+            let hand = evo.hand().hand();
+            let configs = manifold_learn::Samples::new(hand.dof_count(), ex_q.clone())?;
+            run.star_trained = ex_r.len();
+            let star = manifold_learn::star::Star::train(
+                hand,
+                &configs,
+                &ex_r,
+                &ex_quality,
+                &evo.params().forest,
+            )?;
+            for o in &objects {
+                run.star.push(match o {
+                    None => None,
+                    Some(o) => {
+                        let seed = cfg.seed ^ 0xd9;
+                        let with_r = evo.evaluate(o, cfg.eval_trials, seed)?;
+                        let sh = manifold_learn::star::StarHand::new(evo.hand(), &star, o.com)?;
+                        let with_star = trials(
+                            &sh,
+                            hand,
+                            &o.input,
+                            &o.com,
+                            evo.params().planner,
+                            cfg.eval_trials,
+                            cfg.eval_trials,
+                            seed,
+                        )?;
+                        Some((summary(&with_r), summary(&with_star)))
+                    }
+                });
+            }
+        }
         run.seconds = t.elapsed().as_secs_f64();
         runs.push(run);
     }
@@ -425,13 +497,74 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          `√Σ‖p_i − c_i‖²` for the heuristic's configuration rigidly fitted onto the planned contacts, before the \
          realisation's post-optimisation.",
     );
+    // D-fig9.
+    rep.h2("D-fig9 — R against R* (balanced evolution's last generation)");
+    let mut rows = Vec::new();
+    for (k, name) in EVAL.iter().enumerate() {
+        let Some(Some((a, b))) = bal.star.get(k) else {
+            continue;
+        };
+        rows.push(vec![
+            name.to_string(),
+            format!("{} / {}", f(a.eps_mm, 1), f(b.eps_mm, 1)),
+            format!("{} / {}", f(a.realised_q, 3), f(b.realised_q, 3)),
+            format!(
+                "{} / {}",
+                f(100.0 * a.executed, 0),
+                f(100.0 * b.executed, 0)
+            ),
+            format!("{} / {}", f(a.ms_per_grasp, 1), f(b.ms_per_grasp, 1)),
+        ]);
+        rep.set(&format!("d_fig9.{name}.eps_r_mm"), a.eps_mm);
+        rep.set(&format!("d_fig9.{name}.eps_star_mm"), b.eps_mm);
+        rep.set(
+            &format!("d_fig9.{name}.ms_ratio_star_over_r"),
+            b.ms_per_grasp / a.ms_per_grasp,
+        );
+    }
+    rep.table(
+        &[
+            "object",
+            "ε R / R* (mm)",
+            "Qµ at realised contacts, R / R*",
+            "executed % R / R*",
+            "ms per grasp R / R*",
+        ],
+        &rows,
+    );
+    let ratios: Vec<f64> = bal
+        .star
+        .iter()
+        .flatten()
+        .map(|(a, b)| b.ms_per_grasp / a.ms_per_grasp)
+        .filter(|v| v.is_finite())
+        .collect();
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    rep.p(&format!(
+        "Paper D: with R* the grasps keep the same positioning error and quality while planning takes 2/3–3/4 \
+         less time (0.22–0.37 s), because R* replaces the analytic Q1 evaluation. Ours: R* is trained on the \
+         {} grasps the balanced run executed, and its density, normalised to Qµ's scale (`manifold_learn::star`), \
+         replaces Qµ in θ = Q − αR; executability is still judged by the hand's acceptance test, force closure \
+         included. Measured: R*'s time per grasp is {}–{}× R's. Our analytic Qµ costs about a microsecond (the \
+         Speed section), so skipping it is not where time goes: differences come from how soon each search \
+         meets its stop test and from the realisation. Where R* executes fewer grasps or lower Qµ, its \
+         training set is small (quick mode) and its density favours the experiences' codes over force \
+         closure on a new object.",
+        bal.star_trained,
+        f(lo, 2),
+        f(hi, 2)
+    ));
     rep.data.insert(
         "paper_d".into(),
         serde_json::json!({
             "runs": runs.iter().map(|r| serde_json::json!({
                 "label": r.label, "beta": r.beta, "new_samples": r.new_samples,
                 "components": r.components, "eps_mm": r.eps, "executed_share": r.acc,
-                "seconds": r.seconds,
+                "seconds": r.seconds, "r_vs_star": r.star,
             })).collect::<Vec<_>>(),
             "table_eps_mm": table_eps,
             "objects": EVAL,

@@ -130,7 +130,8 @@ pub struct PlanOutcome<C> {
     pub contacts: Vec<Vector3>,
     /// Outward surface normals at the contacts.
     pub normals: Vec<Vector3>,
-    /// Qµ of the contacts.
+    /// Qµ of the contacts (the hand's learned estimate instead, when it gives one:
+    /// [`HandModel::quality_estimate`]).
     pub q: f64,
     /// Reachability residual R.
     pub residual: f64,
@@ -325,8 +326,11 @@ impl<'a, H: HandModel> Planner<'a, H> {
         let mut targets = std::mem::take(&mut self.targets);
         targets.clear();
         targets.extend(tuple.iter().map(|&id| self.hfts.graph.node(id).target()));
-        let q = self.quality(&targets);
         let reach = self.hand.reachability(&targets)?;
+        let q = match self.hand.quality_estimate(&targets, &reach)? {
+            Some(q) => q,
+            None => self.quality(&targets),
+        };
         self.targets = targets;
         let theta = q - self.params.alpha * reach.residual;
         let w = if self.params.use_penalty {

@@ -28,8 +28,10 @@ pub struct Trial {
     pub positioning_error: f64,
     /// The planner's reachability residual.
     pub residual: f64,
-    /// Qµ of the planned contacts.
+    /// Qµ of the planned contacts (a learned hand's estimate when it gives one).
     pub q: f64,
+    /// Qµ at the realised contacts, as the acceptance test measured it.
+    pub realised_q: Option<f64>,
     /// Distance from the object's centre of mass to the contacts' centre (R*'s `r`), metres.
     pub r: f64,
     /// Planning and realisation time, seconds.
@@ -134,6 +136,7 @@ where
             executed: o.realisation.config.iter().map(|&x| x as f64).collect(),
             residual: o.residual,
             q: o.q,
+            realised_q: o.realisation.contact_quality,
             r: (centre - com).norm(),
             seconds: o.seconds,
             failure: o.realisation.failure.as_ref().map(|f| f.to_string()),

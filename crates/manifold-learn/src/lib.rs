@@ -25,6 +25,7 @@ pub mod heuristic;
 pub mod memory;
 mod persist;
 mod samples;
+pub mod star;
 
 pub use dream::{DreamParams, dream};
 pub use error::LearnError;

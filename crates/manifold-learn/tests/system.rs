@@ -243,3 +243,75 @@ fn files_are_versioned_and_refused_when_foreign() {
     .unwrap();
     assert!(LearnedHand::new(hand, wrong).is_err());
 }
+
+#[test]
+fn r_star_scores_experienced_grasps_above_novel_ones() {
+    use hfts::hand::{HandModel, Target};
+    use manifold_learn::star::{Star, StarHand};
+    let hand = sdh();
+    let col = CollisionModel::new(hand.kin()).unwrap();
+    // "Experiences": configurations near one grasp type, with r = 2 cm and Qµ = 0.1.
+    let m = Memory::bootstrap(&hand, &col, 4000, 5).unwrap();
+    let base = m.manifold.row(0).to_vec();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(8);
+    let mut rows = Vec::new();
+    for _ in 0..300 {
+        let mut q: Vec<f64> = base
+            .iter()
+            .map(|v| v + 0.05 * rand::Rng::sample::<f64, _>(&mut rng, rand_distr::StandardNormal))
+            .collect();
+        hand.clamp(&mut q);
+        rows.push(q);
+    }
+    let configs = Samples::from_rows(hand.dof_count(), &rows).unwrap();
+    let r = vec![0.02; configs.len()];
+    let q = vec![0.1; configs.len()];
+    let star = Star::train(&hand, &configs, &r, &q, &ForestParams::default()).unwrap();
+    assert!((star.quality_ref - 0.1).abs() < 1e-12);
+    let lh = LearnedHand::new(
+        hand.clone(),
+        Heuristic::train(&hand, &m.manifold, &ForestParams::default()).unwrap(),
+    )
+    .unwrap();
+    // Contacts where an experience's pads are (object frame = hand frame, centre of mass 2 cm
+    // from their centre), against contacts of a configuration far from every experience.
+    let targets_of = |q: &[f64]| -> Vec<Target> {
+        let mut ws = hand.workspace();
+        hand.forward(q, &mut ws).unwrap();
+        hand.grasp()
+            .iter()
+            .map(|&t| {
+                let tp = hand.tip(t, &ws);
+                Target {
+                    position: tp.position,
+                    normal: -tp.normal,
+                }
+            })
+            .collect()
+    };
+    let t_in = targets_of(configs.row(0));
+    let centre = t_in.iter().map(|t| t.position).sum::<hfts::Vector3>() / 3.0;
+    let com = centre + hfts::Vector3::new(0.02, 0.0, 0.0);
+    let sh = StarHand::new(&lh, &star, com).unwrap();
+    let far = (0..m.manifold.len())
+        .max_by(|&a, &b| {
+            let d = |i: usize| {
+                m.manifold
+                    .row(i)
+                    .iter()
+                    .zip(&base)
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum::<f64>()
+            };
+            d(a).total_cmp(&d(b))
+        })
+        .unwrap();
+    let t_out = targets_of(m.manifold.row(far));
+    let score = |t: &[Target]| {
+        let reach = sh.reachability(t).unwrap();
+        sh.quality_estimate(t, &reach).unwrap().unwrap()
+    };
+    let (a, b) = (score(&t_in), score(&t_out));
+    assert!(a.is_finite() && b.is_finite() && a <= 0.4 + 1e-12 && b >= 0.0);
+    assert!(a > b, "experienced {a} vs novel {b}");
+}

@@ -224,6 +224,19 @@ pub trait HandModel: Send + Sync {
         Ok(Box::new(Forward { hand: self, bound }))
     }
 
+    /// A learned estimate of the grasp's quality that replaces Qµ in the planner's objective
+    /// `θ = Q − αR` (D §3.4's `R*`), given the contacts and their reachability answer; `None`
+    /// (the default) keeps the analytic Qµ. Acceptance is not affected: the hand's own test
+    /// still checks force closure at the realised contacts.
+    fn quality_estimate(
+        &self,
+        targets: &[Target],
+        reach: &Reach<Self::Config>,
+    ) -> Result<Option<f64>, HftsError> {
+        let _ = (targets, reach);
+        Ok(None)
+    }
+
     /// Realises the grasp from the configuration a query returned: hand pose, joints, errors,
     /// the collision verdict against `object` and, in [`Realisation::failure`], whether the hand
     /// can execute it.
