@@ -15,6 +15,7 @@ use hand_kin::reach::{TableHand, TableParams};
 use manifold_learn::dream::DreamParams;
 use manifold_learn::evolve::{Evolution, EvolveParams, Object};
 use manifold_learn::execute::trials;
+use plotters::style::Color as _;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -38,6 +39,11 @@ pub struct Config {
     pub max_components: usize,
     /// Points sampled per object.
     pub points: usize,
+    /// D-fig4b: experiences per object drawn uniformly from this range each generation (D:
+    /// 10–30).
+    pub random_per_object: (usize, usize),
+    /// D-fig8: generations after adding rivellabig, then again after adding the disk.
+    pub phase_generations: usize,
 }
 
 impl crate::report::Seeded for Config {
@@ -48,6 +54,8 @@ impl crate::report::Seeded for Config {
 
 const TRAIN: [&str; 2] = ["rivella", "box"];
 const EVAL: [&str; 6] = ["rivella", "box", "pen", "jug", "ball", "key"];
+/// D-fig8's objects: the two trained on, then the two added.
+const PHASES: [&str; 4] = ["rivella", "box", "rivellabig", "disk"];
 
 struct Run {
     label: &'static str,
@@ -65,6 +73,13 @@ struct Run {
     star: Vec<Option<(Summary, Summary)>>,
     /// Executed grasps R* was trained on.
     star_trained: usize,
+    /// The manifold after the last generation and the experiences that made it (D-fig4).
+    last_manifold: Option<manifold_learn::Samples>,
+    last_experiences: Option<manifold_learn::Samples>,
+    /// D-fig8 (balanced run only): per PHASES object, ε (mm) per generation after the first
+    /// phase, and the generations at which objects were added.
+    phase_eps: Vec<Vec<f64>>,
+    phase_executed: Vec<Vec<f64>>,
 }
 
 /// One heuristic's trials on one object, summarised.
@@ -108,6 +123,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let load_hand = || Hand::load(&hand_path("sdh.urdf"), &hand_path("sdh.ron"));
     let meshes: Vec<(String, Mesh)> = EVAL
         .iter()
+        .chain(&PHASES[2..])
         .map(|n| {
             let p = root.join(format!("fixtures/objects/paper-d/{n}.obj"));
             Mesh::load(&p)
@@ -135,10 +151,15 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let mut runs = Vec::new();
     let mut table_eps: Vec<Option<f64>> = Vec::new();
     let mut skipped: Vec<(String, String)> = Vec::new();
-    for (label, preset) in [
-        ("balanced", DreamParams::balanced as fn() -> DreamParams),
-        ("aggressive", DreamParams::aggressive),
-        ("conservative", DreamParams::conservative),
+    for (label, preset, random) in [
+        (
+            "balanced",
+            DreamParams::balanced as fn() -> DreamParams,
+            false,
+        ),
+        ("balanced, random |M_E|", DreamParams::balanced, true),
+        ("aggressive", DreamParams::aggressive, false),
+        ("conservative", DreamParams::conservative, false),
     ] {
         let t = Instant::now();
         let p = params(preset);
@@ -147,7 +168,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         let evaluate = label == "balanced";
         let mut objects: Vec<Option<Object>> = Vec::new();
         for (name, mesh) in &meshes {
-            if !evaluate && !TRAIN.contains(&name.as_str()) {
+            let needed = TRAIN.contains(&name.as_str())
+                || (evaluate && (EVAL.contains(&name.as_str()) || PHASES.contains(&name.as_str())));
+            if !needed {
                 objects.push(None);
                 continue;
             }
@@ -171,7 +194,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                     ..Default::default()
                 },
             )?;
-            for o in &objects {
+            for o in objects.iter().take(EVAL.len()) {
                 table_eps.push(match o {
                     None => None,
                     Some(o) => {
@@ -203,13 +226,18 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             seconds: 0.0,
             star: Vec::new(),
             star_trained: 0,
+            last_manifold: None,
+            last_experiences: None,
+            phase_eps: vec![Vec::new(); PHASES.len()],
+            phase_executed: vec![Vec::new(); PHASES.len()],
         };
+        let mut pick = grasp_wrench::sampling::task_rng(cfg.seed, 0x4b);
         // Executed grasps of the whole run (configuration, r, Qµ): R*'s training set.
         let (mut ex_q, mut ex_r, mut ex_quality) = (Vec::new(), Vec::new(), Vec::new());
         let pb = bar(cfg.generations, &format!("Paper D, {label} evolution"));
         for g in 0..=cfg.generations {
             if evaluate {
-                for (k, o) in objects.iter().enumerate() {
+                for (k, o) in objects.iter().enumerate().take(EVAL.len()) {
                     let Some(o) = o else {
                         run.eps[k].push(f64::NAN);
                         run.acc[k].push(f64::NAN);
@@ -235,6 +263,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             let mut tried = 0;
             let mut got = 0;
             for o in train {
+                if random {
+                    let (lo, hi) = cfg.random_per_object;
+                    evo.set_per_object(rand::Rng::random_range(&mut pick, lo..=hi.max(lo)));
+                }
                 let tr = evo.gather(std::slice::from_ref(o), cfg.seed + g as u64)?;
                 for t in tr.iter().flatten().filter(|t| t.accepted) {
                     ex_q.extend_from_slice(&t.executed);
@@ -244,7 +276,12 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 tried += tr.iter().map(|v| v.len()).sum::<usize>();
                 got += tr
                     .iter()
-                    .map(|v| v.iter().filter(|t| t.accepted).count().min(cfg.per_object))
+                    .map(|v| {
+                        v.iter()
+                            .filter(|t| t.accepted)
+                            .count()
+                            .min(evo.params().per_object)
+                    })
                     .sum::<usize>();
             }
             run.gather_acc.push((got, tried));
@@ -254,6 +291,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 run.components.push(0);
                 run.dream_s.push(0.0);
             } else {
+                if g + 1 == cfg.generations {
+                    run.last_experiences = Some(evo.memory().experiences.clone());
+                }
                 let d = evo.dream()?;
                 run.new_samples.push(d.record.new_samples);
                 run.components.push(d.record.components);
@@ -262,6 +302,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             pb.inc(1);
         }
         pb.finish_and_clear();
+        run.last_manifold = Some(evo.memory().manifold.clone());
         if evaluate && !ex_r.is_empty() {
             // D-fig9: R against R* (trained on every grasp executed during the run).
             let hand = evo.hand().hand();
@@ -296,8 +337,131 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 });
             }
         }
+        if evaluate {
+            // D-fig8: add rivellabig, then the disk, to the training objects.
+            let find = |n: &str| {
+                meshes
+                    .iter()
+                    .position(|(m, _)| m == n)
+                    .and_then(|i| objects[i].as_ref())
+            };
+            let pb = bar(2 * cfg.phase_generations, "Paper D, new objects");
+            let mut g = cfg.generations;
+            // Generation `cfg.generations` (rivella and box only so far), then
+            // `phase_generations` with rivellabig added, then as many with the disk too.
+            for phase in 0..=2 {
+                let steps = if phase == 0 { 1 } else { cfg.phase_generations };
+                for _ in 0..steps {
+                    if phase > 0 {
+                        for n in &PHASES[..2 + phase] {
+                            if let Some(o) = find(n) {
+                                evo.gather(std::slice::from_ref(o), cfg.seed + g as u64)?;
+                            }
+                        }
+                        if !evo.memory().experiences.is_empty() {
+                            evo.dream()?;
+                        }
+                        g += 1;
+                        pb.inc(1);
+                    }
+                    for (k, n) in PHASES.iter().enumerate() {
+                        let (e, x) = match find(n) {
+                            Some(o) => {
+                                let tr =
+                                    evo.evaluate(o, cfg.eval_trials, cfg.seed + 2000 + g as u64)?;
+                                let e: Vec<f64> =
+                                    tr.iter().map(|t| t.positioning_error * 1e3).collect();
+                                (
+                                    median(&e).unwrap_or(f64::NAN),
+                                    tr.iter().filter(|t| t.accepted).count() as f64
+                                        / tr.len().max(1) as f64,
+                                )
+                            }
+                            None => (f64::NAN, f64::NAN),
+                        };
+                        run.phase_eps[k].push(e);
+                        run.phase_executed[k].push(x);
+                    }
+                }
+            }
+            pb.finish_and_clear();
+        }
         run.seconds = t.elapsed().as_secs_f64();
         runs.push(run);
+    }
+
+    // D-fig4.
+    rep.h2("D-fig4 — the evolved manifolds, projected on two principal components");
+    if let Some(basis) = runs[0].last_manifold.as_ref().map(pca2) {
+        let (axes, mean, captured) = basis;
+        let project = |q: &[f64]| -> (f64, f64) {
+            let c: Vec<f64> = q.iter().zip(&mean).map(|(a, b)| a - b).collect();
+            (
+                c.iter().zip(&axes[0]).map(|(a, b)| a * b).sum(),
+                c.iter().zip(&axes[1]).map(|(a, b)| a * b).sum(),
+            )
+        };
+        let mut panels = Vec::new();
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        let mut layers_of = Vec::new();
+        for r in &runs {
+            let m = r
+                .last_manifold
+                .as_ref()
+                .expect("every run ends with a manifold");
+            let step = (m.len() / 1500).max(1);
+            let pts: Vec<(f64, f64)> = m.rows().step_by(step).map(project).collect();
+            let ex: Vec<(f64, f64)> = r
+                .last_experiences
+                .as_ref()
+                .map(|e| e.rows().map(project).collect())
+                .unwrap_or_default();
+            for p in pts.iter().chain(&ex) {
+                lo = (lo.0.min(p.0), lo.1.min(p.1));
+                hi = (hi.0.max(p.0), hi.1.max(p.1));
+            }
+            layers_of.push((r.label, r.beta, pts, ex));
+        }
+        for (label, beta, pts, ex) in layers_of {
+            panels.push(plot::Panel {
+                title: format!("{label} (β = {beta})"),
+                x_desc: "PC 1".into(),
+                y_desc: "PC 2".into(),
+                x_range: (lo.0, hi.0),
+                y_range: (lo.1, hi.1),
+                layers: vec![
+                    plot::Layer {
+                        name: "M_M".into(),
+                        points: pts,
+                        color: plot::PALETTE[5].mix(0.35),
+                        size: 1,
+                    },
+                    plot::Layer {
+                        name: "last experiences M_E".into(),
+                        points: ex,
+                        color: plot::PALETTE[0].mix(0.9),
+                        size: 3,
+                    },
+                ],
+                segments: vec![],
+                polygons: vec![],
+            });
+        }
+        plot::scatter(&out.join("d_fig4.svg"), &panels, 2)?;
+        rep.figure("d_fig4.svg", "D-fig4");
+        rep.p(&format!(
+            "One PCA on the balanced run's last manifold for all four panels; its first two components capture \
+             {:.0} % of the variance (D: 78 % on its 100th generation). Grey: M_M (one sample in {}); blue: the \
+             experiences of the last generation. D's panels show the manifolds concentrating around the \
+             experiences, fastest for the aggressive β; ours after {} generations.",
+            100.0 * captured,
+            (runs[0].last_manifold.as_ref().map_or(1, |m| m.len()) / 1500).max(1),
+            cfg.generations
+        ));
+        rep.set("d_fig4.captured", captured);
     }
 
     // D-fig6.
@@ -497,6 +661,89 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          `√Σ‖p_i − c_i‖²` for the heuristic's configuration rigidly fitted onto the planned contacts, before the \
          realisation's post-optimisation.",
     );
+    // D-fig8.
+    rep.h2("D-fig8 — new objects: rivellabig, then the disk");
+    let g0 = cfg.generations;
+    let n8 = bal.phase_eps.first().map_or(0, |v| v.len());
+    let series: Vec<plot::Series> = PHASES
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| bal.phase_eps[*k].iter().any(|v| v.is_finite()))
+        .map(|(k, n)| plot::Series {
+            name: n.to_string(),
+            points: bal.phase_eps[k]
+                .iter()
+                .enumerate()
+                .map(|(i, &e)| ((g0 + i) as f64, e))
+                .collect(),
+            err: None,
+            color: plot::PALETTE[k],
+        })
+        .collect();
+    let ymax = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, f64::max)
+        * 1.1;
+    plot::line_chart(
+        &out.join("d_fig8.svg"),
+        &[(
+            format!(
+                "median ε; rivellabig added after gen {g0}, the disk after gen {}",
+                g0 + cfg.phase_generations
+            ),
+            (g0 as f64 - 0.2, (g0 + n8.saturating_sub(1)) as f64 + 0.2),
+            (0.0, ymax),
+        )],
+        "generation",
+        "ε (mm)",
+        &series,
+    )?;
+    rep.figure("d_fig8.svg", "D-fig8");
+    let at = |k: usize, i: usize| bal.phase_eps[k].get(i).copied().unwrap_or(f64::NAN);
+    let ex = |k: usize, i: usize| bal.phase_executed[k].get(i).copied().unwrap_or(f64::NAN);
+    let (i1, i2) = (cfg.phase_generations, n8.saturating_sub(1));
+    let rows: Vec<Vec<String>> = PHASES
+        .iter()
+        .enumerate()
+        .map(|(k, n)| {
+            vec![
+                n.to_string(),
+                f(at(k, 0), 1),
+                f(at(k, i1), 1),
+                f(at(k, i2), 1),
+                format!(
+                    "{} / {} / {}",
+                    f(100.0 * ex(k, 0), 0),
+                    f(100.0 * ex(k, i1), 0),
+                    f(100.0 * ex(k, i2), 0)
+                ),
+            ]
+        })
+        .collect();
+    rep.table(
+        &[
+            "object",
+            &format!("ε gen {g0} (mm)"),
+            &format!("ε gen {} (mm)", g0 + i1),
+            &format!("ε gen {} (mm)", g0 + i2),
+            "executed % at those generations",
+        ],
+        &rows,
+    );
+    for (k, n) in PHASES.iter().enumerate() {
+        rep.set(&format!("d_fig8.{n}.eps_start_mm"), at(k, 0));
+        rep.set(&format!("d_fig8.{n}.eps_end_mm"), at(k, i2));
+    }
+    rep.p(&format!(
+        "Paper D: the error on rivellabig (× 4) starts large, falls as its experiences arrive and the manifold \
+         is stable again 26 generations later; the disk, which needs the SDH's coupled joint wide open, repeats \
+         the pattern; the old objects do not regress. Ours: {} generations per new object. A new object on which \
+         the hand executes no grasp adds no experience, and its error cannot fall.",
+        cfg.phase_generations
+    ));
+
     // D-fig9.
     rep.h2("D-fig9 — R against R* (balanced evolution's last generation)");
     let mut rows = Vec::new();
@@ -565,6 +812,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 "label": r.label, "beta": r.beta, "new_samples": r.new_samples,
                 "components": r.components, "eps_mm": r.eps, "executed_share": r.acc,
                 "seconds": r.seconds, "r_vs_star": r.star,
+                "phase_eps_mm": r.phase_eps, "phase_executed": r.phase_executed,
             })).collect::<Vec<_>>(),
             "table_eps_mm": table_eps,
             "objects": EVAL,
@@ -575,4 +823,33 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         t0.elapsed().as_secs_f64()
     ));
     Ok(())
+}
+
+/// The first two principal axes of `m`, its mean and the share of variance they capture.
+fn pca2(m: &manifold_learn::Samples) -> ([Vec<f64>; 2], Vec<f64>, f64) {
+    let d = m.dim();
+    let mean = m.mean();
+    let mut c = nalgebra::DMatrix::<f64>::zeros(d, d);
+    for q in m.rows() {
+        let v = nalgebra::DVector::from_iterator(d, q.iter().zip(&mean).map(|(a, b)| a - b));
+        c += &v * v.transpose();
+    }
+    c /= m.len().max(1) as f64;
+    let e = nalgebra::SymmetricEigen::new(c);
+    let mut idx: Vec<usize> = (0..d).collect();
+    idx.sort_by(|a, b| e.eigenvalues[*b].total_cmp(&e.eigenvalues[*a]));
+    let total: f64 = e.eigenvalues.iter().map(|v| v.max(0.0)).sum();
+    let axis = |i: usize| {
+        e.eigenvectors
+            .column(idx[i])
+            .iter()
+            .copied()
+            .collect::<Vec<f64>>()
+    };
+    let captured = if total > 0.0 {
+        (e.eigenvalues[idx[0]].max(0.0) + e.eigenvalues[idx[1.min(d - 1)]].max(0.0)) / total
+    } else {
+        0.0
+    };
+    ([axis(0), axis(1.min(d - 1))], mean, captured)
 }

@@ -100,6 +100,12 @@ impl Evolution {
         &self.params
     }
 
+    /// Changes the experiences gathered per object from the next [`Evolution::gather`] on (D
+    /// Fig. 4b draws `|M_E|` at random per generation).
+    pub fn set_per_object(&mut self, n: usize) {
+        self.params.per_object = n.max(1);
+    }
+
     /// Prepares a mesh (metres) for planning with this hand.
     pub fn prepare(&self, name: &str, mesh: &Mesh) -> Result<Object, LearnError> {
         let input = prepare_mesh(
