@@ -2,7 +2,8 @@
 //!
 //! Python bindings of the toolkit (`import dexgrasp`): grasp quality batched over numpy arrays
 //! (Qµ, Q̃µ, force closure, the critical friction coefficient), meshes and Paper B's multilevel
-//! contact optimisation, and URDF hands (forward kinematics, fingertips). Every Rust error
+//! contact optimisation, URDF hands (forward kinematics, fingertips) and Gaussian mixtures
+//! (Paper D's EM with BIC selection, sampling, regression). Every Rust error
 //! becomes a `dexgrasp.DexgraspError` (a `ValueError`) carrying the Rust message; long calls
 //! release the interpreter (`Python::detach`) and run on rayon's threads.
 //!
@@ -38,6 +39,9 @@ type MeshArrays<'py> = (
 
 /// Two `(n, 3)` arrays.
 type Pair<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
+/// Conditional means `(m, k)` and covariances `(m, k, k)`.
+type Regression<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, numpy::PyArray3<f64>>);
 
 fn err(e: impl std::fmt::Display) -> PyErr {
     DexgraspError::new_err(e.to_string())
@@ -502,6 +506,166 @@ impl HandPlanner {
     }
 }
 
+fn samples(x: PyReadonlyArray2<'_, f64>) -> PyResult<manifold_learn::Samples> {
+    let a = x.as_array();
+    let (n, d) = a.dim();
+    let data: Vec<f64> = a.iter().copied().collect();
+    if data.len() != n * d {
+        return Err(err("the sample array must be 2-D"));
+    }
+    manifold_learn::Samples::new(d, data).map_err(err)
+}
+
+/// A Gaussian mixture with full covariances (Paper D's p(Θ | Ω); E's stability model): fitted
+/// by EM from a seeded k-means++ start (scikit-learn's algorithm, batched through faer), with a
+/// component count given or chosen by BIC (D's Alg. 6).
+#[pyclass(frozen)]
+struct GaussianMixture {
+    inner: manifold_learn::Gmm,
+}
+
+#[pymethods]
+impl GaussianMixture {
+    /// Fits `x` of shape `(n, d)`: `components` components, or — when it is `None` — the least
+    /// BIC over 1 … `max_components` (stopping after `patience` counts without improvement;
+    /// `patience=None` tries them all). `reg_covar` is added to every covariance's diagonal.
+    #[staticmethod]
+    #[pyo3(signature = (x, components=None, max_components=10, patience=2, max_iter=100, tol=1e-3, reg_covar=1e-6, seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit(
+        py: Python<'_>,
+        x: PyReadonlyArray2<'_, f64>,
+        components: Option<usize>,
+        max_components: usize,
+        patience: Option<usize>,
+        max_iter: usize,
+        tol: f64,
+        reg_covar: f64,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let data = samples(x)?;
+        let em = manifold_learn::gmm::EmParams {
+            components: components.unwrap_or(1),
+            max_iter,
+            tol,
+            reg_covar,
+            seed,
+            ..Default::default()
+        };
+        let gmm = py.detach(|| match components {
+            Some(_) => manifold_learn::Gmm::fit(&data, &em).map(|f| f.gmm),
+            None => manifold_learn::gmm::select_bic(
+                &data,
+                &manifold_learn::gmm::select::SelectParams {
+                    max_components,
+                    patience,
+                },
+                &em,
+            )
+            .map(|s| s.best.gmm),
+        });
+        Ok(Self {
+            inner: gmm.map_err(err)?,
+        })
+    }
+
+    /// Mixture weights, shape `(k,)`.
+    #[getter]
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.weights().to_vec().into_pyarray(py)
+    }
+
+    /// Component means, shape `(k, d)`.
+    #[getter]
+    fn means<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let (k, d) = (self.inner.components(), self.inner.dim());
+        Array2::from_shape_fn((k, d), |(c, j)| self.inner.mean(c)[j]).into_pyarray(py)
+    }
+
+    /// Component covariances, shape `(k, d, d)`.
+    #[getter]
+    fn covariances<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray3<f64>> {
+        let (k, d) = (self.inner.components(), self.inner.dim());
+        numpy::ndarray::Array3::from_shape_fn((k, d, d), |(c, i, j)| {
+            self.inner.covariance(c)[i * d + j]
+        })
+        .into_pyarray(py)
+    }
+
+    /// `ln p(x_i)` of every row of `x`, shape `(n,)`.
+    fn score_samples<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let data = samples(x)?;
+        let v = py.detach(|| self.inner.score_samples(&data)).map_err(err)?;
+        Ok(v.into_pyarray(py))
+    }
+
+    /// The Bayesian information criterion on `x`.
+    fn bic(&self, py: Python<'_>, x: PyReadonlyArray2<'_, f64>) -> PyResult<f64> {
+        let data = samples(x)?;
+        py.detach(|| self.inner.bic(&data)).map_err(err)
+    }
+
+    /// `n` samples, shape `(n, d)`, from a seeded stream.
+    #[pyo3(signature = (n, seed=0))]
+    fn sample<'py>(&self, py: Python<'py>, n: usize, seed: u64) -> Bound<'py, PyArray2<f64>> {
+        let s = self
+            .inner
+            .sample(n, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed));
+        let d = s.dim();
+        Array2::from_shape_fn((n, d), |(i, j)| s.row(i)[j]).into_pyarray(py)
+    }
+
+    /// Gaussian mixture regression: for each row of `a` (shape `(m, len(input))`, the values of
+    /// coordinates `input`), the mean `(m, d − len(input))` and covariance
+    /// `(m, d − len(input), d − len(input))` of the other coordinates, in their order.
+    fn regress<'py>(
+        &self,
+        py: Python<'py>,
+        a: PyReadonlyArray2<'_, f64>,
+        input: Vec<usize>,
+    ) -> PyResult<Regression<'py>> {
+        let r = manifold_learn::gmm::Gmr::new(&self.inner, &input).map_err(err)?;
+        let a = a.as_array();
+        let (m, da) = a.dim();
+        let db = r.output().len();
+        let mut means = Array2::zeros((m, db));
+        let mut covs = numpy::ndarray::Array3::zeros((m, db, db));
+        let mut p = manifold_learn::gmm::gmr::Prediction::default();
+        let mut row = vec![0.0; da];
+        for i in 0..m {
+            for j in 0..da {
+                row[j] = a[(i, j)];
+            }
+            r.predict_into(&row, &mut p).map_err(err)?;
+            for j in 0..db {
+                means[(i, j)] = p.mean[j];
+                for k in 0..db {
+                    covs[(i, j, k)] = p.covariance[j * db + k];
+                }
+            }
+        }
+        Ok((means.into_pyarray(py), covs.into_pyarray(py)))
+    }
+
+    /// `Σ_k π_k N(c; µ_k, Σ_k + variance·I)`: the mixture's mass in the Gaussian neighbourhood of
+    /// `c` (Paper D's Eq. 6).
+    fn overlap_isotropic(&self, c: Vec<f64>, variance: f64) -> PyResult<f64> {
+        self.inner.overlap_isotropic(&c, variance).map_err(err)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "GaussianMixture({} components in {}-D)",
+            self.inner.components(),
+            self.inner.dim()
+        )
+    }
+}
+
 #[pymodule]
 fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DexgraspError", m.py().get_type::<DexgraspError>())?;
@@ -511,6 +675,7 @@ fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
     m.add_class::<Hand>()?;
     m.add_class::<HandPlanner>()?;
+    m.add_class::<GaussianMixture>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -131,3 +131,30 @@ def test_hfts_planning_with_a_hand_on_a_mesh(tmp_path):
         planner.plan("/no/such.obj")
     with pytest.raises(dexgrasp.DexgraspError):
         planner.plan(str(obj), grasps=0)
+
+
+def test_gaussian_mixture_fits_selects_samples_and_regresses():
+    rng = np.random.default_rng(1)
+    a = rng.multivariate_normal([0.0, 0.0], [[1.0, 0.8], [0.8, 1.0]], size=1500)
+    b = rng.multivariate_normal([5.0, -3.0], [[0.3, 0.0], [0.0, 0.2]], size=1000)
+    x = np.vstack([a, b])
+    g = dexgrasp.GaussianMixture.fit(x, seed=2)  # BIC picks the count
+    assert len(g.weights) == 2
+    assert g.means.shape == (2, 2) and g.covariances.shape == (2, 2, 2)
+    assert np.isclose(g.weights.sum(), 1.0)
+    big = int(np.argmax(g.weights))
+    assert np.allclose(g.means[big], [0.0, 0.0], atol=0.1)
+    ll = g.score_samples(x)
+    assert ll.shape == (2500,) and np.all(np.isfinite(ll))
+    assert np.isclose(g.bic(x), -2 * ll.sum() + (1 + 2 * 2 + 2 * 3) * np.log(2500))
+    s1, s2 = g.sample(100, seed=4), g.sample(100, seed=4)
+    assert s1.shape == (100, 2) and np.array_equal(s1, s2)
+    # Regression of coordinate 1 on coordinate 0 near the first cluster: E[y | x] ≈ 0.8 x.
+    mean, cov = g.regress(np.array([[0.5], [-0.5]]), [0])
+    assert mean.shape == (2, 1) and cov.shape == (2, 1, 1)
+    assert np.allclose(mean[:, 0], [0.4, -0.4], atol=0.1)
+    assert g.overlap_isotropic([0.0, 0.0], 0.1) > 0.0
+    with pytest.raises(dexgrasp.DexgraspError):
+        dexgrasp.GaussianMixture.fit(np.array([[np.nan, 1.0]]))
+    with pytest.raises(dexgrasp.DexgraspError):
+        dexgrasp.GaussianMixture.fit(x[:3], components=5)

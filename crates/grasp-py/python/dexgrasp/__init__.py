@@ -1,12 +1,14 @@
 """dexgrasp: dexterous grasping (K. Hang, KTH 2016) in Rust.
 
 Grasp quality batched over numpy arrays (`quality`, `critical_mu`), meshes and Paper B's
-multilevel contact optimisation (`load_mesh`, `plan_mesh`), URDF hands (`Hand`) and HFTS grasp planning with a hand on meshes (`HandPlanner`). Errors of
+multilevel contact optimisation (`load_mesh`, `plan_mesh`), URDF hands (`Hand`), HFTS grasp planning with a hand on meshes (`HandPlanner`) and
+Gaussian mixtures (`GaussianMixture`: EM with BIC selection, sampling, regression). Errors of
 the toolkit raise `DexgraspError` (a `ValueError`) with the Rust message.
 """
 
 from ._dexgrasp import (  # noqa: F401
     DexgraspError,
+    GaussianMixture,
     Hand,
     HandPlanner,
     __version__,
@@ -18,6 +20,7 @@ from ._dexgrasp import (  # noqa: F401
 
 __all__ = [
     "DexgraspError",
+    "GaussianMixture",
     "Hand",
     "HandPlanner",
     "critical_mu",

@@ -88,3 +88,33 @@ class HandPlanner:
         """Accepted grasps (realised and judged on the true mesh): contacts, normals, pads,
         joints, hand_pose, q, residual, position_errors."""
     def __len__(self) -> int: ...
+
+class GaussianMixture:
+    """A full-covariance Gaussian mixture fitted by EM (Paper D's p(Θ | Ω))."""
+    @staticmethod
+    def fit(
+        x: npt.NDArray[np.float64],
+        components: Optional[int] = None,
+        max_components: int = 10,
+        patience: Optional[int] = 2,
+        max_iter: int = 100,
+        tol: float = 1e-3,
+        reg_covar: float = 1e-6,
+        seed: int = 0,
+    ) -> "GaussianMixture":
+        """EM on `x` (n, d): `components` components, or the least BIC over 1 … max_components."""
+    @property
+    def weights(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def means(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def covariances(self) -> npt.NDArray[np.float64]: ...
+    def score_samples(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """ln p(x_i) per row."""
+    def bic(self, x: npt.NDArray[np.float64]) -> float: ...
+    def sample(self, n: int, seed: int = 0) -> npt.NDArray[np.float64]: ...
+    def regress(
+        self, a: npt.NDArray[np.float64], input: List[int]
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Conditional mean (m, d_out) and covariance (m, d_out, d_out) of the other coordinates."""
+    def overlap_isotropic(self, c: List[float], variance: float) -> float: ...
