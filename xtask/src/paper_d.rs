@@ -89,6 +89,8 @@ struct Summary {
     realised_q: f64,
     executed: f64,
     ms_per_grasp: f64,
+    /// R* found the object unfamiliar and planned with R.
+    fell_back: bool,
 }
 
 fn summary(tr: &[manifold_learn::execute::Trial]) -> Summary {
@@ -104,6 +106,7 @@ fn summary(tr: &[manifold_learn::execute::Trial]) -> Summary {
         realised_q: median(&q).unwrap_or(f64::NAN),
         executed: tr.iter().filter(|t| t.accepted).count() as f64 / tr.len().max(1) as f64,
         ms_per_grasp: ms.iter().sum::<f64>() / ms.len().max(1) as f64,
+        fell_back: false,
     }
 }
 
@@ -321,18 +324,17 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                     Some(o) => {
                         let seed = cfg.seed ^ 0xd9;
                         let with_r = evo.evaluate(o, cfg.eval_trials, seed)?;
-                        let sh = manifold_learn::star::StarHand::new(evo.hand(), &star, o.com)?;
-                        let with_star = trials(
-                            &sh,
-                            hand,
-                            &o.input,
-                            &o.com,
+                        let (with_star, fell_back) = manifold_learn::star::plan_with_fallback(
+                            evo.hand(),
+                            &star,
+                            o,
                             evo.params().planner,
-                            cfg.eval_trials,
                             cfg.eval_trials,
                             seed,
                         )?;
-                        Some((summary(&with_r), summary(&with_star)))
+                        let mut b = summary(&with_star);
+                        b.fell_back = fell_back;
+                        Some((summary(&with_r), b))
                     }
                 });
             }
@@ -752,7 +754,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             continue;
         };
         rows.push(vec![
-            name.to_string(),
+            if b.fell_back {
+                format!("{name} (unfamiliar to R*: planned with R)")
+            } else {
+                name.to_string()
+            },
             format!("{} / {}", f(a.eps_mm, 1), f(b.eps_mm, 1)),
             format!("{} / {}", f(a.realised_q, 3), f(b.realised_q, 3)),
             format!(
@@ -783,6 +789,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .star
         .iter()
         .flatten()
+        .filter(|(_, b)| !b.fell_back)
         .map(|(a, b)| b.ms_per_grasp / a.ms_per_grasp)
         .filter(|v| v.is_finite())
         .collect();
@@ -796,7 +803,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          less time (0.22–0.37 s), because R* replaces the analytic Q1 evaluation. Ours: R* is trained on the \
          {} grasps the balanced run executed, and its density, normalised to Qµ's scale (`manifold_learn::star`), \
          replaces Qµ in θ = Q − αR; executability is still judged by the hand's acceptance test, force closure \
-         included. Measured: R*'s time per grasp is {}–{}× R's. Our analytic Qµ costs about a microsecond (the \
+         included. Where fewer than half of R*'s proposals on an object reach the 5th percentile of its density \
+         on its own training grasps, the object is unfamiliar and the system falls back to R (D: \"R* is not \
+         generative for new types of objects\"). Measured on the others: R*'s time per grasp is {}–{}× R's. Our analytic Qµ costs about a microsecond (the \
          Speed section), so skipping it is not where time goes: differences come from how soon each search \
          meets its stop test and from the realisation. Where R* executes fewer grasps or lower Qµ, its \
          training set is small (quick mode) and its density favours the experiences' codes over force \

@@ -10,17 +10,26 @@
 //! it is capped at `4 Q_ref`. The configuration `Θ_γ` comes from `R*` too. Acceptance stays
 //! hand-kin's, force closure at the realised contacts included. An `R*` hand is bound to one object
 //! (`r` needs its centre of mass).
+//!
+//! **Fall-back to R (D §3.4: "R* is not generative for new types of objects").** D does not say
+//! how a new type is recognised; ours: an object is unfamiliar when fewer than half of the
+//! planner's proposals on it reach `L_5`, the 5th percentile of R*'s log density on its own
+//! training grasps; [`plan_with_fallback`] then plans with `R` instead.
 
+use crate::evolve::Object;
+use crate::execute::{Trial, trials};
 use crate::forest::{ForestParams, Scratch};
 use crate::hand::LearnedHand;
 use crate::heuristic::{CODE, Heuristic, code_of_config};
 use crate::{LearnError, Samples};
-use grasp_wrench::stats::median;
+use grasp_wrench::stats::{median, quantile};
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
 use hfts::hand::{HandModel, Reach, Realisation, Target, code_into, pads_of};
+use hfts::planner::PlannerParams;
 use hfts::{HftsError, PointCloud, Vector3};
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// `R*` with its calibration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -30,6 +39,8 @@ pub struct Star {
     pub log_density_ref: f64,
     /// `Q_ref`.
     pub quality_ref: f64,
+    /// `L_5`: the 5th percentile of the training grasps' log densities.
+    pub log_density_floor: f64,
 }
 
 impl Star {
@@ -61,6 +72,7 @@ impl Star {
             heuristic,
             log_density_ref: median(&logs).unwrap_or(0.0),
             quality_ref: median(q).unwrap_or(0.0).max(1e-6),
+            log_density_floor: quantile(&logs, 0.05).unwrap_or(f64::NEG_INFINITY),
         })
     }
 
@@ -75,6 +87,9 @@ pub struct StarHand<'a> {
     base: &'a LearnedHand,
     star: &'a Star,
     com: Vector3,
+    /// Proposals scored, and those at or above `L_5`.
+    scored: AtomicUsize,
+    familiar: AtomicUsize,
 }
 
 impl<'a> StarHand<'a> {
@@ -87,7 +102,19 @@ impl<'a> StarHand<'a> {
                 expected: base.hand().dof_count(),
             });
         }
-        Ok(StarHand { base, star, com })
+        Ok(StarHand {
+            base,
+            star,
+            com,
+            scored: AtomicUsize::new(0),
+            familiar: AtomicUsize::new(0),
+        })
+    }
+
+    /// The share of proposals scored so far whose R* density reached `L_5` (`None` before any).
+    pub fn familiar_share(&self) -> Option<f64> {
+        let n = self.scored.load(Ordering::Relaxed);
+        (n > 0).then(|| self.familiar.load(Ordering::Relaxed) as f64 / n as f64)
     }
 
     /// `(Θ_γ, ln R*(γ), residual)` for contacts `targets`.
@@ -157,6 +184,10 @@ impl HandModel for StarHand<'_> {
         _reach: &Reach<Vec<f32>>,
     ) -> Result<Option<f64>, HftsError> {
         let (_, lp, _) = self.query(targets)?;
+        self.scored.fetch_add(1, Ordering::Relaxed);
+        if lp >= self.star.log_density_floor {
+            self.familiar.fetch_add(1, Ordering::Relaxed);
+        }
         let d = self.base.hand().dof_count() as f64;
         let s = &self.star;
         let q = s.quality_ref * ((lp - s.log_density_ref) / d).exp();
@@ -175,4 +206,41 @@ impl HandModel for StarHand<'_> {
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
         self.base.realise(targets, start, object)
     }
+}
+
+/// Plans `attempts` grasps on `object` with R*, or — when the object is unfamiliar to R* (module
+/// docs) — with `base`'s R. Returns the trials and whether it fell back.
+pub fn plan_with_fallback(
+    base: &LearnedHand,
+    star: &Star,
+    object: &Object,
+    params: PlannerParams,
+    attempts: usize,
+    seed: u64,
+) -> Result<(Vec<Trial>, bool), LearnError> {
+    let sh = StarHand::new(base, star, object.com)?;
+    let t = trials(
+        &sh,
+        base.hand(),
+        &object.input,
+        &object.com,
+        params,
+        attempts,
+        attempts,
+        seed,
+    )?;
+    if sh.familiar_share().is_some_and(|f| f >= 0.5) {
+        return Ok((t, false));
+    }
+    let t = trials(
+        base,
+        base.hand(),
+        &object.input,
+        &object.com,
+        params,
+        attempts,
+        attempts,
+        seed,
+    )?;
+    Ok((t, true))
 }
