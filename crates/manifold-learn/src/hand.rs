@@ -15,7 +15,7 @@ use crate::heuristic::{CODE, Heuristic, Kind, code_of_config};
 use hand_kin::Hand;
 use hand_kin::collision::CollisionModel;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::MESH_SAMPLES;
+use hand_kin::reach::prepare_object_model;
 use hand_kin::realise::{AcceptParams, RealiseParams, Realiser};
 use hfts::hand::{HandModel, Reach, Realisation, Target, code_into, pads_of};
 use hfts::{HftsError, PointCloud, Vector3};
@@ -48,7 +48,8 @@ impl std::fmt::Debug for LearnedHand {
     }
 }
 
-fn code_of_targets(targets: &[Target]) -> Result<[f64; CODE], HftsError> {
+/// The contact code of three contacts (their pads: positions, inward normals).
+pub(crate) fn code_of_targets(targets: &[Target]) -> Result<[f64; CODE], HftsError> {
     if targets.len() != 3 {
         return Err(HftsError::Hand(format!(
             "{} contacts for a 3-fingertip grasp",
@@ -61,6 +62,17 @@ fn code_of_targets(targets: &[Target]) -> Result<[f64; CODE], HftsError> {
     let mut c = [0.0; CODE];
     code_into(&pts, &ns, &mut c)?;
     Ok(c)
+}
+
+/// `‖C(F(q)) − c‖`: how far configuration `q`'s grasp fingertips are from code `c`.
+pub(crate) fn code_residual(hand: &Hand, q: &[f64], c: &[f64; CODE]) -> Result<f64, LearnError> {
+    let got = code_of_config(hand, q)?;
+    Ok(got
+        .iter()
+        .zip(c)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt())
 }
 
 impl LearnedHand {
@@ -137,13 +149,7 @@ impl LearnedHand {
             .heuristic
             .query_into(&c, &mut q, &mut Scratch::default())?;
         self.hand.clamp(&mut q);
-        let got = code_of_config(&self.hand, &q)?;
-        let residual = got
-            .iter()
-            .zip(&c)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt();
+        let residual = code_residual(&self.hand, &q, &c)?;
         Ok(Prediction {
             config: q,
             log_density: lp,
@@ -161,11 +167,7 @@ impl HandModel for LearnedHand {
         cloud: &PointCloud,
         mesh: Option<&grasp_mesh::Mesh>,
     ) -> Result<ObjectModel, HftsError> {
-        match mesh {
-            Some(m) => ObjectModel::from_mesh(m, MESH_SAMPLES, 0),
-            None => ObjectModel::from_cloud(cloud),
-        }
-        .map_err(|e| HftsError::HandModel(Box::new(e)))
+        prepare_object_model(cloud, mesh)
     }
 
     fn fingertips(&self) -> usize {

@@ -19,13 +19,13 @@
 use crate::evolve::Object;
 use crate::execute::{Trial, trials};
 use crate::forest::{ForestParams, Scratch};
-use crate::hand::LearnedHand;
+use crate::hand::{LearnedHand, code_of_targets, code_residual};
 use crate::heuristic::{CODE, Heuristic, code_of_config};
 use crate::{LearnError, Samples};
 use grasp_wrench::stats::{median, quantile};
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
-use hfts::hand::{HandModel, Reach, Realisation, Target, code_into, pads_of};
+use hfts::hand::{HandModel, Reach, Realisation, Target, pads_of};
 use hfts::planner::PlannerParams;
 use hfts::{HftsError, PointCloud, Vector3};
 use serde::{Deserialize, Serialize};
@@ -119,17 +119,10 @@ impl<'a> StarHand<'a> {
 
     /// `(Θ_γ, ln R*(γ), residual)` for contacts `targets`.
     fn query(&self, targets: &[Target]) -> Result<(Vec<f64>, f64, f64), HftsError> {
-        if targets.len() != 3 {
-            return Err(HftsError::Hand(format!(
-                "{} contacts for a 3-fingertip grasp",
-                targets.len()
-            )));
-        }
+        let c = code_of_targets(targets)?;
         let mut pts = [Vector3::zeros(); 3];
         let mut ns = [Vector3::zeros(); 3];
         pads_of(targets, &mut pts, &mut ns)?;
-        let mut c = [0.0; CODE];
-        code_into(&pts, &ns, &mut c)?;
         let centre = pts.iter().sum::<Vector3>() / 3.0;
         let mut input = [0.0; CODE + 1];
         input[0] = (centre - self.com).norm();
@@ -142,13 +135,7 @@ impl<'a> StarHand<'a> {
             .query_into(&input, &mut q, &mut Scratch::default())
             .map_err(|e| HftsError::Hand(e.to_string()))?;
         hand.clamp(&mut q);
-        let got = code_of_config(hand, &q).map_err(|e| HftsError::Hand(e.to_string()))?;
-        let residual = got
-            .iter()
-            .zip(&c)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt();
+        let residual = code_residual(hand, &q, &c).map_err(|e| HftsError::Hand(e.to_string()))?;
         Ok((q, lp, residual))
     }
 }

@@ -313,7 +313,11 @@ fn r_star_scores_experienced_grasps_above_novel_ones() {
     };
     assert_eq!(sh.familiar_share(), None);
     let a = score(&t_in);
-    assert_eq!(sh.familiar_share(), Some(1.0), "an experienced grasp is familiar");
+    assert_eq!(
+        sh.familiar_share(),
+        Some(1.0),
+        "an experienced grasp is familiar"
+    );
     let b = score(&t_out);
     assert_eq!(sh.familiar_share(), Some(0.5), "a far-off grasp is not");
     assert!(a.is_finite() && b.is_finite() && a <= 0.4 + 1e-12 && b >= 0.0);

@@ -334,11 +334,7 @@ impl HandModel for TableHand {
         cloud: &PointCloud,
         mesh: Option<&grasp_mesh::Mesh>,
     ) -> Result<ObjectModel, HftsError> {
-        match mesh {
-            Some(m) => ObjectModel::from_mesh(m, MESH_SAMPLES, 0),
-            None => ObjectModel::from_cloud(cloud),
-        }
-        .map_err(|e| HftsError::HandModel(Box::new(e)))
+        prepare_object_model(cloud, mesh)
     }
 
     fn realise(
@@ -396,6 +392,19 @@ fn failure_rank(f: &Failure) -> usize {
 
 /// Surface samples of a mesh object (about 1.3 mm apart on a 20 cm box).
 pub const MESH_SAMPLES: usize = 60_000;
+
+/// The object as every URDF hand model checks grasps against it: the exact mesh with
+/// [`MESH_SAMPLES`] surface samples when known, the cloud's local surface otherwise.
+pub fn prepare_object_model(
+    cloud: &PointCloud,
+    mesh: Option<&grasp_mesh::Mesh>,
+) -> Result<ObjectModel, HftsError> {
+    match mesh {
+        Some(m) => ObjectModel::from_mesh(m, MESH_SAMPLES, 0),
+        None => ObjectModel::from_cloud(cloud),
+    }
+    .map_err(|e| HftsError::HandModel(Box::new(e)))
+}
 
 impl TableHand {
     /// The exact check of a realised grasp against the object's mesh
