@@ -432,77 +432,201 @@ impl HandPlanner {
         points: usize,
         seed: u64,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        if grasps == 0 || attempts == 0 || points == 0 {
-            return Err(err("grasps, attempts and points must be at least 1"));
-        }
         let th = &self.inner;
-        let params = hfts::planner::PlannerParams {
-            mu: self.mu,
+        plan_file(
+            py,
+            th,
+            th.hand(),
+            mesh,
+            (grasps, attempts, points, seed),
             max_residual,
-            max_position_error: Some(hand_kin::realise::AcceptParams::default().max_pad_error),
-            ..Default::default()
-        };
-        params.validate().map_err(err)?;
-        let found = py.detach(|| -> Result<_, String> {
-            let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| e.to_string())?;
-            th.plan_on_mesh(
-                &m,
-                &hand_kin::reach::MeshPlan {
-                    points,
-                    seed,
-                    ..Default::default()
-                },
-                params,
-                &hfts::search::SearchParams {
-                    wanted: grasps,
-                    budget: std::time::Duration::from_secs(u32::MAX as u64),
-                    max_attempts: Some(attempts),
-                    batch: 4,
-                    seed,
-                },
-            )
-            .map_err(|e| e.to_string())
-        });
-        let found = found.map_err(err)?;
-        let to2 = |v: &[Vector3]| Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]);
-        let mut out = Vec::new();
-        for a in found.accepted().take(grasps) {
-            let o = &a.outcome;
-            let d = PyDict::new(py);
-            d.set_item("contacts", to2(&o.contacts).into_pyarray(py))?;
-            let inward: Vec<Vector3> = o.normals.iter().map(|n| -n).collect();
-            d.set_item("normals", to2(&inward).into_pyarray(py))?;
-            d.set_item("pads", to2(&o.realisation.fingertips).into_pyarray(py))?;
-            let joints = PyDict::new(py);
-            for (dof, v) in th.hand().kin().dofs().iter().zip(&o.realisation.config) {
-                joints.set_item(&dof.name, *v as f64)?;
-            }
-            d.set_item("joints", joints)?;
-            let p = o.realisation.pose;
-            let r = p.rotation;
-            let pose = PyDict::new(py);
-            pose.set_item(
-                "translation",
-                p.translation
-                    .vector
-                    .iter()
-                    .copied()
-                    .collect::<Vec<f64>>()
-                    .into_pyarray(py),
-            )?;
-            pose.set_item("rotation", vec![r.w, r.i, r.j, r.k].into_pyarray(py))?;
-            d.set_item("hand_pose", pose)?;
-            d.set_item("q", o.q)?;
-            d.set_item("residual", o.residual)?;
-            d.set_item("position_errors", o.realisation.position_errors.clone())?;
-            out.push(d);
-        }
-        Ok(out)
+            self.mu,
+        )
     }
 
     /// The table's size (stored self-collision-free configurations).
     fn __len__(&self) -> usize {
         self.inner.len()
+    }
+}
+
+/// Plans on a mesh file with any URDF hand model and returns the accepted grasps as dicts.
+fn plan_file<'py, H>(
+    py: Python<'py>,
+    model: &H,
+    hand: &hand_kin::Hand,
+    mesh: &str,
+    (grasps, attempts, points, seed): (usize, usize, usize, u64),
+    max_residual: f64,
+    mu: f64,
+) -> PyResult<Vec<Bound<'py, PyDict>>>
+where
+    H: hfts::hand::HandModel<Config = Vec<f32>> + Sync,
+    H::Object: Sync,
+{
+    if grasps == 0 || attempts == 0 || points == 0 {
+        return Err(err("grasps, attempts and points must be at least 1"));
+    }
+    let params = hfts::planner::PlannerParams {
+        mu,
+        max_residual,
+        max_position_error: Some(hand_kin::realise::AcceptParams::default().max_pad_error),
+        ..Default::default()
+    };
+    params.validate().map_err(err)?;
+    let found = py.detach(|| -> Result<_, String> {
+        let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| e.to_string())?;
+        hand_kin::reach::plan_on_mesh(
+            model,
+            hand.desc().radius,
+            &m,
+            &hand_kin::reach::MeshPlan {
+                points,
+                seed,
+                ..Default::default()
+            },
+            params,
+            &hfts::search::SearchParams {
+                wanted: grasps,
+                budget: std::time::Duration::from_secs(u32::MAX as u64),
+                max_attempts: Some(attempts),
+                batch: 4,
+                seed,
+            },
+        )
+        .map_err(|e| e.to_string())
+    });
+    let found = found.map_err(err)?;
+    let to2 = |v: &[Vector3]| Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]);
+    let mut out = Vec::new();
+    for a in found.accepted().take(grasps) {
+        let o = &a.outcome;
+        let d = PyDict::new(py);
+        d.set_item("contacts", to2(&o.contacts).into_pyarray(py))?;
+        let inward: Vec<Vector3> = o.normals.iter().map(|n| -n).collect();
+        d.set_item("normals", to2(&inward).into_pyarray(py))?;
+        d.set_item("pads", to2(&o.realisation.fingertips).into_pyarray(py))?;
+        let joints = PyDict::new(py);
+        for (dof, v) in hand.kin().dofs().iter().zip(&o.realisation.config) {
+            joints.set_item(&dof.name, *v as f64)?;
+        }
+        d.set_item("joints", joints)?;
+        let p = o.realisation.pose;
+        let r = p.rotation;
+        let pose = PyDict::new(py);
+        pose.set_item(
+            "translation",
+            p.translation
+                .vector
+                .iter()
+                .copied()
+                .collect::<Vec<f64>>()
+                .into_pyarray(py),
+        )?;
+        pose.set_item("rotation", vec![r.w, r.i, r.j, r.k].into_pyarray(py))?;
+        d.set_item("hand_pose", pose)?;
+        d.set_item("q", o.q)?;
+        d.set_item("residual", o.residual)?;
+        d.set_item("position_errors", o.realisation.position_errors.clone())?;
+        out.push(d);
+    }
+    Ok(out)
+}
+
+/// A hand planned with Paper D's learned reachability heuristic `R` instead of the k-d table:
+/// loaded from a `heuristic.json` (`grasp manifold evolve`'s state), or trained here on a
+/// bootstrap manifold (`LearnedPlanner.bootstrap`: uniform self-collision-free configurations,
+/// D's generation 0).
+#[pyclass(frozen)]
+struct LearnedPlanner {
+    inner: manifold_learn::LearnedHand,
+    mu: f64,
+}
+
+#[pymethods]
+impl LearnedPlanner {
+    /// Loads the heuristic file `heuristic` made for this hand.
+    #[new]
+    #[pyo3(signature = (urdf, description, heuristic, mu=0.5))]
+    fn new(urdf: &str, description: &str, heuristic: &str, mu: f64) -> PyResult<Self> {
+        let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
+        let h = manifold_learn::Heuristic::load(Path::new(heuristic), &hand).map_err(err)?;
+        Self::with(hand, h, mu)
+    }
+
+    /// Trains `R` on `samples` uniform self-collision-free configurations (seeded).
+    #[staticmethod]
+    #[pyo3(signature = (urdf, description, samples=20_000, seed=0, mu=0.5))]
+    fn bootstrap(
+        py: Python<'_>,
+        urdf: &str,
+        description: &str,
+        samples: usize,
+        seed: u64,
+        mu: f64,
+    ) -> PyResult<Self> {
+        let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
+        let h = py
+            .detach(|| -> Result<_, manifold_learn::LearnError> {
+                let col = hand_kin::collision::CollisionModel::new(hand.kin())?;
+                let m = manifold_learn::Memory::bootstrap(&hand, &col, samples, seed)?;
+                manifold_learn::Heuristic::train(
+                    &hand,
+                    &m.manifold,
+                    &manifold_learn::ForestParams {
+                        seed,
+                        ..Default::default()
+                    },
+                )
+            })
+            .map_err(err)?;
+        Self::with(hand, h, mu)
+    }
+
+    /// Writes the heuristic (with the hand's fingerprint) for `grasp plan --heuristic`.
+    fn save(&self, path: &str) -> PyResult<()> {
+        self.inner
+            .heuristic()
+            .save(Path::new(path), self.inner.hand())
+            .map_err(err)
+    }
+
+    /// Plans on a mesh file (metres) like `HandPlanner.plan`, with the learned heuristic.
+    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=0.15, points=30_000, seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: &str,
+        grasps: usize,
+        attempts: usize,
+        max_residual: f64,
+        points: usize,
+        seed: u64,
+    ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        plan_file(
+            py,
+            &self.inner,
+            self.inner.hand(),
+            mesh,
+            (grasps, attempts, points, seed),
+            max_residual,
+            self.mu,
+        )
+    }
+}
+
+impl LearnedPlanner {
+    fn with(hand: hand_kin::Hand, h: manifold_learn::Heuristic, mu: f64) -> PyResult<Self> {
+        let inner = manifold_learn::LearnedHand::new(hand, h)
+            .and_then(|l| {
+                l.with_accept_params(hand_kin::realise::AcceptParams {
+                    mu,
+                    ..Default::default()
+                })
+            })
+            .map_err(err)?;
+        Ok(Self { inner, mu })
     }
 }
 
@@ -676,6 +800,7 @@ fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Hand>()?;
     m.add_class::<HandPlanner>()?;
     m.add_class::<GaussianMixture>()?;
+    m.add_class::<LearnedPlanner>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -158,3 +158,20 @@ def test_gaussian_mixture_fits_selects_samples_and_regresses():
         dexgrasp.GaussianMixture.fit(np.array([[np.nan, 1.0]]))
     with pytest.raises(dexgrasp.DexgraspError):
         dexgrasp.GaussianMixture.fit(x[:3], components=5)
+
+
+def test_learned_planner_bootstraps_saves_loads_and_plans(tmp_path):
+    sdh = ROOT / "fixtures" / "hands" / "sdh"
+    urdf, ron = str(sdh / "sdh.urdf"), str(sdh / "sdh.ron")
+    lp = dexgrasp.LearnedPlanner.bootstrap(urdf, ron, samples=3000, seed=1)
+    path = tmp_path / "heuristic.json"
+    lp.save(str(path))
+    again = dexgrasp.LearnedPlanner(urdf, ron, str(path))
+    ball = str(ROOT / "fixtures" / "objects" / "paper-d" / "ball.obj")
+    a = lp.plan(ball, grasps=1, attempts=8, points=10000, seed=2)
+    b = again.plan(ball, grasps=1, attempts=8, points=10000, seed=2)
+    assert len(a) == 1, "the bootstrap heuristic grasps a 70 mm ball within 8 attempts"
+    assert [g["joints"] for g in a] == [g["joints"] for g in b], "a saved heuristic plans the same"
+    assert np.all(np.linalg.norm(a[0]["pads"] - a[0]["contacts"], axis=1) <= 0.002 + 1e-9)
+    with pytest.raises(dexgrasp.DexgraspError, match="another hand"):
+        dexgrasp.LearnedPlanner(str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron"), str(path))

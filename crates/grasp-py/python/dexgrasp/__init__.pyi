@@ -118,3 +118,23 @@ class GaussianMixture:
     ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Conditional mean (m, d_out) and covariance (m, d_out, d_out) of the other coordinates."""
     def overlap_isotropic(self, c: List[float], variance: float) -> float: ...
+
+class LearnedPlanner:
+    """A hand planned with Paper D's learned reachability heuristic R (a `heuristic.json`)."""
+    def __init__(self, urdf: str, description: str, heuristic: str, mu: float = 0.5) -> None: ...
+    @staticmethod
+    def bootstrap(
+        urdf: str, description: str, samples: int = 20000, seed: int = 0, mu: float = 0.5
+    ) -> "LearnedPlanner":
+        """R trained on uniform self-collision-free configurations (D's generation 0)."""
+    def save(self, path: str) -> None: ...
+    def plan(
+        self,
+        mesh: str,
+        grasps: int = 1,
+        attempts: int = 24,
+        max_residual: float = 0.15,
+        points: int = 30000,
+        seed: int = 0,
+    ) -> List[Dict[str, object]]:
+        """Accepted grasps, as `HandPlanner.plan` returns them."""
