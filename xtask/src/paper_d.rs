@@ -568,8 +568,12 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         if bal.eps[k].iter().all(|v| !v.is_finite()) {
             continue;
         }
+        let table = table_eps.get(k).copied().flatten();
         series.push(plot::Series {
-            name: format!("{name} (learned R)"),
+            name: match table {
+                Some(t) => format!("{name} (k-d table: {t:.1} mm)"),
+                None => name.to_string(),
+            },
             points: bal.eps[k]
                 .iter()
                 .enumerate()
@@ -578,14 +582,6 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             err: None,
             color: plot::PALETTE[k % plot::PALETTE.len()],
         });
-        if let Some(Some(t)) = table_eps.get(k) {
-            series.push(plot::Series {
-                name: format!("{name} (k-d table)"),
-                points: vec![(0.0, *t), (cfg.generations as f64, *t)],
-                err: None,
-                color: plot::PALETTE[k % plot::PALETTE.len()],
-            });
-        }
     }
     let ymax = series
         .iter()
@@ -596,7 +592,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     plot::line_chart(
         &out.join("d_fig7.svg"),
         &[(
-            "median ε per generation (flat lines: k-d table)".into(),
+            "median ε of the learned R per generation".into(),
             (-0.2, cfg.generations as f64 + 0.2),
             (0.0, ymax),
         )],
