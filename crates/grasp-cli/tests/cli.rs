@@ -1025,3 +1025,65 @@ fn manifold_evolves_resumes_and_plans_with_its_heuristic() {
     assert!(err.contains("--objects"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn manifold_evolution_does_not_depend_on_the_thread_count() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let dir = std::env::temp_dir().join(format!("grasp-manifold-threads-{}", std::process::id()));
+    let objects = dir.join("objects");
+    std::fs::create_dir_all(&objects).unwrap();
+    std::fs::copy(
+        format!("{root}/fixtures/objects/paper-d/box.obj"),
+        objects.join("box.obj"),
+    )
+    .unwrap();
+    let urdf = format!("{root}/fixtures/hands/sdh/sdh.urdf");
+    let hand = format!("{root}/fixtures/hands/sdh/sdh.ron");
+    let mut states = Vec::new();
+    for threads in ["1", "2"] {
+        let state = dir.join(format!("state{threads}"));
+        let (code, _, err) = run(
+            &[
+                "--threads",
+                threads,
+                "manifold",
+                "evolve",
+                "--urdf",
+                &urdf,
+                "--hand",
+                &hand,
+                "--objects",
+                objects.to_str().unwrap(),
+                "--generations",
+                "2",
+                "--state",
+                state.to_str().unwrap(),
+                "--samples",
+                "2000",
+                "--per-object",
+                "3",
+                "--max-attempts",
+                "16",
+                "--points",
+                "15000",
+            ],
+            "",
+        );
+        assert_eq!(code, 0, "{err}");
+        let mut m: Value =
+            serde_json::from_slice(&std::fs::read(state.join("memory.json")).unwrap()).unwrap();
+        for h in m["body"]["history"].as_array_mut().unwrap() {
+            h.as_object_mut().unwrap().remove("seconds");
+        }
+        states.push((m, std::fs::read(state.join("heuristic.json")).unwrap()));
+    }
+    assert!(
+        states[0].0 == states[1].0,
+        "the memory differs between 1 and 2 threads"
+    );
+    assert!(
+        states[0].1 == states[1].1,
+        "the heuristic differs between 1 and 2 threads"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
