@@ -583,12 +583,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             color: plot::PALETTE[k % plot::PALETTE.len()],
         });
     }
-    let ymax = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .filter(|v| v.is_finite())
-        .fold(1.0f64, f64::max)
-        * 1.1;
+    let ymax = y_top(&series);
     plot::line_chart(
         &out.join("d_fig7.svg"),
         &[(
@@ -678,12 +673,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             color: plot::PALETTE[k],
         })
         .collect();
-    let ymax = series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .filter(|v| v.is_finite())
-        .fold(1.0f64, f64::max)
-        * 1.1;
+    let ymax = y_top(&series);
     plot::line_chart(
         &out.join("d_fig8.svg"),
         &[(
@@ -857,4 +847,14 @@ fn pca2(m: &manifold_learn::Samples) -> ([Vec<f64>; 2], Vec<f64>, f64) {
         0.0
     };
     ([axis(0), axis(1.min(d - 1))], mean, captured)
+}
+
+/// The top of a y axis showing every finite point of `series` (at least 1), with 10 % headroom.
+fn y_top(series: &[plot::Series]) -> f64 {
+    series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, f64::max)
+        * 1.1
 }

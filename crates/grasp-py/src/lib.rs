@@ -632,12 +632,8 @@ impl LearnedPlanner {
 
 fn samples(x: PyReadonlyArray2<'_, f64>) -> PyResult<manifold_learn::Samples> {
     let a = x.as_array();
-    let (n, d) = a.dim();
     let data: Vec<f64> = a.iter().copied().collect();
-    if data.len() != n * d {
-        return Err(err("the sample array must be 2-D"));
-    }
-    manifold_learn::Samples::new(d, data).map_err(err)
+    manifold_learn::Samples::new(a.ncols(), data).map_err(err)
 }
 
 /// A Gaussian mixture with full covariances (Paper D's p(Θ | Ω); E's stability model): fitted

@@ -15,10 +15,10 @@ use crate::heuristic::{CODE, Heuristic, Kind, code_of_config};
 use hand_kin::Hand;
 use hand_kin::collision::CollisionModel;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::prepare_object_model;
+use hand_kin::reach::{code_of_targets, prepare_object_model};
 use hand_kin::realise::{AcceptParams, RealiseParams, Realiser};
-use hfts::hand::{HandModel, Reach, Realisation, Target, code_into, pads_of};
-use hfts::{HftsError, PointCloud, Vector3};
+use hfts::hand::{HandModel, Reach, Realisation, Target};
+use hfts::{HftsError, PointCloud};
 
 /// A hand planned with a learned heuristic.
 pub struct LearnedHand {
@@ -46,22 +46,6 @@ impl std::fmt::Debug for LearnedHand {
             .field("heuristic", &self.heuristic.kind())
             .finish()
     }
-}
-
-/// The contact code of three contacts (their pads: positions, inward normals).
-pub(crate) fn code_of_targets(targets: &[Target]) -> Result<[f64; CODE], HftsError> {
-    if targets.len() != 3 {
-        return Err(HftsError::Hand(format!(
-            "{} contacts for a 3-fingertip grasp",
-            targets.len()
-        )));
-    }
-    let mut pts = [Vector3::zeros(); 3];
-    let mut ns = [Vector3::zeros(); 3];
-    pads_of(targets, &mut pts, &mut ns)?;
-    let mut c = [0.0; CODE];
-    code_into(&pts, &ns, &mut c)?;
-    Ok(c)
 }
 
 /// `‖C(F(q)) − c‖`: how far configuration `q`'s grasp fingertips are from code `c`.

@@ -8,15 +8,13 @@
 use crate::forest::{Forest, ForestParams, Scratch};
 use crate::{LearnError, Samples, persist};
 use hand_kin::Hand;
-use hand_kin::reach::fingerprint;
-use hfts::Vector3;
-use hfts::hand::code_into;
+use hand_kin::reach::code_of_pads;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Code length of three fingertips.
-pub const CODE: usize = 6;
+pub const CODE: usize = hand_kin::reach::K3;
 
 /// File format tag of a saved heuristic.
 pub const FORMAT: &str = "dexgrasp.heuristic";
@@ -28,16 +26,7 @@ pub const VERSION: u32 = 1;
 pub fn code_of_config(hand: &Hand, q: &[f64]) -> Result<[f64; CODE], LearnError> {
     let mut ws = hand.workspace();
     hand.forward(q, &mut ws)?;
-    let mut pts = [Vector3::zeros(); 3];
-    let mut ns = [Vector3::zeros(); 3];
-    for (k, &t) in hand.grasp().iter().enumerate().take(3) {
-        let tp = hand.tip(t, &ws);
-        pts[k] = tp.position;
-        ns[k] = tp.normal;
-    }
-    let mut c = [0.0; CODE];
-    code_into(&pts, &ns, &mut c)?;
-    Ok(c)
+    Ok(code_of_pads(hand, &ws)?)
 }
 
 /// Which heuristic.
@@ -170,21 +159,13 @@ impl Heuristic {
 
     /// Saves for `hand` (its name and fingerprint in the header).
     pub fn save(&self, path: &Path, hand: &Hand) -> Result<(), LearnError> {
-        persist::save(
-            path,
-            FORMAT,
-            VERSION,
-            hand.kin().name(),
-            fingerprint(hand),
-            self,
-        )
+        persist::save(path, FORMAT, VERSION, hand, self)
     }
 
     /// Loads a heuristic saved for `hand` (a file for another hand, another format or version,
     /// or a truncated one is a [`LearnError::Format`] naming the file).
     pub fn load(path: &Path, hand: &Hand) -> Result<Self, LearnError> {
-        let (_, _, h): (_, _, Heuristic) =
-            persist::load(path, FORMAT, VERSION, Some(fingerprint(hand)))?;
+        let h: Heuristic = persist::load(path, FORMAT, VERSION, hand)?;
         if h.dofs != hand.dof_count() {
             return Err(LearnError::Format {
                 path: path.display().to_string(),

@@ -6,7 +6,6 @@ use crate::{LearnError, Samples, persist};
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::collision::CollisionModel;
-use hand_kin::reach::fingerprint;
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -117,21 +116,13 @@ impl Memory {
 
     /// Saves for `hand` (atomically: an interrupted save keeps the previous file).
     pub fn save(&self, path: &Path, hand: &Hand) -> Result<(), LearnError> {
-        persist::save(
-            path,
-            FORMAT,
-            VERSION,
-            hand.kin().name(),
-            fingerprint(hand),
-            self,
-        )
+        persist::save(path, FORMAT, VERSION, hand, self)
     }
 
     /// Loads a memory saved for `hand`. A file for another hand, of another format or version,
     /// truncated, or with configurations of the wrong length is a [`LearnError::Format`].
     pub fn load(path: &Path, hand: &Hand) -> Result<Memory, LearnError> {
-        let (_, _, m): (_, _, Memory) =
-            persist::load(path, FORMAT, VERSION, Some(fingerprint(hand)))?;
+        let m: Memory = persist::load(path, FORMAT, VERSION, hand)?;
         for (what, s) in [("manifold", &m.manifold), ("experiences", &m.experiences)] {
             if s.dim() != hand.dof_count() {
                 return Err(LearnError::Format {

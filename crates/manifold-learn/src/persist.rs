@@ -3,6 +3,8 @@
 //! leaves the previous state).
 
 use crate::LearnError;
+use hand_kin::Hand;
+use hand_kin::reach::fingerprint;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::path::Path;
@@ -17,13 +19,12 @@ struct Envelope<T> {
     body: T,
 }
 
-/// Writes `body` to `path` under `format`/`version` for the hand `hand` with `fingerprint`.
+/// Writes `body` to `path` under `format`/`version` for `hand` (its name and fingerprint).
 pub(crate) fn save<T: Serialize>(
     path: &Path,
     format: &str,
     version: u32,
-    hand: &str,
-    fingerprint: u64,
+    hand: &Hand,
     body: &T,
 ) -> Result<(), LearnError> {
     let io = |e: std::io::Error| LearnError::Io {
@@ -33,8 +34,8 @@ pub(crate) fn save<T: Serialize>(
     let env = Envelope {
         format: format.to_string(),
         version,
-        hand: hand.to_string(),
-        fingerprint,
+        hand: hand.kin().name().to_string(),
+        fingerprint: fingerprint(hand),
         body,
     };
     let text = serde_json::to_vec(&env).map_err(|e| LearnError::Format {
@@ -49,14 +50,14 @@ pub(crate) fn save<T: Serialize>(
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Reads a file written by [`save`], checking its format, version and — when `fingerprint` is
-/// given — that it belongs to that hand.
+/// Reads a file written by [`save`], checking its format, its version and that it belongs to
+/// `hand` (its fingerprint).
 pub(crate) fn load<T: DeserializeOwned>(
     path: &Path,
     format: &str,
     version: u32,
-    fingerprint: Option<u64>,
-) -> Result<(String, u64, T), LearnError> {
+    hand: &Hand,
+) -> Result<T, LearnError> {
     let bad = |detail: String| LearnError::Format {
         path: path.display().to_string(),
         detail,
@@ -84,14 +85,13 @@ pub(crate) fn load<T: DeserializeOwned>(
             head.version
         )));
     }
-    if let Some(fp) = fingerprint
-        && fp != head.fingerprint
-    {
+    let fp = fingerprint(hand);
+    if fp != head.fingerprint {
         return Err(bad(format!(
             "made for another hand (fingerprint {:016x}, this hand {fp:016x})",
             head.fingerprint
         )));
     }
     let env: Envelope<T> = serde_json::from_slice(&bytes).map_err(|e| bad(e.to_string()))?;
-    Ok((env.hand, env.fingerprint, env.body))
+    Ok(env.body)
 }

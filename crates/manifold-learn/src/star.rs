@@ -19,12 +19,13 @@
 use crate::evolve::Object;
 use crate::execute::{Trial, trials};
 use crate::forest::{ForestParams, Scratch};
-use crate::hand::{LearnedHand, code_of_targets, code_residual};
+use crate::hand::{LearnedHand, code_residual};
 use crate::heuristic::{CODE, Heuristic, code_of_config};
 use crate::{LearnError, Samples};
 use grasp_wrench::stats::{median, quantile};
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
+use hand_kin::reach::code_of_targets;
 use hfts::hand::{HandModel, Reach, Realisation, Target, pads_of};
 use hfts::planner::PlannerParams;
 use hfts::{HftsError, PointCloud, Vector3};

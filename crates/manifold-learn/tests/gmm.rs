@@ -320,6 +320,20 @@ fn bad_input_is_a_typed_error() {
     ] {
         assert!(matches!(Gmm::fit(&x, &bad), Err(LearnError::Param { .. })));
     }
+    use manifold_learn::gmm::em::kmeans;
+    assert!(matches!(
+        kmeans(&x, 0, 10, 0),
+        Err(LearnError::Param { .. })
+    ));
+    assert!(matches!(
+        kmeans(&x, 4, 10, 0),
+        Err(LearnError::TooManyComponents { .. })
+    ));
+    assert!(matches!(
+        kmeans(&Samples::empty(2).unwrap(), 1, 10, 0),
+        Err(LearnError::Empty { .. })
+    ));
+    assert_eq!(kmeans(&x, 3, 10, 0).unwrap().len(), 3);
     assert!(Gmm::new(2, vec![1.0], vec![0.0, 0.0], vec![1.0, 2.0, 2.0, 1.0]).is_err());
     assert!(Gmm::new(2, vec![0.5], vec![0.0, 0.0], vec![1.0, 0.0, 0.0, 1.0]).is_err());
     assert!(Gmm::new(2, vec![1.0], vec![0.0], vec![1.0, 0.0, 0.0, 1.0]).is_err());

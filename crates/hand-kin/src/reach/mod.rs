@@ -35,6 +35,45 @@ use serde::{Deserialize, Serialize};
 /// Code length for 3 fingertips.
 pub const K3: usize = 6;
 
+/// The contact code (D Eq. 1) of three contacts: their pads (positions, inward normals). Errors:
+/// not three contacts, a non-finite one.
+pub fn code_of_targets(targets: &[Target]) -> Result<[f64; K3], HftsError> {
+    if targets.len() != 3 {
+        return Err(HftsError::Hand(format!(
+            "{} contacts for a 3-fingertip grasp",
+            targets.len()
+        )));
+    }
+    let mut pts = [Vector3::zeros(); 3];
+    let mut ns = [Vector3::zeros(); 3];
+    hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
+    let mut c = [0.0; K3];
+    code_into(&pts, &ns, &mut c)?;
+    Ok(c)
+}
+
+/// The code of `hand`'s three grasp fingertips (pad positions and pad normals) at the forward
+/// kinematics in `ws`: what the table stores for a configuration. Errors: a hand without three
+/// grasp fingertips, degenerate pads.
+pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], HftsError> {
+    if hand.grasp.len() != 3 {
+        return Err(HftsError::Hand(format!(
+            "{} grasp fingertips; the code is for three",
+            hand.grasp.len()
+        )));
+    }
+    let mut pts = [Vector3::zeros(); 3];
+    let mut ns = [Vector3::zeros(); 3];
+    for (k, &t) in hand.grasp.iter().enumerate() {
+        let tp = hand.tip(t, ws);
+        pts[k] = tp.position;
+        ns[k] = tp.normal;
+    }
+    let mut c = [0.0; K3];
+    code_into(&pts, &ns, &mut c)?;
+    Ok(c)
+}
+
 /// Parameters of the table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -169,15 +208,7 @@ impl TableHand {
             if a <= params.min_adaptability || (check && collision.self_collides(&ws)) {
                 return None;
             }
-            let mut pts = [Vector3::zeros(); 3];
-            let mut ns = [Vector3::zeros(); 3];
-            for (k, &t) in hand.grasp.iter().enumerate() {
-                let tp = hand.tip(t, &ws);
-                pts[k] = tp.position;
-                ns[k] = tp.normal;
-            }
-            let mut c = [0.0; K3];
-            code_into(&pts, &ns, &mut c).ok()?;
+            let c = code_of_pads(&hand, &ws).ok()?;
             Some((c, q.iter().map(|&x| x as f32).collect(), a))
         };
         let entries: Vec<_> = match parallel {
@@ -249,21 +280,6 @@ impl TableHand {
     pub fn table(&self) -> &ReachTable<Vec<f32>, K3> {
         &self.table
     }
-
-    fn code_of(targets: &[Target]) -> Result<[f64; K3], HftsError> {
-        if targets.len() != 3 {
-            return Err(HftsError::Hand(format!(
-                "{} contacts for a 3-fingertip grasp",
-                targets.len()
-            )));
-        }
-        let mut pts = [Vector3::zeros(); 3];
-        let mut ns = [Vector3::zeros(); 3];
-        hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
-        let mut c = [0.0; K3];
-        code_into(&pts, &ns, &mut c)?;
-        Ok(c)
-    }
 }
 
 struct TableOracle<'s> {
@@ -273,7 +289,7 @@ struct TableOracle<'s> {
 
 impl MoveOracle<Vec<f32>> for TableOracle<'_> {
     fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
-        let c = TableHand::code_of(targets)?;
+        let c = code_of_targets(targets)?;
         Ok(self
             .table
             .query_subset(&self.sub, &c)
@@ -290,7 +306,7 @@ impl HandModel for TableHand {
     }
 
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
-        let c = Self::code_of(targets)?;
+        let c = code_of_targets(targets)?;
         let (i, r) = self.table.query(&c);
         self.table.reach(i, r).ok_or_else(|| {
             HftsError::Hand(format!(
@@ -305,7 +321,7 @@ impl HandModel for TableHand {
         targets: &[Target],
         bound: f64,
     ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
-        let c = Self::code_of(targets)?;
+        let c = code_of_targets(targets)?;
         Ok(self
             .table
             .query_within(&c, bound)
@@ -321,7 +337,7 @@ impl HandModel for TableHand {
         if moving >= 3 {
             return Err(HftsError::param("moving", moving, "no such fingertip"));
         }
-        let c = Self::code_of(targets)?;
+        let c = code_of_targets(targets)?;
         let free = hfts::hand::code_dims_of(3, moving);
         Ok(Box::new(TableOracle {
             table: &self.table,
@@ -348,7 +364,7 @@ impl HandModel for TableHand {
         // differently, and one of them may clear the object where the first does not.
         let mut starts = vec![start.config.clone()];
         if self.alternatives > 1 {
-            let c = Self::code_of(targets)?;
+            let c = code_of_targets(targets)?;
             for (i, _) in self.table.nearest_k(&c, self.alternatives) {
                 let Some((_, cfg, _)) = self.table.entry(i) else {
                     continue;

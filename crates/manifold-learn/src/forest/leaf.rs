@@ -43,7 +43,7 @@ impl Leaf {
 
     /// Fits the leaf to samples `idx` of row-major inputs `x` (dimension `p`) and outputs `y`
     /// (dimension `q`); `ridge` is λ, `floor` is added to Σ's diagonal.
-    pub fn fit(
+    pub(crate) fn fit(
         x: &[f64],
         p: usize,
         y: &[f64],
@@ -128,7 +128,11 @@ impl Leaf {
         }
         let mut chol_cov = cholesky(&cov, q);
         let mut extra = floor.max(1e-12);
-        while chol_cov.is_none() {
+        // Standardised, finite outputs: a few steps suffice; the cap only bounds the loop.
+        for _ in 0..40 {
+            if chol_cov.is_some() {
+                break;
+            }
             for r in 0..q {
                 cov[r * q + r] += extra;
             }
@@ -141,14 +145,19 @@ impl Leaf {
             weights,
             chol_a,
             covariance: cov,
-            chol_cov: chol_cov.expect("floored until positive definite"),
+            chol_cov: chol_cov.unwrap_or_else(|| {
+                // Unreachable for finite data; keep the leaf usable rather than panic.
+                let mut id = vec![0.0; q * q];
+                (0..q).for_each(|r| id[r * q + r] = 1.0);
+                id
+            }),
             samples: n,
         }
     }
 
     /// Predictive mean into `mean` (q) and the covariance scale `1 + φᵀ A⁻¹ φ`; `phi` holds
     /// `features()` values of scratch.
-    pub fn predict(&self, x: &[f64], phi: &mut [f64], mean: &mut [f64]) -> f64 {
+    pub(crate) fn predict(&self, x: &[f64], phi: &mut [f64], mean: &mut [f64]) -> f64 {
         let f = self.features();
         let q = mean.len();
         phi[0] = 1.0;

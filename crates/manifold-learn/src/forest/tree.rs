@@ -46,8 +46,8 @@ pub struct Tree {
 }
 
 impl Tree {
-    /// The leaf `x` (standardised) falls in.
-    pub fn leaf(&self, x: &[f64]) -> &Leaf {
+    /// The leaf `x` (standardised, of the forest's input length) falls in.
+    pub(crate) fn leaf(&self, x: &[f64]) -> &Leaf {
         let mut n = 0usize;
         loop {
             match self.nodes[n] {
@@ -100,7 +100,9 @@ fn entropy(n: f64, s1: &[f64], s2: &[f64], q: usize, eps: f64, full: &mut [f64])
         full[i * q + i] += eps;
     }
     let mut extra = eps;
-    loop {
+    // Centred, standardised, finite sums: a few steps suffice; the cap only bounds the loop (a
+    // set that never factors scores as the worst possible entropy).
+    for _ in 0..40 {
         if let Some(l) = cholesky(full, q) {
             return half_log_det(&l, q);
         }
@@ -109,6 +111,7 @@ fn entropy(n: f64, s1: &[f64], s2: &[f64], q: usize, eps: f64, full: &mut [f64])
         }
         extra *= 10.0;
     }
+    f64::INFINITY
 }
 
 /// Grows a tree on samples `idx` of standardised inputs `x` (dimension `p`) and outputs `y`

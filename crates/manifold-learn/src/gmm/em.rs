@@ -141,7 +141,7 @@ impl Gmm {
         check_data(data)?;
         params.validate(data.len())?;
         let k = params.components;
-        let labels = kmeans(data, k, params.kmeans_iter, params.seed);
+        let labels = kmeans(data, k, params.kmeans_iter, params.seed)?;
         let mut resp = vec![0.0; data.len() * k];
         for (i, &l) in labels.iter().enumerate() {
             resp[i * k + l] = 1.0;
@@ -396,9 +396,19 @@ fn dist2(a: &[f64], b: &[f64]) -> f64 {
 
 /// Labels of a seeded k-means (k-means++ seeding, at most `iters` Lloyd iterations; an empty
 /// cluster takes the sample farthest from its centre). Deterministic for a seed on any thread
-/// count.
-pub fn kmeans(data: &Samples, k: usize, iters: usize, seed: u64) -> Vec<usize> {
+/// count. Errors: no samples, `k = 0`, more clusters than samples.
+pub fn kmeans(data: &Samples, k: usize, iters: usize, seed: u64) -> Result<Vec<usize>, LearnError> {
     let n = data.len();
+    check_data(data)?;
+    if k == 0 {
+        return Err(LearnError::param("clusters", 0, "at least 1"));
+    }
+    if k > n {
+        return Err(LearnError::TooManyComponents {
+            components: k,
+            samples: n,
+        });
+    }
     let d = data.dim();
     let mut rng = task_rng(seed, 0x6b6d_6561_6e73);
     let mut centres = Vec::with_capacity(k * d);
@@ -483,5 +493,5 @@ pub fn kmeans(data: &Samples, k: usize, iters: usize, seed: u64) -> Vec<usize> {
             }
         }
     }
-    labels
+    Ok(labels)
 }

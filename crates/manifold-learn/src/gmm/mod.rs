@@ -251,18 +251,19 @@ impl Gmm {
         &self.weights
     }
 
-    /// Mean of component `k`.
+    /// Mean of component `k` (panics if `k ≥ components()`, like slice indexing).
     pub fn mean(&self, k: usize) -> &[f64] {
         &self.means[k * self.dim..(k + 1) * self.dim]
     }
 
-    /// Covariance of component `k` (row-major d × d).
+    /// Covariance of component `k` (row-major d × d; panics if `k ≥ components()`).
     pub fn covariance(&self, k: usize) -> &[f64] {
         let dd = self.dim * self.dim;
         &self.covariances[k * dd..(k + 1) * dd]
     }
 
-    /// Lower Cholesky factor of component `k`'s covariance (row-major).
+    /// Lower Cholesky factor of component `k`'s covariance (row-major; panics if
+    /// `k ≥ components()`).
     pub fn cholesky_factor(&self, k: usize) -> &[f64] {
         let dd = self.dim * self.dim;
         &self.chol[k * dd..(k + 1) * dd]
