@@ -1,0 +1,401 @@
+//! The grasp stability model Θ (E §4, after [32]): a Gaussian mixture over grasp states
+//! `g = (K, L, S)` of stable grasps, the log-likelihood threshold chosen from its ROC curve,
+//! the Mahalanobis decision between stiffness adaptation and finger gaiting, and the stiffness
+//! regression `E[K | L, S]` by Gaussian mixture regression.
+//!
+//! States are standardised (each coordinate centred and scaled by its spread over the training
+//! states) before the mixture sees them, so the reported log-likelihoods are those of the
+//! standardised state; the threshold is chosen on the same scale. "Within two standard
+//! deviations" (E §4) is read in the state's d dimensions: the squared Mahalanobis distance
+//! below the χ²_d quantile of probability P(|z| ≤ 2) = 0.9545, the probability two standard
+//! deviations hold in one dimension.
+
+use crate::AdaptError;
+use manifold_learn::gmm::select::SelectParams;
+use manifold_learn::gmm::{EmParams, Gmr, select_bic};
+use manifold_learn::{Gmm, Samples};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
+
+/// Dimension of a grasp state: K (3), L (3), S (6).
+pub const STATE_DIM: usize = 12;
+/// Coordinates of K in a state.
+pub const K_RANGE: std::ops::Range<usize> = 0..3;
+/// Coordinates of L.
+pub const L_RANGE: std::ops::Range<usize> = 3..6;
+
+/// A grasp state `g = (K, L, S)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GraspState {
+    /// Stiffness K (the paper's units; see [`crate::impedance::ImpedanceParams::stiffness_unit`]).
+    pub stiffness: [f64; 3],
+    /// Rest lengths L, m.
+    pub rest: [f64; 3],
+    /// Tactile readings S: `(f_n, f_t)` per fingertip, N.
+    pub tactile: [f64; 6],
+}
+
+impl GraspState {
+    /// `(K, L, S)` as one vector.
+    pub fn to_array(&self) -> [f64; STATE_DIM] {
+        let mut x = [0.0; STATE_DIM];
+        x[0..3].copy_from_slice(&self.stiffness);
+        x[3..6].copy_from_slice(&self.rest);
+        x[6..12].copy_from_slice(&self.tactile);
+        x
+    }
+}
+
+/// How Θ is fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StabilityParams {
+    /// Most mixture components tried (BIC selection, D Alg. 6).
+    pub max_components: usize,
+    /// The false-positive rate the threshold is chosen at (E: 15 %).
+    pub fpr: f64,
+    /// Share of the stable states held out for the ROC curve.
+    pub holdout: f64,
+    /// "Within" = Mahalanobis distance within this many standard deviations (E: 2).
+    pub sigmas: f64,
+    /// Seed of the split and of EM.
+    pub seed: u64,
+}
+
+impl Default for StabilityParams {
+    fn default() -> Self {
+        Self {
+            max_components: 6,
+            fpr: 0.15,
+            holdout: 0.25,
+            sigmas: 2.0,
+            seed: 0,
+        }
+    }
+}
+
+/// One point of a ROC curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RocPoint {
+    /// Log-likelihood threshold.
+    pub threshold: f64,
+    /// Unstable states classified stable.
+    pub fpr: f64,
+    /// Held-out stable states classified stable.
+    pub tpr: f64,
+}
+
+/// The ROC curve of Θ's log-likelihood on held-out stable and all unstable states.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Roc {
+    /// The curve, thresholds descending.
+    pub points: Vec<RocPoint>,
+    /// Area under it.
+    pub auc: f64,
+    /// The point chosen (the largest TPR at FPR ≤ the target).
+    pub chosen: RocPoint,
+    /// Held-out stable states.
+    pub positives: usize,
+    /// Unstable states.
+    pub negatives: usize,
+}
+
+/// Θ's verdict on one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Assessment {
+    /// `ln p(g | Θ)` of the standardised state.
+    pub log_likelihood: f64,
+    /// At or above the threshold.
+    pub stable: bool,
+    /// The component nearest in Mahalanobis distance.
+    pub nearest: usize,
+    /// That distance.
+    pub mahalanobis: f64,
+    /// Within the configured number of standard deviations (adapt stiffness; else gait).
+    pub within: bool,
+}
+
+#[derive(Serialize, Deserialize)]
+struct RawModel {
+    format: String,
+    mean: Vec<f64>,
+    scale: Vec<f64>,
+    gmm: Gmm,
+    threshold: f64,
+    md_threshold: f64,
+}
+
+/// The trained stability model.
+#[derive(Debug, Clone)]
+pub struct StabilityModel {
+    mean: [f64; STATE_DIM],
+    scale: [f64; STATE_DIM],
+    gmm: Gmm,
+    gmr: Gmr,
+    threshold: f64,
+    md_threshold: f64,
+}
+
+const FORMAT: &str = "dexgrasp-stability-1";
+
+impl StabilityModel {
+    /// Fits Θ on `stable` states (a share held out) and picks the threshold on the ROC curve
+    /// of the held-out stable against the `unstable` states. Errors: too few states, non-finite
+    /// values, parameters out of range.
+    pub fn fit(
+        stable: &[GraspState],
+        unstable: &[GraspState],
+        params: &StabilityParams,
+    ) -> Result<(Self, Roc), AdaptError> {
+        if !(params.fpr > 0.0 && params.fpr < 1.0) {
+            return Err(AdaptError::param("fpr", params.fpr, "in (0, 1)"));
+        }
+        if !(params.holdout > 0.0 && params.holdout < 1.0) {
+            return Err(AdaptError::param("holdout", params.holdout, "in (0, 1)"));
+        }
+        crate::error::positive("sigmas", params.sigmas)?;
+        if params.max_components == 0 {
+            return Err(AdaptError::param("max_components", 0, "at least 1"));
+        }
+        let all = stable.iter().chain(unstable);
+        if let Some(bad) = all.clone().find(|g| !g.to_array().iter().all(|x| x.is_finite())) {
+            return Err(AdaptError::param("states", format!("{bad:?}"), "must be finite"));
+        }
+        let held = ((stable.len() as f64) * params.holdout).round() as usize;
+        if stable.len() < 4 * STATE_DIM || held == 0 || unstable.is_empty() {
+            return Err(AdaptError::param(
+                "states",
+                format!("{} stable, {} unstable", stable.len(), unstable.len()),
+                "needs ≥ 48 stable and ≥ 1 unstable states",
+            ));
+        }
+        let mut order: Vec<usize> = (0..stable.len()).collect();
+        order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(params.seed));
+        let (test_idx, train_idx) = order.split_at(held);
+        let train: Vec<[f64; STATE_DIM]> = train_idx.iter().map(|&i| stable[i].to_array()).collect();
+        let mut mean = [0.0; STATE_DIM];
+        let mut scale = [0.0; STATE_DIM];
+        for j in 0..STATE_DIM {
+            let m = train.iter().map(|x| x[j]).sum::<f64>() / train.len() as f64;
+            let v = train.iter().map(|x| (x[j] - m).powi(2)).sum::<f64>() / train.len() as f64;
+            mean[j] = m;
+            scale[j] = v.sqrt().max(1e-6);
+        }
+        let z = |x: &[f64; STATE_DIM]| -> Vec<f64> {
+            (0..STATE_DIM).map(|j| (x[j] - mean[j]) / scale[j]).collect()
+        };
+        let rows: Vec<Vec<f64>> = train.iter().map(z).collect();
+        let data = Samples::from_rows(STATE_DIM, &rows)?;
+        let sel = select_bic(
+            &data,
+            &SelectParams {
+                max_components: params.max_components,
+                patience: Some(2),
+            },
+            &EmParams {
+                seed: params.seed,
+                reg_covar: 1e-3,
+                ..Default::default()
+            },
+        )?;
+        let gmm = sel.best.gmm;
+        let score = |g: &GraspState| gmm.log_pdf(&z(&g.to_array()));
+        let pos: Vec<f64> = test_idx.iter().map(|&i| score(&stable[i])).collect::<Result<_, _>>()?;
+        let neg: Vec<f64> = unstable.iter().map(score).collect::<Result<_, _>>()?;
+        let roc = roc_curve(&pos, &neg, params.fpr);
+        let md_threshold = {
+            let p = statrs::function::erf::erf(params.sigmas / std::f64::consts::SQRT_2);
+            let chi = ChiSquared::new(STATE_DIM as f64)
+                .map_err(|e| AdaptError::Solver(e.to_string()))?;
+            chi.inverse_cdf(p).sqrt()
+        };
+        let model = Self::assemble(mean, scale, gmm, roc.chosen.threshold, md_threshold)?;
+        Ok((model, roc))
+    }
+
+    fn assemble(
+        mean: [f64; STATE_DIM],
+        scale: [f64; STATE_DIM],
+        gmm: Gmm,
+        threshold: f64,
+        md_threshold: f64,
+    ) -> Result<Self, AdaptError> {
+        if gmm.dim() != STATE_DIM {
+            return Err(AdaptError::Format(format!(
+                "mixture of dimension {}, expected {STATE_DIM}",
+                gmm.dim()
+            )));
+        }
+        if !threshold.is_finite() || !(md_threshold.is_finite() && md_threshold > 0.0) {
+            return Err(AdaptError::Format("thresholds must be finite".into()));
+        }
+        if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) || mean.iter().any(|m| !m.is_finite()) {
+            return Err(AdaptError::Format("standardisation must be finite, scales > 0".into()));
+        }
+        let input: Vec<usize> = (3..STATE_DIM).collect();
+        let gmr = Gmr::new(&gmm, &input)?;
+        Ok(Self {
+            mean,
+            scale,
+            gmm,
+            gmr,
+            threshold,
+            md_threshold,
+        })
+    }
+
+    fn standardise(&self, g: &GraspState) -> [f64; STATE_DIM] {
+        let x = g.to_array();
+        std::array::from_fn(|j| (x[j] - self.mean[j]) / self.scale[j])
+    }
+
+    /// The mixture (over standardised states).
+    pub fn gmm(&self) -> &Gmm {
+        &self.gmm
+    }
+    /// The log-likelihood threshold.
+    pub fn threshold(&self) -> f64 {
+        self.threshold
+    }
+    /// The Mahalanobis bound of "within".
+    pub fn mahalanobis_threshold(&self) -> f64 {
+        self.md_threshold
+    }
+
+    /// Log-likelihood, stability, nearest component and the adapt-or-gait decision (E §4).
+    pub fn assess(&self, g: &GraspState) -> Result<Assessment, AdaptError> {
+        let x = self.standardise(g);
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(AdaptError::param("state", format!("{g:?}"), "must be finite"));
+        }
+        let ll = self.gmm.log_pdf(&x)?;
+        let (mut nearest, mut best) = (0, f64::INFINITY);
+        let mut y = [0.0; STATE_DIM];
+        for k in 0..self.gmm.components() {
+            let mu = self.gmm.mean(k);
+            let l = self.gmm.cholesky_factor(k);
+            // Forward substitution L y = x − µ.
+            let mut s2 = 0.0;
+            for i in 0..STATE_DIM {
+                let mut v = x[i] - mu[i];
+                for j in 0..i {
+                    v -= l[i * STATE_DIM + j] * y[j];
+                }
+                y[i] = v / l[i * STATE_DIM + i];
+                s2 += y[i] * y[i];
+            }
+            if s2 < best {
+                (nearest, best) = (k, s2);
+            }
+        }
+        let md = best.sqrt();
+        Ok(Assessment {
+            log_likelihood: ll,
+            stable: ll >= self.threshold,
+            nearest,
+            mahalanobis: md,
+            within: md <= self.md_threshold,
+        })
+    }
+
+    /// `E[K | L, S]` (Gaussian mixture regression), in the paper's stiffness units.
+    pub fn adapt_stiffness(&self, g: &GraspState) -> Result<[f64; 3], AdaptError> {
+        let x = self.standardise(g);
+        let p = self.gmr.predict(&x[3..])?;
+        Ok(std::array::from_fn(|j| p.mean[j] * self.scale[j] + self.mean[j]))
+    }
+
+    /// `L*` of component `k` (metres): the rest lengths gaiting aims for.
+    pub fn target_rest(&self, k: usize) -> Option<[f64; 3]> {
+        (k < self.gmm.components()).then(|| {
+            let mu = self.gmm.mean(k);
+            std::array::from_fn(|j| mu[3 + j] * self.scale[3 + j] + self.mean[3 + j])
+        })
+    }
+
+    /// The model as JSON.
+    pub fn to_json(&self) -> String {
+        let raw = RawModel {
+            format: FORMAT.into(),
+            mean: self.mean.to_vec(),
+            scale: self.scale.to_vec(),
+            gmm: self.gmm.clone(),
+            threshold: self.threshold,
+            md_threshold: self.md_threshold,
+        };
+        serde_json::to_string_pretty(&raw).expect("a model serialises")
+    }
+
+    /// A model from [`Self::to_json`]'s output, validated.
+    pub fn from_json(s: &str) -> Result<Self, AdaptError> {
+        let raw: RawModel = serde_json::from_str(s).map_err(|e| AdaptError::Format(e.to_string()))?;
+        if raw.format != FORMAT {
+            return Err(AdaptError::Format(format!("format {:?}, expected {FORMAT:?}", raw.format)));
+        }
+        let arr = |v: &[f64]| -> Result<[f64; STATE_DIM], AdaptError> {
+            v.try_into()
+                .map_err(|_| AdaptError::Format(format!("{} values, expected {STATE_DIM}", v.len())))
+        };
+        Self::assemble(arr(&raw.mean)?, arr(&raw.scale)?, raw.gmm, raw.threshold, raw.md_threshold)
+    }
+}
+
+/// ROC of scores `pos` (should be high) against `neg`, and the point with the largest TPR at
+/// FPR ≤ `fpr`.
+pub fn roc_curve(pos: &[f64], neg: &[f64], fpr: f64) -> Roc {
+    let mut all: Vec<f64> = pos.iter().chain(neg).copied().collect();
+    all.sort_by(|a, b| b.total_cmp(a));
+    all.dedup();
+    let rate = |v: &[f64], t: f64| v.iter().filter(|&&s| s >= t).count() as f64 / v.len().max(1) as f64;
+    let mut points = vec![RocPoint {
+        threshold: f64::INFINITY,
+        fpr: 0.0,
+        tpr: 0.0,
+    }];
+    points.extend(all.iter().map(|&t| RocPoint {
+        threshold: t,
+        fpr: rate(neg, t),
+        tpr: rate(pos, t),
+    }));
+    let auc = points
+        .windows(2)
+        .map(|w| (w[1].fpr - w[0].fpr) * 0.5 * (w[1].tpr + w[0].tpr))
+        .sum::<f64>()
+        + (1.0 - points.last().map_or(0.0, |p| p.fpr)) * points.last().map_or(0.0, |p| p.tpr);
+    let chosen = points
+        .iter()
+        .filter(|p| p.fpr <= fpr && p.threshold.is_finite())
+        .max_by(|a, b| a.tpr.total_cmp(&b.tpr).then(b.threshold.total_cmp(&a.threshold)))
+        .copied()
+        .unwrap_or(RocPoint {
+            threshold: all.first().copied().unwrap_or(0.0),
+            fpr: 0.0,
+            tpr: 0.0,
+        });
+    Roc {
+        points,
+        auc,
+        chosen,
+        positives: pos.len(),
+        negatives: neg.len(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roc_of_separated_scores() {
+        let pos = [3.0, 4.0, 5.0];
+        let neg = [0.0, 1.0, 2.0];
+        let r = roc_curve(&pos, &neg, 0.15);
+        assert!((r.auc - 1.0).abs() < 1e-12);
+        assert_eq!(r.chosen.tpr, 1.0);
+        assert_eq!(r.chosen.threshold, 3.0);
+        let mixed = roc_curve(&[1.0, 3.0], &[2.0, 0.0], 0.5);
+        assert!((mixed.auc - 0.75).abs() < 1e-12, "{}", mixed.auc);
+    }
+}

@@ -1,0 +1,107 @@
+//! Simulated tactile readings (the report says they are simulated).
+//!
+//! Paper E reads 19 BioTac electrodes per fingertip (S ∈ ℝ⁵⁷). Our sensor model reads, per
+//! fingertip, what those electrodes encode of the contact: the normal force `f_n` and the
+//! tangential force `f_t` (N), and the contact point on the fingertip. Readings are the
+//! simulation's contact forces ([`crate::sim::ContactReading`]) with seeded Gaussian noise of
+//! standard deviation `noise` (N), low-pass filtered with time constant `time_constant`
+//! (the sensor's and the electrode fluid's lag). The stability model uses `S = (f_n, f_t)`
+//! per fingertip (ℝ⁶); the contact points enter it through the rest lengths L, which are
+//! measured from them.
+
+use crate::Vector3;
+use crate::error::{non_negative, positive};
+use crate::sim::ContactReading;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+/// The sensor model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TactileParams {
+    /// Low-pass time constant, s.
+    pub time_constant: f64,
+    /// Noise standard deviation, N.
+    pub noise: f64,
+}
+
+impl Default for TactileParams {
+    fn default() -> Self {
+        Self {
+            time_constant: 0.02,
+            noise: 0.01,
+        }
+    }
+}
+
+impl TactileParams {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<(), crate::AdaptError> {
+        positive("time_constant", self.time_constant)?;
+        non_negative("noise", self.noise)?;
+        Ok(())
+    }
+}
+
+/// The filtered readings of the three fingertips.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tactile {
+    params: TactileParams,
+    /// `(f_n, f_t)` per fingertip.
+    forces: [[f64; 2]; 3],
+    /// Last contact point per fingertip (hand frame).
+    points: [Option<Vector3>; 3],
+    /// Whether each fingertip touched in the last reading.
+    touching: [bool; 3],
+}
+
+impl Tactile {
+    /// A sensor with no reading yet.
+    pub fn new(params: TactileParams) -> Self {
+        Self {
+            params,
+            forces: [[0.0; 2]; 3],
+            points: [None; 3],
+            touching: [false; 3],
+        }
+    }
+
+    /// Takes one reading `dt` after the previous one.
+    pub fn update<R: Rng>(&mut self, readings: &[Option<ContactReading>; 3], dt: f64, rng: &mut R) {
+        let a = (dt / (self.params.time_constant + dt)).clamp(0.0, 1.0);
+        for (i, r) in readings.iter().enumerate() {
+            let (n, t) = match r {
+                Some(c) => (c.normal_force, c.tangential_force),
+                None => (0.0, 0.0),
+            };
+            let noise = self.params.noise;
+            let nz: f64 = rng.sample::<f64, _>(StandardNormal) * noise;
+            let tz: f64 = rng.sample::<f64, _>(StandardNormal) * noise;
+            let raw = [(n + nz).max(0.0), (t + tz).abs()];
+            for k in 0..2 {
+                self.forces[i][k] += a * (raw[k] - self.forces[i][k]);
+            }
+            self.touching[i] = r.is_some();
+            if let Some(c) = r {
+                self.points[i] = Some(c.point);
+            }
+        }
+    }
+
+    /// `S = (f_n1, f_t1, f_n2, f_t2, f_n3, f_t3)`.
+    pub fn state(&self) -> [f64; 6] {
+        let f = &self.forces;
+        [f[0][0], f[0][1], f[1][0], f[1][1], f[2][0], f[2][1]]
+    }
+
+    /// The latest contact point of each fingertip (hand frame), if it ever touched.
+    pub fn points(&self) -> &[Option<Vector3>; 3] {
+        &self.points
+    }
+
+    /// Fingertips touching in the latest reading.
+    pub fn touching(&self) -> usize {
+        self.touching.iter().filter(|&&t| t).count()
+    }
+}
