@@ -12,6 +12,7 @@ mod matrix_exp;
 mod paper_a;
 mod paper_b;
 mod paper_d;
+mod paper_e;
 mod plot;
 mod raster;
 mod render;
@@ -264,6 +265,14 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         )?;
         paper_d::run_all(&dcfg, &root, &mut rep, &out)?;
     }
+    if wanted("paper-e") {
+        let ecfg: paper_e::Config = report::load_config(
+            &root.join("fixtures/experiments/paper-e.ron"),
+            args.quick,
+            args.seed,
+        )?;
+        paper_e::run_all(&ecfg, &root, &mut rep, &out)?;
+    }
     if wanted("matrix") {
         let mcfg: matrix_exp::Config = report::load_config(
             &root.join("fixtures/experiments/matrix.ron"),
@@ -285,6 +294,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             "hands-quick-bands.ron",
             "matrix-quick-bands.ron",
             "paper-d-quick-bands.ron",
+            "paper-e-quick-bands.ron",
         ] {
             failures.extend(report::check_bands(
                 &root.join("fixtures/experiments").join(name),
@@ -348,6 +358,7 @@ mod tests {
         ron::from_str::<report::Modes<hands_exp::Config>>(&read("hands.ron")).unwrap();
         ron::from_str::<report::Modes<matrix_exp::Config>>(&read("matrix.ron")).unwrap();
         ron::from_str::<report::Modes<paper_d::Config>>(&read("paper-d.ron")).unwrap();
+        ron::from_str::<report::Modes<paper_e::Config>>(&read("paper-e.ron")).unwrap();
         for bands in [
             "paper-a-quick-bands.ron",
             "paper-b-quick-bands.ron",
@@ -355,6 +366,7 @@ mod tests {
             "hands-quick-bands.ron",
             "matrix-quick-bands.ron",
             "paper-d-quick-bands.ron",
+            "paper-e-quick-bands.ron",
         ] {
             ron::from_str::<Vec<report::Band>>(&read(bands)).unwrap();
         }

@@ -26,6 +26,14 @@ pub const K_RANGE: std::ops::Range<usize> = 0..3;
 /// Coordinates of L.
 pub const L_RANGE: std::ops::Range<usize> = 3..6;
 
+/// The coordinates stiffness is regressed on: L and the tangential forces of S.
+///
+/// E §4 writes `E[K | L, S]`. Our simulated normal forces are the stiffness's own effect
+/// (`f_n ≈ κ K δ`), so conditioning on them returns the current K whatever the load; the
+/// regression conditions on L and the tangential forces — the load the fingertips carry — and
+/// leaves the normal forces out. The mixture itself models all of `(K, L, S)`.
+pub const REGRESSION_INPUT: [usize; 6] = [3, 4, 5, 7, 9, 11];
+
 /// A grasp state `g = (K, L, S)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GraspState {
@@ -234,8 +242,7 @@ impl StabilityModel {
         if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) || mean.iter().any(|m| !m.is_finite()) {
             return Err(AdaptError::Format("standardisation must be finite, scales > 0".into()));
         }
-        let input: Vec<usize> = (3..STATE_DIM).collect();
-        let gmr = Gmr::new(&gmm, &input)?;
+        let gmr = Gmr::new(&gmm, &REGRESSION_INPUT)?;
         Ok(Self {
             mean,
             scale,
@@ -300,10 +307,12 @@ impl StabilityModel {
         })
     }
 
-    /// `E[K | L, S]` (Gaussian mixture regression), in the paper's stiffness units.
+    /// `E[K | L, S_t]` (Gaussian mixture regression on [`REGRESSION_INPUT`]), in the paper's
+    /// stiffness units.
     pub fn adapt_stiffness(&self, g: &GraspState) -> Result<[f64; 3], AdaptError> {
         let x = self.standardise(g);
-        let p = self.gmr.predict(&x[3..])?;
+        let a = REGRESSION_INPUT.map(|j| x[j]);
+        let p = self.gmr.predict(&a)?;
         Ok(std::array::from_fn(|j| p.mean[j] * self.scale[j] + self.mean[j]))
     }
 

@@ -2,7 +2,8 @@
 //!
 //! Each training trial holds one of the given grasps with a random stiffness (log-uniform in
 //! a box) and no adaptation while the object is filled at a random rate until it fails or the
-//! filling ends. Grasp states are sampled every [`TrainParams::sample_every`] seconds after
+//! filling ends, or (every [`TrainParams::shake_every`]-th trial) while the hand shakes with a
+//! random load. Grasp states are sampled every [`TrainParams::sample_every`] seconds after
 //! the loads settle. A state is labelled **stable** when the grasp still held
 //! [`TrainParams::margin`] seconds later, **unstable** when it failed within that margin —
 //! the states that precede a drop.
@@ -13,7 +14,7 @@ use crate::impedance::ImpedanceParams;
 use crate::sim::SimParams;
 use crate::stability::GraspState;
 use crate::tactile::TactileParams;
-use crate::trial::{Grasp, Method, Outcome, Scenario, Setup, TrialParams, run_trial};
+use crate::trial::{Grasp, Method, Outcome, Scenario, Setup, ShakeAxis, TrialParams, run_trial};
 use hfts::hand::HandModel;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -35,6 +36,8 @@ pub struct TrainParams {
     pub sample_every: f64,
     /// Look-ahead of the labels, s.
     pub margin: f64,
+    /// Every this many trials one shakes instead of filling (0: none shake).
+    pub shake_every: usize,
     /// Seed.
     pub seed: u64,
 }
@@ -48,6 +51,7 @@ impl Default for TrainParams {
             max_added: 0.4,
             sample_every: 0.02,
             margin: 0.4,
+            shake_every: 3,
             seed: 0,
         }
     }
@@ -121,15 +125,18 @@ pub fn training_set<H: HandModel + Sync>(
                 record_every: ((params.sample_every / sim.dt).round() as usize).max(1),
                 ..Default::default()
             };
-            let res = run_trial(
-                &setup,
-                &Scenario::Fill {
+            // Every `shake_every`-th trial shakes the hand (E-fig20's motion) with a random load;
+            // the others fill (E-fig15's).
+            let scenario = if params.shake_every > 0 && i % params.shake_every == params.shake_every - 1 {
+                let axis = if rng.random::<bool>() { ShakeAxis::Horizontal } else { ShakeAxis::Vertical };
+                Scenario::shake(axis, rng.random::<f64>() * params.max_added * 0.5)
+            } else {
+                Scenario::Fill {
                     rate,
                     max_added: params.max_added,
-                },
-                Method::None,
-                &tp,
-            );
+                }
+            };
+            let res = run_trial(&setup, &scenario, Method::None, &tp);
             progress();
             let res = match res {
                 Ok(r) => r,

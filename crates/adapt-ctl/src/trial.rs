@@ -713,3 +713,32 @@ pub fn run_trial<H: HandModel + Sync>(
         max_step_us,
     })
 }
+
+/// A recorded series as CSV with a header (one row per [`Sample`]).
+pub fn series_csv(series: &[Sample]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::from(
+        "t,k_x,k_y,k_z,l_1,l_2,l_3,fn_1,ft_1,fn_2,ft_2,fn_3,ft_3,log_likelihood,stable,gaiting,added_mass,accel_x,accel_y,accel_z,offset,touching\n",
+    );
+    for p in series {
+        let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6}"));
+        let _ = writeln!(
+            s,
+            "{:.4},{},{},{},{},{},{},{:.6},{:.3},{:.3},{:.3},{:.6},{}",
+            p.t,
+            p.stiffness.map(|v| format!("{v:.4}")).join(","),
+            p.rest.map(|v| format!("{v:.6}")).join(","),
+            p.tactile.map(|v| format!("{v:.5}")).join(","),
+            opt(p.log_likelihood),
+            p.stable.map_or(String::new(), |b| u8::from(b).to_string()),
+            p.gaiting.map_or(String::new(), |g| format!("F{}", g + 1)),
+            p.added_mass,
+            p.accel[0],
+            p.accel[1],
+            p.accel[2],
+            p.offset,
+            p.touching,
+        );
+    }
+    s
+}

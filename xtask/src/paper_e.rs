@@ -1,0 +1,586 @@
+//! Paper E §4–6: in-hand adaptation with the Allegro (E-fig15, E-fig17, E-fig18, E-fig20,
+//! E-fig21 and Θ's ROC curve), simulated with `adapt-ctl` (rapier3d, simulated tactile
+//! readings) instead of the paper's real Allegro with BioTac sensors.
+//!
+//! Per object: the HFTS plans grasps with our Allegro (hand-kin's table), realised on the true
+//! mesh; Θ is trained on simulated fills of those grasps with random stiffness; the best grasp
+//! (largest θ among those that hold) is filled and shaken with no adaptation, the baseline of
+//! [32] and the paper's adaptation.
+
+use crate::plot;
+use crate::report::{Report, bar, f};
+use adapt_ctl::body::{Collision, ObjectBody};
+use adapt_ctl::gait::{GaitSettings, Gaiter, baseline_target};
+use adapt_ctl::impedance::ImpedanceParams;
+use adapt_ctl::sim::SimParams;
+use adapt_ctl::stability::{StabilityModel, StabilityParams};
+use adapt_ctl::statics::{Contact, max_load};
+use adapt_ctl::tactile::TactileParams;
+use adapt_ctl::train::{TrainParams, training_set};
+use adapt_ctl::trial::{
+    Grasp, Method, Outcome, Scenario, Setup, ShakeAxis, TrialParams, TrialResult, run_trial,
+};
+use anyhow::{Context, Result};
+use grasp_mesh::{Mesh, Vector3};
+use grasp_wrench::sampling::task_rng;
+use grasp_wrench::stats::median;
+use hand_kin::Hand;
+use hand_kin::reach::{MeshPlan, TableHand, TableParams, prepare_mesh};
+use hfts::planner::{Planner, PlannerParams};
+use rand::Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// One object of E-fig15.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectCfg {
+    /// Label in the tables.
+    pub label: String,
+    /// Mesh, relative to the workspace root (metres); `../shared/…` paths are skipped with a
+    /// note when that folder is absent.
+    pub mesh: String,
+    /// Empty weight, g (the paper's where it gives one).
+    pub empty_g: f64,
+    /// The paper's E-fig15 row (without, [32], improved), g; `None` for our own objects.
+    pub paper: Option<(f64, f64, f64)>,
+}
+
+/// Sizes of the experiments.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub seed: u64,
+    pub urdf: String,
+    pub hand: String,
+    /// Allegro table size.
+    pub samples: usize,
+    pub objects: Vec<ObjectCfg>,
+    /// Points sampled per object for the HFTS.
+    pub points: usize,
+    /// Planner runs per object (grasps kept: those accepted that hold).
+    pub plan_runs: usize,
+    /// Simulated training fills for Θ.
+    pub train_trials: usize,
+    /// Repetitions per object and method (E: 5).
+    pub reps: usize,
+    /// E-fig20's loads, g (E: 10…50).
+    pub shake_loads: Vec<f64>,
+    /// E-fig17's random targets per object (E: 10⁵).
+    pub fig17_targets: usize,
+}
+
+impl crate::report::Seeded for Config {
+    fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+    }
+}
+
+struct Prepared {
+    label: String,
+    paper: Option<(f64, f64, f64)>,
+    body: ObjectBody,
+    input: hand_kin::reach::MeshInput<<TableHand as hfts::hand::HandModel>::Object>,
+    /// Grasps that hold at t = 0, best θ first.
+    grasps: Vec<Grasp>,
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let s = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt();
+    (m, s)
+}
+
+pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Result<()> {
+    let t_all = Instant::now();
+    rep.markdown
+        .push_str("\n# Paper E §4–6 — in-hand adaptation (simulated)\n");
+    rep.p(
+        "Paper E ran on a real Allegro hand with BioTac sensors. Ours run in **rapier3d** (`adapt-ctl`): the object \
+         is a rigid body with its mesh's mass properties (density from the empty weight) and a V-HACD collision \
+         shape, the three fingertips (F1 index, F2 middle, F3 thumb) are force-driven balls of the Allegro's pad \
+         radius, friction µ = 0.8, fingertip force ≤ 2.5 N. Tactile readings are **simulated** (normal and \
+         tangential force per fingertip, with noise and a 20 ms lag). Grasps are planned by the HFTS with our Allegro \
+         table and realised on the true mesh; Θ is trained on simulated fills labelled by outcome.",
+    );
+    let hand = Hand::load(&root.join(&cfg.urdf), &root.join(&cfg.hand))
+        .with_context(|| format!("loading {}", cfg.urdf))?;
+    let desc = hand.desc().clone();
+    let thumb = desc
+        .grasp
+        .iter()
+        .position(|n| *n == desc.thumb)
+        .context("the hand's grasp set has no thumb")?;
+    let fingers: Vec<usize> = (0..desc.grasp.len()).filter(|&i| i != thumb).collect();
+    anyhow::ensure!(fingers.len() == 2, "Paper E adapts three-fingertip grasps");
+    let order = [fingers[0], fingers[1], thumb];
+    let pb = bar(cfg.samples, "Paper E: Allegro reachability table");
+    let th = TableHand::build_parallel(
+        hand,
+        &TableParams {
+            samples: cfg.samples,
+            seed: cfg.seed,
+            ..Default::default()
+        },
+        || pb.inc(1),
+    )?;
+    pb.finish_and_clear();
+    let sim = SimParams {
+        tip_radius: desc.radius,
+        ..Default::default()
+    };
+    let imp = ImpedanceParams::default();
+    let tac = TactileParams::default();
+
+    // Objects, grasps.
+    let mut objs: Vec<Prepared> = Vec::new();
+    let mut skipped = Vec::new();
+    for (oi, o) in cfg.objects.iter().enumerate() {
+        let path = root.join(&o.mesh);
+        if !path.exists() {
+            skipped.push(format!("{} ({} absent)", o.label, o.mesh));
+            continue;
+        }
+        let (mesh, _) = Mesh::load(&path).with_context(|| format!("loading {}", o.mesh))?;
+        let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
+        let body = ObjectBody::from_mesh(&mesh, o.empty_g * 1e-3 / unit.volume(), Collision::default())?;
+        let input = prepare_mesh(
+            &th,
+            desc.radius,
+            &mesh,
+            &MeshPlan {
+                points: cfg.points,
+                tp: 10,
+                seed: cfg.seed,
+            },
+        )?;
+        let params = PlannerParams {
+            mu: sim.friction,
+            max_position_error: Some(2.0 * desc.radius),
+            ..PlannerParams::paper_e()
+        };
+        let outs: Vec<_> = (0..cfg.plan_runs)
+            .into_par_iter()
+            .map(|k| -> Result<_> {
+                let mut rng = task_rng(cfg.seed, 70_000 + 1000 * oi as u64 + k as u64);
+                let mut pl = Planner::new(&input.space, &input.graph, &th, &input.object, params)?;
+                Ok(pl.plan(&mut rng)?)
+            })
+            .collect::<Result<_>>()?;
+        let com = body.centre_of_mass();
+        let mut scored: Vec<(f64, Grasp)> = outs
+            .iter()
+            .filter(|o| o.accepted && o.realisation.contacts.len() == 3)
+            .filter_map(|o| {
+                let c = &o.realisation.contacts;
+                let g = Grasp {
+                    contacts: order.map(|i| c[i].position),
+                    normals: order.map(|i| c[i].normal.normalize()),
+                };
+                let contacts: Vec<Contact> = (0..3)
+                    .map(|i| Contact {
+                        position: g.contacts[i],
+                        normal: g.normals[i],
+                    })
+                    .collect();
+                let cap = max_load(&contacts, sim.friction, imp.max_force, -Vector3::z(), com).ok()?;
+                (cap.value > body.mass() * sim.gravity * 1.2).then_some((o.theta, g))
+            })
+            .collect();
+        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        if scored.is_empty() {
+            skipped.push(format!(
+                "{} (none of {} planned grasps, {} accepted, holds it)",
+                o.label,
+                outs.len(),
+                outs.iter().filter(|o| o.accepted).count()
+            ));
+            continue;
+        }
+        objs.push(Prepared {
+            label: o.label.clone(),
+            paper: o.paper,
+            body,
+            input,
+            grasps: scored.into_iter().map(|s| s.1).collect(),
+        });
+    }
+    if !skipped.is_empty() {
+        rep.p(&format!("Skipped: {}.", skipped.join("; ")));
+    }
+    anyhow::ensure!(!objs.is_empty(), "Paper E: no object could be grasped");
+
+    // Θ.
+    let t0 = Instant::now();
+    let pool: Vec<(&ObjectBody, Vec<Grasp>)> = objs
+        .iter()
+        .map(|o| (&o.body, o.grasps.iter().take(8).copied().collect()))
+        .collect();
+    let pb = bar(cfg.train_trials, "Paper E: simulated training fills for Θ");
+    let set = training_set::<TableHand>(
+        &pool,
+        &sim,
+        &imp,
+        &tac,
+        &TrainParams {
+            trials: cfg.train_trials,
+            seed: cfg.seed,
+            ..Default::default()
+        },
+        || pb.inc(1),
+    )?;
+    pb.finish_and_clear();
+    let (model, roc) = StabilityModel::fit(
+        &set.stable,
+        &set.unstable,
+        &StabilityParams {
+            seed: cfg.seed,
+            ..Default::default()
+        },
+    )?;
+    let train_s = t0.elapsed().as_secs_f64();
+    rep.h2("Θ — the stability model and its ROC curve");
+    rep.table(
+        &["", "ours", "paper E / [32]"],
+        &[
+            vec!["training grasps (fills)".into(), format!("{} ({} failed, {} could not start)", set.trials, set.failed, set.skipped), "real grasps of various objects".into()],
+            vec!["states stable / unstable".into(), format!("{} / {}", set.stable.len(), set.unstable.len()), "–".into()],
+            vec!["state g".into(), "K (3), L (3), S = (f_n, f_t) × 3 (6)".into(), "K, L, S ∈ ℝ⁵⁷ (BioTac)".into()],
+            vec!["components (BIC)".into(), model.gmm().components().to_string(), "–".into()],
+            vec!["threshold at FPR 15 %".into(), format!("{} (TPR {} %)", f(roc.chosen.threshold, 1), f(roc.chosen.tpr * 100.0, 1)), "−100 (FPR 15 %)".into()],
+            vec!["ROC AUC".into(), f(roc.auc, 3), "–".into()],
+            vec!["time (simulate + fit)".into(), format!("{} s", f(train_s, 1)), "offline".into()],
+        ],
+    );
+    rep.p("The log-likelihood is of the standardised 12-D state, so its scale differs from the paper's −100 on 63 dimensions; the threshold is chosen the same way, from the ROC curve at a 15 % false-positive rate.");
+    rep.set("e_roc/auc", roc.auc);
+    rep.set("e_roc/tpr", roc.chosen.tpr);
+    plot::line_chart(
+        &out.join("e_roc.svg"),
+        &[("Θ's ROC (held-out stable vs unstable states)".into(), (0.0, 1.0), (0.0, 1.0))],
+        "false-positive rate",
+        "true-positive rate",
+        &[
+            plot::Series {
+                name: format!("Θ (AUC {})", f(roc.auc, 3)),
+                points: roc.points.iter().map(|p| (p.fpr, p.tpr)).collect(),
+                err: None,
+                color: plot::PALETTE[0],
+            },
+            plot::Series {
+                name: "chance".into(),
+                points: vec![(0.0, 0.0), (1.0, 1.0)],
+                err: None,
+                color: plot::PALETTE[3],
+            },
+        ],
+    )?;
+    rep.figure("e_roc.svg", "ROC curve of the stability model");
+
+    let gaiters: Vec<Gaiter<'_, TableHand>> = objs
+        .iter()
+        .map(|o| Gaiter::new(&o.input.graph, &th, order, GaitSettings::default()))
+        .collect::<Result<_, _>>()?;
+    let setup_of = |i: usize| Setup {
+        body: &objs[i].body,
+        grasp: objs[i].grasps[0],
+        model: Some(&model),
+        gaiter: Some(&gaiters[i]),
+        sim,
+        impedance: imp,
+        tactile: tac,
+    };
+
+    // E-fig15.
+    let jobs: Vec<(usize, Method, usize)> = (0..objs.len())
+        .flat_map(|o| Method::ALL.into_iter().flat_map(move |m| (0..cfg.reps).map(move |r| (o, m, r))))
+        .collect();
+    let pb = bar(jobs.len(), "E-fig15: filling");
+    let fills: Vec<TrialResult> = jobs
+        .par_iter()
+        .map(|&(o, m, r)| {
+            let res = run_trial(
+                &setup_of(o),
+                &Scenario::fill(),
+                m,
+                &TrialParams {
+                    seed: cfg.seed + 31 * r as u64 + 7 * o as u64,
+                    ..Default::default()
+                },
+            );
+            pb.inc(1);
+            res
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
+    let mut rows = Vec::new();
+    let mut sums = [0.0; 3];
+    for (oi, o) in objs.iter().enumerate() {
+        let mut row = vec![o.label.clone(), f(o.body.mass() * 1e3, 0)];
+        for (mi, m) in Method::ALL.iter().enumerate() {
+            let w: Vec<f64> = jobs
+                .iter()
+                .zip(&fills)
+                .filter(|((oo, mm, _), _)| *oo == oi && mm == m)
+                .map(|(_, r)| (r.object_mass + r.added_mass) * 1e3)
+                .collect();
+            let (mu, sd) = mean_std(&w);
+            sums[mi] += mu;
+            rep.set(&format!("e_fig15/{}/{:?}_g", o.label, m), mu);
+            row.push(format!("{} ± {}", f(mu, 1), f(sd, 1)));
+        }
+        row.push(match o.paper {
+            Some((a, b, c)) => format!("{a} / {b} / {c}"),
+            None => "–".into(),
+        });
+        rows.push(row);
+    }
+    for (mi, m) in Method::ALL.iter().enumerate() {
+        rep.set(&format!("e_fig15/mean/{:?}_g", m), sums[mi] / objs.len() as f64);
+    }
+    rep.h2("E-fig15 — the heaviest weight held while filling (g, mean ± std)");
+    rep.table(
+        &["object", "empty", "without", "with [32]", "improved (HFTS)", "paper: without / [32] / improved"],
+        &rows,
+    );
+    let gaits_fill: usize = jobs
+        .iter()
+        .zip(&fills)
+        .filter(|((_, m, _), _)| *m == Method::Hfts)
+        .map(|(_, r)| r.gaits.len())
+        .sum();
+    rep.p(&format!(
+        "Filling at 40 g/s up to 400 g added; a trial ends when the object leaves the hand (15 mm), fewer than two \
+         fingertips touch, or Θ predicts unstable for 2 s (E §6.2.1). {} HFTS gaits were planned over the improved \
+         trials. The paper's order is without < [32] < improved; where ours differs it is because the simulated \
+         fingertips, force limit and friction are not the Allegro's and BioTac's: the numbers compare the methods on \
+         one simulated hand, not our hand with the paper's.",
+        gaits_fill
+    ));
+
+    // E-fig18: one improved fill on the first object.
+    let first = jobs
+        .iter()
+        .position(|&(o, m, r)| o == 0 && m == Method::Hfts && r == 0)
+        .expect("a job");
+    let tr = &fills[first];
+    std::fs::write(out.join("e_fig18.csv"), adapt_ctl::trial::series_csv(&tr.series))?;
+    let kn: Vec<(f64, f64)> = tr
+        .series
+        .iter()
+        .map(|s| (s.t, s.stiffness.iter().map(|k| k * k).sum::<f64>().sqrt()))
+        .collect();
+    let ll: Vec<(f64, f64)> = tr
+        .series
+        .iter()
+        .filter_map(|s| s.log_likelihood.map(|l| (s.t, l.max(-200.0))))
+        .collect();
+    let tmax = tr.end_time.max(0.1);
+    let kmax = kn.iter().map(|p| p.1).fold(0.0, f64::max) * 1.1 + 1.0;
+    let (lmin, lmax) = ll.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let gait_marks = |y: f64| -> Vec<(f64, f64)> { tr.gaits.iter().map(|g| (g.t, y)).collect() };
+    plot::line_chart(
+        &out.join("e_fig18.svg"),
+        &[
+            (format!("‖K‖ while filling {} (improved)", objs[0].label), (0.0, tmax), (0.0, kmax)),
+            ("log-likelihood p(g|Θ)".into(), (0.0, tmax), (lmin.min(model.threshold()) - 5.0, lmax + 5.0)),
+        ],
+        "time (s)",
+        "",
+        &[
+            plot::Series { name: "‖K‖ (left) / ln p (right)".into(), points: kn.clone(), err: None, color: plot::PALETTE[0] },
+            plot::Series { name: "gait planned".into(), points: gait_marks(kmax * 0.5), err: None, color: plot::PALETTE[1] },
+        ],
+    )
+    .and_then(|_| {
+        // The second panel: likelihood and threshold, drawn as its own chart beside.
+        plot::line_chart(
+            &out.join("e_fig18_ll.svg"),
+            &[("log-likelihood ln p(g|Θ) of the same trial".into(), (0.0, tmax), (lmin.min(model.threshold()) - 5.0, lmax + 5.0))],
+            "time (s)",
+            "ln p(g | Θ)",
+            &[
+                plot::Series { name: "ln p(g|Θ)".into(), points: ll.clone(), err: None, color: plot::PALETTE[2] },
+                plot::Series { name: "threshold".into(), points: vec![(0.0, model.threshold()), (tmax, model.threshold())], err: None, color: plot::PALETTE[3] },
+                plot::Series { name: "gait planned".into(), points: tr.gaits.iter().map(|g| (g.t, model.threshold())).collect(), err: None, color: plot::PALETTE[1] },
+            ],
+        )
+    })?;
+    rep.h2("E-fig18 — one filling trial: ‖K‖, the log-likelihood and the gaits");
+    rep.figure("e_fig18.svg", "stiffness norm over time");
+    rep.figure("e_fig18_ll.svg", "log-likelihood over time with the threshold");
+    rep.p(&format!(
+        "{} on {}: ended {:?} at {} s with {} g added, {} gaits planned, stiffness adapted on {} control steps. \
+         Paper E-fig18 (rivella, real): ‖K‖ constant while stable, rising under force adaptation, F2 then F1 gaits.",
+        Method::Hfts.label(),
+        objs[0].label,
+        tr.outcome,
+        f(tr.end_time, 2),
+        f(tr.added_mass * 1e3, 0),
+        tr.gaits.len(),
+        tr.adapting_steps
+    ));
+
+    // E-fig20.
+    let mut sjobs = Vec::new();
+    for o in 0..objs.len() {
+        for axis in [ShakeAxis::Horizontal, ShakeAxis::Vertical] {
+            for &load in &cfg.shake_loads {
+                for m in Method::ALL {
+                    for r in 0..cfg.reps {
+                        sjobs.push((o, axis, load, m, r));
+                    }
+                }
+            }
+        }
+    }
+    let pb = bar(sjobs.len(), "E-fig20: shaking");
+    let shakes: Vec<Option<TrialResult>> = sjobs
+        .par_iter()
+        .map(|&(o, axis, load, m, r)| {
+            let res = run_trial(
+                &setup_of(o),
+                &Scenario::shake(axis, load * 1e-3),
+                m,
+                &TrialParams {
+                    seed: cfg.seed + 131 * r as u64 + 17 * o as u64 + load as u64,
+                    ..Default::default()
+                },
+            );
+            pb.inc(1);
+            match res {
+                Ok(t) => Ok(Some(t)),
+                Err(adapt_ctl::AdaptError::DoesNotHold { .. }) => Ok(None),
+                Err(e) => Err(e),
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
+    let mut srows = Vec::new();
+    let mut smeans = [Vec::new(), Vec::new(), Vec::new()];
+    for (oi, o) in objs.iter().enumerate() {
+        for axis in [ShakeAxis::Horizontal, ShakeAxis::Vertical] {
+            let mut row = vec![o.label.clone(), format!("{axis:?}").to_lowercase()];
+            for (mi, m) in Method::ALL.iter().enumerate() {
+                let a: Vec<f64> = sjobs
+                    .iter()
+                    .zip(&shakes)
+                    .filter(|((oo, ax, _, mm, _), _)| *oo == oi && *ax == axis && mm == m)
+                    .map(|(_, r)| r.as_ref().map_or(0.0, |t| t.max_accel))
+                    .collect();
+                let (mu, sd) = mean_std(&a);
+                smeans[mi].push(mu);
+                row.push(format!("{} ± {}", f(mu, 2), f(sd, 2)));
+            }
+            srows.push(row);
+        }
+    }
+    for (mi, m) in Method::ALL.iter().enumerate() {
+        let (mu, _) = mean_std(&smeans[mi]);
+        rep.set(&format!("e_fig20/mean/{:?}_ms2", m), mu);
+    }
+    rep.h2("E-fig20 — the largest shaking acceleration held (m/s², mean ± std over loads and repetitions)");
+    rep.table(&["object", "direction", "without", "with [32]", "improved (HFTS)"], &srows);
+    rep.p(&format!(
+        "Loads {:?} g; 14 strokes of 10 cm (7 levels 2 → 8 m/s², there and back), 8 = held throughout, 0 = dropped in the first level. \
+         Paper E-fig20 (real): improved ≥ [32] ≥ without on every object, many grasps holding 8 m/s².",
+        cfg.shake_loads
+    ));
+
+    // E-fig21: gaiting inside the loop.
+    let evs: Vec<&adapt_ctl::trial::GaitEvent> = fills
+        .iter()
+        .chain(shakes.iter().flatten())
+        .zip(jobs.iter().map(|j| j.1).chain(sjobs.iter().map(|j| j.3)))
+        .filter(|(_, m)| *m == Method::Hfts)
+        .flat_map(|(t, _)| t.gaits.iter())
+        .collect();
+    let mut ms: Vec<f64> = evs.iter().map(|e| e.seconds * 1e3).collect();
+    let mut frac: Vec<f64> = evs.iter().map(|e| e.explored_fraction * 100.0).collect();
+    let assess: Vec<f64> = fills.iter().map(|t| t.assess_us).filter(|x| *x > 0.0).collect();
+    let step_max = fills.iter().map(|t| t.max_step_us).fold(0.0, f64::max);
+    rep.h2("E-fig21 — gaiting inside the control loop");
+    let (mean_ms, _) = mean_std(&ms);
+    rep.table(
+        &["", "ours", "paper E"],
+        &[
+            vec!["gaiting searches (F1 and F2 in parallel)".into(), ms.len().to_string(), "–".into()],
+            vec!["time per search, mean / median".into(), format!("{} / {} ms", f(mean_ms, 2), f(median(&mut ms).unwrap_or(0.0), 2)), "20–40 ms".into()],
+            vec!["explored nodes of G_Φ, median".into(), format!("{} %", f(median(&mut frac).unwrap_or(0.0), 2)), "< 5 %".into()],
+            vec!["Θ's assessment per control step, mean".into(), format!("{} µs", f(mean_std(&assess).0, 2)), "–".into()],
+            vec!["slowest controller step (incl. a gait search)".into(), format!("{} µs", f(step_max, 0)), "1 kHz loop".into()],
+        ],
+    );
+    rep.set("e_fig21/searches", ms.len() as f64);
+    rep.set("e_fig21/assess_us", mean_std(&assess).0);
+
+    // E-fig17: residual over random targets within 20 mm.
+    let mut rows17 = Vec::new();
+    let mut all_ours = Vec::new();
+    let mut all_base = Vec::new();
+    let pb = bar(cfg.fig17_targets * objs.len(), "E-fig17: gaiting residuals");
+    for (oi, o) in objs.iter().enumerate() {
+        let g = o.grasps[0];
+        let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
+        let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
+        let res: Vec<(f64, f64)> = (0..cfg.fig17_targets)
+            .into_par_iter()
+            .map(|k| -> Result<(f64, f64)> {
+                let mut rng = task_rng(cfg.seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
+                // Uniform in the 20 mm ball around L.
+                let target = loop {
+                    let d: [f64; 3] = std::array::from_fn(|_| rng.random_range(-0.02..0.02));
+                    if d.iter().map(|x| x * x).sum::<f64>() <= 0.0004 {
+                        break [l[0] + d[0], l[1] + d[1], l[2] + d[2]];
+                    }
+                };
+                let resid = |p: &[Vector3; 3]| {
+                    let c = (p[0] + p[1] + p[2]) / 3.0;
+                    (0..3).map(|i| ((p[i] - c).norm() - target[i]).powi(2)).sum::<f64>().sqrt()
+                };
+                let ours = match gaiters[oi].plan(&g.contacts, &target)? {
+                    Some(pl) => pl.rest_residual,
+                    None => resid(&g.contacts),
+                };
+                let (finger, q) = baseline_target(&g.contacts, &target);
+                let mut p = g.contacts;
+                p[finger] = o.body.closest_surface_point(&q);
+                pb.inc(1);
+                Ok((ours, resid(&p)))
+            })
+            .collect::<Result<_>>()?;
+        let mut a: Vec<f64> = res.iter().map(|r| r.0 * 1e3).collect();
+        let mut b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
+        all_ours.extend(a.iter().copied());
+        all_base.extend(b.iter().copied());
+        let (ma, sa) = mean_std(&a);
+        let (mb, sb) = mean_std(&b);
+        rows17.push(vec![
+            o.label.clone(),
+            format!("{} ± {}", f(ma, 2), f(sa, 2)),
+            f(median(&mut a).unwrap_or(0.0), 2),
+            format!("{} ± {}", f(mb, 2), f(sb, 2)),
+            f(median(&mut b).unwrap_or(0.0), 2),
+        ]);
+    }
+    pb.finish_and_clear();
+    rep.h2("E-fig17 — gaiting residual ‖L − L*‖ over random targets within 20 mm (mm)");
+    rep.table(&["object", "Alg. 8 mean ± std", "median", "[32] mean ± std", "median"], &rows17);
+    rep.p(&format!(
+        "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths. [32] sends the fingertip to the \
+         point at the target length along its current direction and lands on the surface's closest point. \
+         Paper E-fig17: Alg. 8's residual lower, most of all on non-planar objects.",
+        cfg.fig17_targets
+    ));
+    let (mo, _) = mean_std(&all_ours);
+    let (mb, _) = mean_std(&all_base);
+    rep.set("e_fig17/ours_mm", mo);
+    rep.set("e_fig17/baseline_mm", mb);
+    rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
+    rep.p(&format!("Paper E section: {} s.", f(t_all.elapsed().as_secs_f64(), 1)));
+    let _ = Outcome::Survived;
+    Ok(())
+}
