@@ -14,7 +14,6 @@ use adapt_ctl::gait::{GaitSettings, Gaiter, baseline_target};
 use adapt_ctl::impedance::ImpedanceParams;
 use adapt_ctl::sim::SimParams;
 use adapt_ctl::stability::{StabilityModel, StabilityParams};
-use adapt_ctl::statics::{Contact, max_load};
 use adapt_ctl::tactile::TactileParams;
 use adapt_ctl::train::{TrainParams, training_set};
 use adapt_ctl::trial::{
@@ -109,14 +108,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let hand = Hand::load(&root.join(&cfg.urdf), &root.join(&cfg.hand))
         .with_context(|| format!("loading {}", cfg.urdf))?;
     let desc = hand.desc().clone();
-    let thumb = desc
-        .grasp
-        .iter()
-        .position(|n| *n == desc.thumb)
-        .context("the hand's grasp set has no thumb")?;
-    let fingers: Vec<usize> = (0..desc.grasp.len()).filter(|&i| i != thumb).collect();
-    anyhow::ensure!(fingers.len() == 2, "Paper E adapts three-fingertip grasps");
-    let order = [fingers[0], fingers[1], thumb];
+    let order = adapt_ctl::plan::paper_order(&desc)?;
     let pb = bar(cfg.samples, "Paper E: Allegro reachability table");
     let th = TableHand::build_parallel(
         hand,
@@ -146,7 +138,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         }
         let (mesh, _) = Mesh::load(&path).with_context(|| format!("loading {}", o.mesh))?;
         let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
-        let body = ObjectBody::from_mesh(&mesh, o.empty_g * 1e-3 / unit.volume(), Collision::default())?;
+        let body = ObjectBody::from_mesh(
+            &mesh,
+            o.empty_g * 1e-3 / unit.volume(),
+            Collision::default(),
+        )?;
         let input = prepare_mesh(
             &th,
             desc.radius,
@@ -170,27 +166,13 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 Ok(pl.plan(&mut rng)?)
             })
             .collect::<Result<_>>()?;
-        let com = body.centre_of_mass();
-        let mut scored: Vec<(f64, Grasp)> = outs
-            .iter()
-            .filter(|o| o.accepted && o.realisation.contacts.len() == 3)
-            .filter_map(|o| {
-                let c = &o.realisation.contacts;
-                let g = Grasp {
-                    contacts: order.map(|i| c[i].position),
-                    normals: order.map(|i| c[i].normal.normalize()),
-                };
-                let contacts: Vec<Contact> = (0..3)
-                    .map(|i| Contact {
-                        position: g.contacts[i],
-                        normal: g.normals[i],
-                    })
-                    .collect();
-                let cap = max_load(&contacts, sim.friction, imp.max_force, -Vector3::z(), com).ok()?;
-                (cap.value > body.mass() * sim.gravity * 1.2).then_some((o.theta, g))
-            })
-            .collect();
-        scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let scored = adapt_ctl::plan::holding_grasps(
+            &outs,
+            order,
+            &body,
+            (sim.friction, imp.max_force, sim.gravity),
+            1.2,
+        );
         if scored.is_empty() {
             skipped.push(format!(
                 "{} (none of {} planned grasps, {} accepted, holds it)",
@@ -246,13 +228,44 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     rep.table(
         &["", "ours", "paper E / [32]"],
         &[
-            vec!["training grasps (fills)".into(), format!("{} ({} failed, {} could not start)", set.trials, set.failed, set.skipped), "real grasps of various objects".into()],
-            vec!["states stable / unstable".into(), format!("{} / {}", set.stable.len(), set.unstable.len()), "–".into()],
-            vec!["state g".into(), "K (3), L (3), S = (f_n, f_t) × 3 (6)".into(), "K, L, S ∈ ℝ⁵⁷ (BioTac)".into()],
-            vec!["components (BIC)".into(), model.gmm().components().to_string(), "–".into()],
-            vec!["threshold at FPR 15 %".into(), format!("{} (TPR {} %)", f(roc.chosen.threshold, 1), f(roc.chosen.tpr * 100.0, 1)), "−100 (FPR 15 %)".into()],
+            vec![
+                "training grasps (fills)".into(),
+                format!(
+                    "{} ({} failed, {} could not start)",
+                    set.trials, set.failed, set.skipped
+                ),
+                "real grasps of various objects".into(),
+            ],
+            vec![
+                "states stable / unstable".into(),
+                format!("{} / {}", set.stable.len(), set.unstable.len()),
+                "–".into(),
+            ],
+            vec![
+                "state g".into(),
+                "K (3), L (3), S = (f_n, f_t) × 3 (6)".into(),
+                "K, L, S ∈ ℝ⁵⁷ (BioTac)".into(),
+            ],
+            vec![
+                "components (BIC)".into(),
+                model.gmm().components().to_string(),
+                "–".into(),
+            ],
+            vec![
+                "threshold at FPR 15 %".into(),
+                format!(
+                    "{} (TPR {} %)",
+                    f(roc.chosen.threshold, 1),
+                    f(roc.chosen.tpr * 100.0, 1)
+                ),
+                "−100 (FPR 15 %)".into(),
+            ],
             vec!["ROC AUC".into(), f(roc.auc, 3), "–".into()],
-            vec!["time (simulate + fit)".into(), format!("{} s", f(train_s, 1)), "offline".into()],
+            vec![
+                "time (simulate + fit)".into(),
+                format!("{} s", f(train_s, 1)),
+                "offline".into(),
+            ],
         ],
     );
     rep.p("The log-likelihood is of the standardised 12-D state, so its scale differs from the paper's −100 on 63 dimensions; the threshold is chosen the same way, from the ROC curve at a 15 % false-positive rate.");
@@ -260,7 +273,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     rep.set("e_roc/tpr", roc.chosen.tpr);
     plot::line_chart(
         &out.join("e_roc.svg"),
-        &[("Θ's ROC (held-out stable vs unstable states)".into(), (0.0, 1.0), (0.0, 1.0))],
+        &[(
+            "Θ's ROC (held-out stable vs unstable states)".into(),
+            (0.0, 1.0),
+            (0.0, 1.0),
+        )],
         "false-positive rate",
         "true-positive rate",
         &[
@@ -296,7 +313,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
 
     // E-fig15.
     let jobs: Vec<(usize, Method, usize)> = (0..objs.len())
-        .flat_map(|o| Method::ALL.into_iter().flat_map(move |m| (0..cfg.reps).map(move |r| (o, m, r))))
+        .flat_map(|o| {
+            Method::ALL
+                .into_iter()
+                .flat_map(move |m| (0..cfg.reps).map(move |r| (o, m, r)))
+        })
         .collect();
     let pb = bar(jobs.len(), "E-fig15: filling");
     let fills: Vec<TrialResult> = jobs
@@ -339,11 +360,21 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         rows.push(row);
     }
     for (mi, m) in Method::ALL.iter().enumerate() {
-        rep.set(&format!("e_fig15/mean/{:?}_g", m), sums[mi] / objs.len() as f64);
+        rep.set(
+            &format!("e_fig15/mean/{:?}_g", m),
+            sums[mi] / objs.len() as f64,
+        );
     }
     rep.h2("E-fig15 — the heaviest weight held while filling (g, mean ± std)");
     rep.table(
-        &["object", "empty", "without", "with [32]", "improved (HFTS)", "paper: without / [32] / improved"],
+        &[
+            "object",
+            "empty",
+            "without",
+            "with [32]",
+            "improved (HFTS)",
+            "paper: without / [32] / improved",
+        ],
         &rows,
     );
     let gaits_fill: usize = jobs
@@ -367,7 +398,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .position(|&(o, m, r)| o == 0 && m == Method::Hfts && r == 0)
         .expect("a job");
     let tr = &fills[first];
-    std::fs::write(out.join("e_fig18.csv"), adapt_ctl::trial::series_csv(&tr.series))?;
+    std::fs::write(
+        out.join("e_fig18.csv"),
+        adapt_ctl::trial::series_csv(&tr.series),
+    )?;
     let kn: Vec<(f64, f64)> = tr
         .series
         .iter()
@@ -380,38 +414,80 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .collect();
     let tmax = tr.end_time.max(0.1);
     let kmax = kn.iter().map(|p| p.1).fold(0.0, f64::max) * 1.1 + 1.0;
-    let (lmin, lmax) = ll.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let (lmin, lmax) = ll.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.1), a.1.max(p.1))
+    });
     let gait_marks = |y: f64| -> Vec<(f64, f64)> { tr.gaits.iter().map(|g| (g.t, y)).collect() };
     plot::line_chart(
         &out.join("e_fig18.svg"),
         &[
-            (format!("‖K‖ while filling {} (improved)", objs[0].label), (0.0, tmax), (0.0, kmax)),
-            ("log-likelihood p(g|Θ)".into(), (0.0, tmax), (lmin.min(model.threshold()) - 5.0, lmax + 5.0)),
+            (
+                format!("‖K‖ while filling {} (improved)", objs[0].label),
+                (0.0, tmax),
+                (0.0, kmax),
+            ),
+            (
+                "log-likelihood p(g|Θ)".into(),
+                (0.0, tmax),
+                (lmin.min(model.threshold()) - 5.0, lmax + 5.0),
+            ),
         ],
         "time (s)",
         "",
         &[
-            plot::Series { name: "‖K‖ (left) / ln p (right)".into(), points: kn.clone(), err: None, color: plot::PALETTE[0] },
-            plot::Series { name: "gait planned".into(), points: gait_marks(kmax * 0.5), err: None, color: plot::PALETTE[1] },
+            plot::Series {
+                name: "‖K‖ (left) / ln p (right)".into(),
+                points: kn.clone(),
+                err: None,
+                color: plot::PALETTE[0],
+            },
+            plot::Series {
+                name: "gait planned".into(),
+                points: gait_marks(kmax * 0.5),
+                err: None,
+                color: plot::PALETTE[1],
+            },
         ],
     )
     .and_then(|_| {
         // The second panel: likelihood and threshold, drawn as its own chart beside.
         plot::line_chart(
             &out.join("e_fig18_ll.svg"),
-            &[("log-likelihood ln p(g|Θ) of the same trial".into(), (0.0, tmax), (lmin.min(model.threshold()) - 5.0, lmax + 5.0))],
+            &[(
+                "log-likelihood ln p(g|Θ) of the same trial".into(),
+                (0.0, tmax),
+                (lmin.min(model.threshold()) - 5.0, lmax + 5.0),
+            )],
             "time (s)",
             "ln p(g | Θ)",
             &[
-                plot::Series { name: "ln p(g|Θ)".into(), points: ll.clone(), err: None, color: plot::PALETTE[2] },
-                plot::Series { name: "threshold".into(), points: vec![(0.0, model.threshold()), (tmax, model.threshold())], err: None, color: plot::PALETTE[3] },
-                plot::Series { name: "gait planned".into(), points: tr.gaits.iter().map(|g| (g.t, model.threshold())).collect(), err: None, color: plot::PALETTE[1] },
+                plot::Series {
+                    name: "ln p(g|Θ)".into(),
+                    points: ll.clone(),
+                    err: None,
+                    color: plot::PALETTE[2],
+                },
+                plot::Series {
+                    name: "threshold".into(),
+                    points: vec![(0.0, model.threshold()), (tmax, model.threshold())],
+                    err: None,
+                    color: plot::PALETTE[3],
+                },
+                plot::Series {
+                    name: "gait planned".into(),
+                    points: tr.gaits.iter().map(|g| (g.t, model.threshold())).collect(),
+                    err: None,
+                    color: plot::PALETTE[1],
+                },
             ],
         )
     })?;
     rep.h2("E-fig18 — one filling trial: ‖K‖, the log-likelihood and the gaits");
     rep.figure("e_fig18.svg", "stiffness norm over time");
-    rep.figure("e_fig18_ll.svg", "log-likelihood over time with the threshold");
+    rep.figure(
+        "e_fig18_ll.svg",
+        "log-likelihood over time with the threshold",
+    );
     rep.p(&format!(
         "{} on {}: ended {:?} at {} s with {} g added, {} gaits planned, stiffness adapted on {} control steps. \
          Paper E-fig18 (rivella, real): ‖K‖ constant while stable, rising under force adaptation, F2 then F1 gaits.",
@@ -483,7 +559,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         rep.set(&format!("e_fig20/mean/{:?}_ms2", m), mu);
     }
     rep.h2("E-fig20 — the largest shaking acceleration held (m/s², mean ± std over loads and repetitions)");
-    rep.table(&["object", "direction", "without", "with [32]", "improved (HFTS)"], &srows);
+    rep.table(
+        &[
+            "object",
+            "direction",
+            "without",
+            "with [32]",
+            "improved (HFTS)",
+        ],
+        &srows,
+    );
     rep.p(&format!(
         "Loads {:?} g; 14 strokes of 10 cm (7 levels 2 → 8 m/s², there and back), 8 = held throughout, 0 = dropped in the first level. \
          Paper E-fig20 (real): improved ≥ [32] ≥ without on every object, many grasps holding 8 m/s².",
@@ -500,18 +585,46 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .collect();
     let mut ms: Vec<f64> = evs.iter().map(|e| e.seconds * 1e3).collect();
     let mut frac: Vec<f64> = evs.iter().map(|e| e.explored_fraction * 100.0).collect();
-    let assess: Vec<f64> = fills.iter().map(|t| t.assess_us).filter(|x| *x > 0.0).collect();
+    let assess: Vec<f64> = fills
+        .iter()
+        .map(|t| t.assess_us)
+        .filter(|x| *x > 0.0)
+        .collect();
     let step_max = fills.iter().map(|t| t.max_step_us).fold(0.0, f64::max);
     rep.h2("E-fig21 — gaiting inside the control loop");
     let (mean_ms, _) = mean_std(&ms);
     rep.table(
         &["", "ours", "paper E"],
         &[
-            vec!["gaiting searches (F1 and F2 in parallel)".into(), ms.len().to_string(), "–".into()],
-            vec!["time per search, mean / median".into(), format!("{} / {} ms", f(mean_ms, 2), f(median(&mut ms).unwrap_or(0.0), 2)), "20–40 ms".into()],
-            vec!["explored nodes of G_Φ, median".into(), format!("{} %", f(median(&mut frac).unwrap_or(0.0), 2)), "< 5 %".into()],
-            vec!["Θ's assessment per control step, mean".into(), format!("{} µs", f(mean_std(&assess).0, 2)), "–".into()],
-            vec!["slowest controller step (incl. a gait search)".into(), format!("{} µs", f(step_max, 0)), "1 kHz loop".into()],
+            vec![
+                "gaiting searches (F1 and F2 in parallel)".into(),
+                ms.len().to_string(),
+                "–".into(),
+            ],
+            vec![
+                "time per search, mean / median".into(),
+                format!(
+                    "{} / {} ms",
+                    f(mean_ms, 2),
+                    f(median(&mut ms).unwrap_or(0.0), 2)
+                ),
+                "20–40 ms".into(),
+            ],
+            vec![
+                "explored nodes of G_Φ, median".into(),
+                format!("{} %", f(median(&mut frac).unwrap_or(0.0), 2)),
+                "< 5 %".into(),
+            ],
+            vec![
+                "Θ's assessment per control step, mean".into(),
+                format!("{} µs", f(mean_std(&assess).0, 2)),
+                "–".into(),
+            ],
+            vec![
+                "slowest controller step (incl. a gait search)".into(),
+                format!("{} µs", f(step_max, 0)),
+                "1 kHz loop".into(),
+            ],
         ],
     );
     rep.set("e_fig21/searches", ms.len() as f64);
@@ -539,7 +652,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 };
                 let resid = |p: &[Vector3; 3]| {
                     let c = (p[0] + p[1] + p[2]) / 3.0;
-                    (0..3).map(|i| ((p[i] - c).norm() - target[i]).powi(2)).sum::<f64>().sqrt()
+                    (0..3)
+                        .map(|i| ((p[i] - c).norm() - target[i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
                 };
                 let ours = match gaiters[oi].plan(&g.contacts, &target)? {
                     Some(pl) => pl.rest_residual,
@@ -568,7 +684,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     }
     pb.finish_and_clear();
     rep.h2("E-fig17 — gaiting residual ‖L − L*‖ over random targets within 20 mm (mm)");
-    rep.table(&["object", "Alg. 8 mean ± std", "median", "[32] mean ± std", "median"], &rows17);
+    rep.table(
+        &[
+            "object",
+            "Alg. 8 mean ± std",
+            "median",
+            "[32] mean ± std",
+            "median",
+        ],
+        &rows17,
+    );
     rep.p(&format!(
         "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths. [32] sends the fingertip to the \
          point at the target length along its current direction and lands on the surface's closest point. \
@@ -580,7 +705,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     rep.set("e_fig17/ours_mm", mo);
     rep.set("e_fig17/baseline_mm", mb);
     rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
-    rep.p(&format!("Paper E section: {} s.", f(t_all.elapsed().as_secs_f64(), 1)));
+    rep.p(&format!(
+        "Paper E section: {} s.",
+        f(t_all.elapsed().as_secs_f64(), 1)
+    ));
     let _ = Outcome::Survived;
     Ok(())
 }

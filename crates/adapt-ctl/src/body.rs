@@ -73,7 +73,11 @@ impl ObjectBody {
             .collect();
         let faces: Vec<[u32; 3]> = mesh.faces().to_vec();
         if vertices.iter().any(|v| !v.is_finite()) {
-            return Err(AdaptError::param("mesh", mesh.name(), "has non-finite vertices"));
+            return Err(AdaptError::param(
+                "mesh",
+                mesh.name(),
+                "has non-finite vertices",
+            ));
         }
         let unit = MassProperties::from_trimesh(1.0, &vertices, &faces);
         let volume = unit.mass();
@@ -86,7 +90,8 @@ impl ObjectBody {
         let props = MassProperties::from_trimesh(density, &vertices, &faces);
         let (shape, parts) = match collision {
             Collision::ConvexHull => (
-                SharedShape::convex_hull(&vertices).ok_or_else(|| AdaptError::NoVolume { volume })?,
+                SharedShape::convex_hull(&vertices)
+                    .ok_or_else(|| AdaptError::NoVolume { volume })?,
                 1,
             ),
             Collision::Decomposition {

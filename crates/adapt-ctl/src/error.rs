@@ -54,7 +54,11 @@ pub enum AdaptError {
 }
 
 impl AdaptError {
-    pub(crate) fn param(name: &'static str, value: impl std::fmt::Display, why: &'static str) -> Self {
+    pub(crate) fn param(
+        name: &'static str,
+        value: impl std::fmt::Display,
+        why: &'static str,
+    ) -> Self {
         AdaptError::Param {
             name,
             value: value.to_string(),

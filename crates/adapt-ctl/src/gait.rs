@@ -76,11 +76,20 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
         sorted.sort_unstable();
         if m != 3 || sorted != [0, 1, 2] {
             return Err(AdaptError::CannotStart {
-                why: format!("gaiting needs a three-fingertip hand model and a permutation of 0..3, got {m} fingertips and {order:?}"),
+                why: format!(
+                    "gaiting needs a three-fingertip hand model and a permutation of 0..3, got {m} fingertips and {order:?}"
+                ),
             });
         }
-        if !(settings.epsilon_r.is_finite() && settings.epsilon_r >= 0.0 && settings.beta.is_finite()) {
-            return Err(AdaptError::param("epsilon_r", settings.epsilon_r, "ε_R ≥ 0, β finite"));
+        if !(settings.epsilon_r.is_finite()
+            && settings.epsilon_r >= 0.0
+            && settings.beta.is_finite())
+        {
+            return Err(AdaptError::param(
+                "epsilon_r",
+                settings.epsilon_r,
+                "ε_R ≥ 0, β finite",
+            ));
         }
         let leaves = (0..graph.node_count() as u32)
             .filter(|&id| graph.node(id).level == 0)
@@ -107,7 +116,11 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
             let best = self
                 .leaves
                 .iter()
-                .min_by(|a, b| (a.1 - c).norm_squared().total_cmp(&(b.1 - c).norm_squared()))
+                .min_by(|a, b| {
+                    (a.1 - c)
+                        .norm_squared()
+                        .total_cmp(&(b.1 - c).norm_squared())
+                })
                 .map_or(0, |l| l.0);
             t[self.order[i]] = best;
         }
@@ -117,9 +130,17 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
     /// Alg. 8 for F1 and F2 (in parallel) towards `target` rest lengths (paper order, m) from
     /// `contacts` (object frame, paper order); the smaller objective is kept. `None` when
     /// neither search finds a better location.
-    pub fn plan(&self, contacts: &[Vector3; 3], target: &[f64; 3]) -> Result<Option<GaitPlan>, AdaptError> {
+    pub fn plan(
+        &self,
+        contacts: &[Vector3; 3],
+        target: &[f64; 3],
+    ) -> Result<Option<GaitPlan>, AdaptError> {
         if !target.iter().all(|x| x.is_finite() && *x > 0.0) {
-            return Err(AdaptError::param("target_rest", format!("{target:?}"), "finite and > 0"));
+            return Err(AdaptError::param(
+                "target_rest",
+                format!("{target:?}"),
+                "finite and > 0",
+            ));
         }
         let t0 = Instant::now();
         let cur = self.tuple_of(contacts);
@@ -146,7 +167,11 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
         let seconds = t0.elapsed().as_secs_f64();
         let explored = a.explored + b.explored;
         let fraction = a.explored_fraction.max(b.explored_fraction);
-        let (finger, best) = if a.objective <= b.objective { (0, a) } else { (1, b) };
+        let (finger, best) = if a.objective <= b.objective {
+            (0, a)
+        } else {
+            (1, b)
+        };
         if best.tuple == cur {
             return Ok(None);
         }
@@ -178,7 +203,11 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
 pub fn baseline_target(contacts: &[Vector3; 3], target: &[f64; 3]) -> (usize, Vector3) {
     let c = (contacts[0] + contacts[1] + contacts[2]) / 3.0;
     let l: [f64; 3] = std::array::from_fn(|i| (contacts[i] - c).norm());
-    let finger = if (l[0] - target[0]).abs() >= (l[1] - target[1]).abs() { 0 } else { 1 };
+    let finger = if (l[0] - target[0]).abs() >= (l[1] - target[1]).abs() {
+        0
+    } else {
+        1
+    };
     let r = contacts[finger] - c;
     let n = r.norm();
     let u = if n > 0.0 { r / n } else { Vector3::x() };

@@ -157,7 +157,12 @@ impl Impedance {
     }
 
     /// The commanded fingertip forces for centres `p` moving at `v`.
-    pub fn forces(&self, p: &[Vector3; 3], v: &[Vector3; 3], gait: Option<&GaitSpring>) -> [Vector3; 3] {
+    pub fn forces(
+        &self,
+        p: &[Vector3; 3],
+        v: &[Vector3; 3],
+        gait: Option<&GaitSpring>,
+    ) -> [Vector3; 3] {
         let q = &self.params;
         let Some(f) = VirtualFrame::from_fingertips(p) else {
             // Degenerate: only damp.
@@ -192,7 +197,11 @@ impl Impedance {
             }
             let total = spring + hold + tau.cross(&r) / sum_r2 - v[i] * q.tip_damping + extra;
             let m = total.norm();
-            if m > q.max_force { total * (q.max_force / m) } else { total }
+            if m > q.max_force {
+                total * (q.max_force / m)
+            } else {
+                total
+            }
         })
     }
 }

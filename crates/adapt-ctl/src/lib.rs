@@ -18,6 +18,7 @@ pub mod body;
 pub mod error;
 pub mod gait;
 pub mod impedance;
+pub mod plan;
 pub mod sim;
 pub mod stability;
 pub mod statics;

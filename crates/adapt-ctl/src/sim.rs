@@ -97,10 +97,18 @@ pub struct Sim {
 impl Sim {
     /// The object at the identity pose (object frame = hand frame at t = 0) and fingertip
     /// centres `tips`.
-    pub fn new(body: &ObjectBody, tips: &[Vector3; 3], params: &SimParams) -> Result<Self, AdaptError> {
+    pub fn new(
+        body: &ObjectBody,
+        tips: &[Vector3; 3],
+        params: &SimParams,
+    ) -> Result<Self, AdaptError> {
         params.validate()?;
         if tips.iter().any(|p| !p.iter().all(|x| x.is_finite())) {
-            return Err(AdaptError::param("tips", "NaN", "fingertip positions must be finite"));
+            return Err(AdaptError::param(
+                "tips",
+                "NaN",
+                "fingertip positions must be finite",
+            ));
         }
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
@@ -214,7 +222,11 @@ impl Sim {
                         let m = pair.manifolds().first()?;
                         to_na(m.data.normal)
                     };
-                    let normal = if normal.dot(&total) < 0.0 { -normal } else { normal };
+                    let normal = if normal.dot(&total) < 0.0 {
+                        -normal
+                    } else {
+                        normal
+                    };
                     let fnorm = total.dot(&normal).max(0.0);
                     let ft = (total - normal * total.dot(&normal)).norm();
                     Some(ContactReading {

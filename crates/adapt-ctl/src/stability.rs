@@ -168,8 +168,15 @@ impl StabilityModel {
             return Err(AdaptError::param("max_components", 0, "at least 1"));
         }
         let all = stable.iter().chain(unstable);
-        if let Some(bad) = all.clone().find(|g| !g.to_array().iter().all(|x| x.is_finite())) {
-            return Err(AdaptError::param("states", format!("{bad:?}"), "must be finite"));
+        if let Some(bad) = all
+            .clone()
+            .find(|g| !g.to_array().iter().all(|x| x.is_finite()))
+        {
+            return Err(AdaptError::param(
+                "states",
+                format!("{bad:?}"),
+                "must be finite",
+            ));
         }
         let held = ((stable.len() as f64) * params.holdout).round() as usize;
         if stable.len() < 4 * STATE_DIM || held == 0 || unstable.is_empty() {
@@ -182,7 +189,8 @@ impl StabilityModel {
         let mut order: Vec<usize> = (0..stable.len()).collect();
         order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(params.seed));
         let (test_idx, train_idx) = order.split_at(held);
-        let train: Vec<[f64; STATE_DIM]> = train_idx.iter().map(|&i| stable[i].to_array()).collect();
+        let train: Vec<[f64; STATE_DIM]> =
+            train_idx.iter().map(|&i| stable[i].to_array()).collect();
         let mut mean = [0.0; STATE_DIM];
         let mut scale = [0.0; STATE_DIM];
         for j in 0..STATE_DIM {
@@ -192,7 +200,9 @@ impl StabilityModel {
             scale[j] = v.sqrt().max(1e-6);
         }
         let z = |x: &[f64; STATE_DIM]| -> Vec<f64> {
-            (0..STATE_DIM).map(|j| (x[j] - mean[j]) / scale[j]).collect()
+            (0..STATE_DIM)
+                .map(|j| (x[j] - mean[j]) / scale[j])
+                .collect()
         };
         let rows: Vec<Vec<f64>> = train.iter().map(z).collect();
         let data = Samples::from_rows(STATE_DIM, &rows)?;
@@ -210,13 +220,16 @@ impl StabilityModel {
         )?;
         let gmm = sel.best.gmm;
         let score = |g: &GraspState| gmm.log_pdf(&z(&g.to_array()));
-        let pos: Vec<f64> = test_idx.iter().map(|&i| score(&stable[i])).collect::<Result<_, _>>()?;
+        let pos: Vec<f64> = test_idx
+            .iter()
+            .map(|&i| score(&stable[i]))
+            .collect::<Result<_, _>>()?;
         let neg: Vec<f64> = unstable.iter().map(score).collect::<Result<_, _>>()?;
         let roc = roc_curve(&pos, &neg, params.fpr);
         let md_threshold = {
             let p = statrs::function::erf::erf(params.sigmas / std::f64::consts::SQRT_2);
-            let chi = ChiSquared::new(STATE_DIM as f64)
-                .map_err(|e| AdaptError::Solver(e.to_string()))?;
+            let chi =
+                ChiSquared::new(STATE_DIM as f64).map_err(|e| AdaptError::Solver(e.to_string()))?;
             chi.inverse_cdf(p).sqrt()
         };
         let model = Self::assemble(mean, scale, gmm, roc.chosen.threshold, md_threshold)?;
@@ -239,8 +252,11 @@ impl StabilityModel {
         if !threshold.is_finite() || !(md_threshold.is_finite() && md_threshold > 0.0) {
             return Err(AdaptError::Format("thresholds must be finite".into()));
         }
-        if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) || mean.iter().any(|m| !m.is_finite()) {
-            return Err(AdaptError::Format("standardisation must be finite, scales > 0".into()));
+        if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) || mean.iter().any(|m| !m.is_finite())
+        {
+            return Err(AdaptError::Format(
+                "standardisation must be finite, scales > 0".into(),
+            ));
         }
         let gmr = Gmr::new(&gmm, &REGRESSION_INPUT)?;
         Ok(Self {
@@ -275,7 +291,11 @@ impl StabilityModel {
     pub fn assess(&self, g: &GraspState) -> Result<Assessment, AdaptError> {
         let x = self.standardise(g);
         if !x.iter().all(|v| v.is_finite()) {
-            return Err(AdaptError::param("state", format!("{g:?}"), "must be finite"));
+            return Err(AdaptError::param(
+                "state",
+                format!("{g:?}"),
+                "must be finite",
+            ));
         }
         let ll = self.gmm.log_pdf(&x)?;
         let (mut nearest, mut best) = (0, f64::INFINITY);
@@ -313,7 +333,9 @@ impl StabilityModel {
         let x = self.standardise(g);
         let a = REGRESSION_INPUT.map(|j| x[j]);
         let p = self.gmr.predict(&a)?;
-        Ok(std::array::from_fn(|j| p.mean[j] * self.scale[j] + self.mean[j]))
+        Ok(std::array::from_fn(|j| {
+            p.mean[j] * self.scale[j] + self.mean[j]
+        }))
     }
 
     /// `L*` of component `k` (metres): the rest lengths gaiting aims for.
@@ -339,15 +361,26 @@ impl StabilityModel {
 
     /// A model from [`Self::to_json`]'s output, validated.
     pub fn from_json(s: &str) -> Result<Self, AdaptError> {
-        let raw: RawModel = serde_json::from_str(s).map_err(|e| AdaptError::Format(e.to_string()))?;
+        let raw: RawModel =
+            serde_json::from_str(s).map_err(|e| AdaptError::Format(e.to_string()))?;
         if raw.format != FORMAT {
-            return Err(AdaptError::Format(format!("format {:?}, expected {FORMAT:?}", raw.format)));
+            return Err(AdaptError::Format(format!(
+                "format {:?}, expected {FORMAT:?}",
+                raw.format
+            )));
         }
         let arr = |v: &[f64]| -> Result<[f64; STATE_DIM], AdaptError> {
-            v.try_into()
-                .map_err(|_| AdaptError::Format(format!("{} values, expected {STATE_DIM}", v.len())))
+            v.try_into().map_err(|_| {
+                AdaptError::Format(format!("{} values, expected {STATE_DIM}", v.len()))
+            })
         };
-        Self::assemble(arr(&raw.mean)?, arr(&raw.scale)?, raw.gmm, raw.threshold, raw.md_threshold)
+        Self::assemble(
+            arr(&raw.mean)?,
+            arr(&raw.scale)?,
+            raw.gmm,
+            raw.threshold,
+            raw.md_threshold,
+        )
     }
 }
 
@@ -357,7 +390,8 @@ pub fn roc_curve(pos: &[f64], neg: &[f64], fpr: f64) -> Roc {
     let mut all: Vec<f64> = pos.iter().chain(neg).copied().collect();
     all.sort_by(|a, b| b.total_cmp(a));
     all.dedup();
-    let rate = |v: &[f64], t: f64| v.iter().filter(|&&s| s >= t).count() as f64 / v.len().max(1) as f64;
+    let rate =
+        |v: &[f64], t: f64| v.iter().filter(|&&s| s >= t).count() as f64 / v.len().max(1) as f64;
     let mut points = vec![RocPoint {
         threshold: f64::INFINITY,
         fpr: 0.0,
@@ -376,7 +410,11 @@ pub fn roc_curve(pos: &[f64], neg: &[f64], fpr: f64) -> Roc {
     let chosen = points
         .iter()
         .filter(|p| p.fpr <= fpr && p.threshold.is_finite())
-        .max_by(|a, b| a.tpr.total_cmp(&b.tpr).then(b.threshold.total_cmp(&a.threshold)))
+        .max_by(|a, b| {
+            a.tpr
+                .total_cmp(&b.tpr)
+                .then(b.threshold.total_cmp(&a.threshold))
+        })
         .copied()
         .unwrap_or(RocPoint {
             threshold: all.first().copied().unwrap_or(0.0),

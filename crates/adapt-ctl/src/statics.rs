@@ -40,7 +40,11 @@ fn check(contacts: &[Contact], mu: f64, f_max: f64) -> Result<(), AdaptError> {
         return Err(AdaptError::param("contacts", 0, "at least one contact"));
     }
     for c in contacts {
-        let ok = c.position.iter().chain(c.normal.iter()).all(|x| x.is_finite())
+        let ok = c
+            .position
+            .iter()
+            .chain(c.normal.iter())
+            .all(|x| x.is_finite())
             && (c.normal.norm() - 1.0).abs() < 1e-6;
         if !ok {
             return Err(AdaptError::param(
@@ -55,7 +59,11 @@ fn check(contacts: &[Contact], mu: f64, f_max: f64) -> Result<(), AdaptError> {
 
 /// A unit vector orthogonal to `n`, and the third of the right-handed triple.
 fn tangents(n: &Vector3) -> (Vector3, Vector3) {
-    let a = if n.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let a = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let t1 = n.cross(&a).normalize();
     (t1, n.cross(&t1))
 }
@@ -192,7 +200,11 @@ fn solve(
             let value = if load.is_some() {
                 s.x[3 * m].max(0.0)
             } else {
-                contacts.iter().zip(&forces).map(|(c, f)| -c.normal.dot(f)).sum()
+                contacts
+                    .iter()
+                    .zip(&forces)
+                    .map(|(c, f)| -c.normal.dot(f))
+                    .sum()
             };
             Ok(Some(Statics { forces, value }))
         }
@@ -228,14 +240,24 @@ pub fn max_load(
     check(contacts, mu, f_max)?;
     let nd = dir.norm();
     if !(nd.is_finite() && nd > 0.0) || !point.iter().all(|x| x.is_finite()) {
-        return Err(AdaptError::param("dir", format!("{dir:?}"), "a finite non-zero direction"));
+        return Err(AdaptError::param(
+            "dir",
+            format!("{dir:?}"),
+            "a finite non-zero direction",
+        ));
     }
     let d = dir / nd;
-    Ok(solve(contacts, mu, f_max, (Vector3::zeros(), Vector3::zeros()), Some((d, point)))?
-        .unwrap_or(Statics {
-            forces: vec![Vector3::zeros(); contacts.len()],
-            value: 0.0,
-        }))
+    Ok(solve(
+        contacts,
+        mu,
+        f_max,
+        (Vector3::zeros(), Vector3::zeros()),
+        Some((d, point)),
+    )?
+    .unwrap_or(Statics {
+        forces: vec![Vector3::zeros(); contacts.len()],
+        value: 0.0,
+    }))
 }
 
 #[cfg(test)]
@@ -267,8 +289,14 @@ mod tests {
             .unwrap();
         assert!((l.value - w / mu).abs() < 1e-4, "{} vs {}", l.value, w / mu);
         // More than the maximum is infeasible.
-        let none = least_forces(&c, mu, fmax, Vector3::new(0.0, 0.0, -1.01 * s.value), Vector3::zeros())
-            .unwrap();
+        let none = least_forces(
+            &c,
+            mu,
+            fmax,
+            Vector3::new(0.0, 0.0, -1.01 * s.value),
+            Vector3::zeros(),
+        )
+        .unwrap();
         assert!(none.is_none());
     }
 

@@ -106,9 +106,13 @@ pub fn training_set<H: HandModel + Sync>(
         ..params.trials)
         .into_par_iter()
         .map(|i| {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(params.seed ^ (0x9e37_79b9 * (i as u64 + 1)));
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                params.seed ^ (0x9e37_79b9 * (i as u64 + 1)),
+            );
             let (o, k) = pool[rng.random_range(0..pool.len())];
-            let k0: [f64; 3] = std::array::from_fn(|j| (lo[j].ln() + rng.random::<f64>() * (hi[j] / lo[j]).ln()).exp());
+            let k0: [f64; 3] = std::array::from_fn(|j| {
+                (lo[j].ln() + rng.random::<f64>() * (hi[j] / lo[j]).ln()).exp()
+            });
             let rate = params.rates.0 + rng.random::<f64>() * (params.rates.1 - params.rates.0);
             let setup: Setup<'_, H> = Setup {
                 body: objects[o].0,
@@ -127,15 +131,20 @@ pub fn training_set<H: HandModel + Sync>(
             };
             // Every `shake_every`-th trial shakes the hand (E-fig20's motion) with a random load;
             // the others fill (E-fig15's).
-            let scenario = if params.shake_every > 0 && i % params.shake_every == params.shake_every - 1 {
-                let axis = if rng.random::<bool>() { ShakeAxis::Horizontal } else { ShakeAxis::Vertical };
-                Scenario::shake(axis, rng.random::<f64>() * params.max_added * 0.5)
-            } else {
-                Scenario::Fill {
-                    rate,
-                    max_added: params.max_added,
-                }
-            };
+            let scenario =
+                if params.shake_every > 0 && i % params.shake_every == params.shake_every - 1 {
+                    let axis = if rng.random::<bool>() {
+                        ShakeAxis::Horizontal
+                    } else {
+                        ShakeAxis::Vertical
+                    };
+                    Scenario::shake(axis, rng.random::<f64>() * params.max_added * 0.5)
+                } else {
+                    Scenario::Fill {
+                        rate,
+                        max_added: params.max_added,
+                    }
+                };
             let res = run_trial(&setup, &scenario, Method::None, &tp);
             progress();
             let res = match res {

@@ -232,7 +232,11 @@ impl TrialParams {
         check_stiffness(&self.initial_stiffness)?;
         let (lo, hi) = self.stiffness_bounds;
         if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
-            return Err(AdaptError::param("stiffness_bounds", format!("{lo}…{hi}"), "0 < lo ≤ hi"));
+            return Err(AdaptError::param(
+                "stiffness_bounds",
+                format!("{lo}…{hi}"),
+                "0 < lo ≤ hi",
+            ));
         }
         positive("stiffness_time", self.stiffness_time)?;
         non_negative("settle", self.settle)?;
@@ -268,7 +272,11 @@ impl Grasp {
             .all(|v| v.iter().all(|x| x.is_finite()))
             && self.normals.iter().all(|n| (n.norm() - 1.0).abs() < 1e-3);
         if !ok {
-            return Err(AdaptError::param("grasp", format!("{self:?}"), "finite contacts, unit normals"));
+            return Err(AdaptError::param(
+                "grasp",
+                format!("{self:?}"),
+                "finite contacts, unit normals",
+            ));
         }
         Ok(())
     }
@@ -393,6 +401,17 @@ pub fn run_trial<H: HandModel + Sync>(
     method: Method,
     params: &TrialParams,
 ) -> Result<TrialResult, AdaptError> {
+    run_trial_with_progress(setup, scenario, method, params, &|_, _| {})
+}
+
+/// [`run_trial`] calling `progress(t, end)` every 100 steps (simulated seconds).
+pub fn run_trial_with_progress<H: HandModel + Sync>(
+    setup: &Setup<'_, H>,
+    scenario: &Scenario,
+    method: Method,
+    params: &TrialParams,
+    progress: &dyn Fn(f64, f64),
+) -> Result<TrialResult, AdaptError> {
     params.validate()?;
     scenario.validate()?;
     setup.grasp.validate()?;
@@ -471,10 +490,20 @@ pub fn run_trial<H: HandModel + Sync>(
         if t >= end_time {
             break;
         }
+        if step % 100 == 0 {
+            progress(t, end_time);
+        }
         // Scenario inputs.
-        let ramp = if params.settle > 0.0 { (t / params.settle).min(1.0) } else { 1.0 };
+        let ramp = if params.settle > 0.0 {
+            (t / params.settle).min(1.0)
+        } else {
+            1.0
+        };
         let (added, accel) = match *scenario {
-            Scenario::Fill { rate, max_added } => (((t - params.settle).max(0.0) * rate).min(max_added), Vector3::zeros()),
+            Scenario::Fill { rate, max_added } => (
+                ((t - params.settle).max(0.0) * rate).min(max_added),
+                Vector3::zeros(),
+            ),
             Scenario::Hold { load, .. } => (load * ramp, Vector3::zeros()),
             Scenario::Shake { axis, load, .. } => {
                 let mut a = 0.0;
@@ -510,13 +539,18 @@ pub fn run_trial<H: HandModel + Sync>(
         let v = sim.tip_velocities();
         let pose = sim.object_pose();
         let points: [Vector3; 3] = std::array::from_fn(|i| {
-            tactile.points()[i].filter(|_| sim.readings()[i].is_some()).unwrap_or_else(|| {
-                let c = (p[0] + p[1] + p[2]) / 3.0;
-                let d = (c - p[i]).try_normalize(1e-12).unwrap_or_else(Vector3::zeros);
-                p[i] + d * r
-            })
+            tactile.points()[i]
+                .filter(|_| sim.readings()[i].is_some())
+                .unwrap_or_else(|| {
+                    let c = (p[0] + p[1] + p[2]) / 3.0;
+                    let d = (c - p[i])
+                        .try_normalize(1e-12)
+                        .unwrap_or_else(Vector3::zeros);
+                    p[i] + d * r
+                })
         });
-        let rest = VirtualFrame::from_fingertips(&points).map_or([0.0; 3], |f| f.rest_lengths(&points));
+        let rest =
+            VirtualFrame::from_fingertips(&points).map_or([0.0; 3], |f| f.rest_lengths(&points));
         let state = GraspState {
             stiffness: ctl.stiffness(),
             rest,
@@ -548,7 +582,8 @@ pub fn run_trial<H: HandModel + Sync>(
                     let planned: Option<(usize, Vector3, GaitEvent)> = match method {
                         Method::Hfts => {
                             let gaiter = setup.gaiter.expect("checked");
-                            let obj: [Vector3; 3] = points.map(|q| inv.transform_point(&Point3::from(q)).coords);
+                            let obj: [Vector3; 3] =
+                                points.map(|q| inv.transform_point(&Point3::from(q)).coords);
                             gaiter.plan(&obj, &target)?.map(|pl| {
                                 let centre = pl.position + pl.normal * r;
                                 (
@@ -619,7 +654,11 @@ pub fn run_trial<H: HandModel + Sync>(
                     let k = ctl.stiffness();
                     let w = (dt / params.stiffness_time).min(1.0);
                     let nk: [f64; 3] = std::array::from_fn(|j| {
-                        let tj = if target[j].is_finite() { target[j] } else { k[j] };
+                        let tj = if target[j].is_finite() {
+                            target[j]
+                        } else {
+                            k[j]
+                        };
                         (k[j] + w * (tj - k[j])).clamp(klo, khi)
                     });
                     ctl.set_stiffness(nk)?;
@@ -635,7 +674,9 @@ pub fn run_trial<H: HandModel + Sync>(
         });
         if let Some(s) = &spring {
             let gg = active.as_ref().expect("active");
-            if (s.target - p[s.finger]).norm() < params.gait_tolerance || t - gg.started > params.gait_timeout {
+            if (s.target - p[s.finger]).norm() < params.gait_tolerance
+                || t - gg.started > params.gait_timeout
+            {
                 active = None;
                 ctl.rebase(&p);
             }
@@ -709,7 +750,11 @@ pub fn run_trial<H: HandModel + Sync>(
         series,
         gaits,
         adapting_steps,
-        assess_us: if assess_n > 0 { assess_total / assess_n as f64 * 1e6 } else { 0.0 },
+        assess_us: if assess_n > 0 {
+            assess_total / assess_n as f64 * 1e6
+        } else {
+            0.0
+        },
         max_step_us,
     })
 }

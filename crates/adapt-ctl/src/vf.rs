@@ -75,7 +75,11 @@ mod tests {
     fn collinear_fingertips_have_no_frame() {
         let p = [Vector3::zeros(), Vector3::x(), Vector3::x() * 2.0];
         assert!(VirtualFrame::from_fingertips(&p).is_none());
-        let q = [Vector3::zeros(), Vector3::x(), Vector3::new(f64::NAN, 0.0, 0.0)];
+        let q = [
+            Vector3::zeros(),
+            Vector3::x(),
+            Vector3::new(f64::NAN, 0.0, 0.0),
+        ];
         assert!(VirtualFrame::from_fingertips(&q).is_none());
     }
 }

@@ -11,8 +11,10 @@
 //! grasp batch --objects DIR --urdf FILE --hand FILE.ron --out DIR [--shard i/n] [--grasps N] [--attempts N]
 //! grasp manifold evolve --urdf FILE --hand FILE.ron --objects DIR --generations N --state DIR [--samples N]
 //! grasp plan … --heuristic STATE/heuristic.json
+//! grasp adapt --urdf FILE --hand FILE.ron --mesh FILE --scenario fill|shake [--method none|baseline|hfts] [--seed S] --out DIR
 //! ```
 
+mod adapt;
 mod batch;
 mod fingertip_space;
 mod hand_cmds;
@@ -64,6 +66,10 @@ enum Command {
     Batch(batch::BatchArgs),
     /// Paper D's learned grasping manifold: `grasp manifold evolve`.
     Manifold(manifold::ManifoldArgs),
+    /// One simulated trial of Paper E's in-hand adaptation (fill or shake): series.csv,
+    /// plot.svg, verdict.json.
+    #[command(allow_negative_numbers = true)]
+    Adapt(adapt::AdaptArgs),
     /// Forward kinematics of every link (and fingertip) for given joint values, as JSON.
     #[command(allow_negative_numbers = true)]
     Fk(hand_cmds::FkArgs),
@@ -94,6 +100,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan::run(args),
         Command::Batch(args) => batch::run(args),
         Command::Manifold(args) => manifold::run(args),
+        Command::Adapt(args) => adapt::run(args),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,349 @@
+//! `grasp adapt`: one simulated trial of Paper E's in-hand adaptation — plan a grasp with the
+//! hand on the mesh, train (or load) the stability model Θ, fill or shake, write the time
+//! series, a plot and the verdict.
+
+use adapt_ctl::body::{Collision, ObjectBody};
+use adapt_ctl::gait::{GaitSettings, Gaiter};
+use adapt_ctl::impedance::ImpedanceParams;
+use adapt_ctl::plan::{holding_grasps, paper_order};
+use adapt_ctl::sim::SimParams;
+use adapt_ctl::stability::{StabilityModel, StabilityParams};
+use adapt_ctl::tactile::TactileParams;
+use adapt_ctl::train::{TrainParams, training_set};
+use adapt_ctl::trial::{
+    Method, Scenario, Setup, ShakeAxis, TrialParams, run_trial_with_progress, series_csv,
+};
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use grasp_wrench::sampling::task_rng;
+use hand_kin::Hand;
+use hand_kin::reach::{MeshPlan, prepare_mesh};
+use hand_kin::realise::AcceptParams;
+use hfts::planner::{Planner, PlannerParams};
+use plotters::prelude::*;
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Clone, Copy, ValueEnum, Debug)]
+pub enum ScenarioArg {
+    /// Fill the object until the grasp fails (E-fig15).
+    Fill,
+    /// Shake the hand 2 → 8 m/s² (E-fig20).
+    Shake,
+}
+
+#[derive(Clone, Copy, ValueEnum, Debug)]
+pub enum AxisArg {
+    Horizontal,
+    Vertical,
+}
+
+#[derive(Clone, Copy, ValueEnum, Debug)]
+pub enum MethodArg {
+    /// Fixed stiffness, no gaiting.
+    None,
+    /// Stiffness adaptation and gaiting without the object's shape ([32]).
+    Baseline,
+    /// Stiffness adaptation and HFTS gaiting (Paper E).
+    Hfts,
+}
+
+/// `grasp adapt`.
+#[derive(Args)]
+pub struct AdaptArgs {
+    /// The hand's URDF.
+    #[arg(long)]
+    urdf: PathBuf,
+    /// Its description (three grasp fingertips, one the thumb).
+    #[arg(long)]
+    hand: PathBuf,
+    /// The object's mesh (metres).
+    #[arg(long)]
+    mesh: PathBuf,
+    /// What happens to the grasped object.
+    #[arg(long, value_enum)]
+    scenario: ScenarioArg,
+    /// Shaking direction.
+    #[arg(long, value_enum, default_value = "horizontal")]
+    axis: AxisArg,
+    /// Added load for shaking, g.
+    #[arg(long = "load-g", default_value_t = 20.0)]
+    load_g: f64,
+    /// Adaptation.
+    #[arg(long, value_enum, default_value = "hfts")]
+    method: MethodArg,
+    /// The object's empty weight, g (sets the density over the mesh's volume).
+    #[arg(long = "weight-g", conflicts_with = "density")]
+    weight_g: Option<f64>,
+    /// The object's density, kg/m³.
+    #[arg(long)]
+    density: Option<f64>,
+    /// A stability model from an earlier run's `model.json`; without it Θ is trained on
+    /// simulated fills of grasps on this mesh.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Simulated training trials when no `--model` is given.
+    #[arg(long = "train-trials", default_value_t = 48)]
+    train_trials: usize,
+    /// Planner runs for the initial grasp (the best that holds is used).
+    #[arg(long, default_value_t = 16)]
+    runs: usize,
+    /// Seed of everything random.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output folder: series.csv, plot.svg, verdict.json, model.json.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    table: crate::plan::TableArgs,
+}
+
+pub fn run(a: AdaptArgs) -> Result<ExitCode> {
+    let density_of = |volume: f64| -> Result<f64> {
+        match (a.weight_g, a.density) {
+            (Some(w), None) if w.is_finite() && w > 0.0 => Ok(w * 1e-3 / volume),
+            (None, Some(d)) if d.is_finite() && d > 0.0 => Ok(d),
+            (None, None) => bail!("give the object's --weight-g or --density"),
+            _ => bail!("--weight-g / --density must be finite and > 0"),
+        }
+    };
+    if !(a.load_g.is_finite() && a.load_g >= 0.0) {
+        bail!("--load-g must be finite and ≥ 0");
+    }
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let hand =
+        Hand::load(&a.urdf, &a.hand).with_context(|| format!("loading {}", a.urdf.display()))?;
+    let desc = hand.desc().clone();
+    let order = paper_order(&desc)?;
+    let sim = SimParams {
+        tip_radius: desc.radius,
+        ..Default::default()
+    };
+    let th = crate::plan::load_table(
+        "adapt",
+        hand,
+        a.table.table.as_deref(),
+        (a.table.samples, a.seed, a.table.no_cache),
+        8,
+        AcceptParams {
+            mu: sim.friction,
+            ..Default::default()
+        },
+    )?;
+    let (mesh, _) =
+        grasp_mesh::Mesh::load(&a.mesh).with_context(|| format!("loading {}", a.mesh.display()))?;
+    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
+    let body = ObjectBody::from_mesh(&mesh, density_of(unit.volume())?, Collision::default())?;
+    let imp = ImpedanceParams::default();
+    let tac = TactileParams::default();
+    let input = prepare_mesh(
+        &th,
+        desc.radius,
+        &mesh,
+        &MeshPlan {
+            points: 10_000,
+            tp: 10,
+            seed: a.seed,
+        },
+    )?;
+    let params = PlannerParams {
+        mu: sim.friction,
+        max_position_error: Some(2.0 * desc.radius),
+        ..PlannerParams::paper_e()
+    };
+    let outs: Vec<_> = (0..a.runs.max(1))
+        .into_par_iter()
+        .map(|k| -> Result<_> {
+            let mut rng = task_rng(a.seed, k as u64);
+            let mut pl = Planner::new(&input.space, &input.graph, &th, &input.object, params)?;
+            Ok(pl.plan(&mut rng)?)
+        })
+        .collect::<Result<_>>()?;
+    let grasps = holding_grasps(
+        &outs,
+        order,
+        &body,
+        (sim.friction, imp.max_force, sim.gravity),
+        1.0,
+    );
+    let Some(&(_, grasp)) = grasps.first() else {
+        bail!(
+            "none of {} planned grasps ({} accepted) holds the object ({:.1} g) within µ = {} and f_max = {} N: \
+             the scenario cannot start",
+            outs.len(),
+            outs.iter().filter(|o| o.accepted).count(),
+            body.mass() * 1e3,
+            sim.friction,
+            imp.max_force
+        );
+    };
+    let model = match &a.model {
+        Some(p) => StabilityModel::from_json(
+            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+        )
+        .with_context(|| format!("{} is not a stability model", p.display()))?,
+        None => {
+            let pb = indicatif::ProgressBar::new(a.train_trials as u64).with_message("training Θ");
+            let pool = vec![(
+                &body,
+                grasps.iter().take(8).map(|g| g.1).collect::<Vec<_>>(),
+            )];
+            let set = training_set::<hand_kin::reach::TableHand>(
+                &pool,
+                &sim,
+                &imp,
+                &tac,
+                &TrainParams {
+                    trials: a.train_trials,
+                    seed: a.seed,
+                    ..Default::default()
+                },
+                || pb.inc(1),
+            )?;
+            pb.finish_and_clear();
+            let (m, roc) = StabilityModel::fit(
+                &set.stable,
+                &set.unstable,
+                &StabilityParams {
+                    seed: a.seed,
+                    ..Default::default()
+                },
+            )?;
+            eprintln!(
+                "grasp adapt: Θ from {} simulated trials ({} stable / {} unstable states), AUC {:.3}",
+                set.trials,
+                set.stable.len(),
+                set.unstable.len(),
+                roc.auc
+            );
+            m
+        }
+    };
+    std::fs::write(a.out.join("model.json"), model.to_json())?;
+    let gaiter = Gaiter::new(&input.graph, &th, order, GaitSettings::default())?;
+    let setup = Setup {
+        body: &body,
+        grasp,
+        model: Some(&model),
+        gaiter: Some(&gaiter),
+        sim,
+        impedance: imp,
+        tactile: tac,
+    };
+    let scenario = match a.scenario {
+        ScenarioArg::Fill => Scenario::fill(),
+        ScenarioArg::Shake => Scenario::shake(
+            match a.axis {
+                AxisArg::Horizontal => ShakeAxis::Horizontal,
+                AxisArg::Vertical => ShakeAxis::Vertical,
+            },
+            a.load_g * 1e-3,
+        ),
+    };
+    let method = match a.method {
+        MethodArg::None => Method::None,
+        MethodArg::Baseline => Method::Baseline,
+        MethodArg::Hfts => Method::Hfts,
+    };
+    let pb = indicatif::ProgressBar::new(1000).with_message("simulating");
+    let res = run_trial_with_progress(
+        &setup,
+        &scenario,
+        method,
+        &TrialParams {
+            seed: a.seed,
+            ..Default::default()
+        },
+        &|t, end| pb.set_position((t / end * 1000.0) as u64),
+    )?;
+    pb.finish_and_clear();
+    std::fs::write(a.out.join("series.csv"), series_csv(&res.series))?;
+    plot(&a.out.join("plot.svg"), &res, model.threshold())?;
+    let verdict = json!({
+        "object": body.name(),
+        "object_mass_g": body.mass() * 1e3,
+        "scenario": format!("{scenario:?}"),
+        "method": method.label(),
+        "outcome": format!("{:?}", res.outcome),
+        "end_time_s": res.end_time,
+        "held_weight_g": (res.object_mass + res.added_mass) * 1e3,
+        "added_mass_g": res.added_mass * 1e3,
+        "max_accel_ms2": res.max_accel,
+        "static_capacity_n": res.static_capacity,
+        "gaits": res.gaits.len(),
+        "adapting_steps": res.adapting_steps,
+        "assess_us": res.assess_us,
+        "contacts": grasp.contacts.iter().map(|c| [c.x, c.y, c.z]).collect::<Vec<_>>(),
+        "seed": a.seed,
+        "tactile": "simulated",
+    });
+    std::fs::write(
+        a.out.join("verdict.json"),
+        serde_json::to_string_pretty(&verdict)?,
+    )?;
+    println!("{}", serde_json::to_string(&verdict)?);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn plot(path: &Path, r: &adapt_ctl::trial::TrialResult, threshold: f64) -> Result<()> {
+    let e = |x: DrawingAreaErrorKind<std::io::Error>| anyhow::anyhow!("plot: {x:?}");
+    let root = SVGBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(e)?;
+    let (top, bottom) = root.split_vertically(300);
+    let tmax = r.end_time.max(0.1);
+    let kn: Vec<(f64, f64)> = r
+        .series
+        .iter()
+        .map(|s| (s.t, s.stiffness.iter().map(|k| k * k).sum::<f64>().sqrt()))
+        .collect();
+    let kmax = kn.iter().map(|p| p.1).fold(1.0, f64::max) * 1.1;
+    let mut c = ChartBuilder::on(&top)
+        .caption("grasp stiffness ‖K‖ (gaits: red)", ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..tmax, 0.0..kmax)
+        .map_err(e)?;
+    c.configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("‖K‖")
+        .draw()
+        .map_err(e)?;
+    c.draw_series(LineSeries::new(kn, &BLUE)).map_err(e)?;
+    for g in &r.gaits {
+        c.draw_series(LineSeries::new([(g.t, 0.0), (g.t, kmax)], RED.mix(0.4)))
+            .map_err(e)?;
+    }
+    let ll: Vec<(f64, f64)> = r
+        .series
+        .iter()
+        .filter_map(|s| s.log_likelihood.map(|l| (s.t, l.max(-200.0))))
+        .collect();
+    let lo = ll.iter().map(|p| p.1).fold(threshold, f64::min) - 5.0;
+    let hi = ll.iter().map(|p| p.1).fold(threshold, f64::max) + 5.0;
+    let mut c = ChartBuilder::on(&bottom)
+        .caption(
+            "ln p(g | Θ) and the threshold (simulated tactile readings)",
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..tmax, lo..hi)
+        .map_err(e)?;
+    c.configure_mesh()
+        .x_desc("time (s)")
+        .y_desc("ln p")
+        .draw()
+        .map_err(e)?;
+    c.draw_series(LineSeries::new(ll, &GREEN)).map_err(e)?;
+    c.draw_series(LineSeries::new(
+        [(0.0, threshold), (tmax, threshold)],
+        &BLACK,
+    ))
+    .map_err(e)?;
+    root.present().map_err(e)?;
+    Ok(())
+}
