@@ -535,6 +535,29 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         })
         .collect::<Result<_, _>>()?;
     pb.finish_and_clear();
+    // One time series per method (first object, horizontal, first load) beside the report.
+    for m in Method::ALL {
+        if let Some(Some(t)) = sjobs
+            .iter()
+            .zip(&shakes)
+            .find(|((o, ax, _, mm, r), _)| *o == 0 && *ax == ShakeAxis::Horizontal && *mm == m && *r == 0)
+            .map(|(_, t)| t)
+        {
+            std::fs::write(
+                out.join(format!("e_fig20_{:?}.csv", m).to_lowercase()),
+                adapt_ctl::trial::series_csv(&t.series),
+            )?;
+        }
+    }
+    for (i, m) in Method::ALL.iter().enumerate() {
+        if let Some(t) = jobs.iter().position(|&(o, mm, r)| o == 0 && mm == *m && r == 0) {
+            let _ = i;
+            std::fs::write(
+                out.join(format!("e_fig15_{:?}.csv", m).to_lowercase()),
+                adapt_ctl::trial::series_csv(&fills[t].series),
+            )?;
+        }
+    }
     let mut srows = Vec::new();
     let mut smeans = [Vec::new(), Vec::new(), Vec::new()];
     for (oi, o) in objs.iter().enumerate() {

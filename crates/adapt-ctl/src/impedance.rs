@@ -62,8 +62,8 @@ impl Default for ImpedanceParams {
             rotation_damping: 0.02,
             tip_damping: 0.6,
             max_force: 2.5,
-            gait_gamma: 4000.0,
-            gait_squeeze: 0.4,
+            gait_gamma: 20000.0,
+            gait_squeeze: 0.8,
         }
     }
 }

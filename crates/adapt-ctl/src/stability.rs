@@ -5,10 +5,16 @@
 //!
 //! States are standardised (each coordinate centred and scaled by its spread over the training
 //! states) before the mixture sees them, so the reported log-likelihoods are those of the
-//! standardised state; the threshold is chosen on the same scale. "Within two standard
-//! deviations" (E §4) is read in the state's d dimensions: the squared Mahalanobis distance
-//! below the χ²_d quantile of probability P(|z| ≤ 2) = 0.9545, the probability two standard
-//! deviations hold in one dimension.
+//! standardised state; the threshold is chosen on the same scale.
+//!
+//! The adapt-or-gait decision (E §4: "if md is within two standard deviations, … force
+//! adaptation") measures the Mahalanobis distance over the coordinates the stiffness
+//! regression conditions on — L and the tangential forces ([`REGRESSION_INPUT`]) — using each
+//! component's marginal there. The paper measures it over the whole state; with K in the
+//! state, a grasp whose only fault is its stiffness is far from every component and would be
+//! sent to gaiting instead of having its stiffness fixed. "Within two standard deviations" is
+//! read in those d = 6 dimensions: the squared distance below the χ²_d quantile of
+//! probability P(|z| ≤ 2) = 0.9545, the probability two standard deviations hold in one.
 
 use crate::AdaptError;
 use manifold_learn::gmm::select::SelectParams;
@@ -75,7 +81,7 @@ pub struct StabilityParams {
 impl Default for StabilityParams {
     fn default() -> Self {
         Self {
-            max_components: 6,
+            max_components: 16,
             fpr: 0.15,
             holdout: 0.25,
             sigmas: 2.0,
@@ -117,7 +123,7 @@ pub struct Assessment {
     pub log_likelihood: f64,
     /// At or above the threshold.
     pub stable: bool,
-    /// The component nearest in Mahalanobis distance.
+    /// The component nearest in Mahalanobis distance over L and the tangential forces.
     pub nearest: usize,
     /// That distance.
     pub mahalanobis: f64,
@@ -142,6 +148,9 @@ pub struct StabilityModel {
     scale: [f64; STATE_DIM],
     gmm: Gmm,
     gmr: Gmr,
+    /// Per component: the mean and lower Cholesky factor (row-major) of its marginal over
+    /// [`REGRESSION_INPUT`].
+    marginals: Vec<([f64; 6], [f64; 36])>,
     threshold: f64,
     md_threshold: f64,
 }
@@ -259,11 +268,31 @@ impl StabilityModel {
             ));
         }
         let gmr = Gmr::new(&gmm, &REGRESSION_INPUT)?;
+        let mut marginals = Vec::with_capacity(gmm.components());
+        for k in 0..gmm.components() {
+            let mu = gmm.mean(k);
+            let cov = gmm.covariance(k);
+            let sub = nalgebra::Matrix6::from_fn(|i, j| {
+                cov[REGRESSION_INPUT[i] * STATE_DIM + REGRESSION_INPUT[j]]
+            });
+            let l = sub
+                .cholesky()
+                .ok_or_else(|| AdaptError::Format(format!("component {k}: marginal covariance not positive definite")))?
+                .l();
+            let mut lr = [0.0; 36];
+            for i in 0..6 {
+                for j in 0..6 {
+                    lr[i * 6 + j] = l[(i, j)];
+                }
+            }
+            marginals.push((REGRESSION_INPUT.map(|j| mu[j]), lr));
+        }
         Ok(Self {
             mean,
             scale,
             gmm,
             gmr,
+            marginals,
             threshold,
             md_threshold,
         })
@@ -299,18 +328,17 @@ impl StabilityModel {
         }
         let ll = self.gmm.log_pdf(&x)?;
         let (mut nearest, mut best) = (0, f64::INFINITY);
-        let mut y = [0.0; STATE_DIM];
-        for k in 0..self.gmm.components() {
-            let mu = self.gmm.mean(k);
-            let l = self.gmm.cholesky_factor(k);
-            // Forward substitution L y = x − µ.
+        let a = REGRESSION_INPUT.map(|j| x[j]);
+        let mut y = [0.0; 6];
+        for (k, (mu, l)) in self.marginals.iter().enumerate() {
+            // Forward substitution L y = a − µ.
             let mut s2 = 0.0;
-            for i in 0..STATE_DIM {
-                let mut v = x[i] - mu[i];
+            for i in 0..6 {
+                let mut v = a[i] - mu[i];
                 for j in 0..i {
-                    v -= l[i * STATE_DIM + j] * y[j];
+                    v -= l[i * 6 + j] * y[j];
                 }
-                y[i] = v / l[i * STATE_DIM + i];
+                y[i] = v / l[i * 6 + i];
                 s2 += y[i] * y[i];
             }
             if s2 < best {

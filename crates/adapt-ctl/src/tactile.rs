@@ -5,9 +5,11 @@
 //! tangential force `f_t` (N), and the contact point on the fingertip. Readings are the
 //! simulation's contact forces ([`crate::sim::ContactReading`]) with seeded Gaussian noise of
 //! standard deviation `noise` (N), low-pass filtered with time constant `time_constant`
-//! (the sensor's and the electrode fluid's lag). The stability model uses `S = (f_n, f_t)`
-//! per fingertip (ℝ⁶); the contact points enter it through the rest lengths L, which are
-//! measured from them.
+//! (the sensor's and the electrode fluid's lag), and compressed as `ln(1 + f/f₀)` — electrode
+//! impedances saturate with pressure, and on this scale Coulomb's boundary `f_t = µ f_n` is
+//! the straight line `s_t ≈ s_n + ln µ`, which Gaussian components model well. The stability
+//! model uses `S = (s(f_n), s(f_t))` per fingertip (ℝ⁶); the contact points enter it through
+//! the rest lengths L, which are measured from them.
 
 use crate::Vector3;
 use crate::error::{non_negative, positive};
@@ -24,6 +26,8 @@ pub struct TactileParams {
     pub time_constant: f64,
     /// Noise standard deviation, N.
     pub noise: f64,
+    /// f₀ of the compressive response, N.
+    pub saturation: f64,
 }
 
 impl Default for TactileParams {
@@ -31,6 +35,7 @@ impl Default for TactileParams {
         Self {
             time_constant: 0.02,
             noise: 0.01,
+            saturation: 0.05,
         }
     }
 }
@@ -40,6 +45,7 @@ impl TactileParams {
     pub fn validate(&self) -> Result<(), crate::AdaptError> {
         positive("time_constant", self.time_constant)?;
         non_negative("noise", self.noise)?;
+        positive("saturation", self.saturation)?;
         Ok(())
     }
 }
@@ -89,10 +95,17 @@ impl Tactile {
         }
     }
 
-    /// `S = (f_n1, f_t1, f_n2, f_t2, f_n3, f_t3)`.
+    /// `S = (s(f_n1), s(f_t1), …, s(f_t3))` with the electrodes' compressive response
+    /// `s(f) = ln(1 + f / f₀)` ([`TactileParams::saturation`] = f₀).
     pub fn state(&self) -> [f64; 6] {
         let f = &self.forces;
-        [f[0][0], f[0][1], f[1][0], f[1][1], f[2][0], f[2][1]]
+        let s = |x: f64| (x / self.params.saturation).ln_1p();
+        [s(f[0][0]), s(f[0][1]), s(f[1][0]), s(f[1][1]), s(f[2][0]), s(f[2][1])]
+    }
+
+    /// The filtered forces `(f_n, f_t)` per fingertip, N.
+    pub fn forces(&self) -> &[[f64; 2]; 3] {
+        &self.forces
     }
 
     /// The latest contact point of each fingertip (hand frame), if it ever touched.

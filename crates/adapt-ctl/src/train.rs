@@ -51,7 +51,7 @@ impl Default for TrainParams {
             max_added: 0.4,
             sample_every: 0.02,
             margin: 0.4,
-            shake_every: 3,
+            shake_every: 2,
             seed: 0,
         }
     }
@@ -138,7 +138,7 @@ pub fn training_set<H: HandModel + Sync>(
                     } else {
                         ShakeAxis::Vertical
                     };
-                    Scenario::shake(axis, rng.random::<f64>() * params.max_added * 0.5)
+                    Scenario::shake(axis, rng.random::<f64>() * params.max_added * 0.25)
                 } else {
                     Scenario::Fill {
                         rate,

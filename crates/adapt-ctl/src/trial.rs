@@ -198,6 +198,15 @@ pub struct TrialParams {
     pub replan_period: f64,
     /// A gait ends within this distance of its target, m.
     pub gait_tolerance: f64,
+    /// … or when it advanced less than this over [`Self::stall_time`], m.
+    pub stall_distance: f64,
+    /// See [`Self::stall_distance`], s.
+    pub stall_time: f64,
+    /// A gait is started only when it promises to cut `‖L − L*‖` by at least this, m.
+    pub min_gain: f64,
+    /// Θ's log-likelihood and Mahalanobis distance are low-passed with this time constant
+    /// before the decisions (the sensor noise and solver jitter of one step are no verdict), s.
+    pub verdict_time: f64,
     /// … or after this long, s.
     pub gait_timeout: f64,
     /// Record a sample every this many steps.
@@ -218,8 +227,12 @@ impl Default for TrialParams {
             unstable_timeout: 2.0,
             drop_distance: 0.015,
             replan_period: 0.05,
-            gait_tolerance: 0.003,
-            gait_timeout: 1.0,
+            gait_tolerance: 0.005,
+            stall_distance: 0.0005,
+            stall_time: 0.1,
+            min_gain: 0.002,
+            verdict_time: 0.05,
+            gait_timeout: 0.5,
             record_every: 10,
             max_time: 30.0,
             seed: 0,
@@ -244,6 +257,10 @@ impl TrialParams {
         positive("drop_distance", self.drop_distance)?;
         positive("replan_period", self.replan_period)?;
         positive("gait_tolerance", self.gait_tolerance)?;
+        non_negative("stall_distance", self.stall_distance)?;
+        positive("stall_time", self.stall_time)?;
+        non_negative("min_gain", self.min_gain)?;
+        non_negative("verdict_time", self.verdict_time)?;
         positive("gait_timeout", self.gait_timeout)?;
         positive("max_time", self.max_time)?;
         if self.record_every == 0 {
@@ -326,8 +343,10 @@ pub struct Sample {
     pub tactile: [f64; 6],
     /// `ln p(g | Θ)` (when Θ is given).
     pub log_likelihood: Option<f64>,
-    /// Θ's verdict.
+    /// Θ's verdict (on the low-passed log-likelihood).
     pub stable: Option<bool>,
+    /// Low-passed Mahalanobis distance to the nearest component.
+    pub mahalanobis: Option<f64>,
     /// Gaiting finger (0 = F1, 1 = F2).
     pub gaiting: Option<usize>,
     /// Added mass, kg.
@@ -392,6 +411,8 @@ struct ActiveGait {
     target: Vector3,
     stiffness: f64,
     started: f64,
+    /// Distance to the target at the last stall check, and when.
+    checked: (f64, f64),
 }
 
 /// Runs one trial.
@@ -478,6 +499,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
     let mut active: Option<ActiveGait> = None;
     let mut last_plan = f64::NEG_INFINITY;
     let mut unstable_since: Option<f64> = None;
+    let mut smoothed: Option<(f64, f64)> = None;
     let mut lost_since: Option<f64> = None;
     let (mut assess_total, mut assess_n, mut max_step_us) = (0.0, 0usize, 0.0f64);
     let mut adapting_steps = 0;
@@ -559,9 +581,19 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
         let assessment = match setup.model {
             Some(m) => {
                 let t0 = Instant::now();
-                let a = m.assess(&state)?;
+                let mut a = m.assess(&state)?;
                 assess_total += t0.elapsed().as_secs_f64();
                 assess_n += 1;
+                let w = dt / (params.verdict_time + dt);
+                let (ll, md) = match smoothed {
+                    Some((ll, md)) => (ll + w * (a.log_likelihood - ll), md + w * (a.mahalanobis - md)),
+                    None => (a.log_likelihood, a.mahalanobis),
+                };
+                smoothed = Some((ll, md));
+                a.log_likelihood = ll;
+                a.mahalanobis = md;
+                a.stable = ll >= m.threshold();
+                a.within = md <= m.mahalanobis_threshold();
                 Some(a)
             }
             None => None,
@@ -623,6 +655,14 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                         }
                         Method::None => None,
                     };
+                    let current = {
+                        let c = (points[0] + points[1] + points[2]) / 3.0;
+                        (0..3)
+                            .map(|i| ((points[i] - c).norm() - target[i]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    };
+                    let planned = planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
                     match planned {
                         Some((finger, centre, mut ev)) => {
                             let world = pose.transform_point(&Point3::from(centre)).coords;
@@ -641,6 +681,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                                         target: centre,
                                         stiffness: d * setup.impedance.gait_gamma,
                                         started: t,
+                                        checked: (d, t),
                                     });
                                 }
                             }
@@ -673,10 +714,14 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
             stiffness: gg.stiffness,
         });
         if let Some(s) = &spring {
-            let gg = active.as_ref().expect("active");
-            if (s.target - p[s.finger]).norm() < params.gait_tolerance
-                || t - gg.started > params.gait_timeout
-            {
+            let gg = active.as_mut().expect("active");
+            let d = (s.target - p[s.finger]).norm();
+            let mut stalled = false;
+            if t - gg.checked.1 >= params.stall_time {
+                stalled = gg.checked.0 - d < params.stall_distance;
+                gg.checked = (d, t);
+            }
+            if d < params.gait_tolerance || stalled || t - gg.started > params.gait_timeout {
                 active = None;
                 ctl.rebase(&p);
             }
@@ -700,6 +745,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                 tactile: state.tactile,
                 log_likelihood: assessment.map(|a| a.log_likelihood),
                 stable: assessment.map(|a| a.stable),
+                mahalanobis: assessment.map(|a| a.mahalanobis),
                 gaiting: active.as_ref().map(|gg| gg.finger),
                 added_mass: added,
                 accel: [accel.x, accel.y, accel.z],
@@ -763,18 +809,19 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
 pub fn series_csv(series: &[Sample]) -> String {
     use std::fmt::Write as _;
     let mut s = String::from(
-        "t,k_x,k_y,k_z,l_1,l_2,l_3,fn_1,ft_1,fn_2,ft_2,fn_3,ft_3,log_likelihood,stable,gaiting,added_mass,accel_x,accel_y,accel_z,offset,touching\n",
+        "t,k_x,k_y,k_z,l_1,l_2,l_3,fn_1,ft_1,fn_2,ft_2,fn_3,ft_3,log_likelihood,mahalanobis,stable,gaiting,added_mass,accel_x,accel_y,accel_z,offset,touching\n",
     );
     for p in series {
         let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6}"));
         let _ = writeln!(
             s,
-            "{:.4},{},{},{},{},{},{},{:.6},{:.3},{:.3},{:.3},{:.6},{}",
+            "{:.4},{},{},{},{},{},{},{},{:.6},{:.3},{:.3},{:.3},{:.6},{}",
             p.t,
             p.stiffness.map(|v| format!("{v:.4}")).join(","),
             p.rest.map(|v| format!("{v:.6}")).join(","),
             p.tactile.map(|v| format!("{v:.5}")).join(","),
             opt(p.log_likelihood),
+            opt(p.mahalanobis),
             p.stable.map_or(String::new(), |b| u8::from(b).to_string()),
             p.gaiting.map_or(String::new(), |g| format!("F{}", g + 1)),
             p.added_mass,
