@@ -540,7 +540,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         if let Some(Some(t)) = sjobs
             .iter()
             .zip(&shakes)
-            .find(|((o, ax, _, mm, r), _)| *o == 0 && *ax == ShakeAxis::Horizontal && *mm == m && *r == 0)
+            .find(|((o, ax, _, mm, r), _)| {
+                *o == 0 && *ax == ShakeAxis::Horizontal && *mm == m && *r == 0
+            })
             .map(|(_, t)| t)
         {
             std::fs::write(
@@ -550,7 +552,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         }
     }
     for (i, m) in Method::ALL.iter().enumerate() {
-        if let Some(t) = jobs.iter().position(|&(o, mm, r)| o == 0 && mm == *m && r == 0) {
+        if let Some(t) = jobs
+            .iter()
+            .position(|&(o, mm, r)| o == 0 && mm == *m && r == 0)
+        {
             let _ = i;
             std::fs::write(
                 out.join(format!("e_fig15_{:?}.csv", m).to_lowercase()),
@@ -606,8 +611,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .filter(|(_, m)| *m == Method::Hfts)
         .flat_map(|(t, _)| t.gaits.iter())
         .collect();
-    let mut ms: Vec<f64> = evs.iter().map(|e| e.seconds * 1e3).collect();
-    let mut frac: Vec<f64> = evs.iter().map(|e| e.explored_fraction * 100.0).collect();
+    let ms: Vec<f64> = evs.iter().map(|e| e.seconds * 1e3).collect();
+    let frac: Vec<f64> = evs.iter().map(|e| e.explored_fraction * 100.0).collect();
     let assess: Vec<f64> = fills
         .iter()
         .map(|t| t.assess_us)
@@ -626,16 +631,15 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             ],
             vec![
                 "time per search, mean / median".into(),
-                format!(
-                    "{} / {} ms",
-                    f(mean_ms, 2),
-                    f(median(&mut ms).unwrap_or(0.0), 2)
-                ),
+                match median(&ms) {
+                    Some(md) => format!("{} / {} ms", f(mean_ms, 2), f(md, 2)),
+                    None => "– (no gait)".into(),
+                },
                 "20–40 ms".into(),
             ],
             vec![
                 "explored nodes of G_Φ, median".into(),
-                format!("{} %", f(median(&mut frac).unwrap_or(0.0), 2)),
+                median(&frac).map_or("–".into(), |m| format!("{} %", f(m, 2))),
                 "< 5 %".into(),
             ],
             vec![
@@ -691,8 +695,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 Ok((ours, resid(&p)))
             })
             .collect::<Result<_>>()?;
-        let mut a: Vec<f64> = res.iter().map(|r| r.0 * 1e3).collect();
-        let mut b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
+        let a: Vec<f64> = res.iter().map(|r| r.0 * 1e3).collect();
+        let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
         all_ours.extend(a.iter().copied());
         all_base.extend(b.iter().copied());
         let (ma, sa) = mean_std(&a);
@@ -700,9 +704,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         rows17.push(vec![
             o.label.clone(),
             format!("{} ± {}", f(ma, 2), f(sa, 2)),
-            f(median(&mut a).unwrap_or(0.0), 2),
+            f(median(&a).unwrap_or(0.0), 2),
             format!("{} ± {}", f(mb, 2), f(sb, 2)),
-            f(median(&mut b).unwrap_or(0.0), 2),
+            f(median(&b).unwrap_or(0.0), 2),
         ]);
     }
     pb.finish_and_clear();

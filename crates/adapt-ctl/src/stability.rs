@@ -258,7 +258,7 @@ impl StabilityModel {
                 gmm.dim()
             )));
         }
-        if !threshold.is_finite() || !(md_threshold.is_finite() && md_threshold > 0.0) {
+        if !(threshold.is_finite() && md_threshold.is_finite() && md_threshold > 0.0) {
             return Err(AdaptError::Format("thresholds must be finite".into()));
         }
         if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) || mean.iter().any(|m| !m.is_finite())
@@ -277,7 +277,11 @@ impl StabilityModel {
             });
             let l = sub
                 .cholesky()
-                .ok_or_else(|| AdaptError::Format(format!("component {k}: marginal covariance not positive definite")))?
+                .ok_or_else(|| {
+                    AdaptError::Format(format!(
+                        "component {k}: marginal covariance not positive definite"
+                    ))
+                })?
                 .l();
             let mut lr = [0.0; 36];
             for i in 0..6 {

@@ -239,7 +239,7 @@ pub fn max_load(
 ) -> Result<Statics, AdaptError> {
     check(contacts, mu, f_max)?;
     let nd = dir.norm();
-    if !(nd.is_finite() && nd > 0.0) || !point.iter().all(|x| x.is_finite()) {
+    if !(nd.is_finite() && nd > 0.0 && point.iter().all(|x| x.is_finite())) {
         return Err(AdaptError::param(
             "dir",
             format!("{dir:?}"),

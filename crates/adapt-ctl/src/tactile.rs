@@ -85,8 +85,8 @@ impl Tactile {
             let nz: f64 = rng.sample::<f64, _>(StandardNormal) * noise;
             let tz: f64 = rng.sample::<f64, _>(StandardNormal) * noise;
             let raw = [(n + nz).max(0.0), (t + tz).abs()];
-            for k in 0..2 {
-                self.forces[i][k] += a * (raw[k] - self.forces[i][k]);
+            for (f, r) in self.forces[i].iter_mut().zip(raw) {
+                *f += a * (r - *f);
             }
             self.touching[i] = r.is_some();
             if let Some(c) = r {
@@ -100,7 +100,14 @@ impl Tactile {
     pub fn state(&self) -> [f64; 6] {
         let f = &self.forces;
         let s = |x: f64| (x / self.params.saturation).ln_1p();
-        [s(f[0][0]), s(f[0][1]), s(f[1][0]), s(f[1][1]), s(f[2][0]), s(f[2][1])]
+        [
+            s(f[0][0]),
+            s(f[0][1]),
+            s(f[1][0]),
+            s(f[1][1]),
+            s(f[2][0]),
+            s(f[2][1]),
+        ]
     }
 
     /// The filtered forces `(f_n, f_t)` per fingertip, N.

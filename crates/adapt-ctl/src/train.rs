@@ -72,6 +72,9 @@ pub struct TrainingSet {
     pub skipped: usize,
 }
 
+/// One trial's stable states, unstable states, and whether it failed.
+type Labelled = (Vec<GraspState>, Vec<GraspState>, bool);
+
 /// Generates Θ's training set from `objects` (each with its candidate grasps), in parallel,
 /// the same whatever the thread count. `progress` is called once per trial.
 pub fn training_set<H: HandModel + Sync>(
@@ -102,8 +105,7 @@ pub fn training_set<H: HandModel + Sync>(
     }
     crate::error::positive("sample_every", params.sample_every)?;
     crate::error::positive("margin", params.margin)?;
-    let results: Vec<Result<Option<(Vec<GraspState>, Vec<GraspState>, bool)>, AdaptError>> = (0
-        ..params.trials)
+    let results: Vec<Result<Option<Labelled>, AdaptError>> = (0..params.trials)
         .into_par_iter()
         .map(|i| {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(

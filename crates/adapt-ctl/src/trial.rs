@@ -586,7 +586,10 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                 assess_n += 1;
                 let w = dt / (params.verdict_time + dt);
                 let (ll, md) = match smoothed {
-                    Some((ll, md)) => (ll + w * (a.log_likelihood - ll), md + w * (a.mahalanobis - md)),
+                    Some((ll, md)) => (
+                        ll + w * (a.log_likelihood - ll),
+                        md + w * (a.mahalanobis - md),
+                    ),
                     None => (a.log_likelihood, a.mahalanobis),
                 };
                 smoothed = Some((ll, md));
@@ -662,7 +665,8 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             .sum::<f64>()
                             .sqrt()
                     };
-                    let planned = planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
+                    let planned =
+                        planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
                     match planned {
                         Some((finger, centre, mut ev)) => {
                             let world = pose.transform_point(&Point3::from(centre)).coords;

@@ -112,6 +112,11 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
     if !(a.load_g.is_finite() && a.load_g >= 0.0) {
         bail!("--load-g must be finite and ≥ 0");
     }
+    // The object first: a mesh without volume fails before any table is sampled.
+    let (mesh, _) =
+        grasp_mesh::Mesh::load(&a.mesh).with_context(|| format!("loading {}", a.mesh.display()))?;
+    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
+    let body = ObjectBody::from_mesh(&mesh, density_of(unit.volume())?, Collision::default())?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let hand =
         Hand::load(&a.urdf, &a.hand).with_context(|| format!("loading {}", a.urdf.display()))?;
@@ -132,10 +137,6 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
             ..Default::default()
         },
     )?;
-    let (mesh, _) =
-        grasp_mesh::Mesh::load(&a.mesh).with_context(|| format!("loading {}", a.mesh.display()))?;
-    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
-    let body = ObjectBody::from_mesh(&mesh, density_of(unit.volume())?, Collision::default())?;
     let imp = ImpedanceParams::default();
     let tac = TactileParams::default();
     let input = prepare_mesh(

@@ -1087,3 +1087,151 @@ fn manifold_evolution_does_not_depend_on_the_thread_count() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let urdf = format!("{root}/fixtures/hands/allegro/allegro_right.urdf");
+    let hand = format!("{root}/fixtures/hands/allegro/allegro_right.ron");
+    let mesh = format!("{root}/fixtures/objects/paper-d/rivella.obj");
+    let dir = std::env::temp_dir().join(format!("grasp-cli-adapt-{}", std::process::id()));
+    let verdict = |threads: &str, out: &std::path::Path| {
+        let (code, lines, err) = run(
+            &[
+                "--threads",
+                threads,
+                "adapt",
+                "--urdf",
+                &urdf,
+                "--hand",
+                &hand,
+                "--mesh",
+                &mesh,
+                "--weight-g",
+                "24",
+                "--scenario",
+                "fill",
+                "--samples",
+                "50000",
+                "--no-cache",
+                "--train-trials",
+                "12",
+                "--seed",
+                "2016",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "",
+        );
+        assert_eq!(code, 0, "{err}");
+        let mut v = lines[0].clone();
+        v.as_object_mut().unwrap().remove("assess_us");
+        v
+    };
+    let one = verdict("1", &dir.join("a"));
+    let two = verdict("2", &dir.join("b"));
+    assert_eq!(
+        one, two,
+        "the same seed gives the same trial on 1 and 2 threads"
+    );
+    assert_eq!(one["tactile"], "simulated");
+    assert!(one["held_weight_g"].as_f64().unwrap() >= 24.0);
+    let csv = std::fs::read_to_string(dir.join("a/series.csv")).unwrap();
+    assert!(csv.starts_with("t,k_x,k_y,k_z"));
+    assert_eq!(
+        std::fs::read_to_string(dir.join("a/series.csv")).unwrap(),
+        std::fs::read_to_string(dir.join("b/series.csv")).unwrap()
+    );
+    assert!(
+        std::fs::read_to_string(dir.join("a/plot.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+    // The saved Θ is reusable.
+    let (code, _, err) = run(
+        &[
+            "adapt",
+            "--urdf",
+            &urdf,
+            "--hand",
+            &hand,
+            "--mesh",
+            &mesh,
+            "--weight-g",
+            "24",
+            "--scenario",
+            "shake",
+            "--samples",
+            "50000",
+            "--no-cache",
+            "--model",
+            dir.join("a/model.json").to_str().unwrap(),
+            "--out",
+            dir.join("c").to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    // Bad input: no weight, a non-positive weight, a mesh without volume, a broken model.
+    let base = [
+        "adapt",
+        "--urdf",
+        &urdf,
+        "--hand",
+        &hand,
+        "--scenario",
+        "fill",
+        "--out",
+    ];
+    let out = dir.join("bad");
+    let out = out.to_str().unwrap();
+    let (code, _, err) = run(&[&base[..], &[out, "--mesh", &mesh]].concat(), "");
+    assert_ne!(code, 0);
+    assert!(err.contains("--weight-g"), "{err}");
+    let (code, _, _) = run(
+        &[&base[..], &[out, "--mesh", &mesh, "--weight-g", "-3"]].concat(),
+        "",
+    );
+    assert_ne!(code, 0);
+    std::fs::create_dir_all(&dir).unwrap();
+    let flat = dir.join("flat.obj");
+    std::fs::write(
+        &flat,
+        "v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nf 1 2 3\nf 1 3 4\n",
+    )
+    .unwrap();
+    let (code, _, err) = run(
+        &[
+            &base[..],
+            &[out, "--mesh", flat.to_str().unwrap(), "--density", "100"],
+        ]
+        .concat(),
+        "",
+    );
+    assert_ne!(code, 0);
+    assert!(err.contains("no volume"), "{err}");
+    let junk = dir.join("junk.json");
+    std::fs::write(&junk, "{\"format\": \"nope\"}").unwrap();
+    let (code, _, err) = run(
+        &[
+            &base[..],
+            &[
+                out,
+                "--mesh",
+                &mesh,
+                "--weight-g",
+                "24",
+                "--samples",
+                "20000",
+                "--no-cache",
+                "--model",
+                junk.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+        "",
+    );
+    assert_ne!(code, 0);
+    assert!(err.contains("not a stability model"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
