@@ -365,6 +365,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             sums[mi] / objs.len() as f64,
         );
     }
+    rep.set("e_fig15/improved_over_without", sums[2] / sums[0].max(1e-9));
+    rep.set("e_fig15/baseline_over_without", sums[1] / sums[0].max(1e-9));
     rep.h2("E-fig15 — the heaviest weight held while filling (g, mean ± std)");
     rep.table(
         &[
@@ -410,6 +412,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let ll: Vec<(f64, f64)> = tr
         .series
         .iter()
+        .filter(|s| s.t >= TrialParams::default().settle)
         .filter_map(|s| s.log_likelihood.map(|l| (s.t, l.max(-200.0))))
         .collect();
     let tmax = tr.end_time.max(0.1);
@@ -420,23 +423,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let gait_marks = |y: f64| -> Vec<(f64, f64)> { tr.gaits.iter().map(|g| (g.t, y)).collect() };
     plot::line_chart(
         &out.join("e_fig18.svg"),
-        &[
-            (
-                format!("‖K‖ while filling {} (improved)", objs[0].label),
-                (0.0, tmax),
-                (0.0, kmax),
-            ),
-            (
-                "log-likelihood p(g|Θ)".into(),
-                (0.0, tmax),
-                (lmin.min(model.threshold()) - 5.0, lmax + 5.0),
-            ),
-        ],
+        &[(
+            format!("‖K‖ while filling {} (improved)", objs[0].label),
+            (0.0, tmax),
+            (0.0, kmax),
+        )],
         "time (s)",
-        "",
+        "‖K‖",
         &[
             plot::Series {
-                name: "‖K‖ (left) / ln p (right)".into(),
+                name: "‖K‖".into(),
                 points: kn.clone(),
                 err: None,
                 color: plot::PALETTE[0],
