@@ -102,7 +102,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          is a rigid body with its mesh's mass properties (density from the empty weight) and a V-HACD collision \
          shape, the three fingertips (F1 index, F2 middle, F3 thumb) are force-driven balls of the Allegro's pad \
          radius, friction µ = 0.8, fingertip force ≤ 2.5 N. Tactile readings are **simulated** (normal and \
-         tangential force per fingertip, with noise and a 20 ms lag). Grasps are planned by the HFTS with our Allegro \
+         tangential force per fingertip, with noise, a 20 ms lag and a compressive response). Grasps are planned by the HFTS with our Allegro \
          table and realised on the true mesh; Θ is trained on simulated fills labelled by outcome.",
     );
     let hand = Hand::load(&root.join(&cfg.urdf), &root.join(&cfg.hand))
@@ -229,7 +229,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         &["", "ours", "paper E / [32]"],
         &[
             vec![
-                "training grasps (fills)".into(),
+                "training trials (fills and shakes)".into(),
                 format!(
                     "{} ({} failed, {} could not start)",
                     set.trials, set.failed, set.skipped
@@ -243,7 +243,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             ],
             vec![
                 "state g".into(),
-                "K (3), L (3), S = (f_n, f_t) × 3 (6)".into(),
+                "K (3), L (3), S = ln(1 + f/f₀) of (f_n, f_t) × 3 (6), simulated".into(),
                 "K, L, S ∈ ℝ⁵⁷ (BioTac)".into(),
             ],
             vec![
@@ -340,7 +340,12 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let mut rows = Vec::new();
     let mut sums = [0.0; 3];
     for (oi, o) in objs.iter().enumerate() {
-        let mut row = vec![o.label.clone(), f(o.body.mass() * 1e3, 0)];
+        let cap = jobs
+            .iter()
+            .zip(&fills)
+            .find(|((oo, _, _), _)| *oo == oi)
+            .map_or(0.0, |(_, r)| r.static_capacity / sim.gravity * 1e3);
+        let mut row = vec![o.label.clone(), f(o.body.mass() * 1e3, 0), f(cap, 0)];
         for (mi, m) in Method::ALL.iter().enumerate() {
             let w: Vec<f64> = jobs
                 .iter()
@@ -372,6 +377,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         &[
             "object",
             "empty",
+            "clarabel bound",
             "without",
             "with [32]",
             "improved (HFTS)",
@@ -386,7 +392,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .map(|(_, r)| r.gaits.len())
         .sum();
     rep.p(&format!(
-        "Filling at 40 g/s up to 400 g added; a trial ends when the object leaves the hand (15 mm), fewer than two \
+        "*clarabel bound*: the heaviest object the initial contacts hold quasi-statically within the friction cones and \
+         f_max (the second-order cone programme of `adapt_ctl::statics`), an upper bound no controller can pass with \
+         those contacts. Filling at 40 g/s up to 400 g added; a trial ends when the object leaves the hand (15 mm), fewer than two \
          fingertips touch, or Θ predicts unstable for 2 s (E §6.2.1). {} HFTS gaits were planned over the improved \
          trials. The paper's order is without < [32] < improved; where ours differs it is because the simulated \
          fingertips, force limit and friction are not the Allegro's and BioTac's: the numbers compare the methods on \
@@ -650,21 +658,28 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             ],
         ],
     );
+    rep.p(
+        "Inside the loop the search starts from the units nearest the *measured* contacts, which have slid off the \
+         planned ones: the starting residual R_o is larger, the bound R ≤ R_o + ε_R rarely prunes, and the search \
+         explores most of G_Φ. From planned contacts (E-fig17 below) it prunes as the paper's does.",
+    );
     rep.set("e_fig21/searches", ms.len() as f64);
     rep.set("e_fig21/assess_us", mean_std(&assess).0);
 
     // E-fig17: residual over random targets within 20 mm.
     let mut rows17 = Vec::new();
     let mut all_ours = Vec::new();
+    let mut search_ms: Vec<f64> = Vec::new();
+    let mut search_explored: Vec<f64> = Vec::new();
     let mut all_base = Vec::new();
     let pb = bar(cfg.fig17_targets * objs.len(), "E-fig17: gaiting residuals");
     for (oi, o) in objs.iter().enumerate() {
         let g = o.grasps[0];
         let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
         let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
-        let res: Vec<(f64, f64)> = (0..cfg.fig17_targets)
+        let res: Vec<(f64, f64, f64, Option<f64>)> = (0..cfg.fig17_targets)
             .into_par_iter()
-            .map(|k| -> Result<(f64, f64)> {
+            .map(|k| -> Result<(f64, f64, f64, Option<f64>)> {
                 let mut rng = task_rng(cfg.seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
                 // Uniform in the 20 mm ball around L.
                 let target = loop {
@@ -680,17 +695,22 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                         .sum::<f64>()
                         .sqrt()
                 };
-                let ours = match gaiters[oi].plan(&g.contacts, &target)? {
-                    Some(pl) => pl.rest_residual,
-                    None => resid(&g.contacts),
+                let t0 = Instant::now();
+                let planned = gaiters[oi].plan(&g.contacts, &target)?;
+                let secs = t0.elapsed().as_secs_f64();
+                let (ours, explored) = match planned {
+                    Some(pl) => (pl.rest_residual, Some(pl.explored_fraction)),
+                    None => (resid(&g.contacts), None),
                 };
                 let (finger, q) = baseline_target(&g.contacts, &target);
                 let mut p = g.contacts;
                 p[finger] = o.body.closest_surface_point(&q);
                 pb.inc(1);
-                Ok((ours, resid(&p)))
+                Ok((ours, resid(&p), secs, explored))
             })
             .collect::<Result<_>>()?;
+        search_ms.extend(res.iter().map(|r| r.2 * 1e3));
+        search_explored.extend(res.iter().filter_map(|r| r.3.map(|x| x * 100.0)));
         let a: Vec<f64> = res.iter().map(|r| r.0 * 1e3).collect();
         let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
         all_ours.extend(a.iter().copied());
@@ -728,6 +748,19 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     rep.set("e_fig17/ours_mm", mo);
     rep.set("e_fig17/baseline_mm", mb);
     rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
+    let (sm, _) = mean_std(&search_ms);
+    rep.p(&format!(
+        "E-fig21 outside the loop: these {} gaiting searches (F1 and F2 each, in parallel) took {} ms on average \
+         (median {} ms) and explored a median {} % of G_Φ when they moved a fingertip (paper E-fig21: 20–40 ms, < 5 %).",
+        search_ms.len(),
+        f(sm, 2),
+        f(median(&search_ms).unwrap_or(0.0), 2),
+        median(&search_explored).map_or("–".into(), |m| f(m, 1)),
+    ));
+    rep.set("e_fig21/search_ms_mean", sm);
+    if let Some(m) = median(&search_explored) {
+        rep.set("e_fig21/explored_pct_median", m);
+    }
     rep.p(&format!(
         "Paper E section: {} s.",
         f(t_all.elapsed().as_secs_f64(), 1)
