@@ -497,6 +497,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
     let mut series = Vec::new();
     let mut gaits = Vec::new();
     let mut active: Option<ActiveGait> = None;
+    let mut nominal = g.contacts;
     let mut last_plan = f64::NEG_INFINITY;
     let mut unstable_since: Option<f64> = None;
     let mut smoothed: Option<(f64, f64)> = None;
@@ -614,16 +615,19 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                     last_plan = t;
                     let target = model.target_rest(a.nearest).expect("component index");
                     let inv = pose.inverse();
-                    let planned: Option<(usize, Vector3, GaitEvent)> = match method {
+                    let planned: Option<(usize, Vector3, Option<Vector3>, GaitEvent)> = match method
+                    {
                         Method::Hfts => {
                             let gaiter = setup.gaiter.expect("checked");
-                            let obj: [Vector3; 3] =
-                                points.map(|q| inv.transform_point(&Point3::from(q)).coords);
-                            gaiter.plan(&obj, &target)?.map(|pl| {
+                            // Alg. 8 starts from the grasp's node λ_g: the planned units,
+                            // updated by each gait (not the units nearest the measured
+                            // contacts, which slide).
+                            gaiter.plan(&nominal, &target)?.map(|pl| {
                                 let centre = pl.position + pl.normal * r;
                                 (
                                     pl.finger,
                                     centre,
+                                    Some(pl.position),
                                     GaitEvent {
                                         t,
                                         finger: pl.finger,
@@ -645,6 +649,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             Some((
                                 finger,
                                 centre,
+                                None,
                                 GaitEvent {
                                     t,
                                     finger,
@@ -665,10 +670,13 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             .sum::<f64>()
                             .sqrt()
                     };
-                    let planned =
-                        planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
+                    let planned = planned
+                        .filter(|(_, _, _, ev)| current - ev.rest_residual >= params.min_gain);
                     match planned {
-                        Some((finger, centre, mut ev)) => {
+                        Some((finger, centre, contact, mut ev)) => {
+                            if let Some(c) = contact {
+                                nominal[finger] = c;
+                            }
                             let world = pose.transform_point(&Point3::from(centre)).coords;
                             let d = (world - p[finger]).norm();
                             match &mut active {
