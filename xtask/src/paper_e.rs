@@ -199,7 +199,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let t0 = Instant::now();
     let pool: Vec<(&ObjectBody, Vec<Grasp>)> = objs
         .iter()
-        .map(|o| (&o.body, o.grasps.iter().take(8).copied().collect()))
+        .map(|o| (&o.body, o.grasps.iter().take(24).copied().collect()))
         .collect();
     let pb = bar(cfg.train_trials, "Paper E: simulated training fills for Θ");
     let set = training_set::<TableHand>(

@@ -74,6 +74,10 @@ pub struct StabilityParams {
     pub holdout: f64,
     /// "Within" = Mahalanobis distance within this many standard deviations (E: 2).
     pub sigmas: f64,
+    /// Covariance floor added to every component (standardised units): the training states
+    /// of a handful of grasps take a handful of rest lengths, and without a floor components
+    /// collapse onto them and call a grasp that slid by a millimetre impossible.
+    pub reg_covar: f64,
     /// Seed of the split and of EM.
     pub seed: u64,
 }
@@ -85,6 +89,7 @@ impl Default for StabilityParams {
             fpr: 0.15,
             holdout: 0.25,
             sigmas: 2.0,
+            reg_covar: 0.02,
             seed: 0,
         }
     }
@@ -173,6 +178,7 @@ impl StabilityModel {
             return Err(AdaptError::param("holdout", params.holdout, "in (0, 1)"));
         }
         crate::error::positive("sigmas", params.sigmas)?;
+        crate::error::positive("reg_covar", params.reg_covar)?;
         if params.max_components == 0 {
             return Err(AdaptError::param("max_components", 0, "at least 1"));
         }
@@ -223,7 +229,7 @@ impl StabilityModel {
             },
             &EmParams {
                 seed: params.seed,
-                reg_covar: 1e-3,
+                reg_covar: params.reg_covar,
                 ..Default::default()
             },
         )?;

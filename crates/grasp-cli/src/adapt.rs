@@ -189,7 +189,7 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
             let pb = indicatif::ProgressBar::new(a.train_trials as u64).with_message("training Θ");
             let pool = vec![(
                 &body,
-                grasps.iter().take(8).map(|g| g.1).collect::<Vec<_>>(),
+                grasps.iter().take(24).map(|g| g.1).collect::<Vec<_>>(),
             )];
             let set = training_set::<hand_kin::reach::TableHand>(
                 &pool,
