@@ -17,7 +17,7 @@ use adapt_ctl::stability::{StabilityModel, StabilityParams};
 use adapt_ctl::tactile::TactileParams;
 use adapt_ctl::train::{TrainParams, training_set};
 use adapt_ctl::trial::{
-    Grasp, Method, Outcome, Scenario, Setup, ShakeAxis, TrialParams, TrialResult, run_trial,
+    Grasp, Method, Scenario, Setup, ShakeAxis, TrialParams, TrialResult, run_trial,
 };
 use anyhow::{Context, Result};
 use grasp_mesh::{Mesh, Vector3};
@@ -25,7 +25,7 @@ use grasp_wrench::sampling::task_rng;
 use grasp_wrench::stats::median;
 use hand_kin::Hand;
 use hand_kin::reach::{MeshPlan, TableHand, TableParams, prepare_mesh};
-use hfts::planner::{Planner, PlannerParams};
+use hfts::planner::PlannerParams;
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -137,12 +137,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             continue;
         }
         let (mesh, _) = Mesh::load(&path).with_context(|| format!("loading {}", o.mesh))?;
-        let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
-        let body = ObjectBody::from_mesh(
-            &mesh,
-            o.empty_g * 1e-3 / unit.volume(),
-            Collision::default(),
-        )?;
+        let body = ObjectBody::with_mass(&mesh, o.empty_g * 1e-3, Collision::default())?;
         let input = prepare_mesh(
             &th,
             desc.radius,
@@ -158,27 +153,20 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             max_position_error: Some(2.0 * desc.radius),
             ..PlannerParams::paper_e()
         };
-        let outs: Vec<_> = (0..cfg.plan_runs)
-            .into_par_iter()
-            .map(|k| -> Result<_> {
-                let mut rng = task_rng(cfg.seed, 70_000 + 1000 * oi as u64 + k as u64);
-                let mut pl = Planner::new(&input.space, &input.graph, &th, &input.object, params)?;
-                Ok(pl.plan(&mut rng)?)
-            })
-            .collect::<Result<_>>()?;
-        let scored = adapt_ctl::plan::holding_grasps(
-            &outs,
+        let planned = adapt_ctl::plan::plan_holding(
+            &input,
+            &th,
+            params,
+            cfg.plan_runs,
+            (cfg.seed, 70_000 + 1000 * oi as u64),
             order,
             &body,
-            (sim.friction, imp.max_force, sim.gravity),
-            1.2,
-        );
-        if scored.is_empty() {
+            ((sim.friction, imp.max_force, sim.gravity), 1.2),
+        )?;
+        if planned.grasps.is_empty() {
             skipped.push(format!(
                 "{} (none of {} planned grasps, {} accepted, holds it)",
-                o.label,
-                outs.len(),
-                outs.iter().filter(|o| o.accepted).count()
+                o.label, planned.runs, planned.accepted
             ));
             continue;
         }
@@ -187,7 +175,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             paper: o.paper,
             body,
             input,
-            grasps: scored.into_iter().map(|s| s.1).collect(),
+            grasps: planned.grasps.into_iter().map(|s| s.1).collect(),
         });
     }
     if !skipped.is_empty() {
@@ -555,12 +543,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             )?;
         }
     }
-    for (i, m) in Method::ALL.iter().enumerate() {
+    for m in Method::ALL.iter() {
         if let Some(t) = jobs
             .iter()
             .position(|&(o, mm, r)| o == 0 && mm == *m && r == 0)
         {
-            let _ = i;
             std::fs::write(
                 out.join(format!("e_fig15_{:?}.csv", m).to_lowercase()),
                 adapt_ctl::trial::series_csv(&fills[t].series),
@@ -765,6 +752,5 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         "Paper E section: {} s.",
         f(t_all.elapsed().as_secs_f64(), 1)
     ));
-    let _ = Outcome::Survived;
     Ok(())
 }

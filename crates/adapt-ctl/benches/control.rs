@@ -5,15 +5,14 @@
 use adapt_ctl::body::{Collision, ObjectBody};
 use adapt_ctl::gait::{GaitSettings, Gaiter};
 use adapt_ctl::impedance::{Impedance, ImpedanceParams};
-use adapt_ctl::plan::{holding_grasps, paper_order};
+use adapt_ctl::plan::{paper_order, plan_holding};
 use adapt_ctl::sim::{Sim, SimParams};
 use adapt_ctl::stability::{StabilityModel, StabilityParams};
 use adapt_ctl::train::{TrainParams, training_set};
 use criterion::{Criterion, criterion_group, criterion_main};
-use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::reach::{MeshPlan, TableHand, TableParams, prepare_mesh};
-use hfts::planner::{Planner, PlannerParams};
+use hfts::planner::PlannerParams;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -21,8 +20,7 @@ fn bench(c: &mut Criterion) {
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
     let (mesh, _) =
         grasp_mesh::Mesh::load(&root.join("fixtures/objects/paper-d/rivella.obj")).unwrap();
-    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default()).unwrap();
-    let body = ObjectBody::from_mesh(&mesh, 0.024 / unit.volume(), Collision::default()).unwrap();
+    let body = ObjectBody::with_mass(&mesh, 0.024, Collision::default()).unwrap();
     let hand = Hand::load(
         &root.join("fixtures/hands/allegro/allegro_right.urdf"),
         &root.join("fixtures/hands/allegro/allegro_right.ron"),
@@ -61,20 +59,18 @@ fn bench(c: &mut Criterion) {
         max_position_error: Some(2.0 * radius),
         ..PlannerParams::paper_e()
     };
-    let outs: Vec<_> = (0..64)
-        .map(|k| {
-            let mut pl =
-                Planner::new(&input.space, &input.graph, &th, &input.object, params).unwrap();
-            pl.plan(&mut task_rng(2016, k)).unwrap()
-        })
-        .collect();
-    let grasps = holding_grasps(
-        &outs,
+    let grasps = plan_holding(
+        &input,
+        &th,
+        params,
+        64,
+        (2016, 0),
         order,
         &body,
-        (sim_p.friction, imp.max_force, sim_p.gravity),
-        1.0,
-    );
+        ((sim_p.friction, imp.max_force, sim_p.gravity), 1.0),
+    )
+    .unwrap()
+    .grasps;
     let grasp = grasps.first().expect("a grasp on rivella").1;
     let set = training_set::<TableHand>(
         &[(&body, grasps.iter().take(4).map(|g| g.1).collect())],
@@ -114,6 +110,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 let f = ctl.forces(&sim.tip_positions(), &sim.tip_velocities(), None);
                 sim.step(black_box(&f), &adapt_ctl::Vector3::zeros())
+                    .unwrap()
             })
         },
     );

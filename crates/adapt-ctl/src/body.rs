@@ -36,6 +36,13 @@ impl Default for Collision {
     }
 }
 
+/// How the mass is given.
+#[derive(Clone, Copy)]
+enum Mass {
+    Density(f64),
+    Total(f64),
+}
+
 /// A mesh made a rigid body.
 #[derive(Clone)]
 pub struct ObjectBody {
@@ -65,6 +72,18 @@ impl ObjectBody {
     /// non-positive density, a mesh without volume, a decomposition that yields no shape.
     pub fn from_mesh(mesh: &Mesh, density: f64, collision: Collision) -> Result<Self, AdaptError> {
         positive("density", density)?;
+        Self::build(mesh, Mass::Density(density), collision)
+    }
+
+    /// The mesh as a solid of total mass `kg` (the density is the mass over the mesh's volume):
+    /// e.g. an empty container of known weight. Errors as [`Self::from_mesh`], and a
+    /// non-positive mass.
+    pub fn with_mass(mesh: &Mesh, kg: f64, collision: Collision) -> Result<Self, AdaptError> {
+        positive("mass", kg)?;
+        Self::build(mesh, Mass::Total(kg), collision)
+    }
+
+    fn build(mesh: &Mesh, mass: Mass, collision: Collision) -> Result<Self, AdaptError> {
         let t = mesh.transform();
         let vertices: Vec<GVector> = mesh
             .vertices()
@@ -87,6 +106,10 @@ impl ObjectBody {
                 volume: volume.abs(),
             });
         }
+        let density = match mass {
+            Mass::Density(d) => d,
+            Mass::Total(kg) => kg / volume,
+        };
         let props = MassProperties::from_trimesh(density, &vertices, &faces);
         let (shape, parts) = match collision {
             Collision::ConvexHull => (
@@ -118,8 +141,13 @@ impl ObjectBody {
                 (s, parts)
             }
         };
-        let surface = TriMesh::new(vertices, faces)
-            .map_err(|e| AdaptError::param("mesh", mesh.name(), leak_why(&e.to_string())))?;
+        let surface = TriMesh::new(vertices, faces).map_err(|_| {
+            AdaptError::param(
+                "mesh",
+                mesh.name(),
+                "is not a valid triangle mesh for parry",
+            )
+        })?;
         Ok(Self {
             name: mesh.name().to_string(),
             props,
@@ -172,9 +200,4 @@ impl ObjectBody {
         let q = self.surface.project_local_point(to_glam(p), false);
         to_na(q.point)
     }
-}
-
-/// Error text for a parry mesh failure (a `&'static str` for [`AdaptError::Param`]).
-fn leak_why(_s: &str) -> &'static str {
-    "is not a valid triangle mesh for parry"
 }

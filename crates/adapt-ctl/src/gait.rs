@@ -15,7 +15,7 @@ use std::time::Instant;
 pub struct GaitSettings {
     /// ε_R: how much the reachability residual may grow.
     pub epsilon_r: f64,
-    /// β of E Eq. 19, 1/m² per unit of residual… (weighs R against ‖L − L*‖ in metres).
+    /// β of E Eq. 19: metres of `‖L − L*‖` one unit of reachability residual R is worth.
     pub beta: f64,
     /// Divide θ* by the tuple's penalty (E Alg. 8 line 9).
     pub use_penalty: bool,
@@ -135,6 +135,13 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
         contacts: &[Vector3; 3],
         target: &[f64; 3],
     ) -> Result<Option<GaitPlan>, AdaptError> {
+        if !contacts.iter().all(|c| c.iter().all(|x| x.is_finite())) {
+            return Err(AdaptError::param(
+                "contacts",
+                format!("{contacts:?}"),
+                "must be finite",
+            ));
+        }
         if !target.iter().all(|x| x.is_finite() && *x > 0.0) {
             return Err(AdaptError::param(
                 "target_rest",

@@ -5,7 +5,9 @@ use crate::statics::{Contact, max_load};
 use crate::trial::Grasp;
 use crate::{AdaptError, Vector3};
 use hand_kin::Description;
-use hfts::planner::PlanOutcome;
+use hand_kin::reach::MeshInput;
+use hfts::hand::HandModel;
+use hfts::planner::{PlanOutcome, Planner, PlannerParams};
 
 /// The hand's fingertip index of the paper's F1, F2 and F3 (the thumb): F1, F2 are the grasp
 /// set's other two fingertips in their order. Errors unless the grasp set has exactly three
@@ -58,4 +60,45 @@ pub fn holding_grasps<C>(
         .collect();
     scored.sort_by(|a, b| b.0.total_cmp(&a.0));
     scored
+}
+
+/// The planner runs of [`plan_holding`] and the grasps among them that hold.
+#[derive(Debug, Clone)]
+pub struct Planned {
+    /// Planner runs.
+    pub runs: usize,
+    /// Runs whose grasp the planner accepted.
+    pub accepted: usize,
+    /// `(θ, grasp)` of the accepted grasps that hold ([`holding_grasps`]), best θ first.
+    pub grasps: Vec<(f64, Grasp)>,
+}
+
+/// `runs` planner runs (Alg. 7 with `params`, in parallel, run `k` seeded by stream
+/// `task + k` of `seed`: the same whatever the thread count) on a prepared mesh, and the
+/// grasps among them that hold `body` ([`holding_grasps`] with `limits` and `margin`).
+#[allow(clippy::too_many_arguments)]
+pub fn plan_holding<H: HandModel>(
+    input: &MeshInput<H::Object>,
+    hand: &H,
+    params: PlannerParams,
+    runs: usize,
+    (seed, task): (u64, u64),
+    order: [usize; 3],
+    body: &ObjectBody,
+    (limits, margin): ((f64, f64, f64), f64),
+) -> Result<Planned, AdaptError> {
+    use rayon::prelude::*;
+    let outs: Vec<PlanOutcome<H::Config>> = (0..runs)
+        .into_par_iter()
+        .map(|k| {
+            let mut rng = grasp_wrench::sampling::task_rng(seed, task + k as u64);
+            let mut pl = Planner::new(&input.space, &input.graph, hand, &input.object, params)?;
+            pl.plan(&mut rng)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(Planned {
+        runs,
+        accepted: outs.iter().filter(|o| o.accepted).count(),
+        grasps: holding_grasps(&outs, order, body, limits, margin),
+    })
 }

@@ -182,8 +182,20 @@ impl Sim {
     }
 
     /// One step: `forces` on the fingertips (hand frame), the hand base's acceleration
-    /// `base_accel` (hand frame, m/s²; the object feels `−m a` beside gravity).
-    pub fn step(&mut self, forces: &[Vector3; 3], base_accel: &Vector3) {
+    /// `base_accel` (hand frame, m/s²; the object feels `−m a` beside gravity). Errors (and
+    /// leaves the world untouched) on a non-finite force or acceleration.
+    pub fn step(&mut self, forces: &[Vector3; 3], base_accel: &Vector3) -> Result<(), AdaptError> {
+        if !forces
+            .iter()
+            .chain([base_accel])
+            .all(|v| v.iter().all(|x| x.is_finite()))
+        {
+            return Err(AdaptError::param(
+                "forces",
+                format!("{forces:?}, {base_accel:?}"),
+                "fingertip forces and the base acceleration must be finite",
+            ));
+        }
         let m_obj = self.object_mass();
         let g = Vector3::new(0.0, 0.0, -self.params.gravity);
         let f_obj = (g - base_accel) * m_obj;
@@ -238,6 +250,7 @@ impl Sim {
                     })
                 });
         }
+        Ok(())
     }
 
     /// Time since the start, s.

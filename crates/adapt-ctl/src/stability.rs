@@ -17,6 +17,7 @@
 //! probability P(|z| ≤ 2) = 0.9545, the probability two standard deviations hold in one.
 
 use crate::AdaptError;
+use manifold_learn::gmm::gmr::Prediction;
 use manifold_learn::gmm::select::SelectParams;
 use manifold_learn::gmm::{EmParams, Gmr, select_bic};
 use manifold_learn::{Gmm, Samples};
@@ -368,11 +369,21 @@ impl StabilityModel {
     /// `E[K | L, S_t]` (Gaussian mixture regression on [`REGRESSION_INPUT`]), in the paper's
     /// stiffness units.
     pub fn adapt_stiffness(&self, g: &GraspState) -> Result<[f64; 3], AdaptError> {
+        self.adapt_stiffness_into(g, &mut Prediction::default())
+    }
+
+    /// [`Self::adapt_stiffness`] reusing `scratch` (no allocation after the first call: the
+    /// control loop's form).
+    pub fn adapt_stiffness_into(
+        &self,
+        g: &GraspState,
+        scratch: &mut Prediction,
+    ) -> Result<[f64; 3], AdaptError> {
         let x = self.standardise(g);
         let a = REGRESSION_INPUT.map(|j| x[j]);
-        let p = self.gmr.predict(&a)?;
+        self.gmr.predict_into(&a, scratch)?;
         Ok(std::array::from_fn(|j| {
-            p.mean[j] * self.scale[j] + self.mean[j]
+            scratch.mean[j] * self.scale[j] + self.mean[j]
         }))
     }
 

@@ -224,6 +224,13 @@ pub fn least_forces(
     torque: Vector3,
 ) -> Result<Option<Statics>, AdaptError> {
     check(contacts, mu, f_max)?;
+    if !force.iter().chain(torque.iter()).all(|x| x.is_finite()) {
+        return Err(AdaptError::param(
+            "wrench",
+            format!("{force:?}, {torque:?}"),
+            "force and torque must be finite",
+        ));
+    }
     solve(contacts, mu, f_max, (force, torque), None)
 }
 
@@ -315,5 +322,7 @@ mod tests {
             normal: Vector3::x(),
         }];
         assert!(least_forces(&nan, 0.5, 1.0, Vector3::zeros(), Vector3::zeros()).is_err());
+        let nan_force = Vector3::new(0.0, 0.0, f64::NAN);
+        assert!(least_forces(&c, 0.5, 1.0, nan_force, Vector3::zeros()).is_err());
     }
 }

@@ -498,6 +498,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
     let mut gaits = Vec::new();
     let mut active: Option<ActiveGait> = None;
     let mut nominal = g.contacts;
+    let mut regression = manifold_learn::gmm::gmr::Prediction::default();
     let mut last_plan = f64::NEG_INFINITY;
     let mut unstable_since: Option<f64> = None;
     let mut smoothed: Option<(f64, f64)> = None;
@@ -605,8 +606,8 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
         let decide = t >= params.settle && method != Method::None;
         if let (true, Some(a), Some(model)) = (decide, assessment, setup.model) {
             if a.stable {
-                if let Some(gg) = active.take() {
-                    let _ = gg;
+                // Stable again mid-gait: stop there (E Fig. 10).
+                if active.take().is_some() {
                     ctl.rebase(&p);
                 }
             } else {
@@ -703,7 +704,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                     }
                 }
                 if adapt || active.is_none() {
-                    let target = model.adapt_stiffness(&state)?;
+                    let target = model.adapt_stiffness_into(&state, &mut regression)?;
                     let k = ctl.stiffness();
                     let w = (dt / params.stiffness_time).min(1.0);
                     let nk: [f64; 3] = std::array::from_fn(|j| {
@@ -743,7 +744,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
         max_step_us = max_step_us.max(ts.elapsed().as_secs_f64() * 1e6);
         // The hand base's acceleration; gravity scaled by the lift ramp.
         let lift = Vector3::new(0.0, 0.0, -setup.sim.gravity * (1.0 - ramp));
-        sim.step(&forces, &(accel + lift));
+        sim.step(&forces, &(accel + lift))?;
         step += 1;
         // Failure checks.
         let pose1 = sim.object_pose();

@@ -16,8 +16,7 @@ fn root() -> &'static Path {
 fn box_body(grams: f64) -> ObjectBody {
     let (mesh, _) =
         grasp_mesh::Mesh::load(&root().join("fixtures/objects/paper-d/box.obj")).unwrap();
-    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default()).unwrap();
-    ObjectBody::from_mesh(&mesh, grams * 1e-3 / unit.volume(), Collision::default()).unwrap()
+    ObjectBody::with_mass(&mesh, grams * 1e-3, Collision::default()).unwrap()
 }
 
 /// F1, F2 on the −x face, the thumb opposite.
@@ -165,6 +164,18 @@ fn bad_input_is_a_typed_error() {
     nan.contacts[0].x = f64::NAN;
     let s = setup(&b, nan, None);
     assert!(run_trial(&s, &Scenario::fill(), Method::None, &TrialParams::default()).is_err());
+    // The simulation refuses non-finite forces.
+    let b2 = box_body(34.0);
+    let g = pinch(&b2);
+    let centres: [Vector3; 3] = std::array::from_fn(|i| g.contacts[i] + g.normals[i] * 0.012);
+    let mut sim = adapt_ctl::sim::Sim::new(&b2, &centres, &Default::default()).unwrap();
+    let nan = [
+        Vector3::new(f64::NAN, 0.0, 0.0),
+        Vector3::zeros(),
+        Vector3::zeros(),
+    ];
+    assert!(sim.step(&nan, &Vector3::zeros()).is_err());
+    assert!(sim.step(&[Vector3::zeros(); 3], &Vector3::zeros()).is_ok());
     assert!(StabilityModel::from_json("{}").is_err());
     assert!(StabilityModel::from_json("not json").is_err());
 }

@@ -5,7 +5,7 @@
 use adapt_ctl::body::{Collision, ObjectBody};
 use adapt_ctl::gait::{GaitSettings, Gaiter};
 use adapt_ctl::impedance::ImpedanceParams;
-use adapt_ctl::plan::{holding_grasps, paper_order};
+use adapt_ctl::plan::{paper_order, plan_holding};
 use adapt_ctl::sim::SimParams;
 use adapt_ctl::stability::{StabilityModel, StabilityParams};
 use adapt_ctl::tactile::TactileParams;
@@ -15,13 +15,11 @@ use adapt_ctl::trial::{
 };
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
-use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::reach::{MeshPlan, prepare_mesh};
 use hand_kin::realise::AcceptParams;
-use hfts::planner::{Planner, PlannerParams};
+use hfts::planner::PlannerParams;
 use plotters::prelude::*;
-use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -101,22 +99,17 @@ pub struct AdaptArgs {
 }
 
 pub fn run(a: AdaptArgs) -> Result<ExitCode> {
-    let density_of = |volume: f64| -> Result<f64> {
-        match (a.weight_g, a.density) {
-            (Some(w), None) if w.is_finite() && w > 0.0 => Ok(w * 1e-3 / volume),
-            (None, Some(d)) if d.is_finite() && d > 0.0 => Ok(d),
-            (None, None) => bail!("give the object's --weight-g or --density"),
-            _ => bail!("--weight-g / --density must be finite and > 0"),
-        }
-    };
     if !(a.load_g.is_finite() && a.load_g >= 0.0) {
         bail!("--load-g must be finite and ≥ 0");
     }
     // The object first: a mesh without volume fails before any table is sampled.
     let (mesh, _) =
         grasp_mesh::Mesh::load(&a.mesh).with_context(|| format!("loading {}", a.mesh.display()))?;
-    let unit = ObjectBody::from_mesh(&mesh, 1.0, Collision::default())?;
-    let body = ObjectBody::from_mesh(&mesh, density_of(unit.volume())?, Collision::default())?;
+    let body = match (a.weight_g, a.density) {
+        (Some(w), None) => ObjectBody::with_mass(&mesh, w * 1e-3, Collision::default())?,
+        (None, Some(d)) => ObjectBody::from_mesh(&mesh, d, Collision::default())?,
+        _ => bail!("give the object's --weight-g or --density"),
+    };
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let hand =
         Hand::load(&a.urdf, &a.hand).with_context(|| format!("loading {}", a.urdf.display()))?;
@@ -154,27 +147,23 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         max_position_error: Some(2.0 * desc.radius),
         ..PlannerParams::paper_e()
     };
-    let outs: Vec<_> = (0..a.runs.max(1))
-        .into_par_iter()
-        .map(|k| -> Result<_> {
-            let mut rng = task_rng(a.seed, k as u64);
-            let mut pl = Planner::new(&input.space, &input.graph, &th, &input.object, params)?;
-            Ok(pl.plan(&mut rng)?)
-        })
-        .collect::<Result<_>>()?;
-    let grasps = holding_grasps(
-        &outs,
+    let planned = plan_holding(
+        &input,
+        &th,
+        params,
+        a.runs.max(1),
+        (a.seed, 0),
         order,
         &body,
-        (sim.friction, imp.max_force, sim.gravity),
-        1.0,
-    );
+        ((sim.friction, imp.max_force, sim.gravity), 1.0),
+    )?;
+    let grasps = &planned.grasps;
     let Some(&(_, grasp)) = grasps.first() else {
         bail!(
             "none of {} planned grasps ({} accepted) holds the object ({:.1} g) within µ = {} and f_max = {} N: \
              the scenario cannot start",
-            outs.len(),
-            outs.iter().filter(|o| o.accepted).count(),
+            planned.runs,
+            planned.accepted,
             body.mass() * 1e3,
             sim.friction,
             imp.max_force
