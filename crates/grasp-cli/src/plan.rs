@@ -10,7 +10,6 @@ use hfts::hand::HandModel;
 use hfts::planner::{PlanOutcome, PlannerParams};
 use hfts::search::SearchParams;
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, UnitParams};
-use serde_json::{Map, json};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
@@ -255,7 +254,7 @@ where
         if !(take || (a.keep_rejected && !o.accepted)) {
             continue;
         }
-        println!("{}", grasp_json(hand, k, o, &params));
+        println!("{}", hand_kin::database::grasp_json(hand, k, o, &params));
     }
     eprintln!(
         "grasp plan: {} of {} grasps accepted in {} attempts, {:.0} ms{}{}",
@@ -394,44 +393,6 @@ pub(crate) fn space_and_graph(
         },
     )?;
     Ok((space, graph))
-}
-
-/// One planning attempt as a JSON object (the line `grasp plan` and `grasp batch` print).
-pub(crate) fn grasp_json(
-    hand: &Hand,
-    k: usize,
-    o: &PlanOutcome<Vec<f32>>,
-    params: &PlannerParams,
-) -> serde_json::Value {
-    let mut joints = Map::new();
-    for (d, v) in hand.kin().dofs().iter().zip(&o.realisation.config) {
-        joints.insert(d.name.clone(), json!(*v as f64));
-    }
-    let p = o.realisation.pose;
-    let r = p.rotation;
-    let v3 = |v: &hfts::Vector3| json!([v.x, v.y, v.z]);
-    let reason = o.rejection(params);
-    json!({
-        "attempt": k,
-        "accepted": o.accepted,
-        "reason": reason.as_ref().map(|r| r.to_string()),
-        "reason_category": reason.as_ref().map(|r| r.category()),
-        "contacts": o.contacts.iter().map(v3).collect::<Vec<_>>(),
-        "normals": o.normals.iter().map(|n| v3(&(-n))).collect::<Vec<_>>(),
-        "realised_contacts": o.realisation.contacts.iter().map(|c| v3(&c.position)).collect::<Vec<_>>(),
-        "realised_normals": o.realisation.contacts.iter().map(|c| v3(&(-c.normal))).collect::<Vec<_>>(),
-        "pads": o.realisation.fingertips.iter().map(v3).collect::<Vec<_>>(),
-        "joints": joints,
-        "hand_pose": {"translation": v3(&p.translation.vector), "rotation": [r.w, r.i, r.j, r.k]},
-        "q": o.q,
-        "residual": o.residual,
-        "adaptability": o.adaptability,
-        "theta": o.theta,
-        "collides": o.realisation.collides,
-        "position_errors": o.realisation.position_errors,
-        "rounds": o.rounds,
-        "time_ms": o.seconds * 1e3,
-    })
 }
 
 /// The object's points, the hand's shape points coloured by link and contact spheres, as PLY.

@@ -341,12 +341,373 @@ impl Hand {
         Ok((p.into_pyarray(py), nn.into_pyarray(py)))
     }
 
+    /// Positional Jacobian `∂p/∂q` of fingertip `tip` (index or name) at joint vector `q`:
+    /// a `(3, dof)` array, coupled and mimic joints folded into the actuated DOFs.
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: Vec<f64>,
+        tip: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.tip_jacobian(py, q, tip, false)
+    }
+
+    /// Jacobian `∂n/∂q` of fingertip `tip`'s pad normal at `q`: a `(3, dof)` array.
+    fn normal_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: Vec<f64>,
+        tip: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        self.tip_jacobian(py, q, tip, true)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Hand({:?}, {} DOFs, {} fingertips)",
             self.inner.desc().name,
             self.inner.dof_count(),
             self.inner.tips().len()
+        )
+    }
+}
+
+impl Hand {
+    /// A fingertip given by index or name.
+    fn tip_index(&self, tip: &Bound<'_, PyAny>) -> PyResult<usize> {
+        let tips = self.inner.tips();
+        if let Ok(i) = tip.extract::<usize>() {
+            return if i < tips.len() {
+                Ok(i)
+            } else {
+                Err(err(format!(
+                    "fingertip {i} does not exist: the hand has {}",
+                    tips.len()
+                )))
+            };
+        }
+        let name: String = tip
+            .extract()
+            .map_err(|_| err("tip must be a fingertip index or name"))?;
+        tips.iter().position(|t| t.name == name).ok_or_else(|| {
+            err(format!(
+                "no fingertip named {name:?}; the hand has {:?}",
+                tips.iter().map(|t| &t.name).collect::<Vec<_>>()
+            ))
+        })
+    }
+
+    fn tip_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: Vec<f64>,
+        tip: &Bound<'py, PyAny>,
+        normal: bool,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let t = self.tip_index(tip)?;
+        let mut ws = self.inner.workspace();
+        self.inner.forward(&q, &mut ws).map_err(err)?;
+        let mut j = hand_kin::hand::Jacobian::zeros();
+        if normal {
+            self.inner.normal_jacobian(t, &ws, &mut j);
+        } else {
+            self.inner.jacobian(t, &ws, &mut j);
+        }
+        let n = self.inner.dof_count();
+        Ok(Array2::from_shape_fn((3, n), |(r, c)| j[(r, c)]).into_pyarray(py))
+    }
+}
+
+/// A cloud's fingertip space `Φ` (Paper E §3.1): the contact units a fingertip of radius
+/// `radius` can use, with outward normals and penalties.
+#[pyclass(frozen)]
+struct FingertipSpace {
+    inner: hfts::FingertipSpace,
+}
+
+/// `(n, 3)` rows as vectors, every entry finite.
+fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<Vector3>> {
+    let a = a.as_array();
+    if a.ncols() != 3 {
+        return Err(err(format!(
+            "{what} must have shape (n, 3); got {:?}",
+            a.shape()
+        )));
+    }
+    Ok(a.rows()
+        .into_iter()
+        .map(|r| Vector3::new(r[0], r[1], r[2]))
+        .collect())
+}
+
+fn unit_params(radius: f64, criterion: &str, threshold: Option<f64>) -> PyResult<hfts::UnitParams> {
+    let criterion = match (criterion, threshold) {
+        ("curvature", None) => hfts::units::Criterion::CURVATURE,
+        ("curvature", Some(kappa)) => hfts::units::Criterion::Curvature { kappa },
+        ("variance", None) => hfts::units::Criterion::VARIANCE,
+        ("variance", Some(lambda)) => hfts::units::Criterion::Variance { lambda },
+        (c, _) => {
+            return Err(err(format!(
+                "criterion {c:?}: expected \"curvature\" (E Eq. 1) or \"variance\" (C)"
+            )));
+        }
+    };
+    let p = hfts::UnitParams {
+        radius,
+        criterion,
+        ..Default::default()
+    };
+    p.validate().map_err(err)?;
+    Ok(p)
+}
+
+#[pymethods]
+impl FingertipSpace {
+    /// The fingertip space of a point cloud `points` `(n, 3)` with outward `normals` `(n, 3)`;
+    /// without normals they are estimated from `normals_k` neighbours and oriented outward (or
+    /// toward `sensor`, the camera position of a single view).
+    #[new]
+    #[pyo3(signature = (points, normals=None, radius=0.014, criterion="curvature", threshold=None, normals_k=16, sensor=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        points: PyReadonlyArray2<'_, f64>,
+        normals: Option<PyReadonlyArray2<'_, f64>>,
+        radius: f64,
+        criterion: &str,
+        threshold: Option<f64>,
+        normals_k: usize,
+        sensor: Option<[f64; 3]>,
+    ) -> PyResult<Self> {
+        let params = unit_params(radius, criterion, threshold)?;
+        let pts = rows3(&points, "points")?;
+        let nrm = normals.as_ref().map(|n| rows3(n, "normals")).transpose()?;
+        let inner = py.detach(|| -> Result<_, hfts::HftsError> {
+            let estimated = nrm.is_none();
+            let mut cloud = hfts::PointCloud::new("cloud", pts, nrm)?;
+            if estimated {
+                let orientation = match sensor {
+                    Some(s) => {
+                        cloud = cloud.with_sensor(Vector3::from(s));
+                        hfts::normals::Orientation::Auto
+                    }
+                    None => hfts::normals::Orientation::Outward,
+                };
+                cloud = hfts::normals::estimate_normals(&cloud, normals_k, orientation)?;
+            }
+            hfts::FingertipSpace::extract(&cloud, &params)
+        });
+        Ok(Self {
+            inner: inner.map_err(err)?,
+        })
+    }
+
+    /// The fingertip space of `points` samples (seeded, with the faces' normals) of a mesh file.
+    #[staticmethod]
+    #[pyo3(signature = (path, points=30_000, radius=0.014, criterion="curvature", threshold=None, seed=0))]
+    fn from_mesh(
+        py: Python<'_>,
+        path: &str,
+        points: usize,
+        radius: f64,
+        criterion: &str,
+        threshold: Option<f64>,
+        seed: u64,
+    ) -> PyResult<Self> {
+        let params = unit_params(radius, criterion, threshold)?;
+        if points == 0 {
+            return Err(err("points must be at least 1"));
+        }
+        let inner = py.detach(|| -> Result<_, String> {
+            let (mesh, _) = grasp_mesh::Mesh::load(Path::new(path)).map_err(|e| e.to_string())?;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let cloud = hfts::PointCloud::sample_mesh(&mesh, points, &mut rng)
+                .map_err(|e| e.to_string())?;
+            hfts::FingertipSpace::extract(&cloud, &params).map_err(|e| e.to_string())
+        });
+        Ok(Self {
+            inner: inner.map_err(err)?,
+        })
+    }
+
+    /// Unit positions `(N, 3)`.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = self.inner.points();
+        Array2::from_shape_fn((p.len(), 3), |(i, k)| p[i][k]).into_pyarray(py)
+    }
+
+    /// Outward unit normals `(N, 3)`.
+    #[getter]
+    fn normals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = self.inner.normals();
+        Array2::from_shape_fn((p.len(), 3), |(i, k)| p[i][k]).into_pyarray(py)
+    }
+
+    /// E Eq. 2's penalty of each unit `(N,)`.
+    #[getter]
+    fn penalties<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.inner.penalties().to_vec().into_pyarray(py)
+    }
+
+    /// Candidates judged (units are the accepted ones).
+    #[getter]
+    fn candidates(&self) -> usize {
+        self.inner.candidates()
+    }
+
+    /// The hierarchy `G_Φ`: E's top-down partitioning with threshold `tp` (`builder="top-down"`)
+    /// or C's agglomerative clustering cut into `levels` levels (`builder="agglomerative"`).
+    #[pyo3(signature = (tp=10, builder="top-down", levels=4, seed=0, eta=1.0))]
+    fn hierarchy(
+        &self,
+        py: Python<'_>,
+        tp: usize,
+        builder: &str,
+        levels: usize,
+        seed: u64,
+        eta: f64,
+    ) -> PyResult<FingertipHierarchy> {
+        let builder = match builder {
+            "top-down" => hfts::Builder::TopDown { tp },
+            "agglomerative" => hfts::Builder::Agglomerative { levels },
+            b => {
+                return Err(err(format!(
+                    "builder {b:?}: expected \"top-down\" (E) or \"agglomerative\" (C)"
+                )));
+            }
+        };
+        let params = hfts::HierarchyParams {
+            builder,
+            seed,
+            eta,
+            ..Default::default()
+        };
+        let space = &self.inner;
+        let g = py
+            .detach(|| hfts::FingertipHierarchy::build(space, &params))
+            .map_err(err)?;
+        let properties = g.properties(space);
+        Ok(FingertipHierarchy {
+            inner: g,
+            units: space.len(),
+            properties,
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "FingertipSpace({} units of {} candidates, r = {})",
+            self.inner.len(),
+            self.inner.candidates(),
+            self.inner.params().radius
+        )
+    }
+}
+
+/// The hierarchy `G_Φ` of a fingertip space: nodes by level (0 = single units, the last =
+/// the root), each with its units, representative contact and penalty.
+#[pyclass(frozen)]
+struct FingertipHierarchy {
+    inner: hfts::FingertipHierarchy,
+    units: usize,
+    properties: Vec<hfts::hierarchy::LevelProperties>,
+}
+
+#[pymethods]
+impl FingertipHierarchy {
+    /// Levels, the unit level and the root included.
+    #[getter]
+    fn levels(&self) -> usize {
+        self.inner.levels()
+    }
+
+    /// Node count per level, unit level first.
+    #[getter]
+    fn nodes_per_level(&self) -> Vec<usize> {
+        self.inner.nodes_per_level()
+    }
+
+    /// The root's node id.
+    #[getter]
+    fn root(&self) -> u32 {
+        self.inner.root()
+    }
+
+    /// Node ids of level `l`.
+    fn level(&self, l: usize) -> PyResult<Vec<u32>> {
+        if l >= self.inner.levels() {
+            return Err(err(format!(
+                "level {l} does not exist: the hierarchy has {}",
+                self.inner.levels()
+            )));
+        }
+        Ok(self.inner.level(l).to_vec())
+    }
+
+    /// Node `id`: `level`, `parent` (None at the root), `children`, `units` (indices into the
+    /// space), `position`, outward `normal`, `penalty`, same-level `neighbours`.
+    fn node<'py>(&self, py: Python<'py>, id: u32) -> PyResult<Bound<'py, PyDict>> {
+        if id as usize >= self.inner.node_count() {
+            return Err(err(format!(
+                "node {id} does not exist: the hierarchy has {}",
+                self.inner.node_count()
+            )));
+        }
+        let n = self.inner.node(id);
+        let d = PyDict::new(py);
+        d.set_item("level", n.level)?;
+        d.set_item("parent", n.parent)?;
+        d.set_item("children", n.children.clone())?;
+        d.set_item("units", n.units.clone().into_pyarray(py))?;
+        d.set_item("position", n.position.iter().copied().collect::<Vec<f64>>().into_pyarray(py))?;
+        d.set_item("normal", n.normal.iter().copied().collect::<Vec<f64>>().into_pyarray(py))?;
+        d.set_item("penalty", n.penalty)?;
+        d.set_item("neighbours", self.inner.neighbours(id).to_vec())?;
+        Ok(d)
+    }
+
+    /// For each unit, the index within level `l` of the node holding it: `(N,)`.
+    fn labels<'py>(&self, py: Python<'py>, l: usize) -> PyResult<Bound<'py, PyArray1<u32>>> {
+        if l >= self.inner.levels() {
+            return Err(err(format!(
+                "level {l} does not exist: the hierarchy has {}",
+                self.inner.levels()
+            )));
+        }
+        Ok(self.inner.partition_labels(l, self.units).into_pyarray(py))
+    }
+
+    /// E §3.1's requirements per level with cells of ≥ 2 units: `level`, `cells`,
+    /// `similarity_ratio` (< 1: cells group similar units), `spread_cv`, `connected`.
+    fn properties<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.properties
+            .iter()
+            .map(|p| {
+                let d = PyDict::new(py);
+                d.set_item("level", p.level)?;
+                d.set_item("cells", p.cells)?;
+                d.set_item("similarity_ratio", p.similarity_ratio)?;
+                d.set_item("spread_cv", p.spread_cv)?;
+                d.set_item("connected", p.connected)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.node_count()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "FingertipHierarchy({} levels, nodes per level {:?})",
+            self.inner.levels(),
+            self.inner.nodes_per_level()
         )
     }
 }
@@ -444,10 +805,212 @@ impl HandPlanner {
         )
     }
 
+    /// Plans on one object of a grasp database and writes its result file `out/<stem>.jsonl`
+    /// (schema `dexgrasp.batch.v1`, the file `grasp batch` writes: the same bytes for the same
+    /// seeds, timing fields aside), unless a complete one is there. `seed` is the database's
+    /// base seed (mixed with the file name); `out` must exist (`prepare_output`). Returns the
+    /// object's summary: `object`, `file`, `status` (`"planned"`, `"skipped"` or `"failed"`),
+    /// `accepted`, `attempts`, `error`, `elapsed_ms`. An unreadable mesh is recorded in its file,
+    /// not raised; an unwritable file raises.
+    #[pyo3(signature = (mesh, out, grasps=4, attempts=24, max_residual=0.15, points=30_000, tp=10, seed=0, budget_ms=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan_to_file<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: &str,
+        out: &str,
+        grasps: usize,
+        attempts: usize,
+        max_residual: f64,
+        points: usize,
+        tp: usize,
+        seed: u64,
+        budget_ms: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let params = hand_kin::database::DatabaseParams {
+            grasps,
+            attempts,
+            budget: budget_ms.map(std::time::Duration::from_millis),
+            points,
+            tp,
+            mu: self.mu,
+            max_residual,
+            seed,
+        };
+        let th = &self.inner;
+        let r = py
+            .detach(|| {
+                hand_kin::database::plan_to_file(
+                    th,
+                    th.hand(),
+                    Path::new(mesh),
+                    Path::new(out),
+                    &params,
+                )
+            })
+            .map_err(err)?;
+        report_dict(py, &r)
+    }
+
+    /// The table's answer for contacts: `contacts` and inward `normals` of shape `(m, 3)` (one
+    /// grasp) or `(G, m, 3)` (a batch, answered in parallel). Returns `residual` (E Eq. 11's
+    /// `R`), `adaptability` (E Eq. 12 of the stored configuration) and `joints`, the stored
+    /// configuration `(dof,)` or `(G, dof)`.
+    fn reachability<'py>(
+        &self,
+        py: Python<'py>,
+        contacts: &Bound<'py, PyAny>,
+        normals: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        reachability(py, &self.inner, self.inner.hand().dof_count(), contacts, normals)
+    }
+
     /// The table's size (stored self-collision-free configurations).
     fn __len__(&self) -> usize {
         self.inner.len()
     }
+}
+
+/// A database object's summary as a dict.
+fn report_dict<'py>(
+    py: Python<'py>,
+    r: &hand_kin::database::ObjectReport,
+) -> PyResult<Bound<'py, PyDict>> {
+    use hand_kin::database::ObjectStatus;
+    let d = PyDict::new(py);
+    d.set_item("object", &r.object)?;
+    d.set_item("file", r.file.display().to_string())?;
+    let (status, accepted, attempts, error) = match &r.status {
+        ObjectStatus::Skipped => ("skipped", 0, 0, None),
+        ObjectStatus::Planned { accepted, attempts } => ("planned", *accepted, *attempts, None),
+        ObjectStatus::Failed(e) => ("failed", 0, 0, Some(e.clone())),
+    };
+    d.set_item("status", status)?;
+    d.set_item("accepted", accepted)?;
+    d.set_item("attempts", attempts)?;
+    d.set_item("error", error)?;
+    d.set_item("elapsed_ms", r.elapsed.as_secs_f64() * 1e3)?;
+    Ok(d)
+}
+
+/// Contacts and inward normals as `(G, m, 3)` arrays (a `(m, 3)` pair is one grasp): the
+/// targets of each grasp (outward normals) and whether the input was a single grasp.
+fn target_batch(
+    contacts: &Bound<'_, PyAny>,
+    normals: &Bound<'_, PyAny>,
+) -> PyResult<(Vec<Vec<hfts::hand::Target>>, bool)> {
+    let as3 = |a: &Bound<'_, PyAny>| -> PyResult<(numpy::ndarray::Array3<f64>, bool)> {
+        if let Ok(x) = a.extract::<PyReadonlyArray3<'_, f64>>() {
+            return Ok((x.as_array().to_owned(), false));
+        }
+        let x: PyReadonlyArray2<'_, f64> = a.extract().map_err(|_| {
+            err("contacts and normals must be float64 arrays of shape (m, 3) or (grasps, m, 3)")
+        })?;
+        let x = x.as_array();
+        let (m, d) = x.dim();
+        Ok((
+            numpy::ndarray::Array3::from_shape_fn((1, m, d), |(_, i, k)| x[[i, k]]),
+            true,
+        ))
+    };
+    let (c, single) = as3(contacts)?;
+    let (n, _) = as3(normals)?;
+    let (g, m, d) = c.dim();
+    if d != 3 || n.dim() != (g, m, 3) || m == 0 {
+        return Err(err(format!(
+            "contacts and normals must both have shape (m, 3) or (grasps, m, 3) with m ≥ 1; got {:?} and {:?}",
+            c.shape(),
+            n.shape()
+        )));
+    }
+    let t = (0..g)
+        .map(|i| {
+            (0..m)
+                .map(|k| hfts::hand::Target {
+                    position: Vector3::new(c[[i, k, 0]], c[[i, k, 1]], c[[i, k, 2]]),
+                    normal: -Vector3::new(n[[i, k, 0]], n[[i, k, 1]], n[[i, k, 2]]),
+                })
+                .collect()
+        })
+        .collect();
+    Ok((t, single))
+}
+
+/// Batched reachability queries of any hand model whose configurations are joint vectors.
+fn reachability<'py, H>(
+    py: Python<'py>,
+    model: &H,
+    dofs: usize,
+    contacts: &Bound<'py, PyAny>,
+    normals: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyDict>>
+where
+    H: hfts::hand::HandModel<Config = Vec<f32>> + Sync,
+{
+    let (targets, single) = target_batch(contacts, normals)?;
+    for t in &targets {
+        if t.len() != model.fingertips() {
+            return Err(err(format!(
+                "this hand grasps with {} fingertips; got {} contacts per grasp",
+                model.fingertips(),
+                t.len()
+            )));
+        }
+    }
+    let answers = py
+        .detach(|| {
+            targets
+                .par_iter()
+                .map(|t| model.reachability(t))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(err)?;
+    let g = answers.len();
+    let d = PyDict::new(py);
+    let res: Vec<f64> = answers.iter().map(|a| a.residual).collect();
+    let ad: Vec<f64> = answers.iter().map(|a| a.adaptability).collect();
+    let q = Array2::from_shape_fn((g, dofs), |(i, k)| {
+        answers[i].config.get(k).copied().unwrap_or(f32::NAN) as f64
+    });
+    if single {
+        d.set_item("residual", res[0])?;
+        d.set_item("adaptability", ad[0])?;
+        d.set_item("joints", q.row(0).to_owned().into_pyarray(py))?;
+    } else {
+        d.set_item("residual", res.into_pyarray(py))?;
+        d.set_item("adaptability", ad.into_pyarray(py))?;
+        d.set_item("joints", q.into_pyarray(py))?;
+    }
+    Ok(d)
+}
+
+/// The meshes (`.obj`, `.stl`, `.ply`) of a folder in file-name order: the objects of a grasp
+/// database, object `i` being the `i`-th (shard `i mod n` of `n`).
+#[pyfunction]
+fn list_objects(dir: &str) -> PyResult<Vec<String>> {
+    Ok(hand_kin::database::list_objects(Path::new(dir))
+        .map_err(err)?
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect())
+}
+
+/// Creates a database's output folder and checks that it is writable (and not `objects`).
+#[pyfunction]
+fn prepare_output(out: &str, objects: &str) -> PyResult<()> {
+    hand_kin::database::prepare_output(Path::new(out), Path::new(objects)).map_err(err)
+}
+
+/// Parses a shard spec `"i/n"` (`0 ≤ i < n`) into `(i, n)`.
+#[pyfunction]
+fn parse_shard(spec: &str) -> PyResult<(usize, usize)> {
+    hand_kin::database::parse_shard(spec).map_err(err)
+}
+
+/// The seed of an object of a database: the base seed mixed with its file name.
+#[pyfunction]
+fn object_seed(base: u64, file_name: &str) -> u64 {
+    hand_kin::database::object_seed(base, file_name)
 }
 
 /// Plans on a mesh file with any URDF hand model and returns the accepted grasps as dicts.
@@ -613,6 +1176,57 @@ impl LearnedPlanner {
             max_residual,
             self.mu,
         )
+    }
+
+    /// `HandPlanner.plan_to_file` with the learned heuristic.
+    #[pyo3(signature = (mesh, out, grasps=4, attempts=24, max_residual=0.15, points=30_000, tp=10, seed=0, budget_ms=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan_to_file<'py>(
+        &self,
+        py: Python<'py>,
+        mesh: &str,
+        out: &str,
+        grasps: usize,
+        attempts: usize,
+        max_residual: f64,
+        points: usize,
+        tp: usize,
+        seed: u64,
+        budget_ms: Option<u64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let params = hand_kin::database::DatabaseParams {
+            grasps,
+            attempts,
+            budget: budget_ms.map(std::time::Duration::from_millis),
+            points,
+            tp,
+            mu: self.mu,
+            max_residual,
+            seed,
+        };
+        let l = &self.inner;
+        let r = py
+            .detach(|| {
+                hand_kin::database::plan_to_file(
+                    l,
+                    l.hand(),
+                    Path::new(mesh),
+                    Path::new(out),
+                    &params,
+                )
+            })
+            .map_err(err)?;
+        report_dict(py, &r)
+    }
+
+    /// `HandPlanner.reachability` with the learned heuristic `R`.
+    fn reachability<'py>(
+        &self,
+        py: Python<'py>,
+        contacts: &Bound<'py, PyAny>,
+        normals: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        reachability(py, &self.inner, self.inner.hand().dof_count(), contacts, normals)
     }
 }
 
@@ -793,7 +1407,15 @@ fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(critical_mu, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
+    m.add_function(wrap_pyfunction!(list_objects, m)?)?;
+    m.add_function(wrap_pyfunction!(prepare_output, m)?)?;
+    m.add_function(wrap_pyfunction!(parse_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(object_seed, m)?)?;
+    m.add("BATCH_SCHEMA", hand_kin::database::SCHEMA)?;
+    m.add("TIMING_FIELDS", hand_kin::database::TIMING_FIELDS.to_vec())?;
     m.add_class::<Hand>()?;
+    m.add_class::<FingertipSpace>()?;
+    m.add_class::<FingertipHierarchy>()?;
     m.add_class::<HandPlanner>()?;
     m.add_class::<GaussianMixture>()?;
     m.add_class::<LearnedPlanner>()?;

@@ -147,6 +147,9 @@ pub enum HandError {
         /// Why.
         reason: &'static str,
     },
+    /// The planner refused its parameters or its input.
+    #[error(transparent)]
+    Planning(#[from] hfts::HftsError),
 }
 
 impl HandError {

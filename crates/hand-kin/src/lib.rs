@@ -11,7 +11,8 @@
 //! The object a hand grasps is prepared once ([`object`]: its cloud, and its mesh when known,
 //! for exact acceptance); [`realise`] turns planned contacts into joints and a wrist pose and
 //! judges them ([`hfts::hand::Failure`] says why a grasp was refused); [`glb`] writes the grasp
-//! as a glTF scene.
+//! as a glTF scene; [`database`] plans a folder of objects into one result file per object
+//! (`grasp batch`, the Python bindings and their Ray example write the same files).
 //!
 //! Our URDFs of the thesis's hands (Barrett BH8-282, Schunk SDH-2, Allegro) and descriptions of
 //! third-party URDFs are in the repository's `fixtures/hands/`.
@@ -65,6 +66,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod collision;
+pub mod database;
 mod error;
 pub mod glb;
 pub mod hand;
