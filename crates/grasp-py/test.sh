@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Builds the abi3 wheel of the Python bindings, installs it and runs their pytest suite.
-# Needs python3 with numpy, maturin and pytest (`python3 -m pip install maturin pytest numpy`).
+# Installs the Python bindings the way a user does (`pip install ./crates/grasp-py`: maturin
+# builds the abi3 wheel from source) and runs their pytest suite, the Ray example's included
+# (it compares a Ray run with sharded `grasp batch` runs, so the release `grasp` is built too).
+# Needs python3 with pip and pytest; the Ray test needs `ray` (`pip install ray`) and skips
+# without it unless DEXGRASP_REQUIRE_RAY=1.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-maturin build --release --quiet -m crates/grasp-py/Cargo.toml --out target/wheels
-wheel=$(ls -t target/wheels/dexgrasp-*.whl | head -1)
-python3 -m pip install --quiet --force-reinstall --no-deps "$wheel"
-python3 -m pytest -q crates/grasp-py/tests
+python3 -m pip install --quiet --force-reinstall --no-deps ./crates/grasp-py
+cargo build --release --quiet -p grasp-cli
+GRASP_BIN="$PWD/target/release/grasp" python3 -m pytest -q crates/grasp-py/tests

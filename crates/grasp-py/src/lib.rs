@@ -148,6 +148,60 @@ fn quality<'py>(
     Ok(d)
 }
 
+/// Paper A's friction sensitivity and score of `G` grasps: `Qµ` at `mu`, `Sⁿ_{a,b}` (A Def. 3.1,
+/// the average slope of Q over µ ∈ [a, b] on `n` sub-intervals from the first µ with Q > 0) and
+/// `Φ = Qµ / S` (0 when Qµ = 0, +inf when Qµ > 0 and S = 0). Arrays as in `quality`; returns a
+/// dict of arrays `q`, `s`, `phi`. Parallel, without the interpreter lock.
+#[pyfunction]
+#[pyo3(signature = (contacts, normals, com=None, mu=0.6, a=0.2, b=1.0, n=20, edges=8, torque_scale=1.0))]
+#[allow(clippy::too_many_arguments)]
+fn sensitivity<'py>(
+    py: Python<'py>,
+    contacts: PyReadonlyArray3<'py, f64>,
+    normals: PyReadonlyArray3<'py, f64>,
+    com: Option<PyReadonlyArray2<'py, f64>>,
+    mu: f64,
+    a: f64,
+    b: f64,
+    n: usize,
+    edges: usize,
+    torque_scale: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let params = QualityParams {
+        mu,
+        edges,
+        torque_scale,
+    };
+    params.validate().map_err(err)?;
+    let sp = grasp_wrench::sensitivity::SensitivityParams { a, b, n };
+    sp.validate().map_err(err)?;
+    let gs = grasps(
+        contacts.as_array(),
+        normals.as_array(),
+        com.as_ref().map(|c| c.as_array()),
+    )?;
+    let out: Result<Vec<(f64, f64, f64)>, grasp_wrench::WrenchError> = py.detach(|| {
+        gs.par_iter()
+            .map_init(Evaluator::new, |ev, g| ev.phi(g, &params, &sp))
+            .collect()
+    });
+    let out = out.map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item(
+        "q",
+        out.iter().map(|o| o.0).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "s",
+        out.iter().map(|o| o.1).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "phi",
+        out.iter().map(|o| o.2).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
 /// The least friction coefficient on the grid `0, step, 2·step, … ≤ max` at which each grasp is
 /// strictly force-closed (`nan` when none is). Arrays as in `quality`.
 #[pyfunction]
@@ -664,8 +718,22 @@ impl FingertipHierarchy {
         d.set_item("parent", n.parent)?;
         d.set_item("children", n.children.clone())?;
         d.set_item("units", n.units.clone().into_pyarray(py))?;
-        d.set_item("position", n.position.iter().copied().collect::<Vec<f64>>().into_pyarray(py))?;
-        d.set_item("normal", n.normal.iter().copied().collect::<Vec<f64>>().into_pyarray(py))?;
+        d.set_item(
+            "position",
+            n.position
+                .iter()
+                .copied()
+                .collect::<Vec<f64>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "normal",
+            n.normal
+                .iter()
+                .copied()
+                .collect::<Vec<f64>>()
+                .into_pyarray(py),
+        )?;
         d.set_item("penalty", n.penalty)?;
         d.set_item("neighbours", self.inner.neighbours(id).to_vec())?;
         Ok(d)
@@ -862,7 +930,13 @@ impl HandPlanner {
         contacts: &Bound<'py, PyAny>,
         normals: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        reachability(py, &self.inner, self.inner.hand().dof_count(), contacts, normals)
+        reachability(
+            py,
+            &self.inner,
+            self.inner.hand().dof_count(),
+            contacts,
+            normals,
+        )
     }
 
     /// The table's size (stored self-collision-free configurations).
@@ -1074,6 +1148,12 @@ where
             joints.set_item(&dof.name, *v as f64)?;
         }
         d.set_item("joints", joints)?;
+        let fingers: Vec<&str> = hand
+            .grasp()
+            .iter()
+            .map(|&t| hand.tips()[t].name.as_str())
+            .collect();
+        d.set_item("fingers", fingers)?;
         let p = o.realisation.pose;
         let r = p.rotation;
         let pose = PyDict::new(py);
@@ -1226,7 +1306,13 @@ impl LearnedPlanner {
         contacts: &Bound<'py, PyAny>,
         normals: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        reachability(py, &self.inner, self.inner.hand().dof_count(), contacts, normals)
+        reachability(
+            py,
+            &self.inner,
+            self.inner.hand().dof_count(),
+            contacts,
+            normals,
+        )
     }
 }
 
@@ -1400,11 +1486,235 @@ impl GaussianMixture {
     }
 }
 
+/// Grasp states `(n, 12)` = (K, L, S) rows.
+fn states(
+    x: PyReadonlyArray2<'_, f64>,
+    what: &str,
+) -> PyResult<Vec<adapt_ctl::stability::GraspState>> {
+    let x = x.as_array();
+    let (n, d) = x.dim();
+    if d != adapt_ctl::stability::STATE_DIM {
+        return Err(err(format!(
+            "{what} must have shape (n, {}) — stiffness K (3), rest lengths L (3, m), tactile (f_n, f_t) per fingertip (6, N); got {:?}",
+            adapt_ctl::stability::STATE_DIM,
+            x.shape()
+        )));
+    }
+    Ok((0..n)
+        .map(|i| {
+            let r = |j: usize| x[[i, j]];
+            adapt_ctl::stability::GraspState {
+                stiffness: [r(0), r(1), r(2)],
+                rest: [r(3), r(4), r(5)],
+                tactile: [r(6), r(7), r(8), r(9), r(10), r(11)],
+            }
+        })
+        .collect())
+}
+
+/// Paper E's grasp stability model Θ (E §4): a Gaussian mixture over grasp states
+/// `g = (K, L, S)` of stable grasps, a log-likelihood threshold from its ROC curve, the
+/// Mahalanobis adapt-or-gait decision and the stiffness regression `E[K | L, S_t]`. States are
+/// rows of 12: stiffness K (3, the paper's units), rest lengths L (3, m), tactile readings
+/// `(f_n, f_t)` per fingertip (6, N). The same model file as `grasp adapt`'s `model.json`.
+#[pyclass(frozen)]
+struct StabilityModel {
+    inner: adapt_ctl::stability::StabilityModel,
+}
+
+#[pymethods]
+impl StabilityModel {
+    /// Fits Θ on `stable` states (a `holdout` share kept back) and chooses the threshold on the
+    /// ROC curve of the held-out stable against the `unstable` states at false-positive rate
+    /// `fpr`. Returns `(model, roc)`, `roc` a dict: `auc`, `threshold`, `fpr`, `tpr`,
+    /// `positives`, `negatives`, `curve` (k, 3: threshold, fpr, tpr).
+    #[staticmethod]
+    #[pyo3(signature = (stable, unstable, max_components=16, fpr=0.15, holdout=0.25, sigmas=2.0, reg_covar=0.02, seed=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit<'py>(
+        py: Python<'py>,
+        stable: PyReadonlyArray2<'py, f64>,
+        unstable: PyReadonlyArray2<'py, f64>,
+        max_components: usize,
+        fpr: f64,
+        holdout: f64,
+        sigmas: f64,
+        reg_covar: f64,
+        seed: u64,
+    ) -> PyResult<(Self, Bound<'py, PyDict>)> {
+        let (st, un) = (states(stable, "stable")?, states(unstable, "unstable")?);
+        let params = adapt_ctl::stability::StabilityParams {
+            max_components,
+            fpr,
+            holdout,
+            sigmas,
+            reg_covar,
+            seed,
+        };
+        let (inner, roc) = py
+            .detach(|| adapt_ctl::stability::StabilityModel::fit(&st, &un, &params))
+            .map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item("auc", roc.auc)?;
+        d.set_item("threshold", roc.chosen.threshold)?;
+        d.set_item("fpr", roc.chosen.fpr)?;
+        d.set_item("tpr", roc.chosen.tpr)?;
+        d.set_item("positives", roc.positives)?;
+        d.set_item("negatives", roc.negatives)?;
+        let mut curve = Array2::<f64>::zeros((roc.points.len(), 3));
+        for (i, p) in roc.points.iter().enumerate() {
+            curve[[i, 0]] = p.threshold;
+            curve[[i, 1]] = p.fpr;
+            curve[[i, 2]] = p.tpr;
+        }
+        d.set_item("curve", curve.into_pyarray(py))?;
+        Ok((Self { inner }, d))
+    }
+
+    /// A model from its JSON text (`to_json`, or `grasp adapt`'s `model.json`), validated.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        adapt_ctl::stability::StabilityModel::from_json(text)
+            .map(|inner| Self { inner })
+            .map_err(err)
+    }
+
+    /// A model from a JSON file.
+    #[staticmethod]
+    fn load(path: &str) -> PyResult<Self> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| err(format!("reading {path}: {e}")))?;
+        adapt_ctl::stability::StabilityModel::from_json(&text)
+            .map(|inner| Self { inner })
+            .map_err(|e| err(format!("{path}: {e}")))
+    }
+
+    /// The model as JSON text.
+    fn to_json(&self) -> String {
+        self.inner.to_json()
+    }
+
+    /// Writes the model's JSON to `path`.
+    fn save(&self, path: &str) -> PyResult<()> {
+        std::fs::write(path, self.inner.to_json()).map_err(|e| err(format!("writing {path}: {e}")))
+    }
+
+    /// The log-likelihood threshold of "stable" (standardised states).
+    #[getter]
+    fn threshold(&self) -> f64 {
+        self.inner.threshold()
+    }
+
+    /// The Mahalanobis bound of "within" (adapt stiffness rather than gait).
+    #[getter]
+    fn mahalanobis_threshold(&self) -> f64 {
+        self.inner.mahalanobis_threshold()
+    }
+
+    /// Number of mixture components.
+    #[getter]
+    fn components(&self) -> usize {
+        self.inner.gmm().components()
+    }
+
+    /// Θ's verdict on each row of `states` (n, 12): dict of arrays `log_likelihood`, `stable`
+    /// (bool), `nearest` (component), `mahalanobis`, `within` (bool: adapt stiffness; else gait).
+    fn assess<'py>(
+        &self,
+        py: Python<'py>,
+        states_: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let gs = states(states_, "states")?;
+        let out: Result<Vec<_>, _> =
+            py.detach(|| gs.par_iter().map(|g| self.inner.assess(g)).collect());
+        let out = out.map_err(err)?;
+        let d = PyDict::new(py);
+        d.set_item(
+            "log_likelihood",
+            out.iter()
+                .map(|a| a.log_likelihood)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "stable",
+            out.iter()
+                .map(|a| a.stable)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "nearest",
+            out.iter()
+                .map(|a| a.nearest as u32)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "mahalanobis",
+            out.iter()
+                .map(|a| a.mahalanobis)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        d.set_item(
+            "within",
+            out.iter()
+                .map(|a| a.within)
+                .collect::<Vec<_>>()
+                .into_pyarray(py),
+        )?;
+        Ok(d)
+    }
+
+    /// The adapted stiffness `E[K | L, S_t]` (Gaussian mixture regression) per row of
+    /// `states` (n, 12): an (n, 3) array in the paper's stiffness units.
+    fn adapt_stiffness<'py>(
+        &self,
+        py: Python<'py>,
+        states_: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let gs = states(states_, "states")?;
+        let out: Result<Vec<[f64; 3]>, _> = py.detach(|| {
+            gs.par_iter()
+                .map(|g| self.inner.adapt_stiffness(g))
+                .collect()
+        });
+        let out = out.map_err(err)?;
+        let mut a = Array2::<f64>::zeros((out.len(), 3));
+        for (i, k) in out.iter().enumerate() {
+            for j in 0..3 {
+                a[[i, j]] = k[j];
+            }
+        }
+        Ok(a.into_pyarray(py))
+    }
+
+    /// The rest lengths `L*` (m) of component `k`: where finger gaiting aims.
+    fn target_rest(&self, k: usize) -> PyResult<[f64; 3]> {
+        self.inner.target_rest(k).ok_or_else(|| {
+            err(format!(
+                "component {k} out of range (the model has {})",
+                self.inner.gmm().components()
+            ))
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "StabilityModel({} components, threshold {:.3})",
+            self.inner.gmm().components(),
+            self.inner.threshold()
+        )
+    }
+}
+
 #[pymodule]
 fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DexgraspError", m.py().get_type::<DexgraspError>())?;
     m.add_function(wrap_pyfunction!(quality, m)?)?;
     m.add_function(wrap_pyfunction!(critical_mu, m)?)?;
+    m.add_function(wrap_pyfunction!(sensitivity, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(list_objects, m)?)?;
@@ -1419,6 +1729,8 @@ fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HandPlanner>()?;
     m.add_class::<GaussianMixture>()?;
     m.add_class::<LearnedPlanner>()?;
+    m.add_class::<StabilityModel>()?;
+    m.add("STATE_DIM", adapt_ctl::stability::STATE_DIM)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -94,25 +94,8 @@ def test_hand_kinematics():
     assert "16 DOFs" in repr(h)
 
 
-def test_hfts_planning_with_a_hand_on_a_mesh(tmp_path):
-    # A 7 cm egg as an OBJ in metres.
-    n, m = 24, 32
-    verts, faces = [], []
-    for i in range(n + 1):
-        t = np.pi * i / n
-        for j in range(m):
-            p = 2 * np.pi * j / m
-            verts.append((0.03 * np.sin(t) * np.cos(p), 0.025 * np.sin(t) * np.sin(p), 0.04 * np.cos(t)))
-    for i in range(n):
-        for j in range(m):
-            a, b = i * m + j, i * m + (j + 1) % m
-            c, d = a + m, b + m
-            faces += [(a, c, b), (b, c, d)]
-    obj = tmp_path / "egg.obj"
-    obj.write_text(
-        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
-        + "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces)
-    )
+def test_hfts_planning_with_a_hand_on_a_mesh(egg):
+    obj = egg
     planner = dexgrasp.HandPlanner(
         str(ALLEGRO / "allegro_right.urdf"), str(ALLEGRO / "allegro_right.ron"), samples=20000, cache=False
     )

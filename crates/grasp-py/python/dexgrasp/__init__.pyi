@@ -1,9 +1,15 @@
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+BATCH_SCHEMA: str
+"""The schema of a grasp-database result file (`dexgrasp.batch.v1`)."""
+TIMING_FIELDS: List[str]
+"""Result-file fields that depend on the machine's speed (ignore them when comparing runs)."""
+STATE_DIM: int
+"""Length of a grasp state (K, L, S) of `StabilityModel`: 12."""
 
 class DexgraspError(ValueError): ...
 
@@ -30,6 +36,20 @@ def critical_mu(
     edges: int = 8,
 ) -> npt.NDArray[np.float64]:
     """Least grid µ with strict force closure per grasp (nan when none up to `max`)."""
+
+def sensitivity(
+    contacts: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+    com: Optional[npt.NDArray[np.float64]] = None,
+    mu: float = 0.6,
+    a: float = 0.2,
+    b: float = 1.0,
+    n: int = 20,
+    edges: int = 8,
+    torque_scale: float = 1.0,
+) -> Dict[str, npt.NDArray[np.float64]]:
+    """Paper A's `q` (Qµ at `mu`), friction sensitivity `s` (Sⁿ_{a,b}) and score `phi` = Q/S
+    of G grasps (arrays as in `quality`)."""
 
 def load_mesh(
     path: str,
@@ -62,6 +82,72 @@ class Hand:
         self, q: List[float]
     ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Pad positions and outward pad normals, (n, 3) each."""
+    def jacobian(self, q: List[float], tip: Union[int, str]) -> npt.NDArray[np.float64]:
+        """d(pad position)/dq of fingertip `tip` (index or name), shape (3, dof)."""
+    def normal_jacobian(self, q: List[float], tip: Union[int, str]) -> npt.NDArray[np.float64]:
+        """d(outward pad normal)/dq of fingertip `tip`, shape (3, dof)."""
+
+class FingertipSpace:
+    """Paper E's fingertip space Φ: the units of a point cloud a fingertip of `radius` can touch."""
+    def __init__(
+        self,
+        points: npt.NDArray[np.float64],
+        normals: Optional[npt.NDArray[np.float64]] = None,
+        radius: float = 0.014,
+        criterion: str = "curvature",
+        threshold: Optional[float] = None,
+        normals_k: int = 16,
+        sensor: Optional[Tuple[float, float, float]] = None,
+    ) -> None:
+        """`points` (n, 3) with outward `normals` (n, 3); without normals they are estimated from
+        `normals_k` neighbours, oriented outward or toward `sensor` (a single view's camera)."""
+    @staticmethod
+    def from_mesh(
+        path: str,
+        points: int = 30000,
+        radius: float = 0.014,
+        criterion: str = "curvature",
+        threshold: Optional[float] = None,
+        seed: int = 0,
+    ) -> "FingertipSpace":
+        """The space of `points` seeded samples of a mesh file (with the faces' normals)."""
+    @property
+    def points(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def normals(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def penalties(self) -> npt.NDArray[np.float64]:
+        """E Eq. 2's penalty per unit."""
+    @property
+    def candidates(self) -> int: ...
+    def hierarchy(
+        self,
+        tp: int = 10,
+        builder: str = "top-down",
+        levels: int = 4,
+        seed: int = 0,
+        eta: float = 1.0,
+    ) -> "FingertipHierarchy":
+        """G_Φ: E's top-down partitioning (threshold `tp`) or C's agglomerative clustering
+        (`builder="agglomerative"`, cut into `levels` levels)."""
+    def __len__(self) -> int: ...
+
+class FingertipHierarchy:
+    """The hierarchy G_Φ of a fingertip space, level 0 the units, the last level the root."""
+    @property
+    def levels(self) -> int: ...
+    @property
+    def nodes_per_level(self) -> List[int]: ...
+    @property
+    def root(self) -> int: ...
+    def level(self, l: int) -> List[int]: ...
+    def node(self, id: int) -> Dict[str, object]:
+        """`level`, `parent`, `children`, `units`, `position`, `normal`, `penalty`, `neighbours`."""
+    def labels(self, l: int) -> npt.NDArray[np.uint32]:
+        """The level-`l` cell of every unit."""
+    def properties(self) -> List[Dict[str, object]]:
+        """E §3.1's requirements per level: `level`, `cells`, `similarity_ratio`, `spread_cv`, `connected`."""
+    def __len__(self) -> int: ...
 
 class HandPlanner:
     """A hand with its reachability table (cached in the user's cache folder unless `cache=False`)."""
@@ -85,8 +171,31 @@ class HandPlanner:
         points: int = 30000,
         seed: int = 0,
     ) -> List[Dict[str, object]]:
-        """Accepted grasps (realised and judged on the true mesh): contacts, normals, pads,
-        joints, hand_pose, q, residual, position_errors."""
+        """Accepted grasps (realised and judged on the true mesh): contacts, inward normals,
+        pads (object frame), fingers (the fingertip realising each contact), joints (name →
+        value), hand_pose (translation, rotation as a (w, x, y, z) quaternion: hand root →
+        object frame), q, residual, position_errors."""
+    def plan_to_file(
+        self,
+        mesh: str,
+        out: str,
+        grasps: int = 4,
+        attempts: int = 24,
+        max_residual: float = 0.15,
+        points: int = 30000,
+        tp: int = 10,
+        seed: int = 0,
+        budget_ms: Optional[int] = None,
+    ) -> Dict[str, object]:
+        """Plans one object of a grasp database into `out/<stem>.jsonl` (what `grasp batch`
+        writes; skipped when complete). `seed` is the database's base seed. Returns `object`,
+        `file`, `status` ("planned"/"skipped"/"failed"), `accepted`, `attempts`, `error`,
+        `elapsed_ms`."""
+    def reachability(
+        self, contacts: npt.NDArray[np.float64], normals: npt.NDArray[np.float64]
+    ) -> Dict[str, npt.NDArray[np.float64]]:
+        """`residual`, `adaptability` and stored `joints` for (m, 3) contacts and inward
+        normals, or for a batch (G, m, 3)."""
     def __len__(self) -> int: ...
 
 class GaussianMixture:
@@ -138,3 +247,70 @@ class LearnedPlanner:
         seed: int = 0,
     ) -> List[Dict[str, object]]:
         """Accepted grasps, as `HandPlanner.plan` returns them."""
+    def plan_to_file(
+        self,
+        mesh: str,
+        out: str,
+        grasps: int = 4,
+        attempts: int = 24,
+        max_residual: float = 0.15,
+        points: int = 30000,
+        tp: int = 10,
+        seed: int = 0,
+        budget_ms: Optional[int] = None,
+    ) -> Dict[str, object]:
+        """Plans one object of a grasp database into `out/<stem>.jsonl` (what `grasp batch`
+        writes; skipped when complete). `seed` is the database's base seed. Returns `object`,
+        `file`, `status` ("planned"/"skipped"/"failed"), `accepted`, `attempts`, `error`,
+        `elapsed_ms`."""
+    def reachability(
+        self, contacts: npt.NDArray[np.float64], normals: npt.NDArray[np.float64]
+    ) -> Dict[str, npt.NDArray[np.float64]]:
+        """`residual`, `adaptability` and stored `joints` for (m, 3) contacts and inward
+        normals, or for a batch (G, m, 3)."""
+
+def list_objects(dir: str) -> List[str]:
+    """The meshes (.obj, .stl, .ply) of a folder in file-name order (object i is in shard i mod n)."""
+
+def prepare_output(out: str, objects: str) -> None:
+    """Creates a database's output folder; raises when it is not writable or is `objects`."""
+
+def parse_shard(spec: str) -> Tuple[int, int]:
+    """`"i/n"` with 0 ≤ i < n as `(i, n)`; raises otherwise."""
+
+def object_seed(base: int, file_name: str) -> int:
+    """An object's seed in a database: the base seed mixed with its file name."""
+
+class StabilityModel:
+    """Paper E's stability model Θ over grasp states (n, 12): K (3), L (3, m), (f_n, f_t) × 3 (N)."""
+    @staticmethod
+    def fit(
+        stable: npt.NDArray[np.float64],
+        unstable: npt.NDArray[np.float64],
+        max_components: int = 16,
+        fpr: float = 0.15,
+        holdout: float = 0.25,
+        sigmas: float = 2.0,
+        reg_covar: float = 0.02,
+        seed: int = 0,
+    ) -> Tuple["StabilityModel", Dict[str, object]]:
+        """Θ and its ROC: `auc`, `threshold`, `fpr`, `tpr`, `positives`, `negatives`, `curve` (k, 3)."""
+    @staticmethod
+    def from_json(text: str) -> "StabilityModel": ...
+    @staticmethod
+    def load(path: str) -> "StabilityModel":
+        """A model file, e.g. `grasp adapt`'s `model.json`."""
+    def to_json(self) -> str: ...
+    def save(self, path: str) -> None: ...
+    @property
+    def threshold(self) -> float: ...
+    @property
+    def mahalanobis_threshold(self) -> float: ...
+    @property
+    def components(self) -> int: ...
+    def assess(self, states: npt.NDArray[np.float64]) -> Dict[str, np.ndarray]:
+        """Per state: `log_likelihood`, `stable`, `nearest`, `mahalanobis`, `within` (adapt, else gait)."""
+    def adapt_stiffness(self, states: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        """E[K | L, S_t] per state, (n, 3)."""
+    def target_rest(self, k: int) -> Tuple[float, float, float]:
+        """Component k's rest lengths L* (m), where gaiting aims."""
