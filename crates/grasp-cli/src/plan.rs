@@ -48,6 +48,11 @@ pub struct PlanArgs {
     /// surface), in the object's units.
     #[arg(long = "max-error", default_value_t = 0.002)]
     max_error: f64,
+    /// Contact re-targeting: pads that miss their planned contacts by more than `--max-error`
+    /// but at most this much, on the surface, move the grasp's contacts to where they touch
+    /// (the grasp is judged there); 0 (the default) turns it off; 0.008 suits 10–15 mm pads.
+    #[arg(long = "max-retarget", default_value_t = 0.0)]
+    max_retarget: f64,
     /// Accept only if no link but the grasp fingertips' penetrates the object deeper than this.
     #[arg(long = "max-penetration", default_value_t = 0.001)]
     max_penetration: f64,
@@ -129,6 +134,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     }
     for (name, v) in [
         ("--max-error", a.max_error),
+        ("--max-retarget", a.max_retarget),
         ("--max-penetration", a.max_penetration),
         ("--max-tip-penetration", a.max_tip_penetration),
     ] {
@@ -149,6 +155,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     )?;
     let accept = AcceptParams {
         max_pad_error: a.max_error,
+        max_retarget: a.max_retarget,
         max_pad_height: a.max_error,
         max_penetration: a.max_penetration,
         max_tip_penetration: a.max_tip_penetration,

@@ -1171,6 +1171,7 @@ where
         d.set_item("q", o.q)?;
         d.set_item("residual", o.residual)?;
         d.set_item("position_errors", o.realisation.position_errors.clone())?;
+        d.set_item("retargeted", o.realisation.retargeted)?;
         out.push(d);
     }
     Ok(out)

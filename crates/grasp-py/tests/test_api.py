@@ -138,6 +138,8 @@ def test_reachability_single_and_batched(planner, egg):
     grasps = planner.plan(str(egg), grasps=1, attempts=8, points=8000, seed=3)
     assert grasps
     g = grasps[0]
+    assert g["retargeted"] is False, "re-targeting is off by default"
+    assert g["fingers"] == ["thumb", "index", "middle"], "our Allegro grasps with thumb, index, middle"
     one = planner.reachability(g["contacts"], g["normals"])
     dof = len(dexgrasp.Hand(*HAND).dof_names)
     assert one["joints"].shape == (dof,) and np.isfinite(one["residual"])

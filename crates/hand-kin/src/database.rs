@@ -8,8 +8,9 @@
 //! 1. a header `{"schema", "tool_version", "object", "hand", "seed", "grasps", "attempts"}`
 //!    (`object`: the mesh's file name; `seed`: the object's seed, [`object_seed`]);
 //! 2. one line per accepted grasp, the object [`grasp_json`] makes (`grasp plan` prints the
-//!    same): `attempt`, `contacts` and inward `normals` as planned, `realised_contacts` and
-//!    `realised_normals` on the true mesh, `pads`, `joints` (DOF name → value), `hand_pose`
+//!    same): `attempt`, `contacts` and inward `normals` as planned (where the pads touch when
+//!    `retargeted`: see `hand_kin::realise::AcceptParams::max_retarget`), `realised_contacts`
+//!    and `realised_normals` on the true mesh, `pads`, `joints` (DOF name → value), `hand_pose`
 //!    (`translation`, `rotation` as a quaternion `[w, x, y, z]`), `q`, `residual`,
 //!    `adaptability`, `theta`, `collides`, `position_errors`, `rounds`, `time_ms`;
 //! 3. a last line `{"done": true, "accepted", "attempts", "elapsed_ms"}`, or
@@ -381,6 +382,7 @@ pub fn grasp_json(
         "adaptability": o.adaptability,
         "theta": o.theta,
         "collides": o.realisation.collides,
+        "retargeted": o.realisation.retargeted,
         "position_errors": o.realisation.position_errors,
         "rounds": o.rounds,
         "time_ms": o.seconds * 1e3,

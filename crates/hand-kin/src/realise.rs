@@ -30,8 +30,9 @@
 //! `spacing²/(8 r)` for a surface of radius `r`.
 //!
 //! **Acceptance** ([`Realiser::judge`]) is stricter than the optimisation and evaluated on the
-//! true surface when the mesh is known: every pad within `max_pad_error` of its contact and
-//! within `max_pad_height` of the surface, force closure at the realised contacts (the surface
+//! true surface when the mesh is known: every pad within `max_pad_error` of its contact (or,
+//! re-targeted, within `max_retarget` of it: the contact then moves to where the pad touches)
+//! and within `max_pad_height` of the surface, force closure at the realised contacts (the surface
 //! points nearest the pads, with the surface's normals) at the planner's µ, no body link deeper
 //! than `max_penetration` in the object and no grasp fingertip link deeper than
 //! `max_tip_penetration` (link surface samples every `accept_spacing` against the exact signed
@@ -120,6 +121,13 @@ impl RealiseParams {
 pub struct AcceptParams {
     /// Largest distance of a pad from its contact.
     pub max_pad_error: f64,
+    /// Contact re-targeting: a pad farther than `max_pad_error` from its planned contact but
+    /// at most this far, and on the surface (within `max_pad_height`), moves the grasp's
+    /// contact to where the pad touches; the grasp is then judged there (force closure at the
+    /// realised contacts, penetration, self-collision, as always). 0 (the default) turns it
+    /// off; a value under the pad's radius (e.g. 8 mm for 10–15 mm pads) keeps the contact
+    /// within the footprint of the fingertip unit it was planned on.
+    pub max_retarget: f64,
     /// Largest distance of a pad from the surface (above or below).
     pub max_pad_height: f64,
     /// Deepest a link other than the grasp fingertips' may be in the object.
@@ -138,6 +146,10 @@ impl Default for AcceptParams {
     fn default() -> Self {
         Self {
             max_pad_error: 0.002,
+            // Off by default: with it on (8 mm) our Allegro accepts 45 instead of 41 grasps on
+            // 21 Paper D objects, but Paper D's quick evolution learns a worse box heuristic
+            // (ε 16 mm against ≤ 15), not yet understood.
+            max_retarget: 0.0,
             max_pad_height: 0.002,
             max_penetration: 0.001,
             max_tip_penetration: 0.003,
@@ -153,6 +165,7 @@ impl AcceptParams {
     pub fn validate(&self) -> Result<(), HandError> {
         for (name, v) in [
             ("max_pad_error", self.max_pad_error),
+            ("max_retarget", self.max_retarget),
             ("max_pad_height", self.max_pad_height),
             ("max_penetration", self.max_penetration),
             ("max_tip_penetration", self.max_tip_penetration),
@@ -209,6 +222,9 @@ pub struct Verdict {
     pub pad_heights: Vec<f64>,
     /// The realised contacts: surface points nearest the pads with outward normals.
     pub contacts: Vec<Target>,
+    /// A pad missed its planned contact by more than `max_pad_error` (at most `max_retarget`)
+    /// but touches the surface: the grasp's contacts became [`Verdict::contacts`].
+    pub retargeted: bool,
     /// The rest of the test; `None` when a pad is off its contact (the test stops there: the
     /// grasp is rejected whatever the rest says).
     pub measured: Option<Measured>,
@@ -789,15 +805,22 @@ impl Realiser {
                 || m.tip_penetration.depth > a.max_tip_penetration
                 || m.self_collision.is_some()
         });
+        // Re-targeted, the pads' errors are measured from the contacts they moved to.
+        let position_errors = if v.retargeted {
+            v.pad_heights.iter().map(|h| h.abs()).collect()
+        } else {
+            r.position_errors
+        };
         Ok(hfts::hand::Realisation {
             config: r.q.iter().map(|&x| x as f32).collect(),
             pose: r.pose,
-            position_errors: r.position_errors,
+            position_errors,
             normal_errors: r.normal_errors,
             fingertips: r.fingertips,
             collides,
             failure: v.failure,
             contacts: v.contacts,
+            retargeted: v.retargeted,
             contact_quality: v.measured.map(|m| m.q),
         })
     }
@@ -829,21 +852,28 @@ impl Realiser {
             });
         }
         let pad_errors = r.position_errors.clone();
+        let mut retargeted = false;
         if let Some((k, e)) = pad_errors
             .iter()
             .enumerate()
             .find(|(_, e)| **e > a.max_pad_error)
         {
-            return Verdict {
-                failure: Some(Failure::OffTarget {
-                    fingertip: k,
-                    error: *e,
-                }),
-                pad_errors,
-                pad_heights,
-                contacts,
-                measured: None,
-            };
+            // Re-targeting: every pad near its contact and on the surface moves the contacts.
+            retargeted = pad_errors.iter().all(|e| *e <= a.max_retarget)
+                && pad_heights.iter().all(|h| h.abs() <= a.max_pad_height);
+            if !retargeted {
+                return Verdict {
+                    failure: Some(Failure::OffTarget {
+                        fingertip: k,
+                        error: *e,
+                    }),
+                    pad_errors,
+                    pad_heights,
+                    contacts,
+                    retargeted,
+                    measured: None,
+                };
+            }
         }
         // Force closure at the realised contacts.
         let grasp = Grasp::new(
@@ -936,6 +966,7 @@ impl Realiser {
             pad_errors,
             pad_heights,
             contacts,
+            retargeted,
             measured: Some(Measured {
                 penetration: pen,
                 tip_penetration: tip_pen,

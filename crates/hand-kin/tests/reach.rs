@@ -392,6 +392,29 @@ fn accepted_grasps_pass_an_independent_check() {
         let d = (p - q).norm();
         (if (p - q).dot(&n) < 0.0 { -d } else { d }, q, n)
     };
+    // Crossings of three fixed rays with the mesh (repeated first-hit casts), by majority.
+    let inside_by_parity = |p: &Vector3<f64>| -> bool {
+        let dirs = [
+            Vector3::new(0.577, 0.577, 0.579).normalize(),
+            Vector3::new(-0.71, 0.33, -0.62).normalize(),
+            Vector3::new(0.21, -0.93, 0.30).normalize(),
+        ];
+        let odd = dirs
+            .iter()
+            .filter(|d| {
+                let (mut o, mut n) = (*p, 0usize);
+                while let Some((t, _)) = scene.cast(&o, d) {
+                    n += 1;
+                    o += *d * (t + 1e-7);
+                    if n > 1000 {
+                        break;
+                    }
+                }
+                n % 2 == 1
+            })
+            .count();
+        odd >= 2
+    };
     let chain = k::Chain::<f64>::from_urdf_file(&urdf).unwrap();
     let names: Vec<String> = chain.iter_joints().map(|j| j.name.clone()).collect();
     let tips: Vec<usize> = th
@@ -464,6 +487,11 @@ fn accepted_grasps_pass_an_independent_check() {
         for (p, l) in hand_kin::scene::hand_points(th.hand(), &ws, &pose, 0.0015) {
             let depth = -signed(&p).0;
             let limit = if tips.contains(&l) { 0.003 } else { 0.001 };
+            // The nearest face's sign flips near edges of a scan: a deep point must be inside
+            // by ray parity too (as xtask's independent check confirms it).
+            if depth > limit && !inside_by_parity(&p) {
+                continue;
+            }
             assert!(
                 depth <= limit,
                 "link {} {depth:.4} m deep (limit {limit})",
@@ -473,4 +501,69 @@ fn accepted_grasps_pass_an_independent_check() {
     }
     eprintln!("{accepted}/8 accepted, all pass the independent check");
     assert!(accepted >= 1, "{accepted}/8");
+}
+
+/// Contact re-targeting: pads a few millimetres from their planned contacts but on the surface
+/// move the contacts there (the grasp is judged at the realised contacts); farther, or with
+/// re-targeting off, the grasp is off target.
+#[test]
+fn pads_near_their_contacts_on_the_surface_retarget_the_grasp() {
+    let th = table(3_000);
+    let (_, q, _) = th.table().entry(3).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let t = targets_of(th.hand(), &q, &Isometry3::identity());
+    let object = discs(&t);
+    let realised = |miss: f64| hand_kin::realise::Realised {
+        q: q.clone(),
+        pose: Isometry3::identity(),
+        position_errors: vec![miss; 3],
+        normal_errors: vec![0.0; 3],
+        fingertips: t.iter().map(|x| x.position).collect(),
+        cost: 0.0,
+        iterations: 0,
+    };
+    let judge = |r: &AcceptParams, miss: f64| {
+        let realiser =
+            Realiser::new(th.hand(), th.collision(), RealiseParams::default(), *r).unwrap();
+        realiser.judge(
+            th.hand(),
+            th.collision(),
+            &object,
+            &t,
+            &realised(miss),
+            10.0,
+        )
+    };
+    assert_eq!(AcceptParams::default().max_retarget, 0.0, "off by default");
+    let on = AcceptParams {
+        max_retarget: 0.008,
+        ..Default::default()
+    };
+    let v = judge(&on, 0.004);
+    assert!(v.retargeted && v.measured.is_some(), "{v:?}");
+    assert!(
+        !matches!(v.failure, Some(hfts::hand::Failure::OffTarget { .. })),
+        "{v:?}"
+    );
+    for (c, p) in v.contacts.iter().zip(&t) {
+        assert!(
+            (c.position - p.position).norm() < 1e-3,
+            "the contacts are where the pads touch"
+        );
+    }
+    let exact = judge(&on, 0.0);
+    assert!(!exact.retargeted && exact.failure == v.failure);
+    let far = judge(&on, on.max_retarget + 1e-3);
+    assert!(!far.retargeted && matches!(far.failure, Some(hfts::hand::Failure::OffTarget { .. })));
+    let off = AcceptParams::default();
+    let v = judge(&off, 0.004);
+    assert!(!v.retargeted && matches!(v.failure, Some(hfts::hand::Failure::OffTarget { .. })));
+    assert!(
+        AcceptParams {
+            max_retarget: f64::NAN,
+            ..on
+        }
+        .validate()
+        .is_err()
+    );
 }

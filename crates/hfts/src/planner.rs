@@ -126,10 +126,14 @@ impl PlannerParams {
 pub struct PlanOutcome<C> {
     /// Units of `Φ` per fingertip.
     pub units: Vec<u32>,
-    /// Contact positions (object frame).
+    /// Contact positions (object frame): the planned ones, or where the pads touch when the
+    /// hand re-targeted them ([`Realisation::retargeted`]; `units` stay the planned units).
     pub contacts: Vec<Vector3>,
     /// Outward surface normals at the contacts.
     pub normals: Vec<Vector3>,
+    /// The contacts the planner chose and the hand was asked to realise (the same as
+    /// `contacts` unless the hand re-targeted them).
+    pub planned_contacts: Vec<Vector3>,
     /// Qµ of the contacts (the hand's learned estimate instead, when it gives one:
     /// [`HandModel::quality_estimate`]).
     pub q: f64,
@@ -476,11 +480,17 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 && within;
             if accepted || rounds >= self.params.max_rounds {
                 let g = self.hfts.graph;
+                // A re-targeted grasp is the one at the realised contacts, with their quality.
+                let (contacts, q) = match (realisation.retargeted, realisation.contact_quality) {
+                    (true, Some(q)) => (&realisation.contacts, q),
+                    _ => (&targets, s.q),
+                };
                 return Ok(PlanOutcome {
                     units: s.tuple.iter().map(|&id| g.node(id).units[0]).collect(),
-                    contacts: targets.iter().map(|t| t.position).collect(),
-                    normals: targets.iter().map(|t| t.normal).collect(),
-                    q: s.q,
+                    contacts: contacts.iter().map(|t| t.position).collect(),
+                    normals: contacts.iter().map(|t| t.normal).collect(),
+                    planned_contacts: targets.iter().map(|t| t.position).collect(),
+                    q,
                     residual: s.reach.residual,
                     theta: s.theta,
                     adaptability: s.reach.adaptability,

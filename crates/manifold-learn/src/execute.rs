@@ -131,7 +131,8 @@ where
         let centre = o.contacts.iter().sum::<Vector3>() / o.contacts.len().max(1) as f64;
         v.push(Trial {
             accepted: o.accepted,
-            positioning_error: positioning_error(hand, &predicted, &o.contacts)?,
+            // ε is the heuristic's error on the contacts it was asked for: the planned ones.
+            positioning_error: positioning_error(hand, &predicted, &o.planned_contacts)?,
             predicted,
             executed: o.realisation.config.iter().map(|&x| x as f64).collect(),
             residual: o.residual,

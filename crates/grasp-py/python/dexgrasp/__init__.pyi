@@ -174,7 +174,8 @@ class HandPlanner:
         """Accepted grasps (realised and judged on the true mesh): contacts, inward normals,
         pads (object frame), fingers (the fingertip realising each contact), joints (name →
         value), hand_pose (translation, rotation as a (w, x, y, z) quaternion: hand root →
-        object frame), q, residual, position_errors."""
+        object frame), q, residual, position_errors, retargeted (the pads moved the contacts
+        to where they touch: `contacts` are those)."""
     def plan_to_file(
         self,
         mesh: str,

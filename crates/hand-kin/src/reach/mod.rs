@@ -479,7 +479,9 @@ impl TableHand {
     }
 
     /// The acceptance test ([`Realiser::judge`]) of a realisation against `object` — e.g. a
-    /// grasp planned on a partial scan, judged on the true mesh.
+    /// grasp planned on a partial scan, judged on the true mesh. Pad errors are measured from
+    /// `targets` (the realisation's own are relative to its contacts, which may have been
+    /// re-targeted on another model of the object).
     pub fn judge_on(
         &self,
         targets: &[Target],
@@ -489,7 +491,12 @@ impl TableHand {
         let r = crate::realise::Realised {
             q: realisation.config.iter().map(|&x| x as f64).collect(),
             pose: realisation.pose,
-            position_errors: realisation.position_errors.clone(),
+            position_errors: realisation
+                .fingertips
+                .iter()
+                .zip(targets)
+                .map(|(p, t)| (p - t.position).norm())
+                .collect(),
             normal_errors: realisation.normal_errors.clone(),
             fingertips: realisation.fingertips.clone(),
             cost: 0.0,

@@ -56,7 +56,8 @@ pub struct Realisation<C> {
     pub config: C,
     /// Hand base pose in the object frame.
     pub pose: Isometry3<f64>,
-    /// Per fingertip: distance from its contact target.
+    /// Per fingertip: distance from its contact (the planned target; the realised contact
+    /// when [`Realisation::retargeted`]).
     pub position_errors: Vec<f64>,
     /// Per fingertip: angle (rad) between the fingertip normal and the inward target normal.
     pub normal_errors: Vec<f64>,
@@ -72,6 +73,10 @@ pub struct Realisation<C> {
     /// The contacts the realised pads make (surface point nearest each pad and its outward
     /// normal); the planned targets when the hand does not measure them.
     pub contacts: Vec<Target>,
+    /// The hand moved the grasp's contacts to where its pads touch ([`Realisation::contacts`]):
+    /// they missed the planned ones by more than its tolerance but by little, on the surface.
+    /// The planner then reports the realised contacts and their Qµ.
+    pub retargeted: bool,
     /// Qµ at [`Realisation::contacts`] as the hand's acceptance test measured it; `None` when
     /// not measured (no test, or it stopped at a pad off its contact).
     pub contact_quality: Option<f64>,

@@ -326,6 +326,7 @@ impl HandModel for TriangleHand {
             collides: false,
             failure: None,
             contacts: targets.to_vec(),
+            retargeted: false,
             contact_quality: None,
         })
     }
