@@ -19,6 +19,7 @@ pub mod error;
 pub mod gait;
 pub mod impedance;
 pub mod plan;
+pub mod session;
 pub mod sim;
 pub mod stability;
 pub mod statics;

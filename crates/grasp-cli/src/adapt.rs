@@ -3,22 +3,15 @@
 //! series, a plot and the verdict.
 
 use adapt_ctl::body::{Collision, ObjectBody};
-use adapt_ctl::gait::{GaitSettings, Gaiter};
-use adapt_ctl::impedance::ImpedanceParams;
-use adapt_ctl::plan::{paper_order, plan_holding};
+use adapt_ctl::plan::paper_order;
+use adapt_ctl::session::{Progress, SessionParams, run_session};
 use adapt_ctl::sim::SimParams;
-use adapt_ctl::stability::{StabilityModel, StabilityParams};
-use adapt_ctl::tactile::TactileParams;
-use adapt_ctl::train::{TrainParams, training_set};
-use adapt_ctl::trial::{
-    Method, Scenario, Setup, ShakeAxis, TrialParams, run_trial_with_progress, series_csv,
-};
+use adapt_ctl::stability::StabilityModel;
+use adapt_ctl::trial::{Method, Scenario, ShakeAxis, series_csv};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use hand_kin::Hand;
-use hand_kin::reach::{MeshPlan, prepare_mesh};
 use hand_kin::realise::AcceptParams;
-use hfts::planner::PlannerParams;
 use plotters::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -114,7 +107,8 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
     let hand =
         Hand::load(&a.urdf, &a.hand).with_context(|| format!("loading {}", a.urdf.display()))?;
     let desc = hand.desc().clone();
-    let order = paper_order(&desc)?;
+    // A description without the paper's fingers fails before the table is sampled.
+    paper_order(&desc)?;
     let sim = SimParams {
         tip_radius: desc.radius,
         ..Default::default()
@@ -130,97 +124,14 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
             ..Default::default()
         },
     )?;
-    let imp = ImpedanceParams::default();
-    let tac = TactileParams::default();
-    let input = prepare_mesh(
-        &th,
-        desc.radius,
-        &mesh,
-        &MeshPlan {
-            points: 10_000,
-            tp: 10,
-            seed: a.seed,
-        },
-    )?;
-    let params = PlannerParams {
-        mu: sim.friction,
-        max_position_error: Some(2.0 * desc.radius),
-        ..PlannerParams::paper_e()
-    };
-    let planned = plan_holding(
-        &input,
-        &th,
-        params,
-        a.runs.max(1),
-        (a.seed, 0),
-        order,
-        &body,
-        ((sim.friction, imp.max_force, sim.gravity), 1.0),
-    )?;
-    let grasps = &planned.grasps;
-    let Some(&(_, grasp)) = grasps.first() else {
-        bail!(
-            "none of {} planned grasps ({} accepted) holds the object ({:.1} g) within µ = {} and f_max = {} N: \
-             the scenario cannot start",
-            planned.runs,
-            planned.accepted,
-            body.mass() * 1e3,
-            sim.friction,
-            imp.max_force
-        );
-    };
     let model = match &a.model {
-        Some(p) => StabilityModel::from_json(
-            &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
-        )
-        .with_context(|| format!("{} is not a stability model", p.display()))?,
-        None => {
-            let pb = indicatif::ProgressBar::new(a.train_trials as u64).with_message("training Θ");
-            let pool = vec![(
-                &body,
-                grasps.iter().take(24).map(|g| g.1).collect::<Vec<_>>(),
-            )];
-            let set = training_set::<hand_kin::reach::TableHand>(
-                &pool,
-                &sim,
-                &imp,
-                &tac,
-                &TrainParams {
-                    trials: a.train_trials,
-                    seed: a.seed,
-                    ..Default::default()
-                },
-                || pb.inc(1),
-            )?;
-            pb.finish_and_clear();
-            let (m, roc) = StabilityModel::fit(
-                &set.stable,
-                &set.unstable,
-                &StabilityParams {
-                    seed: a.seed,
-                    ..Default::default()
-                },
-            )?;
-            eprintln!(
-                "grasp adapt: Θ from {} simulated trials ({} stable / {} unstable states), AUC {:.3}",
-                set.trials,
-                set.stable.len(),
-                set.unstable.len(),
-                roc.auc
-            );
-            m
-        }
-    };
-    std::fs::write(a.out.join("model.json"), model.to_json())?;
-    let gaiter = Gaiter::new(&input.graph, &th, order, GaitSettings::default())?;
-    let setup = Setup {
-        body: &body,
-        grasp,
-        model: Some(&model),
-        gaiter: Some(&gaiter),
-        sim,
-        impedance: imp,
-        tactile: tac,
+        Some(p) => Some(
+            StabilityModel::from_json(
+                &std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?,
+            )
+            .with_context(|| format!("{} is not a stability model", p.display()))?,
+        ),
+        None => None,
     };
     let scenario = match a.scenario {
         ScenarioArg::Fill => Scenario::fill(),
@@ -237,24 +148,48 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         MethodArg::Baseline => Method::Baseline,
         MethodArg::Hfts => Method::Hfts,
     };
-    let pb = indicatif::ProgressBar::new(1000).with_message("simulating");
-    let res = run_trial_with_progress(
-        &setup,
-        &scenario,
-        method,
-        &TrialParams {
-            seed: a.seed,
-            ..Default::default()
+    let params = SessionParams {
+        runs: a.runs.max(1),
+        train_trials: a.train_trials,
+        seed: a.seed,
+        sim,
+        ..SessionParams::new(scenario, method, desc.radius)
+    };
+    let train_pb = if model.is_some() {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(a.train_trials as u64).with_message("training Θ")
+    };
+    let sim_pb = indicatif::ProgressBar::new(1000).with_message("simulating");
+    let session = run_session(
+        &th,
+        &mesh,
+        &body,
+        model,
+        &params,
+        &Progress {
+            trained: &|| train_pb.inc(1),
+            simulated: &|t, end| {
+                train_pb.finish_and_clear();
+                sim_pb.set_position((t / end * 1000.0) as u64)
+            },
         },
-        &|t, end| pb.set_position((t / end * 1000.0) as u64),
     )?;
-    pb.finish_and_clear();
+    sim_pb.finish_and_clear();
+    if let Some(t) = &session.training {
+        eprintln!(
+            "grasp adapt: Θ from {} simulated trials ({} stable / {} unstable states), AUC {:.3}",
+            t.trials, t.stable, t.unstable, t.roc.auc
+        );
+    }
+    let (model, grasp, res) = (&session.model, &session.grasp, &session.result);
+    std::fs::write(a.out.join("model.json"), model.to_json())?;
     std::fs::write(a.out.join("series.csv"), series_csv(&res.series))?;
-    plot(&a.out.join("plot.svg"), &res, model.threshold())?;
+    plot(&a.out.join("plot.svg"), res, model.threshold())?;
     let verdict = json!({
         "object": body.name(),
         "object_mass_g": body.mass() * 1e3,
-        "scenario": format!("{scenario:?}"),
+        "scenario": format!("{:?}", params.scenario),
         "method": method.label(),
         "outcome": format!("{:?}", res.outcome),
         "end_time_s": res.end_time,

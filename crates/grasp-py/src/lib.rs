@@ -1710,12 +1710,177 @@ impl StabilityModel {
     }
 }
 
+/// One simulated trial of Paper E's in-hand adaptation, `grasp adapt`'s pipeline: plans `runs`
+/// grasps with `planner`'s hand on the mesh file, keeps the best that holds the object
+/// (`weight_g` grams, or `density` kg/m³, over the mesh's volume), trains Θ on `train_trials`
+/// simulated trials of those grasps unless `model` is given, then fills the object
+/// (`scenario="fill"`) or shakes the hand (`"shake"`, `axis`, `load_g` added grams) with
+/// `method` `"hfts"` (stiffness adaptation and HFTS gaiting), `"baseline"` ([32]) or `"none"`.
+/// The simulation's friction is the planner's µ. Returns a dict: the verdict (`outcome`,
+/// `end_time_s`, `held_weight_g`, `added_mass_g`, `max_accel_ms2`, `static_capacity_n`,
+/// `gaits`, `adapting_steps`, `object_mass_g`, `contacts`), `model` (the `StabilityModel`),
+/// `auc` (None when given), `planned_runs`, `accepted_runs`, `holding_grasps`, and `series`
+/// (arrays per 10 ms sample: `t`, `states` (n, 12: K, L, S — `StabilityModel.assess` takes
+/// them), `log_likelihood`, `mahalanobis`, `stable` (1/0, nan without Θ), `gaiting` (finger or
+/// -1), `added_mass`, `accel` (n, 3), `offset`, `touching`). Tactile readings are simulated.
+#[pyfunction]
+#[pyo3(signature = (planner, mesh, scenario="fill", weight_g=None, density=None, method="hfts", axis="horizontal", load_g=20.0, model=None, train_trials=48, runs=16, seed=0))]
+#[allow(clippy::too_many_arguments)]
+fn adapt_trial<'py>(
+    py: Python<'py>,
+    planner: &HandPlanner,
+    mesh: &str,
+    scenario: &str,
+    weight_g: Option<f64>,
+    density: Option<f64>,
+    method: &str,
+    axis: &str,
+    load_g: f64,
+    model: Option<&StabilityModel>,
+    train_trials: usize,
+    runs: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use adapt_ctl::body::{Collision, ObjectBody};
+    use adapt_ctl::trial::{Method, Scenario, ShakeAxis};
+    if !(load_g.is_finite() && load_g >= 0.0) {
+        return Err(err(format!("load_g = {load_g}: must be finite and ≥ 0")));
+    }
+    let scenario = match (scenario, axis) {
+        ("fill", _) => Scenario::fill(),
+        ("shake", "horizontal") => Scenario::shake(ShakeAxis::Horizontal, load_g * 1e-3),
+        ("shake", "vertical") => Scenario::shake(ShakeAxis::Vertical, load_g * 1e-3),
+        ("shake", a) => {
+            return Err(err(format!("axis {a:?}: \"horizontal\" or \"vertical\"")));
+        }
+        (s, _) => return Err(err(format!("scenario {s:?}: \"fill\" or \"shake\""))),
+    };
+    let method = match method {
+        "hfts" => Method::Hfts,
+        "baseline" => Method::Baseline,
+        "none" => Method::None,
+        m => {
+            return Err(err(format!(
+                "method {m:?}: \"hfts\", \"baseline\" or \"none\""
+            )));
+        }
+    };
+    let (m, _) =
+        grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| err(format!("{mesh}: {e}")))?;
+    let body = match (weight_g, density) {
+        (Some(w), None) => ObjectBody::with_mass(&m, w * 1e-3, Collision::default()),
+        (None, Some(d)) => ObjectBody::from_mesh(&m, d, Collision::default()),
+        _ => {
+            return Err(err(
+                "give the object's weight_g or its density (one of them)",
+            ));
+        }
+    }
+    .map_err(err)?;
+    let th = &planner.inner;
+    let mut params =
+        adapt_ctl::session::SessionParams::new(scenario, method, th.hand().desc().radius);
+    params.runs = runs;
+    params.train_trials = train_trials;
+    params.seed = seed;
+    params.sim.friction = planner.mu;
+    let given = model.map(|m| m.inner.clone());
+    let s = py
+        .detach(|| {
+            adapt_ctl::session::run_session(
+                th,
+                &m,
+                &body,
+                given,
+                &params,
+                &adapt_ctl::session::Progress::default(),
+            )
+        })
+        .map_err(err)?;
+    let r = &s.result;
+    let d = PyDict::new(py);
+    d.set_item("object_mass_g", body.mass() * 1e3)?;
+    d.set_item("scenario", format!("{:?}", params.scenario))?;
+    d.set_item("method", method.label())?;
+    d.set_item("outcome", format!("{:?}", r.outcome))?;
+    d.set_item("end_time_s", r.end_time)?;
+    d.set_item("held_weight_g", (r.object_mass + r.added_mass) * 1e3)?;
+    d.set_item("added_mass_g", r.added_mass * 1e3)?;
+    d.set_item("max_accel_ms2", r.max_accel)?;
+    d.set_item("static_capacity_n", r.static_capacity)?;
+    d.set_item("gaits", r.gaits.len())?;
+    d.set_item("adapting_steps", r.adapting_steps)?;
+    d.set_item(
+        "contacts",
+        Array2::from_shape_fn((3, 3), |(i, k)| s.grasp.contacts[i][k]).into_pyarray(py),
+    )?;
+    d.set_item("planned_runs", s.planned.runs)?;
+    d.set_item("accepted_runs", s.planned.accepted)?;
+    d.set_item("holding_grasps", s.planned.grasps.len())?;
+    d.set_item("auc", s.training.as_ref().map(|t| t.roc.auc))?;
+    let n = r.series.len();
+    let series = PyDict::new(py);
+    let col =
+        |f: &dyn Fn(&adapt_ctl::trial::Sample) -> f64| r.series.iter().map(f).collect::<Vec<f64>>();
+    series.set_item("t", col(&|p| p.t).into_pyarray(py))?;
+    series.set_item(
+        "states",
+        Array2::from_shape_fn((n, adapt_ctl::stability::STATE_DIM), |(i, j)| {
+            let p = &r.series[i];
+            match j {
+                0..3 => p.stiffness[j],
+                3..6 => p.rest[j - 3],
+                _ => p.tactile[j - 6],
+            }
+        })
+        .into_pyarray(py),
+    )?;
+    series.set_item(
+        "log_likelihood",
+        col(&|p| p.log_likelihood.unwrap_or(f64::NAN)).into_pyarray(py),
+    )?;
+    series.set_item(
+        "mahalanobis",
+        col(&|p| p.mahalanobis.unwrap_or(f64::NAN)).into_pyarray(py),
+    )?;
+    series.set_item(
+        "stable",
+        col(&|p| p.stable.map_or(f64::NAN, |b| f64::from(u8::from(b)))).into_pyarray(py),
+    )?;
+    series.set_item(
+        "gaiting",
+        r.series
+            .iter()
+            .map(|p| p.gaiting.map_or(-1, |g| g as i64))
+            .collect::<Vec<i64>>()
+            .into_pyarray(py),
+    )?;
+    series.set_item("added_mass", col(&|p| p.added_mass).into_pyarray(py))?;
+    series.set_item(
+        "accel",
+        Array2::from_shape_fn((n, 3), |(i, k)| r.series[i].accel[k]).into_pyarray(py),
+    )?;
+    series.set_item("offset", col(&|p| p.offset).into_pyarray(py))?;
+    series.set_item(
+        "touching",
+        r.series
+            .iter()
+            .map(|p| p.touching as u32)
+            .collect::<Vec<u32>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item("series", series)?;
+    d.set_item("model", StabilityModel { inner: s.model })?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _dexgrasp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DexgraspError", m.py().get_type::<DexgraspError>())?;
     m.add_function(wrap_pyfunction!(quality, m)?)?;
     m.add_function(wrap_pyfunction!(critical_mu, m)?)?;
     m.add_function(wrap_pyfunction!(sensitivity, m)?)?;
+    m.add_function(wrap_pyfunction!(adapt_trial, m)?)?;
     m.add_function(wrap_pyfunction!(load_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(plan_mesh, m)?)?;
     m.add_function(wrap_pyfunction!(list_objects, m)?)?;

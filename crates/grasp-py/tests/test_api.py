@@ -245,3 +245,35 @@ def test_stubs_describe_the_module():
             )
             stubbed = {f.name for f in node.body if isinstance(f, ast.FunctionDef) and f.name != "__init__"}
             assert members == stubbed, f"{name}: {members ^ stubbed}"
+
+
+def test_adapt_trial_runs_the_grasp_adapt_pipeline_deterministically():
+    rivella = str(ROOT / "fixtures" / "objects" / "paper-d" / "rivella.obj")
+    hand = dexgrasp.HandPlanner(*HAND, mu=0.8, samples=200000, cache=False)
+    runs = [
+        dexgrasp.adapt_trial(hand, rivella, scenario="fill", weight_g=24, train_trials=16, seed=0)
+        for _ in range(2)
+    ]
+    r = runs[0]
+    assert r["outcome"] in {"Survived", "Dropped", "LostContact", "PredictedUnstable"}
+    assert r["object_mass_g"] == pytest.approx(24.0)
+    assert r["held_weight_g"] >= 24.0 - 1e-9 and r["planned_runs"] == 16
+    assert 1 <= r["holding_grasps"] <= r["accepted_runs"] <= 16
+    assert 0.5 < r["auc"] <= 1.0 and isinstance(r["model"], dexgrasp.StabilityModel)
+    s = r["series"]
+    n = len(s["t"])
+    assert n > 10 and s["states"].shape == (n, dexgrasp.STATE_DIM) and s["accel"].shape == (n, 3)
+    assert np.all(np.diff(s["t"]) > 0) and np.all(np.isfinite(s["states"]))
+    assert r["model"].assess(s["states"])["log_likelihood"].shape == (n,)
+    # The same seed, the same trial.
+    b = runs[1]
+    assert b["outcome"] == r["outcome"] and b["end_time_s"] == r["end_time_s"]
+    assert all(np.array_equal(s[k], b["series"][k], equal_nan=True) for k in s)
+    # A given model is used as it is (no training).
+    again = dexgrasp.adapt_trial(hand, rivella, weight_g=24, model=r["model"], seed=0, method="none")
+    assert again["auc"] is None and again["model"].to_json() == r["model"].to_json()
+    assert np.isnan(again["series"]["log_likelihood"]).sum() < len(again["series"]["t"])
+    for bad in [dict(scenario="spin", weight_g=24), dict(weight_g=24, method="magic"), dict(), dict(weight_g=24, density=500.0),
+                dict(scenario="shake", axis="diagonal", weight_g=24), dict(weight_g=-1.0), dict(weight_g=24, runs=0)]:
+        with pytest.raises(dexgrasp.DexgraspError):
+            dexgrasp.adapt_trial(hand, rivella, **bad)

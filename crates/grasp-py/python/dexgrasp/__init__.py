@@ -8,7 +8,8 @@ Jacobians (`Hand`), HFTS grasp planning with a hand on meshes and reachability q
 the way `grasp batch` writes them (`HandPlanner.plan_to_file`, `list_objects`,
 `prepare_output`, `parse_shard`, `object_seed`; `examples/ray_database.py` spreads them over a
 Ray cluster), Gaussian mixtures (`GaussianMixture`) and Paper E's in-hand adaptation
-(`StabilityModel`: Θ's fit, assessment and stiffness regression). Errors of the toolkit raise `DexgraspError` (a
+(`StabilityModel`: Θ's fit, assessment and stiffness regression; `adapt_trial`: one
+simulated fill or shake trial). Errors of the toolkit raise `DexgraspError` (a
 `ValueError`) with the Rust message.
 """
 
@@ -25,6 +26,7 @@ from ._dexgrasp import (  # noqa: F401
     LearnedPlanner,
     StabilityModel,
     __version__,
+    adapt_trial,
     critical_mu,
     list_objects,
     load_mesh,
@@ -48,6 +50,7 @@ __all__ = [
     "HandPlanner",
     "LearnedPlanner",
     "StabilityModel",
+    "adapt_trial",
     "critical_mu",
     "list_objects",
     "load_mesh",

@@ -315,3 +315,22 @@ class StabilityModel:
         """E[K | L, S_t] per state, (n, 3)."""
     def target_rest(self, k: int) -> Tuple[float, float, float]:
         """Component k's rest lengths L* (m), where gaiting aims."""
+
+def adapt_trial(
+    planner: HandPlanner,
+    mesh: str,
+    scenario: str = "fill",
+    weight_g: Optional[float] = None,
+    density: Optional[float] = None,
+    method: str = "hfts",
+    axis: str = "horizontal",
+    load_g: float = 20.0,
+    model: Optional[StabilityModel] = None,
+    train_trials: int = 48,
+    runs: int = 16,
+    seed: int = 0,
+) -> Dict[str, object]:
+    """One simulated trial of Paper E's adaptation (`grasp adapt`'s pipeline): plan grasps that
+    hold, train Θ unless `model` is given, fill or shake. The verdict, `model`, `auc` and
+    `series` (per 10 ms: `t`, `states` (n, 12), `log_likelihood`, `mahalanobis`, `stable`,
+    `gaiting`, `added_mass`, `accel`, `offset`, `touching`). Friction is the planner's µ."""
