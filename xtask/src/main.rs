@@ -161,6 +161,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
     };
 
     let t0 = Instant::now();
+    let mut laps = Laps::new(t0);
     let mut rep = Report::default();
     rep.markdown.push_str(&format!(
         "# Reproducing Hang (2016), *Dexterous Grasping – Representation and Optimization*\n\n\
@@ -176,21 +177,26 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
     if wanted("a-fig2") {
         paper_a::fig2(&cfg.fig2, cfg.seed, &mut rep, &out)?;
     }
+    laps.lap("a-fig2", wanted("a-fig2"));
     if wanted("a-fig3") {
         paper_a::fig3(&cfg.fig3, cfg.seed, &mut rep, &out)?;
     }
+    laps.lap("a-fig3", wanted("a-fig3"));
     if wanted("a-fig6") || wanted("a-fig7") {
         let samples = paper_a::fig6(&cfg.fig6, cfg.seed, &mut rep, &out)?;
         if wanted("a-fig7") {
             paper_a::fig7(&cfg.fig7, &samples, &mut rep, &out)?;
         }
     }
+    laps.lap("a-fig6/7", wanted("a-fig6") || wanted("a-fig7"));
     if wanted("a-fig10") {
         paper_a::fig10(&cfg.fig10, cfg.seed, &mut rep, &out)?;
     }
+    laps.lap("a-fig10", wanted("a-fig10"));
     if wanted("speed") {
         paper_a::speed(&cfg.speed, cfg.seed, &mut rep, &out)?;
     }
+    laps.lap("speed", wanted("speed"));
     if wanted("paper-b") {
         let mut bcfg: paper_b::Config = report::load_config(
             &root.join("fixtures/experiments/paper-b.ron"),
@@ -230,6 +236,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         }
         paper_b::run_all(&bcfg, &objects, scans.as_deref(), &mut rep, &out)?;
     }
+    laps.lap("paper-b", wanted("paper-b"));
     if wanted("hfts") || wanted("hands") {
         let hcfg: hfts_exp::Config = report::load_config(
             &root.join("fixtures/experiments/hfts.ron"),
@@ -247,6 +254,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         if wanted("hfts") {
             hfts_exp::run_all(&hcfg, &objects, scans.as_deref(), &mut rep, &out)?;
         }
+        laps.lap("hfts", wanted("hfts"));
         if wanted("hands") {
             let path = args
                 .hands_config
@@ -257,6 +265,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
             hands_exp::run_all(&kcfg, &root, &objs, &mut rep, &out)?;
         }
     }
+    laps.lap("hands", wanted("hands"));
     if wanted("paper-d") {
         let dcfg: paper_d::Config = report::load_config(
             &root.join("fixtures/experiments/paper-d.ron"),
@@ -265,6 +274,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         )?;
         paper_d::run_all(&dcfg, &root, &mut rep, &out)?;
     }
+    laps.lap("paper-d", wanted("paper-d"));
     if wanted("paper-e") {
         let ecfg: paper_e::Config = report::load_config(
             &root.join("fixtures/experiments/paper-e.ron"),
@@ -273,6 +283,7 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         )?;
         paper_e::run_all(&ecfg, &root, &mut rep, &out)?;
     }
+    laps.lap("paper-e", wanted("paper-e"));
     if wanted("matrix") {
         let mcfg: matrix_exp::Config = report::load_config(
             &root.join("fixtures/experiments/matrix.ron"),
@@ -281,7 +292,25 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         )?;
         matrix_exp::run_all(&mcfg, &root, &mut rep, &out)?;
     }
+    laps.lap("matrix", wanted("matrix"));
     let total = t0.elapsed().as_secs_f64();
+    rep.h2("Timings");
+    let rows: Vec<Vec<String>> = laps
+        .laps
+        .iter()
+        .map(|(name, t)| {
+            vec![
+                (*name).to_string(),
+                format!("{t:.1}"),
+                format!("{:.0} %", 100.0 * t / total),
+            ]
+        })
+        .collect();
+    rep.table(&["section", "wall time (s)", "share"], &rows);
+    for (name, t) in &laps.laps {
+        rep.set(&format!("time.{name}_s"), *t);
+    }
+    rep.set("time.total_s", total);
     rep.markdown
         .push_str(&format!("\n---\nTotal time {total:.1} s.\n"));
 
@@ -340,6 +369,30 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Wall time per section of the report, for the Timings table and `results.json`.
+struct Laps {
+    last: Instant,
+    laps: Vec<(&'static str, f64)>,
+}
+
+impl Laps {
+    fn new(start: Instant) -> Self {
+        Self {
+            last: start,
+            laps: Vec::new(),
+        }
+    }
+
+    /// Ends section `name` (recorded when it ran).
+    fn lap(&mut self, name: &'static str, ran: bool) {
+        let now = Instant::now();
+        if ran {
+            self.laps.push((name, (now - self.last).as_secs_f64()));
+        }
+        self.last = now;
+    }
 }
 
 #[cfg(test)]
