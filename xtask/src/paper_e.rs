@@ -25,7 +25,6 @@ use grasp_wrench::sampling::task_rng;
 use grasp_wrench::stats::median;
 use hand_kin::Hand;
 use hand_kin::reach::{MeshPlan, TableHand, TableParams, prepare_mesh};
-use hfts::planner::PlannerParams;
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -148,15 +147,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 seed: cfg.seed,
             },
         )?;
-        let params = PlannerParams {
-            mu: sim.friction,
-            max_position_error: Some(2.0 * desc.radius),
-            ..PlannerParams::paper_e()
-        };
         let planned = adapt_ctl::plan::plan_holding(
             &input,
             &th,
-            params,
+            adapt_ctl::plan::holding_planner(sim.friction, desc.radius),
             cfg.plan_runs,
             (cfg.seed, 70_000 + 1000 * oi as u64),
             order,

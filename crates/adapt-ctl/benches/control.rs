@@ -5,14 +5,13 @@
 use adapt_ctl::body::{Collision, ObjectBody};
 use adapt_ctl::gait::{GaitSettings, Gaiter};
 use adapt_ctl::impedance::{Impedance, ImpedanceParams};
-use adapt_ctl::plan::{paper_order, plan_holding};
+use adapt_ctl::plan::{holding_planner, paper_order, plan_holding};
 use adapt_ctl::sim::{Sim, SimParams};
 use adapt_ctl::stability::{StabilityModel, StabilityParams};
 use adapt_ctl::train::{TrainParams, training_set};
 use criterion::{Criterion, criterion_group, criterion_main};
 use hand_kin::Hand;
 use hand_kin::reach::{MeshPlan, TableHand, TableParams, prepare_mesh};
-use hfts::planner::PlannerParams;
 use std::hint::black_box;
 use std::path::Path;
 
@@ -54,11 +53,7 @@ fn bench(c: &mut Criterion) {
         ..Default::default()
     };
     let imp = ImpedanceParams::default();
-    let params = PlannerParams {
-        mu: sim_p.friction,
-        max_position_error: Some(2.0 * radius),
-        ..PlannerParams::paper_e()
-    };
+    let params = holding_planner(sim_p.friction, radius);
     let grasps = plan_holding(
         &input,
         &th,

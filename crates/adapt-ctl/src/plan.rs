@@ -28,6 +28,16 @@ pub fn paper_order(desc: &Description) -> Result<[usize; 3], AdaptError> {
     }
 }
 
+/// The planner setting of Paper E's adaptation experiments: E's parameters at friction `mu`
+/// (the simulation's), with the hand's pads kept within two pad radii of their contacts.
+pub fn holding_planner(mu: f64, tip_radius: f64) -> PlannerParams {
+    PlannerParams {
+        mu,
+        max_position_error: Some(2.0 * tip_radius),
+        ..PlannerParams::paper_e()
+    }
+}
+
 /// The accepted plans whose realised contacts (on the true mesh) hold `body` quasi-statically
 /// with `margin` × its weight to spare (µ, f_max as given), best θ first, in the paper's
 /// finger order.

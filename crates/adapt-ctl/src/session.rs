@@ -8,7 +8,7 @@ use crate::AdaptError;
 use crate::body::ObjectBody;
 use crate::gait::{GaitSettings, Gaiter};
 use crate::impedance::ImpedanceParams;
-use crate::plan::{Planned, paper_order, plan_holding};
+use crate::plan::{Planned, holding_planner, paper_order, plan_holding};
 use crate::sim::SimParams;
 use crate::stability::{Roc, StabilityModel, StabilityParams};
 use crate::tactile::TactileParams;
@@ -17,7 +17,6 @@ use crate::trial::{
     Grasp, Method, Scenario, Setup, TrialParams, TrialResult, run_trial_with_progress,
 };
 use hand_kin::reach::{MeshPlan, TableHand, prepare_mesh};
-use hfts::planner::PlannerParams;
 
 /// What a session does.
 #[derive(Debug, Clone)]
@@ -138,15 +137,10 @@ pub fn run_session(
             seed: params.seed,
         },
     )?;
-    let planner = PlannerParams {
-        mu: sim.friction,
-        max_position_error: Some(2.0 * desc.radius),
-        ..PlannerParams::paper_e()
-    };
     let planned = plan_holding(
         &input,
         th,
-        planner,
+        holding_planner(sim.friction, desc.radius),
         params.runs,
         (params.seed, 0),
         order,

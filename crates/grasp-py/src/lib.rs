@@ -91,6 +91,41 @@ fn grasps(
         .collect())
 }
 
+/// `f` on every grasp of the `(G, m, 3)` arrays (one `Evaluator` per rayon worker, without the
+/// interpreter lock), results in grasp order.
+fn per_grasp<T: Send>(
+    py: Python<'_>,
+    contacts: &PyReadonlyArray3<'_, f64>,
+    normals: &PyReadonlyArray3<'_, f64>,
+    com: &Option<PyReadonlyArray2<'_, f64>>,
+    f: impl Fn(&mut Evaluator, &Grasp) -> Result<T, grasp_wrench::WrenchError> + Sync + Send,
+) -> PyResult<Vec<T>> {
+    let gs = grasps(
+        contacts.as_array(),
+        normals.as_array(),
+        com.as_ref().map(|c| c.as_array()),
+    )?;
+    py.detach(|| {
+        gs.par_iter()
+            .map_init(Evaluator::new, &f)
+            .collect::<Result<Vec<T>, _>>()
+    })
+    .map_err(err)
+}
+
+/// Sets `d[key]` to the 1-D array of `f` over `rows`.
+fn column<'py, R, T: numpy::Element>(
+    d: &Bound<'py, PyDict>,
+    key: &str,
+    rows: &[R],
+    f: impl Fn(&R) -> T,
+) -> PyResult<()> {
+    d.set_item(
+        key,
+        rows.iter().map(f).collect::<Vec<T>>().into_pyarray(d.py()),
+    )
+}
+
 /// Qµ, the signed Q̃µ and strict force closure of `G` grasps (`contacts`, inward `normals`:
 /// arrays of shape `(G, m, 3)`; `com`: `(G, 3)`, the origin if omitted). Returns a dict of
 /// arrays `q`, `q_signed`, `force_closure`, `rank`. Parallel, without the interpreter lock.
@@ -111,40 +146,15 @@ fn quality<'py>(
         torque_scale,
     };
     params.validate().map_err(err)?;
-    let gs = grasps(
-        contacts.as_array(),
-        normals.as_array(),
-        com.as_ref().map(|c| c.as_array()),
-    )?;
-    let out: Result<Vec<(f64, f64, bool, usize)>, grasp_wrench::WrenchError> = py.detach(|| {
-        gs.par_iter()
-            .map_init(Evaluator::new, |ev, g| {
-                let r = ev.analyse(g, &params)?;
-                Ok((r.q, r.q_signed, r.closure.is_force_closed(), r.rank))
-            })
-            .collect()
-    });
-    let out = out.map_err(err)?;
+    let out = per_grasp(py, &contacts, &normals, &com, |ev, g| {
+        let r = ev.analyse(g, &params)?;
+        Ok((r.q, r.q_signed, r.closure.is_force_closed(), r.rank as u32))
+    })?;
     let d = PyDict::new(py);
-    d.set_item(
-        "q",
-        out.iter().map(|o| o.0).collect::<Vec<_>>().into_pyarray(py),
-    )?;
-    d.set_item(
-        "q_signed",
-        out.iter().map(|o| o.1).collect::<Vec<_>>().into_pyarray(py),
-    )?;
-    d.set_item(
-        "force_closure",
-        out.iter().map(|o| o.2).collect::<Vec<_>>().into_pyarray(py),
-    )?;
-    d.set_item(
-        "rank",
-        out.iter()
-            .map(|o| o.3 as u32)
-            .collect::<Vec<_>>()
-            .into_pyarray(py),
-    )?;
+    column(&d, "q", &out, |o| o.0)?;
+    column(&d, "q_signed", &out, |o| o.1)?;
+    column(&d, "force_closure", &out, |o| o.2)?;
+    column(&d, "rank", &out, |o| o.3)?;
     Ok(d)
 }
 
@@ -175,30 +185,13 @@ fn sensitivity<'py>(
     params.validate().map_err(err)?;
     let sp = grasp_wrench::sensitivity::SensitivityParams { a, b, n };
     sp.validate().map_err(err)?;
-    let gs = grasps(
-        contacts.as_array(),
-        normals.as_array(),
-        com.as_ref().map(|c| c.as_array()),
-    )?;
-    let out: Result<Vec<(f64, f64, f64)>, grasp_wrench::WrenchError> = py.detach(|| {
-        gs.par_iter()
-            .map_init(Evaluator::new, |ev, g| ev.phi(g, &params, &sp))
-            .collect()
-    });
-    let out = out.map_err(err)?;
+    let out = per_grasp(py, &contacts, &normals, &com, |ev, g| {
+        ev.phi(g, &params, &sp)
+    })?;
     let d = PyDict::new(py);
-    d.set_item(
-        "q",
-        out.iter().map(|o| o.0).collect::<Vec<_>>().into_pyarray(py),
-    )?;
-    d.set_item(
-        "s",
-        out.iter().map(|o| o.1).collect::<Vec<_>>().into_pyarray(py),
-    )?;
-    d.set_item(
-        "phi",
-        out.iter().map(|o| o.2).collect::<Vec<_>>().into_pyarray(py),
-    )?;
+    column(&d, "q", &out, |o| o.0)?;
+    column(&d, "s", &out, |o| o.1)?;
+    column(&d, "phi", &out, |o| o.2)?;
     Ok(d)
 }
 
@@ -220,20 +213,11 @@ fn critical_mu<'py>(
         edges,
         ..Default::default()
     };
-    let gs = grasps(
-        contacts.as_array(),
-        normals.as_array(),
-        com.as_ref().map(|c| c.as_array()),
-    )?;
-    let out: Result<Vec<f64>, grasp_wrench::WrenchError> = py.detach(|| {
-        gs.par_iter()
-            .map_init(Evaluator::new, |ev, g| {
-                let c = ev.critical_mu(g, &params, &grid)?;
-                Ok(c.strict.map_or(f64::NAN, |i| grid.mu(i)))
-            })
-            .collect()
-    });
-    Ok(out.map_err(err)?.into_pyarray(py))
+    let out = per_grasp(py, &contacts, &normals, &com, |ev, g| {
+        let c = ev.critical_mu(g, &params, &grid)?;
+        Ok(c.strict.map_or(f64::NAN, |i| grid.mu(i)))
+    })?;
+    Ok(out.into_pyarray(py))
 }
 
 /// A mesh file's vertices `(V, 3)` in its own frame and units and faces `(F, 3)`, after the
@@ -1630,41 +1614,11 @@ impl StabilityModel {
             py.detach(|| gs.par_iter().map(|g| self.inner.assess(g)).collect());
         let out = out.map_err(err)?;
         let d = PyDict::new(py);
-        d.set_item(
-            "log_likelihood",
-            out.iter()
-                .map(|a| a.log_likelihood)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "stable",
-            out.iter()
-                .map(|a| a.stable)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "nearest",
-            out.iter()
-                .map(|a| a.nearest as u32)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "mahalanobis",
-            out.iter()
-                .map(|a| a.mahalanobis)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
-        d.set_item(
-            "within",
-            out.iter()
-                .map(|a| a.within)
-                .collect::<Vec<_>>()
-                .into_pyarray(py),
-        )?;
+        column(&d, "log_likelihood", &out, |a| a.log_likelihood)?;
+        column(&d, "stable", &out, |a| a.stable)?;
+        column(&d, "nearest", &out, |a| a.nearest as u32)?;
+        column(&d, "mahalanobis", &out, |a| a.mahalanobis)?;
+        column(&d, "within", &out, |a| a.within)?;
         Ok(d)
     }
 
@@ -1820,55 +1774,40 @@ fn adapt_trial<'py>(
     d.set_item("auc", s.training.as_ref().map(|t| t.roc.auc))?;
     let n = r.series.len();
     let series = PyDict::new(py);
-    let col =
-        |f: &dyn Fn(&adapt_ctl::trial::Sample) -> f64| r.series.iter().map(f).collect::<Vec<f64>>();
-    series.set_item("t", col(&|p| p.t).into_pyarray(py))?;
+    let rows = &r.series;
+    column(&series, "t", rows, |p| p.t)?;
     series.set_item(
         "states",
         Array2::from_shape_fn((n, adapt_ctl::stability::STATE_DIM), |(i, j)| {
-            let p = &r.series[i];
-            match j {
-                0..3 => p.stiffness[j],
-                3..6 => p.rest[j - 3],
-                _ => p.tactile[j - 6],
+            let p = &rows[i];
+            adapt_ctl::stability::GraspState {
+                stiffness: p.stiffness,
+                rest: p.rest,
+                tactile: p.tactile,
             }
+            .to_array()[j]
         })
         .into_pyarray(py),
     )?;
-    series.set_item(
-        "log_likelihood",
-        col(&|p| p.log_likelihood.unwrap_or(f64::NAN)).into_pyarray(py),
-    )?;
-    series.set_item(
-        "mahalanobis",
-        col(&|p| p.mahalanobis.unwrap_or(f64::NAN)).into_pyarray(py),
-    )?;
-    series.set_item(
-        "stable",
-        col(&|p| p.stable.map_or(f64::NAN, |b| f64::from(u8::from(b)))).into_pyarray(py),
-    )?;
-    series.set_item(
-        "gaiting",
-        r.series
-            .iter()
-            .map(|p| p.gaiting.map_or(-1, |g| g as i64))
-            .collect::<Vec<i64>>()
-            .into_pyarray(py),
-    )?;
-    series.set_item("added_mass", col(&|p| p.added_mass).into_pyarray(py))?;
+    column(&series, "log_likelihood", rows, |p| {
+        p.log_likelihood.unwrap_or(f64::NAN)
+    })?;
+    column(&series, "mahalanobis", rows, |p| {
+        p.mahalanobis.unwrap_or(f64::NAN)
+    })?;
+    column(&series, "stable", rows, |p| {
+        p.stable.map_or(f64::NAN, |b| f64::from(u8::from(b)))
+    })?;
+    column(&series, "gaiting", rows, |p| {
+        p.gaiting.map_or(-1, |g| g as i64)
+    })?;
+    column(&series, "added_mass", rows, |p| p.added_mass)?;
     series.set_item(
         "accel",
-        Array2::from_shape_fn((n, 3), |(i, k)| r.series[i].accel[k]).into_pyarray(py),
+        Array2::from_shape_fn((n, 3), |(i, k)| rows[i].accel[k]).into_pyarray(py),
     )?;
-    series.set_item("offset", col(&|p| p.offset).into_pyarray(py))?;
-    series.set_item(
-        "touching",
-        r.series
-            .iter()
-            .map(|p| p.touching as u32)
-            .collect::<Vec<u32>>()
-            .into_pyarray(py),
-    )?;
+    column(&series, "offset", rows, |p| p.offset)?;
+    column(&series, "touching", rows, |p| p.touching as u32)?;
     d.set_item("series", series)?;
     d.set_item("model", StabilityModel { inner: s.model })?;
     Ok(d)

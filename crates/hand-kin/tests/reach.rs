@@ -145,26 +145,33 @@ fn sphere(c: Vector3<f64>, r: f64) -> grasp_mesh::Mesh {
         .0
 }
 
+/// Stored configuration 3 of `th` as a realisation at the identity pose with its pads on their
+/// own targets, the pads' errors reported as `miss`; and those targets.
+fn stored_realisation(th: &TableHand, miss: f64) -> (hand_kin::realise::Realised, Vec<Target>) {
+    let (_, q, _) = th.table().entry(3).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let t = targets_of(th.hand(), &q, &Isometry3::identity());
+    let r = hand_kin::realise::Realised {
+        q,
+        pose: Isometry3::identity(),
+        position_errors: vec![miss; 3],
+        normal_errors: vec![0.0; 3],
+        fingertips: t.iter().map(|x| x.position).collect(),
+        cost: 0.0,
+        iterations: 0,
+    };
+    (r, t)
+}
+
 /// The acceptance test names the failure: a ball inside the palm is a penetration, a ball far
 /// away leaves the pads off the surface, the realised grasp's own pads on discs are accepted
 /// as far as the surface goes.
 #[test]
 fn acceptance_names_penetration_and_pads_off_the_surface() {
     let th = table(3_000);
-    let (_, q, _) = th.table().entry(3).unwrap();
-    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let t = targets_of(th.hand(), &q, &Isometry3::identity());
+    let (realised, t) = stored_realisation(&th, 0.0);
     let mut ws = th.hand().workspace();
-    th.hand().forward(&q, &mut ws).unwrap();
-    let realised = hand_kin::realise::Realised {
-        q: q.clone(),
-        pose: Isometry3::identity(),
-        position_errors: vec![0.0; 3],
-        normal_errors: vec![0.0; 3],
-        fingertips: t.iter().map(|x| x.position).collect(),
-        cost: 0.0,
-        iterations: 0,
-    };
+    th.hand().forward(&realised.q, &mut ws).unwrap();
     let palm = (ws.links[th.hand().kin().root()] * Point3::new(-0.0093, 0.0, -0.0475)).coords;
     let ball = ObjectModel::from_mesh(&sphere(palm, 0.02), 20_000, 1).unwrap();
     let v = th
@@ -509,19 +516,9 @@ fn accepted_grasps_pass_an_independent_check() {
 #[test]
 fn pads_near_their_contacts_on_the_surface_retarget_the_grasp() {
     let th = table(3_000);
-    let (_, q, _) = th.table().entry(3).unwrap();
-    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let t = targets_of(th.hand(), &q, &Isometry3::identity());
+    let (_, t) = stored_realisation(&th, 0.0);
     let object = discs(&t);
-    let realised = |miss: f64| hand_kin::realise::Realised {
-        q: q.clone(),
-        pose: Isometry3::identity(),
-        position_errors: vec![miss; 3],
-        normal_errors: vec![0.0; 3],
-        fingertips: t.iter().map(|x| x.position).collect(),
-        cost: 0.0,
-        iterations: 0,
-    };
+    let realised = |miss: f64| stored_realisation(&th, miss).0;
     let judge = |r: &AcceptParams, miss: f64| {
         let realiser =
             Realiser::new(th.hand(), th.collision(), RealiseParams::default(), *r).unwrap();
