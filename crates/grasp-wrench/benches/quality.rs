@@ -1,5 +1,6 @@
 //! `cargo bench -p grasp-wrench`: Qµ on D(2) samples and on force-closed grasps, and the
-//! force-closure test alone, at 3×8, 4×8 and 3×16 wrenches.
+//! force-closure test alone, and `Q̃µ` with the verdict (`analyse`), at 3×8, 4×8 and 3×16
+//! wrenches.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use grasp_wrench::sampling::{sample_generic, task_rng};
@@ -50,6 +51,39 @@ fn bench(c: &mut Criterion) {
         group.throughput(Throughput::Elements(ws_fc.len() as u64));
         group.bench_function(format!("force_closed_{m}x{l}"), |b| {
             b.iter(|| ws_fc.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
+        });
+        group.throughput(Throughput::Elements(ws.len() as u64));
+        // Q̃µ = min_j λ_j with the verdict (the report's "full hull" row): separated sets go
+        // through the shadow of the visible facets, the others through the full hull.
+        group.bench_function(format!("q_signed_d2_{m}x{l}"), |b| {
+            b.iter(|| {
+                ws.iter()
+                    .map(|w| ev.analyse_of(black_box(w)).q_signed)
+                    .sum::<f64>()
+            })
+        });
+        // The same minimum from the full hull for every set (what `analyse` did before the
+        // shadow construction): the baseline of the row above, in the same run.
+        let mut hull = grasp_wrench::hull::HullWorkspace::new();
+        group.bench_function(format!("q_signed_full_hull_d2_{m}x{l}"), |b| {
+            b.iter(|| {
+                ws.iter()
+                    .map(|w| {
+                        hull.compute(black_box(w.points()), 6, w.scale())
+                            .map(|_| hull.min_offset())
+                            .unwrap_or(0.0)
+                    })
+                    .sum::<f64>()
+            })
+        });
+        group.throughput(Throughput::Elements(ws_fc.len() as u64));
+        group.bench_function(format!("q_signed_force_closed_{m}x{l}"), |b| {
+            b.iter(|| {
+                ws_fc
+                    .iter()
+                    .map(|w| ev.analyse_of(black_box(w)).q_signed)
+                    .sum::<f64>()
+            })
         });
         group.throughput(Throughput::Elements(ws.len() as u64));
         group.bench_function(format!("closure_test_d2_{m}x{l}"), |b| {

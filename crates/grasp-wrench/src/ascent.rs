@@ -118,6 +118,12 @@ fn wrap_all<S: ParametricSurface + ?Sized>(surface: &S, c: &[[f64; 2]]) -> Vec<[
 /// exactly the finite difference of `Q̃µ`; it costs one hull per step instead of 4m. Coordinates
 /// of contacts with no vertex in the active facet have zero derivative. Flat wrench sets fall
 /// back to plain finite differences of `Q̃µ`.
+///
+/// Where the minimum face is not a simplex (it holds all edges of a contact's cone, as most
+/// faces that ascents converge to do), the active facet is the face's simplex in the placing
+/// triangulation of the wrenches in index order, and its normal is computed from its six
+/// points alone, so the path does not depend on how the hull was built (the full hull, the
+/// nearest-facet-first hull or the shadow of the visible facets give the same path to rounding).
 pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
     surface: &S,
     coords: &mut [[f64; 2]],

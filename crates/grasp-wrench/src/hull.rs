@@ -105,6 +105,11 @@ pub struct HullWorkspace {
     /// First point of that affine hull.
     pub(crate) base: Pt,
     interior: Pt,
+    /// Shadow mode ([`HullWorkspace::min_offset_outside`]): the last point is the origin with
+    /// negative weight.
+    shadow: bool,
+    /// The points with the origin appended, for shadow mode.
+    ext: Vec<Pt>,
     epoch: u32,
     dim: usize,
     eps: f64,
@@ -147,6 +152,7 @@ impl HullWorkspace {
     /// tolerance is `1e-12·dim·scale`.
     pub fn compute(&mut self, pts: &[Pt], dim: usize, scale: f64) -> Result<(), HullError> {
         self.early = false;
+        self.shadow = false;
         self.bound_dir = None;
         self.stop_below = f64::NEG_INFINITY;
         self.run(pts, dim, scale).map(|_| ())
@@ -183,10 +189,65 @@ impl HullWorkspace {
         threshold: f64,
     ) -> Result<(f64, bool), HullError> {
         self.upper = f64::INFINITY;
+        self.shadow = false;
         self.stop_below = threshold;
         self.bound_dir = None;
         let v = self.min_offset_if_inside_inner(pts, dim, scale)?;
         Ok((v, self.bound_dir.is_none()))
+    }
+
+    /// `min_j λ_j` of the hull of `pts` when the origin is strictly outside it (the caller has
+    /// separated it, e.g. by the minimum-norm walk), without the facets that face away from it.
+    ///
+    /// The facets with `λ_j < 0` are exactly those visible from the origin, so the minimum is
+    /// over them. This builds, by the same beneath–beyond construction, the hull of the points
+    /// together with the origin taken with *negative* weight — in oriented projective terms,
+    /// the "shadow" `{t·x : x ∈ hull, t ≥ 1}` that the hull casts away from the origin. Its
+    /// facets are the hull's visible facets (same vertices, same hyperplanes) and cone facets
+    /// through the origin; the far side of the hull never gets built (on grasp wrench sets
+    /// about a third of the facets). The cone facets are discarded at the end, so afterwards
+    /// [`Self::facets`] and [`Self::min_facet`] describe the visible facets only.
+    ///
+    /// Returns [`HullError::Flat`] when the points do not span R^`dim` (the caller then uses
+    /// the flat-set definition), and a value `≥ 0` only if the origin was not in fact outside.
+    pub fn min_offset_outside(
+        &mut self,
+        pts: &[Pt],
+        dim: usize,
+        scale: f64,
+    ) -> Result<f64, HullError> {
+        if !(2..=MAX_DIM).contains(&dim) || pts.len() + 1 >= u16::MAX as usize {
+            return Err(HullError::BadInput {
+                dim,
+                points: pts.len(),
+            });
+        }
+        self.early = false;
+        self.shadow = false;
+        self.bound_dir = None;
+        self.stop_below = f64::NEG_INFINITY;
+        // The points themselves must span R^dim (the shadow of a flat set is not its hull).
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        self.dim = dim;
+        self.seed.clear();
+        let rank = match dim {
+            2 => self.initial_simplex::<2>(pts, 1e-10 * scale),
+            3 => self.initial_simplex::<3>(pts, 1e-10 * scale),
+            4 => self.initial_simplex::<4>(pts, 1e-10 * scale),
+            5 => self.initial_simplex::<5>(pts, 1e-10 * scale),
+            _ => self.initial_simplex::<6>(pts, 1e-10 * scale),
+        };
+        rank?;
+        let mut ext = std::mem::take(&mut self.ext);
+        ext.clear();
+        ext.extend_from_slice(pts);
+        ext.push([0.0; MAX_DIM]);
+        self.shadow = true;
+        let r = self.run(&ext, dim, scale);
+        self.shadow = false;
+        self.ext = ext;
+        r?;
+        Ok(self.min_offset())
     }
 
     fn min_offset_if_inside_inner(
@@ -238,6 +299,16 @@ impl HullWorkspace {
         self.initial_simplex::<D>(pts, 1e-10 * scale)?;
         self.build_simplex::<D>(pts)?;
         let early = self.expand::<D>(pts)?;
+        if self.shadow {
+            // Drop the cone facets (through the origin, the last point): what is left are the
+            // hull's facets visible from the origin.
+            let o = (pts.len() - 1) as u16;
+            for f in self.facets.iter_mut() {
+                if f.alive && f.verts[..D].contains(&o) {
+                    f.alive = false;
+                }
+            }
+        }
         self.refine_minimum::<D>(pts);
         Ok(early.map(|_| self.min_offset()))
     }
@@ -333,7 +404,10 @@ impl HullWorkspace {
             }
         }
         let seeded = self.seed.iter().any(|&i| i < pts.len());
-        if seeded {
+        if self.shadow {
+            // The origin (last point) is a vertex of every shadow.
+            i0 = pts.len() - 1;
+        } else if seeded {
             i0 = self.seed[0].min(pts.len() - 1);
         }
         self.simplex.push(i0);
@@ -684,6 +758,13 @@ impl HullWorkspace {
         }
         for x in c.iter_mut().take(d) {
             *x /= (d + 1) as f64;
+        }
+        if self.shadow {
+            // Inside the shadow: twice the centroid of the simplex's other vertices (the origin
+            // is the last point and contributes zero to `c`), i.e. beyond them from the origin.
+            for x in c.iter_mut().take(d) {
+                *x *= 2.0 * (d + 1) as f64 / d as f64;
+            }
         }
         self.interior = c;
         // A copy on the stack (at most MAX_DIM + 1 indices): no allocation per hull.

@@ -178,15 +178,21 @@ impl ActiveFacet {
         self.normal_with(w, 1)
     }
 
+    fn normal_from(&self, pts: &[Pt]) -> Option<[f64; MAX_DIM]> {
+        self.normal_in_points(pts, scale_of(pts).max(f64::MIN_POSITIVE), 2)
+    }
+
     fn normal_with(&self, w: &WrenchSpace, passes: usize) -> Option<[f64; MAX_DIM]> {
-        let pts = w.points();
+        self.normal_in_points(w.points(), w.scale().max(f64::MIN_POSITIVE), passes)
+    }
+
+    fn normal_in_points(&self, pts: &[Pt], scale: f64, passes: usize) -> Option<[f64; MAX_DIM]> {
         if self.verts.iter().any(|&v| v as usize >= pts.len()) {
             return None;
         }
         let p0 = pts[self.verts[0] as usize];
         let mut ortho = [[0.0f64; MAX_DIM]; MAX_DIM - 1];
         let dot = |a: &[f64; 6], b: &[f64; 6]| (0..MAX_DIM).map(|k| a[k] * b[k]).sum::<f64>();
-        let scale = w.scale().max(f64::MIN_POSITIVE);
         for i in 1..MAX_DIM {
             let mut e = [0.0; MAX_DIM];
             for k in 0..MAX_DIM {
@@ -209,7 +215,15 @@ impl ActiveFacet {
             }
             ortho[i - 1] = e;
         }
-        let mut nrm = self.normal;
+        // Start from the coordinate axis nearest the stored normal, which is used for nothing but
+        // this choice and the orientation: the result is then a function of the six points
+        // alone, whichever hull construction found the facet (the stored normal carries that
+        // construction's rounding, which finite differences would amplify).
+        let k_max = (0..MAX_DIM)
+            .max_by(|&a, &b| self.normal[a].abs().total_cmp(&self.normal[b].abs()))
+            .unwrap_or(0);
+        let mut nrm = [0.0; MAX_DIM];
+        nrm[k_max] = 1.0;
         for _ in 0..passes {
             for o in &ortho {
                 let c = dot(&nrm, o);
@@ -222,10 +236,87 @@ impl ActiveFacet {
         if !(len > 1e-6) {
             return None;
         }
+        // A facet turned (nearly) orthogonal to the stored normal has no orientation left.
+        let along = dot(&nrm, &self.normal) / len;
+        if !(along.abs() > 1e-6) {
+            return None;
+        }
+        let sign = if along < 0.0 { -1.0 } else { 1.0 };
         for x in nrm.iter_mut() {
-            *x /= len;
+            *x *= sign / len;
         }
         Some(nrm)
+    }
+}
+
+/// The facet attaining `Q̃` chosen independently of how the hull was built.
+///
+/// Grasp wrench spaces often have non-simplicial minimum faces: a face holding all `l` edges of
+/// one contact's cone (they span a plane) and a few other wrenches — on A-fig10's ascents most
+/// final minimum faces hold 11 or 16 wrenches. Any hull returns one simplex of some
+/// triangulation of that face, and which one depends on the construction (insertion order,
+/// rounding). The finite differences of [`ActiveFacet::offset_in`] differ between those simplices,
+/// so an ascent would depend on the hull algorithm. This picks the simplex of the *placing*
+/// triangulation in index order: the first affinely independent wrenches on the face's
+/// hyperplane (within `1e-10·scale`), which is a simplex of a valid triangulation of the face.
+/// Simplicial faces (exactly six wrenches on the hyperplane) are returned unchanged.
+fn canonical_facet(points: &[Pt], facet: ActiveFacet, offset: f64, scale: f64) -> ActiveFacet {
+    let band = 1e-10 * scale;
+    let dot = |a: &Pt, b: &Pt| (0..MAX_DIM).map(|k| a[k] * b[k]).sum::<f64>();
+    let on = |p: &Pt| (dot(&facet.normal, p) - offset).abs() <= band;
+    if points.iter().filter(|p| on(p)).count() <= MAX_DIM {
+        return facet;
+    }
+    let mut verts = [0u16; MAX_DIM];
+    let mut basis = [[0.0f64; MAX_DIM]; MAX_DIM - 1];
+    let mut n = 0usize;
+    let mut p0 = [0.0; MAX_DIM];
+    for (i, p) in points.iter().enumerate() {
+        if n == MAX_DIM {
+            break;
+        }
+        if !on(p) {
+            continue;
+        }
+        if n == 0 {
+            p0 = *p;
+            verts[0] = i as u16;
+            n = 1;
+            continue;
+        }
+        let mut e = [0.0; MAX_DIM];
+        for k in 0..MAX_DIM {
+            e[k] = p[k] - p0[k];
+        }
+        for _ in 0..2 {
+            for b in basis.iter().take(n - 1) {
+                let c = dot(&e, b);
+                for k in 0..MAX_DIM {
+                    e[k] -= c * b[k];
+                }
+            }
+        }
+        let len = dot(&e, &e).sqrt();
+        if len > 1e-7 * scale {
+            for x in e.iter_mut() {
+                *x /= len;
+            }
+            basis[n - 1] = e;
+            verts[n] = i as u16;
+            n += 1;
+        }
+    }
+    if n < MAX_DIM {
+        return facet;
+    }
+    let candidate = ActiveFacet {
+        verts,
+        normal: facet.normal,
+    };
+    // The wrench space of these points, for the normal through the chosen vertices.
+    match candidate.normal_from(points) {
+        Some(normal) => ActiveFacet { verts, normal },
+        None => facet,
     }
 }
 
@@ -242,15 +333,16 @@ impl Evaluator {
         let scale = scale_of(points).max(f64::MIN_POSITIVE);
         let tol = REL_TOL * scale;
         let active = |h: &HullWorkspace| {
-            h.min_facet().map(|(v, n, _)| {
+            h.min_facet().map(|(v, n, o)| {
                 let mut verts = [0u16; MAX_DIM];
                 verts.copy_from_slice(v);
                 let mut normal = [0.0; MAX_DIM];
                 normal.copy_from_slice(n);
-                ActiveFacet { verts, normal }
+                canonical_facet(points, ActiveFacet { verts, normal }, o, scale)
             })
         };
-        if min_norm_point(points, tol) == MinNorm::NearOrigin {
+        let verdict = min_norm_point(points, tol);
+        if verdict == MinNorm::NearOrigin {
             if let Ok(q) = with_retries(
                 points,
                 MAX_DIM,
@@ -264,11 +356,12 @@ impl Evaluator {
                 }
             }
         }
-        let (qs, rank) = signed_of(
+        let (qs, rank) = signed_given(
             points,
             &mut self.hull,
             &mut self.projected,
             &mut self.joggled,
+            verdict,
         );
         if rank < MAX_DIM {
             return Ok((qs, None));
@@ -473,6 +566,31 @@ fn signed_of(
     jog: &mut Vec<Pt>,
 ) -> (f64, usize) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
+    let tol = REL_TOL * scale;
+    signed_given(points, hull, proj, jog, min_norm_point(points, tol))
+}
+
+/// [`signed_of`] when the minimum-norm walk's verdict on `points` is known. When it separated
+/// the origin, only the facets visible from the origin can attain `min_j λ_j < 0`, and
+/// [`HullWorkspace::min_offset_outside`] builds just those; the full hull otherwise (and for
+/// flat sets, whose `Q̃` is defined through their affine hull).
+fn signed_given(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    proj: &mut Vec<Pt>,
+    jog: &mut Vec<Pt>,
+    verdict: MinNorm,
+) -> (f64, usize) {
+    let scale = scale_of(points).max(f64::MIN_POSITIVE);
+    if verdict == MinNorm::Separated && points.len() > MAX_DIM {
+        if let Ok(v) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+            h.min_offset_outside(p, MAX_DIM, scale)
+        }) {
+            if v < 0.0 {
+                return (v, MAX_DIM);
+            }
+        }
+    }
     signed_in(points, MAX_DIM, scale, hull, proj, jog)
 }
 
@@ -591,4 +709,77 @@ fn with_retries<T>(
         }
     }
     Err(HullError::Flat { rank: dim - 1 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ascent::grasp_at;
+    use crate::sampling::task_rng;
+    use crate::surface::{StarSurface, sample_uniform};
+
+    /// The active facet does not depend on the hull construction: the evaluator's (shadow of
+    /// the visible facets for separated sets, nearest-facet-first inside) and the full hull's
+    /// minimum facet, both made canonical, are the same simplex — also on the non-simplicial
+    /// minimum faces (a whole cone's edges on the face) that ascents run into.
+    #[test]
+    fn active_facet_is_independent_of_the_hull_construction() {
+        let s = StarSurface::bottle();
+        let mut rng = task_rng(11, 0);
+        let uv = sample_uniform(&s, &mut rng, 90);
+        let mut ev = Evaluator::new();
+        let mut full = HullWorkspace::new();
+        let (mut compared, mut degenerate) = (0, 0);
+        // Raw triples, and the same triples after a short ascent (where the minimum faces are
+        // mostly non-simplicial).
+        let mut starts: Vec<Vec<[f64; 2]>> = uv.chunks(3).map(|t| t.to_vec()).collect();
+        let ap = crate::ascent::AscentParams {
+            steps: 15,
+            ..Default::default()
+        };
+        for t in uv.chunks(3).take(12) {
+            let mut c = t.to_vec();
+            crate::ascent::ascend_signed_quality(
+                &s,
+                &mut c,
+                &ap,
+                &QualityParams::with_mu(0.2),
+                &mut ev,
+            )
+            .unwrap();
+            starts.push(c);
+        }
+        for mu in [0.2, 0.5, 1.0] {
+            let qp = QualityParams::with_mu(mu);
+            for t in &starts {
+                let g = grasp_at(&s, t);
+                let (q, act) = ev.q_signed_active(&g, &qp).unwrap();
+                let Some(act) = act else { continue };
+                let pts = ev.wrench_space().points().to_vec();
+                let scale = scale_of(&pts);
+                full.compute(&pts, MAX_DIM, scale).unwrap();
+                let (v, n, o) = full.min_facet().unwrap();
+                assert!((o - q).abs() <= 1e-12 * scale, "{o} vs {q}");
+                let mut verts = [0u16; MAX_DIM];
+                verts.copy_from_slice(v);
+                let mut normal = [0.0; MAX_DIM];
+                normal.copy_from_slice(n);
+                let on = pts
+                    .iter()
+                    .filter(|p| {
+                        ((0..6).map(|k| normal[k] * p[k]).sum::<f64>() - o).abs() <= 1e-10 * scale
+                    })
+                    .count();
+                degenerate += (on > MAX_DIM) as usize;
+                let c = canonical_facet(&pts, ActiveFacet { verts, normal }, o, scale);
+                assert_eq!(c.verts, act.verts);
+                compared += 1;
+            }
+        }
+        assert!(compared > 60, "{compared}");
+        assert!(
+            degenerate >= 5,
+            "only {degenerate} non-simplicial minimum faces"
+        );
+    }
 }
