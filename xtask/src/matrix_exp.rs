@@ -14,10 +14,10 @@ use anyhow::{Context, Result};
 use grasp_mesh::{Mesh, Vector3};
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
-use hand_kin::reach::{Fit, TableHand, TableParams};
+use hand_kin::object::ObjectModel;
+use hand_kin::reach::{Fit, TableHand, TableParams, prepare_object_model};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
-use hfts::hand::HandModel;
 use hfts::planner::{PlanOutcome, PlannerParams};
 use hfts::search::{SearchParams, search};
 use hfts::{FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
@@ -26,6 +26,7 @@ use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, Deserialize)]
@@ -68,6 +69,11 @@ struct Obj {
     label: String,
     mesh: Mesh,
     real: bool,
+    /// The object as every hand checks grasps against it and the independent check's scene,
+    /// prepared by the first cell that needs them: both depend on the mesh alone (with a mesh,
+    /// `TableHand::prepare_object` is `prepare_object_model`, which ignores the cloud), so every
+    /// hand's row shares them.
+    prepared: OnceLock<std::result::Result<(ObjectModel, Truth), String>>,
 }
 
 /// An accepted grasp and the independent check's verdict.
@@ -124,6 +130,7 @@ fn load_objects(cfg: &Config, root: &Path) -> Result<Vec<Obj>> {
                 label: s,
                 mesh: m,
                 real: true,
+                prepared: OnceLock::new(),
             });
         }
     } else {
@@ -138,6 +145,7 @@ fn load_objects(cfg: &Config, root: &Path) -> Result<Vec<Obj>> {
             label: stem.clone(),
             mesh: crate::hfts_exp::scaled(&m, *size)?,
             real: false,
+            prepared: OnceLock::new(),
         });
     }
     Ok(out)
@@ -220,13 +228,15 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         Ok(g) => g,
         Err(e) => return fail(format!("hierarchy: {e}")),
     };
-    let object = match th.prepare_object(&cloud, Some(&o.mesh)) {
-        Ok(x) => x,
-        Err(e) => return fail(format!("object: {e}")),
-    };
-    let truth = match Truth::new(&o.mesh) {
-        Ok(s) => s,
-        Err(e) => return fail(format!("scene: {e}")),
+    let prepared = o.prepared.get_or_init(|| {
+        let object =
+            prepare_object_model(&cloud, Some(&o.mesh)).map_err(|e| format!("object: {e}"))?;
+        let truth = Truth::new(&o.mesh).map_err(|e| format!("scene: {e}"))?;
+        Ok((object, truth))
+    });
+    let (object, truth) = match prepared {
+        Ok((object, truth)) => (object, truth),
+        Err(e) => return fail(e.clone()),
     };
     let params = PlannerParams {
         max_position_error: Some(AcceptParams::default().max_pad_error),
