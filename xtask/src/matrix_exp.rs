@@ -251,8 +251,9 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
             max_attempts: Some(cfg.max_attempts.max(1)),
             batch: 1,
             seed: cfg.seed ^ (task << 16) ^ r as u64,
+            stop_at_wanted: false,
         };
-        match search(&space, &graph, th, &object, params, &s) {
+        match search(&space, &graph, th, object, params, &s) {
             Ok(found) => {
                 let mut reasons = BTreeMap::new();
                 for a in &found.attempts {
@@ -262,7 +263,7 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                 }
                 let grasp = found.accepted().next().map(|a| {
                     let v = checker
-                        .check(th, &truth, &a.outcome, &object)
+                        .check(th, truth, &a.outcome, object)
                         .map_err(|e| {
                             // Acceptance again on this grasp, for the record.
                             let targets: Vec<hfts::hand::Target> = a
@@ -275,7 +276,7 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                                     normal: *n,
                                 })
                                 .collect();
-                            let v = th.judge_on(&targets, &a.outcome.realisation, &object);
+                            let v = th.judge_on(&targets, &a.outcome.realisation, object);
                             format!(
                                 "{e}; acceptance again: {}, deepest link {:.1} mm, fingertip link {:.1} mm",
                                 v.failure.map_or("passes".to_string(), |f| f.to_string()),

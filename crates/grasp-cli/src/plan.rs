@@ -239,6 +239,8 @@ where
             wanted: a.grasps,
             budget: Duration::from_millis(a.budget_ms),
             seed: a.seed,
+            // The user waits for N grasps, not for the rest of the batch that found them.
+            stop_at_wanted: true,
             ..Default::default()
         },
     )?;

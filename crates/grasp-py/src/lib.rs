@@ -1113,6 +1113,7 @@ where
                 max_attempts: Some(attempts),
                 batch: 4,
                 seed,
+                stop_at_wanted: false,
             },
         )
         .map_err(|e| e.to_string())

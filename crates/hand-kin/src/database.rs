@@ -303,6 +303,7 @@ where
                 max_attempts: Some(params.attempts),
                 batch: 4,
                 seed,
+                stop_at_wanted: false,
             },
         )
         .map_err(|e| format!("{}: {e}", object.display()))?;

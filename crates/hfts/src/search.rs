@@ -13,6 +13,8 @@ use crate::{FingertipHierarchy, FingertipSpace, HftsError};
 use grasp_wrench::sampling::task_rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// How many grasps to look for, and for how long.
@@ -29,6 +31,13 @@ pub struct SearchParams {
     pub batch: usize,
     /// Seed of the attempts' streams.
     pub seed: u64,
+    /// Stop as soon as the attempts so far hold `wanted` accepted grasps: the outcome is then
+    /// attempts `0..=K`, `K` the index of the `wanted`-th accepted one, and attempts of the same
+    /// batch after `K` are not started (those already running are discarded). The attempts
+    /// reported are still the same whatever the thread count; only the wasted work goes (with
+    /// one thread, a batch of 4 whose first attempt is accepted costs one attempt, not four).
+    /// Off by default: callers that use every attempt of a batch (Paper D's trials) keep them.
+    pub stop_at_wanted: bool,
 }
 
 impl Default for SearchParams {
@@ -39,6 +48,7 @@ impl Default for SearchParams {
             max_attempts: None,
             batch: 0,
             seed: 0,
+            stop_at_wanted: false,
         }
     }
 }
@@ -128,21 +138,65 @@ where
     let mut next = 0usize;
     while out.accepted < search.wanted && next < cap && t0.elapsed() < search.budget {
         let end = next.saturating_add(batch).min(cap);
-        let done: Vec<Result<Attempt<H::Config>, HftsError>> = (next..end)
+        // With `stop_at_wanted`: each finished attempt's verdict (by offset in the batch), and
+        // the batch offset past which nothing is needed any more.
+        let need = search.wanted - out.accepted;
+        let verdicts: Mutex<Vec<Option<bool>>> = Mutex::new(vec![None; end - next]);
+        let cut = AtomicUsize::new(usize::MAX);
+        let done: Vec<Option<Result<Attempt<H::Config>, HftsError>>> = (next..end)
             .into_par_iter()
             .map(|k| {
-                let mut pl = Planner::new(space, graph, hand, object, params)?;
-                let mut rng = task_rng(search.seed, k as u64);
-                let outcome = pl.plan(&mut rng)?;
-                Ok(Attempt {
-                    index: k,
-                    outcome,
-                    finished: t0.elapsed(),
-                })
+                if search.stop_at_wanted && k - next > cut.load(Ordering::Acquire) {
+                    return None;
+                }
+                let run = || -> Result<Attempt<H::Config>, HftsError> {
+                    let mut pl = Planner::new(space, graph, hand, object, params)?;
+                    let mut rng = task_rng(search.seed, k as u64);
+                    let outcome = pl.plan(&mut rng)?;
+                    Ok(Attempt {
+                        index: k,
+                        outcome,
+                        finished: t0.elapsed(),
+                    })
+                };
+                let a = run();
+                if search.stop_at_wanted {
+                    match &a {
+                        // The search ends with this error unless an earlier attempt completes
+                        // it first: nothing after it is needed.
+                        Err(_) => {
+                            cut.fetch_min(k - next, Ordering::AcqRel);
+                        }
+                        Ok(at) => {
+                            let mut v = verdicts.lock().unwrap_or_else(|e| e.into_inner());
+                            v[k - next] = Some(at.outcome.accepted);
+                            let mut n = 0;
+                            for (i, x) in v.iter().enumerate() {
+                                match x {
+                                    None => break,
+                                    Some(true) => {
+                                        n += 1;
+                                        if n >= need {
+                                            cut.fetch_min(i, Ordering::AcqRel);
+                                            break;
+                                        }
+                                    }
+                                    Some(false) => {}
+                                }
+                            }
+                        }
+                    }
+                }
+                Some(a)
             })
             .collect();
         next = end;
-        for a in done {
+        let cut = cut.into_inner();
+        for (i, a) in done.into_iter().enumerate() {
+            if search.stop_at_wanted && i > cut {
+                break;
+            }
+            let Some(a) = a else { break };
             let a = a?;
             if a.outcome.accepted {
                 out.accepted += 1;

@@ -742,6 +742,7 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
         max_attempts: Some(40),
         batch: 4,
         seed: 9,
+        stop_at_wanted: false,
     };
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -772,6 +773,33 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
     for a in &one.attempts {
         assert_eq!(a.outcome.rejection(&p).is_none(), a.outcome.accepted);
     }
+    // Stopping at the wanted grasps: the attempts up to the third accepted one, the same on
+    // one and two threads, and a prefix of the batched search's.
+    let early = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                search(
+                    &s,
+                    &g,
+                    &hand,
+                    &(),
+                    p,
+                    &SearchParams {
+                        stop_at_wanted: true,
+                        ..sp
+                    },
+                )
+                .unwrap()
+            })
+    };
+    let (e1, e2) = (early(1), early(2));
+    assert_eq!(key(&e1), key(&e2));
+    assert_eq!(e1.accepted, 3);
+    assert!(e1.attempts.last().unwrap().outcome.accepted);
+    assert_eq!(key(&e1)[..], key(&one)[..e1.attempts.len()]);
     // The attempt cap holds when nothing is accepted soon enough.
     let capped = search(
         &s,

@@ -122,6 +122,8 @@ where
             max_attempts: Some(attempts),
             batch: 8,
             seed,
+            // Every attempt of a batch is a trial of D's execution module.
+            stop_at_wanted: false,
         },
     )?;
     let mut v = Vec::with_capacity(out.attempts.len());
