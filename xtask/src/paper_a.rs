@@ -960,6 +960,20 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         full += 1;
     }
     let ours_full = t1.elapsed().as_secs_f64() / (full * ws.len()) as f64;
+    // The full hull for every set (how Q̃µ was computed before the shadow construction).
+    let mut hull = grasp_wrench::hull::HullWorkspace::new();
+    let t2 = Instant::now();
+    let mut whole = 0usize;
+    while t2.elapsed().as_secs_f64() < 0.5 || whole == 0 {
+        for w in &ws {
+            sink += hull
+                .compute(w.points(), 6, w.scale())
+                .map(|_| hull.min_offset())
+                .unwrap_or(0.0);
+        }
+        whole += 1;
+    }
+    let ours_whole = t2.elapsed().as_secs_f64() / (whole * ws.len()) as f64;
     std::hint::black_box(sink);
     let script = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../crates/grasp-wrench/tests/qhull_reference.py");
@@ -979,9 +993,14 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
             "1".into(),
         ],
         vec![
-            "ours, full hull (Q̃µ and verdict)".into(),
+            "ours, Q̃µ and verdict (separated sets: the shadow of the visible facets; others: the full hull)".into(),
             format!("{} µs", f(ours_full * 1e6, 2)),
             f(ours_full / ours, 1),
+        ],
+        vec![
+            "ours, the full hull for every set (the Q̃µ path before the shadow)".into(),
+            format!("{} µs", f(ours_whole * 1e6, 2)),
+            f(ours_whole / ours, 1),
         ],
     ];
     match scipy {
@@ -1001,9 +1020,11 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
     }
     rep.table(&["method", "time per evaluation", "× ours"], &rows);
     rep.set("speed/ours_us", ours * 1e6);
+    rep.set("speed/q_signed_us", ours_full * 1e6);
+    rep.set("speed/q_signed_whole_hull_us", ours_whole * 1e6);
     rep.data.insert(
         "speed".into(),
-        json!({"ours_s": ours, "ours_full_s": ours_full, "scipy_s": scipy}),
+        json!({"ours_s": ours, "ours_full_s": ours_full, "ours_whole_hull_s": ours_whole, "scipy_s": scipy}),
     );
     Ok(())
 }
