@@ -38,6 +38,9 @@ const NEAR: f64 = 0.004;
 /// the nearest sample instead.
 const EXACT_WITHIN: f64 = 0.02;
 
+/// Most candidates a lattice sub-block scans directly; beyond, one k-d query per point.
+const MAX_CANDIDATES: usize = 1500;
+
 /// The sample distance on a regular lattice, filled a block at a time on first use (blocks are
 /// `OnceLock`s: threads share them, and every value is a pure function of the lattice point,
 /// so results do not depend on who filled a block).
@@ -383,12 +386,15 @@ impl ObjectModel {
 
     /// The (B + 1)³ lattice values of a near block: [`ObjectModel::sample_distance`] at each
     /// lattice point, with the nearest samples found a sub-block at a time. For each of the
-    /// block's 3 × 3 × 3 sub-blocks (3³ lattice points each) one k-d query at its centre `c` (nearest distance `r`)
-    /// bounds every lattice point's nearest sample to the ball of radius `r + 2h` around `c`
-    /// (`h` the sub-block's half-diagonal); one range query collects those samples and each
-    /// lattice point takes the nearest of them, in the tree's own f32 arithmetic. Same values as
-    /// one k-d query per point (up to exact f32 ties between two samples), about a tenth of the
-    /// time near the surface; sub-blocks with too many candidates query the tree per point.
+    /// block's 3 × 3 × 3 sub-blocks (3³ lattice points each) one k-d query at its centre `c`
+    /// (nearest distance `r`) bounds every lattice point's nearest sample to the ball of radius
+    /// `r + 2h` around `c` (`h` the sub-block's half-diagonal); one range query collects those
+    /// samples and each lattice point takes the nearest of them, in the tree's own f32
+    /// arithmetic. Same values as one k-d query per point (up to exact f32 ties between two
+    /// samples; none on the test ellipsoid's 177,876 lattice values); the whole preparation with
+    /// 6·10⁴ samples takes a quarter to a third less time than with one query per point;
+    /// sub-blocks with more than [`MAX_CANDIDATES`]
+    /// candidates query the tree per point.
     fn fill_near(&self, b: [usize; 3]) -> Vec<f32> {
         let f = &self.field;
         let n = B + 1;
@@ -406,26 +412,28 @@ impl ObjectModel {
             [d.x as f32, d.y as f32, d.z as f32]
         };
         // Lattice indices per axis in thirds (B = 8: 0..=2, 3..=5, 6..=8): 27 sub-blocks of
-        // 3³ points, 2 cells across.
-        let halves = [(0, B / 2), (B / 2 + 1, B)];
+        // 3³ points, 2 cells across (measured against halves and other candidate caps: the
+        // smaller balls pay for the extra range queries).
+        let thirds = [(0, 2), (3, 5), (6, B)];
         // The candidates as separate coordinate arrays, so that the distance loop vectorises.
         let (mut ids, mut xs, mut ys, mut zs) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         let mut dist = Vec::new();
-        for hx in halves {
-            for hy in halves {
-                for hz in halves {
+        for hx in thirds {
+            for hy in thirds {
+                for hz in thirds {
                     let lo = lattice(hx.0, hy.0, hz.0);
                     let hi = lattice(hx.1, hy.1, hz.1);
                     let c = (lo + hi) / 2.0;
                     let h = (hi - lo).norm() / 2.0;
-                    let npts = (hx.1 - hx.0 + 1) * (hy.1 - hy.0 + 1) * (hz.1 - hz.0 + 1);
                     let nn = self.tree.nearest_one::<SquaredEuclidean>(&rel(&c));
                     // Generous in f32 terms (coordinates are relative to the samples' centroid).
                     let radius = (nn.distance as f64).sqrt() + 2.0 * h + 1e-5;
                     let found = self
                         .tree
                         .within_unsorted::<SquaredEuclidean>(&rel(&c), (radius * radius) as f32);
-                    let brute = found.len() <= 16 * npts;
+                    // A candidate costs a few vectorised flops per point, a k-d query about a
+                    // thousand candidates' worth.
+                    let brute = found.len() <= MAX_CANDIDATES;
                     ids.clear();
                     xs.clear();
                     ys.clear();
