@@ -940,41 +940,29 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
         .iter()
         .map(|g| WrenchSpace::from_grasp(g, &p))
         .collect::<Result<_, _>>()?;
+    // Seconds per evaluation of `eval` over the sets, repeated for at least half a second.
+    let per_eval = |eval: &mut dyn FnMut(&WrenchSpace) -> f64| {
+        let t = Instant::now();
+        let (mut reps, mut sink) = (0usize, 0.0);
+        while t.elapsed().as_secs_f64() < 0.5 || reps == 0 {
+            for w in &ws {
+                sink += eval(w);
+            }
+            reps += 1;
+        }
+        std::hint::black_box(sink);
+        t.elapsed().as_secs_f64() / (reps * ws.len()) as f64
+    };
     let mut ev = Evaluator::new();
-    let mut reps = 0usize;
-    let t0 = Instant::now();
-    let mut sink = 0.0;
-    while t0.elapsed().as_secs_f64() < 0.5 || reps == 0 {
-        for w in &ws {
-            sink += ev.q_of(w);
-        }
-        reps += 1;
-    }
-    let ours = t0.elapsed().as_secs_f64() / (reps * ws.len()) as f64;
-    let t1 = Instant::now();
-    let mut full = 0usize;
-    while t1.elapsed().as_secs_f64() < 0.5 || full == 0 {
-        for w in &ws {
-            sink += ev.analyse_of(w).q_signed;
-        }
-        full += 1;
-    }
-    let ours_full = t1.elapsed().as_secs_f64() / (full * ws.len()) as f64;
+    let ours = per_eval(&mut |w| ev.q_of(w));
+    let ours_full = per_eval(&mut |w| ev.analyse_of(w).q_signed);
     // The full hull for every set (how Q̃µ was computed before the shadow construction).
     let mut hull = grasp_wrench::hull::HullWorkspace::new();
-    let t2 = Instant::now();
-    let mut whole = 0usize;
-    while t2.elapsed().as_secs_f64() < 0.5 || whole == 0 {
-        for w in &ws {
-            sink += hull
-                .compute(w.points(), 6, w.scale())
-                .map(|_| hull.min_offset())
-                .unwrap_or(0.0);
-        }
-        whole += 1;
-    }
-    let ours_whole = t2.elapsed().as_secs_f64() / (whole * ws.len()) as f64;
-    std::hint::black_box(sink);
+    let ours_whole = per_eval(&mut |w| {
+        hull.compute(w.points(), 6, w.scale())
+            .map(|_| hull.min_offset())
+            .unwrap_or(0.0)
+    });
     let script = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../crates/grasp-wrench/tests/qhull_reference.py");
     let input: String = ws

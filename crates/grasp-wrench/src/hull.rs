@@ -209,13 +209,16 @@ impl HullWorkspace {
     /// [`Self::facets`] and [`Self::min_facet`] describe the visible facets only.
     ///
     /// Returns [`HullError::Flat`] when the points do not span R^`dim` (the caller then uses
-    /// the flat-set definition), and a value `≥ 0` only if the origin was not in fact outside.
+    /// the flat-set definition), and `Ok(None)` when the origin is not outside after all: then
+    /// no facet is visible, or the minimum found is not a supporting hyperplane of the points
+    /// with the origin beyond it (the construction assumes a separated origin; this check makes
+    /// a wrong assumption an answer, not a wrong value).
     pub fn min_offset_outside(
         &mut self,
         pts: &[Pt],
         dim: usize,
         scale: f64,
-    ) -> Result<f64, HullError> {
+    ) -> Result<Option<f64>, HullError> {
         if !(2..=MAX_DIM).contains(&dim) || pts.len() + 1 >= u16::MAX as usize {
             return Err(HullError::BadInput {
                 dim,
@@ -247,7 +250,17 @@ impl HullWorkspace {
         self.shadow = false;
         self.ext = ext;
         r?;
-        Ok(self.min_offset())
+        let Some((_, normal, offset)) = self.min_facet() else {
+            return Ok(None);
+        };
+        let support = pts
+            .iter()
+            .map(|p| (0..dim).map(|k| normal[k] * p[k]).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !(offset < 0.0 && support <= offset + 10.0 * self.eps) {
+            return Ok(None);
+        }
+        Ok(Some(offset))
     }
 
     fn min_offset_if_inside_inner(

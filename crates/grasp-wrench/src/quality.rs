@@ -178,10 +178,6 @@ impl ActiveFacet {
         self.normal_with(w, 1)
     }
 
-    fn normal_from(&self, pts: &[Pt]) -> Option<[f64; MAX_DIM]> {
-        self.normal_in_points(pts, scale_of(pts).max(f64::MIN_POSITIVE), 2)
-    }
-
     fn normal_with(&self, w: &WrenchSpace, passes: usize) -> Option<[f64; MAX_DIM]> {
         self.normal_in_points(w.points(), w.scale().max(f64::MIN_POSITIVE), passes)
     }
@@ -313,8 +309,7 @@ fn canonical_facet(points: &[Pt], facet: ActiveFacet, offset: f64, scale: f64) -
         verts,
         normal: facet.normal,
     };
-    // The wrench space of these points, for the normal through the chosen vertices.
-    match candidate.normal_from(points) {
+    match candidate.normal_in_points(points, scale, 2) {
         Some(normal) => ActiveFacet { verts, normal },
         None => facet,
     }
@@ -583,12 +578,10 @@ fn signed_given(
 ) -> (f64, usize) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
     if verdict == MinNorm::Separated && points.len() > MAX_DIM {
-        if let Ok(v) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+        if let Ok(Some(v)) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
             h.min_offset_outside(p, MAX_DIM, scale)
         }) {
-            if v < 0.0 {
-                return (v, MAX_DIM);
-            }
+            return (v, MAX_DIM);
         }
     }
     signed_in(points, MAX_DIM, scale, hull, proj, jog)

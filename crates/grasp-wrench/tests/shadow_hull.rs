@@ -2,11 +2,12 @@
 //! wrench sets whose origin the minimum-norm walk separates, the same minimum offset and the
 //! same minimising facet; and the evaluator's `Q̃` and verdicts unchanged by it.
 
+use grasp_wrench::ascent::grasp_at;
 use grasp_wrench::closure::{MinNorm, min_norm_point};
 use grasp_wrench::hull::HullWorkspace;
 use grasp_wrench::sampling::{sample_generic_set, task_rng};
-use grasp_wrench::surface::{ParametricSurface, StarSurface, sample_uniform};
-use grasp_wrench::{Contact, Grasp, QualityParams, WrenchSpace};
+use grasp_wrench::surface::{StarSurface, sample_uniform};
+use grasp_wrench::{Evaluator, QualityParams, WrenchSpace};
 
 fn check(ws: &WrenchSpace, full: &mut HullWorkspace, shadow: &mut HullWorkspace) -> bool {
     let pts = ws.points();
@@ -19,7 +20,10 @@ fn check(ws: &WrenchSpace, full: &mut HullWorkspace, shadow: &mut HullWorkspace)
         assert!(shadow.min_offset_outside(pts, 6, scale).is_err());
         return false;
     }
-    let v = shadow.min_offset_outside(pts, 6, scale).unwrap();
+    let v = shadow
+        .min_offset_outside(pts, 6, scale)
+        .unwrap()
+        .expect("a separated origin sees a facet");
     let want = full.min_offset();
     assert!(
         (v - want).abs() <= 1e-12 * scale,
@@ -109,14 +113,7 @@ fn shadow_matches_full_hull_on_surface_grasps() {
     for mu in [0.2, 0.5, 1.0] {
         let p = QualityParams::with_mu(mu);
         for t in uv.chunks(3) {
-            let contacts = t
-                .iter()
-                .map(|&c| {
-                    let (x, n) = s.eval(c);
-                    Contact::new(x, n)
-                })
-                .collect();
-            let g = Grasp::new(contacts, s.centre_of_mass());
+            let g = grasp_at(&s, t);
             let ws = WrenchSpace::from_grasp(&g, &p).unwrap();
             tested += check(&ws, &mut full, &mut shadow) as usize;
         }
@@ -139,4 +136,23 @@ fn flat_sets_are_refused() {
         })
         .collect();
     assert!(h.min_offset_outside(&pts, 6, 1.0).is_err());
+}
+
+#[test]
+fn an_origin_inside_is_reported_not_computed() {
+    // Force-closed sets: the origin is inside, the shadow's assumption fails, and the answer
+    // says so instead of returning a value.
+    let p = QualityParams::with_mu(0.5);
+    let mut ev = Evaluator::new();
+    let mut h = HullWorkspace::new();
+    let mut tested = 0;
+    for g in sample_generic_set(3, 3000, 3, 2.0) {
+        if ev.q(&g, &p).unwrap() <= 0.0 {
+            continue;
+        }
+        let w = WrenchSpace::from_grasp(&g, &p).unwrap();
+        assert_eq!(h.min_offset_outside(w.points(), 6, w.scale()), Ok(None));
+        tested += 1;
+    }
+    assert!(tested >= 10, "only {tested} force-closed sets");
 }
