@@ -39,6 +39,10 @@ pub struct MatrixHand {
     pub hand: String,
 }
 
+fn default_screen() -> usize {
+    hand_kin::reach::DEFAULT_SCREENING
+}
+
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Config {
@@ -54,6 +58,10 @@ pub struct Config {
     /// Points sampled from each mesh (as `grasp plan --points`).
     pub points: usize,
     pub starts: usize,
+    /// Stored configurations ranked by their start cost before the `starts` best are optimised
+    /// (`TableHand::with_screening`, as `grasp plan --screen`).
+    #[serde(default = "default_screen")]
+    pub screen: usize,
     /// The planner's bound on the reachability residual (E: 0.05).
     pub max_residual: f64,
     pub hands: Vec<MatrixHand>,
@@ -187,6 +195,7 @@ fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Opti
     let build_s = t.elapsed().as_secs_f64();
     let th = th
         .with_alternatives(cfg.starts)
+        .with_screening(cfg.screen)
         .with_accept_params(AcceptParams::default())?;
     Ok(Some(LoadedHand {
         label: h.label.clone(),

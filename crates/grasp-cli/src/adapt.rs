@@ -118,7 +118,7 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         hand,
         a.table.table.as_deref(),
         (a.table.samples, a.seed, a.table.no_cache),
-        8,
+        (8, hand_kin::reach::DEFAULT_SCREENING),
         AcceptParams {
             mu: sim.friction,
             ..Default::default()

@@ -63,6 +63,10 @@ pub struct BatchArgs {
     /// Stored configurations each realisation starts from.
     #[arg(long, default_value_t = 8)]
     starts: usize,
+    /// Stored configurations ranked by their start cost before the `--starts` best are
+    /// optimised (as `grasp plan --screen`).
+    #[arg(long, default_value_t = hand_kin::reach::DEFAULT_SCREENING)]
+    screen: usize,
     /// Top-down partitioning threshold Tp.
     #[arg(long, default_value_t = 10)]
     tp: usize,
@@ -99,7 +103,7 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
         hand,
         a.table.table.as_deref(),
         (a.table.samples, a.seed, a.table.no_cache),
-        a.starts,
+        (a.starts, a.screen),
         AcceptParams {
             mu: a.mu,
             ..Default::default()

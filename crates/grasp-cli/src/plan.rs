@@ -63,6 +63,11 @@ pub struct PlanArgs {
     /// next-nearest) until one is executable; 1 is the paper's single realisation.
     #[arg(long, default_value_t = 8)]
     starts: usize,
+    /// Stored configurations (the table's answer and the next-nearest) ranked by where their
+    /// realisation would start (pads off their contacts, links inside the object) before the
+    /// `--starts` best are optimised; 0 tries them in code order.
+    #[arg(long, default_value_t = hand_kin::reach::DEFAULT_SCREENING)]
+    screen: usize,
     /// Largest reachability residual R a planned grasp may keep (E's bound is 0.05). The
     /// realisation and the acceptance test decide executability; a looser bound realises more
     /// of the planner's grasps (E-fig13 at quick size: equal or higher success with 0.15 on
@@ -198,7 +203,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 hand,
                 a.table.table.as_deref(),
                 (a.table.samples, a.seed, a.table.no_cache),
-                a.starts,
+                (a.starts, a.screen),
                 accept,
             )?;
             plan_with(&a, &th, th.hand(), &input)
@@ -324,13 +329,14 @@ where
 }
 
 /// The hand's table: `table` if given, else the user's cache (built once with a progress bar;
-/// `no_cache` samples it in memory), with `starts` realisation starts and `accept`.
+/// `no_cache` samples it in memory), with `starts` realisation starts ranked among `screen`
+/// stored configurations, and `accept`.
 pub(crate) fn load_table(
     command: &str,
     hand: Hand,
     table: Option<&std::path::Path>,
     (samples, seed, no_cache): (usize, u64, bool),
-    starts: usize,
+    (starts, screen): (usize, usize),
     accept: AcceptParams,
 ) -> Result<TableHand> {
     let th = match table {
@@ -376,7 +382,10 @@ pub(crate) fn load_table(
             th
         }
     };
-    Ok(th.with_alternatives(starts).with_accept_params(accept)?)
+    Ok(th
+        .with_alternatives(starts)
+        .with_screening(screen)
+        .with_accept_params(accept)?)
 }
 
 /// The fingertip space of `cloud` for pads of `radius` and its top-down hierarchy (`tp`, `seed`).

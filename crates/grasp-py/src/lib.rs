@@ -777,7 +777,7 @@ struct HandPlanner {
 #[pymethods]
 impl HandPlanner {
     #[new]
-    #[pyo3(signature = (urdf, description, mu=0.5, samples=200_000, seed=0, cache=true, table=None, starts=8))]
+    #[pyo3(signature = (urdf, description, mu=0.5, samples=200_000, seed=0, cache=true, table=None, starts=8, screen=32))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -789,6 +789,7 @@ impl HandPlanner {
         cache: bool,
         table: Option<&str>,
         starts: usize,
+        screen: usize,
     ) -> PyResult<Self> {
         let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
         let th = py.detach(
@@ -816,6 +817,7 @@ impl HandPlanner {
                     }
                 };
                 th.with_alternatives(starts)
+                    .with_screening(screen)
                     .with_accept_params(hand_kin::realise::AcceptParams {
                         mu,
                         ..Default::default()

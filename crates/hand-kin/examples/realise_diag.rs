@@ -45,6 +45,29 @@ fn main() {
             },
         ),
         (
+            "appr 15/2",
+            RealiseParams {
+                approach: 0.015,
+                approach_steps: 2,
+                ..Default::default()
+            },
+        ),
+        (
+            "appr 30/3",
+            RealiseParams {
+                approach: 0.03,
+                approach_steps: 3,
+                ..Default::default()
+            },
+        ),
+        (
+            "no normals",
+            RealiseParams {
+                normal_weight: 0.0,
+                ..Default::default()
+            },
+        ),
+        (
             "pen 0.5",
             RealiseParams {
                 penetration_weight: 0.5,
@@ -123,7 +146,7 @@ fn main() {
             }
         }
         // From the no-penetration result, the penetration term switched on in stages.
-        for (name, r) in [("staged 0.5", &realisers[2]), ("staged 4", &realisers[0])] {
+        for (name, r) in [("staged 0.5", &realisers[5]), ("staged 4", &realisers[0])] {
             let (x, v) = run(r, &staged);
             print!(
                 " | {name}: {:?} mm, {}",

@@ -16,12 +16,23 @@
 //! - a weak pull of the joints toward the start configuration (`regularisation` metres per
 //!   radian), which keeps the solution near the table's self-collision-free sample.
 //!
+//! **Approach.** The pads do not go onto the contacts at once: the problem is first solved with
+//! every target moved `approach` (15 mm) out along its contact normal and the pads hovering
+//! that far over the surface (the height term asks for the offset), then in `approach_steps`
+//! (2) equal steps down to the contacts, each stage warm-started from the last (at most
+//! `approach_iterations` iterations off the surface, `iterations` on it) — the hand
+//! approaching and closing as an executed grasp does. Started on the contacts, links that the
+//! rigid fit puts inside the object are pushed out along the surface normal of the *nearest*
+//! surface sample, which deep inside can point through the object; hovering, they start
+//! shallower.
+//!
 //! Joint limits are bounds: every step is projected onto them. The object enters through
 //! [`ObjectModel::local_distance`] (a tangent-plane distance to the nearest of dense surface
 //! samples; gradients are the sample normals). The start is the table's configuration with the
 //! fingers no grasp fingertip uses set to the least-penetrating of three postures (straight,
 //! flexed, extended) and the base pose from the least-squares rigid fit of the pads onto the
-//! contacts.
+//! contacts (at the first stage's offset). [`Realiser::start_cost`] is that start's objective: it
+//! ranks candidate starts before any is optimised (see `TableHand::with_screening`).
 //!
 //! Simplifications, said plainly: self-collision is not a term of the objective — it is tested
 //! in acceptance (exactly, with parry), and the regularisation keeps solutions near the
@@ -68,6 +79,16 @@ pub struct RealiseParams {
     pub regularisation: f64,
     /// Spacing of the link surface samples of the penetration term.
     pub spacing: f64,
+    /// Approach: the pads are first placed this far out along the contacts' normals (the
+    /// hand hovering off the object), then moved in over `approach_steps` stages to the
+    /// contacts, each stage warm-started from the last. 0 places them on the contacts at once.
+    pub approach: f64,
+    /// Stages of the approach with the pads off the surface (the last stage, on the contacts,
+    /// comes after them).
+    pub approach_steps: usize,
+    /// Levenberg–Marquardt iterations at most in each stage off the surface (the last stage has
+    /// `iterations`).
+    pub approach_iterations: usize,
 }
 
 impl Default for RealiseParams {
@@ -81,6 +102,13 @@ impl Default for RealiseParams {
             tip_allowance: 0.001,
             regularisation: 0.002,
             spacing: 0.004,
+            // Matrix at quick size over all 19 objects (the commit's note): 97 → 100 cells with
+            // a grasp with the approach alone, 105 with the approach and start screening.
+            approach: 0.015,
+            approach_steps: 2,
+            // Capped at 10 the hover stages cost less, but the widened quick matrix found 103
+            // cells instead of 105 (the Shadow 3 of 19 instead of 5).
+            approach_iterations: 30,
         }
     }
 }
@@ -95,6 +123,7 @@ impl RealiseParams {
             ("clearance", self.clearance),
             ("tip_allowance", self.tip_allowance),
             ("regularisation", self.regularisation),
+            ("approach", self.approach),
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -110,6 +139,20 @@ impl RealiseParams {
         }
         if self.iterations == 0 {
             return Err(HandError::param("iterations", 0, "must be at least 1"));
+        }
+        if self.approach > 0.0 && self.approach_steps == 0 {
+            return Err(HandError::param(
+                "approach_steps",
+                0,
+                "must be at least 1 when approach > 0",
+            ));
+        }
+        if self.approach > 0.0 && self.approach_iterations == 0 {
+            return Err(HandError::param(
+                "approach_iterations",
+                0,
+                "must be at least 1 when approach > 0",
+            ));
         }
         Ok(())
     }
@@ -505,14 +548,16 @@ impl Realiser {
         }
     }
 
-    /// The objective at (`q`, `pose`) after `hand.forward_unchecked(q, ws)`; with `normal`, its
-    /// Gauss–Newton normal equations too.
+    /// The objective at (`q`, `pose`) after `hand.forward_unchecked(q, ws)` for pads meant to
+    /// hover `offset` over the surface at `targets` (0: on it); with `normal`, its Gauss–Newton
+    /// normal equations too.
     #[allow(clippy::too_many_arguments)]
     fn objective(
         &self,
         hand: &Hand,
         object: &ObjectModel,
         targets: &[Target],
+        offset: f64,
         q0: &[f64],
         q: &[f64],
         pose: &Isometry3<f64>,
@@ -558,7 +603,7 @@ impl Realiser {
             if p.height_weight > 0.0 {
                 let (d, n) = object.pad_distance(&pw);
                 let gw = n * p.height_weight;
-                emit(&mut normal, p.height_weight * d, &|row| {
+                emit(&mut normal, p.height_weight * (d - offset), &|row| {
                     self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row)
                 });
             }
@@ -607,92 +652,42 @@ impl Realiser {
         cost
     }
 
-    /// Realises a grasp of `targets` (outward normals, object frame) from joint values `start`:
-    /// the bounded Levenberg–Marquardt problem of the module docs.
-    pub fn realise(
+    /// Levenberg–Marquardt from (`q`, `pose`, `ws` at `q`) on the objective for `targets`
+    /// hovered at `offset`, at most `budget` iterations; leaves the result in
+    /// (`q`, `pose`, `ws`) and returns its objective and the iterations run.
+    #[allow(clippy::too_many_arguments)]
+    fn descend(
         &self,
         hand: &Hand,
         object: &ObjectModel,
         targets: &[Target],
-        start: &[f64],
-    ) -> Result<Realised, HandError> {
-        let m = hand.grasp.len();
+        offset: f64,
+        q0: &[f64],
+        centre: &Vector3,
+        q: &mut Vec<f64>,
+        pose: &mut Isometry3<f64>,
+        ws: &mut Workspace,
+        budget: usize,
+    ) -> (f64, usize) {
         let n = hand.dof_count();
-        if targets.len() != m || start.len() != n {
-            return Err(HandError::BadJoints(format!(
-                "{} targets and {} joints for a hand with {m} grasp fingertips and {n} DOFs",
-                targets.len(),
-                start.len(),
-            )));
-        }
-        if let Some(k) = targets.iter().position(|t| {
-            !(t.position
-                .iter()
-                .chain(t.normal.iter())
-                .all(|x| x.is_finite())
-                && (t.normal.norm() - 1.0).abs() < 1e-3)
-        }) {
-            return Err(HandError::BadJoints(format!(
-                "contact {k} is not finite or its normal is not a unit vector"
-            )));
-        }
-        if let Some(d) = start.iter().position(|x| !x.is_finite()) {
-            return Err(HandError::BadJoints(format!(
-                "start joint {d} is not finite"
-            )));
-        }
-        let mut q = start.to_vec();
-        hand.clamp(&mut q);
-        let mut ws = hand.workspace();
-        let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-        let centre = goal.iter().sum::<Vector3>() / m as f64;
-        let fit = |ws: &Workspace| -> Isometry3<f64> {
-            let tips: Vec<Vector3> = hand
-                .grasp
-                .iter()
-                .map(|&t| hand.tip(t, ws).position)
-                .collect();
-            hfts::hand::rigid_fit(&tips, &goal)
-        };
-        // Idle fingers: the least-penetrating of straight, flexed, extended.
-        if !self.idle.is_empty() {
-            let postures: [fn(&crate::model::Dof) -> f64; 3] =
-                [|d| 0.0f64.clamp(d.lower, d.upper), |d| d.upper, |d| d.lower];
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            for posture in postures {
-                let mut qq = q.clone();
-                for &d in &self.idle {
-                    qq[d] = posture(&hand.kin.dofs[d]);
-                }
-                hand.forward_unchecked(&qq, &mut ws);
-                let pose = fit(&ws);
-                let c = self.objective(hand, object, targets, &qq, &qq, &pose, &centre, &ws, None);
-                if best.as_ref().is_none_or(|(b, _)| c < *b) {
-                    best = Some((c, qq));
-                }
-            }
-            q = best.expect("three postures").1;
-        }
-        let q0 = q.clone();
-        hand.forward_unchecked(&q, &mut ws);
-        let mut pose = fit(&ws);
         let dim = 6 + n;
         let mut nm = Normal::new(dim);
         let mut cost = self.objective(
             hand,
             object,
             targets,
-            &q0,
-            &q,
-            &pose,
-            &centre,
-            &ws,
+            offset,
+            q0,
+            q,
+            pose,
+            centre,
+            ws,
             Some(&mut nm),
         );
         let mut lambda = 1e-3;
         let mut iterations = 0;
         let mut trial_ws = hand.workspace();
-        while iterations < self.params.iterations && cost > 1e-14 {
+        while iterations < budget && cost > 1e-14 {
             iterations += 1;
             // Symmetrise (only the upper triangle was accumulated).
             for i in 0..dim {
@@ -719,28 +714,30 @@ impl Realiser {
                 let w = nalgebra::Vector3::new(step[3], step[4], step[5]);
                 let rot = UnitQuaternion::from_scaled_axis(w);
                 let v = nalgebra::Vector3::new(step[0], step[1], step[2]);
-                let pt = Translation3::from(centre + v) * rot * Translation3::from(-centre) * pose;
+                let pt =
+                    Translation3::from(*centre + v) * rot * Translation3::from(-centre) * *pose;
                 hand.forward_unchecked(&qt, &mut trial_ws);
                 let ct = self.objective(
-                    hand, object, targets, &q0, &qt, &pt, &centre, &trial_ws, None,
+                    hand, object, targets, offset, q0, &qt, &pt, centre, &trial_ws, None,
                 );
                 if ct < cost {
                     // Converged when a step gains less than 1 % of the objective (or (10 µm)²):
                     // the soft normal and regularisation terms otherwise keep it crawling
                     // for the full iteration budget with the pads already in place.
                     let small = cost - ct < 1e-10f64.max(1e-2 * cost) || step.norm() < 1e-9;
-                    q = qt;
-                    pose = pt;
-                    std::mem::swap(&mut ws, &mut trial_ws);
+                    *q = qt;
+                    *pose = pt;
+                    std::mem::swap(ws, &mut trial_ws);
                     cost = self.objective(
                         hand,
                         object,
                         targets,
-                        &q0,
-                        &q,
-                        &pose,
-                        &centre,
-                        &ws,
+                        offset,
+                        q0,
+                        q,
+                        pose,
+                        centre,
+                        ws,
                         Some(&mut nm),
                     );
                     lambda = (lambda / 3.0).max(1e-9);
@@ -752,6 +749,171 @@ impl Realiser {
             if !improved {
                 break;
             }
+        }
+        (cost, iterations)
+    }
+
+    /// The pads' heights over their contacts, stage by stage: `approach` down to 0 in
+    /// `approach_steps` equal steps, then 0; just 0 without an approach.
+    fn approach_offsets(&self) -> Vec<f64> {
+        let p = &self.params;
+        if p.approach > 0.0 {
+            let k = p.approach_steps;
+            (0..=k)
+                .map(|i| p.approach * (k - i) as f64 / k as f64)
+                .collect()
+        } else {
+            vec![0.0]
+        }
+    }
+
+    /// Checks a realisation's input: one target per grasp fingertip (finite, unit normals) and
+    /// one finite value per DOF.
+    fn check_input(&self, hand: &Hand, targets: &[Target], start: &[f64]) -> Result<(), HandError> {
+        let m = hand.grasp.len();
+        let n = hand.dof_count();
+        if targets.len() != m || start.len() != n {
+            return Err(HandError::BadJoints(format!(
+                "{} targets and {} joints for a hand with {m} grasp fingertips and {n} DOFs",
+                targets.len(),
+                start.len(),
+            )));
+        }
+        if let Some(k) = targets.iter().position(|t| {
+            !(t.position
+                .iter()
+                .chain(t.normal.iter())
+                .all(|x| x.is_finite())
+                && (t.normal.norm() - 1.0).abs() < 1e-3)
+        }) {
+            return Err(HandError::BadJoints(format!(
+                "contact {k} is not finite or its normal is not a unit vector"
+            )));
+        }
+        if let Some(d) = start.iter().position(|x| !x.is_finite()) {
+            return Err(HandError::BadJoints(format!(
+                "start joint {d} is not finite"
+            )));
+        }
+        Ok(())
+    }
+
+    /// The start of the optimisation from joint values `start` (checked): the joints clamped,
+    /// the idle fingers in the least-penetrating of straight, flexed and extended, the base
+    /// pose from the rigid fit of the pads onto the contacts; with the objective there. Leaves
+    /// `ws` at the returned joints.
+    #[allow(clippy::too_many_arguments)]
+    fn start_from(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        offset: f64,
+        start: &[f64],
+        centre: &Vector3,
+        ws: &mut Workspace,
+    ) -> (Vec<f64>, Isometry3<f64>, f64) {
+        let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+        let fit = |ws: &Workspace| -> Isometry3<f64> {
+            let tips: Vec<Vector3> = hand
+                .grasp
+                .iter()
+                .map(|&t| hand.tip(t, ws).position)
+                .collect();
+            hfts::hand::rigid_fit(&tips, &goal)
+        };
+        let mut q = start.to_vec();
+        hand.clamp(&mut q);
+        let postures: &[fn(&crate::model::Dof) -> f64] = if self.idle.is_empty() {
+            &[]
+        } else {
+            &[|d| 0.0f64.clamp(d.lower, d.upper), |d| d.upper, |d| d.lower]
+        };
+        let mut best: Option<(f64, Vec<f64>, Isometry3<f64>)> = None;
+        for posture in postures {
+            let mut qq = q.clone();
+            for &d in &self.idle {
+                qq[d] = posture(&hand.kin.dofs[d]);
+            }
+            hand.forward_unchecked(&qq, ws);
+            let pose = fit(ws);
+            let c = self.objective(
+                hand, object, targets, offset, &qq, &qq, &pose, centre, ws, None,
+            );
+            if best.as_ref().is_none_or(|(b, _, _)| c < *b) {
+                best = Some((c, qq, pose));
+            }
+        }
+        match best {
+            Some((c, qq, pose)) => {
+                hand.forward_unchecked(&qq, ws);
+                (qq, pose, c)
+            }
+            None => {
+                hand.forward_unchecked(&q, ws);
+                let pose = fit(ws);
+                let c = self.objective(
+                    hand, object, targets, offset, &q, &q, &pose, centre, ws, None,
+                );
+                (q, pose, c)
+            }
+        }
+    }
+
+    /// The objective where a realisation from joint values `start` would begin (idle fingers
+    /// placed, base pose fitted; see [`Realiser::realise`]): how far the pads are from their
+    /// contacts and off the surface, how their normals differ, and how deep the links start in
+    /// the object. Costs one evaluation per idle-finger posture, a small fraction of a
+    /// realisation: it ranks candidate starts before any is optimised.
+    pub fn start_cost(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        start: &[f64],
+    ) -> Result<f64, HandError> {
+        self.check_input(hand, targets, start)?;
+        let centre = targets.iter().map(|t| t.position).sum::<Vector3>() / targets.len() as f64;
+        let mut ws = hand.workspace();
+        let offset = self.approach_offsets()[0];
+        let first = shifted(targets, offset);
+        Ok(self
+            .start_from(hand, object, &first, offset, start, &centre, &mut ws)
+            .2)
+    }
+
+    /// Realises a grasp of `targets` (outward normals, object frame) from joint values `start`:
+    /// the bounded Levenberg–Marquardt problem of the module docs.
+    pub fn realise(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        start: &[f64],
+    ) -> Result<Realised, HandError> {
+        self.check_input(hand, targets, start)?;
+        let m = hand.grasp.len();
+        let mut ws = hand.workspace();
+        let centre = targets.iter().map(|t| t.position).sum::<Vector3>() / m as f64;
+        let offsets = self.approach_offsets();
+        let first = shifted(targets, offsets[0]);
+        let (mut q, mut pose, _) =
+            self.start_from(hand, object, &first, offsets[0], start, &centre, &mut ws);
+        let q0 = q.clone();
+        let mut cost = 0.0;
+        let mut iterations = 0;
+        for &offset in &offsets {
+            let stage = shifted(targets, offset);
+            let budget = if offset > 0.0 {
+                self.params.approach_iterations
+            } else {
+                self.params.iterations
+            };
+            let (c, it) = self.descend(
+                hand, object, &stage, offset, &q0, &centre, &mut q, &mut pose, &mut ws, budget,
+            );
+            cost = c;
+            iterations += it;
         }
         let fingertips: Vec<Vector3> = hand
             .grasp
@@ -975,4 +1137,15 @@ impl Realiser {
             }),
         }
     }
+}
+
+/// `targets` moved `offset` out along their normals.
+fn shifted(targets: &[Target], offset: f64) -> Vec<Target> {
+    targets
+        .iter()
+        .map(|t| Target {
+            position: t.position + t.normal * offset,
+            normal: t.normal,
+        })
+        .collect()
 }

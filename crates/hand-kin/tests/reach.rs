@@ -564,3 +564,101 @@ fn pads_near_their_contacts_on_the_surface_retarget_the_grasp() {
         .is_err()
     );
 }
+
+/// The approach (pads hovering over the contacts first, then moved in) ends on the contacts as
+/// the direct realisation does, from a configuration near the one that reaches them; its
+/// parameters are checked.
+#[test]
+fn the_approach_ends_on_the_contacts() {
+    let h = allegro();
+    let th = table(2_000);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let iso = Isometry3::new(Vector3::new(0.05, 0.0, 0.1), Vector3::new(-0.3, 0.2, 0.1));
+    let direct = Realiser::new(
+        &h,
+        th.collision(),
+        RealiseParams {
+            approach: 0.0,
+            ..Default::default()
+        },
+        AcceptParams::default(),
+    )
+    .unwrap();
+    assert!(RealiseParams::default().approach > 0.0, "on by default");
+    let (mut on, mut off) = (0, 0);
+    for _ in 0..8 {
+        let q: Vec<f64> = h
+            .kin()
+            .dofs()
+            .iter()
+            .map(|d| {
+                rng.random_range(d.lower * 0.7 + d.upper * 0.3..=d.lower * 0.3 + d.upper * 0.7)
+            })
+            .collect();
+        let t = targets_of(&h, &q, &iso);
+        let start: Vec<f64> = q.iter().map(|x| x + rng.random_range(-0.1..0.1)).collect();
+        let object = discs(&t);
+        let a = th.realiser().realise(&h, &object, &t, &start).unwrap();
+        let b = direct.realise(&h, &object, &t, &start).unwrap();
+        let worst = |e: &[f64]| e.iter().fold(0.0f64, |m, x| m.max(*x));
+        on += usize::from(worst(&a.position_errors) < 1e-3);
+        off += usize::from(worst(&b.position_errors) < 1e-3);
+    }
+    assert!(
+        on >= 6 && on + 1 >= off,
+        "within 1 mm: {on}/8 approaching, {off}/8 direct"
+    );
+    for bad in [
+        RealiseParams {
+            approach: -0.01,
+            ..Default::default()
+        },
+        RealiseParams {
+            approach: f64::NAN,
+            ..Default::default()
+        },
+        RealiseParams {
+            approach: 0.01,
+            approach_steps: 0,
+            ..Default::default()
+        },
+        RealiseParams {
+            approach: 0.01,
+            approach_iterations: 0,
+            ..Default::default()
+        },
+    ] {
+        assert!(bad.validate().is_err(), "{bad:?}");
+        assert!(Realiser::new(&h, th.collision(), bad, AcceptParams::default()).is_err());
+    }
+}
+
+/// The start cost ranks starts: the configuration that reaches the targets starts cheaper than
+/// perturbed ones, and bad input is an error, not a panic.
+#[test]
+fn start_costs_rank_starts_and_reject_bad_input() {
+    let th = table(2_000);
+    let h = th.hand();
+    let (_, q, _) = th.table().entry(5).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let iso = Isometry3::new(Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.1, -0.4, 0.3));
+    let t = targets_of(h, &q, &iso);
+    let object = discs(&t);
+    let r = th.realiser();
+    let exact = r.start_cost(h, &object, &t, &q).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    for _ in 0..5 {
+        let p: Vec<f64> = q.iter().map(|x| x + rng.random_range(-0.3..0.3)).collect();
+        let c = r.start_cost(h, &object, &t, &p).unwrap();
+        assert!(c.is_finite() && c >= 0.0);
+        assert!(exact <= c + 1e-12, "exact {exact} > perturbed {c}");
+    }
+    assert!(r.start_cost(h, &object, &t[..2], &q).is_err());
+    assert!(r.start_cost(h, &object, &t, &q[1..]).is_err());
+    let mut nan = q.clone();
+    nan[3] = f64::NAN;
+    assert!(r.start_cost(h, &object, &t, &nan).is_err());
+    let mut bent = t.clone();
+    bent[0].normal = Vector3::new(f64::NAN, 0.0, 0.0);
+    assert!(r.start_cost(h, &object, &bent, &q).is_err());
+}

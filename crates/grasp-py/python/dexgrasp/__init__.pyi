@@ -161,6 +161,7 @@ class HandPlanner:
         cache: bool = True,
         table: Optional[str] = None,
         starts: int = 8,
+        screen: int = 32,
     ) -> None: ...
     def plan(
         self,

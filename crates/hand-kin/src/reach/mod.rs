@@ -112,6 +112,12 @@ impl Default for TableParams {
     }
 }
 
+/// Stored configurations a [`TableHand`] ranks by their start cost before it optimises its
+/// alternatives (see [`TableHand::with_screening`]). Over the success matrix at quick size (9
+/// hands × 19 objects) with the realisation's approach: 100 cells with a grasp unscreened, 105
+/// screened; the Shadow hand 2 → 5 of 19.
+pub const DEFAULT_SCREENING: usize = 32;
+
 /// A URDF hand with its reachability table: the `hfts::HandModel` for real hands.
 pub struct TableHand {
     /// The hand.
@@ -126,6 +132,9 @@ pub struct TableHand {
     body: Vec<usize>,
     /// Stored configurations a realisation tries (see [`TableHand::with_alternatives`]).
     alternatives: usize,
+    /// Stored configurations ranked by their start cost before the `alternatives` are chosen
+    /// (see [`TableHand::with_screening`]).
+    screen: usize,
     /// Realisation and acceptance.
     realiser: Realiser,
 }
@@ -256,6 +265,7 @@ impl TableHand {
             fingerprint,
             body,
             alternatives: 1,
+            screen: DEFAULT_SCREENING,
             realiser,
         })
     }
@@ -361,18 +371,40 @@ impl HandModel for TableHand {
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
         // The table's configuration first, then the next-nearest stored codes: configurations
         // with nearly the same fingertip geometry can hold the palm and the other links quite
-        // differently, and one of them may clear the object where the first does not.
+        // differently, and one of them may clear the object where the first does not. With
+        // screening, more of them are ranked by where their optimisation would start (pads off
+        // their contacts, links inside the object) and the best `alternatives` are optimised,
+        // best first.
         let mut starts = vec![start.config.clone()];
-        if self.alternatives > 1 {
+        let pool = self.alternatives.max(self.screen);
+        if pool > 1 {
             let c = code_of_targets(targets)?;
-            for (i, _) in self.table.nearest_k(&c, self.alternatives) {
+            for (i, _) in self.table.nearest_k(&c, pool) {
                 let Some((_, cfg, _)) = self.table.entry(i) else {
                     continue;
                 };
-                if starts.len() < self.alternatives && !starts.contains(cfg) {
+                if starts.len() < pool && !starts.contains(cfg) {
                     starts.push(cfg.clone());
                 }
             }
+        }
+        if starts.len() > self.alternatives {
+            let mut ranked = Vec::with_capacity(starts.len());
+            for (k, cfg) in starts.into_iter().enumerate() {
+                let q: Vec<f64> = cfg.iter().map(|&x| x as f64).collect();
+                let cost = self
+                    .realiser
+                    .start_cost(&self.hand, object, targets, &q)
+                    .map_err(|e| HftsError::HandModel(Box::new(e)))?;
+                ranked.push((cost, k, cfg));
+            }
+            // Stable in the table's order among equal costs.
+            ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            starts = ranked
+                .into_iter()
+                .take(self.alternatives)
+                .map(|r| r.2)
+                .collect();
         }
         type Ranked = ((usize, f64), Realisation<Vec<f32>>);
         let mut best: Option<Ranked> = None;
@@ -464,6 +496,17 @@ impl TableHand {
     /// realisation from the table's answer.
     pub fn with_alternatives(mut self, n: usize) -> Self {
         self.alternatives = n.max(1);
+        self
+    }
+
+    /// Sets how many stored configurations (the table's answer and the next-nearest codes')
+    /// are ranked by [`Realiser::start_cost`] before the [`TableHand::with_alternatives`] best
+    /// of them are optimised, best first ([`DEFAULT_SCREENING`] unless set). 0 or anything up
+    /// to the alternatives ranks nothing: the table's answer and the next-nearest are tried in
+    /// code order. Ranking costs one objective evaluation per idle-finger posture and
+    /// configuration, a few per cent of one realisation each.
+    pub fn with_screening(mut self, n: usize) -> Self {
+        self.screen = n;
         self
     }
 
