@@ -111,9 +111,29 @@ fn bench(c: &mut Criterion) {
         .collect();
     // One realisation from the table's configuration, and the default search that tries the
     // next-nearest stored configurations (up to 8) until one is collision-free and on target.
+    // The same, without ranking stored configurations by start cost first (`with_screening(0)`).
     let eight = build(1_000_000).with_alternatives(8);
+    let one_unscreened = build(1_000_000).with_screening(0);
+    let eight_unscreened = build(1_000_000).with_alternatives(8).with_screening(0);
     let mut g = c.benchmark_group("realisation");
     g.sample_size(30);
+    g.bench_function("allegro_planner_neighbours_one_start_unscreened", |b| {
+        b.iter(|| {
+            k = (k + 1) % reaches.len();
+            let (q, r) = &reaches[k];
+            one_unscreened.realise(black_box(q), r, &object).is_ok()
+        })
+    });
+    g.bench_function(
+        "allegro_planner_neighbours_up_to_8_starts_unscreened",
+        |b| {
+            b.iter(|| {
+                k = (k + 1) % reaches.len();
+                let (q, r) = &reaches[k];
+                eight_unscreened.realise(black_box(q), r, &object).is_ok()
+            })
+        },
+    );
     g.bench_function("allegro_planner_neighbours_one_start", |b| {
         b.iter(|| {
             k = (k + 1) % reaches.len();

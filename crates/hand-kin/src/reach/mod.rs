@@ -504,7 +504,9 @@ impl TableHand {
     /// of them are optimised, best first ([`DEFAULT_SCREENING`] unless set). 0 or anything up
     /// to the alternatives ranks nothing: the table's answer and the next-nearest are tried in
     /// code order. Ranking costs one objective evaluation per idle-finger posture and
-    /// configuration, a few per cent of one realisation each.
+    /// configuration: on the Allegro bench (`cargo bench -p hand-kin --bench table --
+    /// realisation`) about 0.2 ms per configuration, 6.3 ms for 32 — one start screened takes
+    /// 10.0 ms against 3.6 ms unscreened, eight starts 40.5 against 32.6 ms.
     pub fn with_screening(mut self, n: usize) -> Self {
         self.screen = n;
         self
