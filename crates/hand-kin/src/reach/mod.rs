@@ -373,10 +373,15 @@ impl HandModel for TableHand {
         // with nearly the same fingertip geometry can hold the palm and the other links quite
         // differently, and one of them may clear the object where the first does not. With
         // screening, more of them are ranked by where their optimisation would start (pads off
-        // their contacts, links inside the object) and the best `alternatives` are optimised,
-        // best first.
+        // their contacts, links inside the object) and the best `alternatives - 1` follow the
+        // table's answer, best first.
         let mut starts = vec![start.config.clone()];
-        let pool = self.alternatives.max(self.screen);
+        // One start is the table's answer alone: nothing to rank.
+        let pool = if self.alternatives > 1 {
+            self.alternatives.max(self.screen)
+        } else {
+            self.alternatives
+        };
         if pool > 1 {
             let c = code_of_targets(targets)?;
             for (i, _) in self.table.nearest_k(&c, pool) {
@@ -389,8 +394,10 @@ impl HandModel for TableHand {
             }
         }
         if starts.len() > self.alternatives {
+            // The table's answer stays first; the other alternatives are the best-ranked rest.
             let mut ranked = Vec::with_capacity(starts.len());
-            for (k, cfg) in starts.into_iter().enumerate() {
+            let rest = starts.split_off(1);
+            for (k, cfg) in rest.into_iter().enumerate() {
                 let q: Vec<f64> = cfg.iter().map(|&x| x as f64).collect();
                 let cost = self
                     .realiser
@@ -400,11 +407,7 @@ impl HandModel for TableHand {
             }
             // Stable in the table's order among equal costs.
             ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            starts = ranked
-                .into_iter()
-                .take(self.alternatives)
-                .map(|r| r.2)
-                .collect();
+            starts.extend(ranked.into_iter().take(self.alternatives - 1).map(|r| r.2));
         }
         type Ranked = ((usize, f64), Realisation<Vec<f32>>);
         let mut best: Option<Ranked> = None;
@@ -500,13 +503,13 @@ impl TableHand {
     }
 
     /// Sets how many stored configurations (the table's answer and the next-nearest codes')
-    /// are ranked by [`Realiser::start_cost`] before the [`TableHand::with_alternatives`] best
-    /// of them are optimised, best first ([`DEFAULT_SCREENING`] unless set). 0 or anything up
-    /// to the alternatives ranks nothing: the table's answer and the next-nearest are tried in
-    /// code order. Ranking costs one objective evaluation per idle-finger posture and
-    /// configuration: on the Allegro bench (`cargo bench -p hand-kin --bench table --
-    /// realisation`) about 0.2 ms per configuration, 6.3 ms for 32 — one start screened takes
-    /// 10.0 ms against 3.6 ms unscreened, eight starts 40.5 against 32.6 ms.
+    /// a realisation considers ([`DEFAULT_SCREENING`] unless set): the table's answer is
+    /// optimised first, then the [`TableHand::with_alternatives`] − 1 others with the lowest
+    /// [`Realiser::start_cost`], best first. 0 or anything up to the alternatives ranks
+    /// nothing: the next-nearest are tried in code order. So one start (alternatives 1) is
+    /// always the table's answer, and screening never drops it. Ranking costs one objective
+    /// evaluation per idle-finger posture and configuration, about 0.2 ms per configuration on
+    /// the Allegro bench (`cargo bench -p hand-kin --bench table -- realisation`).
     pub fn with_screening(mut self, n: usize) -> Self {
         self.screen = n;
         self
