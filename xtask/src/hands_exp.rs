@@ -212,13 +212,15 @@ pub fn run_all(
          (`fixtures/hands/`, written from the manufacturers' kinematic data): reachability tables, \
          and a whole-hand realisation (one bounded Levenberg–Marquardt problem over the wrist pose \
          and all joints: pads onto their contacts and the surface, pad normals, link surfaces kept \
-         out of the object). A grasp counts as **stable after realisation** only if the planner \
+         out of the object; solved first with the pads hovering 15 mm out along the contact normals, \
+         then in two steps down onto the contacts). A grasp counts as **stable after realisation** only if the planner \
          accepted it (planned contacts force-closed, residual within the paper's bound) *and* the \
          hand's acceptance test passes on the true mesh: every pad within 2 mm of its contact and of \
          the surface, the realised contacts force-closed at the planner's µ with the true normals, no \
          link but the grasp fingertips' deeper than 1 mm in the object, the fingertip links no deeper \
-         than 3 mm, no self-collision. The realisation tries the table's configuration and then the \
-         next-nearest stored ones (`realisation_starts` in all, 8 here) until one passes.\n",
+         than 3 mm, no self-collision. The realisation tries the table's configuration and then \
+         next-nearest stored ones (`realisation_starts` in all, 8 here; the 7 with the lowest start cost \
+         among the 31 next-nearest) until one passes.\n",
     );
     let t0 = Instant::now();
     let (barrett, tb) = load_hand(

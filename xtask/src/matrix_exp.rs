@@ -340,7 +340,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         "\n# Hand × object success matrix\n\n\
          Every hand we ship a description for (ours: Allegro, Barrett, SDH; the six third-party URDFs of \
          `../shared/fixtures/hands`) × every object of `../shared/fixtures/objects` and our fixture objects. A cell \
-         plans as `grasp plan` does by default — E's Alg. 7, µ = 0.5, `starts` realisation starts, acceptance on \
+         plans as `grasp plan` does by default — E's Alg. 7, µ = 0.5, `starts` realisation starts (the table's answer, then the \
+         best by start cost of `screen` stored configurations; each realisation approaching its contacts from \
+         15 mm out), acceptance on \
          the true mesh (pads within 2 mm of their contacts and of the surface, realised contacts force-closed at \
          µ = 0.5, no link but the grasp fingertips' deeper than 1 mm, fingertip links at most 3 mm, no \
          self-collision) — until one grasp is accepted or the budget is spent, once per run with its own seed. \
