@@ -1,6 +1,7 @@
 //! Diagnostics of the realisation on one hand and mesh: for planned grasps, the pad errors
-//! after realisation with the default parameters and with variants (more iterations, no
-//! penetration term), from the table's configuration.
+//! after realisation with the default parameters (the approach from 15 mm) and with variants
+//! (pads straight onto the contacts, a longer approach, no penetration or normal term), from
+//! the table's configuration.
 //! `cargo run --release -p hand-kin --example realise_diag -- URDF DESCRIPTION MESH TABLE`
 use hand_kin::Hand;
 use hand_kin::reach::TableHand;
@@ -45,10 +46,9 @@ fn main() {
             },
         ),
         (
-            "appr 15/2",
+            "direct",
             RealiseParams {
-                approach: 0.015,
-                approach_steps: 2,
+                approach: 0.0,
                 ..Default::default()
             },
         ),

@@ -59,6 +59,9 @@ use hfts::hand::{Failure, Target};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
+/// Most stages an approach may take ([`RealiseParams::approach_steps`]).
+pub const MAX_APPROACH_STEPS: usize = 64;
+
 /// Parameters of the realisation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -140,11 +143,11 @@ impl RealiseParams {
         if self.iterations == 0 {
             return Err(HandError::param("iterations", 0, "must be at least 1"));
         }
-        if self.approach > 0.0 && self.approach_steps == 0 {
+        if self.approach > 0.0 && !(1..=MAX_APPROACH_STEPS).contains(&self.approach_steps) {
             return Err(HandError::param(
                 "approach_steps",
-                0,
-                "must be at least 1 when approach > 0",
+                self.approach_steps,
+                "must be 1 to 64 (MAX_APPROACH_STEPS) when approach > 0",
             ));
         }
         if self.approach > 0.0 && self.approach_iterations == 0 {
@@ -824,16 +827,25 @@ impl Realiser {
         };
         let mut q = start.to_vec();
         hand.clamp(&mut q);
-        let postures: &[fn(&crate::model::Dof) -> f64] = if self.idle.is_empty() {
-            &[]
+        // Idle fingers: the least-penetrating of straight, flexed, extended (the joints as
+        // given when every finger grasps).
+        type Posture = Option<fn(&crate::model::Dof) -> f64>;
+        let postures: &[Posture] = if self.idle.is_empty() {
+            &[None]
         } else {
-            &[|d| 0.0f64.clamp(d.lower, d.upper), |d| d.upper, |d| d.lower]
+            &[
+                Some(|d| 0.0f64.clamp(d.lower, d.upper)),
+                Some(|d| d.upper),
+                Some(|d| d.lower),
+            ]
         };
         let mut best: Option<(f64, Vec<f64>, Isometry3<f64>)> = None;
         for posture in postures {
             let mut qq = q.clone();
-            for &d in &self.idle {
-                qq[d] = posture(&hand.kin.dofs[d]);
+            if let Some(posture) = posture {
+                for &d in &self.idle {
+                    qq[d] = posture(&hand.kin.dofs[d]);
+                }
             }
             hand.forward_unchecked(&qq, ws);
             let pose = fit(ws);
@@ -844,27 +856,16 @@ impl Realiser {
                 best = Some((c, qq, pose));
             }
         }
-        match best {
-            Some((c, qq, pose)) => {
-                hand.forward_unchecked(&qq, ws);
-                (qq, pose, c)
-            }
-            None => {
-                hand.forward_unchecked(&q, ws);
-                let pose = fit(ws);
-                let c = self.objective(
-                    hand, object, targets, offset, &q, &q, &pose, centre, ws, None,
-                );
-                (q, pose, c)
-            }
-        }
+        let (c, q, pose) = best.expect("at least one posture");
+        hand.forward_unchecked(&q, ws);
+        (q, pose, c)
     }
 
     /// The objective where a realisation from joint values `start` would begin (idle fingers
     /// placed, base pose fitted; see [`Realiser::realise`]): how far the pads are from their
     /// contacts and off the surface, how their normals differ, and how deep the links start in
-    /// the object. Costs one objective evaluation per idle-finger posture (about 0.2 ms on the
-    /// Allegro, against 3.6 ms for a realisation): it ranks candidate starts before any is
+    /// the object. Costs one objective evaluation per idle-finger posture (0.1–0.2 ms on the
+    /// Allegro, against about 4 ms for a realisation): it ranks candidate starts before any is
     /// optimised.
     pub fn start_cost(
         &self,
@@ -873,14 +874,31 @@ impl Realiser {
         targets: &[Target],
         start: &[f64],
     ) -> Result<f64, HandError> {
-        self.check_input(hand, targets, start)?;
+        Ok(self.start_costs(hand, object, targets, std::slice::from_ref(&start))?[0])
+    }
+
+    /// [`Realiser::start_cost`] of each of `starts`, the targets checked and moved out once.
+    pub(crate) fn start_costs<S: AsRef<[f64]>>(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        starts: &[S],
+    ) -> Result<Vec<f64>, HandError> {
+        for s in starts {
+            self.check_input(hand, targets, s.as_ref())?;
+        }
         let centre = targets.iter().map(|t| t.position).sum::<Vector3>() / targets.len() as f64;
         let mut ws = hand.workspace();
         let offset = self.approach_offsets()[0];
         let first = shifted(targets, offset);
-        Ok(self
-            .start_from(hand, object, &first, offset, start, &centre, &mut ws)
-            .2)
+        Ok(starts
+            .iter()
+            .map(|s| {
+                self.start_from(hand, object, &first, offset, s.as_ref(), &centre, &mut ws)
+                    .2
+            })
+            .collect())
     }
 
     /// Realises a grasp of `targets` (outward normals, object frame) from joint values `start`:

@@ -627,6 +627,11 @@ fn the_approach_ends_on_the_contacts() {
             approach_iterations: 0,
             ..Default::default()
         },
+        RealiseParams {
+            approach: 0.01,
+            approach_steps: usize::MAX,
+            ..Default::default()
+        },
     ] {
         assert!(bad.validate().is_err(), "{bad:?}");
         assert!(Realiser::new(&h, th.collision(), bad, AcceptParams::default()).is_err());

@@ -395,16 +395,21 @@ impl HandModel for TableHand {
         }
         if starts.len() > self.alternatives {
             // The table's answer stays first; the other alternatives are the best-ranked rest.
-            let mut ranked = Vec::with_capacity(starts.len());
             let rest = starts.split_off(1);
-            for (k, cfg) in rest.into_iter().enumerate() {
-                let q: Vec<f64> = cfg.iter().map(|&x| x as f64).collect();
-                let cost = self
-                    .realiser
-                    .start_cost(&self.hand, object, targets, &q)
-                    .map_err(|e| HftsError::HandModel(Box::new(e)))?;
-                ranked.push((cost, k, cfg));
-            }
+            let qs: Vec<Vec<f64>> = rest
+                .iter()
+                .map(|cfg| cfg.iter().map(|&x| x as f64).collect())
+                .collect();
+            let costs = self
+                .realiser
+                .start_costs(&self.hand, object, targets, &qs)
+                .map_err(|e| HftsError::HandModel(Box::new(e)))?;
+            let mut ranked: Vec<(f64, usize, Vec<f32>)> = costs
+                .into_iter()
+                .zip(rest)
+                .enumerate()
+                .map(|(k, (cost, cfg))| (cost, k, cfg))
+                .collect();
             // Stable in the table's order among equal costs.
             ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             starts.extend(ranked.into_iter().take(self.alternatives - 1).map(|r| r.2));
@@ -508,7 +513,7 @@ impl TableHand {
     /// [`Realiser::start_cost`], best first. 0 or anything up to the alternatives ranks
     /// nothing: the next-nearest are tried in code order. So one start (alternatives 1) is
     /// always the table's answer, and screening never drops it. Ranking costs one objective
-    /// evaluation per idle-finger posture and configuration, about 0.2 ms per configuration on
+    /// evaluation per idle-finger posture and configuration, 0.1–0.2 ms per configuration on
     /// the Allegro bench (`cargo bench -p hand-kin --bench table -- realisation`).
     pub fn with_screening(mut self, n: usize) -> Self {
         self.screen = n;
