@@ -73,6 +73,30 @@ pub fn min_norm_point_corral(
     corral: &mut Vec<usize>,
     last: &mut Pt,
 ) -> MinNorm {
+    walk(points, tol, corral, last, true)
+}
+
+/// Wolfe's walk run to the nearest point when the origin is separated (no early exit): on
+/// [`MinNorm::Separated`], `nearest` is the point of the hull nearest the origin (to rounding: it
+/// is the affine minimiser of the final corral, which holds it with positive weights) and
+/// `corral` the affinely independent wrenches whose simplex holds it. The other verdicts are as
+/// in [`min_norm_point_corral`].
+pub(crate) fn nearest_point(
+    points: &[Pt],
+    tol: f64,
+    corral: &mut Vec<usize>,
+    nearest: &mut Pt,
+) -> MinNorm {
+    walk(points, tol, corral, nearest, false)
+}
+
+fn walk(
+    points: &[Pt],
+    tol: f64,
+    corral: &mut Vec<usize>,
+    last: &mut Pt,
+    stop_at_separation: bool,
+) -> MinNorm {
     corral.clear();
     if points.is_empty() {
         return MinNorm::Unsure;
@@ -107,11 +131,17 @@ pub fn min_norm_point_corral(
                 j = i;
             }
         }
-        if jmin > tol * xx.sqrt() {
+        if stop_at_separation && jmin > tol * xx.sqrt() {
             *last = x;
             return MinNorm::Separated;
         }
         if jmin >= xx - 1e-13 * max_sq {
+            if !stop_at_separation && xx.sqrt() > tol && jmin > tol * xx.sqrt() {
+                // x is the nearest point, and it separates.
+                corral.extend_from_slice(&s[..k]);
+                *last = x;
+                return MinNorm::Separated;
+            }
             // x is (numerically) the nearest point and it is within tol of the origin
             // (otherwise jmin > tol·|x| above would have held).
             return if xx.sqrt() <= tol * 10.0 {

@@ -1,7 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
-use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral};
+use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral, nearest_point};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
 use serde::{Deserialize, Serialize};
@@ -337,21 +337,7 @@ impl Evaluator {
             })
         };
         let verdict = min_norm_point(points, tol);
-        if verdict == MinNorm::NearOrigin {
-            if let Ok(q) = with_retries(
-                points,
-                MAX_DIM,
-                scale,
-                &mut self.hull,
-                &mut self.joggled,
-                |h, p| h.min_offset_if_inside(p, MAX_DIM, scale),
-            ) {
-                if q > tol {
-                    return Ok((q, active(&self.hull)));
-                }
-            }
-        }
-        let (qs, rank) = signed_given(
+        let (qs, rank, certified) = signed_given(
             points,
             &mut self.hull,
             &mut self.projected,
@@ -360,6 +346,9 @@ impl Evaluator {
         );
         if rank < MAX_DIM {
             return Ok((qs, None));
+        }
+        if let Some(facet) = certified {
+            return Ok((qs, Some(canonical_facet(points, facet, qs, scale))));
         }
         Ok((qs, active(&self.hull)))
     }
@@ -562,29 +551,115 @@ fn signed_of(
 ) -> (f64, usize) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
     let tol = REL_TOL * scale;
-    signed_given(points, hull, proj, jog, min_norm_point(points, tol))
+    let (v, rank, _) = signed_given(points, hull, proj, jog, min_norm_point(points, tol));
+    (v, rank)
 }
 
-/// [`signed_of`] when the minimum-norm walk's verdict on `points` is known. When it separated
-/// the origin, only the facets visible from the origin can attain `min_j λ_j < 0`, and
-/// [`HullWorkspace::min_offset_outside`] builds just those; the full hull otherwise (and for
-/// flat sets, whose `Q̃` is defined through their affine hull).
+/// [`signed_of`] when the minimum-norm walk's verdict on `points` is known, with the facet
+/// attaining the minimum when it was found without a hull (otherwise the hull workspace's
+/// [`HullWorkspace::min_facet`] holds it, for full-rank sets).
+///
+/// * Origin near or inside the hull: the nearest-facet-first hull, which stops at the first
+///   confirmed facet; when its offset is positive it is the exact `min_j λ_j`.
+/// * Origin separated: first the certificate of [`certified_outside`] (no hull at all); when
+///   it does not apply, only the facets visible from the origin can attain `min_j λ_j < 0`,
+///   and [`HullWorkspace::min_offset_outside`] builds just those.
+/// * Otherwise (and for flat sets, whose `Q̃` is defined through their affine hull) the full
+///   hull.
 fn signed_given(
     points: &[Pt],
     hull: &mut HullWorkspace,
     proj: &mut Vec<Pt>,
     jog: &mut Vec<Pt>,
     verdict: MinNorm,
-) -> (f64, usize) {
+) -> (f64, usize, Option<ActiveFacet>) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
-    if verdict == MinNorm::Separated && points.len() > MAX_DIM {
-        if let Ok(Some(v)) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
-            h.min_offset_outside(p, MAX_DIM, scale)
-        }) {
-            return (v, MAX_DIM);
+    let tol = REL_TOL * scale;
+    if points.len() > MAX_DIM {
+        match verdict {
+            MinNorm::NearOrigin => {
+                if let Ok(q) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+                    h.min_offset_if_inside(p, MAX_DIM, scale)
+                }) {
+                    if q > tol {
+                        return (q, MAX_DIM, None);
+                    }
+                }
+            }
+            MinNorm::Separated => {
+                let mut corral = std::mem::take(&mut hull.corral_scratch);
+                let certified = certified_outside(points, scale, tol, &mut corral);
+                hull.corral_scratch = corral;
+                if let Some((v, facet)) = certified {
+                    return (v, MAX_DIM, Some(facet));
+                }
+                if let Ok(Some(v)) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
+                    h.min_offset_outside(p, MAX_DIM, scale)
+                }) {
+                    return (v, MAX_DIM, None);
+                }
+            }
+            MinNorm::Unsure => {}
         }
     }
-    signed_in(points, MAX_DIM, scale, hull, proj, jog)
+    let (v, rank) = signed_in(points, MAX_DIM, scale, hull, proj, jog);
+    (v, rank, None)
+}
+
+/// `Q̃ = min_j λ_j` of a separated wrench set without a hull, when the origin's nearest point of
+/// the hull lies inside a facet: then that facet attains the minimum.
+///
+/// Why: for any unit `n`, the support `h(n) = max_i ⟨n, w_i⟩ ≥ ⟨n, x⟩ ≥ −‖x‖` for every point
+/// `x` of the hull, so every facet offset is at least `−‖x‖`. Wolfe's walk run to the nearest
+/// point `x` ends with a corral of affinely independent wrenches that holds `x` with positive
+/// weights; with six of them, their hyperplane `H` (offset `b`, normal `n` oriented away from the
+/// hull's side) passes through `x`. If `H` supports every wrench and `‖x‖ ≤ −b` (x is normal to
+/// `H`, to rounding), `H` is a facet and its offset `b` equals the lower bound `−‖x‖`: the
+/// minimum. The tolerances are the hull's own (`10·1e-12·6·scale`, as
+/// [`HullWorkspace::min_offset_outside`]'s final check). `None` when the corral is smaller
+/// (the nearest point lies on a lower-dimensional face) or a check fails; the caller then builds
+/// the visible facets.
+fn certified_outside(
+    points: &[Pt],
+    scale: f64,
+    tol: f64,
+    corral: &mut Vec<usize>,
+) -> Option<(f64, ActiveFacet)> {
+    if points.len() >= u16::MAX as usize {
+        return None;
+    }
+    let mut x = [0.0; MAX_DIM];
+    if nearest_point(points, tol, corral, &mut x) != MinNorm::Separated || corral.len() != MAX_DIM {
+        return None;
+    }
+    let dot = |a: &Pt, b: &Pt| (0..MAX_DIM).map(|k| a[k] * b[k]).sum::<f64>();
+    let d = dot(&x, &x).sqrt();
+    if !(d > tol && d.is_finite()) {
+        return None;
+    }
+    let mut verts = [0u16; MAX_DIM];
+    for (v, &c) in verts.iter_mut().zip(corral.iter()) {
+        *v = c as u16;
+    }
+    // In increasing order, as the hull stores its facets (the ascent's finite differences take
+    // the facet's normal from its points in this order).
+    verts.sort_unstable();
+    let towards_origin = ActiveFacet {
+        verts,
+        normal: x.map(|v| -v / d),
+    };
+    let normal = towards_origin.normal_in_points(points, scale, 2)?;
+    let b = dot(&normal, &points[verts[0] as usize]);
+    let slack = 10.0 * 1e-12 * MAX_DIM as f64 * scale;
+    let support = points
+        .iter()
+        .map(|p| dot(&normal, p))
+        .fold(f64::NEG_INFINITY, f64::max);
+    if b < -tol && support <= b + slack && d <= -b + slack {
+        Some((b, ActiveFacet { verts, normal }))
+    } else {
+        None
+    }
 }
 
 /// `Q̃` of `points` within R^`dim` (recursive on flatness).
@@ -773,6 +848,73 @@ mod tests {
         assert!(
             degenerate >= 5,
             "only {degenerate} non-simplicial minimum faces"
+        );
+    }
+
+    /// The hull-free certificate for separated sets gives the full hull's minimum offset and
+    /// facet wherever it applies, and it applies to a good share of random and ascended grasps.
+    #[test]
+    fn certified_minimum_outside_equals_the_full_hull() {
+        let mut full = HullWorkspace::new();
+        let mut corral = Vec::new();
+        let (mut separated, mut certified) = (0, 0);
+        let mut sets: Vec<Vec<Pt>> = crate::sampling::sample_generic_set(7, 600, 3, 2.0)
+            .iter()
+            .map(|g| {
+                WrenchSpace::from_grasp(g, &QualityParams::with_mu(0.5))
+                    .unwrap()
+                    .points()
+                    .to_vec()
+            })
+            .collect();
+        let s = StarSurface::bottle();
+        let mut ev = Evaluator::new();
+        for (i, t) in sample_uniform(&s, &mut task_rng(3, 0), 60)
+            .chunks(3)
+            .enumerate()
+        {
+            let mut c = t.to_vec();
+            let ap = crate::ascent::AscentParams {
+                steps: 4 * (i % 5),
+                ..Default::default()
+            };
+            let qp = QualityParams::with_mu(0.2);
+            crate::ascent::ascend_signed_quality(&s, &mut c, &ap, &qp, &mut ev).unwrap();
+            sets.push(
+                ev.build_wrenches(&grasp_at(&s, &c), &qp)
+                    .unwrap()
+                    .points()
+                    .to_vec(),
+            );
+        }
+        for pts in &sets {
+            let scale = scale_of(pts);
+            let tol = REL_TOL * scale;
+            if min_norm_point(pts, tol) != MinNorm::Separated {
+                continue;
+            }
+            separated += 1;
+            let Some((v, facet)) = certified_outside(pts, scale, tol, &mut corral) else {
+                continue;
+            };
+            certified += 1;
+            full.compute(pts, MAX_DIM, scale).unwrap();
+            let (fv, fnrm, fo) = full.min_facet().unwrap();
+            assert!((fo - v).abs() <= 1e-11 * scale, "{fo} vs {v}");
+            let mut verts = [0u16; MAX_DIM];
+            verts.copy_from_slice(fv);
+            let mut normal = [0.0; MAX_DIM];
+            normal.copy_from_slice(fnrm);
+            let a = canonical_facet(pts, ActiveFacet { verts, normal }, fo, scale);
+            let b = canonical_facet(pts, facet, v, scale);
+            assert_eq!(a.verts, b.verts);
+            // A wrong certificate would claim a larger minimum than the hull has.
+            assert!(v <= fo + 1e-11 * scale);
+        }
+        eprintln!("certified {certified} of {separated} separated sets");
+        assert!(
+            separated > 300 && certified * 10 > separated,
+            "{certified} of {separated}"
         );
     }
 }
