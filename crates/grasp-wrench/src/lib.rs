@@ -47,6 +47,7 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod ascent;
+pub mod bounds;
 pub mod closure;
 pub mod cone;
 pub mod contact;

@@ -512,3 +512,61 @@ fn bound_directions_certify_what_they_claim() {
         "separated {separated}, hull stops {hull_stops}, exact {exact}"
     );
 }
+
+/// The support bounds never dismiss a grasp that beats the limit, and on a sequence of similar
+/// grasps (one contact moved at a time) they settle most of the losers without a hull.
+#[test]
+fn support_bounds_are_exact_and_useful() {
+    use grasp_wrench::bounds::SupportBounds;
+    let p = QualityParams::with_mu(0.5);
+    let mut rng = task_rng(21, 0);
+    let mut ev = Evaluator::new();
+    let mut exact = Evaluator::new();
+    let mut sb = SupportBounds::new();
+    let mut cur = force_closed_sample(8, 1).remove(0);
+    let mut ids: Vec<u32> = vec![0, 1, 2];
+    let mut best = exact.q(&cur, &p).unwrap();
+    let (mut certified, mut losers) = (0, 0);
+    for step in 0..3000u32 {
+        let mut g = cur.clone();
+        let i = (step % 3) as usize;
+        let fresh = sample_generic(&mut rng, 3, 2.0);
+        g.contacts[i] = fresh.contacts[i];
+        let mut gi = ids.clone();
+        gi[i] = 3 + step;
+        let q = exact.q(&g, &p).unwrap();
+        let limit = 0.9 * best;
+        let w = ev.build_wrenches(&g, &p).unwrap();
+        if sb.certifies_at_most(w, &gi, limit) {
+            assert!(q <= limit + 1e-12, "certified {q} <= {limit}");
+            certified += 1;
+        } else {
+            match ev.q_if_above_built(limit) {
+                None => {
+                    assert!(q <= limit + 1e-12);
+                    sb.learn_loss(&ev);
+                }
+                Some(v) => {
+                    assert!((v - q).abs() <= 1e-12, "{v} vs {q}");
+                    if v > 0.0 {
+                        sb.learn_exact(&ev, &gi);
+                    }
+                }
+            }
+        }
+        losers += (q <= limit) as usize;
+        if q > best {
+            best = q;
+            cur = g;
+            ids = gi;
+        }
+    }
+    assert!(
+        certified * 2 > losers,
+        "{certified} of {losers} losers certified"
+    );
+    // A negative or NaN limit is never certified (Qµ ≥ 0).
+    let w = ev.build_wrenches(&cur, &p).unwrap();
+    assert!(!sb.certifies_at_most(w, &ids, -1.0));
+    assert!(!sb.certifies_at_most(w, &ids, f64::NAN));
+}

@@ -5,6 +5,7 @@
 use crate::hand::{HandModel, Reach, Realisation, Target};
 use crate::product::Hfts;
 use crate::{FingertipHierarchy, FingertipSpace, HftsError, Vector3};
+use grasp_wrench::bounds::SupportBounds;
 use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
 use nalgebra::Point3;
 use rand::Rng;
@@ -243,9 +244,15 @@ pub struct Planner<'a, H: HandModel> {
     object: &'a H::Object,
     params: PlannerParams,
     eval: Evaluator,
+    support: SupportBounds,
     quality: QualityParams,
     grasp: Grasp,
     targets: Vec<Target>,
+    /// Proposals dismissed without their exact Qµ: an upper bound showed that they lose
+    /// (the annealing step rejects them, or a better child is already known).
+    pub pruned: usize,
+    /// Proposals whose Qµ was evaluated (exactly, or until the hull certified the loss).
+    pub evaluated: usize,
 }
 
 /// A round's final tuple, the levels visited and the proposals made.
@@ -299,9 +306,12 @@ impl<'a, H: HandModel> Planner<'a, H> {
             object,
             params,
             eval: Evaluator::new(),
+            support: SupportBounds::new(),
             quality,
             grasp: Grasp::new(vec![c; m], Point3::from(space.centroid)),
             targets: Vec::with_capacity(m),
+            pruned: 0,
+            evaluated: 0,
         })
     }
 
@@ -327,16 +337,33 @@ impl<'a, H: HandModel> Planner<'a, H> {
     }
 
     fn score(&mut self, tuple: &[u32]) -> Result<Scored<H::Config>, HftsError> {
+        Ok(self
+            .score_above(tuple, f64::NEG_INFINITY)?
+            .expect("no floor: every proposal is scored"))
+    }
+
+    /// The score of `tuple`, or `None` when its weighted score is certainly `≤ floor` (it would
+    /// lose the comparison it is made for): the reachability lookup always runs, but `Qµ` is
+    /// bounded first — the support of the wrenches in directions where recent proposals were
+    /// weak ([`SupportBounds`], as in grasp-mesh's hill climbing), then the hull stopped as soon
+    /// as it certifies the loss. A dismissed proposal is one the exact comparison rejects too
+    /// (the bound keeps a relative margin of 1e-9 below the floor), so the search path is the
+    /// same as with every `Qµ` computed.
+    fn score_above(
+        &mut self,
+        tuple: &[u32],
+        floor: f64,
+    ) -> Result<Option<Scored<H::Config>>, HftsError> {
         let mut targets = std::mem::take(&mut self.targets);
         targets.clear();
         targets.extend(tuple.iter().map(|&id| self.hfts.graph.node(id).target()));
-        let reach = self.hand.reachability(&targets)?;
-        let q = match self.hand.quality_estimate(&targets, &reach)? {
-            Some(q) => q,
-            None => self.quality(&targets),
+        let reach = match self.hand.reachability(&targets) {
+            Ok(r) => r,
+            Err(e) => {
+                self.targets = targets;
+                return Err(e);
+            }
         };
-        self.targets = targets;
-        let theta = q - self.params.alpha * reach.residual;
         let w = if self.params.use_penalty {
             tuple
                 .iter()
@@ -345,13 +372,67 @@ impl<'a, H: HandModel> Planner<'a, H> {
         } else {
             1.0
         };
-        Ok(Scored {
+        let estimate = match self.hand.quality_estimate(&targets, &reach) {
+            Ok(e) => e,
+            Err(e) => {
+                self.targets = targets;
+                return Err(e);
+            }
+        };
+        let q = match estimate {
+            Some(q) => Some(q),
+            None => {
+                // weighted = w·(Qµ − α·residual) ≤ floor  ⟺  Qµ ≤ floor / w + α·residual (w > 0).
+                let limit = if w > 0.0 && floor.is_finite() {
+                    let l = floor / w + self.params.alpha * reach.residual;
+                    l - 1e-9 * (1.0 + l.abs())
+                } else {
+                    f64::NEG_INFINITY
+                };
+                self.quality_above(&targets, tuple, limit)
+            }
+        };
+        self.targets = targets;
+        let Some(q) = q else {
+            self.pruned += 1;
+            return Ok(None);
+        };
+        let theta = q - self.params.alpha * reach.residual;
+        Ok(Some(Scored {
             tuple: tuple.to_vec(),
             q,
             theta,
             weighted: w * theta,
             reach,
-        })
+        }))
+    }
+
+    /// `Qµ` of contacts with outward normals if it may exceed `limit` (exact then), `None` when
+    /// it is certainly `≤ limit`. With `limit = −∞` this is [`Self::quality`].
+    fn quality_above(&mut self, targets: &[Target], ids: &[u32], limit: f64) -> Option<f64> {
+        for (c, t) in self.grasp.contacts.iter_mut().zip(targets) {
+            *c = Contact::new(Point3::from(t.position), -t.normal);
+        }
+        let Ok(w) = self.eval.build_wrenches(&self.grasp, &self.quality) else {
+            // As `quality`: a grasp whose wrenches cannot be built has Qµ = 0.
+            return (0.0 > limit).then_some(0.0);
+        };
+        if self.support.certifies_at_most(w, ids, limit) {
+            return None;
+        }
+        self.evaluated += 1;
+        match self.eval.q_if_above_built(limit) {
+            None => {
+                self.support.learn_loss(&self.eval);
+                None
+            }
+            Some(q) => {
+                if q > 0.0 {
+                    self.support.learn_exact(&self.eval, ids);
+                }
+                Some(q)
+            }
+        }
     }
 
     /// One round of Alg. 7 / Alg. 4 from the level under the root down to the units. Returns
@@ -388,10 +469,15 @@ impl<'a, H: HandModel> Planner<'a, H> {
                     break;
                 };
                 iters += 1;
-                let c = self.score(&t)?;
-                let p = accept_probability(s.weighted, c.weighted, self.params.zeta);
-                if p >= rng.random::<f64>() {
-                    s = c;
+                // The draw first (scoring draws nothing, so the stream is the same): a proposal
+                // whose score is certainly below the acceptance floor is not scored exactly.
+                let r = rng.random::<f64>();
+                let floor = accept_floor(s.weighted, r, self.params.zeta);
+                if let Some(c) = self.score_above(&t, floor)? {
+                    let p = accept_probability(s.weighted, c.weighted, self.params.zeta);
+                    if p >= r {
+                        s = c;
+                    }
                 }
                 if let Some(r) = self.params.stop_residual
                     && s.q > 0.0
@@ -424,8 +510,10 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 let mut best: Option<Scored<H::Config>> = None;
                 let mut consider = |this: &mut Self, c: Vec<u32>| -> Result<(), HftsError> {
                     *iters += 1;
-                    let s = this.score(&c)?;
-                    if best.as_ref().is_none_or(|b| s.weighted > b.weighted) {
+                    let floor = best.as_ref().map_or(f64::NEG_INFINITY, |b| b.weighted);
+                    if let Some(s) = this.score_above(&c, floor)?
+                        && best.as_ref().is_none_or(|b| s.weighted > b.weighted)
+                    {
                         best = Some(s);
                     }
                     Ok(())
@@ -510,6 +598,18 @@ impl<'a, H: HandModel> Planner<'a, H> {
     pub fn space(&self) -> &FingertipSpace {
         self.space
     }
+}
+
+/// The weighted score below which a proposal is rejected by [`accept_probability`] against
+/// `current` for the draw `r ∈ [0, 1)`: the probability is increasing in the candidate's score
+/// and reaches `r` at `current − ζ·ln(1/r − 1)`. `−∞` for `r ≤ 0` (every proposal is accepted)
+/// and for non-finite inputs (no floor).
+pub fn accept_floor(current: f64, r: f64, zeta: f64) -> f64 {
+    if !(r > 0.0 && r < 1.0 && current.is_finite() && zeta > 0.0 && zeta.is_finite()) {
+        return f64::NEG_INFINITY;
+    }
+    let f = current - zeta * (1.0 / r - 1.0).ln();
+    if f.is_finite() { f } else { f64::NEG_INFINITY }
 }
 
 /// E Eq. 16: `(1 + exp((w θ − w′ θ′)/ζ))⁻¹`, computed without overflow.

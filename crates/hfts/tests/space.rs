@@ -4,7 +4,7 @@ use grasp_mesh::Mesh;
 use grasp_mesh::shapes::ellipsoid;
 use hfts::gaiting::{GaitParams, gait, prune, rest_lengths};
 use hfts::hand::{HandModel, Target, TriangleHand, TriangleHandParams, code_into, rigid_fit};
-use hfts::planner::{Extension, Planner, PlannerParams, accept_probability};
+use hfts::planner::{Extension, Planner, PlannerParams, accept_floor, accept_probability};
 use hfts::product::{Hfts, distinct};
 use hfts::*;
 use rand::SeedableRng;
@@ -491,6 +491,37 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
     assert_eq!(accept_probability(0.0, 1.0, 1e-6), 1.0);
     assert_eq!(accept_probability(1.0, 0.0, 1e-6), 0.0);
     assert!((accept_probability(0.5, 0.5, 0.1) - 0.5).abs() < 1e-12);
+}
+
+/// The acceptance floor that lets the annealing step skip exact scores: a candidate below it
+/// is rejected by Eq. 16 for that draw, one above it accepted.
+#[test]
+fn acceptance_floor_separates_rejected_from_accepted_candidates() {
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..20_000 {
+        let cur: f64 = rng.random_range(-1.0..1.0);
+        let zeta = 10f64.powf(rng.random_range(-4.0..0.0));
+        let r: f64 = rng.random();
+        let f = accept_floor(cur, r, zeta);
+        if f == f64::NEG_INFINITY {
+            assert!(r == 0.0);
+            continue;
+        }
+        let gap = 1e-9 * (1.0 + f.abs());
+        assert!(
+            accept_probability(cur, f - gap, zeta) < r,
+            "{cur} {r} {zeta}"
+        );
+        assert!(
+            accept_probability(cur, f + gap, zeta) >= r,
+            "{cur} {r} {zeta}"
+        );
+    }
+    assert_eq!(accept_floor(0.1, 0.0, 0.1), f64::NEG_INFINITY);
+    assert_eq!(accept_floor(f64::NAN, 0.5, 0.1), f64::NEG_INFINITY);
+    assert_eq!(accept_floor(0.1, 0.5, 0.0), f64::NEG_INFINITY);
+    assert!((accept_floor(0.3, 0.5, 0.1) - 0.3).abs() < 1e-15);
 }
 
 #[test]

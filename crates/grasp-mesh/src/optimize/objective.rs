@@ -2,15 +2,10 @@
 
 use super::*;
 use crate::{Mesh, MeshError, Vector3};
-use grasp_wrench::quality::ActiveFacet;
+use grasp_wrench::bounds::SupportBounds;
 use grasp_wrench::{Contact, Evaluator, Grasp, Point3};
 use rustc_hash::FxHashMap as HashMap;
 use serde::Serialize;
-
-/// How many directions that recently certified a loss the bound tries.
-const KILLERS: usize = 32;
-/// How many of the weakest facets of the last exactly evaluated grasp the bound tries.
-const WEAK: usize = 32;
 
 /// The value of one candidate grasp.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -33,9 +28,7 @@ pub struct LevelObjective<'a> {
     eval: Evaluator,
     memo: HashMap<Key, Value>,
     bounds: HashMap<Key, f64>,
-    killers: Vec<[f64; 6]>,
-    weak: Vec<(ActiveFacet, u32)>,
-    weak_faces: Vec<u32>,
+    support: SupportBounds,
     /// Grasps whose exact θ was computed (memo misses that may beat the best so far).
     pub evaluations: usize,
     /// Grasps dismissed by a support bound alone (no separation walk, no hull).
@@ -59,9 +52,7 @@ impl<'a> LevelObjective<'a> {
             eval: Evaluator::new(),
             memo: HashMap::default(),
             bounds: HashMap::default(),
-            killers: Vec::with_capacity(KILLERS + 1),
-            weak: Vec::with_capacity(WEAK),
-            weak_faces: Vec::new(),
+            support: SupportBounds::new(),
             evaluations: 0,
             pruned: 0,
             bounded: 0,
@@ -130,62 +121,16 @@ impl<'a> LevelObjective<'a> {
         };
         // θ ≤ threshold is certain once Qµ ≤ limit (and Qµ ≥ 0 always).
         let limit = threshold - pen;
-        if limit >= 0.0 {
-            // Is the support of the wrenches in `d` at most `limit`? Stops at the first wrench
-            // beyond it.
-            let below = |d: &[f64; 6]| {
-                w.points()
-                    .iter()
-                    .all(|p| (0..6).map(|k| p[k] * d[k]).sum::<f64>() <= limit)
-            };
-            let killer = self.killers.iter().position(below);
-            if let Some(i) = killer {
-                // Most recently useful first.
-                self.killers[..=i].rotate_right(1);
-            }
-            let cut = killer.is_some()
-                || {
-                    // The same facets rebuilt from this grasp's wrenches; facets whose contacts
-                    // did not move keep their normal.
-                    let changed = (0..faces.len())
-                        .filter(|&i| self.weak_faces.get(i) != Some(&faces[i]))
-                        .fold(0u32, |m, i| m | 1 << i);
-                    let hit = self.weak.iter().position(|(f, mask)| {
-                        let d = if mask & changed == 0 {
-                            Some(f.normal)
-                        } else {
-                            f.direction_in(w)
-                        };
-                        d.is_some_and(|d| below(&d))
-                    });
-                    if let Some(i) = hit {
-                        self.weak[..=i].rotate_right(1);
-                    }
-                    hit.is_some()
-                }
-                || (0..6).any(|k| {
-                    let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-                    for p in w.points() {
-                        hi = hi.max(p[k]);
-                        lo = lo.min(p[k]);
-                    }
-                    hi <= limit || -lo <= limit
-                });
-            if cut {
-                self.pruned += 1;
-                self.bounds.insert(self.key, threshold);
-                return None;
-            }
+        if self.support.certifies_at_most(w, faces, limit) {
+            self.pruned += 1;
+            self.bounds.insert(self.key, threshold);
+            return None;
         }
         // The wrenches are built: evaluate them in place.
         match self.eval.q_if_above_built(limit) {
             None => {
                 self.bounded += 1;
-                if let Some(d) = self.eval.bound_direction() {
-                    // Killer directions: a neighbour that loses usually loses the same way.
-                    self.killers.insert(0, d);
-                    self.killers.truncate(KILLERS);
-                }
+                self.support.learn_loss(&self.eval);
                 self.bounds.insert(self.key, threshold);
                 None
             }
@@ -233,17 +178,7 @@ impl<'a> LevelObjective<'a> {
     /// contacts (slots of `faces`) its vertices belong to.
     fn record(&mut self, faces: &[u32], q: f64, reach: f64) -> Value {
         if q > 0.0 {
-            let per = (self.eval.wrench_space().points().len() / faces.len()).max(1);
-            self.weak.clear();
-            self.weak.extend(self.eval.weak_facets(WEAK).map(|f| {
-                let mask = f
-                    .verts
-                    .iter()
-                    .fold(0u32, |m, &v| m | 1 << (v as usize / per));
-                (f, mask)
-            }));
-            self.weak_faces.clear();
-            self.weak_faces.extend_from_slice(faces);
+            self.support.learn_exact(&self.eval, faces);
         }
         let v = Value {
             theta: theta(q, reach, self.params.reach, self.params.alpha),
