@@ -248,10 +248,14 @@ pub struct Planner<'a, H: HandModel> {
     quality: QualityParams,
     grasp: Grasp,
     targets: Vec<Target>,
-    /// Proposals dismissed without their exact Qµ: an upper bound showed that they lose
-    /// (the annealing step rejects them, or a better child is already known).
+    /// Proposals dismissed by a support bound alone (no separation walk, no hull): they lose
+    /// the comparison they were made for (the annealing step rejects them, or a better child is
+    /// already known).
     pub pruned: usize,
-    /// Proposals whose Qµ was evaluated (exactly, or until the hull certified the loss).
+    /// Proposals dismissed by the separation walk or by the hull stopped once their loss was
+    /// certain.
+    pub bounded: usize,
+    /// Proposals whose exact Qµ was computed (from the hand's estimate or the hull).
     pub evaluated: usize,
 }
 
@@ -311,6 +315,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
             grasp: Grasp::new(vec![c; m], Point3::from(space.centroid)),
             targets: Vec::with_capacity(m),
             pruned: 0,
+            bounded: 0,
             evaluated: 0,
         })
     }
@@ -394,9 +399,9 @@ impl<'a, H: HandModel> Planner<'a, H> {
         };
         self.targets = targets;
         let Some(q) = q else {
-            self.pruned += 1;
             return Ok(None);
         };
+        self.evaluated += 1;
         let theta = q - self.params.alpha * reach.residual;
         Ok(Some(Scored {
             tuple: tuple.to_vec(),
@@ -418,11 +423,12 @@ impl<'a, H: HandModel> Planner<'a, H> {
             return (0.0 > limit).then_some(0.0);
         };
         if self.support.certifies_at_most(w, ids, limit) {
+            self.pruned += 1;
             return None;
         }
-        self.evaluated += 1;
         match self.eval.q_if_above_built(limit) {
             None => {
+                self.bounded += 1;
                 self.support.learn_loss(&self.eval);
                 None
             }
