@@ -805,10 +805,13 @@ pub fn median(v: &mut [f64]) -> f64 {
     grasp_wrench::stats::median(v).unwrap_or(f64::NAN)
 }
 
-/// A planned grasp and, when accepted, its gaiting search's (seconds, explored fraction).
+/// A planned grasp, when accepted its gaiting search's (seconds, explored fraction), and the
+/// planner's proposal counts (dismissed by a support bound, by the walk or an early-stopped
+/// hull, evaluated exactly).
 type RunOutcome = (
     hfts::planner::PlanOutcome<hfts::hand::Placement>,
     Option<(f64, f64)>,
+    [usize; 3],
 );
 
 fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<()> {
@@ -821,6 +824,7 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
         &mut task_rng(cfg.seed, 9_000),
     )?;
     let mut rows = Vec::new();
+    let mut counts = [0usize; 3];
     let names: Vec<&Object> = cfg
         .planner
         .objects
@@ -867,11 +871,16 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
                     } else {
                         None
                     };
-                    Ok((o, gaitv))
+                    Ok((o, gaitv, [pl.pruned, pl.bounded, pl.evaluated]))
                 })
                 .collect();
             pb.finish_and_clear();
             let results: Vec<_> = results.into_iter().collect::<Result<_>>()?;
+            for r in &results {
+                for (t, c) in counts.iter_mut().zip(r.2) {
+                    *t += c;
+                }
+            }
             let n = results.len().max(1) as f64;
             let ok = results.iter().filter(|r| r.0.accepted).count() as f64;
             let mut per_round: Vec<f64> = results
@@ -946,6 +955,21 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
         "Our runs take milliseconds where E's took a second or two (compiled code, and a table query instead \
          of a kinematics call); the hand-free model's reachability is flatter than a real hand's, so the \
          gaiting search explores a larger share of the graph than E's < 5 % before the residual bound stops it.",
+    );
+    let total = counts.iter().sum::<usize>().max(1) as f64;
+    rep.p(&format!(
+        "Of the {} proposals whose Qµ the annealing needed, {}% were dismissed by a support bound alone (the \
+         wrenches' support in a direction where a recent proposal was weak is below the score at which Eq. 16 \
+         would accept them for the step's draw), {}% by the separation walk or a hull stopped once the loss was \
+         certain, and {}% were evaluated exactly; the search path is the one with every Qµ computed.",
+        counts.iter().sum::<usize>(),
+        f(100.0 * counts[0] as f64 / total, 1),
+        f(100.0 * counts[1] as f64 / total, 1),
+        f(100.0 * counts[2] as f64 / total, 1)
+    ));
+    rep.set(
+        "hfts/alg7/proposals_dismissed_by_bound_pct",
+        100.0 * counts[0] as f64 / total,
     );
     Ok(())
 }
