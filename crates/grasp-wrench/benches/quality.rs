@@ -53,8 +53,9 @@ fn bench(c: &mut Criterion) {
             b.iter(|| ws_fc.iter().map(|w| ev.q_of(black_box(w))).sum::<f64>())
         });
         group.throughput(Throughput::Elements(ws.len() as u64));
-        // Q̃µ = min_j λ_j with the verdict (the report's "full hull" row): separated sets go
-        // through the shadow of the visible facets, the others through the full hull.
+        // Q̃µ = min_j λ_j with the verdict (the report's Q̃ row): separated sets through the
+        // nearest-point certificate or else the shadow of the visible facets, force-closed ones
+        // through the nearest-facet-first hull, the rest through the full hull.
         group.bench_function(format!("q_signed_d2_{m}x{l}"), |b| {
             b.iter(|| {
                 ws.iter()

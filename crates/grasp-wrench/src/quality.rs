@@ -75,7 +75,9 @@ impl Evaluator {
         )
     }
 
-    /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Always builds the hull.
+    /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Separated sets: the nearest-point
+    /// certificate when it applies, else the facets visible from the origin; force-closed sets:
+    /// the nearest-facet-first hull; the full hull for the rest.
     pub fn q_signed(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<f64, WrenchError> {
         self.wrenches.build(grasp, params)?;
         Ok(signed_of(
