@@ -163,12 +163,22 @@ impl Kinematics {
     }
 }
 
+/// The largest length a hand's URDF may state, in metres: origins' offsets and primitive
+/// shapes' sizes. A hand (even on a whole robot's URDF) has none near it; values beyond it are
+/// corrupt input, and left in they would overflow the forward kinematics or size the
+/// samplings of shapes and workspaces beyond memory.
+pub const MAX_EXTENT: f64 = 100.0;
+
+/// The largest mesh scale factor accepted (a mesh authored in kilometres scaled to metres is
+/// the extreme; the usual factors are 1 and 0.001).
+pub const MAX_MESH_SCALE: f64 = 1e3;
+
 fn finite3(v: &[f64; 3]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
 fn pose(path: &Path, element: &str, p: &urdf_rs::Pose) -> Result<Isometry3<f64>, HandError> {
-    if !finite3(&p.xyz) || !finite3(&p.rpy) {
+    if !finite3(&p.xyz) || !finite3(&p.rpy) || p.xyz.iter().any(|x| x.abs() > MAX_EXTENT) {
         return Err(HandError::InvalidValue {
             path: path.to_path_buf(),
             element: element.to_string(),
@@ -757,7 +767,7 @@ fn link_collisions(
             field,
             value,
         };
-        let pos = |x: f64| x.is_finite() && x > 0.0;
+        let pos = |x: f64| x.is_finite() && x > 0.0 && x <= MAX_EXTENT;
         let shape = match &c.geometry {
             urdf_rs::Geometry::Box { size } => {
                 if !size.iter().all(|x| pos(*x)) {
@@ -772,7 +782,7 @@ fn link_collisions(
                 Shape::Cylinder(*radius, *length)
             }
             urdf_rs::Geometry::Capsule { radius, length } => {
-                if !(pos(*radius) && length.is_finite() && *length >= 0.0) {
+                if !(pos(*radius) && length.is_finite() && (0.0..=MAX_EXTENT).contains(length)) {
                     return Err(bad("capsule", format!("r {radius} l {length}")));
                 }
                 Shape::Capsule(*radius, *length)
@@ -785,7 +795,10 @@ fn link_collisions(
             }
             urdf_rs::Geometry::Mesh { filename, scale } => {
                 let s = scale.map(|s| *s).unwrap_or([1.0; 3]);
-                if !s.iter().all(|x| x.is_finite() && *x != 0.0) {
+                if !s
+                    .iter()
+                    .all(|x| x.is_finite() && *x != 0.0 && x.abs() <= MAX_MESH_SCALE)
+                {
                     return Err(bad("mesh scale", format!("{s:?}")));
                 }
                 Shape::Mesh(resolve_uri(p, &l.name, filename, base, search)?, s)

@@ -21,11 +21,22 @@ pub fn hand_points(
         let frame = pose * ws.links[l];
         for c in cols {
             let f = frame * c.origin;
+            // At most about `MAX_SHAPE_POINTS` per shape: the spacing widens for shapes too
+            // large to sample at the one asked for.
+            let area = match &c.shape {
+                Shape::Box(d) => 2.0 * (d[0] * d[1] + d[1] * d[2] + d[0] * d[2]),
+                Shape::Sphere(r) => 4.0 * std::f64::consts::PI * r * r,
+                Shape::Cylinder(r, len) | Shape::Capsule(r, len) => {
+                    std::f64::consts::TAU * r * (len + 2.0 * r)
+                }
+                Shape::Mesh(..) => 0.0,
+            };
+            let s = s.max((area / MAX_SHAPE_POINTS).sqrt());
             let mut push = |p: Vector3| out.push(((f * Point3::from(p)).coords, l));
             match &c.shape {
                 Shape::Box(d) => {
                     let n: Vec<usize> =
-                        d.iter().map(|x| ((x / s).ceil() as usize).max(1)).collect();
+                        d.iter().map(|x| ((x / s).ceil() as usize).clamp(1, 1000)).collect();
                     for i in 0..=n[0] {
                         for j in 0..=n[1] {
                             for k in 0..=n[2] {
@@ -48,8 +59,8 @@ pub fn hand_points(
                 }
                 Shape::Sphere(r) => sphere(*r, s, Vector3::zeros(), &mut push),
                 Shape::Cylinder(r, len) | Shape::Capsule(r, len) => {
-                    let rings = ((len / s).ceil() as usize).max(1);
-                    let around = ((std::f64::consts::TAU * r / s).ceil() as usize).max(6);
+                    let rings = ((len / s).ceil() as usize).clamp(1, 1000);
+                    let around = ((std::f64::consts::TAU * r / s).ceil() as usize).clamp(6, 1000);
                     for i in 0..=rings {
                         let z = len * (i as f64 / rings as f64 - 0.5);
                         for k in 0..around {
@@ -75,9 +86,13 @@ pub fn hand_points(
     out
 }
 
+/// The number of points a primitive shape is sampled with at most (about).
+const MAX_SHAPE_POINTS: f64 = 20_000.0;
+
 /// Points on a sphere (a Fibonacci lattice at about `spacing`).
 fn sphere(r: f64, spacing: f64, c: Vector3, push: &mut impl FnMut(Vector3)) {
-    let n = ((4.0 * std::f64::consts::PI * r * r / (spacing * spacing)).ceil() as usize).max(12);
+    let n = ((4.0 * std::f64::consts::PI * r * r / (spacing * spacing)).ceil() as usize)
+        .clamp(12, MAX_SHAPE_POINTS as usize);
     for i in 0..n {
         let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
         let rr = (1.0 - z * z).sqrt();
@@ -107,10 +122,10 @@ pub struct HandMeshes {
 
 impl HandMeshes {
     /// Reads the mesh files of `hand`'s collision shapes and tessellates its primitives
-    /// (`segments` around circles, at least 8).
+    /// (`segments` around circles, clamped to 8…512).
     pub fn load(hand: &Hand, segments: u32) -> Result<Self, crate::HandError> {
         use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder};
-        let around = segments.max(8);
+        let around = segments.clamp(8, 512);
         let kin = &hand.kin;
         let mut parts = Vec::new();
         for (l, cols) in kin.collisions.iter().enumerate() {
@@ -193,6 +208,20 @@ impl HandMeshes {
         } else {
             1e-3
         };
+        // At most about two million lattice points in all: the spacing widens for meshes too
+        // large to sample at the one asked for.
+        let area: f64 = self
+            .parts
+            .iter()
+            .flat_map(|p| {
+                p.triangles.iter().map(|t| {
+                    let [a, b, c] = t.map(|i| p.vertices[i as usize]);
+                    0.5 * (b - a).cross(&(c - a)).norm()
+                })
+            })
+            .filter(|a| a.is_finite())
+            .sum();
+        let s = s.max((area / 2e6).sqrt());
         let mut out = Vec::new();
         for p in &self.parts {
             for v in &p.vertices {

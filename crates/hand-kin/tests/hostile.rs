@@ -114,3 +114,30 @@ proptest! {
         }
     }
 }
+
+/// Found by `mutated_urdfs`: one joint origin at 1e308 m loaded, and the forward kinematics
+/// overflowed to infinite link positions. Offsets and shape sizes beyond
+/// [`hand_kin::model::MAX_EXTENT`] are now refused with the element named.
+#[test]
+fn huge_offsets_and_shapes_are_refused() {
+    let (urdf, u, ron, r) = texts(2);
+    let desc = Description::from_ron(&r, &ron).unwrap();
+    for (from, to) in [
+        (
+            r#"<origin xyz="0 0 0.0165" rpy="0 0 0"/>"#,
+            r#"<origin xyz="1e308 0 0.0165" rpy="0 0 0"/>"#,
+        ),
+        (
+            r#"<box size="0.028 0.028 0.0865"/>"#,
+            r#"<box size="0.028 1e9 0.0865"/>"#,
+        ),
+    ] {
+        assert!(u.contains(from), "fixture changed: {from}");
+        let bad = u.replacen(from, to, 1);
+        let e = Kinematics::from_str(&bad, &urdf, &[], &desc.couplings)
+            .err()
+            .unwrap_or_else(|| panic!("{to} loaded"));
+        let msg = e.to_string();
+        assert!(msg.contains("sdh.urdf"), "{msg}");
+    }
+}
