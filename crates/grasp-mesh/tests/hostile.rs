@@ -1,7 +1,10 @@
 //! Hostile meshes through the public API: mutations of OBJ, ASCII/binary STL and PLY files,
 //! and extreme coordinates. Loading returns a mesh or a typed error; a loaded mesh is finite and
 //! normalised, and a hierarchy and a short optimisation on it finish without a panic. Longer
-//! run: `PROPTEST_CASES=100000 cargo test --release -p grasp-mesh --test hostile`.
+//! run: `PROPTEST_CASES=100000 PROPTEST_RNG_SEED=7 cargo test --release -p grasp-mesh --test hostile`.
+
+#[path = "../../grasp-wrench/tests/support/seeded.rs"]
+mod seeded;
 
 #[path = "../../grasp-wrench/tests/support/mutate.rs"]
 mod mutate;
@@ -119,7 +122,7 @@ fn exercise(format: MeshFormat, bytes: &[u8]) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 192, ..ProptestConfig::default() })]
+    #![proptest_config(seeded::config(192))]
 
     #[test]
     fn mutated_mesh_files(which in 0usize..5, edits in mutate::edits(8)) {

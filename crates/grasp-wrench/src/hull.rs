@@ -843,7 +843,18 @@ impl HullWorkspace {
 
     fn expand<const D: usize>(&mut self, pts: &[Pt]) -> Result<Option<f64>, HullError> {
         let d = D;
+        // A hull of n points in R^d has O(n^⌊d/2⌋) facets (the upper bound theorem); a
+        // construction that creates far more is cycling on rounding (points at wildly different
+        // scales re-enter as eyes) and would only stop when memory runs out.
+        let cap = (pts.len().max(2) as u64)
+            .saturating_pow((D / 2) as u32)
+            .saturating_mul(64)
+            .saturating_add(10_000)
+            .min(1 << 26) as usize;
         loop {
+            if self.facets.len() > cap {
+                return Err(HullError::Numerical);
+            }
             let f = if self.early {
                 // Nearest-facet-first (the expanding-polytope order). When the facet nearest the
                 // origin has no outside points it is a facet of the final hull.

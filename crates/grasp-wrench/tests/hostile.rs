@@ -1,7 +1,10 @@
 //! Hostile input through the public API: mutated grasp records (the JSON lines of
 //! `grasp quality`) and random, degenerate and extreme parameters. Every call returns a value
 //! or a typed error — no panic, no NaN quality. Longer run:
-//! `PROPTEST_CASES=100000 cargo test --release -p grasp-wrench --test hostile`.
+//! `PROPTEST_CASES=100000 PROPTEST_RNG_SEED=7 cargo test --release -p grasp-wrench --test hostile`.
+
+#[path = "support/seeded.rs"]
+mod seeded;
 
 #[path = "support/mutate.rs"]
 mod mutate;
@@ -43,7 +46,7 @@ fn evaluate_all(line: &[u8], p: &QualityParams) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(seeded::config(256))]
 
     #[test]
     fn mutated_grasp_records(which in 0..LINES.len(), edits in mutate::edits(6)) {
@@ -66,4 +69,14 @@ proptest! {
             let _ = Evaluator::new().critical_mu(&g, &p, &grid);
         }
     }
+}
+
+/// Found by `mutated_grasp_records` (seed 7): one contact 4.3·10⁹ m out made the hull's
+/// nearest-facet-first expansion cycle on rounding, creating facets until memory ran out. The
+/// construction now gives up past the upper-bound-theorem facet count (and the evaluator retries
+/// on joggled points), so every call returns.
+#[test]
+fn wildly_scaled_contacts_terminate() {
+    let text = r#"{"contacts": [[0.1,0.2,0.3],[0.4,0.5,4294967295],[0.7,0.8,0.9],[1,1,1]], "normals": [[1,0,0],[0,1,0],[0,0,1],[-1,-1,-1]], "com": [0.5,0.5,0.5]}"#;
+    evaluate_all(text.as_bytes(), &QualityParams::default());
 }

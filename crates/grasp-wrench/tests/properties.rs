@@ -1,5 +1,8 @@
 //! Invariants of Qµ, Q̃µ, force closure and the sensitivity, on random and on degenerate input.
 
+#[path = "support/seeded.rs"]
+mod seeded;
+
 use grasp_wrench::sampling::{sample_generic, sample_generic_set, task_rng};
 use grasp_wrench::{
     Contact, Evaluator, ForceClosure, Grasp, Point3, QualityParams, SensitivityParams, Vector3,
@@ -308,7 +311,7 @@ fn rotation(axis: [f64; 3], angle: f64) -> nalgebra::Rotation3<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    #![proptest_config(seeded::config(200))]
 
     #[test]
     fn translation_invariance(g in arb_grasp(), t in prop::array::uniform3(-5.0f64..5.0), mu in 0.1f64..2.0) {
@@ -385,7 +388,7 @@ fn wild_f64() -> impl Strategy<Value = f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(seeded::config(400))]
 
     /// Whatever the input, every entry point returns a value or a typed error: no panic, no NaN.
     #[test]

@@ -206,10 +206,10 @@ pub fn mesh_triangles(path: &std::path::Path, scale: &[f64; 3]) -> Result<MeshDa
         .iter()
         .map(|p| [p[0] * scale[0], p[1] * scale[1], p[2] * scale[2]])
         .collect();
-    if let Some(p) = v
-        .iter()
-        .find(|p| p.iter().any(|x| x.is_finite() && x.abs() > crate::model::MAX_EXTENT))
-    {
+    if let Some(p) = v.iter().find(|p| {
+        p.iter()
+            .any(|x| x.is_finite() && x.abs() > crate::model::MAX_EXTENT)
+    }) {
         return Err(format!(
             "a vertex at {p:?} (scaled) lies beyond {} m of the link frame",
             crate::model::MAX_EXTENT

@@ -35,8 +35,10 @@ pub fn hand_points(
             let mut push = |p: Vector3| out.push(((f * Point3::from(p)).coords, l));
             match &c.shape {
                 Shape::Box(d) => {
-                    let n: Vec<usize> =
-                        d.iter().map(|x| ((x / s).ceil() as usize).clamp(1, 1000)).collect();
+                    let n: Vec<usize> = d
+                        .iter()
+                        .map(|x| ((x / s).ceil() as usize).clamp(1, 1000))
+                        .collect();
                     for i in 0..=n[0] {
                         for j in 0..=n[1] {
                             for k in 0..=n[2] {

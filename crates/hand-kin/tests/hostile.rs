@@ -2,7 +2,10 @@
 //! descriptions and of a reachability cache. Each loads to a hand (or table) or gives a typed
 //! error; a hand that loads poses finitely, and a cache that loads is the table it was (the
 //! checksum refuses any flipped byte). Longer run:
-//! `PROPTEST_CASES=100000 cargo test --release -p hand-kin --test hostile`.
+//! `PROPTEST_CASES=100000 PROPTEST_RNG_SEED=7 cargo test --release -p hand-kin --test hostile`.
+
+#[path = "../../grasp-wrench/tests/support/seeded.rs"]
+mod seeded;
 
 #[path = "../../grasp-wrench/tests/support/mutate.rs"]
 mod mutate;
@@ -83,7 +86,7 @@ fn table() -> &'static (Vec<u8>, usize) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+    #![proptest_config(seeded::config(128))]
 
     #[test]
     fn mutated_urdfs(which in 0usize..3, edits in mutate::edits(6)) {

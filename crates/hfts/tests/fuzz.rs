@@ -1,5 +1,8 @@
 //! Arbitrary bytes and arbitrary clouds never panic: they load or give a typed error.
 
+#[path = "../../grasp-wrench/tests/support/seeded.rs"]
+mod seeded;
+
 use hfts::{
     Criterion, FingertipHierarchy, FingertipSpace, HierarchyParams, Orientation, PointCloud,
     UnitParams, Vector3, estimate_normals,
@@ -20,7 +23,7 @@ const PCD_HEADERS: &[&str] = &[
 ];
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(seeded::config(200))]
 
     #[test]
     fn pcd_bodies_never_panic(h in 0usize..4, body in proptest::collection::vec(any::<u8>(), 0..200)) {

@@ -2,7 +2,10 @@
 //! binary_compressed), PLY and XYZ files, degenerate and extreme clouds. Reading returns a cloud
 //! or a typed error; a cloud that loads is finite, and normals, fingertip units and a hierarchy
 //! on it finish without a panic. Longer run:
-//! `PROPTEST_CASES=100000 cargo test --release -p hfts --test hostile`.
+//! `PROPTEST_CASES=100000 PROPTEST_RNG_SEED=7 cargo test --release -p hfts --test hostile`.
+
+#[path = "../../grasp-wrench/tests/support/seeded.rs"]
+mod seeded;
 
 #[path = "../../grasp-wrench/tests/support/mutate.rs"]
 mod mutate;
@@ -92,7 +95,7 @@ fn exercise(cloud: PointCloud) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #![proptest_config(seeded::config(160))]
 
     #[test]
     fn mutated_cloud_files(which in 0usize..5, edits in mutate::edits(8), drop in any::<bool>()) {

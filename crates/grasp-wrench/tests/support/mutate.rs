@@ -1,7 +1,7 @@
 //! Mutations of real inputs for the hostile-input suites (`tests/hostile.rs` of each crate,
 //! which include this file with `#[path]`): byte flips, deletions, truncations and the
 //! insertion of hostile tokens (huge, negative, non-finite numbers, counts that overflow)
-//! at random places. `PROPTEST_CASES=100000 cargo test --release --test hostile` is the
+//! at random places. `PROPTEST_CASES=100000 PROPTEST_RNG_SEED=7 cargo test --release --test hostile` is the
 //! longer run; CI runs the default number of cases.
 
 use proptest::prelude::*;
