@@ -11,8 +11,9 @@ pub enum LearnError {
         /// What was empty (e.g. "the sample set", "the memory").
         what: &'static str,
     },
-    /// A non-finite value (NaN or ±∞) in the data.
-    #[error("{what}: sample {row}, coordinate {col} is {value} (not finite)")]
+    /// A non-finite value (NaN or ±∞) in the data, or one beyond
+    /// ±[`crate::MAX_MAGNITUDE`] (whose squares and products would overflow).
+    #[error("{what}: sample {row}, coordinate {col} is {value} (not finite, or beyond ±1e100)")]
     NonFinite {
         /// Which data.
         what: &'static str,

@@ -34,4 +34,4 @@ pub use gmm::Gmm;
 pub use hand::LearnedHand;
 pub use heuristic::Heuristic;
 pub use memory::Memory;
-pub use samples::Samples;
+pub use samples::{MAX_MAGNITUDE, Samples};

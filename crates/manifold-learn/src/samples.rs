@@ -174,9 +174,19 @@ impl Samples {
     }
 }
 
-/// The first non-finite value of row-major `data` as an error.
+/// The largest magnitude a value may have anywhere in this crate's data (samples, means,
+/// queries). Beyond it, the variances, Mahalanobis distances and standardisations that EM, the
+/// regression and the forest compute overflow to ±∞ or NaN; hand configurations, pad codes and
+/// the like are nowhere near it.
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
+/// The first non-finite value of row-major `data`, or the first beyond ±[`MAX_MAGNITUDE`], as
+/// an error.
 pub(crate) fn check_finite(what: &'static str, dim: usize, data: &[f64]) -> Result<(), LearnError> {
-    match data.iter().position(|x| !x.is_finite()) {
+    match data
+        .iter()
+        .position(|x| !(x.is_finite() && x.abs() <= MAX_MAGNITUDE))
+    {
         None => Ok(()),
         Some(p) => Err(LearnError::NonFinite {
             what,

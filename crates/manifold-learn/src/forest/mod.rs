@@ -177,8 +177,19 @@ impl TryFrom<RawForest> for Forest {
     }
 }
 
+/// A stored value a query can compute with: finite and within ±[`crate::MAX_MAGNITUDE`].
+fn sane(v: &f64) -> bool {
+    v.is_finite() && v.abs() <= crate::MAX_MAGNITUDE
+}
+
+/// A stored scale or factor diagonal a query may divide by: sane and at least 1e-100 (a
+/// subnormal one would turn the division into ±∞ and the density into NaN).
+fn divisor(v: &f64) -> bool {
+    sane(v) && *v >= 1e-100
+}
+
 fn positive_factor(l: &[f64], d: usize) -> bool {
-    l.len() == d * d && l.iter().all(|v| v.is_finite()) && (0..d).all(|i| l[i * d + i] > 0.0)
+    l.len() == d * d && l.iter().all(sane) && (0..d).all(|i| divisor(&l[i * d + i]))
 }
 
 /// Scratch for allocation-free queries ([`Forest::query_into`]).
@@ -211,8 +222,8 @@ impl Forest {
         }
         for s in [&self.input, &self.output] {
             if s.scale.len() != s.mean.len()
-                || !s.mean.iter().all(|v| v.is_finite())
-                || !s.scale.iter().all(|v| v.is_finite() && *v > 0.0)
+                || !s.mean.iter().all(sane)
+                || !s.scale.iter().all(divisor)
             {
                 return Err("a scaling with a bad length, value or scale".into());
             }
@@ -231,7 +242,7 @@ impl Forest {
                     } => {
                         // Children come after their parent: no cycles.
                         let ok = (feature as usize) < p
-                            && threshold.is_finite()
+                            && sane(&threshold)
                             && (left as usize) > i
                             && (right as usize) > i
                             && (left as usize) < tree.nodes.len()
@@ -250,9 +261,10 @@ impl Forest {
                 let fdim = leaf.features();
                 let ok = leaf.centre.len() == p
                     && leaf.weights.len() == fdim * q
-                    && leaf.weights.iter().all(|v| v.is_finite())
-                    && leaf.centre.iter().all(|v| v.is_finite())
+                    && leaf.weights.iter().all(sane)
+                    && leaf.centre.iter().all(sane)
                     && leaf.covariance.len() == q * q
+                    && leaf.covariance.iter().all(sane)
                     && positive_factor(&leaf.chol_a, fdim)
                     && positive_factor(&leaf.chol_cov, q);
                 if !ok {
