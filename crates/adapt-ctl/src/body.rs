@@ -67,9 +67,15 @@ impl std::fmt::Debug for ObjectBody {
     }
 }
 
+/// The lightest body accepted, kg.
+pub const MIN_MASS: f64 = 1e-6;
+/// The heaviest body accepted, kg.
+pub const MAX_MASS: f64 = 1e4;
+
 impl ObjectBody {
     /// The mesh (its input frame, metres) as a solid of `density` kg/m³. Errors: a
-    /// non-positive density, a mesh without volume, a decomposition that yields no shape.
+    /// non-positive density, a mesh without volume, a mass outside [`MIN_MASS`]…[`MAX_MASS`],
+    /// a decomposition that yields no shape.
     pub fn from_mesh(mesh: &Mesh, density: f64, collision: Collision) -> Result<Self, AdaptError> {
         positive("density", density)?;
         Self::build(mesh, Mass::Density(density), collision)
@@ -111,6 +117,16 @@ impl ObjectBody {
             Mass::Total(kg) => kg / volume,
         };
         let props = MassProperties::from_trimesh(density, &vertices, &faces);
+        // A body the simulation can integrate: from a milligram to ten tonnes (beyond, the
+        // mass underflows or overflows the physics engine's inverse mass and inertia).
+        let kg = props.mass();
+        if !(kg.is_finite() && (MIN_MASS..=MAX_MASS).contains(&kg)) {
+            return Err(AdaptError::param(
+                "mass",
+                kg,
+                "the body's mass must be between 1 mg and 10 t",
+            ));
+        }
         let (shape, parts) = match collision {
             Collision::ConvexHull => (
                 SharedShape::convex_hull(&vertices)

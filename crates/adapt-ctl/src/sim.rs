@@ -162,6 +162,13 @@ impl Sim {
     /// the loads of E-fig20.
     pub fn set_added_mass(&mut self, kg: f64) -> Result<(), AdaptError> {
         crate::error::non_negative("added mass", kg)?;
+        if kg > crate::body::MAX_MASS {
+            return Err(AdaptError::param(
+                "added mass",
+                kg,
+                "at most 10 t (body::MAX_MASS)",
+            ));
+        }
         if kg != self.added {
             self.added = kg;
             let extra = MassProperties::new(self.props.local_com, kg, Vector::ZERO);
