@@ -134,6 +134,25 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     if a.grasps == 0 {
         bail!("invalid option --grasps 0: ask for at least one grasp");
     }
+    if a.starts == 0 {
+        bail!(
+            "invalid option --starts 0: a realisation needs at least one start (1 is the paper's)"
+        );
+    }
+    // A scene that cannot be written is refused before planning, not after it.
+    if let Some(dir) = a
+        .out_scene
+        .as_deref()
+        .and_then(|p| p.parent())
+        .filter(|d| !d.as_os_str().is_empty())
+    {
+        if !dir.is_dir() {
+            bail!(
+                "invalid option --out-scene: the folder {} does not exist",
+                dir.display()
+            );
+        }
+    }
     if a.budget_ms == 0 {
         bail!("invalid option --budget-ms 0: the planner needs some time");
     }

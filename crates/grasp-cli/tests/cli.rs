@@ -127,6 +127,49 @@ fn bad_options_are_refused_with_a_message() {
     assert!(err.contains("/no/such/file.jsonl"));
 }
 
+/// `grasp plan` refuses options it cannot honour before any work: no grasps, no starts, no
+/// time, a scene in a folder that does not exist.
+#[test]
+fn plan_refuses_bad_options_before_planning() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let mesh = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/objects/pebble.obj"
+    );
+    let (urdf, hand) = (
+        format!("{dir}/allegro_right.urdf"),
+        format!("{dir}/allegro_right.ron"),
+    );
+    for (extra, want) in [
+        (&["--grasps", "0"][..], "--grasps 0"),
+        (&["--starts", "0"][..], "--starts 0"),
+        (&["--budget-ms", "0"][..], "--budget-ms 0"),
+        (
+            &["--out-scene", "/no/such/folder/s.glb"][..],
+            "/no/such/folder",
+        ),
+    ] {
+        let mut args = vec![
+            "plan",
+            "--mesh",
+            mesh,
+            "--urdf",
+            &urdf,
+            "--hand",
+            &hand,
+            "--no-cache",
+        ];
+        args.extend_from_slice(extra);
+        let (code, out, err) = run(&args, "");
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(out.is_empty() && err.contains(want), "{extra:?}: {err}");
+        assert!(
+            !err.contains("table sampled"),
+            "{extra:?} refused only after work: {err}"
+        );
+    }
+}
+
 #[test]
 fn reads_a_file() {
     let dir = std::env::temp_dir().join(format!("grasp-cli-test-{}", std::process::id()));
