@@ -850,7 +850,7 @@ impl HullWorkspace {
             .saturating_pow((D / 2) as u32)
             .saturating_mul(64)
             .saturating_add(10_000)
-            .min(1 << 26) as usize;
+            .min(1 << 22) as usize;
         loop {
             if self.facets.len() > cap {
                 return Err(HullError::Numerical);
