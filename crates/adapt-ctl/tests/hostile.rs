@@ -11,6 +11,9 @@ mod seeded;
 #[path = "../../grasp-wrench/tests/support/mutate.rs"]
 mod mutate;
 
+#[path = "../../grasp-wrench/tests/support/values.rs"]
+mod values;
+
 use adapt_ctl::Vector3;
 use adapt_ctl::body::{Collision, ObjectBody};
 use adapt_ctl::stability::{GraspState, StabilityModel, StabilityParams};
@@ -18,23 +21,7 @@ use adapt_ctl::statics::{Contact, least_forces, max_load};
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use std::sync::OnceLock;
-
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// A value an input may hold: ordinary, zero, tiny, huge or not finite.
-fn value() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        6 => -1.0..1.0f64,
-        1 => Just(0.0),
-        1 => Just(1e-300),
-        1 => Just(1e300),
-        1 => Just(-1e300),
-        1 => Just(f64::NAN),
-        1 => Just(f64::INFINITY),
-    ]
-}
+use values::{finite, value};
 
 fn vec3() -> impl Strategy<Value = Vector3> {
     prop_oneof![

@@ -115,7 +115,7 @@ pub fn input_cloud(
 }
 
 pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
-    crate::refuse_overwrite(
+    crate::check_output(
         "--out-scene",
         a.out_scene.as_deref(),
         &[a.cloud.as_deref(), a.mesh.as_deref()],

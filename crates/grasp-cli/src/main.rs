@@ -111,14 +111,24 @@ fn main() -> ExitCode {
     }
 }
 
-/// Refuses an output file that is one of the command's inputs (`--out-scene` pointed at the
-/// mesh would overwrite it).
-pub fn refuse_overwrite(
+/// Refuses, before any work, an output file that cannot be written because its folder does not
+/// exist, or that is one of the command's inputs (`--out-scene` pointed at the mesh would
+/// overwrite it).
+pub fn check_output(
     option: &str,
     out: Option<&std::path::Path>,
     inputs: &[Option<&std::path::Path>],
 ) -> anyhow::Result<()> {
     let Some(out) = out else { return Ok(()) };
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        anyhow::bail!(
+            "invalid option {option} {}: the folder {} does not exist",
+            out.display(),
+            dir.display()
+        );
+    }
     let Ok(o) = out.canonicalize() else {
         return Ok(()); // does not exist yet: cannot be an input
     };

@@ -53,7 +53,7 @@ pub fn run(a: MeshPlanArgs) -> Result<ExitCode> {
     if a.runs == 0 {
         anyhow::bail!("invalid option --runs 0: ask for at least one run");
     }
-    crate::refuse_overwrite(
+    crate::check_output(
         "--out-scene",
         a.out_scene.as_deref(),
         &[Some(a.mesh.as_path())],

@@ -120,7 +120,7 @@ pub struct TableArgs {
 pub const NOT_ENOUGH: u8 = 3;
 
 pub fn run(a: PlanArgs) -> Result<ExitCode> {
-    crate::refuse_overwrite(
+    crate::check_output(
         "--out-scene",
         a.out_scene.as_deref(),
         &[
@@ -138,20 +138,6 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         bail!(
             "invalid option --starts 0: a realisation needs at least one start (1 is the paper's)"
         );
-    }
-    // A scene that cannot be written is refused before planning, not after it.
-    if let Some(dir) = a
-        .out_scene
-        .as_deref()
-        .and_then(|p| p.parent())
-        .filter(|d| !d.as_os_str().is_empty())
-    {
-        if !dir.is_dir() {
-            bail!(
-                "invalid option --out-scene: the folder {} does not exist",
-                dir.display()
-            );
-        }
     }
     if a.budget_ms == 0 {
         bail!("invalid option --budget-ms 0: the planner needs some time");

@@ -211,7 +211,7 @@ pub fn mesh_triangles(path: &std::path::Path, scale: &[f64; 3]) -> Result<MeshDa
             .any(|x| x.is_finite() && x.abs() > crate::model::MAX_EXTENT)
     }) {
         return Err(format!(
-            "a vertex at {p:?} (scaled) lies beyond {} m of the link frame",
+            "a vertex at {p:?} (scaled) lies beyond {} m of the mesh's origin",
             crate::model::MAX_EXTENT
         ));
     }

@@ -335,10 +335,15 @@ impl<'a, H: HandModel> Planner<'a, H> {
 
     /// Qµ of contacts with outward normals.
     pub fn quality(&mut self, targets: &[Target]) -> f64 {
+        self.set_contacts(targets);
+        self.eval.q(&self.grasp, &self.quality).unwrap_or(0.0)
+    }
+
+    /// The planner's grasp at `targets`, with outward normals.
+    fn set_contacts(&mut self, targets: &[Target]) {
         for (c, t) in self.grasp.contacts.iter_mut().zip(targets) {
             *c = Contact::new(Point3::from(t.position), -t.normal);
         }
-        self.eval.q(&self.grasp, &self.quality).unwrap_or(0.0)
     }
 
     fn score(&mut self, tuple: &[u32]) -> Result<Scored<H::Config>, HftsError> {
@@ -362,13 +367,19 @@ impl<'a, H: HandModel> Planner<'a, H> {
         let mut targets = std::mem::take(&mut self.targets);
         targets.clear();
         targets.extend(tuple.iter().map(|&id| self.hfts.graph.node(id).target()));
-        let reach = match self.hand.reachability(&targets) {
-            Ok(r) => r,
-            Err(e) => {
-                self.targets = targets;
-                return Err(e);
-            }
-        };
+        let scored = self.score_targets(&targets, tuple, floor);
+        self.targets = targets;
+        scored
+    }
+
+    /// [`Self::score_above`] with the targets of `tuple` given.
+    fn score_targets(
+        &mut self,
+        targets: &[Target],
+        tuple: &[u32],
+        floor: f64,
+    ) -> Result<Option<Scored<H::Config>>, HftsError> {
+        let reach = self.hand.reachability(targets)?;
         let w = if self.params.use_penalty {
             tuple
                 .iter()
@@ -377,15 +388,8 @@ impl<'a, H: HandModel> Planner<'a, H> {
         } else {
             1.0
         };
-        let estimate = match self.hand.quality_estimate(&targets, &reach) {
-            Ok(e) => e,
-            Err(e) => {
-                self.targets = targets;
-                return Err(e);
-            }
-        };
-        let q = match estimate {
-            Some(q) => Some(q),
+        let q = match self.hand.quality_estimate(targets, &reach)? {
+            Some(q) => q,
             None => {
                 // weighted = w·(Qµ − α·residual) ≤ floor  ⟺  Qµ ≤ floor / w + α·residual (w > 0).
                 let limit = if w > 0.0 && floor.is_finite() {
@@ -394,12 +398,11 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 } else {
                     f64::NEG_INFINITY
                 };
-                self.quality_above(&targets, tuple, limit)
+                let Some(q) = self.quality_above(targets, tuple, limit) else {
+                    return Ok(None);
+                };
+                q
             }
-        };
-        self.targets = targets;
-        let Some(q) = q else {
-            return Ok(None);
         };
         self.evaluated += 1;
         let theta = q - self.params.alpha * reach.residual;
@@ -415,9 +418,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
     /// `Qµ` of contacts with outward normals if it may exceed `limit` (exact then), `None` when
     /// it is certainly `≤ limit`. With `limit = −∞` this is [`Self::quality`].
     fn quality_above(&mut self, targets: &[Target], ids: &[u32], limit: f64) -> Option<f64> {
-        for (c, t) in self.grasp.contacts.iter_mut().zip(targets) {
-            *c = Contact::new(Point3::from(t.position), -t.normal);
-        }
+        self.set_contacts(targets);
         let Ok(w) = self.eval.build_wrenches(&self.grasp, &self.quality) else {
             // As `quality`: a grasp whose wrenches cannot be built has Qµ = 0.
             return (0.0 > limit).then_some(0.0);

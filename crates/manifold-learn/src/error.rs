@@ -13,7 +13,10 @@ pub enum LearnError {
     },
     /// A non-finite value (NaN or ±∞) in the data, or one beyond
     /// ±[`crate::MAX_MAGNITUDE`] (whose squares and products would overflow).
-    #[error("{what}: sample {row}, coordinate {col} is {value} (not finite, or beyond ±1e100)")]
+    #[error(
+        "{what}: sample {row}, coordinate {col} is {value} (not finite, or beyond ±{:e})",
+        crate::MAX_MAGNITUDE
+    )]
     NonFinite {
         /// Which data.
         what: &'static str,

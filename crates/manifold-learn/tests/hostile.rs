@@ -11,6 +11,9 @@ mod seeded;
 #[path = "../../grasp-wrench/tests/support/mutate.rs"]
 mod mutate;
 
+#[path = "../../grasp-wrench/tests/support/values.rs"]
+mod values;
+
 use hand_kin::Hand;
 use hand_kin::collision::CollisionModel;
 use manifold_learn::forest::Scratch;
@@ -22,6 +25,7 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use values::{finite, value};
 
 fn sdh() -> &'static Hand {
     static H: OnceLock<Hand> = OnceLock::new();
@@ -67,22 +71,11 @@ fn mid_config(hand: &Hand) -> Vec<f64> {
         .collect()
 }
 
-fn finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
-}
-
-/// A value a training set may hold: ordinary, zero, tiny, huge or not finite.
-fn value() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        6 => -1.0..1.0f64,
-        1 => Just(0.0),
-        1 => Just(1e-300),
-        1 => Just(1e300),
-        1 => Just(-1e300),
-        1 => Just(f64::NAN),
-        1 => Just(f64::INFINITY),
-        1 => 1e6..1e7f64,
-    ]
+/// `base` with `edits` applied, written to a fresh temporary file.
+fn mutated_file(base: &[u8], edits: &[mutate::Edit]) -> PathBuf {
+    let p = tmp();
+    std::fs::write(&p, mutate::apply(base, edits)).unwrap();
+    p
 }
 
 /// A training set of dimension 1…4: up to 40 rows, each drawn or a copy of an earlier one
@@ -146,9 +139,7 @@ proptest! {
     #[test]
     fn mutated_heuristic_files(edits in mutate::edits(4)) {
         let hand = sdh();
-        let bad = mutate::apply(&files().0, &edits);
-        let p = tmp();
-        std::fs::write(&p, &bad).unwrap();
+        let p = mutated_file(&files().0, &edits);
         if let Ok(h) = Heuristic::load(&p, hand) {
             let code = code_of_config(hand, &mid_config(hand)).unwrap();
             let mut input = vec![0.0; h.input_len()];
@@ -166,9 +157,7 @@ proptest! {
     #[test]
     fn mutated_memory_files(edits in mutate::edits(4)) {
         let hand = sdh();
-        let bad = mutate::apply(&files().1, &edits);
-        let p = tmp();
-        std::fs::write(&p, &bad).unwrap();
+        let p = mutated_file(&files().1, &edits);
         if let Ok(m) = Memory::load(&p, hand) {
             assert_eq!(m.manifold.dim(), hand.dof_count());
             assert!(!m.manifold.is_empty());
