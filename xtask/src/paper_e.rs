@@ -373,6 +373,33 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .filter(|((_, m, _), _)| *m == Method::Hfts)
         .map(|(_, r)| r.gaits.len())
         .sum();
+    // How the trials ended, per method: a verdict of Θ ends most adaptive trials before the
+    // object physically leaves the hand, and the reader should see which.
+    let endings: Vec<String> = Method::ALL
+        .iter()
+        .map(|m| {
+            let mut n = std::collections::BTreeMap::<String, usize>::new();
+            for (_, r) in jobs.iter().zip(&fills).filter(|((_, mm, _), _)| mm == m) {
+                *n.entry(format!("{:?}", r.outcome)).or_default() += 1;
+            }
+            let gaits: usize = jobs
+                .iter()
+                .zip(&fills)
+                .filter(|((_, mm, _), _)| mm == m)
+                .map(|(_, r)| r.gaits.len())
+                .sum();
+            format!(
+                "{}: {} ({} gaits)",
+                m.label(),
+                n.iter()
+                    .map(|(k, v)| format!("{v} {k}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                gaits
+            )
+        })
+        .collect();
+    rep.p(&format!("Trial endings — {}.", endings.join("; ")));
     rep.p(&format!(
         "*clarabel bound*: the heaviest object the initial contacts hold quasi-statically within the friction cones and \
          f_max (the second-order cone programme of `adapt_ctl::statics`), an upper bound no controller can pass with \

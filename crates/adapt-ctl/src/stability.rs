@@ -107,6 +107,21 @@ pub struct RocPoint {
     pub tpr: f64,
 }
 
+/// The Mahalanobis bound of "within `sigmas` standard deviations" for the distance
+/// [`StabilityModel::assess`] measures, over the [`REGRESSION_INPUT`] marginal: the radius of
+/// the ellipsoid that holds the share of a component's own states that `±sigmas` holds in one
+/// dimension (`sigmas` = 2: 95.45 %, radius 3.58 in six dimensions). The chi-square has as
+/// many degrees of freedom as the distance has dimensions (six, not the state's twelve:
+/// with twelve the bound was 4.62 and held 99.5 % of a component's states, so "gait" almost
+/// never came).
+pub fn mahalanobis_bound(sigmas: f64) -> Result<f64, AdaptError> {
+    crate::error::positive("sigmas", sigmas)?;
+    let p = statrs::function::erf::erf(sigmas / std::f64::consts::SQRT_2);
+    let chi = ChiSquared::new(REGRESSION_INPUT.len() as f64)
+        .map_err(|e| AdaptError::Solver(e.to_string()))?;
+    Ok(chi.inverse_cdf(p).sqrt())
+}
+
 /// The ROC curve of Θ's log-likelihood on held-out stable and all unstable states.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Roc {
@@ -242,12 +257,7 @@ impl StabilityModel {
             .collect::<Result<_, _>>()?;
         let neg: Vec<f64> = unstable.iter().map(score).collect::<Result<_, _>>()?;
         let roc = roc_curve(&pos, &neg, params.fpr);
-        let md_threshold = {
-            let p = statrs::function::erf::erf(params.sigmas / std::f64::consts::SQRT_2);
-            let chi =
-                ChiSquared::new(STATE_DIM as f64).map_err(|e| AdaptError::Solver(e.to_string()))?;
-            chi.inverse_cdf(p).sqrt()
-        };
+        let md_threshold = mahalanobis_bound(params.sigmas)?;
         let model = Self::assemble(mean, scale, gmm, roc.chosen.threshold, md_threshold)?;
         Ok((model, roc))
     }
@@ -493,5 +503,47 @@ mod tests {
         assert_eq!(r.chosen.threshold, 3.0);
         let mixed = roc_curve(&[1.0, 3.0], &[2.0, 0.0], 0.5);
         assert!((mixed.auc - 0.75).abs() < 1e-12, "{}", mixed.auc);
+    }
+
+    /// "Within two standard deviations" holds the share ±2σ holds in one dimension
+    /// (95.45 %) of states drawn from the model's own single component: the bound's
+    /// chi-square has the distance's six degrees of freedom (with the state's twelve it held
+    /// 99.5 % and gaiting never started).
+    #[test]
+    fn within_holds_the_stated_share_of_a_components_states() {
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut draw = |shift: f64| -> GraspState {
+            let x: [f64; STATE_DIM] = std::array::from_fn(|j| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                // Metre- and newton-sized coordinates, as the loop sees them.
+                let (m, s) = match j {
+                    0..3 => (10.0, 2.0),
+                    3..6 => (0.05, 0.004),
+                    _ => (1.5, 0.3),
+                };
+                m + s * (z + shift)
+            });
+            GraspState {
+                stiffness: [x[0], x[1], x[2]],
+                rest: [x[3], x[4], x[5]],
+                tactile: std::array::from_fn(|j| x[6 + j]),
+            }
+        };
+        let stable: Vec<GraspState> = (0..4000).map(|_| draw(0.0)).collect();
+        let unstable: Vec<GraspState> = (0..200).map(|_| draw(6.0)).collect();
+        let params = StabilityParams {
+            max_components: 1,
+            reg_covar: 1e-6,
+            ..Default::default()
+        };
+        let (model, _) = StabilityModel::fit(&stable, &unstable, &params).unwrap();
+        assert!((model.mahalanobis_threshold() - 3.5845).abs() < 1e-3);
+        let n = 20_000;
+        let within = (0..n)
+            .filter(|_| model.assess(&draw(0.0)).unwrap().within)
+            .count() as f64
+            / n as f64;
+        assert!((within - 0.9545).abs() < 0.01, "within {within}");
     }
 }
