@@ -16,7 +16,7 @@ use hand_kin::object::ObjectModel;
 use hand_kin::reach::{MESH_SAMPLES, TableHand, TableParams};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
-use hfts::gaiting::{GaitParams, gait, rest_lengths};
+use hfts::gaiting::{GaitParams, GaitScope, gait, rest_lengths};
 use hfts::hand::{Failure, HandModel, Target};
 use hfts::planner::{PlanOutcome, Planner, PlannerParams};
 use hfts::scanner::Scene;
@@ -1036,6 +1036,7 @@ fn e_fig13(
                         epsilon_r: 0.005,
                         beta: 0.5,
                         use_penalty: true,
+                        scope: GaitScope::Paper,
                     };
                     let t = Instant::now();
                     let g = gait(&graph, hand, &cur, &p)?;
@@ -1140,9 +1141,9 @@ fn e_fig13(
              rest length (ε_R = 0.005, β = 0.5), the table answering the one-fingertip residual queries. \
              Paper E: 20–40 ms per search, < 5 % of the nodes explored. E-fig17 compares the residual \
              after the search's move (the fingertip stays on units of the surface) with moving the \
-             fingertip straight to its target rest length, which leaves the surface. Our current grasps' \
-             residuals are several times E's (their stopCondition is R < 0.006), so the bound R_o + ε_R \
-             prunes less and the search explores more of the graph.",
+             fingertip straight to its target rest length, which leaves the surface. The search walks Λ_Φ as \
+             the paper's does: the parent tuple changes every fingertip and the Prune rule rejects it, so the \
+             index fingertip moves among its unit's siblings and cousins (E Eq. 3) within the residual bound.",
         );
         rep.table(
             &[

@@ -7,7 +7,7 @@ use crate::report::{Report, bar, f};
 use anyhow::{Context, Result, bail};
 use grasp_mesh::{Mesh, Vector3};
 use grasp_wrench::sampling::task_rng;
-use hfts::gaiting::{GaitParams, gait, rest_lengths};
+use hfts::gaiting::{GaitParams, GaitScope, gait, rest_lengths};
 use hfts::hand::{TriangleHand, TriangleHandParams};
 use hfts::planner::{Planner, PlannerParams};
 use hfts::scanner::{ScanParams, Scene, ViewRing};
@@ -864,6 +864,7 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
                             epsilon_r: 0.005,
                             beta: 0.5,
                             use_penalty: true,
+                            scope: GaitScope::Paper,
                         };
                         let t = Instant::now();
                         let r = gait(&g, &hand, &cur, &params)?;
@@ -953,8 +954,9 @@ fn planner_speed(cfg: &Config, objects: &[Object], rep: &mut Report) -> Result<(
     );
     rep.p(
         "Our runs take milliseconds where E's took a second or two (compiled code, and a table query instead \
-         of a kinematics call); the hand-free model's reachability is flatter than a real hand's, so the \
-         gaiting search explores a larger share of the graph than E's < 5 % before the residual bound stops it.",
+         of a kinematics call). The gaiting search walks Λ_Φ as the paper's does (the Prune rule rejects the parent \
+         tuple, which changes every fingertip), so the moving fingertip's candidates are its unit's siblings and \
+         cousins within the residual bound.",
     );
     let total = counts.iter().sum::<usize>().max(1) as f64;
     rep.p(&format!(

@@ -283,6 +283,17 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         .iter()
         .map(|o| Gaiter::new(&o.input.graph, &th, order, GaitSettings::default()))
         .collect::<Result<_, _>>()?;
+    // Ours beside the paper's: Alg. 8 through the whole hierarchy (E-fig17, E-fig21).
+    let wide: Vec<Gaiter<'_, TableHand>> = objs
+        .iter()
+        .map(|o| {
+            let settings = GaitSettings {
+                scope: hfts::gaiting::GaitScope::Hierarchy,
+                ..GaitSettings::default()
+            };
+            Gaiter::new(&o.input.graph, &th, order, settings)
+        })
+        .collect::<Result<_, _>>()?;
     let setup_of = |i: usize| Setup {
         body: &objs[i].body,
         grasp: objs[i].grasps[0],
@@ -667,27 +678,30 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         ],
     );
     rep.p(
-        "Inside the loop the search starts from the units nearest the *measured* contacts, which have slid off the \
-         planned ones: the starting residual R_o is larger, the bound R ≤ R_o + ε_R rarely prunes, and the search \
-         explores most of G_Φ. From planned contacts (E-fig17 below) it prunes as the paper's does.",
+        "Inside the loop Alg. 8 starts from the grasp's node λ_g — the planned units, updated by each gait — not from \
+         the units nearest the measured contacts (which slide), and searches Λ_Φ as the paper does: the moving \
+         fingertip's siblings and cousins within the residual bound (E-fig17 below compares it with our search \
+         through the whole hierarchy).",
     );
     rep.set("e_fig21/searches", ms.len() as f64);
     rep.set("e_fig21/assess_us", mean_std(&assess).0);
 
-    // E-fig17: residual over random targets within 20 mm.
+    // E-fig17: residual over random targets within 20 mm, with the paper's scope of Alg. 8
+    // and ours through the whole hierarchy.
     let mut rows17 = Vec::new();
-    let mut all_ours = Vec::new();
-    let mut search_ms: Vec<f64> = Vec::new();
-    let mut search_explored: Vec<f64> = Vec::new();
-    let mut all_base = Vec::new();
+    let (mut all_ours, mut all_wide, mut all_base) = (Vec::new(), Vec::new(), Vec::new());
+    // Per scope (paper, hierarchy): search times and explored shares of moving searches.
+    let mut search_ms: [Vec<f64>; 2] = Default::default();
+    let mut search_explored: [Vec<f64>; 2] = Default::default();
     let pb = bar(cfg.fig17_targets * objs.len(), "E-fig17: gaiting residuals");
+    type Fig17 = ([(f64, f64, Option<f64>); 2], f64);
     for (oi, o) in objs.iter().enumerate() {
         let g = o.grasps[0];
         let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
         let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
-        let res: Vec<(f64, f64, f64, Option<f64>)> = (0..cfg.fig17_targets)
+        let res: Vec<Fig17> = (0..cfg.fig17_targets)
             .into_par_iter()
-            .map(|k| -> Result<(f64, f64, f64, Option<f64>)> {
+            .map(|k| -> Result<Fig17> {
                 let mut rng = task_rng(cfg.seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
                 // Uniform in the 20 mm ball around L.
                 let target = loop {
@@ -703,71 +717,102 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                         .sum::<f64>()
                         .sqrt()
                 };
-                let t0 = Instant::now();
-                let planned = gaiters[oi].plan(&g.contacts, &target)?;
-                let secs = t0.elapsed().as_secs_f64();
-                let (ours, explored) = match planned {
-                    Some(pl) => (pl.rest_residual, Some(pl.explored_fraction)),
-                    None => (resid(&g.contacts), None),
+                let search = |gaiter: &Gaiter<'_, TableHand>| -> Result<(f64, f64, Option<f64>)> {
+                    let t0 = Instant::now();
+                    let planned = gaiter.plan(&g.contacts, &target)?;
+                    let secs = t0.elapsed().as_secs_f64();
+                    Ok(match planned {
+                        Some(pl) => (pl.rest_residual, secs, Some(pl.explored_fraction)),
+                        None => (resid(&g.contacts), secs, None),
+                    })
                 };
+                let both = [search(&gaiters[oi])?, search(&wide[oi])?];
                 let (finger, q) = baseline_target(&g.contacts, &target);
                 let mut p = g.contacts;
                 p[finger] = o.body.closest_surface_point(&q);
                 pb.inc(1);
-                Ok((ours, resid(&p), secs, explored))
+                Ok((both, resid(&p)))
             })
             .collect::<Result<_>>()?;
-        search_ms.extend(res.iter().map(|r| r.2 * 1e3));
-        search_explored.extend(res.iter().filter_map(|r| r.3.map(|x| x * 100.0)));
-        let a: Vec<f64> = res.iter().map(|r| r.0 * 1e3).collect();
+        for s in 0..2 {
+            search_ms[s].extend(res.iter().map(|r| r.0[s].1 * 1e3));
+            search_explored[s].extend(res.iter().filter_map(|r| r.0[s].2.map(|x| x * 100.0)));
+        }
+        let a: Vec<f64> = res.iter().map(|r| r.0[0].0 * 1e3).collect();
+        let w: Vec<f64> = res.iter().map(|r| r.0[1].0 * 1e3).collect();
         let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
         all_ours.extend(a.iter().copied());
+        all_wide.extend(w.iter().copied());
         all_base.extend(b.iter().copied());
-        let (ma, sa) = mean_std(&a);
-        let (mb, sb) = mean_std(&b);
-        rows17.push(vec![
-            o.label.clone(),
-            format!("{} ± {}", f(ma, 2), f(sa, 2)),
-            f(median(&a).unwrap_or(0.0), 2),
-            format!("{} ± {}", f(mb, 2), f(sb, 2)),
-            f(median(&b).unwrap_or(0.0), 2),
-        ]);
+        let cell = |v: &[f64]| {
+            let (m, s) = mean_std(v);
+            format!(
+                "{} ± {} ({})",
+                f(m, 2),
+                f(s, 2),
+                f(median(v).unwrap_or(0.0), 2)
+            )
+        };
+        rows17.push(vec![o.label.clone(), cell(&a), cell(&w), cell(&b)]);
     }
     pb.finish_and_clear();
     rep.h2("E-fig17 — gaiting residual ‖L − L*‖ over random targets within 20 mm (mm)");
     rep.table(
         &[
             "object",
-            "Alg. 8 mean ± std",
-            "median",
-            "[32] mean ± std",
-            "median",
+            "Alg. 8 in Λ_Φ (paper) mean ± std (median)",
+            "Alg. 8 through G_Φ (ours)",
+            "[32]",
         ],
         &rows17,
     );
     rep.p(&format!(
-        "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths. [32] sends the fingertip to the \
-         point at the target length along its current direction and lands on the surface's closest point. \
-         Paper E-fig17: Alg. 8's residual lower, most of all on non-planar objects.",
+        "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths. *In Λ_Φ*: the paper's search, \
+         whose Prune rule rejects the parent tuple (it changes every fingertip), so the moving fingertip walks the \
+         same-level edges around its unit (siblings and cousins, E Eq. 3); *through G_Φ*: ours, the moving fingertip's \
+         component also goes up and down the hierarchy and can reach the whole object within the residual bound. [32] \
+         sends the fingertip to the point at the target length along its current direction and lands on the surface's \
+         closest point. Paper E-fig17: Alg. 8's residual lower, most of all on non-planar objects.",
         cfg.fig17_targets
     ));
     let (mo, _) = mean_std(&all_ours);
+    let (mw, _) = mean_std(&all_wide);
     let (mb, _) = mean_std(&all_base);
     rep.set("e_fig17/ours_mm", mo);
+    rep.set("e_fig17/hierarchy_mm", mw);
     rep.set("e_fig17/baseline_mm", mb);
     rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
-    let (sm, _) = mean_std(&search_ms);
+    rep.set("e_fig17/hierarchy_over_baseline", mw / mb.max(1e-9));
+    let summary = |s: usize| {
+        let (m, _) = mean_std(&search_ms[s]);
+        format!(
+            "{} ms on average (median {} ms), a median {} % of G_Φ explored when a fingertip moved",
+            f(m, 3),
+            f(median(&search_ms[s]).unwrap_or(0.0), 3),
+            median(&search_explored[s]).map_or("–".into(), |m| f(m, 2)),
+        )
+    };
     rep.p(&format!(
-        "E-fig21 outside the loop: these {} gaiting searches (F1 and F2 each, in parallel) took {} ms on average \
-         (median {} ms) and explored a median {} % of G_Φ when they moved a fingertip (paper E-fig21: 20–40 ms, < 5 %).",
-        search_ms.len(),
-        f(sm, 2),
-        f(median(&search_ms).unwrap_or(0.0), 2),
-        median(&search_explored).map_or("–".into(), |m| f(m, 1)),
+        "E-fig21 outside the loop, over these {} gaiting searches (F1 and F2 each, in parallel): in Λ_Φ (paper) {}; \
+         through G_Φ (ours) {} (paper E-fig21: 20–40 ms, < 5 %).",
+        search_ms[0].len(),
+        summary(0),
+        summary(1),
     ));
-    rep.set("e_fig21/search_ms_mean", sm);
-    if let Some(m) = median(&search_explored) {
+    rep.set("e_fig21/search_ms_mean", mean_std(&search_ms[0]).0);
+    rep.set(
+        "e_fig21/search_ms_median",
+        median(&search_ms[0]).unwrap_or(0.0),
+    );
+    rep.set(
+        "e_fig21/hierarchy_search_ms_mean",
+        mean_std(&search_ms[1]).0,
+    );
+    if let Some(m) = median(&search_explored[0]) {
         rep.set("e_fig21/explored_pct_median", m);
+    }
+    if let Some(m) = median(&search_explored[1]) {
+        rep.set("e_fig21/hierarchy_explored_pct_median", m);
     }
     rep.p(&format!(
         "Paper E section: {} s.",

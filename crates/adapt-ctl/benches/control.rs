@@ -115,8 +115,22 @@ fn bench(c: &mut Criterion) {
     let target = [l[0] * 0.9, l[1] * 1.1, l[2]];
     let mut g = c.benchmark_group("gaiting");
     g.sample_size(20);
-    g.bench_function("replan F1 and F2 (hfts Alg. 8)", |b| {
-        b.iter(|| gaiter.plan(black_box(&grasp.contacts), &target).unwrap())
+    g.bench_function(
+        "replan F1 and F2 (hfts Alg. 8 in Λ_Φ, the paper's scope)",
+        |b| b.iter(|| gaiter.plan(black_box(&grasp.contacts), &target).unwrap()),
+    );
+    let wide = Gaiter::new(
+        &input.graph,
+        &th,
+        order,
+        GaitSettings {
+            scope: hfts::gaiting::GaitScope::Hierarchy,
+            ..GaitSettings::default()
+        },
+    )
+    .unwrap();
+    g.bench_function("replan F1 and F2 (hfts Alg. 8 through G_Φ, ours)", |b| {
+        b.iter(|| wide.plan(black_box(&grasp.contacts), &target).unwrap())
     });
     g.finish();
 }

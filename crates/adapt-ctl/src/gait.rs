@@ -4,7 +4,7 @@
 
 use crate::{AdaptError, Vector3};
 use hfts::FingertipHierarchy;
-use hfts::gaiting::{GaitParams, gait};
+use hfts::gaiting::{GaitParams, GaitScope, gait};
 use hfts::hand::HandModel;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -19,6 +19,10 @@ pub struct GaitSettings {
     pub beta: f64,
     /// Divide θ* by the tuple's penalty (E Alg. 8 line 9).
     pub use_penalty: bool,
+    /// The search's scope: the paper's `Λ_Φ` (a neighbourhood of the contact) or ours through
+    /// the whole hierarchy (see [`hfts::gaiting`]).
+    #[serde(default)]
+    pub scope: GaitScope,
 }
 
 impl Default for GaitSettings {
@@ -27,6 +31,7 @@ impl Default for GaitSettings {
             epsilon_r: 0.005,
             beta: 0.05,
             use_penalty: true,
+            scope: GaitScope::Paper,
         }
     }
 }
@@ -166,6 +171,7 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
                     epsilon_r: self.settings.epsilon_r,
                     beta: self.settings.beta,
                     use_penalty: self.settings.use_penalty,
+                    scope: self.settings.scope,
                 },
             )
         };

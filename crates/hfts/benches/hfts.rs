@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use grasp_mesh::shapes::ellipsoid;
-use hfts::gaiting::{GaitParams, gait, rest_lengths};
+use hfts::gaiting::{GaitParams, GaitScope, gait, rest_lengths};
 use hfts::hand::{TriangleHand, TriangleHandParams};
 use hfts::planner::{Planner, PlannerParams};
 use hfts::{Builder, FingertipHierarchy, FingertipSpace, HierarchyParams, PointCloud, UnitParams};
@@ -83,6 +83,7 @@ fn bench(c: &mut Criterion) {
         epsilon_r: 0.005,
         beta: 0.5,
         use_penalty: true,
+        scope: GaitScope::Paper,
     };
     for eps in [0.002, 0.005, 0.01] {
         let probe = gait(

@@ -3,16 +3,32 @@
 //! branch whose reachability residual exceeds `R_o + ε_R`, and keeps the tuple minimising
 //! `θ*/w` with `θ* = ‖L − L*‖ + βR` (E Eq. 19).
 //!
-//! The search walks `f_o`'s component through `G_Φ` along all of `Λ_Φ`'s edges — parent–child
-//! (it may go up the hierarchy and down again) and same-level — while the other components
-//! stay at their current nodes; tuples that would change them are exactly those the Prune rule
-//! rejects, so they are never generated. The new location must be a single fingertip unit (a
-//! level-0 node): a coarser node's mean position need not lie on the surface.
+//! Two scopes ([`GaitScope`]). The paper's ([`GaitScope::Paper`], the default) searches `Λ_Φ`
+//! itself: a node of `Λ_Φ` is a tuple of same-level nodes, so the parent of the current
+//! (level-0) tuple changes every fingertip and the Prune rule rejects it; what stays is
+//! `f_o`'s moves along same-level edges (E Eq. 3: units within `h` hops along parent–child
+//! edges — siblings and cousins), a neighbourhood of the current contact. Ours
+//! ([`GaitScope::Hierarchy`]) lets `f_o`'s component alone also go up and down `G_Φ` (tuples of
+//! mixed levels, not nodes of `Λ_Φ`), which reaches the whole object within the residual bound
+//! at the price of exploring most of `G_Φ`. Either way the other components stay at their
+//! current nodes, so tuples the Prune rule rejects are never generated, and the new location
+//! is a single fingertip unit (a level-0 node): a coarser node's mean position need not lie on
+//! the surface.
 
 use crate::hand::{HandModel, Target};
 use crate::{FingertipHierarchy, HftsError, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
+
+/// Which tuples Alg. 8's breadth-first search walks through (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum GaitScope {
+    /// Nodes of `Λ_Φ` only (E §5): `f_o` moves along same-level edges of the level-0 graph.
+    #[default]
+    Paper,
+    /// `f_o`'s component also along parent–child edges of `G_Φ` (mixed-level tuples).
+    Hierarchy,
+}
 
 /// Parameters of one gaiting search.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -28,6 +44,9 @@ pub struct GaitParams {
     pub beta: f64,
     /// Divide θ* by the tuple penalty (E Alg. 8 line 9).
     pub use_penalty: bool,
+    /// The search's scope.
+    #[serde(default)]
+    pub scope: GaitScope,
 }
 
 /// The outcome of a gaiting search.
@@ -142,14 +161,15 @@ pub fn gait<H: HandModel>(
     let mut seen = vec![false; n];
     seen[current[fo] as usize] = true;
     let mut queue: VecDeque<u32> = VecDeque::new();
+    let vertical = params.scope == GaitScope::Hierarchy;
     let push_neighbours = |id: u32, queue: &mut VecDeque<u32>, seen: &mut [bool]| {
         let node = graph.node(id);
-        let adj = node
+        let up_down = node
             .parent
             .iter()
             .chain(node.children.iter())
-            .chain(graph.neighbours(id).iter());
-        for &z in adj {
+            .filter(|_| vertical);
+        for &z in up_down.chain(graph.neighbours(id).iter()) {
             if !seen[z as usize] {
                 seen[z as usize] = true;
                 queue.push_back(z);

@@ -2,7 +2,7 @@
 
 use grasp_mesh::Mesh;
 use grasp_mesh::shapes::ellipsoid;
-use hfts::gaiting::{GaitParams, gait, prune, rest_lengths};
+use hfts::gaiting::{GaitParams, GaitScope, gait, prune, rest_lengths};
 use hfts::hand::{HandModel, Target, TriangleHand, TriangleHandParams, code_into, rigid_fit};
 use hfts::planner::{Extension, Planner, PlannerParams, accept_floor, accept_probability};
 use hfts::product::{Hfts, distinct};
@@ -547,6 +547,7 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
         epsilon_r: 0.02,
         beta: 0.5,
         use_penalty: true,
+        scope: GaitScope::Paper,
     };
     let r = gait(&g, &hand, &cur, &p).unwrap();
     assert!(!prune(&cur, &r.tuple, 0), "only fingertip 0 moves");
@@ -554,6 +555,39 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
     assert!(r.explored > 0 && r.explored_fraction < 1.0);
     assert!(r.residual <= o.residual + p.epsilon_r + 1e-12 || r.tuple == cur);
     assert_eq!(g.node(r.tuple[0]).level, 0);
+    // The paper's scope stays among same-level edges from the moving unit (its closure in the
+    // level-0 graph); the hierarchy's walks a superset of it, so it explores at least as many
+    // nodes and ends at least as low.
+    let mut closure = std::collections::HashSet::from([cur[0]]);
+    let mut stack = vec![cur[0]];
+    while let Some(id) = stack.pop() {
+        for &z in g.neighbours(id) {
+            if closure.insert(z) {
+                stack.push(z);
+            }
+        }
+    }
+    assert!(closure.contains(&r.tuple[0]));
+    assert!(r.explored < closure.len());
+    let wide = gait(
+        &g,
+        &hand,
+        &cur,
+        &GaitParams {
+            scope: GaitScope::Hierarchy,
+            ..p.clone()
+        },
+    )
+    .unwrap();
+    assert!(!prune(&cur, &wide.tuple, 0));
+    assert!(
+        wide.explored >= r.explored,
+        "{} < {}",
+        wide.explored,
+        r.explored
+    );
+    assert!(wide.objective <= r.objective + 1e-12);
+    assert_eq!(g.node(wide.tuple[0]).level, 0);
     assert!(prune(&[1, 2, 3], &[1, 5, 3], 0));
     assert!(!prune(&[1, 2, 3], &[9, 2, 3], 0));
     // Bad requests.
