@@ -6,7 +6,9 @@
 //! by `grasp-wrench` at the true surface points under the pads with the true triangle normals.
 //! The thresholds are the issue's: every pad within 2 mm of its contact and of the surface,
 //! force-closed at µ = 0.5, no link deeper than 1 mm in the object, the grasp fingertips'
-//! links no deeper than 3 mm.
+//! links no deeper than 3 mm. Grasps executed by closing the hand (C §4.4) are checked with
+//! their contacts anywhere on the hand's collision meshes instead of at the pads
+//! ([`Touch::Anywhere`]), at the planner's µ.
 
 use anyhow::{Context, Result, anyhow};
 use grasp_mesh::Vector3;
@@ -92,6 +94,17 @@ impl Truth {
     }
 }
 
+/// Where a checked grasp's contacts must be on the hand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Touch {
+    /// Each at its fingertip's pad (the pad within 2 mm of the contact): the acceptance test's
+    /// grasps.
+    Pads,
+    /// Each on the hand's surface, wherever the hand touches (within 2 mm of its collision
+    /// meshes): grasps executed by closing the hand (C §4.4).
+    Anywhere,
+}
+
 /// The checker of one hand.
 pub struct Checker {
     chain: k::Chain<f64>,
@@ -132,13 +145,16 @@ impl Checker {
         })
     }
 
-    /// `Ok(())` when the grasp passes, else the first failed check.
-    pub fn check(
+    /// `Ok(())` when the grasp passes at friction `mu` with its contacts touched as `touch`
+    /// says, else the first failed check.
+    pub fn check_with(
         &self,
         th: &TableHand,
         truth: &Truth,
         o: &PlanOutcome<Vec<f32>>,
         object: &ObjectModel,
+        mu: f64,
+        touch: Touch,
     ) -> Result<(), String> {
         let (scene, centroid, extent) = (&truth.scene, truth.centroid, truth.radius);
         let kin = &th.hand().kin();
@@ -170,8 +186,43 @@ impl Checker {
             let d = (p - s).norm();
             Some((if (p - s).dot(&n) < 0.0 { -d } else { d }, s, n))
         };
+        // Link meshes placed by k's transforms.
+        let frames: Vec<Option<k::nalgebra::Isometry3<f64>>> =
+            kin.links().iter().map(|l| frame_of(l)).collect();
+        let placed = |l: usize, p: &Vector3| -> Option<Vector3> {
+            let w = frames[l].as_ref()?;
+            let pk = w * k::nalgebra::Point3::new(p.x, p.y, p.z);
+            Some((pose * nalgebra::Point3::new(pk.x, pk.y, pk.z)).coords)
+        };
         let mut contacts = Vec::new();
+        if touch == Touch::Anywhere {
+            for (k, c) in o.contacts.iter().enumerate() {
+                let near = self
+                    .surface
+                    .iter()
+                    .filter_map(|(l, p)| placed(*l, p))
+                    .map(|x| (x - c).norm())
+                    .fold(f64::INFINITY, f64::min);
+                if near > PAD_TOL {
+                    return Err(format!(
+                        "contact {k} {:.1} mm from the hand's surface",
+                        near * 1e3
+                    ));
+                }
+                let (h, s, n) = signed(c).ok_or("no nearest triangle")?;
+                if h.abs() > PAD_TOL {
+                    return Err(format!(
+                        "contact {k} {:.1} mm off the surface",
+                        h.abs() * 1e3
+                    ));
+                }
+                contacts.push(grasp_wrench::Contact::new(nalgebra::Point3::from(s), -n));
+            }
+        }
         for (k, &t) in th.hand().grasp().iter().enumerate() {
+            if touch == Touch::Anywhere {
+                break;
+            }
             let tip = &th.hand().tips()[t];
             let w = frame_of(&self.tip_links[k])
                 .ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
@@ -189,7 +240,7 @@ impl Checker {
         }
         let g = grasp_wrench::Grasp::new(contacts, nalgebra::Point3::from(centroid));
         let qp = grasp_wrench::QualityParams {
-            mu: MU,
+            mu,
             edges: 8,
             torque_scale: 1.0 / extent.max(1e-9),
         };
@@ -198,9 +249,7 @@ impl Checker {
             Ok(_) => return Err("not force-closed at the true surface".into()),
             Err(e) => return Err(format!("quality: {e}")),
         }
-        // Link meshes against the true surface, placed by k's transforms.
-        let frames: Vec<Option<k::nalgebra::Isometry3<f64>>> =
-            kin.links().iter().map(|l| frame_of(l)).collect();
+        // Link meshes against the true surface.
         let tip_ids: Vec<usize> = th
             .hand()
             .grasp()
@@ -214,9 +263,7 @@ impl Checker {
         // a thousand points on a 16k-face scan).
         let mut flagged: Vec<(f64, usize, Vector3)> = Vec::new();
         for (l, p) in &self.surface {
-            let Some(w) = &frames[*l] else { continue };
-            let pk = w * k::nalgebra::Point3::new(p.x, p.y, p.z);
-            let x = (pose * nalgebra::Point3::new(pk.x, pk.y, pk.z)).coords;
+            let Some(x) = placed(*l, p) else { continue };
             if (x - centroid).norm() > extent {
                 continue;
             }

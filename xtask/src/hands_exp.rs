@@ -13,7 +13,7 @@ use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::collision::ObjectMesh;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::{MESH_SAMPLES, TableHand, TableParams};
+use hand_kin::reach::{Closing, MESH_SAMPLES, TableHand, TableParams};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::gaiting::{GaitParams, GaitScope, gait, rest_lengths};
@@ -277,7 +277,14 @@ pub fn run_all(
          exact best-bin-first k-d tree search. ({:.1} s)",
         t0.elapsed().as_secs_f64()
     ));
-    c_fig6(cfg, &barrett, objects, rep, out)?;
+    c_fig6(
+        cfg,
+        &barrett,
+        &root.join(&cfg.barrett.urdf),
+        objects,
+        rep,
+        out,
+    )?;
     c_scans(cfg, &barrett, objects, rep, out)?;
     e_fig13(cfg, &allegro, objects, rep, out)?;
     Ok(())
@@ -300,16 +307,32 @@ fn plan_runs(
     s: &Setup<'_>,
     params: PlannerParams,
     runs: usize,
-    (seed, task): (u64, u64),
+    seeds: (u64, u64),
     msg: &str,
 ) -> Result<Vec<Judged>> {
+    plan_runs_with(s, s.hand, params, runs, seeds, msg)
+}
+
+/// [`plan_runs`] with another hand model over the same table hand (e.g. C's closing
+/// execution, [`Closing`]).
+fn plan_runs_with<H>(
+    s: &Setup<'_>,
+    model: &H,
+    params: PlannerParams,
+    runs: usize,
+    (seed, task): (u64, u64),
+    msg: &str,
+) -> Result<Vec<Judged>>
+where
+    H: HandModel<Config = Vec<f32>, Object = ObjectModel> + Sync,
+{
     let pb = bar(runs, msg);
     let v: Vec<Result<Judged>> = (0..runs)
         .into_par_iter()
         .progress_with(pb.clone())
         .map(|k| {
             let mut rng = task_rng(seed, task + k as u64);
-            let mut pl = Planner::new(s.space, s.graph, s.hand, s.object, params)?;
+            let mut pl = Planner::new(s.space, s.graph, model, s.object, params)?;
             let o = pl.plan(&mut rng)?;
             Ok(judge(s, o))
         })
@@ -434,6 +457,7 @@ fn pct(n: usize, of: usize) -> f64 {
 fn c_fig6(
     cfg: &Config,
     hand: &TableHand,
+    urdf: &Path,
     objects: &[Object],
     rep: &mut Report,
     out: &Path,
@@ -442,8 +466,13 @@ fn c_fig6(
     let mut rows = Vec::new();
     let mut tol_rows = Vec::new();
     let mut picture: Option<Picture> = None;
+    let mut closed_picture: Option<Picture> = None;
     let radius = hand.hand().desc().radius;
     let params = c_params(cfg, radius);
+    // The independent check of the grasps the closing execution calls stable.
+    let checker = crate::check::Checker::new(hand, urdf)?;
+    let (mut checked, mut passed) = (0usize, 0usize);
+    let mut check_failures: Vec<String> = Vec::new();
     for (oi, name) in cfg.c_objects.iter().enumerate() {
         let Some(o) = find(objects, name) else {
             continue;
@@ -481,6 +510,45 @@ fn c_fig6(
             )?;
             let n = res.len();
             let stable = res.iter().filter(|j| j.stable).count();
+            // The same runs with C's own execution: the hand closed onto the object, judged at
+            // the contacts it makes (C §4.4; positioning errors within two unit sizes, C §5.3).
+            let closed = plan_runs_with(
+                &setup,
+                &Closing(hand),
+                params,
+                cfg.c_runs,
+                (cfg.seed, 20_000 + 1000 * oi as u64 + 500 * ri as u64),
+                &format!("C-fig6 Barrett on {} (r{}), closing", o.label, ri + 1),
+            )?;
+            let closed_stable = closed.iter().filter(|j| j.stable).count();
+            if closed_picture.is_none()
+                && let Some(j) = closed.iter().find(|j| j.stable)
+            {
+                closed_picture = Some(grasp_picture(hand, &o.mesh, j, &o.label)?);
+            }
+            let truth_mesh = crate::check::Truth::new(&o.mesh)?;
+            for j in closed.iter().filter(|j| j.stable) {
+                checked += 1;
+                match checker.check_with(
+                    hand,
+                    &truth_mesh,
+                    &j.outcome,
+                    &truth,
+                    cfg.c_mu,
+                    crate::check::Touch::Anywhere,
+                ) {
+                    Ok(()) => passed += 1,
+                    Err(why) => check_failures.push(format!("{} (r{}): {why}", o.label, ri + 1)),
+                }
+            }
+            let closed_rounds =
+                closed.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
+            let mut closed_err: Vec<f64> = closed
+                .iter()
+                .filter(|j| j.stable)
+                .flat_map(|j| j.outcome.realisation.position_errors.clone())
+                .map(|e| e * 1e3)
+                .collect();
             let accepted = res.iter().filter(|j| j.outcome.accepted).count();
             let clear = res.iter().filter(|j| j.mesh_clear).count();
             let (fc, rmin) = overlap(
@@ -503,6 +571,8 @@ fn c_fig6(
                 .collect();
             let key = format!("hands/c_fig6/{}/r{}", o.label, ri + 1);
             rep.set(&format!("{key}/stable_pct"), pct(stable, n));
+            rep.set(&format!("{key}/closing_stable_pct"), pct(closed_stable, n));
+            rep.set(&format!("{key}/closing_mean_rounds"), closed_rounds);
             rep.set(&format!("{key}/mean_rounds"), rounds);
             rep.set(
                 &format!("{key}/median_ms_per_round"),
@@ -525,6 +595,12 @@ fn c_fig6(
                 format!("r{} = {} mm", ri + 1, r * 1e3),
                 format!("{} / {pu}", space.len()),
                 format!("{}% / {ps}", f(pct(stable, n), 0)),
+                format!(
+                    "{}% ({} rounds, {} mm)",
+                    f(pct(closed_stable, n), 0),
+                    f(closed_rounds, 2),
+                    f(median(&mut closed_err), 1)
+                ),
                 format!("{}%", f(pct(clear, n), 0)),
                 format!("{}%", f(pct(accepted, n), 0)),
                 format!("{} / {pr}", f(rounds, 2)),
@@ -612,6 +688,7 @@ fn c_fig6(
             "fingertip size",
             "#units ours / paper",
             "stable after realisation ours / paper",
+            "stable after closing (C §4.4's execution; mean rounds, median positioning error)",
             "… and clear of the true mesh",
             "accepted by the planner",
             "mean rounds ours / paper",
@@ -633,6 +710,31 @@ fn c_fig6(
          (last column), so θ = Q − 0.4 R prefers reachable but unstable tuples; the spoon and the milk box at \
          r2 have no fingertip units at all, the mug at r2 a single one.",
     );
+    rep.set("hands/c_fig6/closing_checked", checked as f64);
+    rep.set("hands/c_fig6/closing_check_pass_pct", pct(passed, checked));
+    rep.p(&format!(
+        "*Stable after realisation* is our strict test: the pads on the planned contacts within 2 mm. The \
+         Barrett's fingers have one DOF each and their pads a fixed point on the outer link, so a pad rarely \
+         lands on a planned contact without the link tilting into the object: realised without the \
+         penetration term the pads reach the contacts but the outer link sinks 11–17 mm or an inner link \
+         6–31 mm into the object (`realise_diag`). *Stable after closing* is paper C's own execution \
+         (C §4.4, `hand_kin::realise::Realiser::close`): the hand aligned to the contacts, colliding fingers \
+         opened, every finger closed until it touches, the grasp judged at the contacts the closed hand makes \
+         (force closure at µ = {}, no link deeper than 1 mm, no self-collision), the planner restarting when \
+         they lie more than two fingertip sizes from the planned ones (C §5.3 reports positioning errors below \
+         that). C then lets a numerical gradient descent move the closed fingers nearer the planned contacts; we \
+         judge the closed hand as it is. Independent check of the grasps closing calls stable (k's forward \
+         kinematics, the contacts on the hand's collision meshes and on the true mesh, force closure there, \
+         link meshes against the true mesh): {} of {} pass{}.",
+        cfg.c_mu,
+        passed,
+        checked,
+        if check_failures.is_empty() {
+            String::new()
+        } else {
+            format!(" (first failures: {})", check_failures.iter().take(3).cloned().collect::<Vec<_>>().join("; "))
+        }
+    ));
     if !tol_rows.is_empty() {
         rep.h2("C-fig9 — positioning-error tolerance");
         rep.p(&format!(
@@ -655,6 +757,16 @@ fn c_fig6(
             "Barrett grasp on",
             pic,
             "A stable Barrett grasp after realisation: object grey, the hand's collision meshes by link, contacts red",
+        )?;
+    }
+    if let Some(pic) = closed_picture {
+        figure(
+            rep,
+            out,
+            "hands_barrett_closing.svg",
+            "Barrett grasp by closing on",
+            pic,
+            "A Barrett grasp executed by closing the hand (C §4.4), stable at the contacts it makes: object grey, the hand's collision meshes by link, contacts red",
         )?;
     }
     Ok(())

@@ -6,7 +6,7 @@
 //! to the first accepted grasp is a one-core time. Every accepted grasp is then judged by the
 //! independent check ([`crate::check`]): the matrix's precision.
 
-use crate::check::{Checker, Truth};
+use crate::check::{Checker, MU, Touch, Truth};
 use crate::hfts_exp::median;
 use crate::raster::{Panel, Tri, render_grid};
 use crate::report::{Report, bar, f};
@@ -15,7 +15,7 @@ use grasp_mesh::{Mesh, Vector3};
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::{Fit, TableHand, TableParams, prepare_object_model};
+use hand_kin::reach::{Closing, Fit, TableHand, TableParams, prepare_object_model};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::planner::{PlanOutcome, PlannerParams};
@@ -37,6 +37,11 @@ pub struct MatrixHand {
     /// `../shared`: skipped with a note when absent).
     pub urdf: String,
     pub hand: String,
+    /// Execute grasps by closing the hand (C §4.4, `grasp plan --close`) instead of realising
+    /// the pads onto the planned contacts; accepted at the contacts the closed hand makes within
+    /// two fingertip sizes of the planned ones, checked with the contacts anywhere on the hand.
+    #[serde(default)]
+    pub close: bool,
 }
 
 fn default_screen() -> usize {
@@ -169,6 +174,8 @@ struct LoadedHand {
     urdf: PathBuf,
     th: TableHand,
     build_s: f64,
+    /// Grasps executed by closing (see [`MatrixHand::close`]).
+    close: bool,
 }
 
 fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Option<LoadedHand>> {
@@ -202,6 +209,7 @@ fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Opti
         urdf,
         th,
         build_s,
+        close: h.close,
     }))
 }
 
@@ -248,10 +256,15 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         Err(e) => return fail(e.clone()),
     };
     let params = PlannerParams {
-        max_position_error: Some(AcceptParams::default().max_pad_error),
+        max_position_error: Some(if h.close {
+            2.0 * th.hand().desc().radius
+        } else {
+            AcceptParams::default().max_pad_error
+        }),
         max_residual: cfg.max_residual,
         ..Default::default()
     };
+    let closing = Closing(th);
     let mut runs = Vec::new();
     for r in 0..cfg.runs {
         let s = SearchParams {
@@ -262,7 +275,12 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
             seed: cfg.seed ^ (task << 16) ^ r as u64,
             stop_at_wanted: false,
         };
-        match search(&space, &graph, th, object, params, &s) {
+        let searched = if h.close {
+            search(&space, &graph, &closing, object, params, &s)
+        } else {
+            search(&space, &graph, th, object, params, &s)
+        };
+        match searched {
             Ok(found) => {
                 let mut reasons = BTreeMap::new();
                 for a in &found.attempts {
@@ -271,8 +289,9 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                     }
                 }
                 let grasp = found.accepted().next().map(|a| {
+                    let touch = if h.close { Touch::Anywhere } else { Touch::Pads };
                     let v = checker
-                        .check(th, truth, &a.outcome, object)
+                        .check_with(th, truth, &a.outcome, object, MU, touch)
                         .map_err(|e| {
                             // Acceptance again on this grasp, for the record.
                             let targets: Vec<hfts::hand::Target> = a
@@ -543,7 +562,8 @@ fn report_matrix(
         "**Precision: {all_pass} of {all_acc} accepted grasps ({}%) pass the independent check** (target ≥ 98 %): \
          `k`'s forward kinematics from the URDF, nearest-triangle distances to the true mesh, the links' collision \
          meshes sampled every 1.5 mm (not the hulls acceptance uses), force closure by `grasp-wrench` at the true \
-         surface under the pads. Recall target: ≥ 90 % of spannable cells per hand. Rejection reasons are over \
+         surface under the pads (for the hands executed by closing: at their contacts, which must lie within 2 mm of \
+         the hand's collision meshes and of the true surface). Recall target: ≥ 90 % of spannable cells per hand. Rejection reasons are over \
          every rejected attempt (a run makes attempts until one is accepted): `unstable_plan` (planned contacts not \
          force-closed), `unreachable` (residual over the bound), then the acceptance test's first failed check.",
         f(precision, 1)
@@ -654,7 +674,8 @@ fn pictures(
     rep.figure(
         file,
         "Accepted grasps: hands (rows) × objects (columns), the hands' collision meshes at the realised pose, \
-         shaded with depth; red dots are the planned contacts",
+         shaded with depth; red dots are the grasps' contacts (the planned ones; for the closing rows, where the \
+         closed fingers touch)",
     );
     Ok(())
 }

@@ -53,6 +53,15 @@ pub struct PlanArgs {
     /// (the grasp is judged there); 0 (the default) turns it off; 0.008 suits 10–15 mm pads.
     #[arg(long = "max-retarget", default_value_t = 0.0)]
     max_retarget: f64,
+    /// Execute each planned grasp by closing the hand (paper C §4.4: the hand aligned to the
+    /// contacts, fingers inside the object opened, every grasp finger closed until it touches)
+    /// instead of realising the pads onto the planned contacts: a grasp is accepted at the
+    /// contacts the closed hand makes — on the pads or wherever else the fingers touch;
+    /// force-closed at µ, no link deeper than --max-penetration, no self-collision — when they
+    /// lie within two fingertip sizes of the planned ones (C §5.3). For hands with few DOFs
+    /// per finger (the Barrett); needs the reachability table (not --heuristic).
+    #[arg(long)]
+    close: bool,
     /// Accept only if no link but the grasp fingertips' penetrates the object deeper than this.
     #[arg(long = "max-penetration", default_value_t = 0.001)]
     max_penetration: f64,
@@ -142,6 +151,11 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     if a.budget_ms == 0 {
         bail!("invalid option --budget-ms 0: the planner needs some time");
     }
+    if a.close && a.heuristic.is_some() {
+        bail!(
+            "invalid options --close with --heuristic: closing executes from the reachability table's configurations"
+        );
+    }
     for (name, v) in [
         ("--max-error", a.max_error),
         ("--max-retarget", a.max_retarget),
@@ -178,7 +192,8 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         alpha: a.alpha,
         max_rounds: a.rounds,
         max_residual: a.max_residual,
-        max_position_error: Some(a.max_error),
+        // Closing moves the contacts to where the fingers touch: C §5.3's two fingertip sizes.
+        max_position_error: Some(if a.close { 2.0 * radius } else { a.max_error }),
         ..Default::default()
     };
     params.validate().context("invalid options")?;
@@ -211,7 +226,11 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 (a.starts, a.screen),
                 accept,
             )?;
-            plan_with(&a, &th, th.hand(), &input)
+            if a.close {
+                plan_with(&a, &hand_kin::reach::Closing(&th), th.hand(), &input)
+            } else {
+                plan_with(&a, &th, th.hand(), &input)
+            }
         }
     }
 }

@@ -129,6 +129,61 @@ fn bad_options_are_refused_with_a_message() {
 
 /// `grasp plan` refuses options it cannot honour before any work: no grasps, no starts, no
 /// time, a scene in a folder that does not exist.
+/// `grasp plan --close` (C §4.4's execution): the Barrett closes onto the pebble and its
+/// accepted grasp sits at the contacts the closed hand makes.
+#[test]
+fn plan_closes_the_barrett_onto_an_object() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/barrett");
+    // The pebble (2 m across in its file) at 15 cm.
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fixtures/objects/pebble.obj"
+    ))
+    .unwrap();
+    let scaled: String = src
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(v) => {
+                let x: Vec<f64> = v.split_whitespace().map(|t| t.parse().unwrap()).collect();
+                format!("v {} {} {}\n", 0.075 * x[0], 0.075 * x[1], 0.075 * x[2])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    let tmp = std::env::temp_dir().join(format!("grasp-cli-close-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mesh = tmp.join("pebble_15cm.obj");
+    std::fs::write(&mesh, scaled).unwrap();
+    let (code, out, err) = run(
+        &[
+            "plan",
+            "--mesh",
+            mesh.to_str().unwrap(),
+            "--urdf",
+            &format!("{dir}/bh8_282.urdf"),
+            "--hand",
+            &format!("{dir}/bh8_282.ron"),
+            "--samples",
+            "40000",
+            "--no-cache",
+            "--budget-ms",
+            "20000",
+            "--close",
+            "--seed",
+            "1",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("1 of 1 grasps accepted"), "{err}");
+    let o = &out[0];
+    assert_eq!(o["accepted"], true, "{o}");
+    assert_eq!(o["retargeted"], true, "{o}");
+    assert_eq!(o["contacts"], o["realised_contacts"], "{o}");
+    assert!(o["q"].as_f64().unwrap() > 0.0, "{o}");
+    std::fs::remove_dir_all(&tmp).ok();
+}
+
 #[test]
 fn plan_refuses_bad_options_before_planning() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
@@ -147,6 +202,10 @@ fn plan_refuses_bad_options_before_planning() {
         (
             &["--out-scene", "/no/such/folder/s.glb"][..],
             "/no/such/folder",
+        ),
+        (
+            &["--close", "--heuristic", "/no/such/heuristic.json"][..],
+            "--close with --heuristic",
         ),
     ] {
         let mut args = vec![

@@ -9,7 +9,8 @@
 //!    (`object`: the mesh's file name; `seed`: the object's seed, [`object_seed`]);
 //! 2. one line per accepted grasp, the object [`grasp_json`] makes (`grasp plan` prints the
 //!    same): `attempt`, `contacts` and inward `normals` as planned (where the pads touch when
-//!    `retargeted`: see `hand_kin::realise::AcceptParams::max_retarget`), `realised_contacts`
+//!    `retargeted`: see `hand_kin::realise::AcceptParams::max_retarget`; where the fingers
+//!    touch for grasps executed by closing, `hand_kin::reach::Closing`), `realised_contacts`
 //!    and `realised_normals` on the true mesh, `pads`, `joints` (DOF name → value), `hand_pose`
 //!    (`translation`, `rotation` as a quaternion `[w, x, y, z]`), `q`, `residual`,
 //!    `adaptability`, `theta`, `collides`, `position_errors`, `rounds`, `time_ms`;

@@ -59,6 +59,9 @@ use hfts::hand::{Failure, Target};
 use nalgebra::{DMatrix, DVector, Isometry3, Point3, Translation3, UnitQuaternion};
 use serde::{Deserialize, Serialize};
 
+mod closing;
+pub use closing::Closed;
+
 /// Most stages an approach may take ([`RealiseParams::approach_steps`]).
 pub const MAX_APPROACH_STEPS: usize = 64;
 
@@ -92,6 +95,12 @@ pub struct RealiseParams {
     /// Levenberg–Marquardt iterations at most in each stage off the surface (the last stage has
     /// `iterations`).
     pub approach_iterations: usize,
+    /// Closing execution ([`Realiser::close`], C §4.4): one increment of a finger's own joints
+    /// (norm of the joint motion, radians for revolute joints).
+    pub close_step: f64,
+    /// Closing execution: a finger touches when one of its link samples is this close to the
+    /// surface.
+    pub close_touch: f64,
 }
 
 impl Default for RealiseParams {
@@ -112,6 +121,8 @@ impl Default for RealiseParams {
             // Capped at 10 the hover stages cost less, but the widened quick matrix found 103
             // cells instead of 105 (the Shadow 3 of 19 instead of 5).
             approach_iterations: 30,
+            close_step: 0.01,
+            close_touch: 0.0005,
         }
     }
 }
@@ -142,6 +153,14 @@ impl RealiseParams {
         }
         if self.iterations == 0 {
             return Err(HandError::param("iterations", 0, "must be at least 1"));
+        }
+        for (name, v) in [
+            ("close_step", self.close_step),
+            ("close_touch", self.close_touch),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err(HandError::param(name, v, "must be in (0, 1]"));
+            }
         }
         if self.approach > 0.0 && !(1..=MAX_APPROACH_STEPS).contains(&self.approach_steps) {
             return Err(HandError::param(
@@ -690,6 +709,10 @@ impl Realiser {
         let mut lambda = 1e-3;
         let mut iterations = 0;
         let mut trial_ws = hand.workspace();
+        // Trials are evaluated with their normal equations: an accepted trial's are the next
+        // iteration's (the same numbers a second evaluation at the accepted point gives), which
+        // saves one pass over the link samples per iteration.
+        let mut trial_nm = Normal::new(dim);
         while iterations < budget && cost > 1e-14 {
             iterations += 1;
             // Symmetrise (only the upper triangle was accumulated).
@@ -721,7 +744,16 @@ impl Realiser {
                     Translation3::from(*centre + v) * rot * Translation3::from(-centre) * *pose;
                 hand.forward_unchecked(&qt, &mut trial_ws);
                 let ct = self.objective(
-                    hand, object, targets, offset, q0, &qt, &pt, centre, &trial_ws, None,
+                    hand,
+                    object,
+                    targets,
+                    offset,
+                    q0,
+                    &qt,
+                    &pt,
+                    centre,
+                    &trial_ws,
+                    Some(&mut trial_nm),
                 );
                 if ct < cost {
                     // Converged when a step gains less than 1 % of the objective (or (10 µm)²):
@@ -731,18 +763,8 @@ impl Realiser {
                     *q = qt;
                     *pose = pt;
                     std::mem::swap(ws, &mut trial_ws);
-                    cost = self.objective(
-                        hand,
-                        object,
-                        targets,
-                        offset,
-                        q0,
-                        q,
-                        pose,
-                        centre,
-                        ws,
-                        Some(&mut nm),
-                    );
+                    std::mem::swap(&mut nm, &mut trial_nm);
+                    cost = ct;
                     lambda = (lambda / 3.0).max(1e-9);
                     improved = !small;
                     break;
@@ -1006,6 +1028,59 @@ impl Realiser {
         })
     }
 
+    /// The deepest penetration of a body link and of a grasp fingertip's own link at `pose`
+    /// (after `forward` into `ws`): link samples against the object's signed distance (exact
+    /// with a mesh; evaluated where the local distance says the sample is within 5 mm of the
+    /// surface), then object samples inside the link shapes.
+    pub(crate) fn penetration(
+        &self,
+        collision: &CollisionModel,
+        object: &ObjectModel,
+        ws: &Workspace,
+        pose: &Isometry3<f64>,
+    ) -> (Depth, Depth) {
+        let mut pen = Depth::default();
+        let mut tip_pen = Depth::default();
+        for lp in &self.fine {
+            let lw = ws.links[lp.link];
+            let origin = (pose * lw * Point3::from(lp.centre)).coords;
+            let (dc, _) = object.local_distance(&origin);
+            if dc - lp.reach > 0.005 {
+                continue;
+            }
+            let mut deepest = 0.0f64;
+            let lwp = pose * lw;
+            for (cc, cr, pts) in &lp.clusters {
+                let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                if d - cr > 0.005 {
+                    continue;
+                }
+                for pl in pts {
+                    let pw = (lwp * Point3::from(*pl)).coords;
+                    let (dl, _) = object.local_distance(&pw);
+                    if dl > 0.005 {
+                        continue;
+                    }
+                    let (d, _, _) = object.distance(&pw);
+                    deepest = deepest.max(-d);
+                }
+            }
+            for i in object.samples_within(&origin, lp.reach) {
+                if let Some(d) = collision.depth_in_link(lp.link, ws, pose, &object.samples()[i]) {
+                    deepest = deepest.max(d);
+                }
+            }
+            let slot = if lp.tip { &mut tip_pen } else { &mut pen };
+            if deepest > slot.depth {
+                *slot = Depth {
+                    depth: deepest,
+                    link: Some(lp.link),
+                };
+            }
+        }
+        (pen, tip_pen)
+    }
+
     /// The acceptance test of a realised grasp (see the module docs); `torque_scale` is the
     /// quality measure's (1 / the object's extent, as the planner's).
     pub fn judge(
@@ -1071,48 +1146,7 @@ impl Realiser {
         };
         // A wrench error (non-finite realised contacts) fails the test as Q = 0.
         let q = Evaluator::new().q(&grasp, &qp).unwrap_or(0.0);
-        // Penetration: link samples against the object's signed distance (exact with a mesh;
-        // evaluated where the local distance says the sample is within 5 mm of the surface),
-        // then object samples inside the link shapes.
-        let mut pen = Depth::default();
-        let mut tip_pen = Depth::default();
-        for lp in &self.fine {
-            let lw = ws.links[lp.link];
-            let origin = (pose * lw * Point3::from(lp.centre)).coords;
-            let (dc, _) = object.local_distance(&origin);
-            if dc - lp.reach > 0.005 {
-                continue;
-            }
-            let mut deepest = 0.0f64;
-            let lwp = pose * lw;
-            for (cc, cr, pts) in &lp.clusters {
-                let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
-                if d - cr > 0.005 {
-                    continue;
-                }
-                for pl in pts {
-                    let pw = (lwp * Point3::from(*pl)).coords;
-                    let (dl, _) = object.local_distance(&pw);
-                    if dl > 0.005 {
-                        continue;
-                    }
-                    let (d, _, _) = object.distance(&pw);
-                    deepest = deepest.max(-d);
-                }
-            }
-            for i in object.samples_within(&origin, lp.reach) {
-                if let Some(d) = collision.depth_in_link(lp.link, &ws, pose, &object.samples()[i]) {
-                    deepest = deepest.max(d);
-                }
-            }
-            let slot = if lp.tip { &mut tip_pen } else { &mut pen };
-            if deepest > slot.depth {
-                *slot = Depth {
-                    depth: deepest,
-                    link: Some(lp.link),
-                };
-            }
-        }
+        let (pen, tip_pen) = self.penetration(collision, object, &ws, pose);
         let self_collision = collision.self_collision(&ws);
         let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
         let failure = if let Some((k, h)) = pad_heights

@@ -369,6 +369,85 @@ impl HandModel for TableHand {
         start: &Reach<Vec<f32>>,
         object: &ObjectModel,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
+        self.realise_with(targets, start, object, Execution::Realise)
+    }
+}
+
+/// How a planned grasp is turned into a hand configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Execution {
+    /// The whole-hand realisation: pads onto the planned contacts ([`Realiser::realise`]), then
+    /// the strict acceptance test ([`Realiser::judge`]). What `grasp plan` and the matrix use.
+    #[default]
+    Realise,
+    /// Paper C's execution (C §4.4): align, open the colliding fingers, close every grasp finger
+    /// until it touches; judged at the contacts the closed hand makes ([`Realiser::close`]).
+    Close,
+}
+
+/// A [`TableHand`] whose grasps are executed by closing the hand ([`Execution::Close`],
+/// C §4.4) instead of realised onto the planned contacts; everything else is the table hand's.
+pub struct Closing<'a>(pub &'a TableHand);
+
+impl HandModel for Closing<'_> {
+    type Config = Vec<f32>;
+    type Object = ObjectModel;
+
+    fn prepare_object(
+        &self,
+        cloud: &PointCloud,
+        mesh: Option<&grasp_mesh::Mesh>,
+    ) -> Result<ObjectModel, HftsError> {
+        self.0.prepare_object(cloud, mesh)
+    }
+
+    fn fingertips(&self) -> usize {
+        self.0.fingertips()
+    }
+
+    fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
+        self.0.reachability(targets)
+    }
+
+    fn reachability_within(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        self.0.reachability_within(targets, bound)
+    }
+
+    fn moving_oracle<'s>(
+        &'s self,
+        targets: &[Target],
+        moving: usize,
+        bound: f64,
+    ) -> Result<Box<dyn MoveOracle<Vec<f32>> + 's>, HftsError> {
+        self.0.moving_oracle(targets, moving, bound)
+    }
+
+    fn realise(
+        &self,
+        targets: &[Target],
+        start: &Reach<Vec<f32>>,
+        object: &ObjectModel,
+    ) -> Result<Realisation<Vec<f32>>, HftsError> {
+        self.0
+            .realise_with(targets, start, object, Execution::Close)
+    }
+}
+
+impl TableHand {
+    /// [`HandModel::realise`] with the given execution: the table's configuration first, then
+    /// the next-nearest stored ones ([`TableHand::with_alternatives`]), the first executable
+    /// (or the nearest to it) kept.
+    pub fn realise_with(
+        &self,
+        targets: &[Target],
+        start: &Reach<Vec<f32>>,
+        object: &ObjectModel,
+        execution: Execution,
+    ) -> Result<Realisation<Vec<f32>>, HftsError> {
         // The table's configuration first, then the next-nearest stored codes: configurations
         // with nearly the same fingertip geometry can hold the palm and the other links quite
         // differently, and one of them may clear the object where the first does not. With
@@ -417,7 +496,13 @@ impl HandModel for TableHand {
         type Ranked = ((usize, f64), Realisation<Vec<f32>>);
         let mut best: Option<Ranked> = None;
         for cfg in &starts {
-            let r = self.realise_from(targets, cfg, object)?;
+            let r = match execution {
+                Execution::Realise => self.realise_from(targets, cfg, object)?,
+                Execution::Close => {
+                    self.realiser
+                        .close_judged(&self.hand, &self.collision, object, targets, cfg)?
+                }
+            };
             let rank = (
                 r.failure.as_ref().map_or(0, failure_rank),
                 r.position_errors.iter().copied().fold(0.0, f64::max),
