@@ -64,8 +64,12 @@ struct Finger {
     tip: usize,
     /// DOFs only this grasp finger uses.
     own: Vec<usize>,
-    /// Indices into the realiser's fine link samples of the links these DOFs move.
+    /// Indices into the realiser's fine link samples of the links these DOFs move (the
+    /// contacts are found among them).
     links: Vec<usize>,
+    /// The same links among the coarse samples (the sweep tests them: a 4 mm spacing lets a
+    /// surface of radius `r` come between samples by `spacing²/8r`, 0.07 mm at r = 3 cm).
+    sweep: Vec<usize>,
 }
 
 impl Realiser {
@@ -93,20 +97,27 @@ impl Realiser {
                     .collect();
                 own.sort_unstable();
                 own.dedup();
-                let links = self
-                    .fine
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, lp)| {
-                        self.chains[lp.link].iter().any(|&ji| {
-                            hand.kin.joints[ji]
-                                .drive
-                                .is_some_and(|d| own.contains(&d.dof))
+                let moved = |set: &[super::LinkPoints]| -> Vec<usize> {
+                    set.iter()
+                        .enumerate()
+                        .filter(|(_, lp)| {
+                            self.chains[lp.link].iter().any(|&ji| {
+                                hand.kin.joints[ji]
+                                    .drive
+                                    .is_some_and(|d| own.contains(&d.dof))
+                            })
                         })
-                    })
-                    .map(|(k, _)| k)
-                    .collect();
-                Finger { tip: t, own, links }
+                        .map(|(k, _)| k)
+                        .collect()
+                };
+                let links = moved(&self.fine);
+                let sweep = moved(&self.coarse);
+                Finger {
+                    tip: t,
+                    own,
+                    links,
+                    sweep,
+                }
             })
             .collect()
     }
@@ -138,8 +149,8 @@ impl Realiser {
         horizon: f64,
     ) -> f64 {
         let mut best = f64::INFINITY;
-        for &k in &f.links {
-            let lp = &self.fine[k];
+        for &k in &f.sweep {
+            let lp = &self.coarse[k];
             let lwp = pose * ws.links[lp.link];
             let (dc, _) = object.local_distance(&(lwp * Point3::from(lp.centre)).coords);
             if dc - lp.reach > horizon {
@@ -251,33 +262,32 @@ impl Realiser {
         let mut links = Vec::with_capacity(fingers.len());
         let mut gaps = Vec::with_capacity(fingers.len());
         for f in &fingers {
-            let mut best: Option<(f64, Target, usize)> = None;
+            // The samples whose local distance is within 1 mm of the finger's least, then the
+            // exact distance for those alone.
+            let mut near: Vec<(f64, Vector3, usize)> = Vec::new();
             for &k in &f.links {
                 let lp = &self.fine[k];
                 let lwp = pose * ws.links[lp.link];
-                for (cc, cr, pts) in &lp.clusters {
-                    let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
-                    if best.as_ref().is_some_and(|b| d - cr > b.0 + 0.002) {
-                        continue;
-                    }
+                for (_, _, pts) in &lp.clusters {
                     for pl in pts {
                         let pw = (lwp * Point3::from(*pl)).coords;
-                        let (dl, _) = object.local_distance(&pw);
-                        if best.as_ref().is_some_and(|b| dl > b.0 + 0.002) {
-                            continue;
-                        }
-                        let (d, s, n) = object.distance(&pw);
-                        if best.as_ref().is_none_or(|b| d < b.0) {
-                            best = Some((
-                                d,
-                                Target {
-                                    position: s,
-                                    normal: n,
-                                },
-                                lp.link,
-                            ));
-                        }
+                        near.push((object.local_distance(&pw).0, pw, lp.link));
                     }
+                }
+            }
+            let least = near.iter().map(|x| x.0).fold(f64::INFINITY, f64::min);
+            let mut best: Option<(f64, Target, usize)> = None;
+            for (_, pw, link) in near.iter().filter(|x| x.0 <= least + 0.001) {
+                let (d, s, n) = object.distance(pw);
+                if best.as_ref().is_none_or(|b| d < b.0) {
+                    best = Some((
+                        d,
+                        Target {
+                            position: s,
+                            normal: n,
+                        },
+                        *link,
+                    ));
                 }
             }
             let (d, t, l) = best.unwrap_or((
