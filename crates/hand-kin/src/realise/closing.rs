@@ -44,7 +44,8 @@ pub struct Closed {
     /// The grasp fingertips' pads (object frame).
     pub pads: Vec<Vector3>,
     /// Per grasp finger: the contact the closed finger makes (true-surface point, outward
-    /// normal); for a finger that never touched, the surface point nearest its closest sample.
+    /// normal); for a finger that never touched, the surface point nearest its closest sample
+    /// (its pad when its links have no collision geometry).
     pub contacts: Vec<Target>,
     /// Per grasp finger: the link that touches.
     pub links: Vec<usize>,
@@ -290,14 +291,19 @@ impl Realiser {
                     ));
                 }
             }
-            let (d, t, l) = best.unwrap_or((
-                f64::INFINITY,
-                Target {
-                    position: Vector3::repeat(f64::NAN),
-                    normal: Vector3::z(),
-                },
-                hand.tips[f.tip].link,
-            ));
+            // A finger without link samples (no collision geometry) is judged by its pad.
+            let (d, t, l) = best.unwrap_or_else(|| {
+                let pad = (pose * Point3::from(hand.tip(f.tip, &ws).position)).coords;
+                let (d, s, n) = object.distance(&pad);
+                (
+                    d,
+                    Target {
+                        position: s,
+                        normal: n,
+                    },
+                    hand.tips[f.tip].link,
+                )
+            });
             gaps.push(d);
             contacts.push(t);
             links.push(l);
