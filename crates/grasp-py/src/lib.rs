@@ -834,8 +834,10 @@ impl HandPlanner {
     /// mesh, until `grasps` are accepted or `attempts` were made. Returns the accepted grasps,
     /// each a dict: `contacts` and inward `normals` `(3, 3)`, `pads` `(3, 3)`, `joints` (DOF name
     /// → value), `hand_pose` (`translation` (3,), `rotation` quaternion `[w, x, y, z]`), `q`,
-    /// `residual`, `position_errors`.
-    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=0.15, points=30_000, seed=0))]
+    /// `residual`, `position_errors`. With `close`, each planned grasp is executed by closing
+    /// the hand (paper C §4.4, as `grasp plan --close`) and accepted at the contacts the closed
+    /// hand makes, within two fingertip sizes of the planned ones.
+    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=0.15, points=30_000, seed=0, close=false))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -846,17 +848,25 @@ impl HandPlanner {
         max_residual: f64,
         points: usize,
         seed: u64,
+        close: bool,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
         let th = &self.inner;
-        plan_file(
-            py,
-            th,
-            th.hand(),
-            mesh,
-            (grasps, attempts, points, seed),
-            max_residual,
-            self.mu,
-        )
+        let sizes = (grasps, attempts, points, seed);
+        if close {
+            let tol = 2.0 * th.hand().desc().radius;
+            plan_file(
+                py,
+                &hand_kin::reach::Closing(th),
+                th.hand(),
+                mesh,
+                sizes,
+                (max_residual, tol),
+                self.mu,
+            )
+        } else {
+            let tol = hand_kin::realise::AcceptParams::default().max_pad_error;
+            plan_file(py, th, th.hand(), mesh, sizes, (max_residual, tol), self.mu)
+        }
     }
 
     /// Plans on one object of a grasp database and writes its result file `out/<stem>.jsonl`
@@ -1080,7 +1090,7 @@ fn plan_file<'py, H>(
     hand: &hand_kin::Hand,
     mesh: &str,
     (grasps, attempts, points, seed): (usize, usize, usize, u64),
-    max_residual: f64,
+    (max_residual, max_position_error): (f64, f64),
     mu: f64,
 ) -> PyResult<Vec<Bound<'py, PyDict>>>
 where
@@ -1093,7 +1103,7 @@ where
     let params = hfts::planner::PlannerParams {
         mu,
         max_residual,
-        max_position_error: Some(hand_kin::realise::AcceptParams::default().max_pad_error),
+        max_position_error: Some(max_position_error),
         ..Default::default()
     };
     params.validate().map_err(err)?;
@@ -1241,7 +1251,10 @@ impl LearnedPlanner {
             self.inner.hand(),
             mesh,
             (grasps, attempts, points, seed),
-            max_residual,
+            (
+                max_residual,
+                hand_kin::realise::AcceptParams::default().max_pad_error,
+            ),
             self.mu,
         )
     }

@@ -116,6 +116,29 @@ def test_hfts_planning_with_a_hand_on_a_mesh(egg):
         planner.plan(str(obj), grasps=0)
 
 
+def test_plan_by_closing_the_barrett(tmp_path):
+    """`close=True`: paper C's execution — the Barrett closes onto a 15 cm pebble and the grasp
+    sits at the contacts the closed fingers make."""
+    barrett = ROOT / "fixtures" / "hands" / "barrett"
+    lines = []
+    for line in PEBBLE.read_text().splitlines():
+        if line.startswith("v "):
+            x, y, z = (0.075 * float(t) for t in line.split()[1:4])
+            line = f"v {x} {y} {z}"
+        lines.append(line)
+    obj = tmp_path / "pebble_15cm.obj"
+    obj.write_text("\n".join(lines) + "\n")
+    planner = dexgrasp.HandPlanner(
+        str(barrett / "bh8_282.urdf"), str(barrett / "bh8_282.ron"), samples=40000, cache=False
+    )
+    grasps = planner.plan(str(obj), grasps=1, attempts=12, points=8000, seed=1, close=True)
+    assert len(grasps) == 1
+    g = grasps[0]
+    assert g["retargeted"] and g["q"] > 0.0
+    # Within two fingertip sizes (10 mm pads) of the planned contacts.
+    assert np.all(np.asarray(g["position_errors"]) <= 0.02 + 1e-9)
+
+
 def test_gaussian_mixture_fits_selects_samples_and_regresses():
     rng = np.random.default_rng(1)
     a = rng.multivariate_normal([0.0, 0.0], [[1.0, 0.8], [0.8, 1.0]], size=1500)

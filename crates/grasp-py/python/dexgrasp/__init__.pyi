@@ -171,12 +171,15 @@ class HandPlanner:
         max_residual: float = 0.15,
         points: int = 30000,
         seed: int = 0,
+        close: bool = False,
     ) -> List[Dict[str, object]]:
         """Accepted grasps (realised and judged on the true mesh): contacts, inward normals,
         pads (object frame), fingers (the fingertip realising each contact), joints (name →
         value), hand_pose (translation, rotation as a (w, x, y, z) quaternion: hand root →
         object frame), q, residual, position_errors, retargeted (the pads moved the contacts
-        to where they touch: `contacts` are those)."""
+        to where they touch: `contacts` are those). With `close`, each grasp is executed by
+        closing the hand (paper C §4.4, `grasp plan --close`): `contacts` are where the closed
+        fingers touch, within two fingertip sizes of the planned ones."""
     def plan_to_file(
         self,
         mesh: str,
