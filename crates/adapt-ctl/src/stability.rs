@@ -119,7 +119,16 @@ pub fn mahalanobis_bound(sigmas: f64) -> Result<f64, AdaptError> {
     let p = statrs::function::erf::erf(sigmas / std::f64::consts::SQRT_2);
     let chi = ChiSquared::new(REGRESSION_INPUT.len() as f64)
         .map_err(|e| AdaptError::Solver(e.to_string()))?;
-    Ok(chi.inverse_cdf(p).sqrt())
+    let r = chi.inverse_cdf(p).sqrt();
+    // erf rounds to 1 from about 8.3σ: the radius would be infinite.
+    if !(r.is_finite() && r > 0.0) {
+        return Err(AdaptError::param(
+            "sigmas",
+            sigmas,
+            "at most about 8 standard deviations (a finite bound)",
+        ));
+    }
+    Ok(r)
 }
 
 /// The ROC curve of Θ's log-likelihood on held-out stable and all unstable states.
@@ -539,6 +548,9 @@ mod tests {
         };
         let (model, _) = StabilityModel::fit(&stable, &unstable, &params).unwrap();
         assert!((model.mahalanobis_threshold() - 3.5845).abs() < 1e-3);
+        for bad in [0.0, -1.0, f64::NAN, 40.0] {
+            assert!(mahalanobis_bound(bad).is_err(), "{bad}");
+        }
         let n = 20_000;
         let within = (0..n)
             .filter(|_| model.assess(&draw(0.0)).unwrap().within)

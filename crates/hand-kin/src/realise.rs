@@ -1081,6 +1081,71 @@ impl Realiser {
         (pen, tip_pen)
     }
 
+    /// Qµ of `contacts` (outward normals) at the acceptance µ, torques about the object's
+    /// centroid scaled by `torque_scale`; a wrench error (non-finite contacts) counts as 0.
+    pub(crate) fn contact_quality(
+        &self,
+        object: &ObjectModel,
+        contacts: &[Target],
+        torque_scale: f64,
+    ) -> f64 {
+        let grasp = Grasp::new(
+            contacts
+                .iter()
+                .map(|c| Contact::new(Point3::from(c.position), -c.normal))
+                .collect(),
+            Point3::from(object.centroid()),
+        );
+        let qp = QualityParams {
+            mu: self.accept.mu,
+            edges: self.accept.edges,
+            torque_scale,
+        };
+        Evaluator::new().q(&grasp, &qp).unwrap_or(0.0)
+    }
+
+    /// The acceptance test's first failed check, in [`Failure`]'s order: a contact point
+    /// (`heights`: its signed distance from the surface) off the surface, no force closure,
+    /// a body link or a fingertip link too deep, self-collision.
+    pub(crate) fn first_failure(
+        &self,
+        hand: &Hand,
+        heights: &[f64],
+        q: f64,
+        (pen, tip_pen): (Depth, Depth),
+        self_collision: Option<(usize, usize)>,
+    ) -> Option<Failure> {
+        let a = &self.accept;
+        let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
+        if let Some((k, h)) = heights
+            .iter()
+            .enumerate()
+            .find(|(_, h)| h.abs() > a.max_pad_height)
+        {
+            Some(Failure::OffSurface {
+                fingertip: k,
+                height: *h,
+            })
+        } else if q <= 0.0 {
+            Some(Failure::NotForceClosed { q })
+        } else if pen.depth > a.max_penetration {
+            Some(Failure::Penetration {
+                link: name(pen.link),
+                depth: pen.depth,
+            })
+        } else if tip_pen.depth > a.max_tip_penetration {
+            Some(Failure::FingertipPenetration {
+                link: name(tip_pen.link),
+                depth: tip_pen.depth,
+            })
+        } else {
+            self_collision.map(|(x, y)| Failure::SelfCollision {
+                a: hand.kin.links[x].clone(),
+                b: hand.kin.links[y].clone(),
+            })
+        }
+    }
+
     /// The acceptance test of a realised grasp (see the module docs); `torque_scale` is the
     /// quality measure's (1 / the object's extent, as the planner's).
     pub fn judge(
@@ -1131,51 +1196,10 @@ impl Realiser {
                 };
             }
         }
-        // Force closure at the realised contacts.
-        let grasp = Grasp::new(
-            contacts
-                .iter()
-                .map(|c| Contact::new(Point3::from(c.position), -c.normal))
-                .collect(),
-            Point3::from(object.centroid()),
-        );
-        let qp = QualityParams {
-            mu: a.mu,
-            edges: a.edges,
-            torque_scale,
-        };
-        // A wrench error (non-finite realised contacts) fails the test as Q = 0.
-        let q = Evaluator::new().q(&grasp, &qp).unwrap_or(0.0);
+        let q = self.contact_quality(object, &contacts, torque_scale);
         let (pen, tip_pen) = self.penetration(collision, object, &ws, pose);
         let self_collision = collision.self_collision(&ws);
-        let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
-        let failure = if let Some((k, h)) = pad_heights
-            .iter()
-            .enumerate()
-            .find(|(_, h)| h.abs() > a.max_pad_height)
-        {
-            Some(Failure::OffSurface {
-                fingertip: k,
-                height: *h,
-            })
-        } else if q <= 0.0 {
-            Some(Failure::NotForceClosed { q })
-        } else if pen.depth > a.max_penetration {
-            Some(Failure::Penetration {
-                link: name(pen.link),
-                depth: pen.depth,
-            })
-        } else if tip_pen.depth > a.max_tip_penetration {
-            Some(Failure::FingertipPenetration {
-                link: name(tip_pen.link),
-                depth: tip_pen.depth,
-            })
-        } else {
-            self_collision.map(|(x, y)| Failure::SelfCollision {
-                a: hand.kin.links[x].clone(),
-                b: hand.kin.links[y].clone(),
-            })
-        };
+        let failure = self.first_failure(hand, &pad_heights, q, (pen, tip_pen), self_collision);
         Verdict {
             failure,
             pad_errors,

@@ -24,7 +24,6 @@ use crate::collision::CollisionModel;
 use crate::hand::Hand;
 use crate::object::ObjectModel;
 use crate::{HandError, Workspace};
-use grasp_wrench::{Contact, Evaluator, Grasp, QualityParams};
 use hfts::Vector3;
 use hfts::hand::{Failure, Realisation, Target};
 use nalgebra::{Isometry3, Point3};
@@ -228,12 +227,14 @@ impl Realiser {
             }
             // Close until touching.
             let mut steps = 0;
-            while steps < MAX_STEPS && self.finger_gap(f, object, &ws, &pose, horizon) > touch {
+            let mut gap = self.finger_gap(f, object, &ws, &pose, horizon);
+            while steps < MAX_STEPS && gap > touch {
                 let before = q.clone();
                 if !self.step_finger(hand, f, &mut q, &mut ws, p.close_step) {
                     break;
                 }
-                if self.finger_gap(f, object, &ws, &pose, horizon) <= touch {
+                gap = self.finger_gap(f, object, &ws, &pose, horizon);
+                if gap <= touch {
                     // Bisect the last increment down to the touching configuration.
                     let after = q.clone();
                     let (mut lo, mut hi) = (0.0f64, 1.0f64);
@@ -313,55 +314,20 @@ impl Realiser {
             .iter()
             .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
             .collect();
-        let touching = gaps.iter().all(|g| g.abs() <= a.max_pad_height);
-        let q_contacts = if touching {
-            let grasp = Grasp::new(
-                contacts
-                    .iter()
-                    .map(|c| Contact::new(Point3::from(c.position), -c.normal))
-                    .collect(),
-                Point3::from(object.centroid()),
-            );
-            let qp = QualityParams {
-                mu: a.mu,
-                edges: a.edges,
-                torque_scale: 1.0 / object.extent().max(1e-12),
-            };
-            Evaluator::new().q(&grasp, &qp).unwrap_or(0.0)
+        // Qµ only when every finger touches (a far contact is no contact).
+        let q_contacts = if gaps.iter().all(|g| g.abs() <= a.max_pad_height) {
+            self.contact_quality(object, &contacts, 1.0 / object.extent().max(1e-12))
         } else {
             0.0
         };
         let (pen, tip_pen) = self.penetration(collision, object, &ws, &pose);
-        let name = |l: Option<usize>| l.map_or_else(String::new, |l| hand.kin.links[l].clone());
-        let failure = if let Some((k, g)) = gaps
-            .iter()
-            .enumerate()
-            .find(|(_, g)| g.abs() > a.max_pad_height)
-        {
-            Some(Failure::OffSurface {
-                fingertip: k,
-                height: *g,
-            })
-        } else if q_contacts <= 0.0 {
-            Some(Failure::NotForceClosed { q: q_contacts })
-        } else if pen.depth > a.max_penetration {
-            Some(Failure::Penetration {
-                link: name(pen.link),
-                depth: pen.depth,
-            })
-        } else if tip_pen.depth > a.max_tip_penetration {
-            Some(Failure::FingertipPenetration {
-                link: name(tip_pen.link),
-                depth: tip_pen.depth,
-            })
-        } else {
-            collision
-                .self_collision(&ws)
-                .map(|(x, y)| Failure::SelfCollision {
-                    a: hand.kin.links[x].clone(),
-                    b: hand.kin.links[y].clone(),
-                })
-        };
+        let failure = self.first_failure(
+            hand,
+            &gaps,
+            q_contacts,
+            (pen, tip_pen),
+            collision.self_collision(&ws),
+        );
         Ok(Closed {
             q,
             pose,
