@@ -41,6 +41,12 @@ pub struct PlanArgs {
     /// Friction coefficient µ (planning and the force-closure test of acceptance).
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
+    /// The contact code the reachability table is queried with: `paper` (D Eq. 1: pairwise
+    /// distances and normal differences) or `oriented` (distances and each normal's
+    /// components in the contacts' triangle, complete under rigid motions: the planner then
+    /// prefers grasps whose normals the hand can match).
+    #[arg(long, value_enum, default_value_t = CodeArg::Paper)]
+    code: CodeArg,
     /// α of θ = Q − αR.
     #[arg(long, default_value_t = 0.4)]
     alpha: f64,
@@ -107,6 +113,24 @@ pub struct PlanArgs {
     /// named node, contact spheres), any other name as a coloured PLY point set.
     #[arg(long = "out-scene")]
     out_scene: Option<PathBuf>,
+}
+
+/// `--code`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CodeArg {
+    /// D Eq. 1.
+    Paper,
+    /// Complete under rigid motions.
+    Oriented,
+}
+
+impl From<CodeArg> for hand_kin::reach::CodeKind {
+    fn from(c: CodeArg) -> Self {
+        match c {
+            CodeArg::Paper => hand_kin::reach::CodeKind::Paper,
+            CodeArg::Oriented => hand_kin::reach::CodeKind::Oriented,
+        }
+    }
 }
 
 /// Where a command's reachability table comes from (`grasp plan`, `grasp batch`).
@@ -225,7 +249,8 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 (a.table.samples, a.seed, a.table.no_cache),
                 (a.starts, a.screen),
                 accept,
-            )?;
+            )?
+            .with_code(a.code.into())?;
             if a.close {
                 plan_with(&a, &hand_kin::reach::Closing(&th), th.hand(), &input)
             } else {

@@ -1,5 +1,5 @@
 //! Reachability query time on a table cache: random unit triples vs planner neighbourhoods.
-//! `cargo run --release -p hand-kin --example query_time -- TABLE.reach`
+//! `cargo run --release -p hand-kin --example query_time -- TABLE.reach [oriented]`
 use hand_kin::Hand;
 use hand_kin::reach::TableHand;
 use hfts::hand::{HandModel, Target};
@@ -17,6 +17,11 @@ fn main() {
         .unwrap()
         .with_leaf_budget(usize::MAX);
     let th = TableHand::load(h, Path::new(&path)).unwrap();
+    // A second argument `oriented` queries the oriented index (`TableHand::with_code`).
+    let th = match std::env::args().nth(2).as_deref() {
+        Some("oriented") => th.with_code(hand_kin::reach::CodeKind::Oriented).unwrap(),
+        _ => th,
+    };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mesh = grasp_mesh::shapes::ellipsoid([0.035, 0.03, 0.09], 60, 80).unwrap();
     let cloud = PointCloud::sample_mesh(&mesh, 60_000, &mut rng).unwrap();

@@ -667,3 +667,74 @@ fn start_costs_rank_starts_and_reject_bad_input() {
     bent[0].normal = Vector3::new(f64::NAN, 0.0, 0.0);
     assert!(r.start_cost(h, &object, &bent, &q).is_err());
 }
+
+#[test]
+fn the_oriented_index_finds_configurations_whose_normals_match() {
+    use hand_kin::reach::CodeKind;
+    let th = table(5_000);
+    assert_eq!(th.code(), CodeKind::Paper);
+    let th = th.with_code(CodeKind::Oriented).unwrap();
+    assert_eq!(th.code(), CodeKind::Oriented);
+    assert_eq!(th.oriented_table().unwrap().len(), th.len());
+    let iso = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.5, 0.1, -0.4));
+    let normal_error = |h: &Hand, q: &[f32], t: &[Target]| {
+        // Largest pad-normal error after the least-squares rigid fit of the pads onto `t`.
+        let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+        let own = targets_of(h, &q, &Isometry3::identity());
+        let a: Vec<_> = own.iter().map(|x| x.position).collect();
+        let b: Vec<_> = t.iter().map(|x| x.position).collect();
+        let fit = hfts::hand::rigid_fit(&a, &b);
+        own.iter()
+            .zip(t)
+            .map(|(o, t)| (fit.rotation * o.normal).angle(&t.normal))
+            .fold(0.0, f64::max)
+    };
+    for i in [0, 17, th.len() - 1] {
+        let (_, q, _) = th.table().entry(i).unwrap();
+        let q64: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+        let t = targets_of(th.hand(), &q64, &iso);
+        let r = th.reachability(&t).unwrap();
+        assert!(r.residual < 1e-5, "{}", r.residual);
+        assert!(normal_error(th.hand(), &r.config, &t) < 1e-3);
+        // The bounded and the moving-fingertip queries agree with the plain one.
+        let w = th.reachability_within(&t, 0.1).unwrap().unwrap();
+        assert_eq!(w.config, r.config);
+        let mut moved = t.clone();
+        moved[1].position += Vector3::new(0.004, -0.002, 0.003);
+        let mut oracle = th.moving_oracle(&t, 1, 0.3).unwrap();
+        let a = oracle.within(&moved).unwrap();
+        let b = th.reachability_within(&moved, 0.3).unwrap();
+        assert_eq!(a.map(|x| x.config), b.map(|x| x.config));
+    }
+    // Turn all three contact normals together about the contacts' plane normal: D Eq. 1's
+    // residual stays 0 with the stored answer, whose pads are then 40° off; the oriented index
+    // answers a configuration that matches them better.
+    let paper = table(5_000);
+    let (_, q, _) = paper.table().entry(5).unwrap();
+    let q64: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let t = targets_of(paper.hand(), &q64, &iso);
+    let (p0, p1, p2) = (t[0].position, t[1].position, t[2].position);
+    let axis = nalgebra::Unit::new_normalize((p1 - p0).cross(&(p2 - p0)));
+    let turn = nalgebra::Rotation3::from_axis_angle(&axis, 40f64.to_radians());
+    let turned: Vec<Target> = t
+        .iter()
+        .map(|x| Target {
+            position: x.position,
+            normal: turn * x.normal,
+        })
+        .collect();
+    let rp = paper.reachability(&turned).unwrap();
+    let ro = th.reachability(&turned).unwrap();
+    assert!(rp.residual < 1e-5, "{}", rp.residual);
+    let (ep, eo) = (
+        normal_error(paper.hand(), &rp.config, &turned),
+        normal_error(th.hand(), &ro.config, &turned),
+    );
+    assert!(ep > 35f64.to_radians(), "{}", ep.to_degrees());
+    assert!(eo < ep, "{} vs {}", eo.to_degrees(), ep.to_degrees());
+    // Back to D Eq. 1.
+    let back = th.with_code(CodeKind::Paper).unwrap();
+    assert_eq!(back.code(), CodeKind::Paper);
+    assert!(back.oriented_table().is_none());
+    assert_eq!(back.reachability(&turned).unwrap().config, rp.config);
+}

@@ -895,3 +895,87 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
         assert!(search(&s, &g, &hand, &(), p, &bad).is_err());
     }
 }
+
+#[test]
+fn the_oriented_code_is_complete_where_d_eq_1_is_blind() {
+    use hfts::hand::{ORIENTED_LEN, oriented_code_into, oriented_dims_of};
+    let p = [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(0.05, 0.0, 0.01),
+        Vector3::new(0.02, 0.06, 0.0),
+    ];
+    let n = [
+        Vector3::new(0.6, 0.0, 0.8),
+        Vector3::new(-0.8, 0.6, 0.0),
+        Vector3::new(0.0, -0.6, 0.8),
+    ];
+    let code = |p: &[Vector3], n: &[Vector3]| {
+        let mut c = [0.0; ORIENTED_LEN];
+        oriented_code_into(p, n, &mut c).unwrap();
+        c
+    };
+    let d_eq_1 = |p: &[Vector3], n: &[Vector3]| {
+        let mut c = [0.0; 6];
+        code_into(p, n, &mut c).unwrap();
+        c
+    };
+    let dist = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let a = code(&p, &n);
+    // Invariant under rigid motions.
+    let iso = nalgebra::Isometry3::new(Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.3, -0.5, 0.2));
+    let pm: Vec<Vector3> = p
+        .iter()
+        .map(|x| (iso * nalgebra::Point3::from(*x)).coords)
+        .collect();
+    let nm: Vec<Vector3> = n.iter().map(|x| iso.rotation * x).collect();
+    assert!(dist(&a, &code(&pm, &nm)) < 1e-12);
+    // The same points with all three normals turned together by 60°: D Eq. 1 cannot tell them
+    // apart, the oriented code can (by about the turn, in cosine units).
+    let turn = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 60f64.to_radians());
+    let nt: Vec<Vector3> = n.iter().map(|x| turn * x).collect();
+    assert!(dist(&d_eq_1(&p, &n), &d_eq_1(&p, &nt)) < 1e-12);
+    assert!(
+        dist(&a, &code(&p, &nt)) > 0.5,
+        "{}",
+        dist(&a, &code(&p, &nt))
+    );
+    // A mirror image (reflection in the xy plane) is another grasp.
+    let flip = |v: &Vector3| Vector3::new(v.x, v.y, -v.z);
+    let pf: Vec<Vector3> = p.iter().map(flip).collect();
+    let nf: Vec<Vector3> = n.iter().map(flip).collect();
+    assert!(dist(&d_eq_1(&p, &n), &d_eq_1(&pf, &nf)) < 1e-12);
+    assert!(dist(&a, &code(&pf, &nf)) > 0.5);
+    // Moving one contact leaves the coordinates outside its dims unchanged.
+    for f in 0..3 {
+        let dims = oriented_dims_of(f);
+        assert_eq!(dims.len(), ORIENTED_LEN - 3);
+        let mut q = p;
+        q[f] += Vector3::new(0.013, -0.007, 0.021);
+        let mut m = n;
+        m[f] = Vector3::new(0.0, 0.6, 0.8);
+        let b = code(&q, &m);
+        for k in (0..ORIENTED_LEN).filter(|k| !dims.contains(k)) {
+            assert!((a[k] - b[k]).abs() < 1e-12, "contact {f}, coordinate {k}");
+        }
+        // … and every coordinate in its dims can change.
+        assert!(
+            dims.iter().all(|&k| (a[k] - b[k]).abs() > 1e-6),
+            "contact {f}"
+        );
+    }
+    // Degenerate triangles give finite codes; bad sizes are errors.
+    let line = [p[0], p[1], p[1] * 2.0];
+    assert!(code(&line, &n).iter().all(|x| x.is_finite()));
+    let same = [p[0], p[0], p[2]];
+    assert!(code(&same, &n).iter().all(|x| x.is_finite()));
+    let mut c = [0.0; ORIENTED_LEN];
+    assert!(oriented_code_into(&p[..2], &n[..2], &mut c).is_err());
+    assert!(oriented_code_into(&p, &n[..2], &mut c).is_err());
+    assert!(oriented_code_into(&p, &n, &mut [0.0; 11]).is_err());
+}

@@ -26,6 +26,7 @@ use crate::realise::{AcceptParams, RealiseParams, Realiser};
 use grasp_wrench::sampling::task_rng;
 use hfts::hand::{
     Failure, HandModel, MoveOracle, Reach, ReachTable, Realisation, Target, code_into,
+    oriented_code_into, oriented_dims_of,
 };
 use hfts::{HftsError, PointCloud, Vector3};
 use rand::Rng;
@@ -71,6 +72,84 @@ pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], Hft
     }
     let mut c = [0.0; K3];
     code_into(&pts, &ns, &mut c)?;
+    Ok(c)
+}
+
+/// Code length of the oriented code ([`hfts::hand::oriented_code_into`]).
+pub const K_ORIENTED: usize = hfts::hand::ORIENTED_LEN;
+
+/// Residuals of the oriented index are exact up to this (see `hfts::hand::ReachTable::query`;
+/// D Eq. 1's tables use [`TableParams::cap`]). Its residuals are larger than D Eq. 1's for the
+/// same grasps (they count the normals' misalignment, which D Eq. 1 cannot see): on the
+/// third-party Allegro's 10⁶-sample table, force-closed triples of a YCB bottle's fingertip
+/// units have a median oriented residual of 0.54 and a 1 % quantile of 0.20.
+pub const ORIENTED_CAP: f64 = 0.4;
+
+/// The contact code a [`TableHand`] is queried with: which stored configuration answers a
+/// grasp and what its residual `R` is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CodeKind {
+    /// D Eq. 1 (pairwise distances and pairwise normal differences), the thesis's code: blind
+    /// to a common rotation of the three normals, so an answer can hold its pads far from the
+    /// contacts' normals.
+    #[default]
+    Paper,
+    /// The oriented code ([`hfts::hand::oriented_code_into`]): distances and each normal's
+    /// components in the contacts' triangle, complete under rigid motions. The planner then
+    /// looks for grasps whose normals the hand can match, not only their spacing. An index
+    /// over the same stored configurations, built from their forward kinematics when chosen
+    /// ([`TableHand::with_code`]); not part of the cache.
+    Oriented,
+}
+
+impl CodeKind {
+    /// The name used on the command line and in configuration files.
+    pub fn name(self) -> &'static str {
+        match self {
+            CodeKind::Paper => "paper",
+            CodeKind::Oriented => "oriented",
+        }
+    }
+}
+
+/// The oriented code ([`hfts::hand::oriented_code_into`]) of three contacts: their pads
+/// (positions, inward normals). Errors: not three contacts, a non-finite one.
+pub fn oriented_code_of_targets(targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
+    if targets.len() != 3 {
+        return Err(HftsError::Hand(format!(
+            "{} contacts for a 3-fingertip grasp",
+            targets.len()
+        )));
+    }
+    let mut pts = [Vector3::zeros(); 3];
+    let mut ns = [Vector3::zeros(); 3];
+    hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
+    let mut c = [0.0; K_ORIENTED];
+    oriented_code_into(&pts, &ns, &mut c)?;
+    Ok(c)
+}
+
+/// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`.
+pub fn oriented_code_of_pads(
+    hand: &Hand,
+    ws: &crate::Workspace,
+) -> Result<[f64; K_ORIENTED], HftsError> {
+    if hand.grasp.len() != 3 {
+        return Err(HftsError::Hand(format!(
+            "{} grasp fingertips; the code is for three",
+            hand.grasp.len()
+        )));
+    }
+    let mut pts = [Vector3::zeros(); 3];
+    let mut ns = [Vector3::zeros(); 3];
+    for (k, &t) in hand.grasp.iter().enumerate() {
+        let tp = hand.tip(t, ws);
+        pts[k] = tp.position;
+        ns[k] = tp.normal;
+    }
+    let mut c = [0.0; K_ORIENTED];
+    oriented_code_into(&pts, &ns, &mut c)?;
     Ok(c)
 }
 
@@ -125,6 +204,9 @@ pub struct TableHand {
     /// Its collision model.
     pub(crate) collision: CollisionModel,
     table: ReachTable<Vec<f32>, K3>,
+    /// The oriented index over the same entries (entry numbers of `table`), when queried with
+    /// [`CodeKind::Oriented`].
+    oriented: Option<ReachTable<u32, K_ORIENTED>>,
     /// Samples drawn when the table was built.
     pub(crate) sampled: usize,
     fingerprint: u64,
@@ -163,6 +245,7 @@ impl std::fmt::Debug for TableHand {
             .field("hand", &self.hand.kin.name)
             .field("entries", &self.table.len())
             .field("sampled", &self.sampled)
+            .field("code", &self.code())
             .finish()
     }
 }
@@ -261,6 +344,7 @@ impl TableHand {
             hand,
             collision,
             table,
+            oriented: None,
             sampled,
             fingerprint,
             body,
@@ -290,6 +374,95 @@ impl TableHand {
     pub fn table(&self) -> &ReachTable<Vec<f32>, K3> {
         &self.table
     }
+
+    /// Sets the code the table is queried with (D Eq. 1's by default). [`CodeKind::Oriented`]
+    /// builds its index from the stored configurations' forward kinematics, in parallel (about
+    /// a second per 10⁶ entries on 2 cores); choosing it again keeps the index built.
+    pub fn with_code(mut self, code: CodeKind) -> Result<Self, HandError> {
+        match code {
+            CodeKind::Paper => self.oriented = None,
+            CodeKind::Oriented => {
+                if self.oriented.is_none() {
+                    self.oriented = Some(self.build_oriented()?);
+                }
+            }
+        }
+        Ok(self)
+    }
+
+    /// The code the table is queried with.
+    pub fn code(&self) -> CodeKind {
+        if self.oriented.is_some() {
+            CodeKind::Oriented
+        } else {
+            CodeKind::Paper
+        }
+    }
+
+    /// The oriented index, when queried with it.
+    pub fn oriented_table(&self) -> Option<&ReachTable<u32, K_ORIENTED>> {
+        self.oriented.as_ref()
+    }
+
+    fn build_oriented(&self) -> Result<ReachTable<u32, K_ORIENTED>, HandError> {
+        let entries = (0..self.table.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map_init(
+                || self.hand.workspace(),
+                |ws, i| {
+                    let (_, cfg, a) = self.table.entry(i).expect("in range");
+                    let q: Vec<f64> = cfg.iter().map(|&x| x as f64).collect();
+                    self.hand.forward_unchecked(&q, ws);
+                    oriented_code_of_pads(&self.hand, ws).map(|c| (c, i as u32, a))
+                },
+            )
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| HandError::BadJoints(format!("oriented code: {e}")))?;
+        Ok(ReachTable::new(entries, self.table.tie())
+            .map_err(|e| HandError::BadJoints(format!("oriented index: {e}")))?
+            .with_cap(ORIENTED_CAP)
+            .with_leaf_budget(self.table.leaves()))
+    }
+
+    /// The [`Reach`] of entry `i` of the oriented index at residual `r`.
+    fn oriented_reach(
+        &self,
+        o: &ReachTable<u32, K_ORIENTED>,
+        i: usize,
+        r: f64,
+    ) -> Result<Reach<Vec<f32>>, HftsError> {
+        o.entry(i)
+            .and_then(|(_, &e, _)| self.table.reach(e as usize, r))
+            .ok_or_else(|| {
+                HftsError::Hand(format!(
+                    "the oriented index answered entry {i} of {}",
+                    o.len()
+                ))
+            })
+    }
+
+    /// Entry numbers of the `k` stored configurations with the nearest codes to `targets`'
+    /// (in the code the table is queried with), nearest first.
+    fn nearest_entries(&self, targets: &[Target], k: usize) -> Result<Vec<usize>, HftsError> {
+        Ok(match &self.oriented {
+            Some(o) => {
+                let c = oriented_code_of_targets(targets)?;
+                o.nearest_k(&c, k)
+                    .into_iter()
+                    .filter_map(|(i, _)| o.entry(i).map(|(_, &e, _)| e as usize))
+                    .collect()
+            }
+            None => {
+                let c = code_of_targets(targets)?;
+                self.table
+                    .nearest_k(&c, k)
+                    .into_iter()
+                    .map(|(i, _)| i)
+                    .collect()
+            }
+        })
+    }
 }
 
 struct TableOracle<'s> {
@@ -307,6 +480,23 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
     }
 }
 
+/// [`TableOracle`] on the oriented index.
+struct OrientedOracle<'s> {
+    hand: &'s TableHand,
+    index: &'s ReachTable<u32, K_ORIENTED>,
+    sub: hfts::hand::Subset<K_ORIENTED>,
+}
+
+impl MoveOracle<Vec<f32>> for OrientedOracle<'_> {
+    fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        let c = oriented_code_of_targets(targets)?;
+        match self.index.query_subset(&self.sub, &c) {
+            Some((i, r)) => self.hand.oriented_reach(self.index, i, r).map(Some),
+            None => Ok(None),
+        }
+    }
+}
+
 impl HandModel for TableHand {
     type Config = Vec<f32>;
     type Object = ObjectModel;
@@ -316,6 +506,10 @@ impl HandModel for TableHand {
     }
 
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
+        if let Some(o) = &self.oriented {
+            let (i, r) = o.query(&oriented_code_of_targets(targets)?);
+            return self.oriented_reach(o, i, r);
+        }
         let c = code_of_targets(targets)?;
         let (i, r) = self.table.query(&c);
         self.table.reach(i, r).ok_or_else(|| {
@@ -331,6 +525,12 @@ impl HandModel for TableHand {
         targets: &[Target],
         bound: f64,
     ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        if let Some(o) = &self.oriented {
+            return match o.query_within(&oriented_code_of_targets(targets)?, bound) {
+                Some((i, r)) => self.oriented_reach(o, i, r).map(Some),
+                None => Ok(None),
+            };
+        }
         let c = code_of_targets(targets)?;
         Ok(self
             .table
@@ -346,6 +546,14 @@ impl HandModel for TableHand {
     ) -> Result<Box<dyn MoveOracle<Vec<f32>> + 's>, HftsError> {
         if moving >= 3 {
             return Err(HftsError::param("moving", moving, "no such fingertip"));
+        }
+        if let Some(o) = &self.oriented {
+            let c = oriented_code_of_targets(targets)?;
+            return Ok(Box::new(OrientedOracle {
+                hand: self,
+                index: o,
+                sub: o.subset(&c, &oriented_dims_of(moving), bound),
+            }));
         }
         let c = code_of_targets(targets)?;
         let free = hfts::hand::code_dims_of(3, moving);
@@ -462,8 +670,7 @@ impl TableHand {
             self.alternatives
         };
         if pool > 1 {
-            let c = code_of_targets(targets)?;
-            for (i, _) in self.table.nearest_k(&c, pool) {
+            for i in self.nearest_entries(targets, pool)? {
                 let Some((_, cfg, _)) = self.table.entry(i) else {
                     continue;
                 };

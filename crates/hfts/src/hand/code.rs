@@ -101,3 +101,92 @@ pub(crate) fn code_unchecked(points: &[Vector3], normals: &[Vector3], out: &mut 
         }
     }
 }
+
+/// Length of the oriented code of three contacts ([`oriented_code_into`]).
+pub const ORIENTED_LEN: usize = 12;
+
+/// The oriented code of three contacts: a complete invariant of three points with unit normals
+/// under rigid motions, where D Eq. 1's code is not. D Eq. 1 keeps the pairwise distances and
+/// the pairwise normal differences: any rotation of all three normals together leaves it
+/// unchanged, so a stored configuration with the same code can hold its pads at right angles
+/// to the contacts' normals (on the third-party Allegro, table answers for planned grasps on a
+/// YCB bottle leave pad normals 40–130° off after the rigid fit of the pads). This code keeps
+/// the three distances (as D Eq. 1, pairs in [`code_into`]'s order) and each normal's
+/// components along its two edges and along the triangle's normal:
+///
+/// `(d01, d02, d12, n0·u01, n0·u02, n1·u10, n1·u12, n2·u20, n2·u21, n0·ν, n1·ν, n2·ν)`,
+///
+/// `u_ij` the unit vector from contact i to contact j and `ν = u01 × u02 / ‖u01 × u02‖`. The
+/// edge components fix each normal up to a reflection in the contacts' plane; the components
+/// along ν fix the side (so the code also tells a grasp from its mirror image). Residuals
+/// between codes are Euclidean, as D Eq. 1's; a cosine difference of 0.17 is about 10°.
+/// Degenerate triangles: an edge shorter than 1e-9 contributes zero edge components, and
+/// collinear contacts (the triangle's sine below 1e-9) zero ν components.
+///
+/// Errors: not three points and three normals, `out` shorter than [`ORIENTED_LEN`].
+pub fn oriented_code_into(
+    points: &[Vector3],
+    normals: &[Vector3],
+    out: &mut [f64],
+) -> Result<(), HftsError> {
+    if points.len() != 3 || normals.len() != 3 {
+        return Err(HftsError::param(
+            "contacts",
+            points.len(),
+            "the oriented code is for three contacts with a normal each",
+        ));
+    }
+    if out.len() < ORIENTED_LEN {
+        return Err(HftsError::param(
+            "code buffer",
+            out.len(),
+            "shorter than ORIENTED_LEN = 12",
+        ));
+    }
+    let unit = |i: usize, j: usize| {
+        let d = points[j] - points[i];
+        let l = d.norm();
+        if l > 1e-9 { d / l } else { Vector3::zeros() }
+    };
+    out[0] = (points[0] - points[1]).norm();
+    out[1] = (points[0] - points[2]).norm();
+    out[2] = (points[1] - points[2]).norm();
+    let mut k = 3;
+    for i in 0..3 {
+        for j in 0..3 {
+            if i != j {
+                out[k] = normals[i].dot(&unit(i, j));
+                k += 1;
+            }
+        }
+    }
+    let c = unit(0, 1).cross(&unit(0, 2));
+    let s = c.norm();
+    let nu = if s > 1e-9 { c / s } else { Vector3::zeros() };
+    for i in 0..3 {
+        out[9 + i] = normals[i].dot(&nu);
+    }
+    Ok(())
+}
+
+/// Indices of the oriented code's coordinates that involve contact `f` of three (its
+/// distances, the edge components of and towards it, every ν component), sorted. The others
+/// (the distance of the other two contacts and their components along their common edge) do
+/// not change when only `f` moves.
+pub fn oriented_dims_of(f: usize) -> Vec<usize> {
+    // The pair of the other two contacts and its coordinates.
+    let (j, k) = match f {
+        0 => (1, 2),
+        1 => (0, 2),
+        _ => (0, 1),
+    };
+    let pair = match (j, k) {
+        (0, 1) => 0,
+        (0, 2) => 1,
+        _ => 2,
+    };
+    // Edge component n_i·u_ik sits at 3 + 2i + (index of k among the others of i).
+    let edge = |i: usize, other: usize| 3 + 2 * i + if other < i { other } else { other - 1 };
+    let fixed = [pair, edge(j, k), edge(k, j)];
+    (0..ORIENTED_LEN).filter(|d| !fixed.contains(d)).collect()
+}

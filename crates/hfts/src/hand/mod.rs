@@ -19,7 +19,9 @@ mod table;
 mod triangle;
 
 pub(crate) use code::code_unchecked;
-pub use code::{code_dims_of, code_into, code_len, pads_of};
+pub use code::{
+    ORIENTED_LEN, code_dims_of, code_into, code_len, oriented_code_into, oriented_dims_of, pads_of,
+};
 pub use fit::{contact_errors, rigid_fit};
 pub use table::{ReachTable, Subset};
 pub use triangle::{Placement, TriangleHand, TriangleHandParams};
