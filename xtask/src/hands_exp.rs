@@ -13,7 +13,7 @@ use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::collision::ObjectMesh;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::{Closing, MESH_SAMPLES, TableHand, TableParams};
+use hand_kin::reach::{Closing, CodeKind, MESH_SAMPLES, TableHand, TableParams};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::gaiting::{GaitParams, GaitScope, gait, rest_lengths};
@@ -1011,6 +1011,8 @@ fn e_fig13(
     let mut rows = Vec::new();
     let mut gait_rows = Vec::new();
     let mut picture = None;
+    // The same table queried with the oriented code (`grasp plan`'s default), for one column.
+    let oriented = hand.clone().with_code(CodeKind::Oriented)?;
     let params = PlannerParams {
         max_rounds: cfg.max_rounds,
         max_residual: cfg.e_max_residual,
@@ -1082,6 +1084,21 @@ fn e_fig13(
                 ),
             )?;
             let loose_stable = loose.iter().filter(|j| j.stable).count();
+            // And with the oriented code, its α and residual bound (as `grasp plan`).
+            let with_code = plan_runs_with(
+                &setup,
+                &oriented,
+                PlannerParams {
+                    alpha: CodeKind::Oriented.default_alpha(),
+                    max_residual: CodeKind::Oriented.default_max_residual(),
+                    ..params
+                },
+                cfg.e_runs,
+                (cfg.seed, 40_000 + 1000 * oi as u64 + tp as u64),
+                &format!("E-fig13 Allegro on {} (Tp = {tp}, oriented code)", o.label),
+            )?;
+            let code_stable = with_code.iter().filter(|j| j.stable).count();
+            let mut code_ms: Vec<f64> = with_code.iter().map(|j| j.outcome.seconds * 1e3).collect();
             let mut per_run: Vec<f64> = res.iter().map(|j| j.outcome.seconds * 1e3).collect();
             let mut theta: Vec<f64> = res
                 .iter()
@@ -1099,6 +1116,10 @@ fn e_fig13(
                 &format!("{key}/success_loose_pct"),
                 pct(loose_stable, loose.len()),
             );
+            rep.set(
+                &format!("{key}/success_oriented_pct"),
+                pct(code_stable, with_code.len()),
+            );
             rep.set(&format!("{key}/median_ms_per_run"), median(&mut per_run));
             rep.set(&format!("{key}/levels"), graph.levels() as f64);
             rows.push(vec![
@@ -1114,6 +1135,11 @@ fn e_fig13(
                 format!(
                     "{}%",
                     f(pct(res.iter().filter(|j| j.mesh_clear).count(), n), 1)
+                ),
+                format!(
+                    "{}% · {} ms",
+                    f(pct(code_stable, with_code.len()), 1),
+                    f(median(&mut code_ms), 1)
                 ),
                 f(median(&mut theta), 2),
                 f(median(&mut qr), 2),
@@ -1226,8 +1252,9 @@ fn e_fig13(
             "nodes",
             "median ms per run",
             "success",
-            "success with R ≤ 0.15 (grasp plan's bound)",
+            "success with R ≤ 0.15 (grasp plan's bound with D Eq. 1)",
             "… and clear of the true mesh",
+            "success · median ms with the oriented code (α = 0.2, R ≤ 0.4: grasp plan's default)",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
             FAILED,
@@ -1243,8 +1270,13 @@ fn e_fig13(
          unit triples), or the first check of the acceptance test it failed: a pad more than 2 mm off its \
          contact or the surface, realised contacts that lose force closure, a link in the object. Paper E \
          counts successful executions in its simulator; our test is geometric and strict (see the section's \
-         introduction). The column after the success rate is stricter still: no link but the fingertips' may \
-         touch the true mesh at all outside the contact patches.",
+         introduction). The column after those is stricter still: no link but the fingertips' may \
+         touch the true mesh at all outside the contact patches. The last success column plans the same runs \
+         on the same table queried with the oriented code (`hand_kin::reach::CodeKind::Oriented`, `grasp plan`'s \
+         default): D Eq. 1's code, which paper E uses, keeps pairwise distances and normal differences and cannot \
+         see a common turn of the three normals, so its answers often hold the pads tens of degrees off the \
+         contact normals, which no realisation near the answer can repair; the oriented code ranks grasps by a \
+         residual that counts that misalignment.",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");

@@ -15,7 +15,7 @@ use grasp_mesh::{Mesh, Vector3};
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::{Closing, Fit, TableHand, TableParams, prepare_object_model};
+use hand_kin::reach::{Closing, CodeKind, Fit, TableHand, TableParams, prepare_object_model};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::planner::{PlanOutcome, PlannerParams};
@@ -67,8 +67,13 @@ pub struct Config {
     /// (`TableHand::with_screening`, as `grasp plan --screen`).
     #[serde(default = "default_screen")]
     pub screen: usize,
-    /// The planner's bound on the reachability residual (E: 0.05).
-    pub max_residual: f64,
+    /// The contact code the tables are queried with (`grasp plan --code`; `oriented` there
+    /// by default).
+    pub code: CodeKind,
+    /// The planner's bound on the reachability residual (E: 0.05); the code's default
+    /// ([`CodeKind::default_max_residual`], as `grasp plan`) when absent.
+    #[serde(default)]
+    pub max_residual: Option<f64>,
     pub hands: Vec<MatrixHand>,
     /// Our fixture objects (stem in fixtures/objects, longest extent in metres).
     pub fixtures: Vec<(String, f64)>,
@@ -203,7 +208,8 @@ fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Opti
     let th = th
         .with_alternatives(cfg.starts)
         .with_screening(cfg.screen)
-        .with_accept_params(AcceptParams::default())?;
+        .with_accept_params(AcceptParams::default())?
+        .with_code(cfg.code)?;
     Ok(Some(LoadedHand {
         label: h.label.clone(),
         urdf,
@@ -261,7 +267,8 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         } else {
             AcceptParams::default().max_pad_error
         }),
-        max_residual: cfg.max_residual,
+        max_residual: cfg.max_residual.unwrap_or(cfg.code.default_max_residual()),
+        alpha: cfg.code.default_alpha(),
         ..Default::default()
     };
     let closing = Closing(th);
@@ -355,11 +362,20 @@ fn cell_text(c: &Cell, runs: usize) -> String {
 
 pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Result<()> {
     let t0 = Instant::now();
-    rep.markdown.push_str(
+    let code_note = match cfg.code {
+        CodeKind::Oriented => {
+            "oriented (distances and each contact normal's components in the contacts' triangle, \
+             complete under rigid motions; D Eq. 1's code cannot see a common turn of the three normals, so \
+             its answers can leave the pads far from the contacts' normals)"
+        }
+        CodeKind::Paper => "D Eq. 1 (pairwise distances and normal differences)",
+    };
+    rep.markdown.push_str(&format!(
         "\n# Hand × object success matrix\n\n\
          Every hand we ship a description for (ours: Allegro, Barrett, SDH; the six third-party URDFs of \
          `../shared/fixtures/hands`) × every object of `../shared/fixtures/objects` and our fixture objects. A cell \
-         plans as `grasp plan` does by default — E's Alg. 7, µ = 0.5, `starts` realisation starts (the table's answer, then the \
+         plans as `grasp plan` does by default — E's Alg. 7 on the table queried with the {} contact code (α = {}, \
+         residual bound {}), µ = 0.5, `starts` realisation starts (the table's answer, then the \
          best by start cost of `screen` stored configurations; each realisation approaching its contacts from \
          15 mm out), acceptance on \
          the true mesh (pads within 2 mm of their contacts and of the surface, realised contacts force-closed at \
@@ -373,7 +389,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          below `closed` *too small* (three contacts lie within the object's diameter of each other). Such cells \
          are still planned and shown, but they are not counted in the recall; the rule is strict for the small \
          side and for convex objects, a heuristic for non-convex ones (a handle can be thinner than the body).\n",
-    );
+        code_note,
+        cfg.code.default_alpha(),
+        cfg.max_residual.unwrap_or(cfg.code.default_max_residual()),
+    ));
     let objects = load_objects(cfg, root)?;
     let mut hands = Vec::new();
     for (i, h) in cfg.hands.iter().enumerate() {

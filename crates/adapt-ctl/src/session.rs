@@ -16,7 +16,7 @@ use crate::train::{TrainParams, training_set};
 use crate::trial::{
     Grasp, Method, Scenario, Setup, TrialParams, TrialResult, run_trial_with_progress,
 };
-use hand_kin::reach::{MeshPlan, TableHand, prepare_mesh};
+use hand_kin::reach::{CodeKind, MeshPlan, TableHand, prepare_mesh};
 
 /// What a session does.
 #[derive(Debug, Clone)]
@@ -124,6 +124,19 @@ pub fn run_session(
     if params.runs == 0 {
         return Err(AdaptError::param("runs", 0, "at least one planner run"));
     }
+    // Paper E plans and gaits with D Eq. 1's code (its residual bounds are in that code's
+    // units): a table queried with another code is queried with D Eq. 1's here.
+    let paper;
+    let th = match th.code() {
+        CodeKind::Paper => th,
+        _ => {
+            paper = th
+                .clone()
+                .with_code(CodeKind::Paper)
+                .map_err(|e| hfts::HftsError::HandModel(Box::new(e)))?;
+            &paper
+        }
+    };
     let desc = th.hand().desc();
     let order = paper_order(desc)?;
     let sim = params.sim;

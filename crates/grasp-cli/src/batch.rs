@@ -57,9 +57,16 @@ pub struct BatchArgs {
     /// Friction coefficient µ.
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
-    /// Largest reachability residual a planned grasp may keep.
-    #[arg(long = "max-residual", default_value_t = 0.15)]
-    max_residual: f64,
+    /// The contact code the reachability table is queried with (as `grasp plan --code`).
+    #[arg(long, value_enum, default_value_t = crate::plan::CodeArg::Oriented)]
+    code: crate::plan::CodeArg,
+    /// α of θ = Q − αR [default: the code's, as `grasp plan`].
+    #[arg(long)]
+    alpha: Option<f64>,
+    /// Largest reachability residual a planned grasp may keep [default: the code's, as
+    /// `grasp plan`].
+    #[arg(long = "max-residual")]
+    max_residual: Option<f64>,
     /// Stored configurations each realisation starts from.
     #[arg(long, default_value_t = 8)]
     starts: usize,
@@ -77,6 +84,8 @@ pub struct BatchArgs {
 
 pub fn run(a: BatchArgs) -> Result<ExitCode> {
     let (shard, shards) = database::parse_shard(&a.shard).context("invalid option --shard")?;
+    let code: hand_kin::reach::CodeKind = a.code.into();
+    let base = DatabaseParams::for_code(code);
     let params = DatabaseParams {
         grasps: a.grasps,
         attempts: a.attempts,
@@ -84,7 +93,8 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
         points: a.points,
         tp: a.tp,
         mu: a.mu,
-        max_residual: a.max_residual,
+        max_residual: a.max_residual.unwrap_or(base.max_residual),
+        alpha: a.alpha.unwrap_or(base.alpha),
         seed: a.seed,
     };
     params.validate().context("invalid options")?;
@@ -108,7 +118,8 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
             mu: a.mu,
             ..Default::default()
         },
-    )?;
+    )?
+    .with_code(code)?;
     let pb = indicatif::ProgressBar::new(mine.len() as u64).with_style(
         indicatif::ProgressStyle::with_template(
             "grasp batch: {bar:40} {pos}/{len} objects ({eta}) {msg}",

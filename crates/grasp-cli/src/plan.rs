@@ -41,15 +41,18 @@ pub struct PlanArgs {
     /// Friction coefficient µ (planning and the force-closure test of acceptance).
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
-    /// The contact code the reachability table is queried with: `paper` (D Eq. 1: pairwise
-    /// distances and normal differences) or `oriented` (distances and each normal's
-    /// components in the contacts' triangle, complete under rigid motions: the planner then
-    /// prefers grasps whose normals the hand can match).
-    #[arg(long, value_enum, default_value_t = CodeArg::Paper)]
-    code: CodeArg,
-    /// α of θ = Q − αR.
-    #[arg(long, default_value_t = 0.4)]
-    alpha: f64,
+    /// The contact code the reachability table is queried with: `oriented` (the default:
+    /// distances and each normal's components in the contacts' triangle, complete under rigid
+    /// motions, so the planner prefers grasps whose normals the hand can match) or `paper` (D
+    /// Eq. 1: pairwise distances and normal differences, blind to a common turn of the
+    /// normals). It sets the defaults of `--alpha` and `--max-residual`. Not with
+    /// `--heuristic`, which answers D Eq. 1's residuals.
+    #[arg(long, value_enum, conflicts_with = "heuristic")]
+    code: Option<CodeArg>,
+    /// α of θ = Q − αR [default: 0.2 with `--code oriented`, C's 0.4 with `--code paper` or
+    /// `--heuristic`].
+    #[arg(long)]
+    alpha: Option<f64>,
     /// Accept a grasp only if every pad is within this distance of its contact (and of the
     /// surface), in the object's units.
     #[arg(long = "max-error", default_value_t = 0.002)]
@@ -83,12 +86,13 @@ pub struct PlanArgs {
     /// `--starts` best are optimised; 0 tries them in code order.
     #[arg(long, default_value_t = hand_kin::reach::DEFAULT_SCREENING)]
     screen: usize,
-    /// Largest reachability residual R a planned grasp may keep (E's bound is 0.05). The
+    /// Largest reachability residual R a planned grasp may keep [default: 0.4 with `--code
+    /// oriented`; 0.15 with `--code paper` or `--heuristic`, where E's bound is 0.05]. The
     /// realisation and the acceptance test decide executability; a looser bound realises more
-    /// of the planner's grasps (E-fig13 at quick size: equal or higher success with 0.15 on
-    /// every row; see the README).
-    #[arg(long = "max-residual", default_value_t = 0.15)]
-    max_residual: f64,
+    /// of the planner's grasps (E-fig13 at quick size: equal or higher success with 0.15 than
+    /// 0.05 on every row; see the README).
+    #[arg(long = "max-residual")]
+    max_residual: Option<f64>,
     /// Restarts allowed per planning attempt.
     #[arg(long, default_value_t = 10)]
     rounds: usize,
@@ -211,11 +215,16 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         ..Default::default()
     };
     let (space, graph) = space_and_graph(&cloud, radius, a.tp, a.seed)?;
+    // The learned heuristic answers D Eq. 1's residuals: the paper's defaults.
+    let code = match (&a.heuristic, a.code) {
+        (Some(_), _) => hand_kin::reach::CodeKind::Paper,
+        (None, c) => c.unwrap_or(CodeArg::Oriented).into(),
+    };
     let params = PlannerParams {
         mu: a.mu,
-        alpha: a.alpha,
+        alpha: a.alpha.unwrap_or(code.default_alpha()),
         max_rounds: a.rounds,
-        max_residual: a.max_residual,
+        max_residual: a.max_residual.unwrap_or(code.default_max_residual()),
         // Closing moves the contacts to where the fingers touch: C §5.3's two fingertip sizes.
         max_position_error: Some(if a.close { 2.0 * radius } else { a.max_error }),
         ..Default::default()
@@ -250,7 +259,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 (a.starts, a.screen),
                 accept,
             )?
-            .with_code(a.code.into())?;
+            .with_code(code)?;
             if a.close {
                 plan_with(&a, &hand_kin::reach::Closing(&th), th.hand(), &input)
             } else {

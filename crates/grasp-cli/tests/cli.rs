@@ -207,6 +207,11 @@ fn plan_refuses_bad_options_before_planning() {
             &["--close", "--heuristic", "/no/such/heuristic.json"][..],
             "--close with --heuristic",
         ),
+        (&["--code", "d-eq-1"][..], "invalid value 'd-eq-1'"),
+        (
+            &["--code", "paper", "--heuristic", "/no/such/heuristic.json"][..],
+            "cannot be used with",
+        ),
     ] {
         let mut args = vec![
             "plan",

@@ -774,10 +774,21 @@ struct HandPlanner {
     mu: f64,
 }
 
+/// A contact code by its name (`grasp plan --code`).
+fn code_named(code: &str) -> PyResult<hand_kin::reach::CodeKind> {
+    match code {
+        "oriented" => Ok(hand_kin::reach::CodeKind::Oriented),
+        "paper" => Ok(hand_kin::reach::CodeKind::Paper),
+        other => Err(err(format!(
+            "code {other:?}: expected \"oriented\" or \"paper\""
+        ))),
+    }
+}
+
 #[pymethods]
 impl HandPlanner {
     #[new]
-    #[pyo3(signature = (urdf, description, mu=0.5, samples=200_000, seed=0, cache=true, table=None, starts=8, screen=32))]
+    #[pyo3(signature = (urdf, description, mu=0.5, samples=200_000, seed=0, cache=true, table=None, starts=8, screen=32, code="oriented"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -790,7 +801,9 @@ impl HandPlanner {
         table: Option<&str>,
         starts: usize,
         screen: usize,
+        code: &str,
     ) -> PyResult<Self> {
+        let code = code_named(code)?;
         let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
         let th = py.detach(
             || -> Result<hand_kin::reach::TableHand, hand_kin::HandError> {
@@ -821,7 +834,8 @@ impl HandPlanner {
                     .with_accept_params(hand_kin::realise::AcceptParams {
                         mu,
                         ..Default::default()
-                    })
+                    })?
+                    .with_code(code)
             },
         );
         Ok(Self {
@@ -836,8 +850,10 @@ impl HandPlanner {
     /// → value), `hand_pose` (`translation` (3,), `rotation` quaternion `[w, x, y, z]`), `q`,
     /// `residual`, `position_errors`. With `close`, each planned grasp is executed by closing
     /// the hand (paper C §4.4, as `grasp plan --close`) and accepted at the contacts the closed
-    /// hand makes, within two fingertip sizes of the planned ones.
-    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=0.15, points=30_000, seed=0, close=false))]
+    /// hand makes, within two fingertip sizes of the planned ones. `max_residual` and `alpha`
+    /// default to the planner's contact code's (`code` of the constructor: 0.4 and 0.2 for
+    /// `"oriented"`, 0.15 and 0.4 for `"paper"`, as `grasp plan`).
+    #[pyo3(signature = (mesh, grasps=1, attempts=24, max_residual=None, points=30_000, seed=0, close=false, alpha=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -845,12 +861,16 @@ impl HandPlanner {
         mesh: &str,
         grasps: usize,
         attempts: usize,
-        max_residual: f64,
+        max_residual: Option<f64>,
         points: usize,
         seed: u64,
         close: bool,
+        alpha: Option<f64>,
     ) -> PyResult<Vec<Bound<'py, PyDict>>> {
         let th = &self.inner;
+        let code = th.code();
+        let max_residual = max_residual.unwrap_or(code.default_max_residual());
+        let alpha = alpha.unwrap_or(code.default_alpha());
         let sizes = (grasps, attempts, points, seed);
         if close {
             let tol = 2.0 * th.hand().desc().radius;
@@ -861,11 +881,19 @@ impl HandPlanner {
                 mesh,
                 sizes,
                 (max_residual, tol),
-                self.mu,
+                (self.mu, alpha),
             )
         } else {
             let tol = hand_kin::realise::AcceptParams::default().max_pad_error;
-            plan_file(py, th, th.hand(), mesh, sizes, (max_residual, tol), self.mu)
+            plan_file(
+                py,
+                th,
+                th.hand(),
+                mesh,
+                sizes,
+                (max_residual, tol),
+                (self.mu, alpha),
+            )
         }
     }
 
@@ -876,7 +904,7 @@ impl HandPlanner {
     /// object's summary: `object`, `file`, `status` (`"planned"`, `"skipped"` or `"failed"`),
     /// `accepted`, `attempts`, `error`, `elapsed_ms`. An unreadable mesh is recorded in its file,
     /// not raised; an unwritable file raises.
-    #[pyo3(signature = (mesh, out, grasps=4, attempts=24, max_residual=0.15, points=30_000, tp=10, seed=0, budget_ms=None))]
+    #[pyo3(signature = (mesh, out, grasps=4, attempts=24, max_residual=None, points=30_000, tp=10, seed=0, budget_ms=None, alpha=None))]
     #[allow(clippy::too_many_arguments)]
     fn plan_to_file<'py>(
         &self,
@@ -885,12 +913,15 @@ impl HandPlanner {
         out: &str,
         grasps: usize,
         attempts: usize,
-        max_residual: f64,
+        max_residual: Option<f64>,
         points: usize,
         tp: usize,
         seed: u64,
         budget_ms: Option<u64>,
+        alpha: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let th = &self.inner;
+        let base = hand_kin::database::DatabaseParams::for_code(th.code());
         let params = hand_kin::database::DatabaseParams {
             grasps,
             attempts,
@@ -898,10 +929,10 @@ impl HandPlanner {
             points,
             tp,
             mu: self.mu,
-            max_residual,
+            max_residual: max_residual.unwrap_or(base.max_residual),
+            alpha: alpha.unwrap_or(base.alpha),
             seed,
         };
-        let th = &self.inner;
         let r = py
             .detach(|| {
                 hand_kin::database::plan_to_file(
@@ -1091,7 +1122,7 @@ fn plan_file<'py, H>(
     mesh: &str,
     (grasps, attempts, points, seed): (usize, usize, usize, u64),
     (max_residual, max_position_error): (f64, f64),
-    mu: f64,
+    (mu, alpha): (f64, f64),
 ) -> PyResult<Vec<Bound<'py, PyDict>>>
 where
     H: hfts::hand::HandModel<Config = Vec<f32>> + Sync,
@@ -1102,6 +1133,7 @@ where
     }
     let params = hfts::planner::PlannerParams {
         mu,
+        alpha,
         max_residual,
         max_position_error: Some(max_position_error),
         ..Default::default()
@@ -1255,7 +1287,7 @@ impl LearnedPlanner {
                 max_residual,
                 hand_kin::realise::AcceptParams::default().max_pad_error,
             ),
-            self.mu,
+            (self.mu, hand_kin::database::DatabaseParams::default().alpha),
         )
     }
 
@@ -1283,6 +1315,7 @@ impl LearnedPlanner {
             tp,
             mu: self.mu,
             max_residual,
+            alpha: hand_kin::database::DatabaseParams::default().alpha,
             seed,
         };
         let l = &self.inner;

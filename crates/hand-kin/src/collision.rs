@@ -16,6 +16,7 @@ use parry3d_f64::shape::{
 };
 
 /// A link's collision shape, ready for parry.
+#[derive(Clone)]
 struct Part {
     link: usize,
     /// Pose of the shape in its link frame (including the URDF-cylinder-to-parry-axis turn).
@@ -64,6 +65,7 @@ impl Part {
 /// `ConvexPolyhedron` scans every vertex per call, and scanned fingertip meshes give hulls of
 /// thousands of vertices (the LEAP's fingertips: 6254), where the scan was 90 % of a table
 /// build. The climb starts from the best of the support vertices of 26 fixed directions.
+#[derive(Clone)]
 struct ClimbingHull {
     points: Vec<PVec>,
     /// Neighbours of vertex `i`: `adj[start[i]..start[i + 1]]`.
@@ -256,6 +258,7 @@ fn inside_depth(p: &Part, lp: PVec) -> Option<f64> {
 }
 
 /// The collision model of a hand.
+#[derive(Clone)]
 pub struct CollisionModel {
     parts: Vec<Part>,
     /// Indices into `parts` of each link's shapes.

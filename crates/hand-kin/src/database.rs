@@ -44,7 +44,8 @@ pub const SCHEMA: &str = "dexgrasp.batch.v1";
 /// function of the inputs and seeds).
 pub const TIMING_FIELDS: [&str; 2] = ["elapsed_ms", "time_ms"];
 
-/// How each object of a database is planned.
+/// How each object of a database is planned. The defaults are D Eq. 1's (α 0.4, residual
+/// bound 0.15); [`DatabaseParams::for_code`] takes a code's.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DatabaseParams {
     /// Accepted grasps wanted per object (≥ 1).
@@ -61,6 +62,8 @@ pub struct DatabaseParams {
     pub mu: f64,
     /// Largest reachability residual a planned grasp may keep.
     pub max_residual: f64,
+    /// α of the planner's `θ = Q − αR`.
+    pub alpha: f64,
     /// Base seed, mixed with each object's file name ([`object_seed`]).
     pub seed: u64,
 }
@@ -75,12 +78,22 @@ impl Default for DatabaseParams {
             tp: 10,
             mu: 0.5,
             max_residual: 0.15,
+            alpha: 0.4,
             seed: 0,
         }
     }
 }
 
 impl DatabaseParams {
+    /// The defaults with `code`'s α and residual bound (what `grasp batch` uses).
+    pub fn for_code(code: crate::reach::CodeKind) -> Self {
+        Self {
+            alpha: code.default_alpha(),
+            max_residual: code.default_max_residual(),
+            ..Self::default()
+        }
+    }
+
     /// Checks every field's domain.
     pub fn validate(&self) -> Result<(), HandError> {
         if self.grasps == 0 {
@@ -111,6 +124,7 @@ impl DatabaseParams {
         PlannerParams {
             mu: self.mu,
             max_residual: self.max_residual,
+            alpha: self.alpha,
             max_position_error: Some(AcceptParams::default().max_pad_error),
             ..Default::default()
         }

@@ -318,6 +318,7 @@ pub struct Depth {
 }
 
 /// Sample points of one link's collision shapes, in clusters (for culling).
+#[derive(Clone)]
 struct LinkPoints {
     link: usize,
     /// Clusters: centre (link frame), radius, points (link frame).
@@ -358,6 +359,7 @@ fn thin_and_cluster(points: &[Vector3], s: f64, cluster: f64) -> Vec<(Vector3, f
 
 /// The realisation and acceptance of one hand: link surface samples at the optimisation's and
 /// the acceptance's spacings, the joints moving each link, and the idle fingers.
+#[derive(Clone)]
 pub struct Realiser {
     coarse: Vec<LinkPoints>,
     fine: Vec<LinkPoints>,

@@ -150,7 +150,9 @@ class FingertipHierarchy:
     def __len__(self) -> int: ...
 
 class HandPlanner:
-    """A hand with its reachability table (cached in the user's cache folder unless `cache=False`)."""
+    """A hand with its reachability table (cached in the user's cache folder unless `cache=False`),
+    queried with `code`: "oriented" (distances and each normal's components in the contacts'
+    triangle, complete under rigid motions; `grasp plan`'s default) or "paper" (D Eq. 1)."""
     def __init__(
         self,
         urdf: str,
@@ -162,16 +164,18 @@ class HandPlanner:
         table: Optional[str] = None,
         starts: int = 8,
         screen: int = 32,
+        code: str = "oriented",
     ) -> None: ...
     def plan(
         self,
         mesh: str,
         grasps: int = 1,
         attempts: int = 24,
-        max_residual: float = 0.15,
+        max_residual: Optional[float] = None,
         points: int = 30000,
         seed: int = 0,
         close: bool = False,
+        alpha: Optional[float] = None,
     ) -> List[Dict[str, object]]:
         """Accepted grasps (realised and judged on the true mesh): contacts, inward normals,
         pads (object frame), fingers (the fingertip realising each contact), joints (name →
@@ -179,18 +183,20 @@ class HandPlanner:
         object frame), q, residual, position_errors, retargeted (the pads moved the contacts
         to where they touch: `contacts` are those). With `close`, each grasp is executed by
         closing the hand (paper C §4.4, `grasp plan --close`): `contacts` are where the closed
-        fingers touch, within two fingertip sizes of the planned ones."""
+        fingers touch, within two fingertip sizes of the planned ones. `max_residual` and
+        `alpha` default to the code's (0.4 and 0.2 for "oriented", 0.15 and 0.4 for "paper")."""
     def plan_to_file(
         self,
         mesh: str,
         out: str,
         grasps: int = 4,
         attempts: int = 24,
-        max_residual: float = 0.15,
+        max_residual: Optional[float] = None,
         points: int = 30000,
         tp: int = 10,
         seed: int = 0,
         budget_ms: Optional[int] = None,
+        alpha: Optional[float] = None,
     ) -> Dict[str, object]:
         """Plans one object of a grasp database into `out/<stem>.jsonl` (what `grasp batch`
         writes; skipped when complete). `seed` is the database's base seed. Returns `object`,

@@ -79,10 +79,15 @@ pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], Hft
 pub const K_ORIENTED: usize = hfts::hand::ORIENTED_LEN;
 
 /// Residuals of the oriented index are exact up to this (see `hfts::hand::ReachTable::query`;
-/// D Eq. 1's tables use [`TableParams::cap`]). Its residuals are larger than D Eq. 1's for the
-/// same grasps (they count the normals' misalignment, which D Eq. 1 cannot see): on the
-/// third-party Allegro's 10⁶-sample table, force-closed triples of a YCB bottle's fingertip
-/// units have a median oriented residual of 0.54 and a 1 % quantile of 0.20.
+/// D Eq. 1's tables use [`TableParams::cap`]): the oriented code's default bound on the
+/// residual of a planned grasp ([`CodeKind::default_max_residual`]); beyond it an answer is the
+/// best code met, an upper bound. Its residuals are larger than D Eq. 1's for the same grasps
+/// (they count the normals' misalignment, which D Eq. 1 cannot see): on the third-party
+/// Allegro's 10⁶-sample table, force-closed random triples of a YCB bottle's fingertip units
+/// have a median oriented residual of 0.54, a 1 % quantile of 0.20 and a minimum of 0.11
+/// (`cargo run --release -p hand-kin --example code_diag`). Queries take 18–20 µs near
+/// planned grasps on our Allegro's table (D Eq. 1: 3 µs; `--example query_time -- TABLE
+/// oriented`).
 pub const ORIENTED_CAP: f64 = 0.4;
 
 /// The contact code a [`TableHand`] is queried with: which stored configuration answers a
@@ -109,6 +114,26 @@ impl CodeKind {
         match self {
             CodeKind::Paper => "paper",
             CodeKind::Oriented => "oriented",
+        }
+    }
+
+    /// α of the planner's `θ = Q − αR` with this code: C's 0.4 for D Eq. 1; 0.2 for the
+    /// oriented code, whose residuals for the same grasps run two to three times larger (the
+    /// same weight per unit of spread). On our Allegro over eight YCB scans (`grasp plan
+    /// --code oriented`, one core, 10 s budget) 0.1, 0.2 and 0.3 find a grasp on 7, 8 and 8.
+    pub fn default_alpha(self) -> f64 {
+        match self {
+            CodeKind::Paper => 0.4,
+            CodeKind::Oriented => 0.2,
+        }
+    }
+
+    /// The bound on a planned grasp's residual `grasp plan` uses with this code: 0.15 for D
+    /// Eq. 1 (E's is 0.05; see the README), [`ORIENTED_CAP`] for the oriented code.
+    pub fn default_max_residual(self) -> f64 {
+        match self {
+            CodeKind::Paper => 0.15,
+            CodeKind::Oriented => ORIENTED_CAP,
         }
     }
 }
@@ -198,6 +223,7 @@ impl Default for TableParams {
 pub const DEFAULT_SCREENING: usize = 32;
 
 /// A URDF hand with its reachability table: the `hfts::HandModel` for real hands.
+#[derive(Clone)]
 pub struct TableHand {
     /// The hand.
     pub(crate) hand: Hand,
