@@ -49,7 +49,9 @@ def parse_args(argv=None):
     p.add_argument("--points", type=int, default=30_000, help="points sampled from each mesh")
     p.add_argument("--tp", type=int, default=10, help="top-down partitioning threshold Tp")
     p.add_argument("--mu", type=float, default=0.5, help="friction coefficient")
-    p.add_argument("--max-residual", type=float, default=0.15, help="largest reachability residual kept")
+    p.add_argument("--code", choices=["oriented", "paper"], default="oriented", help="the contact code the table is queried with (as `grasp batch --code`)")
+    p.add_argument("--alpha", type=float, default=None, help="α of θ = Q − αR (default: the code's, as `grasp batch`)")
+    p.add_argument("--max-residual", type=float, default=None, help="largest reachability residual kept (default: the code's)")
     p.add_argument("--starts", type=int, default=8, help="stored configurations each realisation starts from")
     p.add_argument("--seed", type=int, default=0, help="base seed (also the table's)")
     a = p.parse_args(argv)
@@ -73,6 +75,7 @@ class Planner:
             cache=not a.no_cache,
             table=a.table,
             starts=a.starts,
+            code=a.code,
         )
 
     def plan(self, mesh):
@@ -86,6 +89,7 @@ class Planner:
             points=a.points,
             tp=a.tp,
             seed=a.seed,
+            alpha=a.alpha,
         )
 
 
