@@ -1276,7 +1276,8 @@ fn e_fig13(
          default): D Eq. 1's code, which paper E uses, keeps pairwise distances and normal differences and cannot \
          see a common turn of the three normals, so its answers often hold the pads tens of degrees off the \
          contact normals, which no realisation near the answer can repair; the oriented code ranks grasps by a \
-         residual that counts that misalignment.",
+         residual that counts that misalignment (the same Alg. 7 otherwise; its stopCondition R < 0.006 is \
+         rarely met on the oriented code's larger residuals, so those runs search every level to the end).",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");
