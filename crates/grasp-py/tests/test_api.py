@@ -157,6 +157,23 @@ def test_reachability_single_and_batched(planner, egg):
         planner.reachability(c, n[:3])
 
 
+def test_the_contact_code_is_chosen_by_name(egg):
+    """`code="paper"` queries D Eq. 1's code (C's α and E-style bound by default); an unknown
+    name is an error before any table is built."""
+    with pytest.raises(dexgrasp.DexgraspError, match="oriented"):
+        dexgrasp.HandPlanner(*HAND, samples=2000, cache=False, code="d-eq-1")
+    paper = dexgrasp.HandPlanner(*HAND, samples=20000, cache=False, code="paper")
+    oriented = dexgrasp.HandPlanner(*HAND, samples=20000, cache=False)
+    c, n = random_grasps(8, seed=6)
+    c = 0.04 * c
+    rp, ro = paper.reachability(c, n), oriented.reachability(c, n)
+    # The same table, two codes: different residuals (and answers) for the same contacts.
+    assert np.all(np.isfinite(rp["residual"])) and np.all(np.isfinite(ro["residual"]))
+    assert not np.allclose(rp["residual"], ro["residual"])
+    g = paper.plan(str(egg), grasps=1, attempts=8, points=8000, seed=3)
+    assert all(x["residual"] <= 0.15 + 1e-12 for x in g)
+
+
 def test_plan_to_file_writes_resumes_and_records_broken_meshes(planner, egg, tmp_path):
     out = tmp_path / "db"
     dexgrasp.prepare_output(str(out), str(egg.parent))
