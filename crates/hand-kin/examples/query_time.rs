@@ -91,6 +91,28 @@ fn main() {
         s.elapsed().as_secs_f64() / near.len() as f64 * 1e6,
         acc / near.len() as f64
     );
+    // The oriented index: its best-bin-first query against kiddo's exact nearest neighbour.
+    if let Some(o) = th.oriented_table() {
+        let codes: Vec<_> = near
+            .iter()
+            .map(|q| hand_kin::reach::oriented_code_of_targets(q).unwrap())
+            .collect();
+        let s = Instant::now();
+        let a: Vec<f64> = codes.iter().map(|c| o.query(c).1).collect();
+        let t_bbf = s.elapsed().as_secs_f64() / codes.len() as f64 * 1e6;
+        let s = Instant::now();
+        let b: Vec<f64> = codes.iter().map(|c| o.nearest_k(c, 1)[0].1).collect();
+        let t_kd = s.elapsed().as_secs_f64() / codes.len() as f64 * 1e6;
+        let same = a
+            .iter()
+            .zip(&b)
+            .filter(|(x, y)| (*x - *y).abs() < 1e-9)
+            .count();
+        println!(
+            "oriented index near planned grasps: best-bin-first {t_bbf:.2} µs, kiddo nearest {t_kd:.2} µs, same residual {same}/{}",
+            codes.len()
+        );
+    }
     // The leaf budget: time, exact-answer rate and residual excess against the exact search.
     let sample: Vec<&Vec<Target>> = random
         .iter()
