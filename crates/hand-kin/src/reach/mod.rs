@@ -39,6 +39,21 @@ pub const K3: usize = 6;
 /// The contact code (D Eq. 1) of three contacts: their pads (positions, inward normals). Errors:
 /// not three contacts, a non-finite one.
 pub fn code_of_targets(targets: &[Target]) -> Result<[f64; K3], HftsError> {
+    targets_code(targets, code_into)
+}
+
+/// The code of `hand`'s three grasp fingertips (pad positions and pad normals) at the forward
+/// kinematics in `ws`: what the table stores for a configuration. Errors: a hand without three
+/// grasp fingertips, degenerate pads.
+pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], HftsError> {
+    pads_code(hand, ws, code_into)
+}
+
+/// A code function: points, normals, output buffer.
+type CodeFn = fn(&[Vector3], &[Vector3], &mut [f64]) -> Result<(), HftsError>;
+
+/// `code` of three contacts' pads.
+fn targets_code<const K: usize>(targets: &[Target], code: CodeFn) -> Result<[f64; K], HftsError> {
     if targets.len() != 3 {
         return Err(HftsError::Hand(format!(
             "{} contacts for a 3-fingertip grasp",
@@ -48,15 +63,17 @@ pub fn code_of_targets(targets: &[Target]) -> Result<[f64; K3], HftsError> {
     let mut pts = [Vector3::zeros(); 3];
     let mut ns = [Vector3::zeros(); 3];
     hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
-    let mut c = [0.0; K3];
-    code_into(&pts, &ns, &mut c)?;
+    let mut c = [0.0; K];
+    code(&pts, &ns, &mut c)?;
     Ok(c)
 }
 
-/// The code of `hand`'s three grasp fingertips (pad positions and pad normals) at the forward
-/// kinematics in `ws`: what the table stores for a configuration. Errors: a hand without three
-/// grasp fingertips, degenerate pads.
-pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], HftsError> {
+/// `code` of `hand`'s three grasp fingertips at the forward kinematics in `ws`.
+fn pads_code<const K: usize>(
+    hand: &Hand,
+    ws: &crate::Workspace,
+    code: CodeFn,
+) -> Result<[f64; K], HftsError> {
     if hand.grasp.len() != 3 {
         return Err(HftsError::Hand(format!(
             "{} grasp fingertips; the code is for three",
@@ -70,8 +87,8 @@ pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], Hft
         pts[k] = tp.position;
         ns[k] = tp.normal;
     }
-    let mut c = [0.0; K3];
-    code_into(&pts, &ns, &mut c)?;
+    let mut c = [0.0; K];
+    code(&pts, &ns, &mut c)?;
     Ok(c)
 }
 
@@ -141,18 +158,7 @@ impl CodeKind {
 /// The oriented code ([`hfts::hand::oriented_code_into`]) of three contacts: their pads
 /// (positions, inward normals). Errors: not three contacts, a non-finite one.
 pub fn oriented_code_of_targets(targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
-    if targets.len() != 3 {
-        return Err(HftsError::Hand(format!(
-            "{} contacts for a 3-fingertip grasp",
-            targets.len()
-        )));
-    }
-    let mut pts = [Vector3::zeros(); 3];
-    let mut ns = [Vector3::zeros(); 3];
-    hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
-    let mut c = [0.0; K_ORIENTED];
-    oriented_code_into(&pts, &ns, &mut c)?;
-    Ok(c)
+    targets_code(targets, oriented_code_into)
 }
 
 /// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`.
@@ -160,22 +166,7 @@ pub fn oriented_code_of_pads(
     hand: &Hand,
     ws: &crate::Workspace,
 ) -> Result<[f64; K_ORIENTED], HftsError> {
-    if hand.grasp.len() != 3 {
-        return Err(HftsError::Hand(format!(
-            "{} grasp fingertips; the code is for three",
-            hand.grasp.len()
-        )));
-    }
-    let mut pts = [Vector3::zeros(); 3];
-    let mut ns = [Vector3::zeros(); 3];
-    for (k, &t) in hand.grasp.iter().enumerate() {
-        let tp = hand.tip(t, ws);
-        pts[k] = tp.position;
-        ns[k] = tp.normal;
-    }
-    let mut c = [0.0; K_ORIENTED];
-    oriented_code_into(&pts, &ns, &mut c)?;
-    Ok(c)
+    pads_code(hand, ws, oriented_code_into)
 }
 
 /// Parameters of the table.
