@@ -58,8 +58,8 @@ pub struct BatchArgs {
     #[arg(long, default_value_t = 0.5)]
     mu: f64,
     /// The contact code the reachability table is queried with (as `grasp plan --code`).
-    #[arg(long, value_enum, default_value_t = crate::plan::CodeArg::Oriented)]
-    code: crate::plan::CodeArg,
+    #[arg(long, value_parser = crate::plan::code_parser(), default_value = "oriented")]
+    code: hand_kin::reach::CodeKind,
     /// α of θ = Q − αR [default: the code's, as `grasp plan`].
     #[arg(long)]
     alpha: Option<f64>,
@@ -84,7 +84,7 @@ pub struct BatchArgs {
 
 pub fn run(a: BatchArgs) -> Result<ExitCode> {
     let (shard, shards) = database::parse_shard(&a.shard).context("invalid option --shard")?;
-    let code: hand_kin::reach::CodeKind = a.code.into();
+    let code = a.code;
     let base = DatabaseParams::for_code(code);
     let params = DatabaseParams {
         grasps: a.grasps,

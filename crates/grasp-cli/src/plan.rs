@@ -4,7 +4,7 @@ use crate::fingertip_space::input_cloud;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use hand_kin::Hand;
-use hand_kin::reach::{TableHand, TableParams, TableSource};
+use hand_kin::reach::{CodeKind, TableHand, TableParams, TableSource};
 use hand_kin::realise::AcceptParams;
 use hfts::hand::HandModel;
 use hfts::planner::{PlanOutcome, PlannerParams};
@@ -47,8 +47,8 @@ pub struct PlanArgs {
     /// Eq. 1: pairwise distances and normal differences, blind to a common turn of the
     /// normals). It sets the defaults of `--alpha` and `--max-residual`. Not with
     /// `--heuristic`, which answers D Eq. 1's residuals.
-    #[arg(long, value_enum, conflicts_with = "heuristic")]
-    code: Option<CodeArg>,
+    #[arg(long, value_parser = code_parser(), conflicts_with = "heuristic")]
+    code: Option<CodeKind>,
     /// α of θ = Q − αR [default: 0.2 with `--code oriented`, C's 0.4 with `--code paper` or
     /// `--heuristic`].
     #[arg(long)]
@@ -119,22 +119,13 @@ pub struct PlanArgs {
     out_scene: Option<PathBuf>,
 }
 
-/// `--code`.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CodeArg {
-    /// D Eq. 1.
-    Paper,
-    /// Complete under rigid motions.
-    Oriented,
-}
-
-impl From<CodeArg> for hand_kin::reach::CodeKind {
-    fn from(c: CodeArg) -> Self {
-        match c {
-            CodeArg::Paper => hand_kin::reach::CodeKind::Paper,
-            CodeArg::Oriented => hand_kin::reach::CodeKind::Oriented,
-        }
-    }
+/// `--code`'s parser: the names of [`CodeKind::ALL`] (listed in the help and in the error).
+pub(crate) fn code_parser() -> impl clap::builder::TypedValueParser<Value = CodeKind> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(CodeKind::ALL.map(CodeKind::name)).map(|s| {
+        s.parse::<CodeKind>()
+            .expect("PossibleValuesParser admits only the codes' names")
+    })
 }
 
 /// Where a command's reachability table comes from (`grasp plan`, `grasp batch`).
@@ -217,8 +208,8 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
     let (space, graph) = space_and_graph(&cloud, radius, a.tp, a.seed)?;
     // The learned heuristic answers D Eq. 1's residuals: the paper's defaults.
     let code = match (&a.heuristic, a.code) {
-        (Some(_), _) => hand_kin::reach::CodeKind::Paper,
-        (None, c) => c.unwrap_or(CodeArg::Oriented).into(),
+        (Some(_), _) => CodeKind::Paper,
+        (None, c) => c.unwrap_or(CodeKind::Oriented),
     };
     let params = PlannerParams {
         mu: a.mu,

@@ -774,17 +774,6 @@ struct HandPlanner {
     mu: f64,
 }
 
-/// A contact code by its name (`grasp plan --code`).
-fn code_named(code: &str) -> PyResult<hand_kin::reach::CodeKind> {
-    match code {
-        "oriented" => Ok(hand_kin::reach::CodeKind::Oriented),
-        "paper" => Ok(hand_kin::reach::CodeKind::Paper),
-        other => Err(err(format!(
-            "code {other:?}: expected \"oriented\" or \"paper\""
-        ))),
-    }
-}
-
 #[pymethods]
 impl HandPlanner {
     #[new]
@@ -803,7 +792,7 @@ impl HandPlanner {
         screen: usize,
         code: &str,
     ) -> PyResult<Self> {
-        let code = code_named(code)?;
+        let code: hand_kin::reach::CodeKind = code.parse().map_err(err)?;
         let hand = hand_kin::Hand::load(Path::new(urdf), Path::new(description)).map_err(err)?;
         let th = py.detach(
             || -> Result<hand_kin::reach::TableHand, hand_kin::HandError> {

@@ -19,7 +19,12 @@ fn main() {
     let th = TableHand::load(h, Path::new(&path)).unwrap();
     // A second argument `oriented` queries the oriented index (`TableHand::with_code`).
     let th = match std::env::args().nth(2).as_deref() {
-        Some("oriented") => th.with_code(hand_kin::reach::CodeKind::Oriented).unwrap(),
+        Some("oriented") => {
+            let s = Instant::now();
+            let th = th.with_code(hand_kin::reach::CodeKind::Oriented).unwrap();
+            println!("oriented index built in {:.2} s", s.elapsed().as_secs_f64());
+            th
+        }
         _ => th,
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);

@@ -32,6 +32,7 @@ use hfts::{HftsError, PointCloud, Vector3};
 use rand::Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// Code length for 3 fingertips.
 pub const K3: usize = 6;
@@ -102,7 +103,7 @@ pub const K_ORIENTED: usize = hfts::hand::ORIENTED_LEN;
 /// (they count the normals' misalignment, which D Eq. 1 cannot see): on the third-party
 /// Allegro's 10⁶-sample table, force-closed random triples of a YCB bottle's fingertip units
 /// have a median oriented residual of 0.54, a 1 % quantile of 0.20 and a minimum of 0.11
-/// (`cargo run --release -p hand-kin --example code_diag`). Queries take 18–20 µs near
+/// (`cargo run --release -p hand-kin --example code_diag`). Queries take 18–25 µs near
 /// planned grasps on our Allegro's table (D Eq. 1: 3 µs; `--example query_time -- TABLE
 /// oriented`).
 pub const ORIENTED_CAP: f64 = 0.4;
@@ -134,6 +135,9 @@ impl CodeKind {
         }
     }
 
+    /// Every code, by [`CodeKind::name`].
+    pub const ALL: [CodeKind; 2] = [CodeKind::Oriented, CodeKind::Paper];
+
     /// α of the planner's `θ = Q − αR` with this code: C's 0.4 for D Eq. 1; 0.2 for the
     /// oriented code, whose residuals for the same grasps run two to three times larger (the
     /// same weight per unit of spread). On our Allegro over eight YCB scans (`grasp plan
@@ -152,6 +156,24 @@ impl CodeKind {
             CodeKind::Paper => 0.15,
             CodeKind::Oriented => ORIENTED_CAP,
         }
+    }
+}
+
+impl std::fmt::Display for CodeKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for CodeKind {
+    type Err = HandError;
+
+    /// A code by its [`CodeKind::name`]; anything else is an error naming the choices.
+    fn from_str(s: &str) -> Result<Self, HandError> {
+        CodeKind::ALL
+            .into_iter()
+            .find(|c| c.name() == s)
+            .ok_or_else(|| HandError::param("code", s, "expected \"oriented\" or \"paper\""))
     }
 }
 
@@ -220,10 +242,11 @@ pub struct TableHand {
     pub(crate) hand: Hand,
     /// Its collision model.
     pub(crate) collision: CollisionModel,
-    table: ReachTable<Vec<f32>, K3>,
+    /// Shared between clones (a clone queried with another code copies no entries).
+    table: Arc<ReachTable<Vec<f32>, K3>>,
     /// The oriented index over the same entries (entry numbers of `table`), when queried with
     /// [`CodeKind::Oriented`].
-    oriented: Option<ReachTable<u32, K_ORIENTED>>,
+    oriented: Option<Arc<ReachTable<u32, K_ORIENTED>>>,
     /// Samples drawn when the table was built.
     pub(crate) sampled: usize,
     fingerprint: u64,
@@ -360,7 +383,7 @@ impl TableHand {
         Ok(Self {
             hand,
             collision,
-            table,
+            table: Arc::new(table),
             oriented: None,
             sampled,
             fingerprint,
@@ -378,7 +401,10 @@ impl TableHand {
 
     /// Sets the lookup's leaf budget (0 or `usize::MAX`: exact).
     pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
-        self.table = self.table.with_leaf_budget(leaves);
+        self.table = Arc::new(Arc::unwrap_or_clone(self.table).with_leaf_budget(leaves));
+        self.oriented = self
+            .oriented
+            .map(|o| Arc::new(Arc::unwrap_or_clone(o).with_leaf_budget(leaves)));
         self
     }
 
@@ -393,14 +419,15 @@ impl TableHand {
     }
 
     /// Sets the code the table is queried with (D Eq. 1's by default). [`CodeKind::Oriented`]
-    /// builds its index from the stored configurations' forward kinematics, in parallel (about
-    /// a second per 10⁶ entries on 2 cores); choosing it again keeps the index built.
+    /// builds its index from the stored configurations' forward kinematics, in parallel (1.3 s
+    /// for our Allegro's 713,579 entries on 2 cores, `--example query_time -- TABLE oriented`);
+    /// choosing it again keeps the index built. Clones share the table and the index.
     pub fn with_code(mut self, code: CodeKind) -> Result<Self, HandError> {
         match code {
             CodeKind::Paper => self.oriented = None,
             CodeKind::Oriented => {
                 if self.oriented.is_none() {
-                    self.oriented = Some(self.build_oriented()?);
+                    self.oriented = Some(Arc::new(self.build_oriented()?));
                 }
             }
         }
@@ -418,7 +445,7 @@ impl TableHand {
 
     /// The oriented index, when queried with it.
     pub fn oriented_table(&self) -> Option<&ReachTable<u32, K_ORIENTED>> {
-        self.oriented.as_ref()
+        self.oriented.as_deref()
     }
 
     fn build_oriented(&self) -> Result<ReachTable<u32, K_ORIENTED>, HandError> {

@@ -109,8 +109,9 @@ pub const ORIENTED_LEN: usize = 12;
 /// under rigid motions, where D Eq. 1's code is not. D Eq. 1 keeps the pairwise distances and
 /// the pairwise normal differences: any rotation of all three normals together leaves it
 /// unchanged, so a stored configuration with the same code can hold its pads at right angles
-/// to the contacts' normals (on the third-party Allegro, table answers for planned grasps on a
-/// YCB bottle leave pad normals 40–130° off after the rigid fit of the pads). This code keeps
+/// to the contacts' normals (on the third-party Allegro, twelve grasps planned on a YCB bottle
+/// and realised from the table's answers each keep a pad 59–108° off its contact normal:
+/// `hand-kin`'s `code_diag` example). This code keeps
 /// the three distances (as D Eq. 1, pairs in [`code_into`]'s order) and each normal's
 /// components along its two edges and along the triangle's normal:
 ///

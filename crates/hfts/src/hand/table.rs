@@ -3,6 +3,7 @@
 use super::*;
 use crate::HftsError;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::fmt::Debug;
 use std::num::NonZero;
 
@@ -69,17 +70,32 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         }
         let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
         let codes32: Vec<[f32; K]> = codes.iter().map(|c| c.map(|x| x as f32)).collect();
-        let sorted = (0..K)
-            .map(|k| {
-                let mut order: Vec<u32> = (0..codes.len() as u32).collect();
-                order.sort_by(|&a, &b| codes[a as usize][k].total_cmp(&codes[b as usize][k]));
-                let vals = order.iter().map(|&i| codes[i as usize][k]).collect();
-                (vals, order)
-            })
-            .collect();
+        // Per coordinate, the entries by value (ties in entry order), the coordinates on
+        // rayon's threads beside the two trees: the same table whatever the thread count.
+        let by_coordinate = || {
+            (0..K)
+                .into_par_iter()
+                .map(|k| {
+                    let mut pairs: Vec<(f64, u32)> = codes
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| (c[k], i as u32))
+                        .collect();
+                    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    pairs.into_iter().unzip()
+                })
+                .collect::<Vec<(Vec<f64>, Vec<u32>)>>()
+        };
+        let trees = || {
+            rayon::join(
+                || ImmutableKdTree::new_from_slice(&codes32),
+                || crate::bbf::BbfTree::new(&codes32),
+            )
+        };
+        let (sorted, (tree, bbf)) = rayon::join(by_coordinate, trees);
         Ok(Self {
-            tree: ImmutableKdTree::new_from_slice(&codes32),
-            bbf: crate::bbf::BbfTree::new(&codes32)?,
+            tree,
+            bbf: bbf?,
             codes,
             configs,
             adaptability,
