@@ -311,7 +311,8 @@ impl ObjectModel {
             let l = d.norm();
             return (l, if l > 0.0 { d / l } else { Vector3::z() });
         }
-        let c = [0, 1, 2].map(|a| (u[a].floor() as usize).min(f.dims[a] * B - 1));
+        // `u` is non-negative here: truncation is the floor (without a libm call).
+        let c = [0, 1, 2].map(|a| (u[a] as usize).min(f.dims[a] * B - 1));
         let b = [0, 1, 2].map(|a| c[a] / B);
         let block = match self.block(b) {
             Block::Near(v) => v,
@@ -349,6 +350,41 @@ impl ObjectModel {
                 self.sample_distance(p).1
             },
         )
+    }
+
+    /// The value of [`ObjectModel::local_distance`] alone (the same number, bit for bit),
+    /// without its gradient: what culling tests and penetration checks ask of most points.
+    pub fn local_value(&self, p: &Vector3) -> f64 {
+        let f = &self.field;
+        let u = (p - f.origin) / f.cell;
+        let cells = [0, 1, 2].map(|a| (f.dims[a] * B) as f64);
+        if !(0..3).all(|a| u[a] >= 0.0 && u[a] < cells[a]) {
+            let q = p.sup(&f.lo).inf(&f.hi);
+            return (p - q).norm();
+        }
+        let c = [0, 1, 2].map(|a| (u[a] as usize).min(f.dims[a] * B - 1));
+        let b = [0, 1, 2].map(|a| c[a] / B);
+        let block = match self.block(b) {
+            Block::Near(v) => v,
+            Block::Far { c, d, n } => return d + (p - c).dot(n),
+        };
+        let l = [0, 1, 2].map(|a| c[a] - b[a] * B);
+        let t = [0, 1, 2].map(|a| u[a] - c[a] as f64);
+        let at = |i: usize, j: usize, k: usize| -> f64 {
+            block[((l[0] + i) * (B + 1) + (l[1] + j)) * (B + 1) + (l[2] + k)] as f64
+        };
+        let mut v = 0.0;
+        for i in 0..2 {
+            for j in 0..2 {
+                for k in 0..2 {
+                    let wx = if i == 1 { t[0] } else { 1.0 - t[0] };
+                    let wy = if j == 1 { t[1] } else { 1.0 - t[1] };
+                    let wz = if k == 1 { t[2] } else { 1.0 - t[2] };
+                    v += at(i, j, k) * wx * wy * wz;
+                }
+            }
+        }
+        v
     }
 
     /// [`ObjectModel::local_distance`] for the few points whose distance must stay accurate
@@ -590,5 +626,35 @@ mod tests {
             differ * 10_000 <= values,
             "{differ} of {values} lattice values differ"
         );
+    }
+
+    /// `local_value` is `local_distance`'s value bit for bit, inside near and far blocks and
+    /// beyond the lattice.
+    #[test]
+    fn local_value_is_the_local_distance() {
+        let mesh = grasp_mesh::shapes::ellipsoid([0.05, 0.03, 0.02], 30, 40).unwrap();
+        let m = ObjectModel::from_mesh(&mesh, 20_000, 3).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut inside, mut beyond) = (0, 0);
+        for _ in 0..20_000 {
+            let p = Vector3::new(
+                rand::Rng::random_range(&mut rng, -0.12..0.12),
+                rand::Rng::random_range(&mut rng, -0.1..0.1),
+                rand::Rng::random_range(&mut rng, -0.1..0.1),
+            );
+            let (d, _) = m.local_distance(&p);
+            assert_eq!(m.local_value(&p).to_bits(), d.to_bits(), "at {p:?}");
+            if d < 0.0 {
+                inside += 1;
+            }
+            if d > 0.04 {
+                beyond += 1;
+            }
+        }
+        assert!(
+            inside > 100 && beyond > 100,
+            "{inside} inside, {beyond} beyond"
+        );
+        assert!(m.local_value(&Vector3::new(f64::NAN, 0.0, 0.0)).is_nan());
     }
 }

@@ -431,6 +431,8 @@ struct Normal {
     g: DVector<f64>,
     cost: f64,
     row: Vec<f64>,
+    /// The nonzero entries' indices of `row` (scratch of [`Normal::add`]).
+    nz: Vec<usize>,
 }
 
 impl Normal {
@@ -440,6 +442,7 @@ impl Normal {
             g: DVector::zeros(n),
             cost: 0.0,
             row: vec![0.0; n],
+            nz: Vec::with_capacity(n),
         }
     }
 
@@ -449,18 +452,21 @@ impl Normal {
         self.cost = 0.0;
     }
 
-    /// Adds residual `r` with Jacobian row `self.row`.
+    /// Adds residual `r` with Jacobian row `self.row`. Rows are sparse (the base pose and the
+    /// DOFs of one chain): only their nonzero entries are visited, which adds the same numbers
+    /// in the same order as the dense outer product (the skipped products are zeros).
     fn add(&mut self, r: f64) {
         self.cost += r * r;
         let n = self.row.len();
-        for i in 0..n {
+        self.nz.clear();
+        self.nz.extend((0..n).filter(|&i| self.row[i] != 0.0));
+        let h = self.h.as_mut_slice();
+        for (a, &i) in self.nz.iter().enumerate() {
             let ri = self.row[i];
-            if ri == 0.0 {
-                continue;
-            }
             self.g[i] += ri * r;
-            for j in i..n {
-                self.h[(i, j)] += ri * self.row[j];
+            // Column-major: entry (i, j) at i + j n.
+            for &j in &self.nz[a..] {
+                h[i + j * n] += ri * self.row[j];
             }
         }
     }
@@ -641,23 +647,23 @@ impl Realiser {
                 } else {
                     p.clearance
                 };
-                let (dc, _) = object.local_distance(&origin);
+                let dc = object.local_value(&origin);
                 if dc - lp.reach > margin + 2.0 * object.spacing() {
                     continue;
                 }
                 let lwp = pose * lw;
                 for (cc, cr, pts) in &lp.clusters {
-                    let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                    let d = object.local_value(&(lwp * Point3::from(*cc)).coords);
                     if d - cr > margin + object.spacing() {
                         continue;
                     }
                     for pl in pts {
                         let p_h = (lw * Point3::from(*pl)).coords;
                         let pw = (pose * Point3::from(p_h)).coords;
-                        let (d, n) = object.local_distance(&pw);
-                        if d >= margin {
+                        if object.local_value(&pw) >= margin {
                             continue;
                         }
+                        let (d, n) = object.local_distance(&pw);
                         let r = p.penetration_weight * (margin - d);
                         let gw = -n * p.penetration_weight;
                         emit(&mut normal, r, &|row| {
@@ -1046,20 +1052,20 @@ impl Realiser {
         for lp in &self.fine {
             let lw = ws.links[lp.link];
             let origin = (pose * lw * Point3::from(lp.centre)).coords;
-            let (dc, _) = object.local_distance(&origin);
+            let dc = object.local_value(&origin);
             if dc - lp.reach > 0.005 {
                 continue;
             }
             let mut deepest = 0.0f64;
             let lwp = pose * lw;
             for (cc, cr, pts) in &lp.clusters {
-                let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                let d = object.local_value(&(lwp * Point3::from(*cc)).coords);
                 if d - cr > 0.005 {
                     continue;
                 }
                 for pl in pts {
                     let pw = (lwp * Point3::from(*pl)).coords;
-                    let (dl, _) = object.local_distance(&pw);
+                    let dl = object.local_value(&pw);
                     if dl > 0.005 {
                         continue;
                     }

@@ -152,19 +152,19 @@ impl Realiser {
         for &k in &f.sweep {
             let lp = &self.coarse[k];
             let lwp = pose * ws.links[lp.link];
-            let (dc, _) = object.local_distance(&(lwp * Point3::from(lp.centre)).coords);
+            let dc = object.local_value(&(lwp * Point3::from(lp.centre)).coords);
             if dc - lp.reach > horizon {
                 best = best.min(dc - lp.reach);
                 continue;
             }
             for (cc, cr, pts) in &lp.clusters {
-                let (d, _) = object.local_distance(&(lwp * Point3::from(*cc)).coords);
+                let d = object.local_value(&(lwp * Point3::from(*cc)).coords);
                 if d - cr > horizon {
                     best = best.min(d - cr);
                     continue;
                 }
                 for pl in pts {
-                    let (d, _) = object.local_distance(&(lwp * Point3::from(*pl)).coords);
+                    let d = object.local_value(&(lwp * Point3::from(*pl)).coords);
                     best = best.min(d);
                 }
             }
@@ -273,7 +273,7 @@ impl Realiser {
                 for (_, _, pts) in &lp.clusters {
                     for pl in pts {
                         let pw = (lwp * Point3::from(*pl)).coords;
-                        near.push((object.local_distance(&pw).0, pw, lp.link));
+                        near.push((object.local_value(&pw), pw, lp.link));
                     }
                 }
             }
