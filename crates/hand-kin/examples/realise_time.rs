@@ -49,22 +49,27 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
-    let t = Instant::now();
+    // Ten batches of n / 10: the least and the median batch mean (a shared VM's other load
+    // only ever adds time).
+    let batch = (n / 10).max(1);
+    let mut means = Vec::new();
     let mut r = None;
-    for _ in 0..n {
-        r = Some(
-            th.realiser()
-                .realise(th.hand(), &object, &targets, &q0)
-                .expect("realise"),
-        );
+    for _ in 0..10 {
+        let t = Instant::now();
+        for _ in 0..batch {
+            r = Some(
+                th.realiser()
+                    .realise(th.hand(), &object, &targets, &q0)
+                    .expect("realise"),
+            );
+        }
+        means.push(t.elapsed().as_secs_f64() * 1e3 / batch as f64);
     }
+    means.sort_by(f64::total_cmp);
     let r = r.expect("ran");
     println!(
-        "realise {:.2} ms ({} iterations, cost {:.2e}, errors {:?})",
-        t.elapsed().as_secs_f64() * 1e3 / n as f64,
-        r.iterations,
-        r.cost,
-        r.position_errors
+        "realise {:.2} ms least, {:.2} ms median batch ({} iterations, cost {:.2e}, errors {:?})",
+        means[0], means[5], r.iterations, r.cost, r.position_errors
     );
     let t = Instant::now();
     let mut v = None;

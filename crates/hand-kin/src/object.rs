@@ -47,6 +47,10 @@ const MAX_CANDIDATES: usize = 1500;
 struct Field {
     origin: Vector3,
     cell: f64,
+    /// 1 / `cell`.
+    inv_cell: f64,
+    /// Cells per axis (`dims` × B).
+    cells: [f64; 3],
     /// Blocks per axis.
     dims: [usize; 3],
     blocks: Vec<std::sync::OnceLock<Block>>,
@@ -62,6 +66,31 @@ enum Block {
     /// Farther from the surface than its own size: the sample distance at its centre `c`,
     /// continued linearly along that sample's normal.
     Far { c: Vector3, d: f64, n: Vector3 },
+}
+
+/// A point's place in the lattice ([`ObjectModel::lookup`]).
+enum Lookup<'a> {
+    Beyond,
+    /// In a far block: the linear continuation's value and normal.
+    Far(f64, &'a Vector3),
+    /// In a near block's cell: its corner values (x, then y, then z slowest to fastest:
+    /// index 4i + 2j + k) and the position in the cell (each in [0, 1)).
+    Near {
+        corners: [f64; 8],
+        t: [f64; 3],
+    },
+}
+
+/// Trilinear interpolation of a cell's corner values (`Lookup::Near`'s order).
+#[inline]
+fn trilinear(c: &[f64; 8], t: &[f64; 3]) -> f64 {
+    let c00 = c[0] + t[2] * (c[1] - c[0]);
+    let c01 = c[2] + t[2] * (c[3] - c[2]);
+    let c10 = c[4] + t[2] * (c[5] - c[4]);
+    let c11 = c[6] + t[2] * (c[7] - c[6]);
+    let c0 = c00 + t[1] * (c01 - c00);
+    let c1 = c10 + t[1] * (c11 - c10);
+    c0 + t[0] * (c1 - c0)
 }
 
 /// An object prepared for a hand (see the module docs).
@@ -227,6 +256,8 @@ impl ObjectModel {
         let field = Field {
             origin: lo,
             cell,
+            inv_cell: 1.0 / cell,
+            cells: dims.map(|d| (d * B) as f64),
             dims,
             lo: lo + Vector3::repeat(margin),
             hi: hi - Vector3::repeat(margin),
@@ -295,96 +326,101 @@ impl ObjectModel {
         self.exact.as_ref()
     }
 
-    /// Local signed distance of `p` and its gradient: [`ObjectModel::sample_distance`] on a
-    /// lattice (1.5 mm cells for fingertip-sized objects), trilinearly interpolated, filled
-    /// when the object is prepared; beyond the lattice (3 cm or more outside the samples' box) the distance to that
-    /// box. A non-finite `p` gives a NaN distance.
-    pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
+    /// Where `p` falls in the lattice: beyond it, in a far block, or in a near block's cell
+    /// (its eight corner values and the position in it).
+    #[inline]
+    fn lookup(&self, p: &Vector3) -> Lookup<'_> {
         let f = &self.field;
-        let u = (p - f.origin) / f.cell;
-        let cells = [0, 1, 2].map(|a| (f.dims[a] * B) as f64);
-        if !(0..3).all(|a| u[a] >= 0.0 && u[a] < cells[a]) {
-            // Beyond the lattice (3 cm or more outside the samples' box): the distance to the
-            // box, a lower bound of the distance to the object.
-            let q = p.sup(&f.lo).inf(&f.hi);
-            let d = p - q;
-            let l = d.norm();
-            return (l, if l > 0.0 { d / l } else { Vector3::z() });
+        let u = (p - f.origin) * f.inv_cell;
+        if !(0..3).all(|a| u[a] >= 0.0 && u[a] < f.cells[a]) {
+            return Lookup::Beyond;
         }
         // `u` is non-negative here: truncation is the floor (without a libm call).
         let c = [0, 1, 2].map(|a| (u[a] as usize).min(f.dims[a] * B - 1));
         let b = [0, 1, 2].map(|a| c[a] / B);
         let block = match self.block(b) {
             Block::Near(v) => v,
-            Block::Far { c, d, n } => return (d + (p - c).dot(n), *n),
+            Block::Far { c, d, n } => return Lookup::Far(*d + (p - c).dot(n), n),
         };
         let l = [0, 1, 2].map(|a| c[a] - b[a] * B);
-        let t = [0, 1, 2].map(|a| u[a] - c[a] as f64);
-        let at = |i: usize, j: usize, k: usize| -> f64 {
-            block[((l[0] + i) * (B + 1) + (l[1] + j)) * (B + 1) + (l[2] + k)] as f64
-        };
-        let mut v = 0.0;
-        let mut g = Vector3::zeros();
-        for i in 0..2 {
-            for j in 0..2 {
-                for k in 0..2 {
-                    let w = at(i, j, k);
-                    let wx = if i == 1 { t[0] } else { 1.0 - t[0] };
-                    let wy = if j == 1 { t[1] } else { 1.0 - t[1] };
-                    let wz = if k == 1 { t[2] } else { 1.0 - t[2] };
-                    let sx = if i == 1 { 1.0 } else { -1.0 };
-                    let sy = if j == 1 { 1.0 } else { -1.0 };
-                    let sz = if k == 1 { 1.0 } else { -1.0 };
-                    v += w * wx * wy * wz;
-                    g += Vector3::new(sx * wy * wz, wx * sy * wz, wx * wy * sz) * w;
-                }
+        const S: usize = B + 1;
+        let base = (l[0] * S + l[1]) * S + l[2];
+        let v = &block[base..base + S * S + S + 2];
+        Lookup::Near {
+            corners: [
+                v[0],
+                v[1],
+                v[S],
+                v[S + 1],
+                v[S * S],
+                v[S * S + 1],
+                v[S * S + S],
+                v[S * S + S + 1],
+            ]
+            .map(f64::from),
+            t: [0, 1, 2].map(|a| u[a] - c[a] as f64),
+        }
+    }
+
+    /// Local signed distance of `p` and its gradient: [`ObjectModel::sample_distance`] on a
+    /// lattice (1.5 mm cells for fingertip-sized objects), trilinearly interpolated, filled
+    /// when the object is prepared; beyond the lattice (3 cm or more outside the samples' box) the distance to that
+    /// box. A non-finite `p` gives a NaN distance.
+    pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
+        match self.lookup(p) {
+            Lookup::Beyond => {
+                // Beyond the lattice (3 cm or more outside the samples' box): the distance to
+                // the box, a lower bound of the distance to the object.
+                let f = &self.field;
+                let d = p - p.sup(&f.lo).inf(&f.hi);
+                let l = d.norm();
+                (l, if l > 0.0 { d / l } else { Vector3::z() })
+            }
+            Lookup::Far(d, n) => (d, *n),
+            Lookup::Near { corners: c, t } => {
+                let v = trilinear(&c, &t);
+                let [tx, ty, _] = t;
+                // The interpolant's gradient (per cell; only its direction is returned).
+                let dz = [c[1] - c[0], c[3] - c[2], c[5] - c[4], c[7] - c[6]];
+                let (c00, c01, c10, c11) = (
+                    c[0] + t[2] * dz[0],
+                    c[2] + t[2] * dz[1],
+                    c[4] + t[2] * dz[2],
+                    c[6] + t[2] * dz[3],
+                );
+                let c0 = c00 + ty * (c01 - c00);
+                let c1 = c10 + ty * (c11 - c10);
+                let g = Vector3::new(
+                    c1 - c0,
+                    (1.0 - tx) * (c01 - c00) + tx * (c11 - c10),
+                    (1.0 - tx) * ((1.0 - ty) * dz[0] + ty * dz[1])
+                        + tx * ((1.0 - ty) * dz[2] + ty * dz[3]),
+                );
+                let n = g.norm();
+                (
+                    v,
+                    if n > 1e-9 * self.field.cell {
+                        g / n
+                    } else {
+                        self.sample_distance(p).1
+                    },
+                )
             }
         }
-        let g = g / f.cell;
-        let n = g.norm();
-        (
-            v,
-            if n > 1e-9 {
-                g / n
-            } else {
-                self.sample_distance(p).1
-            },
-        )
     }
 
     /// The value of [`ObjectModel::local_distance`] alone (the same number, bit for bit),
     /// without its gradient: what culling tests and penetration checks ask of most points.
+    #[inline]
     pub fn local_value(&self, p: &Vector3) -> f64 {
-        let f = &self.field;
-        let u = (p - f.origin) / f.cell;
-        let cells = [0, 1, 2].map(|a| (f.dims[a] * B) as f64);
-        if !(0..3).all(|a| u[a] >= 0.0 && u[a] < cells[a]) {
-            let q = p.sup(&f.lo).inf(&f.hi);
-            return (p - q).norm();
-        }
-        let c = [0, 1, 2].map(|a| (u[a] as usize).min(f.dims[a] * B - 1));
-        let b = [0, 1, 2].map(|a| c[a] / B);
-        let block = match self.block(b) {
-            Block::Near(v) => v,
-            Block::Far { c, d, n } => return d + (p - c).dot(n),
-        };
-        let l = [0, 1, 2].map(|a| c[a] - b[a] * B);
-        let t = [0, 1, 2].map(|a| u[a] - c[a] as f64);
-        let at = |i: usize, j: usize, k: usize| -> f64 {
-            block[((l[0] + i) * (B + 1) + (l[1] + j)) * (B + 1) + (l[2] + k)] as f64
-        };
-        let mut v = 0.0;
-        for i in 0..2 {
-            for j in 0..2 {
-                for k in 0..2 {
-                    let wx = if i == 1 { t[0] } else { 1.0 - t[0] };
-                    let wy = if j == 1 { t[1] } else { 1.0 - t[1] };
-                    let wz = if k == 1 { t[2] } else { 1.0 - t[2] };
-                    v += at(i, j, k) * wx * wy * wz;
-                }
+        match self.lookup(p) {
+            Lookup::Beyond => {
+                let f = &self.field;
+                (p - p.sup(&f.lo).inf(&f.hi)).norm()
             }
+            Lookup::Far(d, _) => d,
+            Lookup::Near { corners, t } => trilinear(&corners, &t),
         }
-        v
     }
 
     /// [`ObjectModel::local_distance`] for the few points whose distance must stay accurate

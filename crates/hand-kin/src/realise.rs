@@ -580,7 +580,10 @@ impl Realiser {
 
     /// The objective at (`q`, `pose`) after `hand.forward_unchecked(q, ws)` for pads meant to
     /// hover `offset` over the surface at `targets` (0: on it); with `normal`, its Gauss–Newton
-    /// normal equations too.
+    /// normal equations too. The objective is a sum of squares: once its partial sum reaches
+    /// `bound` the evaluation stops and returns that partial sum (at least `bound`, with
+    /// `normal` incomplete) — a trial step that cannot improve on the current point is known
+    /// rejected without evaluating the rest.
     #[allow(clippy::too_many_arguments)]
     fn objective(
         &self,
@@ -594,20 +597,22 @@ impl Realiser {
         centre: &Vector3,
         ws: &Workspace,
         mut normal: Option<&mut Normal>,
+        bound: f64,
     ) -> f64 {
         let p = &self.params;
         let mut cost = 0.0;
         if let Some(nm) = normal.as_deref_mut() {
             nm.clear();
         }
-        let mut emit = |nm: &mut Option<&mut Normal>, r: f64, fill: &dyn Fn(&mut [f64])| {
-            cost += r * r;
-            if let Some(nm) = nm.as_deref_mut() {
-                nm.row.fill(0.0);
-                fill(&mut nm.row);
-                nm.add(r);
-            }
-        };
+        let emit =
+            |cost: &mut f64, nm: &mut Option<&mut Normal>, r: f64, fill: &dyn Fn(&mut [f64])| {
+                *cost += r * r;
+                if let Some(nm) = nm.as_deref_mut() {
+                    nm.row.fill(0.0);
+                    fill(&mut nm.row);
+                    nm.add(r);
+                }
+            };
         let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
         for (&t, tg) in hand.grasp.iter().zip(targets) {
             let tip = &hand.tips[t];
@@ -618,7 +623,7 @@ impl Realiser {
             let nw = pose.rotation * n_h;
             for g in &axes {
                 let r = (pw - tg.position).dot(g);
-                emit(&mut normal, r, &|row| {
+                emit(&mut cost, &mut normal, r, &|row| {
                     self.point_row(hand, ws, pose, centre, link, &p_h, g, row)
                 });
             }
@@ -626,17 +631,23 @@ impl Realiser {
             for g in &axes {
                 let r = p.normal_weight * (nw - goal_n).dot(g);
                 let gw = g * p.normal_weight;
-                emit(&mut normal, r, &|row| {
+                emit(&mut cost, &mut normal, r, &|row| {
                     self.normal_row(hand, ws, pose, t, &n_h, &gw, row)
                 });
             }
             if p.height_weight > 0.0 {
                 let (d, n) = object.pad_distance(&pw);
                 let gw = n * p.height_weight;
-                emit(&mut normal, p.height_weight * (d - offset), &|row| {
-                    self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row)
-                });
+                emit(
+                    &mut cost,
+                    &mut normal,
+                    p.height_weight * (d - offset),
+                    &|row| self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row),
+                );
             }
+        }
+        if cost >= bound {
+            return cost;
         }
         if p.penetration_weight > 0.0 {
             for lp in &self.coarse {
@@ -658,17 +669,22 @@ impl Realiser {
                         continue;
                     }
                     for pl in pts {
-                        let p_h = (lw * Point3::from(*pl)).coords;
-                        let pw = (pose * Point3::from(p_h)).coords;
-                        if object.local_value(&pw) >= margin {
+                        // One transform per point; the root-frame point only for the
+                        // penetrating ones' Jacobian rows.
+                        let pw = (lwp * Point3::from(*pl)).coords;
+                        let d = object.local_value(&pw);
+                        if d >= margin {
                             continue;
                         }
-                        let (d, n) = object.local_distance(&pw);
                         let r = p.penetration_weight * (margin - d);
-                        let gw = -n * p.penetration_weight;
-                        emit(&mut normal, r, &|row| {
+                        emit(&mut cost, &mut normal, r, &|row| {
+                            let gw = -object.local_distance(&pw).1 * p.penetration_weight;
+                            let p_h = (lw * Point3::from(*pl)).coords;
                             self.point_row(hand, ws, pose, centre, lp.link, &p_h, &gw, row)
                         });
+                    }
+                    if cost >= bound {
+                        return cost;
                     }
                 }
             }
@@ -676,7 +692,9 @@ impl Realiser {
         if p.regularisation > 0.0 {
             for (d, (&v, &v0)) in q.iter().zip(q0).enumerate() {
                 let r = p.regularisation * (v - v0);
-                emit(&mut normal, r, &|row| row[6 + d] = p.regularisation);
+                emit(&mut cost, &mut normal, r, &|row| {
+                    row[6 + d] = p.regularisation
+                });
             }
         }
         cost
@@ -713,6 +731,7 @@ impl Realiser {
             centre,
             ws,
             Some(&mut nm),
+            f64::INFINITY,
         );
         let mut lambda = 1e-3;
         let mut iterations = 0;
@@ -762,6 +781,7 @@ impl Realiser {
                     centre,
                     &trial_ws,
                     Some(&mut trial_nm),
+                    cost,
                 );
                 if ct < cost {
                     // Converged when a step gains less than 1 % of the objective (or (10 µm)²):
@@ -879,8 +899,11 @@ impl Realiser {
             }
             hand.forward_unchecked(&qq, ws);
             let pose = fit(ws);
+            // Only a posture better than the best so far is kept: the evaluation may stop once
+            // it is known not to be.
+            let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0);
             let c = self.objective(
-                hand, object, targets, offset, &qq, &qq, &pose, centre, ws, None,
+                hand, object, targets, offset, &qq, &qq, &pose, centre, ws, None, bound,
             );
             if best.as_ref().is_none_or(|(b, _, _)| c < *b) {
                 best = Some((c, qq, pose));
