@@ -69,7 +69,7 @@ enum Block {
 }
 
 /// A point's place in the lattice ([`ObjectModel::lookup`]).
-enum Lookup<'a> {
+pub(crate) enum Lookup<'a> {
     Beyond,
     /// In a far block: the linear continuation's value and normal.
     Far(f64, &'a Vector3),
@@ -329,7 +329,7 @@ impl ObjectModel {
     /// Where `p` falls in the lattice: beyond it, in a far block, or in a near block's cell
     /// (its eight corner values and the position in it).
     #[inline]
-    fn lookup(&self, p: &Vector3) -> Lookup<'_> {
+    pub(crate) fn lookup(&self, p: &Vector3) -> Lookup<'_> {
         let f = &self.field;
         let u = (p - f.origin) * f.inv_cell;
         if !(0..3).all(|a| u[a] >= 0.0 && u[a] < f.cells[a]) {
@@ -367,27 +367,52 @@ impl ObjectModel {
     /// when the object is prepared; beyond the lattice (3 cm or more outside the samples' box) the distance to that
     /// box. A non-finite `p` gives a NaN distance.
     pub fn local_distance(&self, p: &Vector3) -> (f64, Vector3) {
-        match self.lookup(p) {
+        let look = self.lookup(p);
+        (self.value_at(p, &look), self.normal_at(p, &look))
+    }
+
+    /// The value of [`ObjectModel::local_distance`] alone (the same number, bit for bit),
+    /// without its gradient: what culling tests and penetration checks ask of most points.
+    #[inline]
+    pub fn local_value(&self, p: &Vector3) -> f64 {
+        self.value_at(p, &self.lookup(p))
+    }
+
+    /// [`ObjectModel::local_value`] at `p` from its lattice lookup: callers that need the
+    /// normal only for some points keep the lookup and ask [`ObjectModel::normal_at`] later
+    /// (one lookup per point).
+    #[inline]
+    pub(crate) fn value_at(&self, p: &Vector3, look: &Lookup<'_>) -> f64 {
+        match look {
             Lookup::Beyond => {
-                // Beyond the lattice (3 cm or more outside the samples' box): the distance to
-                // the box, a lower bound of the distance to the object.
+                let f = &self.field;
+                (p - p.sup(&f.lo).inf(&f.hi)).norm()
+            }
+            Lookup::Far(d, _) => *d,
+            Lookup::Near { corners, t } => trilinear(corners, t),
+        }
+    }
+
+    /// [`ObjectModel::local_distance`]'s normal at `p` from its lattice lookup.
+    pub(crate) fn normal_at(&self, p: &Vector3, look: &Lookup<'_>) -> Vector3 {
+        match look {
+            Lookup::Beyond => {
+                // Beyond the lattice (3 cm or more outside the samples' box): the direction
+                // from the box, whose distance is a lower bound of the distance to the object.
                 let f = &self.field;
                 let d = p - p.sup(&f.lo).inf(&f.hi);
                 let l = d.norm();
-                (l, if l > 0.0 { d / l } else { Vector3::z() })
+                if l > 0.0 { d / l } else { Vector3::z() }
             }
-            Lookup::Far(d, n) => (d, *n),
+            Lookup::Far(_, n) => **n,
             Lookup::Near { corners: c, t } => {
-                let v = trilinear(&c, &t);
-                let [tx, ty, _] = t;
+                let [tx, ty, tz] = *t;
                 // The interpolant's gradient (per cell; only its direction is returned).
                 let dz = [c[1] - c[0], c[3] - c[2], c[5] - c[4], c[7] - c[6]];
-                let (c00, c01, c10, c11) = (
-                    c[0] + t[2] * dz[0],
-                    c[2] + t[2] * dz[1],
-                    c[4] + t[2] * dz[2],
-                    c[6] + t[2] * dz[3],
-                );
+                let c00 = c[0] + tz * dz[0];
+                let c01 = c[2] + tz * dz[1];
+                let c10 = c[4] + tz * dz[2];
+                let c11 = c[6] + tz * dz[3];
                 let c0 = c00 + ty * (c01 - c00);
                 let c1 = c10 + ty * (c11 - c10);
                 let g = Vector3::new(
@@ -397,29 +422,12 @@ impl ObjectModel {
                         + tx * ((1.0 - ty) * dz[2] + ty * dz[3]),
                 );
                 let n = g.norm();
-                (
-                    v,
-                    if n > 1e-9 * self.field.cell {
-                        g / n
-                    } else {
-                        self.sample_distance(p).1
-                    },
-                )
+                if n > 1e-9 * self.field.cell {
+                    g / n
+                } else {
+                    self.sample_distance(p).1
+                }
             }
-        }
-    }
-
-    /// The value of [`ObjectModel::local_distance`] alone (the same number, bit for bit),
-    /// without its gradient: what culling tests and penetration checks ask of most points.
-    #[inline]
-    pub fn local_value(&self, p: &Vector3) -> f64 {
-        match self.lookup(p) {
-            Lookup::Beyond => {
-                let f = &self.field;
-                (p - p.sup(&f.lo).inf(&f.hi)).norm()
-            }
-            Lookup::Far(d, _) => d,
-            Lookup::Near { corners, t } => trilinear(&corners, &t),
         }
     }
 

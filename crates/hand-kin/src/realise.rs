@@ -669,16 +669,17 @@ impl Realiser {
                         continue;
                     }
                     for pl in pts {
-                        // One transform per point; the root-frame point only for the
-                        // penetrating ones' Jacobian rows.
+                        // One transform and one lattice lookup per point; the root-frame
+                        // point and the normal only for the penetrating ones' Jacobian rows.
                         let pw = (lwp * Point3::from(*pl)).coords;
-                        let d = object.local_value(&pw);
+                        let look = object.lookup(&pw);
+                        let d = object.value_at(&pw, &look);
                         if d >= margin {
                             continue;
                         }
                         let r = p.penetration_weight * (margin - d);
                         emit(&mut cost, &mut normal, r, &|row| {
-                            let gw = -object.local_distance(&pw).1 * p.penetration_weight;
+                            let gw = -object.normal_at(&pw, &look) * p.penetration_weight;
                             let p_h = (lw * Point3::from(*pl)).coords;
                             self.point_row(hand, ws, pose, centre, lp.link, &p_h, &gw, row)
                         });
