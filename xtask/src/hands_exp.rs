@@ -1084,7 +1084,8 @@ fn e_fig13(
                 ),
             )?;
             let loose_stable = loose.iter().filter(|j| j.stable).count();
-            // And with the oriented code, its α and residual bound (as `grasp plan`).
+            // And with the oriented code, its α and residual bound and the toolkit's search (as
+            // `grasp plan`).
             let with_code = plan_runs_with(
                 &setup,
                 &oriented,
@@ -1092,7 +1093,8 @@ fn e_fig13(
                     alpha: CodeKind::Oriented.default_alpha(),
                     max_residual: CodeKind::Oriented.default_max_residual(),
                     ..params
-                },
+                }
+                .extended(),
                 cfg.e_runs,
                 (cfg.seed, 40_000 + 1000 * oi as u64 + tp as u64),
                 &format!("E-fig13 Allegro on {} (Tp = {tp}, oriented code)", o.label),
@@ -1254,7 +1256,7 @@ fn e_fig13(
             "success",
             "success with R ≤ 0.15 (grasp plan's bound with D Eq. 1)",
             "… and clear of the true mesh",
-            "success · median ms with the oriented code (α = 0.2, R ≤ 0.4: grasp plan's default)",
+            "success · median ms with grasp plan's defaults (oriented code, α = 0.2, R ≤ 0.4, closure gap, best kept)",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
             FAILED,
@@ -1276,8 +1278,12 @@ fn e_fig13(
          default): D Eq. 1's code, which paper E uses, keeps pairwise distances and normal differences and cannot \
          see a common turn of the three normals, so its answers often hold the pads tens of degrees off the \
          contact normals, which no realisation near the answer can repair; the oriented code ranks grasps by a \
-         residual that counts that misalignment (the same Alg. 7 otherwise; its stopCondition R < 0.006 is \
-         rarely met on the oriented code's larger residuals, so those runs search every level to the end).",
+         residual that counts that misalignment (its stopCondition R < 0.006 is \
+         rarely met on the oriented code's larger residuals, so those runs search every level to the end). \
+         That column also uses `grasp plan`'s search (`PlannerParams::extended`; Alg. 7 as published with \
+         `--paper-search`): an unstable proposal scores minus its wrench hull's distance from the origin \
+         instead of Qµ = 0, so the walk climbs towards force closure where E's objective only sees the \
+         residual, and a round ends with the best plannable state it visited on the units' level.",
     );
     if !gait_rows.is_empty() {
         rep.h2("E-fig21 — finger gaiting with the Allegro table");

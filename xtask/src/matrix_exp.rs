@@ -270,7 +270,9 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
         max_residual: cfg.max_residual.unwrap_or(cfg.code.default_max_residual()),
         alpha: cfg.code.default_alpha(),
         ..Default::default()
-    };
+    }
+    // `grasp plan`'s search.
+    .extended();
     let closing = Closing(th);
     let mut runs = Vec::new();
     for r in 0..cfg.runs {
@@ -375,7 +377,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          Every hand we ship a description for (ours: Allegro, Barrett, SDH; the six third-party URDFs of \
          `../shared/fixtures/hands`) × every object of `../shared/fixtures/objects` and our fixture objects. A cell \
          plans as `grasp plan` does by default — E's Alg. 7 on the table queried with the {} contact code (α = {}, \
-         residual bound {}), µ = 0.5, `starts` realisation starts (the table's answer, then the \
+         residual bound {}; unstable proposals scored by minus their wrench hull's distance from the origin and \
+         each round ending with its best plannable state, as `grasp plan` without `--paper-search`), µ = 0.5, `starts` realisation starts (the table's answer, then the \
          best by start cost of `screen` stored configurations; each realisation approaching its contacts from \
          15 mm out), acceptance on \
          the true mesh (pads within 2 mm of their contacts and of the surface, realised contacts force-closed at \

@@ -117,7 +117,7 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         "adapt",
         hand,
         a.table.table.as_deref(),
-        (a.table.samples, a.seed, a.table.no_cache),
+        (a.table.samples, a.table.table_seed, a.table.no_cache),
         (8, hand_kin::reach::DEFAULT_SCREENING),
         AcceptParams {
             mu: sim.friction,

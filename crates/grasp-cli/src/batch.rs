@@ -112,7 +112,7 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
         "batch",
         hand,
         a.table.table.as_deref(),
-        (a.table.samples, a.seed, a.table.no_cache),
+        (a.table.samples, a.table.table_seed, a.table.no_cache),
         (a.starts, a.screen),
         AcceptParams {
             mu: a.mu,

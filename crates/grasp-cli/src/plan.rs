@@ -112,6 +112,12 @@ pub struct PlanArgs {
     /// Also print rejected attempts, each with its reason.
     #[arg(long = "keep-rejected")]
     keep_rejected: bool,
+    /// Papers C and E's search (Alg. 4/7 as published): unstable proposals score Qµ = 0 and a
+    /// round ends where its walk ends. By default unstable proposals score minus their wrench
+    /// hull's distance from the origin, so the search climbs towards force closure, and each
+    /// round ends with the best plannable grasp it visited on the units' level.
+    #[arg(long = "paper-search")]
+    paper_search: bool,
     /// Write the object and the first accepted grasp's hand (the first attempt when none was
     /// accepted): `.glb` as binary glTF 2.0 (the object mesh, each link's collision meshes as a
     /// named node, contact spheres), any other name as a coloured PLY point set.
@@ -142,6 +148,10 @@ pub struct TableArgs {
     /// Samples when no `--table` is given.
     #[arg(long, default_value_t = 200_000)]
     pub samples: usize,
+    /// Seed of the table's sampling when no `--table` is given (its own, so that a new
+    /// `--seed` plans anew on the cached table instead of sampling another one).
+    #[arg(long = "table-seed", default_value_t = 0)]
+    pub table_seed: u64,
 }
 
 /// Exit status when fewer grasps than `--grasps` were accepted within the budget.
@@ -220,6 +230,11 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         max_position_error: Some(if a.close { 2.0 * radius } else { a.max_error }),
         ..Default::default()
     };
+    let params = if a.paper_search {
+        params
+    } else {
+        params.extended()
+    };
     params.validate().context("invalid options")?;
     // The object prepared once: with a mesh, acceptance is judged on its exact surface.
     let mesh = match &a.mesh {
@@ -246,7 +261,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 "plan",
                 hand,
                 a.table.table.as_deref(),
-                (a.table.samples, a.seed, a.table.no_cache),
+                (a.table.samples, a.table.table_seed, a.table.no_cache),
                 (a.starts, a.screen),
                 accept,
             )?

@@ -1126,7 +1126,9 @@ where
         max_residual,
         max_position_error: Some(max_position_error),
         ..Default::default()
-    };
+    }
+    // `grasp plan`'s search (its default, without `--paper-search`).
+    .extended();
     params.validate().map_err(err)?;
     let found = py.detach(|| -> Result<_, String> {
         let (m, _) = grasp_mesh::Mesh::load(Path::new(mesh)).map_err(|e| e.to_string())?;

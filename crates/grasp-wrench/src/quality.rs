@@ -75,6 +75,24 @@ impl Evaluator {
         )
     }
 
+    /// [`Evaluator::q_if_above_built`] with a slope outside force closure: `Qµ` when the origin
+    /// is inside the wrench hull, and minus the origin's distance from the hull when Wolfe's
+    /// walk separates it (a lower bound of paper A's `Q̃µ`, equal to it whenever the nearest
+    /// point lies inside a facet; 0 on the boundary). `None` when the value is certainly
+    /// `≤ threshold`. For searches that start on the plateau `Qµ = 0` of unstable grasps
+    /// (the HFTS planner's): the value still says which unstable grasp is nearer closure, at
+    /// the cost of finishing the walk on separated sets (no hull). Any wrench direction's
+    /// support bounds it from above, as it bounds `Qµ` (`−dist = min_n h(n)`).
+    pub fn q_or_gap_if_above_built(&mut self, threshold: f64) -> Option<f64> {
+        q_or_gap_above(
+            &self.wrenches.points,
+            &mut self.hull,
+            &mut self.joggled,
+            threshold,
+            true,
+        )
+    }
+
     /// `Q̃µ(g) = min_j λ_j`, negative outside force closure. Separated sets: the nearest-point
     /// certificate when it applies, else the facets visible from the origin; force-closed sets:
     /// the nearest-facet-first hull; the full hull for the rest.
@@ -441,13 +459,51 @@ fn q_above(
     jog: &mut Vec<Pt>,
     threshold: f64,
 ) -> Option<f64> {
+    q_or_gap_above(points, hull, jog, threshold, false)
+}
+
+/// Minus the origin's distance from the hull of `points` if it exceeds `threshold` (< 0), when
+/// Wolfe's walk run to the nearest point separates the origin; `Some(0.0)` (or `None` when
+/// `0 ≤ threshold`) when it does not.
+fn gap_above(points: &[Pt], hull: &mut HullWorkspace, tol: f64, threshold: f64) -> Option<f64> {
+    let zero = if 0.0 > threshold { Some(0.0) } else { None };
+    if threshold >= 0.0 || points.is_empty() {
+        return zero;
+    }
+    let mut corral = std::mem::take(&mut hull.corral_scratch);
+    let mut x = [0.0; MAX_DIM];
+    let verdict = nearest_point(points, tol, &mut corral, &mut x);
+    hull.corral_scratch = corral;
+    if verdict != MinNorm::Separated {
+        return zero;
+    }
+    let d = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !d.is_finite() {
+        return zero;
+    }
+    (-d > threshold).then_some(-d)
+}
+
+/// [`q_above`], or with `gap` [`Evaluator::q_or_gap_if_above_built`]'s value: separated sets
+/// score minus the origin's distance from their hull instead of 0.
+fn q_or_gap_above(
+    points: &[Pt],
+    hull: &mut HullWorkspace,
+    jog: &mut Vec<Pt>,
+    threshold: f64,
+    gap: bool,
+) -> Option<f64> {
     let scale = scale_of(points);
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     let zero = if 0.0 > threshold { Some(0.0) } else { None };
     hull.set_bound_direction(None);
     if points.len() <= MAX_DIM {
         // At most 6 wrenches never positively span R⁶.
-        return zero;
+        return if gap {
+            gap_above(points, hull, tol, threshold)
+        } else {
+            zero
+        };
     }
     let mut corral = std::mem::take(&mut hull.corral_scratch);
     let mut x = [0.0; MAX_DIM];
@@ -460,7 +516,11 @@ fn q_above(
         if n > 0.0 && n.is_finite() {
             hull.set_bound_direction(Some(x.map(|v| -v / n)));
         }
-        return zero;
+        return if gap {
+            gap_above(points, hull, tol, threshold)
+        } else {
+            zero
+        };
     }
     let stop = threshold.max(tol);
     match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
@@ -917,6 +977,134 @@ mod tests {
         assert!(
             separated > 300 && certified * 10 > separated,
             "{certified} of {separated}"
+        );
+    }
+
+    /// The closure gap: `Qµ` on force-closed sets; on separated ones minus the origin's
+    /// distance from the hull, checked against an independent projected-gradient solution of
+    /// `min ‖Σ wᵢ pᵢ‖` over the simplex, against `Q̃µ ≥ −dist` and against supports (an upper
+    /// bound); the threshold answers agree with the value.
+    #[test]
+    fn closure_gap_is_minus_the_distance_outside_and_q_inside() {
+        let s = StarSurface::bottle();
+        let mut rng = task_rng(5, 1);
+        let uv = sample_uniform(&s, &mut rng, 240);
+        let qp = QualityParams::with_mu(0.5);
+        let mut ev = Evaluator::new();
+        let (mut outside, mut inside) = (0, 0);
+        for t in uv.chunks(3) {
+            let g = grasp_at(&s, t);
+            let q = ev.q(&g, &qp).unwrap();
+            let qs = ev.q_signed(&g, &qp).unwrap();
+            ev.build_wrenches(&g, &qp).unwrap();
+            let gap = ev.q_or_gap_if_above_built(f64::NEG_INFINITY).unwrap();
+            let pts = ev.wrench_space().points().to_vec();
+            if q > 0.0 {
+                inside += 1;
+                assert_eq!(gap, q);
+                continue;
+            }
+            if gap == 0.0 {
+                continue;
+            }
+            outside += 1;
+            assert!(gap < 0.0);
+            // Q̃µ = min λ_j ≥ −dist: every facet offset is at least minus the distance.
+            assert!(qs >= gap - 1e-9, "Q̃ {qs} below the gap {gap}");
+            // Accelerated projected gradient (FISTA) on the simplex, step 1/L with L the largest
+            // eigenvalue of Σ pᵢpᵢᵀ (power iteration), sort-based projection.
+            let n = pts.len();
+            let mut m = [[0.0; MAX_DIM]; MAX_DIM];
+            for p in &pts {
+                for a in 0..MAX_DIM {
+                    for b in 0..MAX_DIM {
+                        m[a][b] += p[a] * p[b];
+                    }
+                }
+            }
+            let mut v = [1.0; MAX_DIM];
+            let mut lip = 0.0;
+            for _ in 0..200 {
+                let mut u = [0.0; MAX_DIM];
+                for a in 0..MAX_DIM {
+                    u[a] = (0..MAX_DIM).map(|b| m[a][b] * v[b]).sum();
+                }
+                lip = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+                v = u.map(|x| x / lip);
+            }
+            let combine = |w: &[f64]| {
+                let mut x = [0.0; MAX_DIM];
+                for (wi, p) in w.iter().zip(&pts) {
+                    for k in 0..MAX_DIM {
+                        x[k] += wi * p[k];
+                    }
+                }
+                x
+            };
+            let project = |w: &mut Vec<f64>| {
+                let mut u = w.clone();
+                u.sort_by(|a, b| b.total_cmp(a));
+                let (mut acc, mut tau) = (0.0, 0.0);
+                for (j, uj) in u.iter().enumerate() {
+                    acc += uj;
+                    let t = (acc - 1.0) / (j + 1) as f64;
+                    if uj - t > 0.0 {
+                        tau = t;
+                    }
+                }
+                for wi in w.iter_mut() {
+                    *wi = (*wi - tau).max(0.0);
+                }
+            };
+            let mut w = vec![1.0 / n as f64; n];
+            let mut y = w.clone();
+            let mut tk = 1.0f64;
+            for _ in 0..50_000 {
+                let x = combine(&y);
+                let mut next: Vec<f64> = y
+                    .iter()
+                    .zip(&pts)
+                    .map(|(yi, p)| yi - (0..MAX_DIM).map(|k| x[k] * p[k]).sum::<f64>() / lip)
+                    .collect();
+                project(&mut next);
+                let t1 = 0.5 * (1.0 + (1.0 + 4.0 * tk * tk).sqrt());
+                y = next
+                    .iter()
+                    .zip(&w)
+                    .map(|(a, b)| a + (tk - 1.0) / t1 * (a - b))
+                    .collect();
+                w = next;
+                tk = t1;
+            }
+            let x = combine(&w);
+            let d = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            // The iterate is a hull point: its norm bounds the distance from above.
+            assert!(-gap <= d + 1e-9, "gap {gap} vs iterate {d}");
+            assert!(
+                (-gap - d).abs() <= 1e-4 * (1.0 + d),
+                "gap {gap} vs distance {d}"
+            );
+            // Supports bound the gap from above (−dist = min over directions of the support).
+            for m in 0..20 {
+                let mut dir = [0.0; MAX_DIM];
+                for (k, v) in dir.iter_mut().enumerate() {
+                    *v = ((m * 7 + k * 3) as f64 * 0.37).sin();
+                }
+                let l = dir.iter().map(|v| v * v).sum::<f64>().sqrt();
+                let h = pts
+                    .iter()
+                    .map(|p| (0..MAX_DIM).map(|k| dir[k] * p[k]).sum::<f64>() / l)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                assert!(gap <= h + 1e-12);
+            }
+            // Threshold answers.
+            assert_eq!(ev.q_or_gap_if_above_built(gap - 1e-9), Some(gap));
+            assert_eq!(ev.q_or_gap_if_above_built(gap + 1e-9), None);
+            assert_eq!(ev.q_or_gap_if_above_built(0.0), None);
+        }
+        assert!(
+            outside >= 10 && inside >= 5,
+            "outside {outside}, inside {inside}"
         );
     }
 }

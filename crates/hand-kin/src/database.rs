@@ -119,7 +119,8 @@ impl DatabaseParams {
         Ok(self.planner_params().validate()?)
     }
 
-    /// The planner's parameters (µ, the residual bound, the pad-position bound of acceptance).
+    /// The planner's parameters (µ, the residual bound, the pad-position bound of acceptance),
+    /// with the toolkit's search ([`PlannerParams::extended`], as `grasp plan`).
     pub fn planner_params(&self) -> PlannerParams {
         PlannerParams {
             mu: self.mu,
@@ -128,6 +129,7 @@ impl DatabaseParams {
             max_position_error: Some(AcceptParams::default().max_pad_error),
             ..Default::default()
         }
+        .extended()
     }
 }
 

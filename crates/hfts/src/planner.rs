@@ -52,6 +52,17 @@ pub struct PlannerParams {
     /// Accept only realisations whose fingertips are all within this distance of their
     /// targets (`None`: not checked).
     pub max_position_error: Option<f64>,
+    /// Score a proposal that is not force-closed by minus the origin's distance from its wrench
+    /// hull instead of `Qµ = 0` (our extension, in the spirit of paper A's `Q̃µ`): on the
+    /// plateau of unstable grasps the search then climbs towards closure instead of being
+    /// driven by the residual alone. Force-closed proposals score `Qµ` as before; acceptance
+    /// still requires `Qµ > 0`. `false` is papers C and E's objective.
+    pub closure_gap: bool,
+    /// End a round on the units' level with the best state it visited that the planner's own
+    /// tests pass (force-closed, residual within `max_residual`), when the walk has left it for
+    /// a worse one (our extension: the stochastic climb of E Eq. 16 accepts worse proposals,
+    /// and an unstable final state costs the round). `false` is papers C and E's Alg. 4/7.
+    pub keep_best: bool,
 }
 
 impl Default for PlannerParams {
@@ -69,6 +80,8 @@ impl Default for PlannerParams {
             max_rounds: 10,
             max_residual: 0.05,
             max_position_error: None,
+            closure_gap: false,
+            keep_best: false,
         }
     }
 }
@@ -91,6 +104,19 @@ impl PlannerParams {
             use_penalty: true,
             stop_residual: Some(0.006),
             ..Self::default()
+        }
+    }
+
+    /// The toolkit's search on top of these settings (`grasp plan`'s default): unstable
+    /// proposals scored by their distance from force closure ([`Self::closure_gap`]) and each
+    /// round ending with its best plannable state ([`Self::keep_best`]). Measured on five real
+    /// hands × six objects (README): more cells with an accepted grasp and a shorter time to the
+    /// first one than with papers C and E's objective.
+    pub fn extended(self) -> Self {
+        Self {
+            closure_gap: true,
+            keep_best: true,
+            ..self
         }
     }
 
@@ -140,7 +166,8 @@ pub struct PlanOutcome<C> {
     pub q: f64,
     /// Reachability residual R.
     pub residual: f64,
-    /// θ = Q − αR.
+    /// θ = Q − αR (with [`PlannerParams::closure_gap`], Q of an unstable plan is minus its
+    /// wrench hull's distance from the origin, while [`Self::q`] reports 0).
     pub theta: f64,
     /// Adaptability of the stored configuration.
     pub adaptability: f64,
@@ -427,7 +454,12 @@ impl<'a, H: HandModel> Planner<'a, H> {
             self.pruned += 1;
             return None;
         }
-        match self.eval.q_if_above_built(limit) {
+        let q = if self.params.closure_gap {
+            self.eval.q_or_gap_if_above_built(limit)
+        } else {
+            self.eval.q_if_above_built(limit)
+        };
+        match q {
             None => {
                 self.bounded += 1;
                 self.support.learn_loss(&self.eval);
@@ -471,6 +503,14 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 cur = Some(s);
                 continue;
             }
+            // On the units' level, with `keep_best`: the best plannable state visited.
+            let keep = self.params.keep_best && l == 0;
+            let max_residual = self.params.max_residual;
+            let plannable = |x: &Scored<H::Config>| x.q > 0.0 && x.reach.residual <= max_residual;
+            let mut best: Option<Scored<H::Config>> = None;
+            if keep && plannable(&s) {
+                best = Some(s.clone());
+            }
             for _ in 0..self.params.max_iter {
                 let Some(t) = self.hfts.random_neighbour(&s.tuple, rng) else {
                     break;
@@ -484,6 +524,12 @@ impl<'a, H: HandModel> Planner<'a, H> {
                     let p = accept_probability(s.weighted, c.weighted, self.params.zeta);
                     if p >= r {
                         s = c;
+                        if keep
+                            && plannable(&s)
+                            && best.as_ref().is_none_or(|b| s.weighted > b.weighted)
+                        {
+                            best = Some(s.clone());
+                        }
                     }
                 }
                 if let Some(r) = self.params.stop_residual
@@ -492,6 +538,11 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 {
                     break;
                 }
+            }
+            if let Some(b) = best
+                && b.weighted >= s.weighted
+            {
+                s = b;
             }
             cur = Some(s);
         }
@@ -578,7 +629,8 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 // A re-targeted grasp is the one at the realised contacts, with their quality.
                 let (contacts, q) = match (realisation.retargeted, realisation.contact_quality) {
                     (true, Some(q)) => (&realisation.contacts, q),
-                    _ => (&targets, s.q),
+                    // The objective's gap of an unstable plan is not a quality: Qµ = 0 there.
+                    _ => (&targets, s.q.max(0.0)),
                 };
                 return Ok(PlanOutcome {
                     units: s.tuple.iter().map(|&id| g.node(id).units[0]).collect(),

@@ -493,6 +493,58 @@ fn planner_finds_stable_reachable_grasps_deterministically() {
     assert!((accept_probability(0.5, 0.5, 0.1) - 0.5).abs() < 1e-12);
 }
 
+/// The toolkit's search (`PlannerParams::extended`: closure gap, best state kept): as
+/// deterministic as the paper's, stable plans keep θ = Qµ − αR, unstable ones report Qµ = 0
+/// with θ ≤ −αR (the gap is ≤ 0), and on a smooth object at µ = 0.3 with a tight residual bound
+/// it plans no fewer stable grasps than Alg. 7 as published on the same seeds (24 against 11 of
+/// 24 when written).
+#[test]
+fn extended_search_is_deterministic_and_no_worse_than_the_papers() {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 30_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let hand = hand();
+    let g = FingertipHierarchy::build(
+        &s,
+        &HierarchyParams {
+            builder: Builder::TopDown { tp: 10 },
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let paper = PlannerParams {
+        mu: 0.3,
+        max_rounds: 1,
+        ..PlannerParams::paper_e()
+    };
+    let extended = paper.extended();
+    assert!(extended.closure_gap && extended.keep_best && !paper.closure_gap);
+    let mut stable = [0, 0];
+    for (i, p) in [paper, extended].into_iter().enumerate() {
+        let mut pl = Planner::new(&s, &g, &hand, &(), p).unwrap();
+        for k in 0..24 {
+            let o = pl.plan(&mut rng(300 + k)).unwrap();
+            let again = pl.plan(&mut rng(300 + k)).unwrap();
+            assert_eq!(again.units, o.units, "same seed, same grasp");
+            assert_eq!(again.theta, o.theta);
+            if o.q > 0.0 {
+                stable[i] += 1;
+                assert!((o.theta - (o.q - p.alpha * o.residual)).abs() < 1e-12);
+            } else {
+                assert_eq!(o.q, 0.0);
+                assert!(o.theta <= -p.alpha * o.residual + 1e-12, "{}", o.theta);
+            }
+        }
+    }
+    assert!(
+        stable[1] >= stable[0],
+        "extended {} < paper {}",
+        stable[1],
+        stable[0]
+    );
+}
+
 /// The acceptance floor that lets the annealing step skip exact scores: a candidate below it
 /// is rejected by Eq. 16 for that draw, one above it accepted.
 #[test]
