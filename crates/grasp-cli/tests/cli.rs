@@ -1345,3 +1345,77 @@ fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
     assert!(err.contains("not a stability model"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The table cache is keyed by `--table-seed`, not the planning `--seed`: a second plan with
+/// another seed reads the table the first sampled. `--paper-search` (Alg. 7 as published)
+/// plans on it too, and every grasp printed keeps Qµ ≥ 0 whichever search ran.
+#[test]
+fn plan_reuses_the_cached_table_for_a_new_seed_and_takes_the_paper_search() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
+    let tmp = std::env::temp_dir().join(format!("grasp-cli-seed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
+    let xyz = tmp.join("ball.xyz");
+    let mut f = std::fs::File::create(&xyz).unwrap();
+    let n = 6000;
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).sqrt();
+        let a = i as f64 * 2.399_963_229_728_653;
+        let (x, y) = (r * a.cos(), r * a.sin());
+        writeln!(f, "{} {} {} {x} {y} {z}", 0.04 * x, 0.04 * y, 0.04 * z).unwrap();
+    }
+    drop(f);
+    let plan = |seed: &str, extra: &[&str]| {
+        let urdf = format!("{dir}/allegro_right.urdf");
+        let ron = format!("{dir}/allegro_right.ron");
+        let mut args = vec![
+            "plan",
+            "--cloud",
+            xyz.to_str().unwrap(),
+            "--urdf",
+            &urdf,
+            "--hand",
+            &ron,
+            "--samples",
+            "20000",
+            "--budget-ms",
+            "1500",
+            "--rounds",
+            "2",
+            "--keep-rejected",
+            "--seed",
+            seed,
+        ];
+        args.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_grasp"))
+            .args(&args)
+            .env("XDG_CACHE_HOME", &tmp)
+            .output()
+            .expect("grasp runs");
+        let code = out.status.code().unwrap_or(-1);
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(code == 0 || code == 3, "{err}");
+        let grasps: Vec<Value> = String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        for g in &grasps {
+            assert!(g["q"].as_f64().unwrap() >= 0.0, "{g}");
+        }
+        err
+    };
+    let first = plan("1", &[]);
+    assert!(first.contains("table sampled and cached"), "{first}");
+    let second = plan("2", &[]);
+    assert!(
+        second.contains("table from") && !second.contains("sampled"),
+        "{second}"
+    );
+    let paper = plan("3", &["--paper-search"]);
+    assert!(paper.contains("table from"), "{paper}");
+    let other = plan("1", &["--table-seed", "5"]);
+    assert!(other.contains("table sampled and cached"), "{other}");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
