@@ -53,7 +53,8 @@ def parse_args(argv=None):
     p.add_argument("--alpha", type=float, default=None, help="α of θ = Q − αR (default: the code's, as `grasp batch`)")
     p.add_argument("--max-residual", type=float, default=None, help="largest reachability residual kept (default: the code's)")
     p.add_argument("--starts", type=int, default=8, help="stored configurations each realisation starts from")
-    p.add_argument("--seed", type=int, default=0, help="base seed (also the table's)")
+    p.add_argument("--seed", type=int, default=0, help="base seed of the objects' planning")
+    p.add_argument("--table-seed", type=int, default=0, help="seed of the table's sampling (as `grasp batch --table-seed`)")
     a = p.parse_args(argv)
     if a.workers < 1 or a.threads < 1:
         p.error("--workers and --threads must be at least 1")
@@ -71,7 +72,7 @@ class Planner:
             a.hand,
             mu=a.mu,
             samples=a.samples,
-            seed=a.seed,
+            seed=a.table_seed,
             cache=not a.no_cache,
             table=a.table,
             starts=a.starts,
