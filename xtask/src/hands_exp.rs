@@ -521,30 +521,13 @@ fn c_fig6(
                 &format!("C-fig6 Barrett on {} (r{}), closing", o.label, ri + 1),
             )?;
             let closed_stable = closed.iter().filter(|j| j.stable).count();
-            // And closing with the toolkit's search (`grasp plan --close`'s default: unstable
-            // proposals scored by their distance from force closure, the best state kept).
-            let ext = plan_runs_with(
-                &setup,
-                &Closing(hand),
-                params.extended(),
-                cfg.c_runs,
-                (cfg.seed, 20_000 + 1000 * oi as u64 + 500 * ri as u64),
-                &format!(
-                    "C-fig6 Barrett on {} (r{}), closing, toolkit's search",
-                    o.label,
-                    ri + 1
-                ),
-            )?;
-            let ext_stable = ext.iter().filter(|j| j.stable).count();
-            let ext_rounds =
-                ext.iter().map(|j| j.outcome.rounds as f64).sum::<f64>() / n.max(1) as f64;
             if closed_picture.is_none()
                 && let Some(j) = closed.iter().find(|j| j.stable)
             {
                 closed_picture = Some(grasp_picture(hand, &o.mesh, j, &o.label)?);
             }
             let truth_mesh = crate::check::Truth::new(&o.mesh)?;
-            for j in closed.iter().chain(&ext).filter(|j| j.stable) {
+            for j in closed.iter().filter(|j| j.stable) {
                 checked += 1;
                 match checker.check_with(
                     hand,
@@ -590,10 +573,6 @@ fn c_fig6(
             rep.set(&format!("{key}/stable_pct"), pct(stable, n));
             rep.set(&format!("{key}/closing_stable_pct"), pct(closed_stable, n));
             rep.set(&format!("{key}/closing_mean_rounds"), closed_rounds);
-            rep.set(
-                &format!("{key}/closing_extended_stable_pct"),
-                pct(ext_stable, n),
-            );
             rep.set(&format!("{key}/mean_rounds"), rounds);
             rep.set(
                 &format!("{key}/median_ms_per_round"),
@@ -621,11 +600,6 @@ fn c_fig6(
                     f(pct(closed_stable, n), 0),
                     f(closed_rounds, 2),
                     f(median(&mut closed_err), 1)
-                ),
-                format!(
-                    "{}% ({} rounds)",
-                    f(pct(ext_stable, n), 0),
-                    f(ext_rounds, 2)
                 ),
                 format!("{}%", f(pct(clear, n), 0)),
                 format!("{}%", f(pct(accepted, n), 0)),
@@ -715,7 +689,6 @@ fn c_fig6(
             "#units ours / paper",
             "stable after realisation ours / paper",
             "stable after closing (C §4.4's execution; mean rounds, median positioning error)",
-            "… with the toolkit's search (grasp plan --close; mean rounds)",
             "… and clear of the true mesh",
             "accepted by the planner",
             "mean rounds ours / paper",
@@ -735,11 +708,7 @@ fn c_fig6(
          but far more: its pads face each other squarely only about 19 cm apart (D-H geometry), only 7–9 % of \
          random unit triples on the airplane are force-closed and the least residual among them is 0.06–0.14 \
          (last column), so θ = Q − 0.4 R prefers reachable but unstable tuples; the spoon and the milk box at \
-         r2 have no fingertip units at all, the mug at r2 a single one. The column after *stable after \
-         closing* repeats the closing runs (same seeds) with the toolkit's search (`PlannerParams::extended`, \
-         `grasp plan`'s default): an unstable proposal scores minus its wrench hull's distance from the \
-         origin instead of Qµ = 0, so the walk is pulled towards force closure instead of towards the \
-         reachable but unstable tuples, and a round ends with its best plannable state.",
+         r2 have no fingertip units at all, the mug at r2 a single one.",
     );
     rep.set("hands/c_fig6/closing_checked", checked as f64);
     rep.set("hands/c_fig6/closing_check_pass_pct", pct(passed, checked));
