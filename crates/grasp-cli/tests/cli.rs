@@ -653,18 +653,8 @@ fn plan_with_our_allegro_prints_grasps_and_a_scene() {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/hands/allegro");
     let tmp = std::env::temp_dir().join(format!("grasp-cli-plan-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
-    // A sphere of radius 4 cm with outward normals.
     let xyz = tmp.join("ball.xyz");
-    let mut f = std::fs::File::create(&xyz).unwrap();
-    let n = 8000;
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-        let r = (1.0 - z * z).sqrt();
-        let a = i as f64 * 2.399_963_229_728_653;
-        let (x, y) = (r * a.cos(), r * a.sin());
-        writeln!(f, "{} {} {} {x} {y} {z}", 0.04 * x, 0.04 * y, 0.04 * z).unwrap();
-    }
-    drop(f);
+    write_ball(&xyz, 8000);
     let scene = tmp.join("scene.ply");
     let (code, out, err) = run(
         &[
@@ -1356,16 +1346,7 @@ fn plan_reuses_the_cached_table_for_a_new_seed_and_takes_the_paper_search() {
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).unwrap();
     let xyz = tmp.join("ball.xyz");
-    let mut f = std::fs::File::create(&xyz).unwrap();
-    let n = 6000;
-    for i in 0..n {
-        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-        let r = (1.0 - z * z).sqrt();
-        let a = i as f64 * 2.399_963_229_728_653;
-        let (x, y) = (r * a.cos(), r * a.sin());
-        writeln!(f, "{} {} {} {x} {y} {z}", 0.04 * x, 0.04 * y, 0.04 * z).unwrap();
-    }
-    drop(f);
+    write_ball(&xyz, 6000);
     let plan = |seed: &str, extra: &[&str]| {
         let urdf = format!("{dir}/allegro_right.urdf");
         let ron = format!("{dir}/allegro_right.ron");
@@ -1418,4 +1399,16 @@ fn plan_reuses_the_cached_table_for_a_new_seed_and_takes_the_paper_search() {
     let other = plan("1", &["--table-seed", "5"]);
     assert!(other.contains("table sampled and cached"), "{other}");
     let _ = std::fs::remove_dir_all(&tmp);
+}
+
+/// A Fibonacci sphere of radius 4 cm, `n` points with outward normals, as XYZ with normals.
+fn write_ball(path: &std::path::Path, n: usize) {
+    let mut f = std::fs::File::create(path).unwrap();
+    for i in 0..n {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+        let r = (1.0 - z * z).sqrt();
+        let a = i as f64 * 2.399_963_229_728_653;
+        let (x, y) = (r * a.cos(), r * a.sin());
+        writeln!(f, "{} {} {} {x} {y} {z}", 0.04 * x, 0.04 * y, 0.04 * z).unwrap();
+    }
 }

@@ -462,30 +462,10 @@ fn q_above(
     q_or_gap_above(points, hull, jog, threshold, false)
 }
 
-/// Minus the origin's distance from the hull of `points` if it exceeds `threshold` (< 0), when
-/// Wolfe's walk run to the nearest point separates the origin; `Some(0.0)` (or `None` when
-/// `0 ≤ threshold`) when it does not.
-fn gap_above(points: &[Pt], hull: &mut HullWorkspace, tol: f64, threshold: f64) -> Option<f64> {
-    let zero = if 0.0 > threshold { Some(0.0) } else { None };
-    if threshold >= 0.0 || points.is_empty() {
-        return zero;
-    }
-    let mut corral = std::mem::take(&mut hull.corral_scratch);
-    let mut x = [0.0; MAX_DIM];
-    let verdict = nearest_point(points, tol, &mut corral, &mut x);
-    hull.corral_scratch = corral;
-    if verdict != MinNorm::Separated {
-        return zero;
-    }
-    let d = x.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if !d.is_finite() {
-        return zero;
-    }
-    (-d > threshold).then_some(-d)
-}
-
 /// [`q_above`], or with `gap` [`Evaluator::q_or_gap_if_above_built`]'s value: separated sets
-/// score minus the origin's distance from their hull instead of 0.
+/// score minus the origin's distance from their hull instead of 0. With `gap` the walk runs to
+/// the nearest point (no early exit at separation): its verdicts and corral are the same when
+/// the origin is not separated, and when it is, `x` is the nearest point.
 fn q_or_gap_above(
     points: &[Pt],
     hull: &mut HullWorkspace,
@@ -497,30 +477,39 @@ fn q_or_gap_above(
     let tol = REL_TOL * scale.max(f64::MIN_POSITIVE);
     let zero = if 0.0 > threshold { Some(0.0) } else { None };
     hull.set_bound_direction(None);
-    if points.len() <= MAX_DIM {
-        // At most 6 wrenches never positively span R⁶.
-        return if gap {
-            gap_above(points, hull, tol, threshold)
-        } else {
-            zero
-        };
+    // The distance matters only when it can exceed the threshold, i.e. below 0.
+    let distance = gap && threshold < 0.0;
+    // At most 6 wrenches never positively span R⁶: unless their distance is asked, they score 0.
+    let few = points.len() <= MAX_DIM;
+    if few && !distance {
+        return zero;
     }
     let mut corral = std::mem::take(&mut hull.corral_scratch);
     let mut x = [0.0; MAX_DIM];
-    let verdict = min_norm_point_corral(points, tol, &mut corral, &mut x);
-    hull.seed_simplex(&corral);
+    let verdict = if distance {
+        nearest_point(points, tol, &mut corral, &mut x)
+    } else {
+        min_norm_point_corral(points, tol, &mut corral, &mut x)
+    };
+    if !few {
+        hull.seed_simplex(&corral);
+    }
     hull.corral_scratch = corral;
     if verdict == MinNorm::Separated {
-        // −x separates: its support is negative.
+        // −x separates: its support is negative (with `distance`, −‖x‖ exactly).
         let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
         if n > 0.0 && n.is_finite() {
             hull.set_bound_direction(Some(x.map(|v| -v / n)));
         }
-        return if gap {
-            gap_above(points, hull, tol, threshold)
+        return if distance && n.is_finite() {
+            (-n > threshold).then_some(-n)
         } else {
             zero
         };
+    }
+    if few {
+        // Not separated, never strictly inside: on the boundary.
+        return zero;
     }
     let stop = threshold.max(tol);
     match with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {

@@ -60,8 +60,9 @@ pub struct PlannerParams {
     pub closure_gap: bool,
     /// End a round on the units' level with the best state it visited that the planner's own
     /// tests pass (force-closed, residual within `max_residual`), when the walk has left it for
-    /// a worse one (our extension: the stochastic climb of E Eq. 16 accepts worse proposals,
-    /// and an unstable final state costs the round). `false` is papers C and E's Alg. 4/7.
+    /// one of lower weighted score (our extension: the stochastic climb of E Eq. 16 accepts
+    /// worse proposals, and an unstable final state costs the round). A final state of higher
+    /// score is kept even when it fails those tests. `false` is papers C and E's Alg. 4/7.
     pub keep_best: bool,
 }
 
