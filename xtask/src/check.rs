@@ -226,8 +226,27 @@ impl Checker {
             let tip = &th.hand().tips()[t];
             let w = frame_of(&self.tip_links[k])
                 .ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
-            let pk = w * k::nalgebra::Point3::new(tip.point.x, tip.point.y, tip.point.z);
-            let pad = (pose * nalgebra::Point3::new(pk.x, pk.y, pk.z)).coords;
+            // The pad: the fixed point, or on a round fingertip the point of its sphere facing
+            // the contact (clamped to the cap), placed by k's transform.
+            let to_world = |p: &nalgebra::Point3<f64>| {
+                let pk = w * k::nalgebra::Point3::new(p.x, p.y, p.z);
+                (pose * nalgebra::Point3::new(pk.x, pk.y, pk.z)).coords
+            };
+            let pad = match &tip.roll {
+                None => to_world(&tip.point),
+                Some(r) => {
+                    let c = to_world(&r.centre);
+                    let rot = pose.rotation
+                        * nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                            w.rotation.w,
+                            w.rotation.i,
+                            w.rotation.j,
+                            w.rotation.k,
+                        ));
+                    let local = tip.pad_toward(&(rot.inverse() * (o.contacts[k] - c)));
+                    to_world(&local.point)
+                }
+            };
             let off = (pad - o.contacts[k]).norm();
             if off > PAD_TOL {
                 return Err(format!("pad {k} {:.1} mm off its contact", off * 1e3));

@@ -19,6 +19,24 @@ pub struct FingertipSpec {
     pub point: [f64; 3],
     /// Contact normal in the link frame, pointing out of the pad (toward the object).
     pub normal: [f64; 3],
+    /// A round fingertip: its contact rolls over a spherical cap instead of staying at `point`
+    /// (absent: a fixed pad, the thesis's model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roll: Option<RollSpec>,
+}
+
+/// A round fingertip's cap ([`FingertipSpec::roll`]): a sphere of `radius` about
+/// `point − radius · normal` (so `point` lies on it, facing `normal`), over the directions within
+/// `angle` (radians) of `normal`. A surface whose inward normal `d` is within the cap is touched
+/// at `centre + radius · d`, the point of the sphere facing it; beyond the cap, at the cap's edge
+/// turned toward `d`. Our Allegro's 12 mm tip spheres, say: `(radius: 0.012, angle: 1.0)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RollSpec {
+    /// The sphere's radius (metres, positive).
+    pub radius: f64,
+    /// Half-angle of the cap about the pad normal (radians, in [0, π/2]).
+    pub angle: f64,
 }
 
 /// The hand description that sits beside a URDF (RON).
@@ -92,6 +110,75 @@ pub struct Fingertip {
     pub normal: Vector3<f64>,
     /// Movable joints from the root to the link, root first.
     pub chain: Vec<usize>,
+    /// A round fingertip's cap ([`RollSpec`]), resolved.
+    pub roll: Option<Roll>,
+}
+
+/// A resolved [`RollSpec`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Roll {
+    /// The sphere's centre in the link frame (`point − radius · normal`).
+    pub centre: Point3<f64>,
+    /// Radius.
+    pub radius: f64,
+    /// Half-angle of the cap.
+    pub angle: f64,
+    /// Its cosine.
+    pub cos_angle: f64,
+}
+
+/// Where a fingertip touches a surface: the pad point and its normal in the link frame, and
+/// whether the contact rolled freely (inside a round fingertip's cap, [`Fingertip::pad_toward`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PadPoint {
+    /// Point in the link frame.
+    pub point: Point3<f64>,
+    /// Unit normal in the link frame.
+    pub normal: Vector3<f64>,
+    /// Inside a round fingertip's cap: the pad faces the requested direction exactly and moves
+    /// with the sphere's centre.
+    pub rolling: bool,
+}
+
+impl Fingertip {
+    /// The pad that touches a surface whose inward normal is `dir` (link frame, any length):
+    /// the fixed pad without a [`Roll`]; with one, the point of the sphere facing `dir`, or the
+    /// cap's edge turned toward `dir` when `dir` is beyond the cap (or degenerate: the nominal
+    /// pad).
+    pub fn pad_toward(&self, dir: &Vector3<f64>) -> PadPoint {
+        let fixed = PadPoint {
+            point: self.point,
+            normal: self.normal,
+            rolling: false,
+        };
+        let Some(r) = &self.roll else {
+            return fixed;
+        };
+        let l = dir.norm();
+        if !(l > 1e-12 && l.is_finite()) {
+            return fixed;
+        }
+        let d = dir / l;
+        let c = d.dot(&self.normal);
+        let (normal, rolling) = if c >= r.cos_angle {
+            (d, true)
+        } else {
+            // The cap's edge in the plane of the nominal normal and `d`.
+            let side = d - self.normal * c;
+            let s = side.norm();
+            if s < 1e-12 {
+                // `d` opposite the pad: no direction to turn toward.
+                return fixed;
+            }
+            let (sa, ca) = r.angle.sin_cos();
+            (self.normal * ca + side * (sa / s), false)
+        };
+        PadPoint {
+            point: r.centre + normal * r.radius,
+            normal,
+            rolling,
+        }
+    }
 }
 
 /// A fingertip pose in the hand (root) frame.
@@ -216,12 +303,38 @@ impl Hand {
             if tips.iter().any(|x: &Fingertip| x.name == t.name) {
                 return Err(bad(format!("two fingertips are named `{}`", t.name)));
             }
+            let normal = n.normalize();
+            let point = Point3::from(t.point);
+            let roll = match t.roll {
+                None => None,
+                Some(r) => {
+                    if !(r.radius.is_finite()
+                        && r.radius > 0.0
+                        && r.radius <= 1.0
+                        && r.angle.is_finite()
+                        && (0.0..=std::f64::consts::FRAC_PI_2).contains(&r.angle))
+                    {
+                        return Err(bad(format!(
+                            "fingertip `{}`: roll radius {} must be in (0, 1] m and angle {} in \
+                             [0, π/2] rad",
+                            t.name, r.radius, r.angle
+                        )));
+                    }
+                    Some(Roll {
+                        centre: point - normal * r.radius,
+                        radius: r.radius,
+                        angle: r.angle,
+                        cos_angle: r.angle.cos(),
+                    })
+                }
+            };
             tips.push(Fingertip {
                 name: t.name.clone(),
                 link,
-                point: Point3::from(t.point),
-                normal: n.normalize(),
+                point,
+                normal,
                 chain: kin.chain(link),
+                roll,
             });
         }
         let find = |name: &str| {
@@ -324,6 +437,24 @@ impl Hand {
             position: (pose * tip.point).coords,
             normal: pose.rotation * tip.normal,
         }
+    }
+
+    /// Pad of fingertip `t` after [`Hand::forward`] touching a surface whose inward normal is
+    /// `dir` (root frame): [`Fingertip::pad_toward`] in the root frame ([`Hand::tip`] for a fixed
+    /// pad).
+    pub fn tip_toward(&self, t: usize, ws: &Workspace, dir: &Vector3<f64>) -> TipPose {
+        let tip = &self.tips[t];
+        let pose = &ws.links[tip.link];
+        let pad = tip.pad_toward(&(pose.rotation.inverse() * dir));
+        TipPose {
+            position: (pose * pad.point).coords,
+            normal: pose.rotation * pad.normal,
+        }
+    }
+
+    /// Whether any grasp fingertip is round ([`RollSpec`]).
+    pub fn rolls(&self) -> bool {
+        self.grasp.iter().any(|&t| self.tips[t].roll.is_some())
     }
 
     /// Positional Jacobian of fingertip `t` (∂position/∂q, 3 × DOFs in the first columns) after

@@ -4,9 +4,12 @@
 //! **Realisation.** One bounded Levenberg–Marquardt problem over the hand's base pose (6 DOF, a
 //! left perturbation rotating about the contacts' centroid) and every actuated DOF together
 //! (couplings and mimic joints folded in, as everywhere in this crate), minimising
-//! - the pads' distances from their contacts (weight 1, metres),
+//! - the pads' distances from their contacts (weight 1, metres; a round fingertip's pad is the
+//!   point of its sphere facing the contact's inward normal, [`crate::hand::Fingertip::pad_toward`],
+//!   which rolls with the hand: inside its cap the pad faces the normal exactly and the term's
+//!   Jacobian is the sphere centre's),
 //! - the pad normals' differences from the inward surface normals (`normal_weight` metres per
-//!   unit of normal difference),
+//!   unit of normal difference; zero for a round fingertip inside its cap),
 //! - each pad's height over the object's surface (the pad rests *on* the surface, which closes
 //!   the grasp fingers onto it; weight `height_weight`),
 //! - a hinge penalty on every sample point of every link's collision shapes that lies deeper
@@ -31,7 +34,8 @@
 //! samples; gradients are the sample normals). The start is the table's configuration with the
 //! fingers no grasp fingertip uses set to the least-penetrating of three postures (straight,
 //! flexed, extended) and the base pose from the least-squares rigid fit of the pads onto the
-//! contacts (at the first stage's offset). [`Realiser::start_cost`] is that start's objective: it
+//! contacts (at the first stage's offset; a round fingertip's sphere centre onto the centre it
+//! takes touching its contact). [`Realiser::start_cost`] is that start's objective: it
 //! ranks candidate starts before any is optimised (see `TableHand::with_screening`).
 //!
 //! Simplifications, said plainly: self-collision is not a term of the objective — it is tested
@@ -617,23 +621,42 @@ impl Realiser {
         for (&t, tg) in hand.grasp.iter().zip(targets) {
             let tip = &hand.tips[t];
             let link = tip.link;
-            let p_h = (ws.links[link] * tip.point).coords;
-            let n_h = ws.links[link].rotation * tip.normal;
+            let goal_n = -tg.normal;
+            // The pad facing the contact: the fixed pad, or a round fingertip's point facing
+            // the inward normal. Rolling freely, the pad point moves with the sphere's centre
+            // (its Jacobian is the centre's) and faces the normal exactly (no normal rows).
+            let pad = match &tip.roll {
+                None => crate::hand::PadPoint {
+                    point: tip.point,
+                    normal: tip.normal,
+                    rolling: false,
+                },
+                Some(_) => {
+                    tip.pad_toward(&((pose.rotation * ws.links[link].rotation).inverse() * goal_n))
+                }
+            };
+            let p_h = (ws.links[link] * pad.point).coords;
+            let n_h = ws.links[link].rotation * pad.normal;
             let pw = (pose * Point3::from(p_h)).coords;
             let nw = pose.rotation * n_h;
+            let j_h = match (&tip.roll, pad.rolling) {
+                (Some(r), true) => (ws.links[link] * r.centre).coords,
+                _ => p_h,
+            };
             for g in &axes {
                 let r = (pw - tg.position).dot(g);
                 emit(&mut cost, &mut normal, r, &|row| {
-                    self.point_row(hand, ws, pose, centre, link, &p_h, g, row)
+                    self.point_row(hand, ws, pose, centre, link, &j_h, g, row)
                 });
             }
-            let goal_n = -tg.normal;
-            for g in &axes {
-                let r = p.normal_weight * (nw - goal_n).dot(g);
-                let gw = g * p.normal_weight;
-                emit(&mut cost, &mut normal, r, &|row| {
-                    self.normal_row(hand, ws, pose, t, &n_h, &gw, row)
-                });
+            if !pad.rolling {
+                for g in &axes {
+                    let r = p.normal_weight * (nw - goal_n).dot(g);
+                    let gw = g * p.normal_weight;
+                    emit(&mut cost, &mut normal, r, &|row| {
+                        self.normal_row(hand, ws, pose, t, &n_h, &gw, row)
+                    });
+                }
             }
             if p.height_weight > 0.0 {
                 let (d, n) = object.pad_distance(&pw);
@@ -642,7 +665,7 @@ impl Realiser {
                     &mut cost,
                     &mut normal,
                     p.height_weight * (d - offset),
-                    &|row| self.point_row(hand, ws, pose, centre, link, &p_h, &gw, row),
+                    &|row| self.point_row(hand, ws, pose, centre, link, &j_h, &gw, row),
                 );
             }
         }
@@ -867,12 +890,26 @@ impl Realiser {
         centre: &Vector3,
         ws: &mut Workspace,
     ) -> (Vec<f64>, Isometry3<f64>, f64) {
-        let goal: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
+        // A round fingertip's sphere centre is fitted to the centre it takes touching its
+        // contact (the contact moved the sphere's radius out along the normal).
+        let goal: Vec<Vector3> = hand
+            .grasp
+            .iter()
+            .zip(targets)
+            .map(|(&t, tg)| match &hand.tips[t].roll {
+                Some(r) => tg.position + tg.normal * r.radius,
+                None => tg.position,
+            })
+            .collect();
         let fit = |ws: &Workspace| -> Isometry3<f64> {
             let tips: Vec<Vector3> = hand
                 .grasp
                 .iter()
-                .map(|&t| hand.tip(t, ws).position)
+                .map(|&t| {
+                    let tip = &hand.tips[t];
+                    let p = tip.roll.as_ref().map_or(tip.point, |r| r.centre);
+                    (ws.links[tip.link] * p).coords
+                })
                 .collect();
             hfts::hand::rigid_fit(&tips, &goal)
         };
@@ -988,16 +1025,18 @@ impl Realiser {
             cost = c;
             iterations += it;
         }
-        let fingertips: Vec<Vector3> = hand
+        // The pads facing the contacts (a round fingertip's contact rolls; the objective's).
+        let pads: Vec<crate::TipPose> = hand
             .grasp
             .iter()
-            .map(|&t| (pose * Point3::from(hand.tip(t, &ws).position)).coords)
+            .zip(targets)
+            .map(|(&t, tg)| hand.tip_toward(t, &ws, &(pose.rotation.inverse() * -tg.normal)))
             .collect();
-        let normals: Vec<Vector3> = hand
-            .grasp
+        let fingertips: Vec<Vector3> = pads
             .iter()
-            .map(|&t| pose.rotation * hand.tip(t, &ws).normal)
+            .map(|p| (pose * Point3::from(p.position)).coords)
             .collect();
+        let normals: Vec<Vector3> = pads.iter().map(|p| pose.rotation * p.normal).collect();
         let (position_errors, normal_errors) =
             hfts::hand::contact_errors(&fingertips, &normals, targets);
         Ok(Realised {

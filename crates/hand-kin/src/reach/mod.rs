@@ -183,12 +183,33 @@ pub fn oriented_code_of_targets(targets: &[Target]) -> Result<[f64; K_ORIENTED],
     targets_code(targets, oriented_code_into)
 }
 
-/// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`.
+/// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`: what
+/// the oriented index stores for a configuration. A round fingertip ([`crate::hand::RollSpec`])
+/// enters with its sphere's centre and its nominal pad normal (see [`TableHand::oriented_code`]).
 pub fn oriented_code_of_pads(
     hand: &Hand,
     ws: &crate::Workspace,
 ) -> Result<[f64; K_ORIENTED], HftsError> {
-    pads_code(hand, ws, oriented_code_into)
+    if hand.grasp.len() != 3 {
+        return Err(HftsError::Hand(format!(
+            "{} grasp fingertips; the code is for three",
+            hand.grasp.len()
+        )));
+    }
+    let mut pts = [Vector3::zeros(); 3];
+    let mut ns = [Vector3::zeros(); 3];
+    for (k, &t) in hand.grasp.iter().enumerate() {
+        let tip = &hand.tips[t];
+        let pose = &ws.links[tip.link];
+        pts[k] = match &tip.roll {
+            Some(r) => (pose * r.centre).coords,
+            None => (pose * tip.point).coords,
+        };
+        ns[k] = pose.rotation * tip.normal;
+    }
+    let mut c = [0.0; K_ORIENTED];
+    oriented_code_into(&pts, &ns, &mut c)?;
+    Ok(c)
 }
 
 /// Parameters of the table.
@@ -486,12 +507,47 @@ impl TableHand {
             })
     }
 
+    /// The oriented code of `targets` as this hand's index is queried with it: the contacts'
+    /// pads ([`oriented_code_of_targets`]); for a round fingertip the centre its sphere takes
+    /// touching the contact (the contact moved its radius out along the outward normal), as
+    /// [`oriented_code_of_pads`] stores it. The normals enter as for a fixed pad: the table's
+    /// answer is the stored configuration whose sphere centres and pad normals fit best, from
+    /// which the realisation lets the contacts roll. Weighting a round fingertip's normal
+    /// components down (0.5, 0.3) was measured and dropped: it lowered recall and slowed the
+    /// index's queries (the same bound covers more entries). Our Allegro and the Shadow over the
+    /// 15 scans of `../shared/fixtures/objects` × 2 seeds, `grasp plan --threads 1 --budget-ms
+    /// 10000`: runs with an accepted grasp at weights 1 / 0.75 / 0.5 / 0.3: Allegro 30 / 30 /
+    /// 30 / 28 of 30 at a median first grasp of 83 / 134 / 170 / 300 ms; Shadow 29 / – / 26 of 30
+    /// at 451 / – / 797 ms.
+    pub fn oriented_code(&self, targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
+        if !self.hand.rolls() {
+            return oriented_code_of_targets(targets);
+        }
+        if targets.len() != 3 || self.hand.grasp.len() != 3 {
+            return Err(HftsError::Hand(format!(
+                "{} contacts for a 3-fingertip grasp",
+                targets.len()
+            )));
+        }
+        let mut pts = [Vector3::zeros(); 3];
+        let mut ns = [Vector3::zeros(); 3];
+        hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
+        for (k, &t) in self.hand.grasp.iter().enumerate() {
+            if let Some(r) = &self.hand.tips[t].roll {
+                pts[k] += targets[k].normal * r.radius;
+            }
+        }
+        let mut c = [0.0; K_ORIENTED];
+        oriented_code_into(&pts, &ns, &mut c)?;
+        Ok(c)
+    }
+
     /// Entry numbers of the `k` stored configurations with the nearest codes to `targets`'
     /// (in the code the table is queried with), nearest first.
     fn nearest_entries(&self, targets: &[Target], k: usize) -> Result<Vec<usize>, HftsError> {
         Ok(match &self.oriented {
             Some(o) => {
-                let c = oriented_code_of_targets(targets)?;
+                let c = self.oriented_code(targets)?;
                 o.nearest_k(&c, k)
                     .into_iter()
                     .filter_map(|(i, _)| o.entry(i).map(|(_, &e, _)| e as usize))
@@ -533,7 +589,7 @@ struct OrientedOracle<'s> {
 
 impl MoveOracle<Vec<f32>> for OrientedOracle<'_> {
     fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
-        let c = oriented_code_of_targets(targets)?;
+        let c = self.hand.oriented_code(targets)?;
         match self.index.query_subset(&self.sub, &c) {
             Some((i, r)) => self.hand.oriented_reach(self.index, i, r).map(Some),
             None => Ok(None),
@@ -551,7 +607,7 @@ impl HandModel for TableHand {
 
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
         if let Some(o) = &self.oriented {
-            let (i, r) = o.query(&oriented_code_of_targets(targets)?);
+            let (i, r) = o.query(&self.oriented_code(targets)?);
             return self.oriented_reach(o, i, r);
         }
         let c = code_of_targets(targets)?;
@@ -570,7 +626,7 @@ impl HandModel for TableHand {
         bound: f64,
     ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
         if let Some(o) = &self.oriented {
-            return match o.query_within(&oriented_code_of_targets(targets)?, bound) {
+            return match o.query_within(&self.oriented_code(targets)?, bound) {
                 Some((i, r)) => self.oriented_reach(o, i, r).map(Some),
                 None => Ok(None),
             };
@@ -592,7 +648,7 @@ impl HandModel for TableHand {
             return Err(HftsError::param("moving", moving, "no such fingertip"));
         }
         if let Some(o) = &self.oriented {
-            let c = oriented_code_of_targets(targets)?;
+            let c = self.oriented_code(targets)?;
             return Ok(Box::new(OrientedOracle {
                 hand: self,
                 index: o,
