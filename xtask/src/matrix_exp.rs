@@ -404,14 +404,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         }
     }
     if hands.iter().any(|h| h.th.hand().rolls()) {
-        rep.p(
+        rep.p(&format!(
             "**Round fingertips.** Rows marked *rolling* use descriptions whose grasp fingertips are round \
              (a `roll` cap: the tip's sphere about the point one radius behind the pad, over the directions \
              within the cap's angle of the pad normal): a contact rolls over the cap instead of staying at the \
-             fixed pad point. The table is queried with the sphere centres (the normals as for fixed pads), the realisation puts the point of each sphere facing its contact's normal on the contact, \
+             fixed pad point. The table is queried with the sphere centres and the normals' components at weight {} \
+             (`hand_kin::reach::ROLL_WEIGHT`), the realisation puts the point of each sphere facing its contact's normal on the contact, \
              and the independent check measures the pad from k's forward kinematics as the point of the sphere \
              facing the contact (within the cap). The other rows are the same hands with fixed pads.",
-        );
+            hand_kin::reach::ROLL_WEIGHT
+        ));
     }
     rep.h2("Hands and their tables");
     let rows: Vec<Vec<String>> = hands

@@ -93,6 +93,31 @@ fn pads_code<const K: usize>(
     Ok(c)
 }
 
+/// Weight of a round fingertip's normal components in the oriented code. Inside its cap a
+/// normal the pad does not face costs the realisation nothing (the contact rolls), so the table
+/// is asked for the sphere centres' triangle at full weight and the normals at less. Measured,
+/// not derived: the matrix's three rolling rows at full size (the hands' table seeds, one seed
+/// set; `cargo xtask reproduce-paper --only matrix`), cells with an accepted grasp of 19 for our
+/// Allegro / the third-party Allegro / the Shadow and their median first grasp (one core):
+/// weight 1: 17 / 18 / 19 (the tennis ball missed by both Allegros: its grasps' residuals sit at
+/// the 0.4 bound), 98 / 76 / 465 ms; 0.75: 18 / 19 / 19, 105 / 114 / 541 ms; 0.5: 18 / 19 / 18,
+/// 226 / 282 / 540 ms (a lower weight lets the same bound cover more entries: slower queries).
+/// `grasp plan` on the 15 scans × 2 seeds with our Allegro: 30 of 30 runs at 1, 0.75 and 0.5
+/// (median 83 / 134 / 170 ms), 28 at 0.3.
+pub const ROLL_WEIGHT: f64 = 0.75;
+
+/// Multiplies the normal components of `hand`'s round grasp fingertips in oriented code `c` by
+/// [`ROLL_WEIGHT`].
+fn weigh_rolling(hand: &Hand, c: &mut [f64; K_ORIENTED]) {
+    for (k, &t) in hand.grasp.iter().enumerate() {
+        if hand.tips[t].roll.is_some() {
+            for d in [3 + 2 * k, 4 + 2 * k, 9 + k] {
+                c[d] *= ROLL_WEIGHT;
+            }
+        }
+    }
+}
+
 /// Code length of the oriented code ([`hfts::hand::oriented_code_into`]).
 pub const K_ORIENTED: usize = hfts::hand::ORIENTED_LEN;
 
@@ -185,7 +210,8 @@ pub fn oriented_code_of_targets(targets: &[Target]) -> Result<[f64; K_ORIENTED],
 
 /// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`: what
 /// the oriented index stores for a configuration. A round fingertip ([`crate::hand::RollSpec`])
-/// enters with its sphere's centre and its nominal pad normal (see [`TableHand::oriented_code`]).
+/// enters with its sphere's centre and its nominal pad normal, the normal's components weighted
+/// by [`ROLL_WEIGHT`] (see [`TableHand::oriented_code`]).
 pub fn oriented_code_of_pads(
     hand: &Hand,
     ws: &crate::Workspace,
@@ -209,6 +235,7 @@ pub fn oriented_code_of_pads(
     }
     let mut c = [0.0; K_ORIENTED];
     oriented_code_into(&pts, &ns, &mut c)?;
+    weigh_rolling(hand, &mut c);
     Ok(c)
 }
 
@@ -509,16 +536,8 @@ impl TableHand {
 
     /// The oriented code of `targets` as this hand's index is queried with it: the contacts'
     /// pads ([`oriented_code_of_targets`]); for a round fingertip the centre its sphere takes
-    /// touching the contact (the contact moved its radius out along the outward normal), as
-    /// [`oriented_code_of_pads`] stores it. The normals enter as for a fixed pad: the table's
-    /// answer is the stored configuration whose sphere centres and pad normals fit best, from
-    /// which the realisation lets the contacts roll. Weighting a round fingertip's normal
-    /// components down (0.5, 0.3) was measured and dropped: it lowered recall and slowed the
-    /// index's queries (the same bound covers more entries). Our Allegro and the Shadow over the
-    /// 15 scans of `../shared/fixtures/objects` × 2 seeds, `grasp plan --threads 1 --budget-ms
-    /// 10000`: runs with an accepted grasp at weights 1 / 0.75 / 0.5 / 0.3: Allegro 30 / 30 /
-    /// 30 / 28 of 30 at a median first grasp of 83 / 134 / 170 / 300 ms; Shadow 29 / – / 26 of 30
-    /// at 451 / – / 797 ms.
+    /// touching the contact (the contact moved its radius out along the outward normal) and its
+    /// normal's components weighted by [`ROLL_WEIGHT`], as [`oriented_code_of_pads`] stores them.
     pub fn oriented_code(&self, targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
         if !self.hand.rolls() {
             return oriented_code_of_targets(targets);
@@ -539,6 +558,7 @@ impl TableHand {
         }
         let mut c = [0.0; K_ORIENTED];
         oriented_code_into(&pts, &ns, &mut c)?;
+        weigh_rolling(&self.hand, &mut c);
         Ok(c)
     }
 
