@@ -43,6 +43,33 @@ fn v3(v: &nalgebra::Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
+/// The largest distance from a round fingertip's cap (its pad, and the points at half and full
+/// angle over 8 azimuths) to its link's collision surface; `None` without a cap or geometry.
+fn cap_off_surface(
+    col: &hand_kin::collision::CollisionModel,
+    tip: &hand_kin::hand::Fingertip,
+) -> Option<f64> {
+    let r = tip.roll?;
+    let n = tip.normal;
+    let helper = if n.x.abs() < 0.9 {
+        nalgebra::Vector3::x()
+    } else {
+        nalgebra::Vector3::y()
+    };
+    let u = n.cross(&helper).normalize();
+    let v = n.cross(&u);
+    let mut worst = col.surface_distance(tip.link, &tip.point)?;
+    for k in 0..8 {
+        let phi = k as f64 * std::f64::consts::TAU / 8.0;
+        let side = u * phi.cos() + v * phi.sin();
+        for t in [0.5 * r.angle, r.angle] {
+            let d = n * t.cos() + side * t.sin();
+            worst = worst.max(col.surface_distance(tip.link, &(r.centre + d * r.radius))?);
+        }
+    }
+    Some(worst)
+}
+
 pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
     let h = Hand::load(&a.urdf, &a.hand)?;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(a.seed);
@@ -92,6 +119,12 @@ pub fn hand_info(a: HandInfoArgs) -> Result<ExitCode> {
             "name": tip.name, "link": h.kin().links()[tip.link], "chain_dofs": tip.chain.len(),
             // A description check: how far the pad lies from its link's collision surface.
             "pad_off_surface_m": col.surface_distance(tip.link, &tip.point),
+            // A round fingertip's cap; a description check: how far the cap's points (its
+            // centre, half and full angle over 8 azimuths) lie from the link's surface.
+            "roll": tip.roll.map(|r| json!({
+                "radius": r.radius, "angle": r.angle,
+                "centre": [r.centre.x, r.centre.y, r.centre.z],
+                "cap_off_surface_max_m": cap_off_surface(&col, tip)})),
             "workspace_min": lo[t], "workspace_max": hi[t]})).collect::<Vec<_>>(),
         "grasp": h.desc().grasp,
         "thumb": h.desc().thumb,

@@ -595,10 +595,32 @@ fn fk_and_hand_info_of_our_allegro() {
     assert_eq!(out[0]["dofs"].as_array().unwrap().len(), 16);
     assert_eq!(out[0]["fingertips"].as_array().unwrap().len(), 4);
     for t in out[0]["fingertips"].as_array().unwrap() {
-        // The pads lie on the 12 mm tip spheres.
+        // The pads lie on the 12 mm tip spheres; fixed pads have no cap.
         assert!(t["pad_off_surface_m"].as_f64().unwrap() < 1e-9, "{t}");
+        assert!(t["roll"].is_null(), "{t}");
     }
     assert!(out[0]["mean_adaptability"].as_f64().unwrap() > 0.0);
+    // Round fingertips: the caps are the URDF's tip spheres, so every cap point is on the surface.
+    let rolling = format!("{dir}/allegro_right_rolling.ron");
+    let (code, out, err) = run(
+        &[
+            "hand-info",
+            "--urdf",
+            &urdf,
+            "--hand",
+            &rolling,
+            "--samples",
+            "200",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    for t in out[0]["fingertips"].as_array().unwrap() {
+        let r = &t["roll"];
+        assert_eq!(r["radius"].as_f64(), Some(0.012), "{t}");
+        assert_eq!(r["angle"].as_f64(), Some(1.0), "{t}");
+        assert!(r["cap_off_surface_max_m"].as_f64().unwrap() < 1e-9, "{t}");
+    }
     // Bad input: unknown joint, bad JSON, missing files — typed errors, exit 2.
     for args in [
         vec![
