@@ -141,6 +141,22 @@ pub struct PadPoint {
 }
 
 impl Fingertip {
+    /// The point the fingertip is placed by: a round fingertip's sphere centre (fixed in the link
+    /// however the contact rolls), else its pad point.
+    pub fn anchor(&self) -> Point3<f64> {
+        self.roll.as_ref().map_or(self.point, |r| r.centre)
+    }
+
+    /// Where [`Fingertip::anchor`] lies when the fingertip touches a contact at `position` with
+    /// outward surface normal `normal`: the sphere's radius out along the normal for a round
+    /// fingertip (inside its cap), the contact itself for a fixed pad.
+    pub fn anchor_at(&self, position: &Vector3<f64>, normal: &Vector3<f64>) -> Vector3<f64> {
+        match &self.roll {
+            Some(r) => position + normal * r.radius,
+            None => *position,
+        }
+    }
+
     /// The pad that touches a surface whose inward normal is `dir` (link frame, any length):
     /// the fixed pad without a [`Roll`]; with one, the point of the sphere facing `dir`, or the
     /// cap's edge turned toward `dir` when `dir` is beyond the cap (or degenerate: the nominal

@@ -639,9 +639,11 @@ impl Realiser {
             let n_h = ws.links[link].rotation * pad.normal;
             let pw = (pose * Point3::from(p_h)).coords;
             let nw = pose.rotation * n_h;
-            let j_h = match (&tip.roll, pad.rolling) {
-                (Some(r), true) => (ws.links[link] * r.centre).coords,
-                _ => p_h,
+            // At the cap's edge the clamped point is held fixed in the link for the Jacobian.
+            let j_h = if pad.rolling {
+                (ws.links[link] * tip.anchor()).coords
+            } else {
+                p_h
             };
             for g in &axes {
                 let r = (pw - tg.position).dot(g);
@@ -896,10 +898,7 @@ impl Realiser {
             .grasp
             .iter()
             .zip(targets)
-            .map(|(&t, tg)| match &hand.tips[t].roll {
-                Some(r) => tg.position + tg.normal * r.radius,
-                None => tg.position,
-            })
+            .map(|(&t, tg)| hand.tips[t].anchor_at(&tg.position, &tg.normal))
             .collect();
         let fit = |ws: &Workspace| -> Isometry3<f64> {
             let tips: Vec<Vector3> = hand
@@ -907,8 +906,7 @@ impl Realiser {
                 .iter()
                 .map(|&t| {
                     let tip = &hand.tips[t];
-                    let p = tip.roll.as_ref().map_or(tip.point, |r| r.centre);
-                    (ws.links[tip.link] * p).coords
+                    (ws.links[tip.link] * tip.anchor()).coords
                 })
                 .collect();
             hfts::hand::rigid_fit(&tips, &goal)

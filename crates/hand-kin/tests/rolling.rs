@@ -7,6 +7,9 @@ use hfts::hand::{HandModel, Target};
 use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
 use std::path::Path;
 
+mod common;
+use common::discs;
+
 fn dir() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro")
 }
@@ -122,24 +125,6 @@ fn rolled_targets(h: &Hand, q: &[f64], iso: &Isometry3<f64>, tilt: f64) -> Vec<T
         .collect()
 }
 
-/// Three 5 mm balls, each touching its target's tangent plane at the target from the inside.
-fn balls(targets: &[Target]) -> hand_kin::object::ObjectModel {
-    let ball = grasp_mesh::shapes::ellipsoid([0.005; 3], 16, 24).unwrap();
-    let t = ball.transform();
-    let (mut v, mut f): (Vec<[f64; 3]>, Vec<[u32; 3]>) = (Vec::new(), Vec::new());
-    for tg in targets {
-        let c = tg.position - tg.normal * 0.005;
-        let base = v.len() as u32;
-        v.extend(ball.vertices().iter().map(|p| {
-            let p = t.to_input(p) * (0.005 / t.to_input(&ball.vertices()[0]).norm()) + c;
-            [p.x, p.y, p.z]
-        }));
-        f.extend(ball.faces().iter().map(|x| x.map(|i| i + base)));
-    }
-    let (m, _) = grasp_mesh::Mesh::from_triangles("balls", &v, &f).unwrap();
-    hand_kin::object::ObjectModel::from_mesh(&m, 6_000, 0).unwrap()
-}
-
 #[test]
 fn rolling_contacts_are_indexed_by_centres_and_realised_where_fixed_pads_miss() {
     let params = TableParams {
@@ -177,7 +162,7 @@ fn rolling_contacts_are_indexed_by_centres_and_realised_where_fixed_pads_miss() 
         );
         // Realised from the configuration itself: the round fingertips touch the contacts
         // where they are; the fixed pads must turn and end off them.
-        let object = balls(&t);
+        let object = discs(&t);
         let start: Vec<f32> = q.iter().map(|&x| x as f32).collect();
         let rr = rolling
             .realiser()

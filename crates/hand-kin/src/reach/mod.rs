@@ -40,22 +40,28 @@ pub const K3: usize = 6;
 /// The contact code (D Eq. 1) of three contacts: their pads (positions, inward normals). Errors:
 /// not three contacts, a non-finite one.
 pub fn code_of_targets(targets: &[Target]) -> Result<[f64; K3], HftsError> {
-    targets_code(targets, code_into)
+    targets_code(targets, code_into, None)
 }
 
 /// The code of `hand`'s three grasp fingertips (pad positions and pad normals) at the forward
 /// kinematics in `ws`: what the table stores for a configuration. Errors: a hand without three
 /// grasp fingertips, degenerate pads.
 pub fn code_of_pads(hand: &Hand, ws: &crate::Workspace) -> Result<[f64; K3], HftsError> {
-    pads_code(hand, ws, code_into)
+    pads_code(hand, ws, code_into, false)
 }
 
 /// A code function: points, normals, output buffer.
 type CodeFn = fn(&[Vector3], &[Vector3], &mut [f64]) -> Result<(), HftsError>;
 
-/// `code` of three contacts' pads.
-fn targets_code<const K: usize>(targets: &[Target], code: CodeFn) -> Result<[f64; K], HftsError> {
-    if targets.len() != 3 {
+/// `code` of three contacts' pads; with `anchors`, each at the point where that hand's grasp
+/// fingertip is anchored touching it ([`crate::hand::Fingertip::anchor_at`]: a round
+/// fingertip's sphere centre).
+fn targets_code<const K: usize>(
+    targets: &[Target],
+    code: CodeFn,
+    anchors: Option<&Hand>,
+) -> Result<[f64; K], HftsError> {
+    if targets.len() != 3 || anchors.is_some_and(|h| h.grasp.len() != 3) {
         return Err(HftsError::Hand(format!(
             "{} contacts for a 3-fingertip grasp",
             targets.len()
@@ -64,16 +70,23 @@ fn targets_code<const K: usize>(targets: &[Target], code: CodeFn) -> Result<[f64
     let mut pts = [Vector3::zeros(); 3];
     let mut ns = [Vector3::zeros(); 3];
     hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
+    if let Some(h) = anchors {
+        for (k, &t) in h.grasp.iter().enumerate() {
+            pts[k] = h.tips[t].anchor_at(&targets[k].position, &targets[k].normal);
+        }
+    }
     let mut c = [0.0; K];
     code(&pts, &ns, &mut c)?;
     Ok(c)
 }
 
-/// `code` of `hand`'s three grasp fingertips at the forward kinematics in `ws`.
+/// `code` of `hand`'s three grasp fingertips at the forward kinematics in `ws`: at their pads, or
+/// with `anchors` at [`crate::hand::Fingertip::anchor`] (a round fingertip's sphere centre).
 fn pads_code<const K: usize>(
     hand: &Hand,
     ws: &crate::Workspace,
     code: CodeFn,
+    anchors: bool,
 ) -> Result<[f64; K], HftsError> {
     if hand.grasp.len() != 3 {
         return Err(HftsError::Hand(format!(
@@ -84,9 +97,11 @@ fn pads_code<const K: usize>(
     let mut pts = [Vector3::zeros(); 3];
     let mut ns = [Vector3::zeros(); 3];
     for (k, &t) in hand.grasp.iter().enumerate() {
-        let tp = hand.tip(t, ws);
-        pts[k] = tp.position;
-        ns[k] = tp.normal;
+        let tip = &hand.tips[t];
+        let pose = &ws.links[tip.link];
+        let p = if anchors { tip.anchor() } else { tip.point };
+        pts[k] = (pose * p).coords;
+        ns[k] = pose.rotation * tip.normal;
     }
     let mut c = [0.0; K];
     code(&pts, &ns, &mut c)?;
@@ -96,8 +111,9 @@ fn pads_code<const K: usize>(
 /// Weight of a round fingertip's normal components in the oriented code. Inside its cap a
 /// normal the pad does not face costs the realisation nothing (the contact rolls), so the table
 /// is asked for the sphere centres' triangle at full weight and the normals at less. Measured,
-/// not derived: the matrix's three rolling rows at full size (the hands' table seeds, one seed
-/// set; `cargo xtask reproduce-paper --only matrix`), cells with an accepted grasp of 19 for our
+/// not derived: the matrix's three rolling rows at full size, run alone (`cargo xtask
+/// reproduce-paper --only matrix` with the other rows of `fixtures/experiments/matrix.ron`
+/// replaced by absent URDFs, so the tables keep their seeds), cells with an accepted grasp of 19 for our
 /// Allegro / the third-party Allegro / the Shadow and their median first grasp (one core):
 /// weight 1: 17 / 18 / 19 (the tennis ball missed by both Allegros: its grasps' residuals sit at
 /// the 0.4 bound), 98 / 76 / 465 ms; 0.75: 18 / 19 / 19, 105 / 114 / 541 ms; 0.5: 18 / 19 / 18,
@@ -205,7 +221,7 @@ impl std::str::FromStr for CodeKind {
 /// The oriented code ([`hfts::hand::oriented_code_into`]) of three contacts: their pads
 /// (positions, inward normals). Errors: not three contacts, a non-finite one.
 pub fn oriented_code_of_targets(targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
-    targets_code(targets, oriented_code_into)
+    targets_code(targets, oriented_code_into, None)
 }
 
 /// The oriented code of `hand`'s three grasp fingertips at the forward kinematics in `ws`: what
@@ -216,25 +232,7 @@ pub fn oriented_code_of_pads(
     hand: &Hand,
     ws: &crate::Workspace,
 ) -> Result<[f64; K_ORIENTED], HftsError> {
-    if hand.grasp.len() != 3 {
-        return Err(HftsError::Hand(format!(
-            "{} grasp fingertips; the code is for three",
-            hand.grasp.len()
-        )));
-    }
-    let mut pts = [Vector3::zeros(); 3];
-    let mut ns = [Vector3::zeros(); 3];
-    for (k, &t) in hand.grasp.iter().enumerate() {
-        let tip = &hand.tips[t];
-        let pose = &ws.links[tip.link];
-        pts[k] = match &tip.roll {
-            Some(r) => (pose * r.centre).coords,
-            None => (pose * tip.point).coords,
-        };
-        ns[k] = pose.rotation * tip.normal;
-    }
-    let mut c = [0.0; K_ORIENTED];
-    oriented_code_into(&pts, &ns, &mut c)?;
+    let mut c = pads_code(hand, ws, oriented_code_into, true)?;
     weigh_rolling(hand, &mut c);
     Ok(c)
 }
@@ -539,25 +537,7 @@ impl TableHand {
     /// touching the contact (the contact moved its radius out along the outward normal) and its
     /// normal's components weighted by [`ROLL_WEIGHT`], as [`oriented_code_of_pads`] stores them.
     pub fn oriented_code(&self, targets: &[Target]) -> Result<[f64; K_ORIENTED], HftsError> {
-        if !self.hand.rolls() {
-            return oriented_code_of_targets(targets);
-        }
-        if targets.len() != 3 || self.hand.grasp.len() != 3 {
-            return Err(HftsError::Hand(format!(
-                "{} contacts for a 3-fingertip grasp",
-                targets.len()
-            )));
-        }
-        let mut pts = [Vector3::zeros(); 3];
-        let mut ns = [Vector3::zeros(); 3];
-        hfts::hand::pads_of(targets, &mut pts, &mut ns)?;
-        for (k, &t) in self.hand.grasp.iter().enumerate() {
-            if let Some(r) = &self.hand.tips[t].roll {
-                pts[k] += targets[k].normal * r.radius;
-            }
-        }
-        let mut c = [0.0; K_ORIENTED];
-        oriented_code_into(&pts, &ns, &mut c)?;
+        let mut c = targets_code(targets, oriented_code_into, Some(&self.hand))?;
         weigh_rolling(&self.hand, &mut c);
         Ok(c)
     }
