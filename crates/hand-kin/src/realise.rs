@@ -66,6 +66,18 @@ use serde::{Deserialize, Serialize};
 mod closing;
 pub use closing::Closed;
 
+
+/// A link sample is asked its exact signed distance (a BVH projection onto the mesh, about
+/// 1.4 µs) only where the local distance (the lattice of the nearest samples' tangent planes)
+/// puts it less than this outside the surface; the others count as outside. Measured on 15
+/// accepted or nearly accepted Allegro grasps of six scans (mustard, soup can, banana, mug,
+/// sugar box, bunny; `examples/realise_time.rs`): the local distance was within 0.32 mm of the
+/// exact one wherever the exact one was under 3 mm, no sample the exact distance put inside had a
+/// local value above 0.03 mm, and the samples above 2 mm (70 % of the 5 mm band used before, none
+/// of them inside) cost two thirds of the acceptance test. 1.5 mm keeps a margin of 4–5 times
+/// the largest error seen, and equals the acceptance test's link sampling.
+pub(crate) const EXACT_BELOW: f64 = 0.0015;
+
 /// Most stages an approach may take ([`RealiseParams::approach_steps`]).
 pub const MAX_APPROACH_STEPS: usize = 64;
 
@@ -1099,8 +1111,8 @@ impl Realiser {
 
     /// The deepest penetration of a body link and of a grasp fingertip's own link at `pose`
     /// (after `forward` into `ws`): link samples against the object's signed distance (exact
-    /// with a mesh; evaluated where the local distance says the sample is within 5 mm of the
-    /// surface), then object samples inside the link shapes.
+    /// with a mesh; evaluated where the local distance says the sample is less than
+    /// [`EXACT_BELOW`] outside the surface), then object samples inside the link shapes.
     pub(crate) fn penetration(
         &self,
         collision: &CollisionModel,
@@ -1127,7 +1139,7 @@ impl Realiser {
                 for pl in pts {
                     let pw = (lwp * Point3::from(*pl)).coords;
                     let dl = object.local_value(&pw);
-                    if dl > 0.005 {
+                    if dl > EXACT_BELOW {
                         continue;
                     }
                     let (d, _, _) = object.distance(&pw);
