@@ -380,7 +380,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          residual bound {}; unstable proposals scored by minus their wrench hull's distance from the origin and \
          each round ending with its best plannable state, as `grasp plan` without `--paper-search`), µ = 0.5, `starts` realisation starts (the table's answer, then the \
          best by start cost of `screen` stored configurations; each realisation approaching its contacts from \
-         15 mm out), acceptance on \
+         15 mm out, and polished with a tenth of the pad-normal weight when a pad ends 2–10 mm off), acceptance on \
          the true mesh (pads within 2 mm of their contacts and of the surface, realised contacts force-closed at \
          µ = 0.5, no link but the grasp fingertips' deeper than 1 mm, fingertip links at most 3 mm, no \
          self-collision) — until one grasp is accepted or the budget is spent, once per run with its own seed. \

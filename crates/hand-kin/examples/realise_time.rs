@@ -33,7 +33,10 @@ fn main() {
     .expect("space");
     let g = FingertipHierarchy::build(&space, &HierarchyParams::default()).expect("graph");
     let mut pl = Planner::new(&space, &g, &th, &object, PlannerParams::default()).expect("pl");
-    let seed: u64 = std::env::var("SEED").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+    let seed: u64 = std::env::var("SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let o = pl.plan(&mut rng).expect("plan");
     let targets: Vec<_> = o

@@ -29,6 +29,14 @@
 //! surface sample, which deep inside can point through the object; hovering, they start
 //! shallower.
 //!
+//! **Polish.** When the last stage leaves some pad off its contact by more than acceptance's
+//! `max_pad_error` but by at most `polish_within` (10 mm), one more stage runs on the contacts
+//! with the normal weight cut to `polish_normal_weight` (a tenth): where no configuration near
+//! the start matches both the contacts and their normals, the normal term holds the pads a few
+//! millimetres off, while acceptance asks the pads to be on their contacts and judges their
+//! tilt only through force closure at the realised contacts and the fingertip-link depth.
+//! Realisations already within the tolerance are not touched.
+//!
 //! Joint limits are bounds: every step is projected onto them. The object enters through
 //! [`ObjectModel::local_distance`] (a tangent-plane distance to the nearest of dense surface
 //! samples; gradients are the sample normals). The start is the table's configuration with the
@@ -65,7 +73,6 @@ use serde::{Deserialize, Serialize};
 
 mod closing;
 pub use closing::Closed;
-
 
 /// A link sample is asked its exact signed distance (a BVH projection onto the mesh, about
 /// 1.4 µs) only where the local distance (the lattice of the nearest samples' tangent planes)
@@ -111,6 +118,14 @@ pub struct RealiseParams {
     /// Levenberg–Marquardt iterations at most in each stage off the surface (the last stage has
     /// `iterations`).
     pub approach_iterations: usize,
+    /// Polish: when the last stage leaves a pad off its contact by more than the acceptance
+    /// tolerance but by at most this much, one more stage runs with the pad-normal weight cut
+    /// to `polish_normal_weight`: acceptance asks the pads to be on their contacts and leaves
+    /// their tilt to the force-closure and fingertip-link tests, so a pad the normal term holds
+    /// a few millimetres off gets its position first. 0 disables it.
+    pub polish_within: f64,
+    /// Polish: the pad-normal weight of that stage (metres per unit of normal difference).
+    pub polish_normal_weight: f64,
     /// Closing execution ([`Realiser::close`], C §4.4): one increment of a finger's own joints
     /// (norm of the joint motion, radians for revolute joints).
     pub close_step: f64,
@@ -137,6 +152,12 @@ impl Default for RealiseParams {
             // Capped at 10 the hover stages cost less, but the widened quick matrix found 103
             // cells instead of 105 (the Shadow 3 of 19 instead of 5).
             approach_iterations: 30,
+            // `grasp plan` on the 15 scans of ../shared/fixtures/objects × seeds 1–2, 10 s
+            // budget (2026-12-24): runs with an accepted grasp, without → with the polish: the
+            // Shadow 14 → 24 of 30 (median first 2.3 → 1.6 s), the Robotiq 3F 24 → 25, our
+            // Allegro 26 → 26 (median first 109 → 94 ms).
+            polish_within: 0.01,
+            polish_normal_weight: 0.002,
             close_step: 0.01,
             close_touch: 0.0005,
         }
@@ -154,6 +175,8 @@ impl RealiseParams {
             ("tip_allowance", self.tip_allowance),
             ("regularisation", self.regularisation),
             ("approach", self.approach),
+            ("polish_within", self.polish_within),
+            ("polish_normal_weight", self.polish_normal_weight),
         ];
         for (name, v) in nonneg {
             if !(v.is_finite() && v >= 0.0) {
@@ -285,7 +308,7 @@ pub struct Realised {
     pub normal_errors: Vec<f64>,
     /// Fingertip (pad) positions, object frame.
     pub fingertips: Vec<Vector3>,
-    /// Final value of the objective.
+    /// Final value of the objective (the polish stage's, with its normal weight, when it ran).
     pub cost: f64,
     /// Levenberg–Marquardt iterations run.
     pub iterations: usize,
@@ -606,7 +629,7 @@ impl Realiser {
         hand: &Hand,
         object: &ObjectModel,
         targets: &[Target],
-        offset: f64,
+        (offset, normal_weight): (f64, f64),
         q0: &[f64],
         q: &[f64],
         pose: &Isometry3<f64>,
@@ -665,8 +688,8 @@ impl Realiser {
             }
             if !pad.rolling {
                 for g in &axes {
-                    let r = p.normal_weight * (nw - goal_n).dot(g);
-                    let gw = g * p.normal_weight;
+                    let r = normal_weight * (nw - goal_n).dot(g);
+                    let gw = g * normal_weight;
                     emit(&mut cost, &mut normal, r, &|row| {
                         self.normal_row(hand, ws, pose, t, &n_h, &gw, row)
                     });
@@ -747,7 +770,7 @@ impl Realiser {
         hand: &Hand,
         object: &ObjectModel,
         targets: &[Target],
-        offset: f64,
+        stage: (f64, f64),
         q0: &[f64],
         centre: &Vector3,
         q: &mut Vec<f64>,
@@ -762,7 +785,7 @@ impl Realiser {
             hand,
             object,
             targets,
-            offset,
+            stage,
             q0,
             q,
             pose,
@@ -812,7 +835,7 @@ impl Realiser {
                     hand,
                     object,
                     targets,
-                    offset,
+                    stage,
                     q0,
                     &qt,
                     &pt,
@@ -951,7 +974,17 @@ impl Realiser {
             // it is known not to be.
             let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0);
             let c = self.objective(
-                hand, object, targets, offset, &qq, &qq, &pose, centre, ws, None, bound,
+                hand,
+                object,
+                targets,
+                (offset, self.params.normal_weight),
+                &qq,
+                &qq,
+                &pose,
+                centre,
+                ws,
+                None,
+                bound,
             );
             if best.as_ref().is_none_or(|(b, _, _)| c < *b) {
                 best = Some((c, qq, pose));
@@ -1030,25 +1063,58 @@ impl Realiser {
                 self.params.iterations
             };
             let (c, it) = self.descend(
-                hand, object, &stage, offset, &q0, &centre, &mut q, &mut pose, &mut ws, budget,
+                hand,
+                object,
+                &stage,
+                (offset, self.params.normal_weight),
+                &q0,
+                &centre,
+                &mut q,
+                &mut pose,
+                &mut ws,
+                budget,
             );
             cost = c;
             iterations += it;
         }
         // The pads facing the contacts (a round fingertip's contact rolls; the objective's).
-        let pads: Vec<crate::TipPose> = hand
-            .grasp
-            .iter()
-            .zip(targets)
-            .map(|(&t, tg)| hand.tip_toward(t, &ws, &(pose.rotation.inverse() * -tg.normal)))
-            .collect();
-        let fingertips: Vec<Vector3> = pads
-            .iter()
-            .map(|p| (pose * Point3::from(p.position)).coords)
-            .collect();
-        let normals: Vec<Vector3> = pads.iter().map(|p| pose.rotation * p.normal).collect();
-        let (position_errors, normal_errors) =
+        let pads_at = |ws: &Workspace, pose: &Isometry3<f64>| -> (Vec<Vector3>, Vec<Vector3>) {
+            hand.grasp
+                .iter()
+                .zip(targets)
+                .map(|(&t, tg)| {
+                    let p = hand.tip_toward(t, ws, &(pose.rotation.inverse() * -tg.normal));
+                    (
+                        (pose * Point3::from(p.position)).coords,
+                        pose.rotation * p.normal,
+                    )
+                })
+                .unzip()
+        };
+        let (mut fingertips, mut normals) = pads_at(&ws, &pose);
+        let (mut position_errors, mut normal_errors) =
             hfts::hand::contact_errors(&fingertips, &normals, targets);
+        let worst = position_errors.iter().fold(0.0f64, |a, &e| a.max(e));
+        let p = &self.params;
+        if worst > self.accept.max_pad_error && worst <= p.polish_within {
+            let (c, it) = self.descend(
+                hand,
+                object,
+                targets,
+                (0.0, p.polish_normal_weight),
+                &q0,
+                &centre,
+                &mut q,
+                &mut pose,
+                &mut ws,
+                p.iterations,
+            );
+            cost = c;
+            iterations += it;
+            (fingertips, normals) = pads_at(&ws, &pose);
+            (position_errors, normal_errors) =
+                hfts::hand::contact_errors(&fingertips, &normals, targets);
+        }
         Ok(Realised {
             q,
             pose,

@@ -1,0 +1,98 @@
+//! The realisation's polish stage (`RealiseParams::polish_within`): pads that the normal term
+//! holds a few millimetres off their contacts are brought onto them.
+
+use hand_kin::Hand;
+use hand_kin::collision::CollisionModel;
+use hand_kin::reach::{TableHand, TableParams};
+use hand_kin::realise::{AcceptParams, RealiseParams, Realised, Realiser};
+use hfts::hand::Target;
+use nalgebra::{Isometry3, Rotation3, Unit, Vector3};
+use std::path::Path;
+
+mod common;
+use common::discs;
+
+fn allegro() -> Hand {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
+    Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap()
+}
+
+/// The fixed pads of configuration `q` (moved by `iso`), their contact normals turned `tilt`
+/// about a different tip-frame axis per fingertip: no configuration near `q` matches both the
+/// positions and the normals.
+fn tilted_targets(h: &Hand, q: &[f64], iso: &Isometry3<f64>, tilt: f64) -> Vec<Target> {
+    let mut ws = h.workspace();
+    h.forward(q, &mut ws).unwrap();
+    let axes = [Vector3::y(), Vector3::z(), -Vector3::y()];
+    h.grasp()
+        .iter()
+        .zip(axes)
+        .map(|(&t, a)| {
+            let tip = &h.tips()[t];
+            let n = Rotation3::from_axis_angle(&Unit::new_normalize(a), tilt) * tip.normal;
+            let link = ws.links[tip.link];
+            Target {
+                position: (iso * (link * nalgebra::Point3::from(tip.point))).coords,
+                normal: -(iso.rotation * (link.rotation * n)),
+            }
+        })
+        .collect()
+}
+
+fn worst(r: &Realised) -> f64 {
+    r.position_errors.iter().fold(0.0, |a, &e| a.max(e))
+}
+
+#[test]
+fn polish_brings_pads_held_off_by_the_normal_term_onto_their_contacts() {
+    let h = allegro();
+    let table = TableHand::build(
+        allegro(),
+        &TableParams {
+            samples: 3_000,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let cm = CollisionModel::new(h.kin()).unwrap();
+    let with = RealiseParams::default();
+    assert!(with.polish_within > AcceptParams::default().max_pad_error);
+    let without = RealiseParams {
+        polish_within: 0.0,
+        ..with
+    };
+    let r_with = Realiser::new(&h, &cm, with, AcceptParams::default()).unwrap();
+    let r_without = Realiser::new(&h, &cm, without, AcceptParams::default()).unwrap();
+    let iso = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.5, 0.1, -0.4));
+    let tol = AcceptParams::default().max_pad_error;
+    let mut polished = 0;
+    for i in [2, 40, 300, 1000, 2000] {
+        let (_, q, _) = table.table().entry(i).unwrap();
+        let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+        for tilt in [20f64, 35.0, 50.0] {
+            let t = tilted_targets(&h, &q, &iso, tilt.to_radians());
+            let object = discs(&t);
+            let a = r_without.realise(&h, &object, &t, &q).unwrap();
+            let b = r_with.realise(&h, &object, &t, &q).unwrap();
+            let case = format!(
+                "entry {i}, tilt {tilt}°: without {:.2} mm ({} it), with {:.2} mm ({} it)",
+                worst(&a) * 1e3,
+                a.iterations,
+                worst(&b) * 1e3,
+                b.iterations
+            );
+            if worst(&a) <= tol {
+                // Within the tolerance already: the polish does not run.
+                assert_eq!(a.q, b.q, "{case}");
+                assert_eq!(a.position_errors, b.position_errors, "{case}");
+            } else {
+                assert!(worst(&a) <= with.polish_within, "{case}");
+                assert!(worst(&b) <= tol, "{case}");
+                assert!(b.iterations > a.iterations, "{case}");
+                polished += 1;
+            }
+        }
+    }
+    // The normal term held pads off on several of these (20–50° tilts): 2.7–7.4 mm.
+    assert!(polished >= 2, "{polished}");
+}
