@@ -1012,7 +1012,8 @@ fn e_fig13(
     let mut gait_rows = Vec::new();
     let mut picture = None;
     // The same table queried with the oriented code (`grasp plan`'s default), for one column.
-    let oriented = hand.clone().with_code(CodeKind::Oriented)?;
+    // With the toolkit's realisation (the polish stage) too, as `grasp plan`.
+    let oriented = hand.clone().with_code(CodeKind::Oriented)?.with_polish();
     let params = PlannerParams {
         max_rounds: cfg.max_rounds,
         max_residual: cfg.e_max_residual,
@@ -1256,7 +1257,7 @@ fn e_fig13(
             "success",
             "success with R ≤ 0.15 (grasp plan's bound with D Eq. 1)",
             "… and clear of the true mesh",
-            "success · median ms with grasp plan's defaults (oriented code, α = 0.2, R ≤ 0.4, closure gap, best kept)",
+            "success · median ms with grasp plan's defaults (oriented code, α = 0.2, R ≤ 0.4, closure gap, best kept, polish)",
             "median θ ×10⁻² (planned)",
             "median Qµ ×10⁻² (realised)",
             FAILED,

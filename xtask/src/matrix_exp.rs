@@ -207,6 +207,7 @@ fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Opti
     let build_s = t.elapsed().as_secs_f64();
     let th = th
         .with_alternatives(cfg.starts)
+        .with_polish()
         .with_screening(cfg.screen)
         .with_accept_params(AcceptParams::default())?
         .with_code(cfg.code)?;

@@ -119,7 +119,8 @@ pub fn run(a: BatchArgs) -> Result<ExitCode> {
             ..Default::default()
         },
     )?
-    .with_code(code)?;
+    .with_code(code)?
+    .with_polish();
     let pb = indicatif::ProgressBar::new(mine.len() as u64).with_style(
         indicatif::ProgressStyle::with_template(
             "grasp batch: {bar:40} {pos}/{len} objects ({eta}) {msg}",

@@ -118,6 +118,11 @@ pub struct PlanArgs {
     /// round ends with the best plannable grasp it visited on the units' level.
     #[arg(long = "paper-search")]
     paper_search: bool,
+    /// Papers C and E's realisation: no polish stage. By default a realisation that leaves a pad
+    /// 2–10 mm off its contact gets one more stage with a tenth of the pad-normal weight
+    /// (`hand_kin::realise::RealiseParams::extended`).
+    #[arg(long = "no-polish")]
+    no_polish: bool,
     /// Write the object and the first accepted grasp's hand (the first attempt when none was
     /// accepted): `.glb` as binary glTF 2.0 (the object mesh, each link's collision meshes as a
     /// named node, contact spheres), any other name as a coloured PLY point set.
@@ -266,6 +271,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
                 accept,
             )?
             .with_code(code)?;
+            let th = if a.no_polish { th } else { th.with_polish() };
             if a.close {
                 plan_with(&a, &hand_kin::reach::Closing(&th), th.hand(), &input)
             } else {

@@ -819,6 +819,7 @@ impl HandPlanner {
                     }
                 };
                 th.with_alternatives(starts)
+                    .with_polish()
                     .with_screening(screen)
                     .with_accept_params(hand_kin::realise::AcceptParams {
                         mu,

@@ -29,8 +29,9 @@
 //! surface sample, which deep inside can point through the object; hovering, they start
 //! shallower.
 //!
-//! **Polish.** When the last stage leaves some pad off its contact by more than acceptance's
-//! `max_pad_error` but by at most `polish_within` (10 mm), one more stage runs on the contacts
+//! **Polish** (the toolkit's extension, off by default, on with [`RealiseParams::extended`] as in
+//! `grasp plan` and the success matrix). When the last stage leaves some pad off its contact by
+//! more than acceptance's `max_pad_error` but by at most `polish_within` (10 mm), one more stage runs on the contacts
 //! with the normal weight cut to `polish_normal_weight` (a tenth): where no configuration near
 //! the start matches both the contacts and their normals, the normal term holds the pads a few
 //! millimetres off, while acceptance asks the pads to be on their contacts and judges their
@@ -152,11 +153,9 @@ impl Default for RealiseParams {
             // Capped at 10 the hover stages cost less, but the widened quick matrix found 103
             // cells instead of 105 (the Shadow 3 of 19 instead of 5).
             approach_iterations: 30,
-            // `grasp plan` on the 15 scans of ../shared/fixtures/objects × seeds 1–2, 10 s
-            // budget (2026-12-24): runs with an accepted grasp, without → with the polish: the
-            // Shadow 14 → 24 of 30 (median first 2.3 → 1.6 s), the Robotiq 3F 24 → 25, our
-            // Allegro 26 → 26 (median first 109 → 94 ms).
-            polish_within: 0.01,
+            // Off: the realisation of papers C and E (their D/E experiments learn from and
+            // adapt the grasps it gives); [`RealiseParams::extended`] turns it on.
+            polish_within: 0.0,
             polish_normal_weight: 0.002,
             close_step: 0.01,
             close_touch: 0.0005,
@@ -165,6 +164,19 @@ impl Default for RealiseParams {
 }
 
 impl RealiseParams {
+    /// The toolkit's realisation (`grasp plan`'s, the success matrix's): these parameters with
+    /// the polish stage on for pads ending up to 10 mm off ([`Self::polish_within`]). Measured
+    /// with `grasp plan` on the 15 scans of `../shared/fixtures/objects` × seeds 1–2, 10 s budget
+    /// (2026-12-24), runs with an accepted grasp without → with it: the Shadow 14 → 24 of 30
+    /// (median first 2.3 → 1.6 s), the Robotiq 3F 24 → 25, our Allegro 26 → 26 (median first
+    /// 109 → 94 ms).
+    pub fn extended(self) -> Self {
+        Self {
+            polish_within: 0.01,
+            ..self
+        }
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), HandError> {
         let nonneg = [
@@ -559,6 +571,19 @@ impl Realiser {
     pub fn set_accept_params(&mut self, accept: AcceptParams) -> Result<(), HandError> {
         accept.validate()?;
         self.accept = accept;
+        Ok(())
+    }
+
+    /// Sets the polish stage ([`RealiseParams::polish_within`], `polish_normal_weight`); the
+    /// other parameters stay (the link samples depend on them).
+    pub fn set_polish(&mut self, within: f64, normal_weight: f64) -> Result<(), HandError> {
+        let params = RealiseParams {
+            polish_within: within,
+            polish_normal_weight: normal_weight,
+            ..self.params
+        };
+        params.validate()?;
+        self.params = params;
         Ok(())
     }
 

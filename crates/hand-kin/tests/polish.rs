@@ -55,12 +55,20 @@ fn polish_brings_pads_held_off_by_the_normal_term_onto_their_contacts() {
     )
     .unwrap();
     let cm = CollisionModel::new(h.kin()).unwrap();
-    let with = RealiseParams::default();
+    // Off by default (papers C and E's realisation), on in the toolkit's.
+    assert_eq!(RealiseParams::default().polish_within, 0.0);
+    let with = RealiseParams::default().extended();
     assert!(with.polish_within > AcceptParams::default().max_pad_error);
-    let without = RealiseParams {
-        polish_within: 0.0,
-        ..with
-    };
+    assert_eq!(
+        table
+            .clone()
+            .with_polish()
+            .realiser()
+            .params()
+            .polish_within,
+        with.polish_within
+    );
+    let without = RealiseParams::default();
     let r_with = Realiser::new(&h, &cm, with, AcceptParams::default()).unwrap();
     let r_without = Realiser::new(&h, &cm, without, AcceptParams::default()).unwrap();
     let iso = Isometry3::new(Vector3::new(0.3, -0.1, 0.2), Vector3::new(0.5, 0.1, -0.4));

@@ -917,6 +917,18 @@ impl TableHand {
         &self.realiser
     }
 
+    /// The toolkit's realisation ([`RealiseParams::extended`]: the polish stage on), as
+    /// `grasp plan` and the success matrix use it; the default is papers C and E's.
+    ///
+    /// [`RealiseParams::extended`]: crate::realise::RealiseParams::extended
+    pub fn with_polish(mut self) -> Self {
+        let p = self.realiser.params().extended();
+        self.realiser
+            .set_polish(p.polish_within, p.polish_normal_weight)
+            .expect("the extended polish parameters are valid");
+        self
+    }
+
     /// Sets the acceptance parameters (e.g. the planner's µ).
     pub fn with_accept_params(mut self, accept: AcceptParams) -> Result<Self, HandError> {
         self.realiser.set_accept_params(accept)?;
