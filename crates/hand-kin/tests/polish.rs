@@ -104,3 +104,26 @@ fn polish_brings_pads_held_off_by_the_normal_term_onto_their_contacts() {
     // The normal term held pads off on several of these (20–50° tilts): 2.7–7.4 mm.
     assert!(polished >= 2, "{polished}");
 }
+
+#[test]
+fn bad_polish_parameters_are_typed_errors() {
+    for (within, weight) in [
+        (-0.001, 0.002),
+        (f64::NAN, 0.002),
+        (0.01, -1.0),
+        (0.01, f64::INFINITY),
+    ] {
+        let p = RealiseParams {
+            polish_within: within,
+            polish_normal_weight: weight,
+            ..RealiseParams::default()
+        };
+        assert!(p.validate().is_err(), "{within} {weight}");
+        let h = allegro();
+        let cm = CollisionModel::new(h.kin()).unwrap();
+        let mut r =
+            Realiser::new(&h, &cm, RealiseParams::default(), AcceptParams::default()).unwrap();
+        assert!(r.set_polish(within, weight).is_err(), "{within} {weight}");
+        assert_eq!(r.params().polish_within, 0.0);
+    }
+}
