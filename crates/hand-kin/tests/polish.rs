@@ -5,38 +5,15 @@ use hand_kin::Hand;
 use hand_kin::collision::CollisionModel;
 use hand_kin::reach::{TableHand, TableParams};
 use hand_kin::realise::{AcceptParams, RealiseParams, Realised, Realiser};
-use hfts::hand::Target;
-use nalgebra::{Isometry3, Rotation3, Unit, Vector3};
+use nalgebra::{Isometry3, Vector3};
 use std::path::Path;
 
 mod common;
-use common::discs;
+use common::{discs, tilted_targets};
 
 fn allegro() -> Hand {
     let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro");
     Hand::load(&d.join("allegro_right.urdf"), &d.join("allegro_right.ron")).unwrap()
-}
-
-/// The fixed pads of configuration `q` (moved by `iso`), their contact normals turned `tilt`
-/// about a different tip-frame axis per fingertip: no configuration near `q` matches both the
-/// positions and the normals.
-fn tilted_targets(h: &Hand, q: &[f64], iso: &Isometry3<f64>, tilt: f64) -> Vec<Target> {
-    let mut ws = h.workspace();
-    h.forward(q, &mut ws).unwrap();
-    let axes = [Vector3::y(), Vector3::z(), -Vector3::y()];
-    h.grasp()
-        .iter()
-        .zip(axes)
-        .map(|(&t, a)| {
-            let tip = &h.tips()[t];
-            let n = Rotation3::from_axis_angle(&Unit::new_normalize(a), tilt) * tip.normal;
-            let link = ws.links[tip.link];
-            Target {
-                position: (iso * (link * nalgebra::Point3::from(tip.point))).coords,
-                normal: -(iso.rotation * (link.rotation * n)),
-            }
-        })
-        .collect()
 }
 
 fn worst(r: &Realised) -> f64 {

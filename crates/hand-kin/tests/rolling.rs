@@ -3,12 +3,12 @@
 
 use hand_kin::reach::{CodeKind, TableHand, TableParams};
 use hand_kin::{Hand, HandError};
-use hfts::hand::{HandModel, Target};
-use nalgebra::{Isometry3, Point3, Rotation3, Unit, Vector3};
+use hfts::hand::HandModel;
+use nalgebra::{Isometry3, Point3, Vector3};
 use std::path::Path;
 
 mod common;
-use common::discs;
+use common::{discs, tilted_targets};
 
 fn dir() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/hands/allegro")
@@ -102,29 +102,6 @@ fn a_bad_cap_is_a_description_error() {
     std::fs::remove_dir_all(&tmp).ok();
 }
 
-/// Targets touched by the grasp fingertips of configuration `q` (moved by `iso`), each pad
-/// turned `tilt` off its nominal normal about the axis `axes[k]` of the tip frame: for a round
-/// fingertip the sphere's point facing that way, with the inward normal along it.
-fn rolled_targets(h: &Hand, q: &[f64], iso: &Isometry3<f64>, tilt: f64) -> Vec<Target> {
-    let mut ws = h.workspace();
-    h.forward(q, &mut ws).unwrap();
-    let axes = [Vector3::y(), Vector3::z(), -Vector3::y()];
-    h.grasp()
-        .iter()
-        .zip(axes)
-        .map(|(&t, a)| {
-            let tip = &h.tips()[t];
-            let d = Rotation3::from_axis_angle(&Unit::new_normalize(a), tilt) * tip.normal;
-            let pad = tip.pad_toward(&d);
-            let link = ws.links[tip.link];
-            Target {
-                position: (iso * (link * pad.point)).coords,
-                normal: -(iso.rotation * (link.rotation * pad.normal)),
-            }
-        })
-        .collect()
-}
-
 #[test]
 fn rolling_contacts_are_indexed_by_centres_and_realised_where_fixed_pads_miss() {
     let params = TableParams {
@@ -146,12 +123,12 @@ fn rolling_contacts_are_indexed_by_centres_and_realised_where_fixed_pads_miss() 
         let (_, q, _) = rolling.table().entry(i).unwrap();
         let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
         // Untilted, the contacts are the fixed pads: both indices answer them exactly.
-        let t0 = rolled_targets(rolling.hand(), &q, &iso, 0.0);
+        let t0 = tilted_targets(rolling.hand(), &q, &iso, 0.0);
         assert!(rolling.reachability(&t0).unwrap().residual < 1e-5);
         assert!(fixed.reachability(&t0).unwrap().residual < 1e-5);
         // Tilted 35°: the sphere centres stay where the stored ones are, so the rolling code's
         // distances are the stored ones.
-        let t = rolled_targets(rolling.hand(), &q, &iso, 35f64.to_radians());
+        let t = tilted_targets(rolling.hand(), &q, &iso, 35f64.to_radians());
         let cr = rolling.oriented_code(&t).unwrap();
         let mut ws = rolling.hand().workspace();
         rolling.hand().forward(&q, &mut ws).unwrap();
