@@ -51,13 +51,7 @@ fn cap_off_surface(
 ) -> Option<f64> {
     let r = tip.roll?;
     let n = tip.normal;
-    let helper = if n.x.abs() < 0.9 {
-        nalgebra::Vector3::x()
-    } else {
-        nalgebra::Vector3::y()
-    };
-    let u = n.cross(&helper).normalize();
-    let v = n.cross(&u);
+    let (u, v) = grasp_wrench::tangent_basis(&n);
     let mut worst = col.surface_distance(tip.link, &tip.point)?;
     for k in 0..8 {
         let phi = k as f64 * std::f64::consts::TAU / 8.0;

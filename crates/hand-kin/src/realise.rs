@@ -31,8 +31,9 @@
 //!
 //! **Polish** (the toolkit's extension, off by default, on with [`RealiseParams::extended`] as in
 //! `grasp plan` and the success matrix). When the last stage leaves some pad off its contact by
-//! more than acceptance's `max_pad_error` but by at most `polish_within` (10 mm), one more stage runs on the contacts
-//! with the normal weight cut to `polish_normal_weight` (a tenth): where no configuration near
+//! more than acceptance's `max_pad_error` but by at most `polish_within` (10 mm), one more stage
+//! runs on the contacts with the normal weight cut to `polish_normal_weight` (0.002, a tenth of
+//! the default `normal_weight`): where no configuration near
 //! the start matches both the contacts and their normals, the normal term holds the pads a few
 //! millimetres off, while acceptance asks the pads to be on their contacts and judges their
 //! tilt only through force closure at the realised contacts and the fingertip-link depth.

@@ -61,7 +61,13 @@ fn targets_code<const K: usize>(
     code: CodeFn,
     anchors: Option<&Hand>,
 ) -> Result<[f64; K], HftsError> {
-    if targets.len() != 3 || anchors.is_some_and(|h| h.grasp.len() != 3) {
+    if let Some(h) = anchors.filter(|h| h.grasp.len() != 3) {
+        return Err(HftsError::Hand(format!(
+            "{} grasp fingertips; the code is for three",
+            h.grasp.len()
+        )));
+    }
+    if targets.len() != 3 {
         return Err(HftsError::Hand(format!(
             "{} contacts for a 3-fingertip grasp",
             targets.len()
