@@ -106,7 +106,8 @@ pub struct PlanArgs {
     /// batches) continue until this many are accepted or the budget is spent.
     #[arg(long, default_value_t = 1)]
     grasps: usize,
-    /// Time budget for planning, milliseconds (table and object preparation not included).
+    /// Time budget for planning, milliseconds (table and object preparation not included). No
+    /// attempt starts once it is spent; the attempts running then finish (one per thread).
     #[arg(long = "budget-ms", default_value_t = 30_000)]
     budget_ms: u64,
     /// Also print rejected attempts, each with its reason.

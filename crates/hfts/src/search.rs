@@ -5,7 +5,10 @@
 //!
 //! Determinism: attempt `k` always draws from stream `(seed, k)` and batches have a fixed size,
 //! so the attempts made are the same whatever the thread count; the budget decides only how
-//! many batches run (set `max_attempts` and an ample budget for a machine-independent result).
+//! many attempts start (set `max_attempts` and an ample budget for a machine-independent result).
+//! An attempt that starts within the budget runs to its end, one that would start after it is
+//! not started, and the outcome is always a prefix `0..K` of the attempts: a search overruns its
+//! budget by at most the attempts running when it is spent (one per thread), not by a batch.
 
 use crate::hand::HandModel;
 use crate::planner::{PlanOutcome, Planner, PlannerParams};
@@ -23,7 +26,8 @@ use std::time::{Duration, Instant};
 pub struct SearchParams {
     /// Accepted grasps wanted (≥ 1).
     pub wanted: usize,
-    /// Wall-time budget of planning; a batch that starts within it runs to its end.
+    /// Wall-time budget of planning: no attempt starts after it (the first always runs), and an
+    /// attempt that started within it runs to its end.
     pub budget: Duration,
     /// Attempts at most (`None`: as many as the budget allows).
     pub max_attempts: Option<usize>,
@@ -136,7 +140,8 @@ where
         elapsed: Duration::ZERO,
     };
     let mut next = 0usize;
-    while out.accepted < search.wanted && next < cap && t0.elapsed() < search.budget {
+    while out.accepted < search.wanted && next < cap && (next == 0 || t0.elapsed() < search.budget)
+    {
         let end = next.saturating_add(batch).min(cap);
         // With `stop_at_wanted`: each finished attempt's verdict (by offset in the batch), and
         // the batch offset past which nothing is needed any more.
@@ -147,6 +152,11 @@ where
             .into_par_iter()
             .map(|k| {
                 if search.stop_at_wanted && k - next > cut.load(Ordering::Acquire) {
+                    return None;
+                }
+                // The budget is spent: this attempt is not started, and nothing after it is
+                // reported (the outcome stays a prefix of the attempts).
+                if k > 0 && t0.elapsed() >= search.budget {
                     return None;
                 }
                 let run = || -> Result<Attempt<H::Config>, HftsError> {

@@ -932,6 +932,32 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
     )
     .unwrap();
     assert_eq!(capped.attempts.len(), 6);
+    // A spent budget starts no further attempt, even inside a batch: the first always runs,
+    // nothing else does when the budget is gone before any other starts.
+    for threads in [1, 2] {
+        let spent = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                search(
+                    &s,
+                    &g,
+                    &hand,
+                    &(),
+                    p,
+                    &SearchParams {
+                        wanted: 1000,
+                        budget: Duration::from_nanos(1),
+                        batch: 8,
+                        ..sp
+                    },
+                )
+                .unwrap()
+            });
+        assert_eq!(spent.attempts.len(), 1, "{threads} threads");
+        assert_eq!(spent.attempts[0].index, 0);
+    }
     // Bad requests.
     for bad in [
         SearchParams { wanted: 0, ..sp },
