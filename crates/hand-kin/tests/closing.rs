@@ -98,7 +98,8 @@ fn the_barrett_closes_onto_a_ball_between_its_fingers() {
             closed.gaps[k]
         );
     }
-    assert!(closed.penetration.0.depth <= 1e-3 && closed.penetration.1.depth <= 3e-3);
+    let (pen, tip_pen) = closed.penetration.expect("measured when the contacts hold");
+    assert!(pen.depth <= 1e-3 && tip_pen.depth <= 3e-3);
     // The fingers closed: each inner joint went past where it started.
     let d = |name: &str| h.kin().dof(name).unwrap();
     for f in [
@@ -156,7 +157,18 @@ fn closing_names_what_went_wrong() {
     let inside = sphere(palm, 0.06);
     let closed = r.close(&h, &cm, &inside, &targets, &mid).unwrap();
     assert!(closed.failure.is_some(), "{closed:?}");
-    assert!(closed.penetration.0.depth > 0.01, "{closed:?}");
+    // Penetration is measured only when the contacts pass the earlier checks; when it is, the
+    // palm is deep in the ball.
+    match closed.penetration {
+        Some((pen, _)) => assert!(pen.depth > 0.01, "{closed:?}"),
+        None => assert!(
+            matches!(
+                closed.failure,
+                Some(Failure::OffSurface { .. } | Failure::NotForceClosed { .. })
+            ),
+            "{closed:?}"
+        ),
+    }
     // Bad input.
     assert!(r.close(&h, &cm, &far, &targets[..2], &mid).is_err());
     assert!(r.close(&h, &cm, &far, &targets, &mid[..1]).is_err());

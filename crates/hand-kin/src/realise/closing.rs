@@ -52,8 +52,10 @@ pub struct Closed {
     pub gaps: Vec<f64>,
     /// Qµ at the contacts (0 when a finger does not touch).
     pub q_contacts: f64,
-    /// Deepest body link and fingertip link in the object.
-    pub penetration: (Depth, Depth),
+    /// Deepest body link and fingertip link in the object; measured only when the contacts
+    /// pass the earlier checks (every finger touching, force closure), `None` otherwise (the
+    /// verdict is then known without it, and measuring it is most of a closing's cost).
+    pub penetration: Option<(Depth, Depth)>,
     /// Why the closed hand does not hold the object; `None` when it does.
     pub failure: Option<Failure>,
 }
@@ -320,12 +322,13 @@ impl Realiser {
         } else {
             0.0
         };
-        let (pen, tip_pen) = self.penetration(collision, object, &ws, &pose);
+        let decided = gaps.iter().any(|g| g.abs() > a.max_pad_height) || q_contacts <= 0.0;
+        let penetration = (!decided).then(|| self.penetration(collision, object, &ws, &pose));
         let failure = self.first_failure(
             hand,
             &gaps,
             q_contacts,
-            (pen, tip_pen),
+            penetration.unwrap_or_default(),
             collision.self_collision(&ws),
         );
         Ok(Closed {
@@ -336,7 +339,7 @@ impl Realiser {
             links,
             gaps,
             q_contacts,
-            penetration: (pen, tip_pen),
+            penetration,
             failure,
         })
     }
