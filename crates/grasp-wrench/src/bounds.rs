@@ -88,6 +88,43 @@ impl SupportBounds {
         })
     }
 
+    /// The least support of `w` over the killer directions, the weak facets whose contacts did
+    /// not move and the coordinate directions: an upper bound on `Qµ` of the grasp with
+    /// wrenches `w` and contact identifiers `ids` (directions [`SupportBounds::certifies_at_most`]
+    /// compares with its limit; nothing is reordered).
+    pub fn upper_bound(&self, w: &WrenchSpace, ids: &[u32]) -> f64 {
+        let support = |d: &[f64; 6]| {
+            w.points()
+                .iter()
+                .map(|p| (0..6).map(|k| p[k] * d[k]).sum::<f64>())
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let mut best = self
+            .killers
+            .iter()
+            .map(support)
+            .fold(f64::INFINITY, f64::min);
+        let changed = (0..ids.len().min(32))
+            .filter(|&i| self.weak_ids.get(i) != Some(&ids[i]))
+            .fold(0u32, |m, i| m | 1 << i);
+        // Only the weak facets whose contacts did not move (rebuilding the others costs more
+        // than the bound saves).
+        for (f, mask) in &self.weak {
+            if mask & changed == 0 {
+                best = best.min(support(&f.normal));
+            }
+        }
+        for k in 0..6 {
+            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+            for p in w.points() {
+                hi = hi.max(p[k]);
+                lo = lo.min(p[k]);
+            }
+            best = best.min(hi).min(-lo);
+        }
+        best
+    }
+
     /// After [`Evaluator::q_if_above`] (or `_built`) returned `None`: keeps the direction that
     /// certified the loss, if the evaluator has one ([`Evaluator::bound_direction`]).
     pub fn learn_loss(&mut self, eval: &Evaluator) {

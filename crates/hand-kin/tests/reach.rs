@@ -722,3 +722,104 @@ fn the_oriented_index_finds_configurations_whose_normals_match() {
     assert!(back.oriented_table().is_none());
     assert_eq!(back.reachability(&turned).unwrap().config, rp.config);
 }
+
+/// The table hand with the planner's residual bound turned off: every proposal gets its full
+/// lookup (`bounded_lookups_pay` is false by default, and `estimates_quality` true would keep
+/// the planner from bounding Qµ before the lookup too).
+struct FullLookups<'a>(&'a TableHand);
+
+impl HandModel for FullLookups<'_> {
+    type Config = Vec<f32>;
+    type Object = ObjectModel;
+
+    fn prepare_object(
+        &self,
+        cloud: &PointCloud,
+        mesh: Option<&grasp_mesh::Mesh>,
+    ) -> Result<ObjectModel, hfts::HftsError> {
+        self.0.prepare_object(cloud, mesh)
+    }
+
+    fn fingertips(&self) -> usize {
+        self.0.fingertips()
+    }
+
+    fn reachability(
+        &self,
+        targets: &[Target],
+    ) -> Result<hfts::hand::Reach<Vec<f32>>, hfts::HftsError> {
+        self.0.reachability(targets)
+    }
+
+    fn estimates_quality(&self) -> bool {
+        true
+    }
+
+    fn realise(
+        &self,
+        targets: &[Target],
+        start: &hfts::hand::Reach<Vec<f32>>,
+        object: &ObjectModel,
+    ) -> Result<hfts::hand::Realisation<Vec<f32>>, hfts::HftsError> {
+        self.0.realise(targets, start, object)
+    }
+}
+
+#[test]
+fn the_residual_bound_leaves_the_search_path_unchanged() {
+    use hand_kin::reach::CodeKind;
+    let mesh = grasp_mesh::shapes::ellipsoid([0.03, 0.028, 0.06], 50, 70).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
+    let space = FingertipSpace::extract(
+        &cloud,
+        &UnitParams {
+            radius: 0.01,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let mut unreached = 0;
+    for code in [CodeKind::Paper, CodeKind::Oriented] {
+        let th = table(50_000).with_code(code).unwrap();
+        let object = th.prepare_object(&cloud, None).unwrap();
+        let full = FullLookups(&th);
+        for params in [
+            PlannerParams {
+                alpha: code.default_alpha(),
+                max_residual: code.default_max_residual(),
+                ..Default::default()
+            },
+            PlannerParams {
+                alpha: code.default_alpha(),
+                max_residual: code.default_max_residual(),
+                ..Default::default()
+            }
+            .extended(),
+        ] {
+            let mut a = Planner::new(&space, &graph, &th, &object, params).unwrap();
+            let mut b = Planner::new(&space, &graph, &full, &object, params).unwrap();
+            for k in 0..4 {
+                let oa = a
+                    .plan(&mut rand_chacha::ChaCha8Rng::seed_from_u64(k))
+                    .unwrap();
+                let ob = b
+                    .plan(&mut rand_chacha::ChaCha8Rng::seed_from_u64(k))
+                    .unwrap();
+                assert_eq!(oa.units, ob.units, "{code:?} seed {k}");
+                assert_eq!(oa.iterations, ob.iterations);
+                assert_eq!(oa.rounds, ob.rounds);
+                assert_eq!(oa.accepted, ob.accepted);
+                assert_eq!(oa.residual.to_bits(), ob.residual.to_bits());
+                assert_eq!(oa.theta.to_bits(), ob.theta.to_bits());
+                assert_eq!(oa.q.to_bits(), ob.q.to_bits());
+            }
+            assert_eq!(b.unreached, 0);
+            unreached += a.unreached;
+        }
+    }
+    eprintln!("proposals dismissed by the residual bound: {unreached}");
+    // The bound did dismiss proposals (the comparison is not vacuous).
+    assert!(unreached > 0);
+}

@@ -285,6 +285,10 @@ pub struct Planner<'a, H: HandModel> {
     pub bounded: usize,
     /// Proposals whose exact Qµ was computed (from the hand's estimate or the hull).
     pub evaluated: usize,
+    /// Proposals dismissed before or during their reachability lookup: a support bound on Qµ
+    /// left them a chance only with a residual below some bound, and the hand showed theirs
+    /// is above it ([`HandModel::reachability_below`]).
+    pub unreached: usize,
 }
 
 /// A round's final tuple, the levels visited and the proposals made.
@@ -344,6 +348,7 @@ impl<'a, H: HandModel> Planner<'a, H> {
             targets: Vec::with_capacity(m),
             pruned: 0,
             bounded: 0,
+            unreached: 0,
             evaluated: 0,
         })
     }
@@ -407,7 +412,6 @@ impl<'a, H: HandModel> Planner<'a, H> {
         tuple: &[u32],
         floor: f64,
     ) -> Result<Option<Scored<H::Config>>, HftsError> {
-        let reach = self.hand.reachability(targets)?;
         let w = if self.params.use_penalty {
             tuple
                 .iter()
@@ -415,6 +419,42 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 .fold(f64::INFINITY, f64::min)
         } else {
             1.0
+        };
+        // weighted = w·(Q − α·R) ≤ floor whenever R ≥ (Q_ub − floor/w)/α, Q_ub an upper bound
+        // on the score's Q: a proposal whose residual certainly exceeds that is dismissed
+        // without its exact lookup (the same decision the exact scores would make). Only for
+        // hands whose lookups cost more than the bound.
+        let alpha = self.params.alpha;
+        let reach = if floor.is_finite()
+            && w > 0.0
+            && alpha > 0.0
+            && self.hand.bounded_lookups_pay()
+            && !self.hand.estimates_quality()
+        {
+            let need = floor / w;
+            let q_ub = self.quality_upper_bound(targets, tuple);
+            let bound = (q_ub - need) / alpha;
+            // The same relative margin as the quality bound's: dismissed proposals lie strictly
+            // below the floor.
+            let bound = bound + 1e-9 * (1.0 + bound.abs() + need.abs() / alpha);
+            if bound < 0.0 {
+                self.unreached += 1;
+                return Ok(None);
+            }
+            if bound.is_nan() {
+                // No bound (a quality bound that is not a number): the full lookup.
+                self.hand.reachability(targets)?
+            } else {
+                match self.hand.reachability_below(targets, bound)? {
+                    Some(r) => r,
+                    None => {
+                        self.unreached += 1;
+                        return Ok(None);
+                    }
+                }
+            }
+        } else {
+            self.hand.reachability(targets)?
         };
         let q = match self.hand.quality_estimate(targets, &reach)? {
             Some(q) => q,
@@ -441,6 +481,17 @@ impl<'a, H: HandModel> Planner<'a, H> {
             weighted: w * theta,
             reach,
         }))
+    }
+
+    /// An upper bound on the score's quality term of `targets` (Qµ, or minus the closure gap):
+    /// the least support of their wrenches over the kept directions and the coordinate
+    /// directions, and at least 0 (an unstable grasp scores ≤ 0 either way).
+    fn quality_upper_bound(&mut self, targets: &[Target], ids: &[u32]) -> f64 {
+        self.set_contacts(targets);
+        match self.eval.build_wrenches(&self.grasp, &self.quality) {
+            Ok(w) => self.support.upper_bound(w, ids).max(0.0),
+            Err(_) => 0.0,
+        }
     }
 
     /// `Qµ` of contacts with outward normals if it may exceed `limit` (exact then), `None` when

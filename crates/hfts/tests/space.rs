@@ -799,6 +799,33 @@ fn reach_table_fast_paths_are_exact() {
         let (j, rj) = budget.query(&q);
         assert!(rj >= d - 1e-12 && (rj - dist(&entries[j].0)).abs() < 1e-12);
     }
+    // `query_below`: the query's own answer, or `None` only when the nearest code is farther
+    // than the bound — on exact, capped, tie-ruled and leaf-budgeted tables alike.
+    let (mut answered, mut dismissed) = (0, 0);
+    for t in [&exact, &capped, &tied, &budget] {
+        for _ in 0..200 {
+            let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>() * 1.4 - 0.2);
+            let d = brute(&q);
+            let full = t.query(&q);
+            for bound in [-1.0, 0.0, 0.02, 0.08, d, 0.15, 0.3, f64::INFINITY] {
+                match t.query_below(&q, bound) {
+                    Some(a) => {
+                        assert_eq!(a, full, "bound {bound}");
+                        answered += 1;
+                    }
+                    None => {
+                        assert!(d > bound, "dismissed at {bound}, nearest {d}");
+                        dismissed += 1;
+                    }
+                }
+            }
+            assert_eq!(t.query_below(&q, f64::NAN), Some(full));
+        }
+    }
+    assert!(
+        answered > 1000 && dismissed > 1000,
+        "{answered} {dismissed}"
+    );
     // The prioritised lookup returns the most adaptable among near-ties.
     let tied = ReachTable::new(
         vec![

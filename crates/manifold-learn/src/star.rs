@@ -166,6 +166,10 @@ impl HandModel for StarHand<'_> {
         })
     }
 
+    fn estimates_quality(&self) -> bool {
+        true
+    }
+
     fn quality_estimate(
         &self,
         targets: &[Target],

@@ -626,6 +626,36 @@ impl HandModel for TableHand {
         })
     }
 
+    /// Worth it with the oriented index (12-D codes: 18–25 µs per lookup near planned grasps,
+    /// much more for far ones); D Eq. 1's 6-D lookups (3–5 µs) cost about what bounding them
+    /// would.
+    fn bounded_lookups_pay(&self) -> bool {
+        self.oriented.is_some()
+    }
+
+    fn reachability_below(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        if let Some(o) = &self.oriented {
+            return match o.query_below(&self.oriented_code(targets)?, bound) {
+                Some((i, r)) => self.oriented_reach(o, i, r).map(Some),
+                None => Ok(None),
+            };
+        }
+        let c = code_of_targets(targets)?;
+        match self.table.query_below(&c, bound) {
+            Some((i, r)) => self.table.reach(i, r).map(Some).ok_or_else(|| {
+                HftsError::Hand(format!(
+                    "the table answered entry {i} of {}",
+                    self.table.len()
+                ))
+            }),
+            None => Ok(None),
+        }
+    }
+
     fn reachability_within(
         &self,
         targets: &[Target],
@@ -721,6 +751,18 @@ impl HandModel for Closing<'_> {
 
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
         self.0.reachability(targets)
+    }
+
+    fn bounded_lookups_pay(&self) -> bool {
+        self.0.bounded_lookups_pay()
+    }
+
+    fn reachability_below(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Vec<f32>>>, HftsError> {
+        self.0.reachability_below(targets, bound)
     }
 
     fn reachability_within(

@@ -216,6 +216,35 @@ pub trait HandModel: Send + Sync {
         Ok((r.residual <= bound).then_some(r))
     }
 
+    /// [`HandModel::reachability`]'s answer, or `None` when the hand can tell cheaply that its
+    /// residual exceeds `bound` — what the planner asks of a proposal that can only win with a
+    /// small residual. An answer must be exactly `reachability`'s (the planner's path may not
+    /// depend on which of the two it asked); `None` only when that residual is certainly above
+    /// `bound`. The default always answers; tables stop their search early.
+    fn reachability_below(
+        &self,
+        targets: &[Target],
+        bound: f64,
+    ) -> Result<Option<Reach<Self::Config>>, HftsError> {
+        let _ = bound;
+        self.reachability(targets).map(Some)
+    }
+
+    /// Whether [`HandModel::reachability_below`] is worth asking: it saves more time on far
+    /// proposals than bounding their quality costs the planner (a few µs each). `false` by
+    /// default (and for lookups of a few µs); tables searching a high-dimensional code say
+    /// `true`.
+    fn bounded_lookups_pay(&self) -> bool {
+        false
+    }
+
+    /// Whether [`HandModel::quality_estimate`] may replace Qµ (the planner then cannot bound a
+    /// proposal's quality before its reachability answer). `false` by default; a hand that
+    /// overrides `quality_estimate` must say `true`.
+    fn estimates_quality(&self) -> bool {
+        false
+    }
+
     /// An oracle for [`HandModel::reachability_within`] with `bound` fixed and only fingertip
     /// `moving` changing between calls, the others staying at `targets` — what the gaiting
     /// search asks hundreds of times. The default forwards to `reachability_within`; tables

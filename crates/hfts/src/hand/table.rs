@@ -157,6 +157,29 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     ///
     /// Near-ties are taken among the codes the search met.
     pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
+        self.query_capped(code, self.cap)
+            .expect("an unbounded query always answers")
+    }
+
+    /// [`ReachTable::query`]'s answer if the nearest code may lie within `bound`, `None` when
+    /// the search proves that every stored code is farther than `bound` from `code` (then the
+    /// query's residual exceeds `bound` too). The search is the query's own, stopped early only
+    /// in that case, so an answer is the query's exactly; far codes cost a fraction of a full
+    /// query. What the planner asks when a proposal can only win with a small residual.
+    pub fn query_below(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
+        if bound < 0.0 {
+            return None;
+        }
+        // A NaN bound proves nothing: the full answer.
+        if bound.is_nan() || bound >= self.cap {
+            return self.query_capped(code, self.cap);
+        }
+        self.query_capped(code, bound)
+    }
+
+    /// The query with the search's cap at `cap` (≤ the table's): `None` when the search stopped
+    /// at the cap with nothing within it and `cap` is below the table's own.
+    fn query_capped(&self, code: &[f64; K], cap: f64) -> Option<(usize, f64)> {
         let q = code.map(|x| x as f32);
         let use_tie = self.tie > 0.0 && !self.uniform_adaptability;
         // Slack for f32 rounding so no f64 tie is missed.
@@ -165,13 +188,23 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         } else {
             1e-6
         };
-        let cap = if self.cap.is_finite() {
-            self.cap as f32 * (1.0 + 1e-4)
+        let cap32 = if cap.is_finite() {
+            cap as f32 * (1.0 + 1e-4)
         } else {
             f32::INFINITY
         };
         let mut ties = Vec::with_capacity(8);
-        let found = self.bbf.search(&q, self.leaves, tie, cap, Some(&mut ties));
+        let found = self
+            .bbf
+            .search(&q, self.leaves, tie, cap32, Some(&mut ties));
+        if cap < self.cap && !found.exact && found.dist2 > cap32 * cap32 {
+            // Nothing unvisited within the cap and the best met beyond it: the nearest code is
+            // farther than `cap` (a leaf budget stopping the search first proves nothing).
+            let proved = found.leaves < self.leaves;
+            if proved {
+                return None;
+            }
+        }
         // The nearest in f64 among the f32 candidates, then E's tie rule.
         let mut nearest = (found.item, self.distance(found.item, code));
         for &(_, i) in &ties {
@@ -181,7 +214,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             }
         }
         if !use_tie {
-            return nearest;
+            return Some(nearest);
         }
         let mut pick = nearest;
         for &(_, i) in &ties {
@@ -195,7 +228,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
                 pick = (i, d);
             }
         }
-        pick
+        Some(pick)
     }
 
     /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`.
