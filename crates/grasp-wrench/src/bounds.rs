@@ -63,9 +63,7 @@ impl SupportBounds {
         }
         // The weakest facets rebuilt from this grasp's wrenches; facets whose contacts did not
         // move keep their normal.
-        let changed = (0..ids.len().min(32))
-            .filter(|&i| self.weak_ids.get(i) != Some(&ids[i]))
-            .fold(0u32, |m, i| m | 1 << i);
+        let changed = self.changed(ids);
         let hit = self.weak.iter().position(|(f, mask)| {
             let d = if mask & changed == 0 {
                 Some(f.normal)
@@ -78,14 +76,14 @@ impl SupportBounds {
             self.weak[..=i].rotate_right(1);
             return true;
         }
-        (0..6).any(|k| {
-            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-            for p in w.points() {
-                hi = hi.max(p[k]);
-                lo = lo.min(p[k]);
-            }
-            hi <= limit || -lo <= limit
-        })
+        coordinate_bound(w) <= limit
+    }
+
+    /// The contacts (bits, up to 32) whose identifiers differ from the weak facets' grasp's.
+    fn changed(&self, ids: &[u32]) -> u32 {
+        (0..ids.len().min(32))
+            .filter(|&i| self.weak_ids.get(i) != Some(&ids[i]))
+            .fold(0u32, |m, i| m | 1 << i)
     }
 
     /// The least support of `w` over the killer directions, the weak facets whose contacts did
@@ -104,9 +102,7 @@ impl SupportBounds {
             .iter()
             .map(support)
             .fold(f64::INFINITY, f64::min);
-        let changed = (0..ids.len().min(32))
-            .filter(|&i| self.weak_ids.get(i) != Some(&ids[i]))
-            .fold(0u32, |m, i| m | 1 << i);
+        let changed = self.changed(ids);
         // Only the weak facets whose contacts did not move (rebuilding the others costs more
         // than the bound saves).
         for (f, mask) in &self.weak {
@@ -114,15 +110,7 @@ impl SupportBounds {
                 best = best.min(support(&f.normal));
             }
         }
-        for k in 0..6 {
-            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
-            for p in w.points() {
-                hi = hi.max(p[k]);
-                lo = lo.min(p[k]);
-            }
-            best = best.min(hi).min(-lo);
-        }
-        best
+        best.min(coordinate_bound(w))
     }
 
     /// After [`Evaluator::q_if_above`] (or `_built`) returned `None`: keeps the direction that
@@ -150,4 +138,18 @@ impl SupportBounds {
         self.weak_ids.clear();
         self.weak_ids.extend_from_slice(ids);
     }
+}
+
+/// The least support of `w` over the 12 coordinate directions `±e_k`.
+fn coordinate_bound(w: &WrenchSpace) -> f64 {
+    (0..6)
+        .map(|k| {
+            let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);
+            for p in w.points() {
+                hi = hi.max(p[k]);
+                lo = lo.min(p[k]);
+            }
+            hi.min(-lo)
+        })
+        .fold(f64::INFINITY, f64::min)
 }

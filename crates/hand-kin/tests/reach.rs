@@ -244,10 +244,9 @@ fn cache_round_trips_and_rejects_other_hands_and_damage() {
     );
 }
 
-#[test]
-fn hfts_plans_with_the_allegro_table() {
-    // As `grasp plan` plans: 8 realisation starts, the residual bound 0.15.
-    let th = table(200_000).with_alternatives(8);
+/// A 6 × 5.6 × 12 cm ellipsoid's cloud, fingertip space (1 cm units) and hierarchy: an object
+/// the Allegro spans.
+fn ellipsoid_hfts() -> (PointCloud, FingertipSpace, FingertipHierarchy) {
     let mesh = grasp_mesh::shapes::ellipsoid([0.03, 0.028, 0.06], 50, 70).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
     let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
@@ -260,6 +259,14 @@ fn hfts_plans_with_the_allegro_table() {
     )
     .unwrap();
     let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    (cloud, space, graph)
+}
+
+#[test]
+fn hfts_plans_with_the_allegro_table() {
+    // As `grasp plan` plans: 8 realisation starts, the residual bound 0.15.
+    let th = table(200_000).with_alternatives(8);
+    let (cloud, space, graph) = ellipsoid_hfts();
     // α weighs reachability against quality; for a hand the size of the Allegro, R must count
     // about as much as Q (E: "α accounts for the hand size").
     let params = PlannerParams {
@@ -768,18 +775,7 @@ impl HandModel for FullLookups<'_> {
 #[test]
 fn the_residual_bound_leaves_the_search_path_unchanged() {
     use hand_kin::reach::CodeKind;
-    let mesh = grasp_mesh::shapes::ellipsoid([0.03, 0.028, 0.06], 50, 70).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-    let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).unwrap();
-    let space = FingertipSpace::extract(
-        &cloud,
-        &UnitParams {
-            radius: 0.01,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).unwrap();
+    let (cloud, space, graph) = ellipsoid_hfts();
     let mut unreached = 0;
     for code in [CodeKind::Paper, CodeKind::Oriented] {
         let th = table(50_000).with_code(code).unwrap();

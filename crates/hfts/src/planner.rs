@@ -425,6 +425,8 @@ impl<'a, H: HandModel> Planner<'a, H> {
         // without its exact lookup (the same decision the exact scores would make). Only for
         // hands whose lookups cost more than the bound.
         let alpha = self.params.alpha;
+        // Whether this proposal's wrenches are built (`None`: not built yet).
+        let mut built = None;
         let reach = if floor.is_finite()
             && w > 0.0
             && alpha > 0.0
@@ -432,7 +434,18 @@ impl<'a, H: HandModel> Planner<'a, H> {
             && !self.hand.estimates_quality()
         {
             let need = floor / w;
-            let q_ub = self.quality_upper_bound(targets, tuple);
+            let ok = self.build_wrenches(targets);
+            built = Some(ok);
+            // An upper bound on the score's quality term (Qµ, or minus the closure gap): the
+            // least support over the kept and the coordinate directions, at least 0 (an
+            // unstable grasp scores ≤ 0 either way); 0 when the wrenches cannot be built.
+            let q_ub = if ok {
+                self.support
+                    .upper_bound(self.eval.wrench_space(), tuple)
+                    .max(0.0)
+            } else {
+                0.0
+            };
             let bound = (q_ub - need) / alpha;
             // The same relative margin as the quality bound's: dismissed proposals lie strictly
             // below the floor.
@@ -441,16 +454,11 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 self.unreached += 1;
                 return Ok(None);
             }
-            if bound.is_nan() {
-                // No bound (a quality bound that is not a number): the full lookup.
-                self.hand.reachability(targets)?
-            } else {
-                match self.hand.reachability_below(targets, bound)? {
-                    Some(r) => r,
-                    None => {
-                        self.unreached += 1;
-                        return Ok(None);
-                    }
+            match self.hand.reachability_below(targets, bound)? {
+                Some(r) => r,
+                None => {
+                    self.unreached += 1;
+                    return Ok(None);
                 }
             }
         } else {
@@ -466,7 +474,11 @@ impl<'a, H: HandModel> Planner<'a, H> {
                 } else {
                     f64::NEG_INFINITY
                 };
-                let Some(q) = self.quality_above(targets, tuple, limit) else {
+                let built = match built {
+                    Some(ok) => ok,
+                    None => self.build_wrenches(targets),
+                };
+                let Some(q) = self.quality_above_built(built, tuple, limit) else {
                     return Ok(None);
                 };
                 q
@@ -483,26 +495,23 @@ impl<'a, H: HandModel> Planner<'a, H> {
         }))
     }
 
-    /// An upper bound on the score's quality term of `targets` (Qµ, or minus the closure gap):
-    /// the least support of their wrenches over the kept directions and the coordinate
-    /// directions, and at least 0 (an unstable grasp scores ≤ 0 either way).
-    fn quality_upper_bound(&mut self, targets: &[Target], ids: &[u32]) -> f64 {
+    /// Builds the wrenches of `targets` (outward normals) into the evaluator; `false` when they
+    /// cannot be built (the grasp then has Qµ = 0, as in [`Self::quality`]).
+    fn build_wrenches(&mut self, targets: &[Target]) -> bool {
         self.set_contacts(targets);
-        match self.eval.build_wrenches(&self.grasp, &self.quality) {
-            Ok(w) => self.support.upper_bound(w, ids).max(0.0),
-            Err(_) => 0.0,
-        }
+        self.eval.build_wrenches(&self.grasp, &self.quality).is_ok()
     }
 
-    /// `Qµ` of contacts with outward normals if it may exceed `limit` (exact then), `None` when
-    /// it is certainly `≤ limit`. With `limit = −∞` this is [`Self::quality`].
-    fn quality_above(&mut self, targets: &[Target], ids: &[u32], limit: f64) -> Option<f64> {
-        self.set_contacts(targets);
-        let Ok(w) = self.eval.build_wrenches(&self.grasp, &self.quality) else {
-            // As `quality`: a grasp whose wrenches cannot be built has Qµ = 0.
+    /// `Qµ` of the grasp whose wrenches were just built (`built`, from [`Self::build_wrenches`])
+    /// if it may exceed `limit` (exact then), `None` when it is certainly `≤ limit`.
+    fn quality_above_built(&mut self, built: bool, ids: &[u32], limit: f64) -> Option<f64> {
+        if !built {
             return (0.0 > limit).then_some(0.0);
-        };
-        if self.support.certifies_at_most(w, ids, limit) {
+        }
+        if self
+            .support
+            .certifies_at_most(self.eval.wrench_space(), ids, limit)
+        {
             self.pruned += 1;
             return None;
         }

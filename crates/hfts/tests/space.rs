@@ -888,15 +888,16 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
         seed: 9,
         stop_at_wanted: false,
     };
-    let run = |threads: usize| {
+    // The search with `params` on a pool of `threads`.
+    let on = |threads: usize, params: SearchParams| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| search(&s, &g, &hand, &(), p, &sp).unwrap())
+            .install(|| search(&s, &g, &hand, &(), p, &params).unwrap())
     };
-    let one = run(1);
-    let two = run(2);
+    let one = on(1, sp);
+    let two = on(2, sp);
     assert!(one.accepted >= 3, "{}", one.accepted);
     // Batches of 4 until 3 are accepted: the attempts made are a whole number of batches.
     assert_eq!(one.attempts.len() % 4, 0);
@@ -920,24 +921,13 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
     // Stopping at the wanted grasps: the attempts up to the third accepted one, the same on
     // one and two threads, and a prefix of the batched search's.
     let early = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                search(
-                    &s,
-                    &g,
-                    &hand,
-                    &(),
-                    p,
-                    &SearchParams {
-                        stop_at_wanted: true,
-                        ..sp
-                    },
-                )
-                .unwrap()
-            })
+        on(
+            threads,
+            SearchParams {
+                stop_at_wanted: true,
+                ..sp
+            },
+        )
     };
     let (e1, e2) = (early(1), early(2));
     assert_eq!(key(&e1), key(&e2));
@@ -962,26 +952,15 @@ fn search_stops_at_the_wanted_grasps_and_is_the_same_on_any_thread_count() {
     // A spent budget starts no further attempt, even inside a batch: the first always runs,
     // nothing else does when the budget is gone before any other starts.
     for threads in [1, 2] {
-        let spent = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                search(
-                    &s,
-                    &g,
-                    &hand,
-                    &(),
-                    p,
-                    &SearchParams {
-                        wanted: 1000,
-                        budget: Duration::from_nanos(1),
-                        batch: 8,
-                        ..sp
-                    },
-                )
-                .unwrap()
-            });
+        let spent = on(
+            threads,
+            SearchParams {
+                wanted: 1000,
+                budget: Duration::from_nanos(1),
+                batch: 8,
+                ..sp
+            },
+        );
         assert_eq!(spent.attempts.len(), 1, "{threads} threads");
         assert_eq!(spent.attempts[0].index, 0);
     }

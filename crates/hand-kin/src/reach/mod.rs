@@ -612,18 +612,8 @@ impl HandModel for TableHand {
     }
 
     fn reachability(&self, targets: &[Target]) -> Result<Reach<Vec<f32>>, HftsError> {
-        if let Some(o) = &self.oriented {
-            let (i, r) = o.query(&self.oriented_code(targets)?);
-            return self.oriented_reach(o, i, r);
-        }
-        let c = code_of_targets(targets)?;
-        let (i, r) = self.table.query(&c);
-        self.table.reach(i, r).ok_or_else(|| {
-            HftsError::Hand(format!(
-                "the table answered entry {i} of {}",
-                self.table.len()
-            ))
-        })
+        self.reachability_below(targets, f64::INFINITY)?
+            .ok_or_else(|| HftsError::Hand("an unbounded lookup gave no answer".into()))
     }
 
     /// Worth it with the oriented index (12-D codes: 18–25 µs per lookup near planned grasps,

@@ -220,7 +220,8 @@ pub trait HandModel: Send + Sync {
     /// residual exceeds `bound` — what the planner asks of a proposal that can only win with a
     /// small residual. An answer must be exactly `reachability`'s (the planner's path may not
     /// depend on which of the two it asked); `None` only when that residual is certainly above
-    /// `bound`. The default always answers; tables stop their search early.
+    /// `bound` (never for a NaN bound). The default always answers; tables stop their search
+    /// early.
     fn reachability_below(
         &self,
         targets: &[Target],

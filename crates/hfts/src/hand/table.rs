@@ -197,13 +197,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         let found = self
             .bbf
             .search(&q, self.leaves, tie, cap32, Some(&mut ties));
-        if cap < self.cap && !found.exact && found.dist2 > cap32 * cap32 {
-            // Nothing unvisited within the cap and the best met beyond it: the nearest code is
-            // farther than `cap` (a leaf budget stopping the search first proves nothing).
-            let proved = found.leaves < self.leaves;
-            if proved {
-                return None;
-            }
+        // Stopped at the cap (not by the leaf budget, which proves nothing): nothing unvisited
+        // within it and the best met beyond it, so the nearest code is farther than `cap`.
+        if cap < self.cap && !found.exact && found.leaves < self.leaves {
+            return None;
         }
         // The nearest in f64 among the f32 candidates, then E's tie rule.
         let mut nearest = (found.item, self.distance(found.item, code));
