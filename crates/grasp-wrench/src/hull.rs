@@ -98,6 +98,8 @@ pub struct HullWorkspace {
     seed: Vec<usize>,
     /// Scratch for callers' separation-test corrals.
     pub(crate) corral_scratch: Vec<usize>,
+    /// Scratch for the wrenches kept by `outside::min_offset_filtered`.
+    pub(crate) kept_scratch: Vec<usize>,
     /// Projection buffers for the nested evaluations of flat (lower-dimensional) sets, reused.
     pub(crate) nested_scratch: Vec<Vec<Pt>>,
     /// Orthonormal basis of the affine hull found by the last initial-simplex search.
@@ -110,6 +112,8 @@ pub struct HullWorkspace {
     shadow: bool,
     /// The points with the origin appended, for shadow mode.
     ext: Vec<Pt>,
+    /// The chosen points of [`HullWorkspace::min_offset_outside_among`].
+    sub: Vec<Pt>,
     epoch: u32,
     dim: usize,
     eps: f64,
@@ -219,6 +223,27 @@ impl HullWorkspace {
         dim: usize,
         scale: f64,
     ) -> Result<Option<f64>, HullError> {
+        self.min_offset_outside_unchecked(pts, dim, scale)?;
+        let Some((_, normal, offset)) = self.min_facet() else {
+            return Ok(None);
+        };
+        let support = pts
+            .iter()
+            .map(|p| (0..dim).map(|k| normal[k] * p[k]).sum::<f64>())
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !(offset < 0.0 && support <= offset + 10.0 * self.eps) {
+            return Ok(None);
+        }
+        Ok(Some(offset))
+    }
+
+    /// The shadow construction of [`Self::min_offset_outside`] without its final check.
+    fn min_offset_outside_unchecked(
+        &mut self,
+        pts: &[Pt],
+        dim: usize,
+        scale: f64,
+    ) -> Result<(), HullError> {
         if !(2..=MAX_DIM).contains(&dim) || pts.len() + 1 >= u16::MAX as usize {
             return Err(HullError::BadInput {
                 dim,
@@ -249,18 +274,96 @@ impl HullWorkspace {
         let r = self.run(&ext, dim, scale);
         self.shadow = false;
         self.ext = ext;
-        r?;
-        let Some((_, normal, offset)) = self.min_facet() else {
-            return Ok(None);
-        };
-        let support = pts
-            .iter()
-            .map(|p| (0..dim).map(|k| normal[k] * p[k]).sum::<f64>())
-            .fold(f64::NEG_INFINITY, f64::max);
-        if !(offset < 0.0 && support <= offset + 10.0 * self.eps) {
-            return Ok(None);
+        r.map(|_| ())
+    }
+
+    /// [`Self::min_offset_outside`] built from the points `among` (indices into `pts`, strictly
+    /// increasing) only: the smallest offset among the facets of `conv(pts[among])` visible from
+    /// the origin that support *all* of `pts` — each of those is a facet of `conv(pts)`, with the
+    /// same vertices and the same hyperplane. The caller chooses `among` so that it holds every
+    /// vertex of every facet of `conv(pts)` that could attain the minimum; then the value is
+    /// `min_j λ_j` of `conv(pts)`, computed from the same six vertices in the same order (hence
+    /// the same bits) as the full construction would.
+    ///
+    /// Afterwards [`Self::min_facet`] is that facet, with vertex indices into `pts`; the other
+    /// facets of [`Self::facets`] are visible facets of the subset's hull whose offsets are at
+    /// least the minimum (not all of them need be facets of `conv(pts)`). `Ok(None)` when no
+    /// visible facet of the subset's hull supports all points; [`HullError::Flat`] when the
+    /// subset does not span R^`dim`.
+    pub fn min_offset_outside_among(
+        &mut self,
+        pts: &[Pt],
+        among: &[usize],
+        dim: usize,
+        scale: f64,
+    ) -> Result<Option<f64>, HullError> {
+        if !among.windows(2).all(|w| w[0] < w[1]) || among.last().is_some_and(|&i| i >= pts.len()) {
+            return Err(HullError::BadInput {
+                dim,
+                points: among.len(),
+            });
         }
-        Ok(Some(offset))
+        let mut sub = std::mem::take(&mut self.sub);
+        sub.clear();
+        sub.extend(among.iter().map(|&i| pts[i]));
+        let r = self.min_offset_outside_unchecked(&sub, dim, scale);
+        let out = match r {
+            Ok(()) => Ok(match dim {
+                2 => self.keep_supporting::<2>(pts, &sub, among),
+                3 => self.keep_supporting::<3>(pts, &sub, among),
+                4 => self.keep_supporting::<4>(pts, &sub, among),
+                5 => self.keep_supporting::<5>(pts, &sub, among),
+                _ => self.keep_supporting::<6>(pts, &sub, among),
+            }),
+            Err(e) => Err(e),
+        };
+        self.sub = sub;
+        out
+    }
+
+    /// After the shadow of `sub = pts[among]`: discards, smallest offset first, the visible
+    /// facets that some point of `pts` lies beyond, until the smallest left supports all of
+    /// `pts`; recomputes the hyperplanes near the new minimum from their vertices (as
+    /// [`Self::refine_minimum`] does) and renumbers the facets' vertices into `pts`.
+    fn keep_supporting<const D: usize>(
+        &mut self,
+        pts: &[Pt],
+        sub: &[Pt],
+        among: &[usize],
+    ) -> Option<f64> {
+        let slack = 10.0 * self.eps;
+        let mut dropped = false;
+        let found = loop {
+            let Some((i, f)) = self
+                .facets
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| f.alive)
+                .min_by(|a, b| a.1.offset.total_cmp(&b.1.offset))
+            else {
+                break None;
+            };
+            let support = pts
+                .iter()
+                .map(|p| dot::<D>(&f.normal, p))
+                .fold(f64::NEG_INFINITY, f64::max);
+            if f.offset < 0.0 && support <= f.offset + slack {
+                break Some(i);
+            }
+            self.facets[i].alive = false;
+            dropped = true;
+        };
+        if dropped {
+            // The origin (the last point of the shadow's input) has index `sub.len()`; the
+            // surviving facets never hold it, so `sub` alone serves their vertices.
+            self.refine_minimum::<D>(sub);
+        }
+        for f in self.facets.iter_mut().filter(|f| f.alive) {
+            for v in f.verts.iter_mut().take(D) {
+                *v = among[*v as usize] as u16;
+            }
+        }
+        found.map(|_| self.min_offset())
     }
 
     fn min_offset_if_inside_inner(

@@ -55,6 +55,7 @@ pub mod critical;
 pub mod dirichlet;
 mod error;
 pub mod hull;
+mod outside;
 pub mod quality;
 pub mod record;
 pub mod sampling;

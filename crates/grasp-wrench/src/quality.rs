@@ -202,7 +202,12 @@ impl ActiveFacet {
         self.normal_in_points(w.points(), w.scale().max(f64::MIN_POSITIVE), passes)
     }
 
-    fn normal_in_points(&self, pts: &[Pt], scale: f64, passes: usize) -> Option<[f64; MAX_DIM]> {
+    pub(crate) fn normal_in_points(
+        &self,
+        pts: &[Pt],
+        scale: f64,
+        passes: usize,
+    ) -> Option<[f64; MAX_DIM]> {
         if self.verts.iter().any(|&v| v as usize >= pts.len()) {
             return None;
         }
@@ -612,9 +617,10 @@ fn signed_of(
 ///
 /// * Origin near or inside the hull: the nearest-facet-first hull, which stops at the first
 ///   confirmed facet; when its offset is positive it is the exact `min_j λ_j`.
-/// * Origin separated: first the certificate of [`certified_outside`] (no hull at all); when
-///   it does not apply, only the facets visible from the origin can attain `min_j λ_j < 0`,
-///   and [`HullWorkspace::min_offset_outside`] builds just those.
+/// * Origin separated: first the certificate of [`certified_at`] (no hull at all); when it does
+///   not apply, only the facets visible from the origin can attain `min_j λ_j < 0`: the hull of
+///   the wrenches that can be a vertex of the minimum's facet (`outside::min_offset_filtered`),
+///   or else [`HullWorkspace::min_offset_outside`] builds all of them.
 /// * Otherwise (and for flat sets, whose `Q̃` is defined through their affine hull) the full
 ///   hull.
 fn signed_given(
@@ -639,10 +645,30 @@ fn signed_given(
             }
             MinNorm::Separated => {
                 let mut corral = std::mem::take(&mut hull.corral_scratch);
-                let certified = certified_outside(points, scale, tol, &mut corral);
+                let mut x = [0.0; MAX_DIM];
+                let nearest = nearest_point(points, tol, &mut corral, &mut x) == MinNorm::Separated;
+                let certified = if nearest {
+                    certified_at(points, scale, tol, &corral, &x)
+                } else {
+                    None
+                };
+                let filtered = match certified {
+                    None if nearest => {
+                        let mut kept = std::mem::take(&mut hull.kept_scratch);
+                        let v = crate::outside::min_offset_filtered(
+                            points, &x, &corral, scale, tol, hull, &mut kept,
+                        );
+                        hull.kept_scratch = kept;
+                        v
+                    }
+                    _ => None,
+                };
                 hull.corral_scratch = corral;
                 if let Some((v, facet)) = certified {
                     return (v, MAX_DIM, Some(facet));
+                }
+                if let Some(v) = filtered {
+                    return (v, MAX_DIM, None);
                 }
                 if let Ok(Some(v)) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
                     h.min_offset_outside(p, MAX_DIM, scale)
@@ -657,6 +683,21 @@ fn signed_given(
     (v, rank, None)
 }
 
+/// [`certified_at`] after its own walk to the nearest point (for tests).
+#[cfg(test)]
+fn certified_outside(
+    points: &[Pt],
+    scale: f64,
+    tol: f64,
+    corral: &mut Vec<usize>,
+) -> Option<(f64, ActiveFacet)> {
+    let mut x = [0.0; MAX_DIM];
+    if nearest_point(points, tol, corral, &mut x) != MinNorm::Separated {
+        return None;
+    }
+    certified_at(points, scale, tol, corral, &x)
+}
+
 /// `Q̃ = min_j λ_j` of a separated wrench set without a hull, when the origin's nearest point of
 /// the hull lies inside a facet: then that facet attains the minimum.
 ///
@@ -668,23 +709,20 @@ fn signed_given(
 /// `H`, to rounding), `H` is a facet and its offset `b` equals the lower bound `−‖x‖`: the
 /// minimum. The tolerances are the hull's own (`10·1e-12·6·scale`, as
 /// [`HullWorkspace::min_offset_outside`]'s final check). `None` when the corral is smaller
-/// (the nearest point lies on a lower-dimensional face) or a check fails; the caller then builds
-/// the visible facets.
-fn certified_outside(
+/// (the nearest point lies on a lower-dimensional face) or a check fails; the caller then goes
+/// on to `outside::min_offset_filtered` and, failing that, builds all visible facets.
+fn certified_at(
     points: &[Pt],
     scale: f64,
     tol: f64,
-    corral: &mut Vec<usize>,
+    corral: &[usize],
+    x: &Pt,
 ) -> Option<(f64, ActiveFacet)> {
-    if points.len() >= u16::MAX as usize {
-        return None;
-    }
-    let mut x = [0.0; MAX_DIM];
-    if nearest_point(points, tol, corral, &mut x) != MinNorm::Separated || corral.len() != MAX_DIM {
+    if points.len() >= u16::MAX as usize || corral.len() != MAX_DIM {
         return None;
     }
     let dot = |a: &Pt, b: &Pt| (0..MAX_DIM).map(|k| a[k] * b[k]).sum::<f64>();
-    let d = dot(&x, &x).sqrt();
+    let d = dot(x, x).sqrt();
     if !(d > tol && d.is_finite()) {
         return None;
     }
