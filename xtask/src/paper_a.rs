@@ -981,7 +981,7 @@ pub fn speed(cfg: &Speed, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
             "1".into(),
         ],
         vec![
-            "ours, Q̃µ and verdict (separated sets: the nearest-point certificate, else the shadow of the visible facets; force-closed: the nearest-facet-first hull; others: the full hull)".into(),
+            "ours, Q̃µ and verdict (separated sets: the nearest-point certificate, else the shadow of the wrenches that can be a vertex of the minimum's facet, else of all; force-closed: the nearest-facet-first hull; others: the full hull)".into(),
             format!("{} µs", f(ours_full * 1e6, 2)),
             f(ours_full / ours, 1),
         ],

@@ -114,6 +114,9 @@ pub struct HullWorkspace {
     ext: Vec<Pt>,
     /// The chosen points of [`HullWorkspace::min_offset_outside_among`].
     sub: Vec<Pt>,
+    /// The initial simplex search's projected offsets (and how many directions each has had
+    /// projected out).
+    resid: Vec<(Pt, u8)>,
     epoch: u32,
     dim: usize,
     eps: f64,
@@ -529,6 +532,21 @@ impl HullWorkspace {
         self.simplex.push(i0);
         self.base = pts[i0];
         let seed = std::mem::take(&mut self.seed);
+        // Each point's offset from `pts[i0]` with the basis directions found so far projected
+        // out, one direction at a time in the order found (the same operations as projecting
+        // afresh every round, so the same bits), brought up to date only when asked.
+        let mut resid = std::mem::take(&mut self.resid);
+        resid.clear();
+        resid.extend(pts.iter().map(|p| (sub(p, &pts[i0]), 0u8)));
+        let current = |resid: &mut [(Pt, u8)], basis: &[Pt], i: usize| -> f64 {
+            let (r, done) = &mut resid[i];
+            for b in &basis[*done as usize..] {
+                let c = dot::<D>(r, b);
+                axpy::<D>(r, -c, b);
+            }
+            *done = basis.len() as u8;
+            dot::<D>(r, r).sqrt()
+        };
         for k in 0..d {
             let mut best = usize::MAX;
             let mut best_d = flat_eps;
@@ -538,34 +556,26 @@ impl HullWorkspace {
                 .iter()
                 .filter(|&&i| i < pts.len() && !self.simplex.contains(&i))
             {
-                let mut r = sub(&pts[i], &pts[i0]);
-                for b in &self.basis {
-                    let c = dot::<D>(&r, b);
-                    axpy::<D>(&mut r, -c, b);
-                }
-                let dist = dot::<D>(&r, &r).sqrt();
+                let dist = current(&mut resid, &self.basis, i);
                 if dist > best_d.max(1e-4 * flat_eps / 1e-10) {
                     best_d = dist;
                     best = i;
                 }
             }
-            let candidates: &[Pt] = if best == usize::MAX { pts } else { &[] };
-            for (i, p) in candidates.iter().enumerate() {
-                let mut r = sub(p, &pts[i0]);
-                for b in &self.basis {
-                    let c = dot::<D>(&r, b);
-                    axpy::<D>(&mut r, -c, b);
-                }
-                let dist = dot::<D>(&r, &r).sqrt();
-                if dist > best_d {
-                    best_d = dist;
-                    best = i;
+            if best == usize::MAX {
+                for i in 0..pts.len() {
+                    let dist = current(&mut resid, &self.basis, i);
+                    if dist > best_d {
+                        best_d = dist;
+                        best = i;
+                    }
                 }
             }
             if best == usize::MAX {
-                // Keep the seed buffer's capacity (no allocation on the next seeding).
+                // Keep the buffers' capacity (no allocation on the next seeding).
                 self.seed = seed;
                 self.seed.clear();
+                self.resid = resid;
                 return Err(HullError::Flat { rank: k });
             }
             let mut r = sub(&pts[best], &pts[i0]);
@@ -585,6 +595,7 @@ impl HullWorkspace {
             self.basis.push(r);
             self.simplex.push(best);
         }
+        self.resid = resid;
         self.seed = seed;
         self.seed.clear();
         Ok(())

@@ -25,7 +25,9 @@
 //!
 //! The first facet comes from gift wrapping the corral's face: the separating hyperplane is
 //! turned about the face towards the wrench it meets first, until it holds six affinely
-//! independent wrenches. Whenever a step is degenerate, or the facet or the final check fails,
+//! independent wrenches; then a local descent moves it over its ridges to the neighbour of
+//! lowest offset while there is a lower one (the lower the offset, the narrower the cone and the
+//! fewer wrenches kept). Whenever a step is degenerate, or the facet or the final check fails,
 //! the caller builds the whole shadow as before; the answer is never different, only slower.
 
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
@@ -137,6 +139,105 @@ fn wrap(points: &[Pt], corral: &[usize], u: &Pt, scale: f64) -> Option<[u16; MAX
     Some(verts)
 }
 
+/// Local descent in the facet graph: from the facet `verts` (unit normal `normal`), moves to the
+/// neighbour across one of its ridges with the smallest offset while that is lower, by gift
+/// wrapping over the ridge. Only the first facet's quality depends on it (a lower offset gives a
+/// narrower cone and fewer wrenches in the shadow), never the result's correctness.
+fn descend(
+    points: &[Pt],
+    mut verts: [u16; MAX_DIM],
+    mut normal: Pt,
+    scale: f64,
+) -> ([u16; MAX_DIM], Pt) {
+    let small = 1e-9 * scale;
+    let mut offset = dot(&normal, &points[verts[0] as usize]);
+    for _ in 0..16 {
+        let mut best: Option<(f64, usize, usize, Pt)> = None;
+        for k in 0..MAX_DIM {
+            // The ridge without vertex k: its directions, orthonormal.
+            let ridge: [usize; MAX_DIM - 1] =
+                std::array::from_fn(|j| verts[if j < k { j } else { j + 1 }] as usize);
+            let r0 = points[ridge[0]];
+            let mut basis = [[0.0; MAX_DIM]; MAX_DIM - 2];
+            let mut ok = true;
+            for j in 1..MAX_DIM - 1 {
+                let mut e = [0.0; MAX_DIM];
+                for c in 0..MAX_DIM {
+                    e[c] = points[ridge[j]][c] - r0[c];
+                }
+                orthogonalise(&mut e, &normal, &basis[..j - 1]);
+                let len = dot(&e, &e).sqrt();
+                if !(len > small) {
+                    ok = false;
+                    break;
+                }
+                e.iter_mut().for_each(|v| *v /= len);
+                basis[j - 1] = e;
+            }
+            if !ok {
+                continue;
+            }
+            // t: in the facet, orthogonal to the ridge, towards the dropped vertex.
+            let mut t = [0.0; MAX_DIM];
+            let vk = points[verts[k] as usize];
+            for c in 0..MAX_DIM {
+                t[c] = vk[c] - r0[c];
+            }
+            orthogonalise(&mut t, &normal, &basis);
+            let tl = dot(&t, &t).sqrt();
+            if !(tl > small) {
+                continue;
+            }
+            t.iter_mut().for_each(|v| *v /= tl);
+            // Turning over the ridge away from the facet meets first the wrench with the
+            // smallest depth per distance beyond the ridge.
+            let mut first = (f64::INFINITY, usize::MAX);
+            for (i, p) in points.iter().enumerate() {
+                let mut r = [0.0; MAX_DIM];
+                for c in 0..MAX_DIM {
+                    r[c] = p[c] - r0[c];
+                }
+                let beyond = -dot(&t, &r);
+                if !(beyond > small) {
+                    continue;
+                }
+                let ratio = (-dot(&normal, &r)).max(0.0) / beyond;
+                if ratio < first.0 {
+                    first = (ratio, i);
+                }
+            }
+            let (ratio, w) = first;
+            if w == usize::MAX {
+                continue;
+            }
+            let c = 1.0 / (1.0 + ratio * ratio).sqrt();
+            let s = ratio * c;
+            let mut n2 = [0.0; MAX_DIM];
+            for j in 0..MAX_DIM {
+                n2[j] = c * normal[j] - s * t[j];
+            }
+            let off2 = dot(&n2, &r0);
+            if off2 < offset - small && best.is_none_or(|b| off2 < b.0) {
+                best = Some((off2, k, w, n2));
+            }
+        }
+        let Some((off2, k, w, n2)) = best else {
+            break;
+        };
+        let Ok(w) = u16::try_from(w) else {
+            break;
+        };
+        if verts.contains(&w) {
+            break;
+        }
+        verts[k] = w;
+        verts.sort_unstable();
+        normal = n2;
+        offset = off2;
+    }
+    (verts, normal)
+}
+
 /// `Q̃ = min_j λ_j` of the separated wrench set `points` (nearest point `x`, its corral), through
 /// the hull of the wrenches that can be a vertex of the minimum's facet (module docs). `None`
 /// when that does not apply or does not save anything: the caller then builds the whole shadow.
@@ -163,6 +264,12 @@ pub(crate) fn min_offset_filtered(
     // The first facet, its hyperplane from its six wrenches alone.
     let verts = wrap(points, corral, &u, scale)?;
     let normal = ActiveFacet { verts, normal: u }.normal_in_points(points, scale, 2)?;
+    let (verts, turned) = descend(points, verts, normal, scale);
+    let normal = ActiveFacet {
+        verts,
+        normal: turned,
+    }
+    .normal_in_points(points, scale, 2)?;
     let offset = dot(&normal, &points[verts[0] as usize]);
     let slack = 10.0 * 1e-12 * MAX_DIM as f64 * scale;
     let support = points
