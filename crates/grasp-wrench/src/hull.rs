@@ -92,7 +92,8 @@ pub struct HullWorkspace {
     stack: Vec<u32>,
     horizon: Vec<(u32, u8, u32)>,
     new_facets: Vec<u32>,
-    ridges: Vec<(u128, u32, u8)>,
+    /// The new facets' ridges through the eye, keyed by their other `d − 2 ≤ 4` vertices.
+    ridges: Vec<(u64, u32, u8)>,
     table: Vec<u32>,
     simplex: Vec<usize>,
     seed: Vec<usize>,
@@ -796,8 +797,7 @@ impl HullWorkspace {
         let mut matched = 0;
         for r in 0..n {
             let (key, f, slot) = self.ridges[r];
-            let folded = (key as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-                ^ ((key >> 64) as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+            let folded = (key ^ (key >> 29)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             let mut i = (folded.wrapping_mul(0xFF51_AFD7_ED55_8CCD) >> (64 - bits)) as usize;
             loop {
                 let t = self.table[i];
@@ -1086,10 +1086,11 @@ impl HullWorkspace {
                     if k == pos_eye {
                         continue;
                     }
-                    let mut key: u128 = 0;
+                    // Every new facet holds the eye, so its other d − 2 vertices name the ridge.
+                    let mut key: u64 = 0;
                     for (j, &v) in verts.iter().take(d).enumerate() {
-                        if j != k {
-                            key = (key << 16) | v as u128;
+                        if j != k && j != pos_eye {
+                            key = (key << 16) | v as u64;
                         }
                     }
                     self.ridges.push((key, nf, k as u8));
