@@ -301,7 +301,10 @@ impl HullWorkspace {
         dim: usize,
         scale: f64,
     ) -> Result<Option<f64>, HullError> {
-        if !among.windows(2).all(|w| w[0] < w[1]) || among.last().is_some_and(|&i| i >= pts.len()) {
+        if !among.windows(2).all(|w| w[0] < w[1])
+            || among.last().is_some_and(|&i| i >= pts.len())
+            || pts.len() >= u16::MAX as usize
+        {
             return Err(HullError::BadInput {
                 dim,
                 points: among.len(),

@@ -469,5 +469,20 @@ mod tests {
                 Err(HullError::BadInput { .. })
             ));
         }
+        // Vertex numbers are 16-bit: a larger set is refused, not truncated.
+        let many = vec![[1.0; MAX_DIM]; u16::MAX as usize];
+        assert!(matches!(
+            h.min_offset_outside_among(&many, &[0, 1, 2, 3, 4, 5, 6], MAX_DIM, 1.0),
+            Err(HullError::BadInput { .. })
+        ));
+        // Nothing chosen: flat, not a panic.
+        assert!(matches!(
+            h.min_offset_outside_among(&pts, &[], MAX_DIM, 1.0),
+            Err(HullError::Flat { .. })
+        ));
+        assert!(matches!(
+            h.min_offset_outside_among(&pts, &[0, 1], 7, 1.0),
+            Err(HullError::BadInput { .. })
+        ));
     }
 }
