@@ -286,8 +286,9 @@ impl HullWorkspace {
     /// the origin that support *all* of `pts` — each of those is a facet of `conv(pts)`, with the
     /// same vertices and the same hyperplane. The caller chooses `among` so that it holds every
     /// vertex of every facet of `conv(pts)` that could attain the minimum; then the value is
-    /// `min_j λ_j` of `conv(pts)`, computed from the same six vertices in the same order (hence
-    /// the same bits) as the full construction would.
+    /// `min_j λ_j` of `conv(pts)`, its hyperplane computed from the same six vertices as the full
+    /// construction would (equal to rounding: the normal's orientation step starts from the
+    /// construction's own interior point).
     ///
     /// Afterwards [`Self::min_facet`] is that facet, with vertex indices into `pts`; the other
     /// facets of [`Self::facets`] are visible facets of the subset's hull whose offsets are at

@@ -5,7 +5,7 @@
 //! the minimum, and neither can most wrenches be a vertex of one that does. This module finds a
 //! first facet cheaply, derives from it a cone of normals that the minimum's facet must lie in,
 //! keeps the wrenches that can be a vertex of a facet with such a normal, and builds the shadow
-//! of those alone — on D(2) sets of 3 × 8 wrenches about 15 of the 24.
+//! of those alone — on D(2) sets of 3 × 8 wrenches about 13 of the 24.
 //!
 //! Why it is exact. Let `x` be the hull's point nearest the origin, `d = ‖x‖`, `u = −x/d`.
 //! * Every facet `j` has `λ_j = h(n_j) ≥ ⟨n_j, x⟩ = −d·cos θ_j`, with `θ_j` the angle between its
@@ -55,8 +55,8 @@ fn orthogonalise(e: &mut Pt, n: &Pt, basis: &[Pt]) {
 }
 
 /// A facet of the hull of `points` through the nearest point's face (`corral`, separating
-/// direction `u`), by gift wrapping; its six vertices in increasing order and a unit normal
-/// (to rounding). `None` on any degenerate step.
+/// direction `u`), by gift wrapping: its six vertices in increasing order (the caller recomputes
+/// the hyperplane from them). `None` on any degenerate step.
 fn wrap(points: &[Pt], corral: &[usize], u: &Pt, scale: f64) -> Option<[u16; MAX_DIM]> {
     let small = 1e-9 * scale;
     let mut n = *u;
