@@ -5,7 +5,7 @@
 //! the minimum, and neither can most wrenches be a vertex of one that does. This module finds a
 //! first facet cheaply, derives from it a cone of normals that the minimum's facet must lie in,
 //! keeps the wrenches that can be a vertex of a facet with such a normal, and builds the shadow
-//! of those alone — on D(2) sets of 3 × 8 wrenches about 13 of the 24.
+//! of those alone — on D(2) sets of 3 × 8 wrenches about 11 of the 24.
 //!
 //! Why it is exact. Let `x` be the hull's point nearest the origin, `d = ‖x‖`, `u = −x/d`.
 //! * Every facet `j` has `λ_j = h(n_j) ≥ ⟨n_j, x⟩ = −d·cos θ_j`, with `θ_j` the angle between its
@@ -16,6 +16,13 @@
 //!   (all on the separating hyperplane through `x`), writing `a` for the depth of `p` behind
 //!   that hyperplane and `D` for the lateral distance of `p` from `q`, that needs
 //!   `a ≤ D·tan θ_F`. Wrenches that fail it for some such `q` are vertices of no facet in `C`.
+//! * Stronger, all such `q` at once (the corral and `F`'s vertices, a set `Q`): a vertex `p` of a
+//!   facet `j` with `λ_j ≤ λ_F` has a unit normal `n` with `⟨n, q − p⟩ ≤ 0` for all `q ∈ Q` and
+//!   `⟨n, p⟩ = λ_j ≤ λ_F`. Over the cone `K` of such `n` (unit ball), the least `⟨n, p⟩` is
+//!   `−‖Π_K(−p)‖`, and by Moreau's decomposition `‖Π_K(−p)‖` is the distance of `−p` from the
+//!   polar cone `cone{q − p}`, a small non-negative least-squares problem. So `p` is kept only
+//!   if that distance is at least `|λ_F|` (on D(2) sets about 11 of 24 wrenches kept instead of 13,
+//!   and 8 sets in 2,000 keep all of them instead of 144).
 //! * Every facet of the full hull with its normal in `C` therefore has all six vertices among
 //!   the kept wrenches, so it is a facet of their hull too; conversely a visible facet of the
 //!   kept wrenches' hull that supports *all* wrenches is a facet of the full hull. The smallest
@@ -238,6 +245,135 @@ fn descend(
     (verts, normal)
 }
 
+/// Whether `min_{α ≥ 0} ‖Σ αᵢ gᵢ − b‖`, the distance of `b` from the cone the `gens` span, is at
+/// least `at_least` (Lawson and Hanson's active-set NNLS; at most 13 generators in R⁶). Every
+/// iterate is feasible, so a residual below `at_least` answers `false` at once. On any numerical
+/// trouble it answers `true`, which keeps the wrench (the conservative answer).
+fn cone_distance_at_least(gens: &[Pt], b: &Pt, at_least: f64) -> bool {
+    cone_distance(gens, b, at_least) >= at_least
+}
+
+/// [`cone_distance_at_least`]'s distance, or some feasible residual below `stop`.
+fn cone_distance(gens: &[Pt], b: &Pt, stop: f64) -> f64 {
+    let m = gens.len();
+    let mut alpha = [0.0f64; 2 * MAX_DIM + 1];
+    let mut passive = [false; 2 * MAX_DIM + 1];
+    let scale = gens
+        .iter()
+        .chain(std::iter::once(b))
+        .map(|g| dot(g, g))
+        .fold(0.0, f64::max)
+        .sqrt();
+    let tol = 1e-12 * scale * scale;
+    let residual = |alpha: &[f64]| {
+        let mut r = *b;
+        for (g, &a) in gens.iter().zip(alpha) {
+            for k in 0..MAX_DIM {
+                r[k] -= a * g[k];
+            }
+        }
+        r
+    };
+    let stop2 = stop * stop;
+    for _ in 0..3 * m + 6 {
+        let r = residual(&alpha[..m]);
+        let rr = dot(&r, &r);
+        if rr < stop2 {
+            return rr.sqrt();
+        }
+        let mut j = usize::MAX;
+        let mut wmax = tol;
+        for i in 0..m {
+            if !passive[i] {
+                let w = dot(&gens[i], &r);
+                if w > wmax {
+                    wmax = w;
+                    j = i;
+                }
+            }
+        }
+        if j == usize::MAX {
+            return dot(&r, &r).sqrt();
+        }
+        passive[j] = true;
+        let mut inner = 0;
+        loop {
+            inner += 1;
+            if inner > m + 1 {
+                return f64::INFINITY;
+            }
+            // Least squares on the passive set (normal equations, Gaussian elimination).
+            let mut held = [0usize; 2 * MAX_DIM + 1];
+            let mut n = 0;
+            for i in (0..m).filter(|&i| passive[i]) {
+                held[n] = i;
+                n += 1;
+            }
+            if n > MAX_DIM {
+                return f64::INFINITY;
+            }
+            let idx = &held[..n];
+            let mut a = [[0.0f64; MAX_DIM + 1]; MAX_DIM];
+            for (r_, &i) in idx.iter().enumerate() {
+                for (c, &k) in idx.iter().enumerate() {
+                    a[r_][c] = dot(&gens[i], &gens[k]);
+                }
+                a[r_][n] = dot(&gens[i], b);
+            }
+            for col in 0..n {
+                let piv = (col..n).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()));
+                let Some(piv) = piv else { return f64::INFINITY };
+                if !(a[piv][col].abs() > 1e-14 * scale * scale) {
+                    return f64::INFINITY;
+                }
+                a.swap(col, piv);
+                for r_ in 0..n {
+                    if r_ != col {
+                        let f = a[r_][col] / a[col][col];
+                        for c in col..=n {
+                            a[r_][c] -= f * a[col][c];
+                        }
+                    }
+                }
+            }
+            let mut z = [0.0f64; MAX_DIM];
+            for r_ in 0..n {
+                z[r_] = a[r_][n] / a[r_][r_];
+            }
+            let z = &z[..n];
+            if z.iter().all(|&v| v > 0.0) {
+                for (&i, &v) in idx.iter().zip(z) {
+                    alpha[i] = v;
+                }
+                break;
+            }
+            // Step towards z until the first coefficient reaches 0; it leaves the passive set.
+            let mut t = 1.0f64;
+            let mut first = usize::MAX;
+            for (&i, &v) in idx.iter().zip(z) {
+                if v <= 0.0 {
+                    let ti = alpha[i] / (alpha[i] - v);
+                    if ti < t || first == usize::MAX {
+                        t = t.min(ti);
+                        first = i;
+                    }
+                }
+            }
+            for (&i, &v) in idx.iter().zip(z) {
+                alpha[i] += t * (v - alpha[i]);
+                if i == first || alpha[i] <= 0.0 {
+                    alpha[i] = 0.0;
+                    passive[i] = false;
+                }
+            }
+            if !idx.iter().any(|&i| passive[i]) {
+                break;
+            }
+        }
+    }
+    f64::INFINITY
+}
+
 /// `Q̃ = min_j λ_j` of the separated wrench set `points` (nearest point `x`, its corral), through
 /// the hull of the wrenches that can be a vertex of the minimum's facet (module docs). `None`
 /// when that does not apply or does not save anything: the caller then builds the whole shadow.
@@ -333,7 +469,27 @@ pub(crate) fn min_offset_filtered(
             }
             need = need.max(da / s.sqrt().max(f64::MIN_POSITIVE));
         }
-        if need <= tan || verts.contains(&(i as u16)) {
+        let joint = || {
+            // Stronger: all of Q at once (see `cone_distance`).
+            let mut gens = [[0.0; MAX_DIM]; 2 * MAX_DIM + 1];
+            let mut ng = 0;
+            let mut add = |q: &Pt| {
+                for k in 0..MAX_DIM {
+                    gens[ng][k] = q[k] - p[k];
+                }
+                ng += 1;
+            };
+            // (x − p lies in the cone of the corral's c − p: x is a convex combination of them.)
+            for &c in corral {
+                add(&points[c]);
+            }
+            for &v in &verts {
+                add(&points[v as usize]);
+            }
+            let minus_p = p.map(|v| -v);
+            cone_distance_at_least(&gens[..ng], &minus_p, -offset * (1.0 - 1e-9) - margin)
+        };
+        if verts.contains(&(i as u16)) || (need <= tan && joint()) {
             kept.push(i);
         } else if nleft < left.len() {
             left[nleft] = (need, i);
@@ -457,6 +613,51 @@ mod tests {
         let (applied, same_bits, tried) = compare(&sets);
         eprintln!("bottle: filtered {applied} of {tried}, {same_bits} bit-identical");
         assert!(tried > 100 && applied * 2 > tried, "{applied} of {tried}");
+    }
+
+    /// The distance from a cone by enumeration: the least residual over every subset whose
+    /// least-squares coefficients are all positive (and the empty subset).
+    fn cone_distance_by_enumeration(gens: &[Pt], b: &Pt) -> f64 {
+        let m = gens.len();
+        let mut best = dot(b, b).sqrt();
+        for mask in 1u32..(1 << m) {
+            let idx: Vec<usize> = (0..m).filter(|&i| mask >> i & 1 == 1).collect();
+            let n = idx.len();
+            if n > MAX_DIM {
+                continue;
+            }
+            let g = nalgebra::DMatrix::from_fn(MAX_DIM, n, |r, c| gens[idx[c]][r]);
+            let bb = nalgebra::DVector::from_fn(MAX_DIM, |r, _| b[r]);
+            let Some(z) = (g.transpose() * &g).lu().solve(&(g.transpose() * &bb)) else {
+                continue;
+            };
+            if z.iter().all(|&v| v > 0.0) {
+                best = best.min((&g * z - &bb).norm());
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn cone_distance_is_the_nonnegative_least_squares_residual() {
+        use rand::Rng;
+        let mut rng = task_rng(17, 0);
+        for trial in 0..400 {
+            let m = 1 + trial % 7;
+            let gens: Vec<Pt> = (0..m)
+                .map(|_| std::array::from_fn(|_| rng.random_range(-1.0..1.0)))
+                .collect();
+            let b: Pt = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            let want = cone_distance_by_enumeration(&gens, &b);
+            let got = cone_distance(&gens, &b, 0.0);
+            assert!(
+                (got - want).abs() <= 1e-9,
+                "{got} vs {want} ({m} generators)"
+            );
+            // The early answer: below a threshold above the distance it says so.
+            assert!(!cone_distance_at_least(&gens, &b, want * 1.01 + 1e-9));
+            assert!(cone_distance_at_least(&gens, &b, want * 0.99 - 1e-9));
+        }
     }
 
     #[test]
