@@ -51,7 +51,7 @@ pub enum MinNorm {
 const MAX_CORRAL: usize = MAX_DIM + 1;
 
 #[inline(always)]
-fn dot6(a: &Pt, b: &Pt) -> f64 {
+pub(crate) fn dot6(a: &Pt, b: &Pt) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
 }
 

@@ -5,7 +5,7 @@
 //! the minimum, and neither can most wrenches be a vertex of one that does. This module finds a
 //! first facet cheaply, derives from it a cone of normals that the minimum's facet must lie in,
 //! keeps the wrenches that can be a vertex of a facet with such a normal, and builds the shadow
-//! of those alone — on D(2) sets of 3 × 8 wrenches about 11 of the 24.
+//! of those alone — on D(2) sets of 3 × 8 wrenches about 11 of the 24 (the tests below count them).
 //!
 //! Why it is exact. Let `x` be the hull's point nearest the origin, `d = ‖x‖`, `u = −x/d`.
 //! * Every facet `j` has `λ_j = h(n_j) ≥ ⟨n_j, x⟩ = −d·cos θ_j`, with `θ_j` the angle between its
@@ -21,8 +21,8 @@
 //!   `⟨n, p⟩ = λ_j ≤ λ_F`. Over the cone `K` of such `n` (unit ball), the least `⟨n, p⟩` is
 //!   `−‖Π_K(−p)‖`, and by Moreau's decomposition `‖Π_K(−p)‖` is the distance of `−p` from the
 //!   polar cone `cone{q − p}`, a small non-negative least-squares problem. So `p` is kept only
-//!   if that distance is at least `|λ_F|` (on D(2) sets about 11 of 24 wrenches kept instead of 13,
-//!   and 8 sets in 2,000 keep all of them instead of 144).
+//!   if that distance is at least `|λ_F|` (with the depth test: about 11 of 24 wrenches kept
+//!   on the bench's D(2) sets, 8 of 2,000 sets keeping all — `the_filter_keeps_few_wrenches_on_the_benchs_sets`).
 //! * Every facet of the full hull with its normal in `C` therefore has all six vertices among
 //!   the kept wrenches, so it is a facet of their hull too; conversely a visible facet of the
 //!   kept wrenches' hull that supports *all* wrenches is a facet of the full hull. The smallest
@@ -37,13 +37,9 @@
 //! fewer wrenches kept). Whenever a step is degenerate, or the facet or the final check fails,
 //! the caller builds the whole shadow as before; the answer is never different, only slower.
 
+use crate::closure::dot6 as dot;
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::quality::ActiveFacet;
-
-#[inline(always)]
-fn dot(a: &Pt, b: &Pt) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4] + a[5] * b[5]
-}
 
 /// Removes from `e` its components along `n` and along the orthonormal `basis`, twice.
 fn orthogonalise(e: &mut Pt, n: &Pt, basis: &[Pt]) {
@@ -258,6 +254,9 @@ fn cone_distance(gens: &[Pt], b: &Pt, stop: f64) -> f64 {
     let m = gens.len();
     let mut alpha = [0.0f64; 2 * MAX_DIM + 1];
     let mut passive = [false; 2 * MAX_DIM + 1];
+    if m > alpha.len() {
+        return f64::INFINITY;
+    }
     let scale = gens
         .iter()
         .chain(std::iter::once(b))
@@ -529,9 +528,10 @@ mod tests {
     use crate::{QualityParams, WrenchSpace};
 
     /// Runs the filtered path on every separated set the nearest point does not certify and
-    /// compares it with the whole shadow; returns (applied, equal bits, sets tried).
-    fn compare(sets: &[WrenchSpace]) -> (usize, usize, usize) {
-        let (mut applied, mut same_bits, mut tried) = (0, 0, 0);
+    /// compares it with the whole shadow; returns (applied, equal bits, sets tried, wrenches kept
+    /// summed over the applied sets).
+    fn compare(sets: &[WrenchSpace]) -> (usize, usize, usize, usize) {
+        let (mut applied, mut same_bits, mut tried, mut kept_sum) = (0, 0, 0, 0);
         let mut hull = HullWorkspace::new();
         let mut shadow = HullWorkspace::new();
         let mut kept = Vec::new();
@@ -554,6 +554,7 @@ mod tests {
                 continue;
             };
             applied += 1;
+            kept_sum += kept.len();
             assert!(
                 (v - want).abs() <= 1e-12 * scale,
                 "filtered {v} vs shadow {want}"
@@ -573,7 +574,7 @@ mod tests {
                 assert!((on - v).abs() <= 1e-10 * scale, "vertex {i} off the facet");
             }
         }
-        (applied, same_bits, tried)
+        (applied, same_bits, tried, kept_sum)
     }
 
     #[test]
@@ -589,13 +590,41 @@ mod tests {
                 sets.push(WrenchSpace::from_grasp(&g, &p).unwrap());
             }
         }
-        let (applied, same_bits, tried) = compare(&sets);
+        let (applied, same_bits, tried, _) = compare(&sets);
         eprintln!("generic: filtered {applied} of {tried}, {same_bits} bit-identical");
         // The path must actually apply (a silent fallback everywhere would pass the values).
         assert!(
             tried > 800 && applied * 10 > tried * 8,
             "{applied} of {tried}"
         );
+    }
+
+    /// On the sets of `cargo bench -p grasp-wrench --bench quality` (2,000 D(2) grasps, 3 × 8
+    /// wrenches, µ = 0.5): how many wrenches the filter keeps and how many sets fall back to the
+    /// whole shadow (printed with `--nocapture`; the README's figures).
+    #[test]
+    fn the_filter_keeps_few_wrenches_on_the_benchs_sets() {
+        let p = QualityParams {
+            mu: 0.5,
+            edges: 8,
+            torque_scale: 1.0,
+        };
+        let sets: Vec<WrenchSpace> = sample_generic_set(1, 2000, 3, 2.0)
+            .iter()
+            .map(|g| WrenchSpace::from_grasp(g, &p).unwrap())
+            .collect();
+        let (applied, _, tried, kept) = compare(&sets);
+        let mean = kept as f64 / applied.max(1) as f64;
+        eprintln!(
+            "bench sets: {tried} separated without the certificate, {applied} through the subset \
+             shadow keeping {mean:.1} of 24 wrenches on average, {} whole shadows",
+            tried - applied
+        );
+        assert!(
+            tried > 1500 && tried - applied < tried / 50,
+            "{applied} of {tried}"
+        );
+        assert!(mean < 13.0, "{mean}");
     }
 
     #[test]
@@ -610,7 +639,7 @@ mod tests {
                 sets.push(WrenchSpace::from_grasp(&grasp_at(&s, t), &p).unwrap());
             }
         }
-        let (applied, same_bits, tried) = compare(&sets);
+        let (applied, same_bits, tried, _) = compare(&sets);
         eprintln!("bottle: filtered {applied} of {tried}, {same_bits} bit-identical");
         assert!(tried > 100 && applied * 2 > tried, "{applied} of {tried}");
     }

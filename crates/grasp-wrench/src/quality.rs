@@ -1,7 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
-use crate::closure::{ForceClosure, MinNorm, min_norm_point, min_norm_point_corral, nearest_point};
+use crate::closure::{ForceClosure, MinNorm, min_norm_point_corral, nearest_point};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
 use serde::{Deserialize, Serialize};
@@ -351,7 +351,6 @@ impl Evaluator {
         self.wrenches.build(grasp, params)?;
         let points = &self.wrenches.points;
         let scale = scale_of(points).max(f64::MIN_POSITIVE);
-        let tol = REL_TOL * scale;
         let active = |h: &HullWorkspace| {
             h.min_facet().map(|(v, n, o)| {
                 let mut verts = [0u16; MAX_DIM];
@@ -361,13 +360,11 @@ impl Evaluator {
                 canonical_facet(points, ActiveFacet { verts, normal }, o, scale)
             })
         };
-        let verdict = min_norm_point(points, tol);
-        let (qs, rank, certified) = signed_given(
+        let (qs, rank, certified) = signed_with_facet(
             points,
             &mut self.hull,
             &mut self.projected,
             &mut self.joggled,
-            verdict,
         );
         if rank < MAX_DIM {
             return Ok((qs, None));
@@ -605,15 +602,14 @@ fn signed_of(
     proj: &mut Vec<Pt>,
     jog: &mut Vec<Pt>,
 ) -> (f64, usize) {
-    let scale = scale_of(points).max(f64::MIN_POSITIVE);
-    let tol = REL_TOL * scale;
-    let (v, rank, _) = signed_given(points, hull, proj, jog, min_norm_point(points, tol));
+    let (v, rank, _) = signed_with_facet(points, hull, proj, jog);
     (v, rank)
 }
 
-/// [`signed_of`] when the minimum-norm walk's verdict on `points` is known, with the facet
-/// attaining the minimum when it was found without a hull (otherwise the hull workspace's
-/// [`HullWorkspace::min_facet`] holds it, for full-rank sets).
+/// [`signed_of`] with the facet attaining the minimum when it was found without a hull
+/// (otherwise the hull workspace's [`HullWorkspace::min_facet`] holds it, for full-rank sets).
+/// One minimum-norm walk, run to the nearest point, gives both the verdict and, for a separated
+/// origin, the nearest point and its corral.
 ///
 /// * Origin near or inside the hull: the nearest-facet-first hull, which stops at the first
 ///   confirmed facet; when its offset is positive it is the exact `min_j λ_j`.
@@ -623,16 +619,19 @@ fn signed_of(
 ///   or else [`HullWorkspace::min_offset_outside`] builds all of them.
 /// * Otherwise (and for flat sets, whose `Q̃` is defined through their affine hull) the full
 ///   hull.
-fn signed_given(
+fn signed_with_facet(
     points: &[Pt],
     hull: &mut HullWorkspace,
     proj: &mut Vec<Pt>,
     jog: &mut Vec<Pt>,
-    verdict: MinNorm,
 ) -> (f64, usize, Option<ActiveFacet>) {
     let scale = scale_of(points).max(f64::MIN_POSITIVE);
     let tol = REL_TOL * scale;
     if points.len() > MAX_DIM {
+        let mut corral = std::mem::take(&mut hull.corral_scratch);
+        let mut x = [0.0; MAX_DIM];
+        let verdict = nearest_point(points, tol, &mut corral, &mut x);
+        hull.corral_scratch = corral;
         match verdict {
             MinNorm::NearOrigin => {
                 if let Ok(q) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
@@ -644,16 +643,10 @@ fn signed_given(
                 }
             }
             MinNorm::Separated => {
-                let mut corral = std::mem::take(&mut hull.corral_scratch);
-                let mut x = [0.0; MAX_DIM];
-                let nearest = nearest_point(points, tol, &mut corral, &mut x) == MinNorm::Separated;
-                let certified = if nearest {
-                    certified_at(points, scale, tol, &corral, &x)
-                } else {
-                    None
-                };
+                let corral = std::mem::take(&mut hull.corral_scratch);
+                let certified = certified_at(points, scale, tol, &corral, &x);
                 let filtered = match certified {
-                    None if nearest => {
+                    None => {
                         let mut kept = std::mem::take(&mut hull.kept_scratch);
                         let v = crate::outside::min_offset_filtered(
                             points, &x, &corral, scale, tol, hull, &mut kept,
@@ -661,7 +654,7 @@ fn signed_given(
                         hull.kept_scratch = kept;
                         v
                     }
-                    _ => None,
+                    Some(_) => None,
                 };
                 hull.corral_scratch = corral;
                 if let Some((v, facet)) = certified {
@@ -872,6 +865,7 @@ fn with_retries<T>(
 mod tests {
     use super::*;
     use crate::ascent::grasp_at;
+    use crate::closure::min_norm_point;
     use crate::sampling::task_rng;
     use crate::surface::{StarSurface, sample_uniform};
 
