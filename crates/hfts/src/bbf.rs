@@ -36,6 +36,8 @@ pub struct BbfTree<const K: usize> {
     points: Vec<[f32; K]>,
     /// Original index of each point in leaf order.
     index: Vec<u32>,
+    /// Each node's bounding box of its points (`lo`, `hi`), by node id.
+    boxes: Vec<([f32; K], [f32; K])>,
 }
 
 /// A search answer.
@@ -91,25 +93,26 @@ impl<const K: usize> BbfTree<K> {
         }
         let mut order: Vec<u32> = (0..points.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
-        Self::build(points, &mut order, 0, &mut nodes);
+        let mut boxes = Vec::with_capacity(2 * points.len() / LEAF + 1);
+        Self::build(points, &mut order, 0, &mut nodes, &mut boxes);
         let pts = order.iter().map(|&i| points[i as usize]).collect();
         Ok(Self {
             nodes,
             points: pts,
             index: order,
+            boxes,
         })
     }
 
-    fn build(points: &[[f32; K]], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
+    fn build(
+        points: &[[f32; K]],
+        order: &mut [u32],
+        start: usize,
+        nodes: &mut Vec<Node>,
+        boxes: &mut Vec<([f32; K], [f32; K])>,
+    ) -> u32 {
         let id = nodes.len() as u32;
         let n = order.len();
-        if n <= LEAF {
-            nodes.push(Node::Leaf {
-                start: start as u32,
-                end: (start + n) as u32,
-            });
-            return id;
-        }
         let (mut lo, mut hi) = ([f32::INFINITY; K], [f32::NEG_INFINITY; K]);
         for &i in order.iter() {
             let p = &points[i as usize];
@@ -117,6 +120,14 @@ impl<const K: usize> BbfTree<K> {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
             }
+        }
+        boxes.push((lo, hi));
+        if n <= LEAF {
+            nodes.push(Node::Leaf {
+                start: start as u32,
+                end: (start + n) as u32,
+            });
+            return id;
         }
         let dim = (0..K)
             .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
@@ -143,8 +154,8 @@ impl<const K: usize> BbfTree<K> {
             right: 0,
         });
         let (l, r) = order.split_at_mut(mid);
-        let left = Self::build(points, l, start, nodes);
-        let right = Self::build(points, r, start + mid, nodes);
+        let left = Self::build(points, l, start, nodes, boxes);
+        let right = Self::build(points, r, start + mid, nodes, boxes);
         if let Node::Split {
             left: ll,
             right: rr,
@@ -179,18 +190,99 @@ impl<const K: usize> BbfTree<K> {
     /// its answer (no unvisited cell is within the nearest distance + `tie`), after
     /// `max_leaves` leaves, or once nothing unvisited lies within `cap` (distance) while the
     /// best point lies beyond it — then the answer is only an upper bound (`exact` false).
+    ///
+    /// Subtrees are skipped by their bounding boxes where that cannot change the answer (see
+    /// [`BbfTree::search_within`]): a leaf whose box is farther than every point that could
+    /// still change the answer is counted but not read, and with no leaf budget, once the
+    /// best point is within `cap`, subtrees whose boxes are that far are not visited (they are
+    /// not counted in [`Found::leaves`] then).
     pub fn search(
         &self,
         q: &[f32; K],
         max_leaves: usize,
         tie: f32,
         cap: f32,
+        ties: Option<&mut Vec<(f32, u32)>>,
+    ) -> Found {
+        self.run(q, max_leaves, tie, cap, false, ties)
+    }
+
+    /// The exact nearest point to `q` and its ties (as [`BbfTree::search`]) if some point lies
+    /// within `bound` (squared distance ≤ `bound²` in f32), else `None`: a proof that every
+    /// point is farther. Never approximate, so it does not depend on the visiting order, and it
+    /// skips every subtree whose bounding box lies beyond the bound (+ `tie`) or beyond the
+    /// best point met (+ `tie`) — a box's distance is summed in the same order and f32
+    /// operations as a point's, so it is never above any of its points' distances.
+    pub fn search_within(
+        &self,
+        q: &[f32; K],
+        tie: f32,
+        bound: f32,
+        ties: Option<&mut Vec<(f32, u32)>>,
+    ) -> Option<Found> {
+        let f = self.run(q, usize::MAX, tie, bound, true, ties);
+        (f.dist2 <= bound * bound).then_some(f)
+    }
+
+    /// The squared distance from `q` to node `node`'s bounding box, summed as a point's.
+    #[inline]
+    fn box_distance(&self, node: u32, q: &[f32; K]) -> f32 {
+        let (lo, hi) = &self.boxes[node as usize];
+        let mut d2 = 0.0f32;
+        for k in 0..K {
+            let t = if q[k] < lo[k] {
+                lo[k] - q[k]
+            } else if q[k] > hi[k] {
+                q[k] - hi[k]
+            } else {
+                0.0
+            };
+            d2 += t * t;
+        }
+        d2
+    }
+
+    /// The search. Subtree skipping (`far`, below) is allowed only where the answer is
+    /// order-independent: with no leaf budget, and either `within` (the caller wants points
+    /// within `cap` only: nothing beyond `cap` + `tie` matters) or once the best point is
+    /// within `cap` (then the search runs to its proof and its answer is the exact nearest and
+    /// its ties). Otherwise the pops are exactly the plain best-bin-first search's, and only
+    /// whole leaves farther than the best point (+ tie) go unread.
+    fn run(
+        &self,
+        q: &[f32; K],
+        max_leaves: usize,
+        tie: f32,
+        cap: f32,
+        within: bool,
         mut ties: Option<&mut Vec<(f32, u32)>>,
     ) -> Found {
         let cap2 = cap * cap;
         let reach = |best: f32| {
             let r = best.sqrt() + tie;
             r * r
+        };
+        let cap_reach = if cap2.is_finite() {
+            reach(cap2)
+        } else {
+            f32::INFINITY
+        };
+        let may_skip = max_leaves == usize::MAX;
+        let collect = ties.is_some();
+        // Points farther than this (squared) cannot change the answer: the best point's reach
+        // when collecting ties, else the best point itself.
+        let wanted = |best: f32, limit: f32| if collect { best.max(limit) } else { best };
+        // Subtrees whose boxes are farther than this are skipped.
+        let far = |best: f32, limit: f32| {
+            if !may_skip {
+                f32::INFINITY
+            } else if within {
+                wanted(best, limit).min(cap_reach)
+            } else if best <= cap2 {
+                wanted(best, limit)
+            } else {
+                f32::INFINITY
+            }
         };
         let mut best = (f32::INFINITY, u32::MAX);
         let mut limit = f32::INFINITY;
@@ -211,6 +303,10 @@ impl<const K: usize> BbfTree<K> {
                 exact = false;
                 break;
             }
+            let skip = far(best.0, limit);
+            if skip.is_finite() && self.box_distance(node, q) > skip {
+                continue;
+            }
             // Descend to a leaf, queueing the far children with their cell distances (the near
             // child's cell is as far as its parent's).
             let mut node = node;
@@ -224,7 +320,7 @@ impl<const K: usize> BbfTree<K> {
                     } => {
                         let d = dim as usize;
                         let diff = q[d] - value;
-                        let (near, far) = if diff < 0.0 {
+                        let (near, far_child) = if diff < 0.0 {
                             (left, right)
                         } else {
                             (right, left)
@@ -235,7 +331,7 @@ impl<const K: usize> BbfTree<K> {
                             far_off[d] = diff;
                             heap.push(Pending {
                                 bound: far_bound,
-                                node: far,
+                                node: far_child,
                                 off: far_off,
                             });
                         }
@@ -243,6 +339,14 @@ impl<const K: usize> BbfTree<K> {
                     }
                     Node::Leaf { start, end } => {
                         leaves += 1;
+                        let unread = if may_skip {
+                            far(best.0, limit).min(wanted(best.0, limit))
+                        } else {
+                            wanted(best.0, limit)
+                        };
+                        if self.box_distance(node, q) > unread {
+                            break;
+                        }
                         for i in start as usize..end as usize {
                             let p = &self.points[i];
                             let mut d2 = 0.0f32;
@@ -328,5 +432,171 @@ mod tests {
         let one = BbfTree::new(&[[1.0f32; 6]; 40]).unwrap();
         assert!(BbfTree::<6>::new(&[]).is_err());
         assert_eq!(one.nearest(&[0.0; 6], usize::MAX).item, 0);
+    }
+
+    /// The plain best-bin-first search without box skipping (the search before boxes): the
+    /// reference [`BbfTree::search`] must agree with.
+    fn plain(
+        t: &BbfTree<12>,
+        q: &[f32; 12],
+        max_leaves: usize,
+        tie: f32,
+        cap: f32,
+    ) -> (Found, Vec<(f32, u32)>) {
+        let cap2 = cap * cap;
+        let reach = |best: f32| {
+            let r = best.sqrt() + tie;
+            r * r
+        };
+        let mut ties = Vec::new();
+        let (mut best, mut limit) = ((f32::INFINITY, u32::MAX), f32::INFINITY);
+        let mut heap = BinaryHeap::new();
+        heap.push(Pending {
+            bound: 0.0,
+            node: 0,
+            off: [0.0; 12],
+        });
+        let (mut leaves, mut exact) = (0, true);
+        while let Some(Pending { bound, node, off }) = heap.pop() {
+            if bound > limit {
+                break;
+            }
+            if leaves >= max_leaves || (bound > cap2 && best.0 > cap2) {
+                exact = false;
+                break;
+            }
+            let mut node = node;
+            loop {
+                match t.nodes[node as usize] {
+                    Node::Split {
+                        dim,
+                        value,
+                        left,
+                        right,
+                    } => {
+                        let d = dim as usize;
+                        let diff = q[d] - value;
+                        let (near, far) = if diff < 0.0 {
+                            (left, right)
+                        } else {
+                            (right, left)
+                        };
+                        let far_bound = bound - off[d] * off[d] + diff * diff;
+                        if far_bound <= limit {
+                            let mut far_off = off;
+                            far_off[d] = diff;
+                            heap.push(Pending {
+                                bound: far_bound,
+                                node: far,
+                                off: far_off,
+                            });
+                        }
+                        node = near;
+                    }
+                    Node::Leaf { start, end } => {
+                        leaves += 1;
+                        for i in start as usize..end as usize {
+                            let p = &t.points[i];
+                            let mut d2 = 0.0f32;
+                            for k in 0..12 {
+                                let x = p[k] - q[k];
+                                d2 += x * x;
+                            }
+                            let id = t.index[i];
+                            if d2 < best.0 || (d2 == best.0 && id < best.1) {
+                                best = (d2, id);
+                                limit = reach(d2);
+                            }
+                            if d2 <= limit {
+                                ties.push((d2, id));
+                            }
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        ties.retain(|&(d2, _)| d2 <= limit);
+        ties.sort_by(|a, b| a.1.cmp(&b.1));
+        (t.found(best, exact, leaves), ties)
+    }
+
+    /// Codes on a 4-D manifold in 12-D (like a 4-DOF hand's), quantised so that exact ties
+    /// occur, and queries near and far from it.
+    fn manifold(n: usize, rng: &mut impl Rng) -> Vec<[f32; 12]> {
+        (0..n)
+            .map(|_| {
+                let u: [f32; 4] = std::array::from_fn(|_| rng.random_range(-1.0..1.0f32));
+                std::array::from_fn(|k| {
+                    let x = (u[k % 4] * (1.0 + k as f32 * 0.3)).sin() * 0.5 + u[(k + 1) % 4] * 0.2;
+                    (x * 64.0).round() / 64.0
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn box_skipping_never_changes_an_answer() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let pts = manifold(30_000, &mut rng);
+        let tree = BbfTree::new(&pts).unwrap();
+        let mut within_none = 0;
+        for i in 0..400 {
+            let q: [f32; 12] = if i % 2 == 0 {
+                let p = pts[rng.random_range(0..pts.len())];
+                std::array::from_fn(|k| p[k] + rng.random_range(-0.05..0.05f32))
+            } else {
+                std::array::from_fn(|_| rng.random_range(-0.8..0.8f32))
+            };
+            for &(budget, tie, cap) in &[
+                (usize::MAX, 0.0, f32::INFINITY),
+                (usize::MAX, 0.02, f32::INFINITY),
+                (usize::MAX, 0.02, 0.15),
+                (usize::MAX, 0.0, 0.4),
+                (8, 0.02, f32::INFINITY),
+                (3, 0.0, 0.15),
+            ] {
+                let (want, mut want_ties) = plain(&tree, &q, budget, tie, cap);
+                let mut ties = Vec::new();
+                let got = tree.search(&q, budget, tie, cap, Some(&mut ties));
+                let alone = tree.search(&q, budget, tie, cap, None);
+                assert_eq!(
+                    (alone.item, alone.dist2, alone.exact),
+                    (want.item, want.dist2, want.exact)
+                );
+                ties.sort_by(|a, b| a.1.cmp(&b.1));
+                assert_eq!(
+                    (got.item, got.dist2, got.exact),
+                    (want.item, want.dist2, want.exact)
+                );
+                assert_eq!(
+                    ties, want_ties,
+                    "query {i}, budget {budget}, tie {tie}, cap {cap}"
+                );
+                if budget != usize::MAX {
+                    assert_eq!(got.leaves, want.leaves);
+                }
+                // Within the cap: the exact answer when a point lies within it, else none.
+                if cap.is_finite() && budget == usize::MAX {
+                    let (exact, _) = plain(&tree, &q, usize::MAX, tie, f32::INFINITY);
+                    let mut wt = Vec::new();
+                    match tree.search_within(&q, tie, cap, Some(&mut wt)) {
+                        None => {
+                            assert!(exact.dist2 > cap * cap);
+                            within_none += 1;
+                        }
+                        Some(f) => {
+                            assert!(exact.dist2 <= cap * cap);
+                            assert_eq!((f.item, f.dist2), (exact.item, exact.dist2));
+                            wt.sort_by(|a, b| a.1.cmp(&b.1));
+                            want_ties = plain(&tree, &q, usize::MAX, tie, f32::INFINITY).1;
+                            assert_eq!(wt, want_ties);
+                        }
+                    }
+                }
+            }
+        }
+        // Both outcomes of the bounded search occur.
+        assert!(within_none > 50 && within_none < 700, "{within_none}");
     }
 }

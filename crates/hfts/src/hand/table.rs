@@ -163,9 +163,13 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
 
     /// [`ReachTable::query`]'s answer if the nearest code may lie within `bound`, `None` when
     /// the search proves that every stored code is farther than `bound` from `code` (then the
-    /// query's residual exceeds `bound` too). The search is the query's own, stopped early only
-    /// in that case, so an answer is the query's exactly; far codes cost a fraction of a full
-    /// query. What the planner asks when a proposal can only win with a small residual.
+    /// query's residual exceeds `bound` too). An answer is the query's exactly; far codes cost
+    /// a fraction of a full query: with no leaf budget the search skips every subtree whose
+    /// bounding box lies beyond `bound` ([`crate::bbf::BbfTree::search_within`]), and answers
+    /// `None` exactly when no code lies within `bound` (in f32, with the query's rounding
+    /// slack; before 2026-12-24 a search that ran out of cells within the bound answered its
+    /// best code beyond it instead, which the planner then rejected by its residual). What the
+    /// planner asks when a proposal can only win with a small residual.
     pub fn query_below(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
         if bound < 0.0 {
             return None;
@@ -194,14 +198,22 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             f32::INFINITY
         };
         let mut ties = Vec::with_capacity(8);
-        let found = self
-            .bbf
-            .search(&q, self.leaves, tie, cap32, Some(&mut ties));
-        // Stopped at the cap (not by the leaf budget, which proves nothing): nothing unvisited
-        // within it and the best met beyond it, so the nearest code is farther than `cap`.
-        if cap < self.cap && !found.exact && found.leaves < self.leaves {
-            return None;
-        }
+        let found = if cap < self.cap && self.leaves == usize::MAX {
+            // Only codes within the cap matter: the search skips every subtree beyond it and
+            // answers `None` exactly when no code lies within it.
+            self.bbf.search_within(&q, tie, cap32, Some(&mut ties))?
+        } else {
+            let found = self
+                .bbf
+                .search(&q, self.leaves, tie, cap32, Some(&mut ties));
+            // Stopped at the cap (not by the leaf budget, which proves nothing): nothing
+            // unvisited within it and the best met beyond it, so the nearest code is farther
+            // than `cap`.
+            if cap < self.cap && !found.exact && found.leaves < self.leaves {
+                return None;
+            }
+            found
+        };
         // The nearest in f64 among the f32 candidates, then E's tie rule.
         let mut nearest = (found.item, self.distance(found.item, code));
         for &(_, i) in &ties {
