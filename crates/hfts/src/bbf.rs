@@ -517,7 +517,7 @@ mod tests {
             }
         }
         ties.retain(|&(d2, _)| d2 <= limit);
-        ties.sort_by(|a, b| a.1.cmp(&b.1));
+        ties.sort_by_key(|a| a.1);
         (t.found(best, exact, leaves), ties)
     }
 
@@ -564,7 +564,7 @@ mod tests {
                     (alone.item, alone.dist2, alone.exact),
                     (want.item, want.dist2, want.exact)
                 );
-                ties.sort_by(|a, b| a.1.cmp(&b.1));
+                ties.sort_by_key(|a| a.1);
                 assert_eq!(
                     (got.item, got.dist2, got.exact),
                     (want.item, want.dist2, want.exact)
@@ -588,7 +588,7 @@ mod tests {
                         Some(f) => {
                             assert!(exact.dist2 <= cap * cap);
                             assert_eq!((f.item, f.dist2), (exact.item, exact.dist2));
-                            wt.sort_by(|a, b| a.1.cmp(&b.1));
+                            wt.sort_by_key(|a| a.1);
                             want_ties = plain(&tree, &q, usize::MAX, tie, f32::INFINITY).1;
                             assert_eq!(wt, want_ties);
                         }
