@@ -193,9 +193,10 @@ impl<const K: usize> BbfTree<K> {
     ///
     /// Subtrees are skipped by their bounding boxes where that cannot change the answer (see
     /// [`BbfTree::search_within`]): a leaf whose box is farther than every point that could
-    /// still change the answer is counted but not read, and with no leaf budget, once the
-    /// best point is within `cap`, subtrees whose boxes are that far are not visited (they are
-    /// not counted in [`Found::leaves`] then).
+    /// still change the answer is counted but not read, and with no leaf budget subtrees
+    /// whose boxes are that far are not visited at all (not counted in [`Found::leaves`];
+    /// a search that runs out of cells that way reports `exact`, which is then proved, where
+    /// the plain search would have stopped at the cap unproved).
     pub fn search(
         &self,
         q: &[f32; K],
@@ -242,12 +243,15 @@ impl<const K: usize> BbfTree<K> {
         d2
     }
 
-    /// The search. Subtree skipping (`far`, below) is allowed only where the answer is
-    /// order-independent: with no leaf budget, and either `within` (the caller wants points
-    /// within `cap` only: nothing beyond `cap` + `tie` matters) or once the best point is
-    /// within `cap` (then the search runs to its proof and its answer is the exact nearest and
-    /// its ties). Otherwise the pops are exactly the plain best-bin-first search's, and only
-    /// whole leaves farther than the best point (+ tie) go unread.
+    /// The search. With a leaf budget the pops are exactly the plain best-bin-first search's
+    /// and only whole leaves farther than the best point (+ tie) go unread (they are still
+    /// counted), so budgets mean what they meant. With none, subtrees whose boxes lie beyond
+    /// the best point (+ tie) — or, `within`, beyond the cap (+ tie) — are skipped: the points
+    /// read are the plain search's minus points that cannot become the best or a tie, and
+    /// the search stops where the plain one would (a skipped cell would only have been popped
+    /// after every cell the plain search reads before its stop), so the answer and the ties
+    /// are the plain search's. Only [`Found::leaves`] and, when the cap stopped the plain
+    /// search, [`Found::exact`] can differ: running out of cells after skips is a proof.
     fn run(
         &self,
         q: &[f32; K],
@@ -278,10 +282,8 @@ impl<const K: usize> BbfTree<K> {
                 f32::INFINITY
             } else if within {
                 wanted(best, limit).min(cap_reach)
-            } else if best <= cap2 {
-                wanted(best, limit)
             } else {
-                f32::INFINITY
+                wanted(best, limit)
             }
         };
         let mut best = (f32::INFINITY, u32::MAX);
@@ -560,15 +562,16 @@ mod tests {
                 let mut ties = Vec::new();
                 let got = tree.search(&q, budget, tie, cap, Some(&mut ties));
                 let alone = tree.search(&q, budget, tie, cap, None);
-                assert_eq!(
-                    (alone.item, alone.dist2, alone.exact),
-                    (want.item, want.dist2, want.exact)
-                );
+                for f in [got, alone] {
+                    assert_eq!((f.item, f.dist2), (want.item, want.dist2));
+                    // Skipping may prove what the plain search left at the cap, never less.
+                    if budget != usize::MAX || cap.is_infinite() {
+                        assert_eq!(f.exact, want.exact);
+                    } else {
+                        assert!(f.exact || !want.exact);
+                    }
+                }
                 ties.sort_by_key(|a| a.1);
-                assert_eq!(
-                    (got.item, got.dist2, got.exact),
-                    (want.item, want.dist2, want.exact)
-                );
                 assert_eq!(
                     ties, want_ties,
                     "query {i}, budget {budget}, tie {tie}, cap {cap}"
