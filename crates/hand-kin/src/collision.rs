@@ -389,12 +389,13 @@ impl CollisionModel {
             .collect();
         let mut ws = kin.workspace();
         kin.forward_unchecked(&q0, &mut ws);
+        let centres = model.part_centres(&ws.links);
         for (i, &a) in geo.iter().enumerate() {
             for &b in &geo[i + 1..] {
                 if gparent(a) == Some(b) || gparent(b) == Some(a) {
                     continue;
                 }
-                if model.links_touch(a, b, &ws.links, &Isometry3::identity()) {
+                if model.links_touch(a, b, &ws.links, &centres) {
                     continue;
                 }
                 model.pairs.push((a, b));
@@ -582,10 +583,11 @@ impl CollisionModel {
 
     /// The first self-colliding link pair after `kin.forward`, if any.
     pub fn self_collision(&self, ws: &Workspace) -> Option<(usize, usize)> {
+        let centres = self.part_centres(&ws.links);
         self.pairs
             .iter()
             .copied()
-            .find(|&(a, b)| self.links_touch(a, b, &ws.links, &Isometry3::identity()))
+            .find(|&(a, b)| self.links_touch(a, b, &ws.links, &centres))
     }
 
     /// The self-collision pairs checked.
@@ -593,24 +595,40 @@ impl CollisionModel {
         &self.pairs
     }
 
+    /// The centre of every part's bounding sphere with the links at `links`, by part: the
+    /// sphere tests of all link pairs share them.
+    fn part_centres(&self, links: &[Isometry3<f64>]) -> Vec<Point3<f64>> {
+        let mut centres = vec![Point3::origin(); self.parts.len()];
+        for (l, ps) in self.by_link.iter().enumerate() {
+            for &i in ps {
+                centres[i] = centre_of(&(links[l] * self.parts[i].origin), &self.parts[i]);
+            }
+        }
+        centres
+    }
+
+    /// Whether links `a` and `b` touch (a support-map intersection test per pair of their
+    /// parts whose bounding spheres, at `centres` from [`Self::part_centres`], overlap).
     fn links_touch(
         &self,
         a: usize,
         b: usize,
         links: &[Isometry3<f64>],
-        base: &Isometry3<f64>,
+        centres: &[Point3<f64>],
     ) -> bool {
-        for pa in self.by_link[a].iter().map(|&i| &self.parts[i]) {
-            let wa = base * links[a] * pa.origin;
-            let ca = centre_of(&wa, pa);
-            for pb in self.by_link[b].iter().map(|&i| &self.parts[i]) {
+        for &ia in &self.by_link[a] {
+            let pa = &self.parts[ia];
+            let mut wa_inv = None;
+            for &ib in &self.by_link[b] {
+                let pb = &self.parts[ib];
                 // The sphere test first: the pose products only for pairs that may touch.
-                let cb = links[b] * pb.origin * Point3::new(pb.centre.x, pb.centre.y, pb.centre.z);
-                if (ca - base * cb).norm() > pa.reach + pb.reach {
+                if (centres[ia] - centres[ib]).norm() > pa.reach + pb.reach {
                     continue;
                 }
-                let wb = base * links[b] * pb.origin;
-                let pos12 = to_pose(&(wa.inverse() * wb));
+                let wa_inv: &Isometry3<f64> =
+                    wa_inv.get_or_insert_with(|| (links[a] * pa.origin).inverse());
+                let wb = links[b] * pb.origin;
+                let pos12 = to_pose(&(wa_inv * wb));
                 if parry3d_f64::query::details::intersection_test_support_map_support_map(
                     &pos12,
                     pa.support(),
