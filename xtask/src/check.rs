@@ -32,6 +32,9 @@ pub struct Truth {
     pub centroid: Vector3,
     /// Largest distance of a vertex from the centroid.
     pub radius: f64,
+    /// The vertices' bounding box (least and greatest coordinates).
+    pub lo: Vector3,
+    pub hi: Vector3,
 }
 
 impl Truth {
@@ -43,7 +46,13 @@ impl Truth {
             .iter()
             .map(|v| (v - centroid).norm())
             .fold(0.0, f64::max);
+        let lo = vertices.iter().fold(Vector3::repeat(f64::INFINITY), |a, v| a.inf(v));
+        let hi = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::NEG_INFINITY), |a, v| a.sup(v));
         Ok(Self {
+            lo,
+            hi,
             scene: Scene::new(mesh)?,
             faces: mesh.faces().to_vec(),
             vertices,
@@ -283,7 +292,12 @@ impl Checker {
         let mut flagged: Vec<(f64, usize, Vector3)> = Vec::new();
         for (l, p) in &self.surface {
             let Some(x) = placed(*l, p) else { continue };
-            if (x - centroid).norm() > extent {
+            // Outside the object's bounding sphere or box, a point is outside the object: no
+            // nearest triangle needed (and ray parity, which can count a crossing through a
+            // scan's hole, is not asked about it).
+            if (x - centroid).norm() > extent
+                || (0..3).any(|k| x[k] < truth.lo[k] || x[k] > truth.hi[k])
+            {
                 continue;
             }
             let Some((h, _, _)) = signed(&x) else {
