@@ -46,7 +46,9 @@ impl Truth {
             .iter()
             .map(|v| (v - centroid).norm())
             .fold(0.0, f64::max);
-        let lo = vertices.iter().fold(Vector3::repeat(f64::INFINITY), |a, v| a.inf(v));
+        let lo = vertices
+            .iter()
+            .fold(Vector3::repeat(f64::INFINITY), |a, v| a.inf(v));
         let hi = vertices
             .iter()
             .fold(Vector3::repeat(f64::NEG_INFINITY), |a, v| a.sup(v));

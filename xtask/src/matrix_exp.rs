@@ -15,7 +15,7 @@ use grasp_mesh::{Mesh, Vector3};
 use grasp_wrench::sampling::task_rng;
 use hand_kin::Hand;
 use hand_kin::object::ObjectModel;
-use hand_kin::reach::{Closing, CodeKind, Fit, TableHand, TableParams, prepare_object_model};
+use hand_kin::reach::{Closing, CodeKind, Fit, Span, TableHand, TableParams, prepare_object_model};
 use hand_kin::realise::AcceptParams;
 use hand_kin::scene::HandMeshes;
 use hfts::planner::{PlanOutcome, PlannerParams};
@@ -92,6 +92,8 @@ struct Obj {
     /// `TableHand::prepare_object` is `prepare_object_model`, which ignores the cloud), so every
     /// hand's row shares them.
     prepared: OnceLock<std::result::Result<(ObjectModel, Truth), String>>,
+    /// Its smallest width and diameter ([`Span::widths`], hand-independent), measured once.
+    widths: OnceLock<Option<(f64, f64)>>,
 }
 
 /// An accepted grasp and the independent check's verdict.
@@ -149,6 +151,7 @@ fn load_objects(cfg: &Config, root: &Path) -> Result<Vec<Obj>> {
                 mesh: m,
                 real: true,
                 prepared: OnceLock::new(),
+                widths: OnceLock::new(),
             });
         }
     } else {
@@ -164,6 +167,7 @@ fn load_objects(cfg: &Config, root: &Path) -> Result<Vec<Obj>> {
             mesh: crate::hfts_exp::scaled(&m, *size)?,
             real: false,
             prepared: OnceLock::new(),
+            widths: OnceLock::new(),
         });
     }
     Ok(out)
@@ -222,7 +226,10 @@ fn load_hand(cfg: &Config, root: &Path, h: &MatrixHand, i: usize) -> Result<Opti
 
 fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64) -> Cell {
     let th = &h.th;
-    let fit = th.span().fit(&input_vertices(&o.mesh));
+    let fit = th.span().judge(
+        *o.widths
+            .get_or_init(|| Span::widths(&input_vertices(&o.mesh))),
+    );
     let fail = |e: String| Cell {
         fit,
         setup_error: Some(e),

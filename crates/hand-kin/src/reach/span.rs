@@ -48,12 +48,19 @@ impl Span {
     /// (it can lie between two edges, then within about 2 % above), the diameter within 0.2 %.
     /// Fewer than two finite points give `Spannable`.
     pub fn fit(&self, points: &[Vector3]) -> Fit {
+        self.judge(Self::widths(points))
+    }
+
+    /// An object's smallest width and diameter as [`Span::fit`] measures them from its points,
+    /// `None` for fewer than two finite points. They do not depend on the hand: measure an
+    /// object once and judge it against every hand's span with [`Span::judge`].
+    pub fn widths(points: &[Vector3]) -> Option<(f64, f64)> {
         let pts: Vec<&Vector3> = points
             .iter()
             .filter(|p| p.iter().all(|x| x.is_finite()))
             .collect();
         if pts.len() < 2 {
-            return Fit::Spannable;
+            return None;
         }
         // Directions: the face normals of the points' convex hull (where the smallest width of
         // a polytope is found, unless between two edges) and 2000 of a Fibonacci half-sphere.
@@ -88,6 +95,14 @@ impl Span {
             width = width.min(hi - lo);
             extent = extent.max(hi - lo);
         }
+        Some((width, extent))
+    }
+
+    /// [`Span::fit`]'s verdict for an object of [`Span::widths`] `widths`.
+    pub fn judge(&self, widths: Option<(f64, f64)>) -> Fit {
+        let Some((width, extent)) = widths else {
+            return Fit::Spannable;
+        };
         if width > self.open {
             Fit::TooLarge {
                 width,
