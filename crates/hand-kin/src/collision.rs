@@ -265,6 +265,9 @@ pub struct CollisionModel {
     by_link: Vec<Vec<usize>>,
     /// Link pairs checked for self-collision.
     pairs: Vec<(usize, usize)>,
+    /// Per link, a sphere (centre in the link frame, radius) holding its parts' bounding
+    /// spheres: a pair of links whose spheres are apart skips its part pairs.
+    link_spheres: Vec<(Point3<f64>, f64)>,
 }
 
 /// The centre of `p`'s bounding sphere at shape pose `w`.
@@ -363,10 +366,30 @@ impl CollisionModel {
         for (i, p) in parts.iter().enumerate() {
             by_link[p.link].push(i);
         }
+        let link_spheres = by_link
+            .iter()
+            .map(|ps| {
+                let cs: Vec<Point3<f64>> = ps
+                    .iter()
+                    .map(|&i| centre_of(&parts[i].origin, &parts[i]))
+                    .collect();
+                let c = Point3::from(
+                    cs.iter().map(|c| c.coords).sum::<nalgebra::Vector3<f64>>()
+                        / cs.len().max(1) as f64,
+                );
+                let r = ps
+                    .iter()
+                    .zip(&cs)
+                    .map(|(&i, ci)| (ci - c).norm() + parts[i].reach)
+                    .fold(0.0, f64::max);
+                (c, r)
+            })
+            .collect();
         let mut model = Self {
             parts,
             by_link,
             pairs: Vec::new(),
+            link_spheres,
         };
         // Geometric parent: the nearest ancestor with geometry.
         let has: Vec<bool> = (0..kin.links.len())
@@ -584,10 +607,14 @@ impl CollisionModel {
     /// The first self-colliding link pair after `kin.forward`, if any.
     pub fn self_collision(&self, ws: &Workspace) -> Option<(usize, usize)> {
         let centres = self.part_centres(&ws.links);
-        self.pairs
-            .iter()
-            .copied()
-            .find(|&(a, b)| self.links_touch(a, b, &ws.links, &centres))
+        self.pairs.iter().copied().find(|&(a, b)| {
+            let ((ca, ra), (cb, rb)) = (self.link_spheres[a], self.link_spheres[b]);
+            // Apart by more than rounding: every part pair's spheres are apart too.
+            if (ws.links[a] * ca - ws.links[b] * cb).norm() > (ra + rb) * (1.0 + 1e-9) + 1e-12 {
+                return false;
+            }
+            self.links_touch(a, b, &ws.links, &centres)
+        })
     }
 
     /// The self-collision pairs checked.
