@@ -26,11 +26,56 @@ struct Part {
     /// bounding-volume prefilter of the pair tests.
     centre: PVec,
     reach: f64,
+    /// The shape's bounding box in its frame (centre, half-extents): the separating-axis
+    /// prefilter of the pair tests.
+    box_mid: nalgebra::Vector3<f64>,
+    box_half: nalgebra::Vector3<f64>,
     /// The hull's support function by hill climbing, for meshes.
     hull: Option<ClimbingHull>,
 }
 
 impl Part {
+    /// The part of link `link` at `origin` in the link frame; `reach` bounds a primitive's
+    /// extent from its centre (hulls measure their own).
+    fn new(link: usize, origin: Isometry3<f64>, shape: SharedShape, reach: f64) -> Self {
+        let (centre, reach, hull) = match shape.as_convex_polyhedron() {
+            Some(poly) => {
+                let pts = poly.points();
+                let (lo, hi) = pts.iter().fold(
+                    (PVec::splat(f64::INFINITY), PVec::splat(f64::NEG_INFINITY)),
+                    |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+                );
+                let centre = (lo + hi) * 0.5;
+                let r = pts
+                    .iter()
+                    .map(|p| (*p - centre).length())
+                    .fold(0.0, f64::max);
+                (centre, r, Some(ClimbingHull::new(poly)))
+            }
+            None => (PVec::ZERO, reach, None),
+        };
+        let aabb = shape.compute_local_aabb();
+        let (lo, hi) = (aabb.mins, aabb.maxs);
+        Part {
+            link,
+            origin,
+            shape,
+            centre,
+            reach,
+            box_mid: nalgebra::Vector3::new(
+                (lo.x + hi.x) * 0.5,
+                (lo.y + hi.y) * 0.5,
+                (lo.z + hi.z) * 0.5,
+            ),
+            box_half: nalgebra::Vector3::new(
+                (hi.x - lo.x) * 0.5,
+                (hi.y - lo.y) * 0.5,
+                (hi.z - lo.z) * 0.5,
+            ),
+            hull,
+        }
+    }
+
     /// Whether the shape contains `lp` (shape frame): GJK on the climbing hull for meshes.
     fn contains(&self, lp: PVec) -> bool {
         match &self.hull {
@@ -275,6 +320,45 @@ fn centre_of(w: &Isometry3<f64>, p: &Part) -> nalgebra::Point3<f64> {
     w * nalgebra::Point3::new(p.centre.x, p.centre.y, p.centre.z)
 }
 
+/// Whether the bounding boxes of `a` (at the identity) and `b` (at `rel` in `a`'s frame) are
+/// apart by more than a micrometre along one of the 15 separating axes of two oriented boxes
+/// (Gottschalk et al. 1996; Ericson, *Real-Time Collision Detection* §4.4.1). Rounding is
+/// covered by that margin and by 10⁻¹² added to the rotation's absolute entries, so a pair
+/// it separates is one the support-map test would find apart: a prefilter, not a verdict.
+fn boxes_apart(a: &Part, rel: &Isometry3<f64>, b: &Part) -> bool {
+    const MARGIN: f64 = 1e-6;
+    let r = rel.rotation.to_rotation_matrix().into_inner();
+    let t = (rel * Point3::from(b.box_mid)).coords - a.box_mid;
+    let abs = r.abs().add_scalar(1e-12);
+    let (ea, eb) = (&a.box_half, &b.box_half);
+    for i in 0..3 {
+        let rb = eb[0] * abs[(i, 0)] + eb[1] * abs[(i, 1)] + eb[2] * abs[(i, 2)];
+        if t[i].abs() > ea[i] + rb + MARGIN {
+            return true;
+        }
+    }
+    for j in 0..3 {
+        let ra = ea[0] * abs[(0, j)] + ea[1] * abs[(1, j)] + ea[2] * abs[(2, j)];
+        let tj = t[0] * r[(0, j)] + t[1] * r[(1, j)] + t[2] * r[(2, j)];
+        if tj.abs() > ra + eb[j] + MARGIN {
+            return true;
+        }
+    }
+    for i in 0..3 {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        for j in 0..3 {
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            let ra = ea[i1] * abs[(i2, j)] + ea[i2] * abs[(i1, j)];
+            let rb = eb[j1] * abs[(i, j2)] + eb[j2] * abs[(i, j1)];
+            let tl = t[i2] * r[(i1, j)] - t[i1] * r[(i2, j)];
+            if tl.abs() > ra + rb + MARGIN {
+                return true;
+            }
+        }
+    }
+    false
+}
+
 fn to_pose(iso: &Isometry3<f64>) -> Pose {
     let t = iso.translation.vector;
     let q = iso.rotation;
@@ -336,30 +420,7 @@ impl CollisionModel {
                         (SharedShape::new(hull), Isometry3::identity(), 0.0)
                     }
                 };
-                let (centre, reach, hull) = match shape.as_convex_polyhedron() {
-                    Some(poly) => {
-                        let pts = poly.points();
-                        let (lo, hi) = pts.iter().fold(
-                            (PVec::splat(f64::INFINITY), PVec::splat(f64::NEG_INFINITY)),
-                            |(lo, hi), p| (lo.min(*p), hi.max(*p)),
-                        );
-                        let centre = (lo + hi) * 0.5;
-                        let r = pts
-                            .iter()
-                            .map(|p| (*p - centre).length())
-                            .fold(0.0, f64::max);
-                        (centre, r, Some(ClimbingHull::new(poly)))
-                    }
-                    None => (PVec::ZERO, reach, None),
-                };
-                parts.push(Part {
-                    link: l,
-                    origin: c.origin * turn,
-                    shape,
-                    centre,
-                    reach,
-                    hull,
-                });
+                parts.push(Part::new(l, c.origin * turn, shape, reach));
             }
         }
         let mut by_link = vec![Vec::new(); kin.links.len()];
@@ -655,7 +716,12 @@ impl CollisionModel {
                 let wa_inv: &Isometry3<f64> =
                     wa_inv.get_or_insert_with(|| (links[a] * pa.origin).inverse());
                 let wb = links[b] * pb.origin;
-                let pos12 = to_pose(&(wa_inv * wb));
+                let rel = wa_inv * wb;
+                // The boxes apart along a separating axis: so are the shapes inside them.
+                if boxes_apart(pa, &rel, pb) {
+                    continue;
+                }
+                let pos12 = to_pose(&rel);
                 if parry3d_f64::query::details::intersection_test_support_map_support_map(
                     &pos12,
                     pa.support(),
@@ -869,6 +935,74 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    #[test]
+    fn separated_boxes_mean_separated_shapes() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let hull = ConvexPolyhedron::from_convex_hull(&bumpy(300, 3)).unwrap();
+        let shapes = [
+            Part::new(
+                0,
+                Isometry3::identity(),
+                SharedShape::new(Cuboid::new(PVec::new(0.01, 0.03, 0.005))),
+                0.0,
+            ),
+            Part::new(
+                0,
+                Isometry3::identity(),
+                SharedShape::new(Cylinder::new(0.02, 0.008)),
+                0.0,
+            ),
+            Part::new(
+                0,
+                Isometry3::identity(),
+                SharedShape::new(Ball::new(0.01)),
+                0.0,
+            ),
+            Part::new(
+                0,
+                Isometry3::identity(),
+                SharedShape::new(Capsule::new_z(0.015, 0.006)),
+                0.0,
+            ),
+            Part::new(0, Isometry3::identity(), SharedShape::new(hull), 0.0),
+        ];
+        let (mut apart, mut touching) = (0, 0);
+        for _ in 0..20_000 {
+            let (a, b) = (
+                &shapes[rng.random_range(0..5)],
+                &shapes[rng.random_range(0..5)],
+            );
+            let axis = nalgebra::Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            );
+            let rel = Isometry3::new(
+                nalgebra::Vector3::new(
+                    rng.random_range(-0.035..0.035),
+                    rng.random_range(-0.035..0.035),
+                    rng.random_range(-0.035..0.035),
+                ),
+                axis * rng.random_range(0.0..3.2),
+            );
+            let hit = parry3d_f64::query::details::intersection_test_support_map_support_map(
+                &to_pose(&rel),
+                a.support(),
+                b.support(),
+            );
+            if boxes_apart(a, &rel, b) {
+                assert!(!hit, "boxes apart but the shapes touch at {rel:?}");
+                apart += 1;
+            }
+            touching += usize::from(hit);
+        }
+        // Both cases are common, and the prefilter catches many separated pairs.
+        assert!(
+            touching > 2_000 && apart > 5_000,
+            "{touching} touching, {apart} apart"
+        );
+    }
+
     /// Points on a bumpy closed surface: a hull with many vertices and near-coplanar faces.
     fn bumpy(n: usize, seed: u64) -> Vec<PVec> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -909,12 +1043,9 @@ mod tests {
         let hull = ConvexPolyhedron::from_convex_hull(&bumpy(2000, 7)).unwrap();
         let shape = SharedShape::new(hull.clone());
         let part = Part {
-            link: 0,
-            origin: Isometry3::identity(),
-            shape: shape.clone(),
             centre: PVec::ZERO,
             reach: 0.03,
-            hull: Some(ClimbingHull::new(&hull)),
+            ..Part::new(0, Isometry3::identity(), shape.clone(), 0.03)
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
         let mut inside = 0;
