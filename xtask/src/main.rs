@@ -51,7 +51,7 @@ struct ReproduceArgs {
     /// Output directory.
     #[arg(long, default_value = "target/paper")]
     out: PathBuf,
-    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts, hands, paper-d, matrix); default all.
+    /// Comma-separated experiment ids to run (a-fig2, a-fig3, a-fig6, a-fig7, a-fig10, speed, paper-b, hfts, hands, paper-d, paper-e, matrix); default all. An unknown id is an error.
     #[arg(long)]
     only: Option<String>,
     /// Worker threads (default: all cores). Results do not depend on it.
@@ -154,11 +154,8 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
         std::env::current_dir()?.join(&args.out)
     };
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let wanted = |id: &str| {
-        args.only
-            .as_ref()
-            .is_none_or(|o| o.split(',').any(|x| x.trim().eq_ignore_ascii_case(id)))
-    };
+    let only = args.only.as_deref().map(parse_only).transpose()?;
+    let wanted = |id: &str| only.as_ref().is_none_or(|o| o.iter().any(|x| x == id));
 
     let t0 = Instant::now();
     let mut laps = Laps::new(t0);
@@ -395,9 +392,43 @@ impl Laps {
     }
 }
 
+/// The experiment ids `--only` takes.
+const EXPERIMENTS: [&str; 12] = [
+    "a-fig2", "a-fig3", "a-fig6", "a-fig7", "a-fig10", "speed", "paper-b", "hfts", "hands",
+    "paper-d", "paper-e", "matrix",
+];
+
+/// `--only`'s ids, lower-cased; an unknown or empty id is an error (a typo would otherwise run
+/// nothing and write an empty report).
+fn parse_only(s: &str) -> Result<Vec<String>> {
+    s.split(',')
+        .map(|x| {
+            let id = x.trim().to_ascii_lowercase();
+            if EXPERIMENTS.contains(&id.as_str()) {
+                Ok(id)
+            } else {
+                bail!(
+                    "--only: unknown experiment id {:?} (known: {})",
+                    x.trim(),
+                    EXPERIMENTS.join(", ")
+                )
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_takes_known_ids_and_refuses_others() {
+        assert_eq!(parse_only("a-fig2, Matrix").unwrap(), ["a-fig2", "matrix"]);
+        for bad in ["b-fig4", "", "a-fig2,", "hands,,matrix"] {
+            let e = parse_only(bad).unwrap_err().to_string();
+            assert!(e.contains("unknown experiment id"), "{bad}: {e}");
+        }
+    }
 
     /// Every experiment configuration and band file parses, with unknown fields refused (a
     /// typo'd key would otherwise fall back to a default silently).
