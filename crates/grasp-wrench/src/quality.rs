@@ -643,25 +643,23 @@ fn signed_with_facet(
                 }
             }
             MinNorm::Separated => {
+                // The facet of the nearest point, else the shadow of the wrenches that can be
+                // a vertex of the minimum's facet.
                 let corral = std::mem::take(&mut hull.corral_scratch);
-                let certified = certified_at(points, scale, tol, &corral, &x);
-                let filtered = match certified {
+                let found = match certified_at(points, scale, tol, &corral, &x) {
+                    Some((v, facet)) => Some((v, Some(facet))),
                     None => {
                         let mut kept = std::mem::take(&mut hull.kept_scratch);
                         let v = crate::outside::min_offset_filtered(
                             points, &x, &corral, scale, tol, hull, &mut kept,
                         );
                         hull.kept_scratch = kept;
-                        v
+                        v.map(|v| (v, None))
                     }
-                    Some(_) => None,
                 };
                 hull.corral_scratch = corral;
-                if let Some((v, facet)) = certified {
-                    return (v, MAX_DIM, Some(facet));
-                }
-                if let Some(v) = filtered {
-                    return (v, MAX_DIM, None);
+                if let Some((v, facet)) = found {
+                    return (v, MAX_DIM, facet);
                 }
                 if let Ok(Some(v)) = with_retries(points, MAX_DIM, scale, hull, jog, |h, p| {
                     h.min_offset_outside(p, MAX_DIM, scale)

@@ -103,7 +103,7 @@ fn main() {
             .map(|q| hand_kin::reach::oriented_code_of_targets(q).unwrap())
             .collect();
         let s = Instant::now();
-        let a: Vec<f64> = codes.iter().map(|c| o.query(c).1).collect();
+        let a: Vec<f64> = codes.iter().map(|c| o.query(c).unwrap().1).collect();
         let t_bbf = s.elapsed().as_secs_f64() / codes.len() as f64 * 1e6;
         let s = Instant::now();
         let b: Vec<f64> = codes.iter().map(|c| o.nearest_k(c, 1)[0].1).collect();

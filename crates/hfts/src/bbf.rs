@@ -179,8 +179,9 @@ impl<const K: usize> BbfTree<K> {
     }
 
     /// The nearest point to `q` (squared Euclidean), visiting at most `max_leaves` leaves
-    /// (`usize::MAX`: exact). Ties go to the lower original index.
-    pub fn nearest(&self, q: &[f32; K], max_leaves: usize) -> Found {
+    /// (`usize::MAX`: exact). Ties go to the lower original index. `None` when no point has a
+    /// distance to compare (a NaN coordinate in `q`).
+    pub fn nearest(&self, q: &[f32; K], max_leaves: usize) -> Option<Found> {
         self.search(q, max_leaves, 0.0, f32::INFINITY, None)
     }
 
@@ -190,6 +191,8 @@ impl<const K: usize> BbfTree<K> {
     /// its answer (no unvisited cell is within the nearest distance + `tie`), after
     /// `max_leaves` leaves, or once nothing unvisited lies within `cap` (distance) while the
     /// best point lies beyond it — then the answer is only an upper bound (`exact` false).
+    /// A negative or NaN `tie` counts as 0, a negative or NaN `cap` as 0; `None` when no point
+    /// has a distance to compare (a NaN coordinate in `q`).
     ///
     /// Subtrees are skipped by their bounding boxes where that cannot change the answer (see
     /// [`BbfTree::search_within`]): a leaf whose box is farther than every point that could
@@ -204,7 +207,7 @@ impl<const K: usize> BbfTree<K> {
         tie: f32,
         cap: f32,
         ties: Option<&mut Vec<(f32, u32)>>,
-    ) -> Found {
+    ) -> Option<Found> {
         self.run(q, max_leaves, tie, cap, false, ties)
     }
 
@@ -213,7 +216,8 @@ impl<const K: usize> BbfTree<K> {
     /// point is farther. Never approximate, so it does not depend on the visiting order, and it
     /// skips every subtree whose bounding box lies beyond the bound (+ `tie`) or beyond the
     /// best point met (+ `tie`) — a box's distance is summed in the same order and f32
-    /// operations as a point's, so it is never above any of its points' distances.
+    /// operations as a point's, so it is never above any of its points' distances. A negative
+    /// or NaN `bound` holds no point (`None`).
     pub fn search_within(
         &self,
         q: &[f32; K],
@@ -221,8 +225,11 @@ impl<const K: usize> BbfTree<K> {
         bound: f32,
         ties: Option<&mut Vec<(f32, u32)>>,
     ) -> Option<Found> {
-        let f = self.run(q, usize::MAX, tie, bound, true, ties);
-        (f.dist2 <= bound * bound).then_some(f)
+        if bound.is_nan() || bound < 0.0 {
+            return None;
+        }
+        self.run(q, usize::MAX, tie, bound, true, ties)
+            .filter(|f| f.dist2 <= bound * bound)
     }
 
     /// The squared distance from `q` to node `node`'s bounding box, summed as a point's.
@@ -260,7 +267,9 @@ impl<const K: usize> BbfTree<K> {
         cap: f32,
         within: bool,
         mut ties: Option<&mut Vec<(f32, u32)>>,
-    ) -> Found {
+    ) -> Option<Found> {
+        // `max` drops a NaN: both count as 0.
+        let (tie, cap) = (tie.max(0.0), cap.max(0.0));
         let cap2 = cap * cap;
         let reach = |best: f32| {
             let r = best.sqrt() + tie;
@@ -305,10 +314,13 @@ impl<const K: usize> BbfTree<K> {
                 exact = false;
                 break;
             }
+            // With a finite `skip`, the popped node's box passes here or is skipped; a popped
+            // leaf then needs no second test below.
             let skip = far(best.0, limit);
             if skip.is_finite() && self.box_distance(node, q) > skip {
                 continue;
             }
+            let (popped, passed) = (node, skip.is_finite());
             // Descend to a leaf, queueing the far children with their cell distances (the near
             // child's cell is as far as its parent's).
             let mut node = node;
@@ -341,12 +353,11 @@ impl<const K: usize> BbfTree<K> {
                     }
                     Node::Leaf { start, end } => {
                         leaves += 1;
-                        let unread = if may_skip {
-                            far(best.0, limit).min(wanted(best.0, limit))
-                        } else {
-                            wanted(best.0, limit)
-                        };
-                        if self.box_distance(node, q) > unread {
+                        // A leaf beyond every point that could still matter goes unread (still
+                        // counted): `far` with no leaf budget (never above `wanted`), else
+                        // `wanted`.
+                        let unread = far(best.0, limit).min(wanted(best.0, limit));
+                        if !(passed && node == popped) && self.box_distance(node, q) > unread {
                             break;
                         }
                         for i in start as usize..end as usize {
@@ -378,13 +389,15 @@ impl<const K: usize> BbfTree<K> {
         self.found(best, exact, leaves)
     }
 
-    fn found(&self, best: (f32, u32), exact: bool, leaves: usize) -> Found {
-        Found {
+    /// The answer, `None` when no point was ever best (`u32::MAX` is no point's index: `new`
+    /// refuses that many).
+    fn found(&self, best: (f32, u32), exact: bool, leaves: usize) -> Option<Found> {
+        (best.1 != u32::MAX).then_some(Found {
             item: best.1 as usize,
             dist2: best.0,
             exact,
             leaves,
-        }
+        })
     }
 }
 
@@ -418,10 +431,10 @@ mod tests {
                 })
                 .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
                 .unwrap();
-            let f = tree.nearest(&q, usize::MAX);
+            let f = tree.nearest(&q, usize::MAX).unwrap();
             assert!(f.exact);
             assert_eq!((f.dist2, f.item), brute);
-            let b = tree.nearest(&q, 8);
+            let b = tree.nearest(&q, 8).unwrap();
             assert!(b.leaves <= 8 && b.dist2 >= brute.0);
             if b.exact {
                 assert_eq!(b.item, brute.1);
@@ -433,7 +446,30 @@ mod tests {
         // Duplicates and a single point.
         let one = BbfTree::new(&[[1.0f32; 6]; 40]).unwrap();
         assert!(BbfTree::<6>::new(&[]).is_err());
-        assert_eq!(one.nearest(&[0.0; 6], usize::MAX).item, 0);
+        assert_eq!(one.nearest(&[0.0; 6], usize::MAX).unwrap().item, 0);
+    }
+
+    #[test]
+    fn bad_queries_and_bounds_answer_none() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let pts = manifold(2_000, &mut rng);
+        let tree = BbfTree::new(&pts).unwrap();
+        let mut bad = pts[5];
+        bad[3] = f32::NAN;
+        assert!(tree.nearest(&bad, usize::MAX).is_none());
+        assert!(tree.search(&bad, 8, 0.01, 0.2, None).is_none());
+        assert!(tree.search_within(&bad, 0.01, 0.2, None).is_none());
+        // Infinitely far from every point: an answer, at an infinite distance.
+        bad[3] = f32::INFINITY;
+        assert_eq!(tree.nearest(&bad, usize::MAX).unwrap().dist2, f32::INFINITY);
+        let q = pts[7];
+        assert_eq!(tree.search_within(&q, 0.0, 0.0, None).unwrap().dist2, 0.0);
+        for b in [-0.5, f32::NAN] {
+            assert!(tree.search_within(&q, 0.0, b, None).is_none());
+            // A negative or NaN tie or cap counts as 0.
+            let zero = tree.search(&q, usize::MAX, 0.0, 0.0, None).unwrap();
+            assert_eq!(tree.search(&q, usize::MAX, b, b, None), Some(zero));
+        }
     }
 
     /// The plain best-bin-first search without box skipping (the search before boxes): the
@@ -520,7 +556,7 @@ mod tests {
         }
         ties.retain(|&(d2, _)| d2 <= limit);
         ties.sort_by_key(|a| a.1);
-        (t.found(best, exact, leaves), ties)
+        (t.found(best, exact, leaves).unwrap(), ties)
     }
 
     /// Codes on a 4-D manifold in 12-D (like a 4-DOF hand's), quantised so that exact ties
@@ -560,8 +596,8 @@ mod tests {
             ] {
                 let (want, mut want_ties) = plain(&tree, &q, budget, tie, cap);
                 let mut ties = Vec::new();
-                let got = tree.search(&q, budget, tie, cap, Some(&mut ties));
-                let alone = tree.search(&q, budget, tie, cap, None);
+                let got = tree.search(&q, budget, tie, cap, Some(&mut ties)).unwrap();
+                let alone = tree.search(&q, budget, tie, cap, None).unwrap();
                 for f in [got, alone] {
                     assert_eq!((f.item, f.dist2), (want.item, want.dist2));
                     // Skipping may prove what the plain search left at the cap, never less.

@@ -739,9 +739,9 @@ fn reach_table_fast_paths_are_exact() {
     for _ in 0..300 {
         let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>() * 1.2 - 0.1);
         let d = brute(&q);
-        let (_, e) = exact.query(&q);
+        let (_, e) = exact.query(&q).unwrap();
         assert!((e - d).abs() < 1e-12);
-        let (_, c) = capped.query(&q);
+        let (_, c) = capped.query(&q).unwrap();
         if d <= 0.15 {
             assert!((c - d).abs() < 1e-12);
         } else {
@@ -793,10 +793,10 @@ fn reach_table_fast_paths_are_exact() {
             .max_by(|a, b| a.1.2.total_cmp(&b.1.2).then(b.0.cmp(&a.0)))
             .unwrap()
             .0;
-        let (i, ri) = tied.query(&q);
+        let (i, ri) = tied.query(&q).unwrap();
         assert_eq!(i, want);
         assert!((ri - dist(&entries[i].0)).abs() < 1e-12);
-        let (j, rj) = budget.query(&q);
+        let (j, rj) = budget.query(&q).unwrap();
         assert!(rj >= d - 1e-12 && (rj - dist(&entries[j].0)).abs() < 1e-12);
     }
     // `query_below`: the query's own answer, or `None` only when the nearest code is farther
@@ -806,7 +806,7 @@ fn reach_table_fast_paths_are_exact() {
         for _ in 0..200 {
             let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>() * 1.4 - 0.2);
             let d = brute(&q);
-            let full = t.query(&q);
+            let full = t.query(&q).unwrap();
             for bound in [-1.0, 0.0, 0.02, 0.08, d, 0.15, 0.3, f64::INFINITY] {
                 match t.query_below(&q, bound) {
                     Some(a) => {
@@ -836,10 +836,22 @@ fn reach_table_fast_paths_are_exact() {
         1e-3,
     )
     .unwrap();
-    let (i, _) = tied.query(&[0.0; 6]);
+    let (i, _) = tied.query(&[0.0; 6]).unwrap();
     assert_eq!(i, 1);
     assert!(ReachTable::<u32, 6>::new(vec![], 0.0).is_err());
     assert!(ReachTable::new(vec![([f64::NAN; 6], 0u32, 0.0)], 0.0).is_err());
+    // A NaN in the query code: an error, not a panic; no code lies within any bound of it.
+    let mut c = [0.1; 6];
+    c[2] = f64::NAN;
+    assert!(tied.query(&c).is_err());
+    assert!(tied.query_below(&c, 0.5).is_none());
+    assert!(tied.query_below(&c, f64::NAN).is_none());
+    // Infinitely or absurdly far codes are answered at their (huge) residual, never within a bound.
+    for far in [f64::INFINITY, 1e300] {
+        c[2] = far;
+        assert!(tied.query(&c).unwrap().1 >= 1e299, "{far}");
+        assert!(tied.query_below(&c, 0.5).is_none(), "{far}");
+    }
 }
 
 #[test]

@@ -155,10 +155,16 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     ///   beyond it, stop — such grasps are unreachable anyway, and proving their nearest code
     ///   visits most of the table (45 µs on 10⁵ codes in 6-D with an exact search).
     ///
-    /// Near-ties are taken among the codes the search met.
-    pub fn query(&self, code: &[f64; K]) -> (usize, f64) {
-        self.query_capped(code, self.cap)
-            .expect("an unbounded query always answers")
+    /// Near-ties are taken among the codes the search met. A code with a NaN coordinate has no
+    /// nearest code: an error (an infinite one is answered, at an infinite residual).
+    pub fn query(&self, code: &[f64; K]) -> Result<(usize, f64), HftsError> {
+        self.query_capped(code, self.cap).ok_or_else(|| {
+            HftsError::param(
+                "code",
+                format!("{code:?}"),
+                "a reachability query needs a code without NaN",
+            )
+        })
     }
 
     /// [`ReachTable::query`]'s answer if the nearest code may lie within `bound`, `None` when
@@ -167,9 +173,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// a fraction of a full query: with no leaf budget the search skips every subtree whose
     /// bounding box lies beyond `bound` ([`crate::bbf::BbfTree::search_within`]), and answers
     /// `None` exactly when no code lies within `bound` (in f32, with the query's rounding
-    /// slack; before 2026-12-24 a search that ran out of cells within the bound answered its
-    /// best code beyond it instead, which the planner then rejected by its residual). What the
-    /// planner asks when a proposal can only win with a small residual.
+    /// slack; before 2026-12-24 a search that ran out of cells within the bound could answer
+    /// its best code beyond it instead — the quick report's values did not change). What the
+    /// planner asks when a proposal can only win with a small residual. A code with a NaN
+    /// coordinate gives `None` too ([`ReachTable::query`] says why).
     pub fn query_below(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
         if bound < 0.0 {
             return None;
@@ -203,9 +210,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             // answers `None` exactly when no code lies within it.
             self.bbf.search_within(&q, tie, cap32, Some(&mut ties))?
         } else {
+            // `None`: a code with no distance to compare (a NaN).
             let found = self
                 .bbf
-                .search(&q, self.leaves, tie, cap32, Some(&mut ties));
+                .search(&q, self.leaves, tie, cap32, Some(&mut ties))?;
             // Stopped at the cap (not by the leaf budget, which proves nothing): nothing
             // unvisited within it and the best met beyond it, so the nearest code is farther
             // than `cap`.

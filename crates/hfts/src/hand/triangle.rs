@@ -190,19 +190,19 @@ impl TriangleHand {
             pts: &[Vector3],
             ns: &[Vector3],
             bound: Option<f64>,
-        ) -> Option<Reach<Placement>> {
+        ) -> Result<Option<Reach<Placement>>, HftsError> {
             let mut c = [0.0; K];
             code_unchecked(pts, ns, &mut c);
-            let (i, r) = match bound {
-                None => Some(t.query(&c)),
+            let found = match bound {
+                None => Some(t.query(&c)?),
                 Some(b) => t.query_within(&c, b),
-            }?;
-            t.reach(i, r)
+            };
+            Ok(found.and_then(|(i, r)| t.reach(i, r)))
         }
-        Ok(match &self.table {
+        match &self.table {
             Table::Three(t) => ask(t, &pts[..3], &ns[..3], bound),
             Table::Four(t) => ask(t, &pts[..4], &ns[..4], bound),
-        })
+        }
     }
 }
 
