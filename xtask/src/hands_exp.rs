@@ -61,6 +61,8 @@ pub struct Config {
     pub e_objects: Vec<String>,
     pub e_radius: f64,
     pub e_kappa: f64,
+    /// Paper E's candidate spacing over the fingertip radius (see the HFTS section's config).
+    pub e_subsample: f64,
     pub tps: Vec<usize>,
     pub e_runs: usize,
     /// C-fig11/12: objects scanned by the virtual depth camera, the noise along the view ray,
@@ -1034,6 +1036,7 @@ fn e_fig13(
             &UnitParams {
                 radius: cfg.e_radius,
                 criterion: Criterion::Curvature { kappa: cfg.e_kappa },
+                subsample: cfg.e_subsample,
                 ..Default::default()
             },
         ) else {

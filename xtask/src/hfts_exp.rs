@@ -39,6 +39,9 @@ pub struct Config {
     /// Paper E's fingertip radius (BioTac: 0.014 m) and κ (E Eq. 1).
     pub e_radius: f64,
     pub e_kappa: f64,
+    /// Paper E's candidate spacing over the fingertip radius (E Eq. 1 judges every cloud point;
+    /// `MeshPlan::PAPER_E_SUBSAMPLE`), where paper C's units are r/2 apart.
+    pub e_subsample: f64,
     pub tps: Vec<usize>,
     pub noise: Noise,
     pub planner: Plan,
@@ -56,6 +59,7 @@ impl Config {
                 criterion: Criterion::Curvature {
                     kappa: self.e_kappa,
                 },
+                subsample: self.e_subsample,
                 ..Default::default()
             },
         )?)
@@ -427,12 +431,15 @@ fn units_and_hierarchies(
         cfg.e_radius * 1e3
     ));
     rep.table(&header, &rows_e);
-    rep.p(
-        "Our spaces hold fewer units than E's (E's clouds were denser than our r/2 subsampling), so our \
-         hierarchies are a level shallower at Tp = 10; Tp = 40 gives fewer levels than Tp = 10, as in E. \
-         E's Tp = 40 rows say 3 levels with more nodes than units + 21, which needs a fourth level; we count \
-         every level.",
-    );
+    rep.p(&format!(
+        "E Eq. 1 judges every point of the cloud, and E-fig13's spaces hold 2,273–3,207 units; ours are as dense: \
+         candidates {} r apart (paper C's r/2 gave about a tenth of the units), from clouds of {} points/cm². The YCB scans are real objects of the same kinds at their own sizes, so the counts differ \
+         by object (the pitcher is larger than E's jug). Tp = 40 gives fewer levels than Tp = 10, as in E. E's \
+         Tp = 40 rows say 3 levels with more nodes than units + 21, which needs a fourth level; we count every \
+         level, and our partitions are less even than E's Gaussian-process ones, so a cell above Tp adds a level \
+         where E's did not.",
+        cfg.e_subsample, cfg.density
+    ));
     rep.h2("E §3.1: properties of the partitions");
     rep.p(&format!(
         "(a) mean distance of units to their own cell's centre over the distance to the nearest other centre \

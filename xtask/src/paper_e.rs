@@ -58,6 +58,9 @@ pub struct Config {
     pub objects: Vec<ObjectCfg>,
     /// Points sampled per object for the HFTS.
     pub points: usize,
+    /// Candidate spacing of the fingertip units over the pad radius (paper E's density:
+    /// `MeshPlan::PAPER_E_SUBSAMPLE`).
+    pub subsample: f64,
     /// Planner runs per object (grasps kept: those accepted that hold).
     pub plan_runs: usize,
     /// Simulated training fills for Θ.
@@ -68,6 +71,10 @@ pub struct Config {
     pub shake_loads: Vec<f64>,
     /// E-fig17's random targets per object (E: 10⁵).
     pub fig17_targets: usize,
+    /// The first this many of them also searched through the whole hierarchy (ours, beside
+    /// the paper's scope): that search explores about half of `G_Φ`, tens of milliseconds
+    /// per search on spaces of paper E's density.
+    pub fig17_hierarchy_targets: usize,
 }
 
 impl crate::report::Seeded for Config {
@@ -96,14 +103,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let t_all = Instant::now();
     rep.markdown
         .push_str("\n# Paper E §4–6 — in-hand adaptation (simulated)\n");
-    rep.p(
+    rep.p(&format!(
         "Paper E ran on a real Allegro hand with BioTac sensors. Ours run in **rapier3d** (`adapt-ctl`): the object \
          is a rigid body with its mesh's mass properties (density from the empty weight) and a V-HACD collision \
          shape, the three fingertips (F1 index, F2 middle, F3 thumb) are force-driven balls of the Allegro's pad \
          radius, friction µ = 0.8, fingertip force ≤ 2.5 N. Tactile readings are **simulated** (normal and \
          tangential force per fingertip, with noise, a 20 ms lag and a compressive response). Grasps are planned by the HFTS with our Allegro \
-         table and realised on the true mesh; Θ is trained on simulated fills labelled by outcome.",
-    );
+         table on fingertip spaces of paper E's density (candidates {} r apart: nearly every sampled point is judged) and realised on \
+         the true mesh, and the gaiting searches walk the same spaces; Θ is trained on simulated fills labelled by outcome.",
+        cfg.subsample
+    ));
     let hand = Hand::load(&root.join(&cfg.urdf), &root.join(&cfg.hand))
         .with_context(|| format!("loading {}", cfg.urdf))?;
     let desc = hand.desc().clone();
@@ -144,6 +153,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             &MeshPlan {
                 points: cfg.points,
                 tp: 10,
+                subsample: cfg.subsample,
                 seed: cfg.seed,
             },
         )?;
@@ -690,11 +700,13 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     // and ours through the whole hierarchy.
     let mut rows17 = Vec::new();
     let (mut all_ours, mut all_wide, mut all_base) = (Vec::new(), Vec::new(), Vec::new());
+    let mut all_base_wide = Vec::new();
     // Per scope (paper, hierarchy): search times and explored shares of moving searches.
     let mut search_ms: [Vec<f64>; 2] = Default::default();
     let mut search_explored: [Vec<f64>; 2] = Default::default();
     let pb = bar(cfg.fig17_targets * objs.len(), "E-fig17: gaiting residuals");
-    type Fig17 = ([(f64, f64, Option<f64>); 2], f64);
+    type Search = (f64, f64, Option<f64>);
+    type Fig17 = ((Search, Option<Search>), f64);
     for (oi, o) in objs.iter().enumerate() {
         let g = o.grasps[0];
         let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
@@ -726,24 +738,41 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                         None => (resid(&g.contacts), secs, None),
                     })
                 };
-                let both = [search(&gaiters[oi])?, search(&wide[oi])?];
+                let paper = search(&gaiters[oi])?;
+                let wide = if k < cfg.fig17_hierarchy_targets {
+                    Some(search(&wide[oi])?)
+                } else {
+                    None
+                };
                 let (finger, q) = baseline_target(&g.contacts, &target);
                 let mut p = g.contacts;
                 p[finger] = o.body.closest_surface_point(&q);
                 pb.inc(1);
-                Ok((both, resid(&p)))
+                Ok(((paper, wide), resid(&p)))
             })
             .collect::<Result<_>>()?;
-        for s in 0..2 {
-            search_ms[s].extend(res.iter().map(|r| r.0[s].1 * 1e3));
-            search_explored[s].extend(res.iter().filter_map(|r| r.0[s].2.map(|x| x * 100.0)));
+        for (s, searches) in [
+            res.iter().map(|r| r.0.0).collect::<Vec<_>>(),
+            res.iter().filter_map(|r| r.0.1).collect(),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            search_ms[s].extend(searches.iter().map(|x| x.1 * 1e3));
+            search_explored[s].extend(searches.iter().filter_map(|x| x.2.map(|e| e * 100.0)));
         }
-        let a: Vec<f64> = res.iter().map(|r| r.0[0].0 * 1e3).collect();
-        let w: Vec<f64> = res.iter().map(|r| r.0[1].0 * 1e3).collect();
+        let a: Vec<f64> = res.iter().map(|r| r.0.0.0 * 1e3).collect();
+        let w: Vec<f64> = res
+            .iter()
+            .filter_map(|r| r.0.1.map(|x| x.0 * 1e3))
+            .collect();
         let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
+        // [32] over the targets the hierarchy search also had, for its ratio.
+        let bw: Vec<f64> = b.iter().take(w.len()).copied().collect();
         all_ours.extend(a.iter().copied());
         all_wide.extend(w.iter().copied());
         all_base.extend(b.iter().copied());
+        all_base_wide.extend(bw);
         let cell = |v: &[f64]| {
             let (m, s) = mean_std(v);
             format!(
@@ -753,7 +782,13 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 f(median(v).unwrap_or(0.0), 2)
             )
         };
-        rows17.push(vec![o.label.clone(), cell(&a), cell(&w), cell(&b)]);
+        rows17.push(vec![
+            o.label.clone(),
+            cell(&a),
+            cell(&w),
+            cell(&b),
+            cell(&all_base_wide[all_base_wide.len() - w.len()..]),
+        ]);
     }
     pb.finish_and_clear();
     rep.h2("E-fig17 — gaiting residual ‖L − L*‖ over random targets within 20 mm (mm)");
@@ -763,26 +798,30 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             "Alg. 8 in Λ_Φ (paper) mean ± std (median)",
             "Alg. 8 through G_Φ (ours)",
             "[32]",
+            "[32] on the targets searched through G_Φ",
         ],
         &rows17,
     );
     rep.p(&format!(
-        "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths. *In Λ_Φ*: the paper's search, \
+        "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths (the first {} of them also \
+         searched through G_Φ, which explores about half of it). *In Λ_Φ*: the paper's search, \
          whose Prune rule rejects the parent tuple (it changes every fingertip), so the moving fingertip walks the \
          same-level edges around its unit (siblings and cousins, E Eq. 3); *through G_Φ*: ours, the moving fingertip's \
          component also goes up and down the hierarchy and can reach the whole object within the residual bound. [32] \
          sends the fingertip to the point at the target length along its current direction and lands on the surface's \
          closest point. Paper E-fig17: Alg. 8's residual lower, most of all on non-planar objects.",
-        cfg.fig17_targets
+        cfg.fig17_targets,
+        cfg.fig17_targets.min(cfg.fig17_hierarchy_targets)
     ));
     let (mo, _) = mean_std(&all_ours);
     let (mw, _) = mean_std(&all_wide);
     let (mb, _) = mean_std(&all_base);
+    let (mbw, _) = mean_std(&all_base_wide);
     rep.set("e_fig17/ours_mm", mo);
     rep.set("e_fig17/hierarchy_mm", mw);
     rep.set("e_fig17/baseline_mm", mb);
     rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
-    rep.set("e_fig17/hierarchy_over_baseline", mw / mb.max(1e-9));
+    rep.set("e_fig17/hierarchy_over_baseline", mw / mbw.max(1e-9));
     let summary = |s: usize| {
         let (m, _) = mean_std(&search_ms[s]);
         format!(
@@ -793,10 +832,11 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         )
     };
     rep.p(&format!(
-        "E-fig21 outside the loop, over these {} gaiting searches (F1 and F2 each, in parallel): in Λ_Φ (paper) {}; \
-         through G_Φ (ours) {} (paper E-fig21: 20–40 ms, < 5 %).",
+        "E-fig21 outside the loop, over these gaiting searches (F1 and F2 each, in parallel): in Λ_Φ (paper, {} \
+         searches) {}; through G_Φ (ours, {} searches) {} (paper E-fig21: 20–40 ms, < 5 %).",
         search_ms[0].len(),
         summary(0),
+        search_ms[1].len(),
         summary(1),
     ));
     rep.set("e_fig21/search_ms_mean", mean_std(&search_ms[0]).0);

@@ -44,6 +44,7 @@ fn bench(c: &mut Criterion) {
         &MeshPlan {
             points: 8000,
             tp: 10,
+            subsample: MeshPlan::PAPER_E_SUBSAMPLE,
             seed: 2016,
         },
     )

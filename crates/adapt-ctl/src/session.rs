@@ -33,6 +33,8 @@ pub struct SessionParams {
     pub points: usize,
     /// Top-down partitioning threshold of the hierarchy.
     pub tp: usize,
+    /// Candidate spacing of the fingertip units over the pad radius.
+    pub subsample: f64,
     /// Seed of everything random.
     pub seed: u64,
     /// The simulation (its `friction` is also the planner's µ; `tip_radius` the hand's pads).
@@ -45,7 +47,8 @@ pub struct SessionParams {
 
 impl SessionParams {
     /// A session of `scenario` with `method`, the defaults of `grasp adapt` otherwise (16
-    /// planner runs, 48 training trials, 10,000 points, Tp 10, seed 0) and pads of `tip_radius`.
+    /// planner runs, 48 training trials, 10,000 points, Tp 10, paper E's density of units
+    /// ([`MeshPlan::PAPER_E_SUBSAMPLE`]), seed 0) and pads of `tip_radius`.
     pub fn new(scenario: Scenario, method: Method, tip_radius: f64) -> Self {
         Self {
             scenario,
@@ -54,6 +57,7 @@ impl SessionParams {
             train_trials: 48,
             points: 10_000,
             tp: 10,
+            subsample: MeshPlan::PAPER_E_SUBSAMPLE,
             seed: 0,
             sim: SimParams {
                 tip_radius,
@@ -147,6 +151,7 @@ pub fn run_session(
         &MeshPlan {
             points: params.points,
             tp: params.tp,
+            subsample: params.subsample,
             seed: params.seed,
         },
     )?;

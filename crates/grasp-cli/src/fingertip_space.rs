@@ -34,6 +34,11 @@ pub struct FingertipSpaceArgs {
     /// Threshold κ (curvature, default 0.02) or λ (variance, default 0.25).
     #[arg(long)]
     threshold: Option<f64>,
+    /// Candidate spacing as a fraction of the radius: the cloud is subsampled to it before the
+    /// units are judged (0.5: paper C's "half of the fingertip unit size"; smaller values keep
+    /// more of the cloud, as paper E's spaces, whose every cloud point is a candidate).
+    #[arg(long, default_value_t = 0.5)]
+    subsample: f64,
     /// Top-down partitioning threshold Tp (paper E).
     #[arg(long, default_value_t = 10)]
     tp: usize,
@@ -139,6 +144,7 @@ pub fn run(a: FingertipSpaceArgs) -> Result<ExitCode> {
     let params = UnitParams {
         radius: a.radius,
         criterion,
+        subsample: a.subsample,
         ..Default::default()
     };
     params.validate().context("invalid options")?;

@@ -99,6 +99,10 @@ pub struct PlanArgs {
     /// Top-down partitioning threshold Tp.
     #[arg(long, default_value_t = 10)]
     tp: usize,
+    /// Candidate spacing of the fingertip units as a fraction of the pad radius (0.5: paper C's
+    /// subsampling; 0.15 gives spaces as dense as paper E's, about ten times more units).
+    #[arg(long, default_value_t = 0.5)]
+    subsample: f64,
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -221,7 +225,7 @@ pub fn run(a: PlanArgs) -> Result<ExitCode> {
         mu: a.mu,
         ..Default::default()
     };
-    let (space, graph) = space_and_graph(&cloud, radius, a.tp, a.seed)?;
+    let (space, graph) = space_and_graph(&cloud, radius, a.subsample, a.tp, a.seed)?;
     // The learned heuristic answers D Eq. 1's residuals: the paper's defaults.
     let code = match (&a.heuristic, a.code) {
         (Some(_), _) => CodeKind::Paper,
@@ -459,10 +463,12 @@ pub(crate) fn load_table(
         .with_accept_params(accept)?)
 }
 
-/// The fingertip space of `cloud` for pads of `radius` and its top-down hierarchy (`tp`, `seed`).
+/// The fingertip space of `cloud` for pads of `radius` (candidates `subsample` × `radius`
+/// apart) and its top-down hierarchy (`tp`, `seed`).
 pub(crate) fn space_and_graph(
     cloud: &hfts::PointCloud,
     radius: f64,
+    subsample: f64,
     tp: usize,
     seed: u64,
 ) -> Result<(FingertipSpace, FingertipHierarchy)> {
@@ -470,6 +476,7 @@ pub(crate) fn space_and_graph(
         cloud,
         &UnitParams {
             radius,
+            subsample,
             ..Default::default()
         },
     )?;

@@ -455,6 +455,22 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
     assert_eq!(per.iter().sum::<u64>(), o["nodes"].as_u64().unwrap());
     let ply = std::fs::read_to_string(&scene).unwrap();
     assert!(ply.starts_with("ply") && ply.contains("property float partition"));
+    // Paper E's density (candidates 0.15 r apart instead of C's r/2): several times the units.
+    let (code, out, err) = run(
+        &[
+            "fingertip-space",
+            "--mesh",
+            mesh,
+            "--radius",
+            "0.1",
+            "--subsample",
+            "0.15",
+        ],
+        "",
+    );
+    assert_eq!(code, 0, "{err}");
+    let dense = out[0]["units"].as_u64().unwrap();
+    assert!(dense > 5 * units, "{dense} units at 0.15 r, {units} at r/2");
     // A cloud without normals (XYZ): normals are estimated; agglomerative hierarchy.
     let xyz = dir.join("sphere.xyz");
     let mut f = std::fs::File::create(&xyz).unwrap();
@@ -495,6 +511,9 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
         (vec!["--mesh", mesh, "--radius", "-1"], "radius"),
         (vec!["--mesh", mesh, "--criterion", "flatness"], "criterion"),
         (vec!["--mesh", mesh, "--radius", "5"], "no fingertip unit"),
+        (vec!["--mesh", mesh, "--subsample", "0"], "subsample"),
+        (vec!["--mesh", mesh, "--subsample", "NaN"], "subsample"),
+        (vec!["--mesh", mesh, "--subsample", "3"], "subsample"),
     ] {
         let mut a = vec!["fingertip-space"];
         a.extend(args);

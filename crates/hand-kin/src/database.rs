@@ -310,6 +310,7 @@ where
                 points: params.points,
                 tp: params.tp,
                 seed,
+                ..Default::default()
             },
             pp,
             &SearchParams {

@@ -819,3 +819,39 @@ fn the_residual_bound_leaves_the_search_path_unchanged() {
     // The bound did dismiss proposals (the comparison is not vacuous).
     assert!(unreached > 0);
 }
+
+/// `prepare_mesh` extracts its units at the plan's candidate spacing: paper E's density
+/// (`MeshPlan::PAPER_E_SUBSAMPLE`) gives several times the units of paper C's r/2 on the same
+/// cloud, and a spacing outside (0, 2] radii is a typed error.
+#[test]
+fn mesh_plans_extract_units_at_their_spacing() {
+    use hand_kin::reach::{MeshPlan, prepare_mesh};
+    let th = table(2_000);
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/objects/paper-d/rivella.obj");
+    let (mesh, _) = grasp_mesh::Mesh::load(&path).unwrap();
+    let radius = th.hand().desc().radius;
+    let units = |subsample: f64| {
+        prepare_mesh(
+            &th,
+            radius,
+            &mesh,
+            &MeshPlan {
+                points: 8_000,
+                subsample,
+                ..Default::default()
+            },
+        )
+        .map(|input| input.space.len())
+    };
+    assert_eq!(MeshPlan::default().subsample, 0.5);
+    let sparse = units(0.5).unwrap();
+    let dense = units(MeshPlan::PAPER_E_SUBSAMPLE).unwrap();
+    assert!(
+        sparse > 20 && dense > 5 * sparse,
+        "{sparse} units at r/2, {dense} at 0.15 r"
+    );
+    for bad in [0.0, -0.1, f64::NAN, 2.5] {
+        assert!(units(bad).is_err(), "subsample {bad}");
+    }
+}
