@@ -478,7 +478,12 @@ fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<Vector3>> {
         .collect())
 }
 
-fn unit_params(radius: f64, criterion: &str, threshold: Option<f64>) -> PyResult<hfts::UnitParams> {
+fn unit_params(
+    radius: f64,
+    criterion: &str,
+    threshold: Option<f64>,
+    subsample: f64,
+) -> PyResult<hfts::UnitParams> {
     let criterion = match (criterion, threshold) {
         ("curvature", None) => hfts::units::Criterion::CURVATURE,
         ("curvature", Some(kappa)) => hfts::units::Criterion::Curvature { kappa },
@@ -493,6 +498,7 @@ fn unit_params(radius: f64, criterion: &str, threshold: Option<f64>) -> PyResult
     let p = hfts::UnitParams {
         radius,
         criterion,
+        subsample,
         ..Default::default()
     };
     p.validate().map_err(err)?;
@@ -503,9 +509,10 @@ fn unit_params(radius: f64, criterion: &str, threshold: Option<f64>) -> PyResult
 impl FingertipSpace {
     /// The fingertip space of a point cloud `points` `(n, 3)` with outward `normals` `(n, 3)`;
     /// without normals they are estimated from `normals_k` neighbours and oriented outward (or
-    /// toward `sensor`, the camera position of a single view).
+    /// toward `sensor`, the camera position of a single view). Candidates are `subsample` radii
+    /// apart (0.5: paper C's subsampling; 0.15: paper E's density).
     #[new]
-    #[pyo3(signature = (points, normals=None, radius=0.014, criterion="curvature", threshold=None, normals_k=16, sensor=None))]
+    #[pyo3(signature = (points, normals=None, radius=0.014, criterion="curvature", threshold=None, normals_k=16, sensor=None, subsample=0.5))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -516,8 +523,9 @@ impl FingertipSpace {
         threshold: Option<f64>,
         normals_k: usize,
         sensor: Option<[f64; 3]>,
+        subsample: f64,
     ) -> PyResult<Self> {
-        let params = unit_params(radius, criterion, threshold)?;
+        let params = unit_params(radius, criterion, threshold, subsample)?;
         let pts = rows3(&points, "points")?;
         let nrm = normals.as_ref().map(|n| rows3(n, "normals")).transpose()?;
         let inner = py.detach(|| -> Result<_, hfts::HftsError> {
@@ -540,9 +548,11 @@ impl FingertipSpace {
         })
     }
 
-    /// The fingertip space of `points` samples (seeded, with the faces' normals) of a mesh file.
+    /// The fingertip space of `points` samples (seeded, with the faces' normals) of a mesh file,
+    /// candidates `subsample` radii apart.
     #[staticmethod]
-    #[pyo3(signature = (path, points=30_000, radius=0.014, criterion="curvature", threshold=None, seed=0))]
+    #[pyo3(signature = (path, points=30_000, radius=0.014, criterion="curvature", threshold=None, seed=0, subsample=0.5))]
+    #[allow(clippy::too_many_arguments)]
     fn from_mesh(
         py: Python<'_>,
         path: &str,
@@ -551,8 +561,9 @@ impl FingertipSpace {
         criterion: &str,
         threshold: Option<f64>,
         seed: u64,
+        subsample: f64,
     ) -> PyResult<Self> {
-        let params = unit_params(radius, criterion, threshold)?;
+        let params = unit_params(radius, criterion, threshold, subsample)?;
         if points == 0 {
             return Err(err("points must be at least 1"));
         }

@@ -112,6 +112,12 @@ def test_fingertip_space_and_hierarchies(egg):
         assert props and all({"level", "cells", "similarity_ratio"} <= set(p) for p in props)
     with pytest.raises(dexgrasp.DexgraspError):
         fs.hierarchy(builder="sideways")
+    # Paper E's density: candidates 0.15 r apart instead of C's r/2, several times the units.
+    dense = dexgrasp.FingertipSpace.from_mesh(str(egg), points=6000, seed=2, subsample=0.15)
+    assert len(dense) > 3 * n
+    for bad in [0.0, -1.0, float("nan"), 5.0]:
+        with pytest.raises(dexgrasp.DexgraspError):
+            dexgrasp.FingertipSpace.from_mesh(str(egg), points=6000, subsample=bad)
 
 
 def test_fingertip_space_from_a_point_cloud_estimates_outward_normals():

@@ -98,9 +98,12 @@ class FingertipSpace:
         threshold: Optional[float] = None,
         normals_k: int = 16,
         sensor: Optional[Tuple[float, float, float]] = None,
+        subsample: float = 0.5,
     ) -> None:
         """`points` (n, 3) with outward `normals` (n, 3); without normals they are estimated from
-        `normals_k` neighbours, oriented outward or toward `sensor` (a single view's camera)."""
+        `normals_k` neighbours, oriented outward or toward `sensor` (a single view's camera).
+        Candidates are `subsample` radii apart (0.5: paper C's subsampling; 0.15: paper E's
+        density, about ten times the units)."""
     @staticmethod
     def from_mesh(
         path: str,
@@ -109,8 +112,10 @@ class FingertipSpace:
         criterion: str = "curvature",
         threshold: Optional[float] = None,
         seed: int = 0,
+        subsample: float = 0.5,
     ) -> "FingertipSpace":
-        """The space of `points` seeded samples of a mesh file (with the faces' normals)."""
+        """The space of `points` seeded samples of a mesh file (with the faces' normals),
+        candidates `subsample` radii apart."""
     @property
     def points(self) -> npt.NDArray[np.float64]: ...
     @property
