@@ -47,8 +47,9 @@ pub struct SessionParams {
 
 impl SessionParams {
     /// A session of `scenario` with `method`, the defaults of `grasp adapt` otherwise (16
-    /// planner runs, 48 training trials, 10,000 points, Tp 10, paper E's density of units
-    /// ([`MeshPlan::PAPER_E_SUBSAMPLE`]), seed 0) and pads of `tip_radius`.
+    /// planner runs, 48 training trials, 10,000 points, Tp 10, units r/2 apart as paper C's —
+    /// [`MeshPlan::PAPER_E_SUBSAMPLE`] gives paper E's density, which wants a larger table and
+    /// more runs than these —, seed 0) and pads of `tip_radius`.
     pub fn new(scenario: Scenario, method: Method, tip_radius: f64) -> Self {
         Self {
             scenario,
@@ -57,7 +58,7 @@ impl SessionParams {
             train_trials: 48,
             points: 10_000,
             tp: 10,
-            subsample: MeshPlan::PAPER_E_SUBSAMPLE,
+            subsample: 0.5,
             seed: 0,
             sim: SimParams {
                 tip_radius,

@@ -81,6 +81,11 @@ pub struct AdaptArgs {
     /// Planner runs for the initial grasp (the best that holds is used).
     #[arg(long, default_value_t = 16)]
     runs: usize,
+    /// Candidate spacing of the fingertip units in pad radii (0.5: paper C's subsampling; 0.15:
+    /// paper E's density, as the report's Paper E section uses, with a larger table and more
+    /// planner runs).
+    #[arg(long, default_value_t = 0.5)]
+    subsample: f64,
     /// Seed of everything random.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -151,6 +156,7 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
     let params = SessionParams {
         runs: a.runs.max(1),
         train_trials: a.train_trials,
+        subsample: a.subsample,
         seed: a.seed,
         sim,
         ..SessionParams::new(scenario, method, desc.radius)

@@ -1374,6 +1374,31 @@ fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
     );
     assert_ne!(code, 0);
     assert!(err.contains("not a stability model"), "{err}");
+    // A candidate spacing outside (0, 2] radii: a typed error before anything is simulated.
+    let (code, _, err) = run(
+        &[
+            &base[..],
+            &[
+                out,
+                "--mesh",
+                &mesh,
+                "--weight-g",
+                "24",
+                "--samples",
+                "20000",
+                "--no-cache",
+                "--subsample",
+                "0",
+            ],
+        ]
+        .concat(),
+        "",
+    );
+    assert_ne!(code, 0);
+    assert!(
+        err.contains("subsample") && !err.contains("panicked"),
+        "{err}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
