@@ -772,7 +772,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         all_ours.extend(a.iter().copied());
         all_wide.extend(w.iter().copied());
         all_base.extend(b.iter().copied());
-        all_base_wide.extend(bw);
+        all_base_wide.extend(bw.iter().copied());
         let cell = |v: &[f64]| {
             let (m, s) = mean_std(v);
             format!(
@@ -787,7 +787,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             cell(&a),
             cell(&w),
             cell(&b),
-            cell(&all_base_wide[all_base_wide.len() - w.len()..]),
+            cell(&bw),
         ]);
     }
     pb.finish_and_clear();

@@ -427,18 +427,12 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
     let scene = dir.join("scene.ply");
     let scene_s = scene.to_str().unwrap();
     // The pebble is about 2 units across: a fingertip of radius 0.1.
-    let (code, out, err) = run(
-        &[
-            "fingertip-space",
-            "--mesh",
-            mesh,
-            "--radius",
-            "0.1",
-            "--out-scene",
-            scene_s,
-        ],
-        "",
-    );
+    let pebble = |extra: &[&str]| {
+        let mut a = vec!["fingertip-space", "--mesh", mesh, "--radius", "0.1"];
+        a.extend(extra);
+        run(&a, "")
+    };
+    let (code, out, err) = pebble(&["--out-scene", scene_s]);
     assert_eq!(code, 0, "{err}");
     let o = &out[0];
     let units = o["units"].as_u64().unwrap();
@@ -456,18 +450,7 @@ fn fingertip_space_of_a_mesh_and_a_cloud() {
     let ply = std::fs::read_to_string(&scene).unwrap();
     assert!(ply.starts_with("ply") && ply.contains("property float partition"));
     // Paper E's density (candidates 0.15 r apart instead of C's r/2): several times the units.
-    let (code, out, err) = run(
-        &[
-            "fingertip-space",
-            "--mesh",
-            mesh,
-            "--radius",
-            "0.1",
-            "--subsample",
-            "0.15",
-        ],
-        "",
-    );
+    let (code, out, err) = pebble(&["--subsample", "0.15"]);
     assert_eq!(code, 0, "{err}");
     let dense = out[0]["units"].as_u64().unwrap();
     assert!(dense > 5 * units, "{dense} units at 0.15 r, {units} at r/2");
@@ -1353,52 +1336,33 @@ fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
     assert!(err.contains("no volume"), "{err}");
     let junk = dir.join("junk.json");
     std::fs::write(&junk, "{\"format\": \"nope\"}").unwrap();
-    let (code, _, err) = run(
-        &[
-            &base[..],
+    // A broken model, and a candidate spacing outside (0, 2] radii: typed errors before anything
+    // is simulated.
+    for (extra, what) in [
+        (["--model", junk.to_str().unwrap()], "not a stability model"),
+        (["--subsample", "0"], "subsample"),
+    ] {
+        let (code, _, err) = run(
             &[
-                out,
-                "--mesh",
-                &mesh,
-                "--weight-g",
-                "24",
-                "--samples",
-                "20000",
-                "--no-cache",
-                "--model",
-                junk.to_str().unwrap(),
-            ],
-        ]
-        .concat(),
-        "",
-    );
-    assert_ne!(code, 0);
-    assert!(err.contains("not a stability model"), "{err}");
-    // A candidate spacing outside (0, 2] radii: a typed error before anything is simulated.
-    let (code, _, err) = run(
-        &[
-            &base[..],
-            &[
-                out,
-                "--mesh",
-                &mesh,
-                "--weight-g",
-                "24",
-                "--samples",
-                "20000",
-                "--no-cache",
-                "--subsample",
-                "0",
-            ],
-        ]
-        .concat(),
-        "",
-    );
-    assert_ne!(code, 0);
-    assert!(
-        err.contains("subsample") && !err.contains("panicked"),
-        "{err}"
-    );
+                &base[..],
+                &[
+                    out,
+                    "--mesh",
+                    &mesh,
+                    "--weight-g",
+                    "24",
+                    "--samples",
+                    "20000",
+                    "--no-cache",
+                ],
+                &extra,
+            ]
+            .concat(),
+            "",
+        );
+        assert_ne!(code, 0);
+        assert!(err.contains(what) && !err.contains("panicked"), "{err}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
