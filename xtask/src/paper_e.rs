@@ -688,8 +688,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         ],
     );
     rep.p(
-        "Inside the loop Alg. 8 starts from the grasp's node λ_g — the planned units, updated by each gait — not from \
-         the units nearest the measured contacts (which slide), and searches Λ_Φ as the paper does: the moving \
+        "Inside the loop Alg. 8 starts from λ_g, the node of the current contacts (E Eq. 20): the units nearest the \
+         measured contacts, which slide away from the planned ones, and searches Λ_Φ as the paper does: the moving \
          fingertip's siblings and cousins within the residual bound (E-fig17 below compares it with our search \
          through the whole hierarchy).",
     );

@@ -497,7 +497,6 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
     let mut series = Vec::new();
     let mut gaits = Vec::new();
     let mut active: Option<ActiveGait> = None;
-    let mut nominal = g.contacts;
     let mut regression = manifold_learn::gmm::gmr::Prediction::default();
     let mut last_plan = f64::NEG_INFINITY;
     let mut unstable_since: Option<f64> = None;
@@ -616,19 +615,22 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                     last_plan = t;
                     let target = model.target_rest(a.nearest).expect("component index");
                     let inv = pose.inverse();
-                    let planned: Option<(usize, Vector3, Option<Vector3>, GaitEvent)> = match method
-                    {
+                    let planned: Option<(usize, Vector3, GaitEvent)> = match method {
                         Method::Hfts => {
                             let gaiter = setup.gaiter.expect("checked");
-                            // Alg. 8 starts from the grasp's node λ_g: the planned units,
-                            // updated by each gait (not the units nearest the measured
-                            // contacts, which slide).
-                            gaiter.plan(&nominal, &target)?.map(|pl| {
+                            // Alg. 8 starts from λ_g, "the node that represents the current
+                            // grasp contacts" (E Eq. 20): the units nearest the measured
+                            // contacts, in the object's frame. The planned contacts are not
+                            // where the fingertips are once they slide (5–7 mm away on
+                            // rivella), and a search from them optimised the wrong residual.
+                            let current: [Vector3; 3] = std::array::from_fn(|i| {
+                                inv.transform_point(&Point3::from(points[i])).coords
+                            });
+                            gaiter.plan(&current, &target)?.map(|pl| {
                                 let centre = pl.position + pl.normal * r;
                                 (
                                     pl.finger,
                                     centre,
-                                    Some(pl.position),
                                     GaitEvent {
                                         t,
                                         finger: pl.finger,
@@ -650,7 +652,6 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             Some((
                                 finger,
                                 centre,
-                                None,
                                 GaitEvent {
                                     t,
                                     finger,
@@ -671,13 +672,10 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             .sum::<f64>()
                             .sqrt()
                     };
-                    let planned = planned
-                        .filter(|(_, _, _, ev)| current - ev.rest_residual >= params.min_gain);
+                    let planned =
+                        planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
                     match planned {
-                        Some((finger, centre, contact, mut ev)) => {
-                            if let Some(c) = contact {
-                                nominal[finger] = c;
-                            }
+                        Some((finger, centre, mut ev)) => {
                             let world = pose.transform_point(&Point3::from(centre)).coords;
                             let d = (world - p[finger]).norm();
                             match &mut active {
