@@ -458,7 +458,14 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let (lmin, lmax) = ll.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
         (a.0.min(p.1), a.1.max(p.1))
     });
-    let gait_marks = |y: f64| -> Vec<(f64, f64)> { tr.gaits.iter().map(|g| (g.t, y)).collect() };
+    // Each gait as a vertical tick from `lo` to `hi`: one polyline (a comb along `lo`, the
+    // chart's lower edge), so that a single gait is drawn too.
+    let gait_marks = |lo: f64, hi: f64| -> Vec<(f64, f64)> {
+        tr.gaits
+            .iter()
+            .flat_map(|g| [(g.t, lo), (g.t, hi), (g.t, lo)])
+            .collect()
+    };
     plot::line_chart(
         &out.join("e_fig18.svg"),
         &[(
@@ -477,7 +484,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             },
             plot::Series {
                 name: "gait planned".into(),
-                points: gait_marks(kmax * 0.5),
+                points: gait_marks(0.0, kmax),
                 err: None,
                 color: plot::PALETTE[1],
             },
@@ -509,7 +516,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 },
                 plot::Series {
                     name: "gait planned".into(),
-                    points: tr.gaits.iter().map(|g| (g.t, model.threshold())).collect(),
+                    points: gait_marks(lmin.min(model.threshold()) - 5.0, lmax + 5.0),
                     err: None,
                     color: plot::PALETTE[1],
                 },
