@@ -432,9 +432,9 @@ fn units_and_hierarchies(
     ));
     rep.table(&header, &rows_e);
     rep.p(&format!(
-        "E Eq. 1 judges every point of the cloud, and E-fig13's spaces hold 2,273–3,207 units; ours are as dense: \
-         candidates {} r apart (paper C's r/2 gave about a tenth of the units), from clouds of {} points/cm². The YCB scans are real objects of the same kinds at their own sizes, so the counts differ \
-         by object (the pitcher is larger than E's jug). Tp = 40 gives fewer levels than Tp = 10, as in E. E's \
+        "E Eq. 1 judges every point of the cloud, and E-fig13's spaces hold 2,273–3,207 units; ours are of the same \
+         order: candidates {} r apart (paper C's r/2 gave six to nine times fewer units), from clouds of {} points/cm². \
+         The YCB scans are real objects of the same kinds at their own sizes, so the counts differ by object. Tp = 40 gives fewer levels than Tp = 10, as in E. E's \
          Tp = 40 rows say 3 levels with more nodes than units + 21, which needs a fourth level; we count every \
          level, and our partitions are less even than E's Gaussian-process ones, so a cell above Tp adds a level \
          where E's did not.",

@@ -72,7 +72,7 @@ pub struct Config {
     /// E-fig17's random targets per object (E: 10⁵).
     pub fig17_targets: usize,
     /// The first this many of them also searched through the whole hierarchy (ours, beside
-    /// the paper's scope): that search explores about half of `G_Φ`, tens of milliseconds
+    /// the paper's scope): that search explores most of `G_Φ` (a median 75 %), about 60 ms
     /// per search on spaces of paper E's density.
     pub fig17_hierarchy_targets: usize,
 }
@@ -811,7 +811,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     );
     rep.p(&format!(
         "{} targets per object, uniform in the 20 mm ball around the grasp's rest lengths (the first {} of them also \
-         searched through G_Φ, which explores about half of it). *In Λ_Φ*: the paper's search, \
+         searched through G_Φ, which explores most of it). *In Λ_Φ*: the paper's search, \
          whose Prune rule rejects the parent tuple (it changes every fingertip), so the moving fingertip walks the \
          same-level edges around its unit (siblings and cousins, E Eq. 3); *through G_Φ*: ours, the moving fingertip's \
          component also goes up and down the hierarchy and can reach the whole object within the residual bound. [32] \

@@ -623,10 +623,10 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             // contacts, in the object's frame. The planned contacts are not
                             // where the fingertips are once they slide (5–7 mm away on
                             // rivella), and a search from them optimised the wrong residual.
-                            let current: [Vector3; 3] = std::array::from_fn(|i| {
+                            let measured: [Vector3; 3] = std::array::from_fn(|i| {
                                 inv.transform_point(&Point3::from(points[i])).coords
                             });
-                            gaiter.plan(&current, &target)?.map(|pl| {
+                            gaiter.plan(&measured, &target)?.map(|pl| {
                                 let centre = pl.position + pl.normal * r;
                                 (
                                     pl.finger,

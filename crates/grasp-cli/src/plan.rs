@@ -100,7 +100,7 @@ pub struct PlanArgs {
     #[arg(long, default_value_t = 10)]
     tp: usize,
     /// Candidate spacing of the fingertip units as a fraction of the pad radius (0.5: paper C's
-    /// subsampling; 0.15 gives spaces as dense as paper E's, about ten times more units).
+    /// subsampling; 0.15 gives spaces as dense as paper E's, six to nine times the units).
     #[arg(long, default_value_t = 0.5)]
     subsample: f64,
     /// Random seed.

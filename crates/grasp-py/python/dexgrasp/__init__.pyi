@@ -103,7 +103,7 @@ class FingertipSpace:
         """`points` (n, 3) with outward `normals` (n, 3); without normals they are estimated from
         `normals_k` neighbours, oriented outward or toward `sensor` (a single view's camera).
         Candidates are `subsample` radii apart (0.5: paper C's subsampling; 0.15: paper E's
-        density, about ten times the units)."""
+        density, six to nine times the units)."""
     @staticmethod
     def from_mesh(
         path: str,

@@ -44,8 +44,8 @@ impl MeshPlan {
     /// Paper E's density of fingertip units: E Eq. 1 makes every point of the cloud that passes
     /// the curvature test a unit, and E-fig13 reports 2,273–3,207 units on its bottles, jug and
     /// boxes. Candidates 0.15 r apart (2.1 mm for the BioTac's 14 mm) give 1,500–4,000 units on
-    /// YCB scans of the same kinds of object from clouds of 20 points/cm² (7,000 on the larger
-    /// pitcher), about ten times as many as paper C's 0.5 r.
+    /// YCB scans of the same kinds of object from clouds of 20 points/cm² (7,000 on the
+    /// pitcher), six to nine times as many as paper C's 0.5 r.
     pub const PAPER_E_SUBSAMPLE: f64 = 0.15;
 }
 
