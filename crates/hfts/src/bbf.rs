@@ -14,13 +14,20 @@ use std::collections::BinaryHeap;
 
 const LEAF: usize = 16;
 
+/// An axis-aligned bounding box (`lo`, `hi`).
+type Aabb<const K: usize> = ([f32; K], [f32; K]);
+
 #[derive(Debug, Clone)]
-enum Node {
+enum Node<const K: usize> {
     Split {
         dim: u8,
         value: f32,
         left: u32,
         right: u32,
+        /// The bounding boxes of the left and right children's points, stored with the split
+        /// that descends into them: the search reads a child's box where it reads the split
+        /// (one record, not a second random access per visited cell).
+        boxes: [Aabb<K>; 2],
     },
     Leaf {
         start: u32,
@@ -31,13 +38,14 @@ enum Node {
 /// A best-bin-first k-d tree over `K`-dimensional f32 points.
 #[derive(Debug, Clone)]
 pub struct BbfTree<const K: usize> {
-    nodes: Vec<Node>,
+    /// Nodes in depth-first (pre-)order, the root first.
+    nodes: Vec<Node<K>>,
     /// Points in leaf order.
     points: Vec<[f32; K]>,
     /// Original index of each point in leaf order.
     index: Vec<u32>,
-    /// Each node's bounding box of its points (`lo`, `hi`), by node id.
-    boxes: Vec<([f32; K], [f32; K])>,
+    /// The root's bounding box (every other node's is stored in its parent).
+    root_box: Aabb<K>,
 }
 
 /// A search answer.
@@ -58,6 +66,8 @@ struct Pending<const K: usize> {
     bound: f32,
     node: u32,
     off: [f32; K],
+    /// The squared distance from the query to the node's bounding box.
+    box_d2: f32,
 }
 
 impl<const K: usize> PartialEq for Pending<K> {
@@ -95,12 +105,23 @@ impl<const K: usize> BbfTree<K> {
         let mut nodes = Vec::with_capacity(2 * points.len() / LEAF + 1);
         let mut boxes = Vec::with_capacity(2 * points.len() / LEAF + 1);
         Self::build(points, &mut order, 0, &mut nodes, &mut boxes);
+        for node in &mut nodes {
+            if let Node::Split {
+                left,
+                right,
+                boxes: b,
+                ..
+            } = node
+            {
+                *b = [boxes[*left as usize], boxes[*right as usize]];
+            }
+        }
         let pts = order.iter().map(|&i| points[i as usize]).collect();
         Ok(Self {
             nodes,
             points: pts,
             index: order,
-            boxes,
+            root_box: boxes[0],
         })
     }
 
@@ -108,8 +129,8 @@ impl<const K: usize> BbfTree<K> {
         points: &[[f32; K]],
         order: &mut [u32],
         start: usize,
-        nodes: &mut Vec<Node>,
-        boxes: &mut Vec<([f32; K], [f32; K])>,
+        nodes: &mut Vec<Node<K>>,
+        boxes: &mut Vec<Aabb<K>>,
     ) -> u32 {
         let id = nodes.len() as u32;
         let n = order.len();
@@ -152,6 +173,8 @@ impl<const K: usize> BbfTree<K> {
             value,
             left: 0,
             right: 0,
+            // Filled in once every node's box is known.
+            boxes: [([0.0; K], [0.0; K]); 2],
         });
         let (l, r) = order.split_at_mut(mid);
         let left = Self::build(points, l, start, nodes, boxes);
@@ -232,19 +255,15 @@ impl<const K: usize> BbfTree<K> {
             .filter(|f| f.dist2 <= bound * bound)
     }
 
-    /// The squared distance from `q` to node `node`'s bounding box, summed as a point's.
-    #[inline]
-    fn box_distance(&self, node: u32, q: &[f32; K]) -> f32 {
-        let (lo, hi) = &self.boxes[node as usize];
+    /// The squared distance from `q` to the bounding box `(lo, hi)`, summed as a point's:
+    /// per coordinate the gap `lo − q` or `q − hi` (whichever is positive; the other term is
+    /// an exact 0), the same f32 operations as a point's `p − q`, so it is never above the
+    /// distance of any point in the box. Branch-free, so the compiler vectorises it.
+    #[inline(always)]
+    fn box_distance((lo, hi): &Aabb<K>, q: &[f32; K]) -> f32 {
         let mut d2 = 0.0f32;
         for k in 0..K {
-            let t = if q[k] < lo[k] {
-                lo[k] - q[k]
-            } else if q[k] > hi[k] {
-                q[k] - hi[k]
-            } else {
-                0.0
-            };
+            let t = (lo[k] - q[k]).max(0.0) + (q[k] - hi[k]).max(0.0);
             d2 += t * t;
         }
         d2
@@ -302,10 +321,17 @@ impl<const K: usize> BbfTree<K> {
             bound: 0.0,
             node: 0,
             off: [0.0; K],
+            box_d2: Self::box_distance(&self.root_box, q),
         });
         let mut leaves = 0;
         let mut exact = true;
-        while let Some(Pending { bound, node, off }) = heap.pop() {
+        while let Some(Pending {
+            bound,
+            node,
+            off,
+            box_d2,
+        }) = heap.pop()
+        {
             if bound > limit {
                 // Every remaining cell is farther than the best point (+ tie): proved.
                 break;
@@ -317,47 +343,59 @@ impl<const K: usize> BbfTree<K> {
             // With a finite `skip`, the popped node's box passes here or is skipped; a popped
             // leaf then needs no second test below.
             let skip = far(best.0, limit);
-            if skip.is_finite() && self.box_distance(node, q) > skip {
+            if skip.is_finite() && box_d2 > skip {
                 continue;
             }
             let (popped, passed) = (node, skip.is_finite());
             // Descend to a leaf, queueing the far children with their cell distances (the near
-            // child's cell is as far as its parent's).
-            let mut node = node;
+            // child's cell is as far as its parent's) and their boxes' distances. With no leaf
+            // budget, a child whose box lies beyond `skip` is neither queued nor descended
+            // into: it would be skipped when popped (`skip` never grows), and a leaf under it
+            // would go unread.
+            let (mut node, mut node_box) = (node, box_d2);
             loop {
-                match self.nodes[node as usize] {
-                    Node::Split {
+                match &self.nodes[node as usize] {
+                    &Node::Split {
                         dim,
                         value,
                         left,
                         right,
+                        ref boxes,
                     } => {
                         let d = dim as usize;
                         let diff = q[d] - value;
-                        let (near, far_child) = if diff < 0.0 {
-                            (left, right)
+                        let (near, far_child, near_box, far_box) = if diff < 0.0 {
+                            (left, right, &boxes[0], &boxes[1])
                         } else {
-                            (right, left)
+                            (right, left, &boxes[1], &boxes[0])
                         };
                         let far_bound = bound - off[d] * off[d] + diff * diff;
                         if far_bound <= limit {
-                            let mut far_off = off;
-                            far_off[d] = diff;
-                            heap.push(Pending {
-                                bound: far_bound,
-                                node: far_child,
-                                off: far_off,
-                            });
+                            let far_d2 = Self::box_distance(far_box, q);
+                            if !(passed && far_d2 > skip) {
+                                let mut far_off = off;
+                                far_off[d] = diff;
+                                heap.push(Pending {
+                                    bound: far_bound,
+                                    node: far_child,
+                                    off: far_off,
+                                    box_d2: far_d2,
+                                });
+                            }
+                        }
+                        node_box = Self::box_distance(near_box, q);
+                        if passed && node_box > skip {
+                            break;
                         }
                         node = near;
                     }
-                    Node::Leaf { start, end } => {
+                    &Node::Leaf { start, end } => {
                         leaves += 1;
                         // A leaf beyond every point that could still matter goes unread (still
                         // counted): `far` with no leaf budget (never above `wanted`), else
                         // `wanted`.
                         let unread = far(best.0, limit).min(wanted(best.0, limit));
-                        if !(passed && node == popped) && self.box_distance(node, q) > unread {
+                        if !(passed && node == popped) && node_box > unread {
                             break;
                         }
                         for i in start as usize..end as usize {
@@ -493,9 +531,13 @@ mod tests {
             bound: 0.0,
             node: 0,
             off: [0.0; 12],
+            box_d2: 0.0,
         });
         let (mut leaves, mut exact) = (0, true);
-        while let Some(Pending { bound, node, off }) = heap.pop() {
+        while let Some(Pending {
+            bound, node, off, ..
+        }) = heap.pop()
+        {
             if bound > limit {
                 break;
             }
@@ -511,6 +553,7 @@ mod tests {
                         value,
                         left,
                         right,
+                        ..
                     } => {
                         let d = dim as usize;
                         let diff = q[d] - value;
@@ -527,6 +570,7 @@ mod tests {
                                 bound: far_bound,
                                 node: far,
                                 off: far_off,
+                                box_d2: 0.0,
                             });
                         }
                         node = near;
