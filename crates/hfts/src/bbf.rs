@@ -355,13 +355,14 @@ impl<const K: usize> BbfTree<K> {
             let (mut node, mut node_box) = (node, box_d2);
             loop {
                 match &self.nodes[node as usize] {
-                    &Node::Split {
+                    Node::Split {
                         dim,
                         value,
                         left,
                         right,
-                        ref boxes,
+                        boxes,
                     } => {
+                        let (dim, value, left, right) = (*dim, *value, *left, *right);
                         let d = dim as usize;
                         let diff = q[d] - value;
                         let (near, far_child, near_box, far_box) = if diff < 0.0 {
