@@ -23,13 +23,20 @@ fn main() {
     let attempts: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(12);
     let close = args.iter().any(|a| a == "--close");
     let hand = Hand::load(Path::new(&args[2]), Path::new(&args[3])).expect("hand");
-    let th = TableHand::load(hand, Path::new(&args[1]))
-        .expect("table")
+    let t = Instant::now();
+    let th = TableHand::load(hand, Path::new(&args[1])).expect("table");
+    let t_load = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let th = th
         .with_alternatives(8)
         .with_screening(32)
         .with_code(CodeKind::Oriented)
         .expect("oriented index")
         .with_polish();
+    println!(
+        "table loaded in {t_load:.2} s, oriented index built in {:.2} s",
+        t.elapsed().as_secs_f64()
+    );
     let (mesh, _) = grasp_mesh::Mesh::load(Path::new(&args[4])).expect("mesh");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let cloud = PointCloud::sample_mesh(&mesh, 30_000, &mut rng).expect("cloud");

@@ -191,6 +191,118 @@ impl<const K: usize> BbfTree<K> {
         id
     }
 
+    /// The `n` nearest points to `q` by (squared distance, index), and every other point within
+    /// `rel · d + abs` of the `n`-th's distance `d` (distances, not squared), as `(squared distance, index)`
+    /// ascending — exact (a best-bin-first search that skips every cell whose box lies beyond
+    /// the `n`-th nearest met so far, + the slack), so the answer does not depend on the visiting
+    /// order. The slack lets a caller re-rank the candidates in higher precision without
+    /// missing one that f32 rounding put just beyond the `n`-th. Empty when `n` is 0 or `q`
+    /// has a NaN coordinate; a negative or NaN `rel` or `abs` counts as 0.
+    pub fn nearest_n(&self, q: &[f32; K], n: usize, rel: f32, abs: f32) -> Vec<(f32, u32)> {
+        if n == 0 || q.iter().any(|x| x.is_nan()) {
+            return Vec::new();
+        }
+        let (rel, abs) = (rel.max(0.0), abs.max(0.0));
+        // The n best by (squared distance, index), the worst on top (distances are ≥ 0, so
+        // their bits order as they do).
+        let mut best: BinaryHeap<(u32, u32)> = BinaryHeap::with_capacity(n + 1);
+        let mut limit = f32::INFINITY;
+        let mut near: Vec<(f32, u32)> = Vec::with_capacity(n + 8);
+        let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        heap.push(Pending {
+            bound: 0.0,
+            node: 0,
+            off: [0.0; K],
+            box_d2: Self::box_distance(&self.root_box, q),
+        });
+        while let Some(Pending {
+            bound,
+            node,
+            off,
+            box_d2,
+        }) = heap.pop()
+        {
+            if bound > limit {
+                break;
+            }
+            if box_d2 > limit {
+                continue;
+            }
+            let mut node = node;
+            loop {
+                match &self.nodes[node as usize] {
+                    Node::Split {
+                        dim,
+                        value,
+                        left,
+                        right,
+                        boxes,
+                    } => {
+                        let d = *dim as usize;
+                        let diff = q[d] - value;
+                        let (near_child, far_child, near_box, far_box) = if diff < 0.0 {
+                            (*left, *right, &boxes[0], &boxes[1])
+                        } else {
+                            (*right, *left, &boxes[1], &boxes[0])
+                        };
+                        let far_bound = bound - off[d] * off[d] + diff * diff;
+                        if far_bound <= limit {
+                            let far_d2 = Self::box_distance(far_box, q);
+                            if far_d2 <= limit {
+                                let mut far_off = off;
+                                far_off[d] = diff;
+                                heap.push(Pending {
+                                    bound: far_bound,
+                                    node: far_child,
+                                    off: far_off,
+                                    box_d2: far_d2,
+                                });
+                            }
+                        }
+                        if Self::box_distance(near_box, q) > limit {
+                            break;
+                        }
+                        node = near_child;
+                    }
+                    &Node::Leaf { start, end } => {
+                        for i in start as usize..end as usize {
+                            let p = &self.points[i];
+                            let mut d2 = 0.0f32;
+                            for k in 0..K {
+                                let t = p[k] - q[k];
+                                d2 += t * t;
+                            }
+                            if d2 > limit {
+                                continue;
+                            }
+                            let id = self.index[i];
+                            let key = (d2.to_bits(), id);
+                            if best.len() < n || best.peek().is_some_and(|w| key < *w) {
+                                best.push(key);
+                                if best.len() > n {
+                                    best.pop();
+                                }
+                                if best.len() == n
+                                    && let Some(&(w, _)) = best.peek()
+                                {
+                                    // Never below the n-th itself (√ then ² may round down).
+                                    let w = f32::from_bits(w);
+                                    let r = w.sqrt() * (1.0 + rel) + abs;
+                                    limit = (r * r).max(w);
+                                }
+                            }
+                            near.push((d2, id));
+                        }
+                        break;
+                    }
+                }
+            }
+        }
+        near.retain(|&(d2, _)| d2 <= limit);
+        near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        near
+    }
+
     /// Points stored.
     pub fn len(&self) -> usize {
         self.points.len()
@@ -616,6 +728,52 @@ mod tests {
                 })
             })
             .collect()
+    }
+
+    #[test]
+    fn nearest_n_is_the_brute_force_ranking() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let pts = manifold(20_000, &mut rng);
+        let tree = BbfTree::new(&pts).unwrap();
+        for i in 0..200 {
+            let q: [f32; 12] = if i % 2 == 0 {
+                let p = pts[rng.random_range(0..pts.len())];
+                std::array::from_fn(|k| p[k] + rng.random_range(-0.05..0.05f32))
+            } else {
+                std::array::from_fn(|_| rng.random_range(-0.8..0.8f32))
+            };
+            let mut all: Vec<(f32, u32)> = pts
+                .iter()
+                .enumerate()
+                .map(|(j, p)| {
+                    let d2 = (0..12).map(|k| (p[k] - q[k]) * (p[k] - q[k])).sum::<f32>();
+                    (d2, j as u32)
+                })
+                .collect();
+            all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for (n, rel, abs) in [
+                (1, 0.0, 0.0),
+                (32, 0.0, 0.0),
+                (32, 0.0, 0.01),
+                (7, 1e-4, 1e-6),
+            ] {
+                let got = tree.nearest_n(&q, n, rel, abs);
+                let r = all[n - 1].0.sqrt() * (1.0 + rel) + abs;
+                let lim = (r * r).max(all[n - 1].0);
+                let want: Vec<_> = all.iter().copied().filter(|x| x.0 <= lim).collect();
+                assert!(want.len() >= n);
+                assert_eq!(got, want, "query {i}, n {n}, slack {rel} {abs}");
+            }
+        }
+        // Quantised codes tie exactly: ties go by index, and the slack keeps the tied rest.
+        assert!(tree.nearest_n(&[f32::NAN; 12], 3, 0.0, 0.0).is_empty());
+        assert!(tree.nearest_n(&pts[0], 0, 0.0, 0.0).is_empty());
+        assert_eq!(tree.nearest_n(&pts[0], 40_000, 0.0, 0.0).len(), 20_000);
+        // A NaN slack counts as none.
+        assert_eq!(
+            tree.nearest_n(&pts[3], 5, f32::NAN, f32::NAN),
+            tree.nearest_n(&pts[3], 5, 0.0, 0.0)
+        );
     }
 
     #[test]

@@ -6,13 +6,16 @@ use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use std::fmt::Debug;
 use std::num::NonZero;
+use std::sync::OnceLock;
 
 /// A reachability table: stored configurations with their contact codes (dimension `K =
 /// m(m−1)`) in a k-d tree, queried for the nearest code; among codes within `tie` of the
 /// nearest, the most adaptable wins (E's prioritised lookup).
 #[derive(Debug, Clone)]
 pub struct ReachTable<C, const K: usize> {
-    tree: ImmutableKdTree<f32, K>,
+    /// A kiddo tree of the f32 codes for the bounded lookups of [`ReachTable::query_within`],
+    /// built on first use (planning alone never needs it).
+    tree: OnceLock<ImmutableKdTree<f32, K>>,
     codes: Vec<[f64; K]>,
     configs: Vec<C>,
     adaptability: Vec<f64>,
@@ -24,8 +27,9 @@ pub struct ReachTable<C, const K: usize> {
     pub(crate) leaves: usize,
     bbf: crate::bbf::BbfTree<K>,
     uniform_adaptability: bool,
-    /// Per coordinate: the values sorted ascending and the entries in that order.
-    sorted: Vec<(Vec<f64>, Vec<u32>)>,
+    /// Per coordinate: the values sorted ascending and the entries in that order, for
+    /// [`ReachTable::subset`] (the gaiting search); built on first use.
+    sorted: OnceLock<Vec<(Vec<f64>, Vec<u32>)>>,
 }
 
 /// Read access to the fields (their invariants are kept by the constructors).
@@ -70,32 +74,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         }
         let uniform_adaptability = adaptability.iter().all(|a| *a == adaptability[0]);
         let codes32: Vec<[f32; K]> = codes.iter().map(|c| c.map(|x| x as f32)).collect();
-        // Per coordinate, the entries by value (ties in entry order), the coordinates on
-        // rayon's threads beside the two trees: the same table whatever the thread count.
-        let by_coordinate = || {
-            (0..K)
-                .into_par_iter()
-                .map(|k| {
-                    let mut pairs: Vec<(f64, u32)> = codes
-                        .iter()
-                        .enumerate()
-                        .map(|(i, c)| (c[k], i as u32))
-                        .collect();
-                    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-                    pairs.into_iter().unzip()
-                })
-                .collect::<Vec<(Vec<f64>, Vec<u32>)>>()
-        };
-        let trees = || {
-            rayon::join(
-                || ImmutableKdTree::new_from_slice(&codes32),
-                || crate::bbf::BbfTree::new(&codes32),
-            )
-        };
-        let (sorted, (tree, bbf)) = rayon::join(by_coordinate, trees);
+        let bbf = crate::bbf::BbfTree::new(&codes32)?;
         Ok(Self {
-            tree,
-            bbf: bbf?,
+            tree: OnceLock::new(),
+            bbf,
             codes,
             configs,
             adaptability,
@@ -103,7 +85,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             cap: f64::INFINITY,
             leaves: usize::MAX,
             uniform_adaptability,
-            sorted,
+            sorted: OnceLock::new(),
         })
     }
 
@@ -248,22 +230,52 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         Some(pick)
     }
 
-    /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`.
-    /// Exact (a k-d tree search; slower than [`ReachTable::query`] for far codes — for
-    /// occasional use such as trying alternative configurations in a realisation).
+    /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`,
+    /// ties by index. Exact in f64: the best-bin-first tree's `k` nearest in f32 and every
+    /// code within f32 rounding of the `k`-th ([`crate::bbf::BbfTree::nearest_n`]), re-ranked
+    /// by their f64 residuals (before 2026-12-24 kiddo's f32 `k` nearest, re-sorted). Empty for
+    /// a code with a NaN coordinate. What a realisation asks for its alternative starts.
     pub fn nearest_k(&self, code: &[f64; K], k: usize) -> Vec<(usize, f64)> {
-        let Some(k) = NonZero::new(k.min(self.codes.len())) else {
-            return Vec::new();
-        };
+        let k = k.min(self.codes.len());
         let q = code.map(|x| x as f32);
+        // The same relative and absolute slack as the lookup's f32 rounding.
         let mut v: Vec<(usize, f64)> = self
-            .tree
-            .nearest_n::<SquaredEuclidean>(&q, k)
+            .bbf
+            .nearest_n(&q, k, 1e-4, 1e-6)
             .into_iter()
-            .map(|n| (n.item as usize, self.distance(n.item as usize, code)))
+            .map(|(_, i)| (i as usize, self.distance(i as usize, code)))
             .collect();
         v.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        v.truncate(k);
         v
+    }
+
+    /// The kiddo tree of the f32 codes, built on first use.
+    fn kd(&self) -> &ImmutableKdTree<f32, K> {
+        self.tree.get_or_init(|| {
+            let codes32: Vec<[f32; K]> = self.codes.iter().map(|c| c.map(|x| x as f32)).collect();
+            ImmutableKdTree::new_from_slice(&codes32)
+        })
+    }
+
+    /// Per coordinate, the entries by value (ties in entry order), built on first use (the
+    /// coordinates on rayon's threads: the same order whatever the thread count).
+    fn by_coordinate(&self) -> &[(Vec<f64>, Vec<u32>)] {
+        let codes = &self.codes;
+        self.sorted.get_or_init(|| {
+            (0..K)
+                .into_par_iter()
+                .map(|k| {
+                    let mut pairs: Vec<(f64, u32)> = codes
+                        .iter()
+                        .enumerate()
+                        .map(|(i, c)| (c[k], i as u32))
+                        .collect();
+                    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                    pairs.into_iter().unzip()
+                })
+                .collect()
+        })
     }
 
     /// Residual against entry `i`, in f64.
@@ -283,7 +295,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         if self.tie > 0.0 && !self.uniform_adaptability {
             let r = (nearest.1 + self.tie).min(bound) as f32 * (1.0 + 1e-4);
             let q = code.map(|x| x as f32);
-            for c in self.tree.within_unsorted::<SquaredEuclidean>(&q, r * r) {
+            for c in self.kd().within_unsorted::<SquaredEuclidean>(&q, r * r) {
                 let i = c.item as usize;
                 let d = self.distance(i, code);
                 if d > nearest.1 + self.tie || d > bound {
@@ -303,7 +315,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     pub fn query_within(&self, code: &[f64; K], bound: f64) -> Option<(usize, f64)> {
         let q = code.map(|x| x as f32);
         let b = bound as f32 * (1.0 + 1e-4);
-        let nn = self.tree.nearest_n_within::<SquaredEuclidean>(
+        let nn = self.kd().nearest_n_within::<SquaredEuclidean>(
             &q,
             b * b,
             NonZero::new(1).expect("1"),
@@ -326,7 +338,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         // Scan only the entries whose most selective fixed coordinate is within the bound
         // (a range of that coordinate's sorted order).
         let range = |k: usize| {
-            let (vals, order) = &self.sorted[k];
+            let (vals, order) = &self.by_coordinate()[k];
             let lo = vals.partition_point(|v| *v < code[k] - bound);
             let hi = vals.partition_point(|v| *v <= code[k] + bound);
             (lo, hi, order)
@@ -335,7 +347,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             .iter()
             .map(|&k| range(k))
             .min_by_key(|(lo, hi, _)| hi - lo)
-            .unwrap_or((0, self.codes.len(), &self.sorted[0].1));
+            .unwrap_or((0, self.codes.len(), &self.by_coordinate()[0].1));
         let mut idx = Vec::new();
         let mut codes = Vec::new();
         for &i in &order[lo..hi] {
