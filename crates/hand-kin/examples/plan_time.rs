@@ -3,7 +3,7 @@
 //! checksum of their outcomes — an A/B harness for the planner's hot paths whose work does not
 //! depend on the machine's speed (no time budget).
 //! `RAYON_NUM_THREADS=1 cargo run --release -p hand-kin --example plan_time -- TABLE.reach
-//! HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close]`
+//! HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper]`
 use hand_kin::Hand;
 use hand_kin::reach::{Closing, CodeKind, TableHand};
 use hfts::hand::HandModel;
@@ -17,22 +17,28 @@ use std::time::{Duration, Instant};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 5 {
-        eprintln!("usage: plan_time TABLE.reach HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close]");
+        eprintln!(
+            "usage: plan_time TABLE.reach HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper]"
+        );
         std::process::exit(2);
     }
     let attempts: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(12);
     let close = args.iter().any(|a| a == "--close");
+    // `--paper`: D Eq. 1's code and paper E's planner (Alg. 7, α 0.4, R ≤ 0.05), no polish.
+    let paper = args.iter().any(|a| a == "--paper");
     let hand = Hand::load(Path::new(&args[2]), Path::new(&args[3])).expect("hand");
     let t = Instant::now();
     let th = TableHand::load(hand, Path::new(&args[1])).expect("table");
     let t_load = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let th = th
-        .with_alternatives(8)
-        .with_screening(32)
-        .with_code(CodeKind::Oriented)
-        .expect("oriented index")
-        .with_polish();
+    let th = th.with_alternatives(8).with_screening(32);
+    let th = if paper {
+        th
+    } else {
+        th.with_code(CodeKind::Oriented)
+            .expect("oriented index")
+            .with_polish()
+    };
     println!(
         "table loaded in {t_load:.2} s, oriented index built in {:.2} s",
         t.elapsed().as_secs_f64()
@@ -50,17 +56,25 @@ fn main() {
     .expect("space");
     let graph = FingertipHierarchy::build(&space, &HierarchyParams::default()).expect("graph");
     let object = th.prepare_object(&cloud, Some(&mesh)).expect("object");
-    let params = PlannerParams {
-        max_position_error: Some(if close {
-            2.0 * th.hand().desc().radius
-        } else {
-            0.002
-        }),
-        max_residual: CodeKind::Oriented.default_max_residual(),
-        alpha: CodeKind::Oriented.default_alpha(),
-        ..Default::default()
-    }
-    .extended();
+    let max_position_error = Some(if close || paper {
+        2.0 * th.hand().desc().radius
+    } else {
+        0.002
+    });
+    let params = if paper {
+        PlannerParams {
+            max_position_error,
+            ..PlannerParams::paper_e()
+        }
+    } else {
+        PlannerParams {
+            max_position_error,
+            max_residual: CodeKind::Oriented.default_max_residual(),
+            alpha: CodeKind::Oriented.default_alpha(),
+            ..Default::default()
+        }
+        .extended()
+    };
     let s = SearchParams {
         wanted: usize::MAX,
         budget: Duration::from_secs(1 << 30),

@@ -1075,3 +1075,34 @@ fn the_oriented_code_is_complete_where_d_eq_1_is_blind() {
     assert!(oriented_code_into(&p, &n[..2], &mut c).is_err());
     assert!(oriented_code_into(&p, &n, &mut [0.0; 11]).is_err());
 }
+
+/// A planner carries state between its calls (the support directions that bound proposals'
+/// quality, its buffers): a planner warmed by other calls plans exactly what a fresh one plans.
+#[test]
+fn a_warm_planner_plans_what_a_fresh_one_plans() {
+    let c = cloud(&cube(0.06), 20_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let hand = hand();
+    for p in [
+        PlannerParams::default(),
+        PlannerParams::paper_c(),
+        PlannerParams::default().extended(),
+    ] {
+        let mut warm = Planner::new(&s, &g, &hand, &(), p).unwrap();
+        for k in 0..6 {
+            let a = warm.plan(&mut rng(300 + k)).unwrap();
+            let b = Planner::new(&s, &g, &hand, &(), p)
+                .unwrap()
+                .plan(&mut rng(300 + k))
+                .unwrap();
+            assert_eq!(a.units, b.units);
+            assert_eq!((a.theta, a.residual, a.q), (b.theta, b.residual, b.q));
+            assert_eq!(
+                (a.iterations, a.rounds, a.accepted),
+                (b.iterations, b.rounds, b.accepted)
+            );
+        }
+    }
+}
