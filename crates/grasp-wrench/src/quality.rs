@@ -424,6 +424,28 @@ impl Evaluator {
         self.wrenches.build(grasp, params)?;
         Ok(&self.wrenches)
     }
+
+    /// Rebuilds the internal wrench space from per-contact blocks
+    /// ([`WrenchSpace::contact_wrenches`], [`WrenchSpace::build_from_blocks`]) without
+    /// evaluating it: with a grasp's blocks, the space [`Evaluator::build_wrenches`] builds.
+    pub fn build_wrenches_from_blocks(
+        &mut self,
+        blocks: &[&[[f64; 6]]],
+    ) -> Result<&WrenchSpace, WrenchError> {
+        self.wrenches.build_from_blocks(blocks)?;
+        Ok(&self.wrenches)
+    }
+
+    /// Appends contact `index`'s wrenches of `grasp` to `out` ([`WrenchSpace::contact_wrenches`]).
+    pub fn contact_wrenches(
+        &mut self,
+        grasp: &Grasp,
+        index: usize,
+        params: &QualityParams,
+        out: &mut Vec<[f64; 6]>,
+    ) -> Result<(), WrenchError> {
+        self.wrenches.contact_wrenches(grasp, index, params, out)
+    }
 }
 
 /// `Qµ` of a grasp (allocates an [`Evaluator`]; use one directly in loops).

@@ -66,6 +66,74 @@ impl WrenchSpace {
 
     /// Overwrites `self` with the wrenches of `grasp` under `params`, validating the input.
     pub fn build(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<(), WrenchError> {
+        let z = Self::check_frame(grasp, params)?;
+        let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
+        let total = per_contact * grasp.contacts.len();
+        if total > MAX_POINTS {
+            return Err(WrenchError::TooManyPoints {
+                points: total,
+                max: MAX_POINTS,
+            });
+        }
+        self.points.clear();
+        self.points.reserve(total);
+        self.set_dirs(params.edges);
+        for (index, c) in grasp.contacts.iter().enumerate() {
+            push_contact(&mut self.points, &self.dirs, index, c, &z, params)?;
+        }
+        Ok(())
+    }
+
+    /// The wrenches contact `index` of `grasp` contributes to [`WrenchSpace::build`]'s space
+    /// — the same numbers, bit for bit, in the same order — appended to `out`; the grasp's
+    /// other contacts are not read (only its centre of mass). For callers that evaluate many
+    /// grasps drawn from a fixed set of candidate contacts: each candidate's block is computed
+    /// once and grasps are assembled with [`WrenchSpace::build_from_blocks`]. Errors as
+    /// `build`'s for this contact (a non-finite wrench's index counts from the block's start).
+    pub fn contact_wrenches(
+        &mut self,
+        grasp: &Grasp,
+        index: usize,
+        params: &QualityParams,
+        out: &mut Vec<[f64; 6]>,
+    ) -> Result<(), WrenchError> {
+        let z = Self::check_frame(grasp, params)?;
+        let c = grasp.contacts.get(index).ok_or(WrenchError::NoContacts)?;
+        self.set_dirs(params.edges);
+        let mut block = Vec::with_capacity(params.edges);
+        push_contact(&mut block, &self.dirs, index, c, &z, params)?;
+        out.extend_from_slice(&block);
+        Ok(())
+    }
+
+    /// Overwrites `self` with the concatenation of per-contact blocks from
+    /// [`WrenchSpace::contact_wrenches`], in contact order: with the blocks of a grasp's
+    /// contacts, exactly [`WrenchSpace::build`]'s space. Errors: no blocks or an empty one,
+    /// more than [`MAX_POINTS`] points.
+    pub fn build_from_blocks(&mut self, blocks: &[&[[f64; 6]]]) -> Result<(), WrenchError> {
+        if blocks.is_empty() || blocks.iter().any(|b| b.is_empty()) {
+            return Err(WrenchError::NoContacts);
+        }
+        let total: usize = blocks.iter().map(|b| b.len()).sum();
+        if total > MAX_POINTS {
+            return Err(WrenchError::TooManyPoints {
+                points: total,
+                max: MAX_POINTS,
+            });
+        }
+        self.points.clear();
+        self.points.reserve(total);
+        for b in blocks {
+            self.points.extend_from_slice(b);
+        }
+        Ok(())
+    }
+
+    /// Validates `params` and the grasp's contacts-independent data; its centre of mass.
+    fn check_frame(
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<nalgebra::Vector3<f64>, WrenchError> {
         params.validate()?;
         if grasp.contacts.is_empty() {
             return Err(WrenchError::NoContacts);
@@ -80,43 +148,19 @@ impl WrenchSpace {
                 value: z.amax(),
             });
         }
-        let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
-        let total = per_contact * grasp.contacts.len();
-        if total > MAX_POINTS {
-            return Err(WrenchError::TooManyPoints {
-                points: total,
-                max: MAX_POINTS,
-            });
-        }
-        self.points.clear();
-        self.points.reserve(total);
-        let s = params.torque_scale;
-        if self.dirs.len() != params.edges {
-            self.dirs = (0..params.edges)
+        Ok(z)
+    }
+
+    /// `(cos φ_j, sin φ_j)` of `edges` cone edges.
+    fn set_dirs(&mut self, edges: usize) {
+        if self.dirs.len() != edges {
+            self.dirs = (0..edges)
                 .map(|j| {
-                    let phi = std::f64::consts::TAU * j as f64 / params.edges as f64;
+                    let phi = std::f64::consts::TAU * j as f64 / edges as f64;
                     (phi.cos(), phi.sin())
                 })
                 .collect();
         }
-        for (index, c) in grasp.contacts.iter().enumerate() {
-            let c = CanonicalContact::new(index, c)?;
-            let r = c.position - z;
-            for j in 0..per_contact {
-                let (cos, sin) = self.dirs[j];
-                let f = c.normal + (c.t1 * cos + c.t2 * sin) * params.mu;
-                let t = r.cross(&f) * s;
-                let w = [f.x, f.y, f.z, t.x, t.y, t.z];
-                if w.iter().any(|x| !x.is_finite() || x.abs() > MAX_COORD) {
-                    // Finite but huge input can overflow in the cross product.
-                    return Err(WrenchError::NonFiniteWrench {
-                        index: self.points.len(),
-                    });
-                }
-                self.points.push(w);
-            }
-        }
-        Ok(())
     }
 
     /// The wrench points.
@@ -141,4 +185,30 @@ impl WrenchSpace {
             .flat_map(|p| p.iter())
             .fold(0.0f64, |a, x| a.max(x.abs()))
     }
+}
+
+/// Appends contact `index`'s wrenches (`c` about `z`) to `out`.
+fn push_contact(
+    out: &mut Vec<[f64; 6]>,
+    dirs: &[(f64, f64)],
+    index: usize,
+    c: &crate::Contact,
+    z: &nalgebra::Vector3<f64>,
+    params: &QualityParams,
+) -> Result<(), WrenchError> {
+    let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
+    let c = CanonicalContact::new(index, c)?;
+    let r = c.position - z;
+    let s = params.torque_scale;
+    for &(cos, sin) in &dirs[..per_contact] {
+        let f = c.normal + (c.t1 * cos + c.t2 * sin) * params.mu;
+        let t = r.cross(&f) * s;
+        let w = [f.x, f.y, f.z, t.x, t.y, t.z];
+        if w.iter().any(|x| !x.is_finite() || x.abs() > MAX_COORD) {
+            // Finite but huge input can overflow in the cross product.
+            return Err(WrenchError::NonFiniteWrench { index: out.len() });
+        }
+        out.push(w);
+    }
+    Ok(())
 }

@@ -573,3 +573,28 @@ fn support_bounds_are_exact_and_useful() {
     assert!(!sb.certifies_at_most(w, &ids, -1.0));
     assert!(!sb.certifies_at_most(w, &ids, f64::NAN));
 }
+
+proptest! {
+    /// A grasp's wrench space assembled from per-contact blocks is `build`'s, bit for bit, at
+    /// any friction (µ = 0 included) and edge count; a degenerate contact's block is an error.
+    #[test]
+    fn per_contact_blocks_assemble_the_built_space(g in arb_grasp(), mu in 0.0f64..2.0, edges in 3usize..12, zero in any::<bool>()) {
+        let p = QualityParams { mu: if zero { 0.0 } else { mu }, edges, torque_scale: 0.7 };
+        let mut ev = Evaluator::new();
+        let want = ev.build_wrenches(&g, &p).unwrap().points().to_vec();
+        let mut data = Vec::new();
+        let mut starts = Vec::new();
+        for i in 0..g.contacts.len() {
+            starts.push(data.len());
+            ev.contact_wrenches(&g, i, &p, &mut data).unwrap();
+        }
+        starts.push(data.len());
+        let blocks: Vec<&[[f64; 6]]> = starts.windows(2).map(|w| &data[w[0]..w[1]]).collect();
+        let got = ev.build_wrenches_from_blocks(&blocks).unwrap().points().to_vec();
+        prop_assert_eq!(got, want);
+        let mut bad = g.clone();
+        bad.contacts[0].normal = Vector3::zeros();
+        prop_assert!(ev.contact_wrenches(&bad, 0, &p, &mut data).is_err());
+        prop_assert!(ev.build_wrenches_from_blocks(&[]).is_err());
+    }
+}

@@ -39,7 +39,17 @@ pub struct LevelObjective<'a> {
     grasp: Grasp,
     pts: Vec<Vector3>,
     key: Key,
+    /// Per face of the level: where its contact's wrenches start in `block_data`
+    /// ([`UNKNOWN`] until first needed, [`BAD`] when they cannot be built). A face's wrenches
+    /// do not depend on the grasp's other contacts, so each is computed once per level.
+    block_of: Vec<u32>,
+    block_data: Vec<[f64; 6]>,
 }
+
+/// A face whose wrenches were not needed yet.
+const UNKNOWN: u32 = u32::MAX;
+/// A face whose contact has no wrenches (a degenerate normal).
+const BAD: u32 = u32::MAX - 1;
 
 impl<'a> LevelObjective<'a> {
     /// An objective on `mesh`; errors when `params` are out of range ([`PlanParams::validate`]).
@@ -59,6 +69,8 @@ impl<'a> LevelObjective<'a> {
             grasp: Grasp::new(vec![contact; params.contacts], Point3::origin()),
             pts: Vec::with_capacity(params.contacts),
             key: [u32::MAX; MAX_CONTACTS],
+            block_of: vec![UNKNOWN; mesh.faces().len()],
+            block_data: Vec::new(),
         })
     }
 
@@ -109,16 +121,14 @@ impl<'a> LevelObjective<'a> {
         }
         let reach = reachability(&self.pts);
         let pen = theta(0.0, reach, self.params.reach, self.params.alpha);
-        let Ok(w) = self
-            .eval
-            .build_wrenches(&self.grasp, &self.params.quality())
-        else {
+        if !self.build_wrenches(faces) {
             return Some(Value {
                 theta: pen,
                 q: 0.0,
                 reach,
             });
-        };
+        }
+        let w = self.eval.wrench_space();
         // θ ≤ threshold is certain once Qµ ≤ limit (and Qµ ≥ 0 always).
         let limit = threshold - pen;
         if self.support.certifies_at_most(w, faces, limit) {
@@ -136,6 +146,41 @@ impl<'a> LevelObjective<'a> {
             }
             Some(q) => Some(self.record(faces, q, reach)),
         }
+    }
+
+    /// The wrenches of the loaded grasp on `faces` (what [`Evaluator::build_wrenches`] builds,
+    /// bit for bit) into the evaluator, assembled from each face's block; `false` when a
+    /// contact has none.
+    fn build_wrenches(&mut self, faces: &[u32]) -> bool {
+        let qp = self.params.quality();
+        let per_contact = if qp.mu == 0.0 { 1 } else { qp.edges };
+        for (i, &f) in faces.iter().enumerate() {
+            if self.block_of[f as usize] == UNKNOWN {
+                let start = self.block_data.len();
+                self.block_of[f as usize] =
+                    match self
+                        .eval
+                        .contact_wrenches(&self.grasp, i, &qp, &mut self.block_data)
+                    {
+                        Ok(()) if start + per_contact < BAD as usize => start as u32,
+                        _ => {
+                            self.block_data.truncate(start);
+                            BAD
+                        }
+                    };
+            }
+        }
+        let mut blocks: [&[[f64; 6]]; MAX_CONTACTS] = [&[]; MAX_CONTACTS];
+        for (b, &f) in blocks.iter_mut().zip(faces) {
+            let at = self.block_of[f as usize];
+            if at == BAD {
+                return false;
+            }
+            *b = &self.block_data[at as usize..at as usize + per_contact];
+        }
+        self.eval
+            .build_wrenches_from_blocks(&blocks[..faces.len()])
+            .is_ok()
     }
 
     /// θ, Q and R of the grasp on faces `faces` (contacts at the midpoints, inward normals,
