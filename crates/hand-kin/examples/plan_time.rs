@@ -3,7 +3,7 @@
 //! checksum of their outcomes — an A/B harness for the planner's hot paths whose work does not
 //! depend on the machine's speed (no time budget).
 //! `RAYON_NUM_THREADS=1 cargo run --release -p hand-kin --example plan_time -- TABLE.reach
-//! HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper]`
+//! HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper | --alg4]`
 use hand_kin::Hand;
 use hand_kin::reach::{Closing, CodeKind, TableHand};
 use hfts::hand::HandModel;
@@ -18,14 +18,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 5 {
         eprintln!(
-            "usage: plan_time TABLE.reach HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper]"
+            "usage: plan_time TABLE.reach HAND.urdf HAND.ron MESH.obj [ATTEMPTS] [--close] [--paper | --alg4]"
         );
         std::process::exit(2);
     }
     let attempts: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(12);
     let close = args.iter().any(|a| a == "--close");
     // `--paper`: D Eq. 1's code and paper E's planner (Alg. 7, α 0.4, R ≤ 0.05), no polish.
-    let paper = args.iter().any(|a| a == "--paper");
+    // `--alg4`: the same with paper C's Alg. 4 (best child, no penalties).
+    let alg4 = args.iter().any(|a| a == "--alg4");
+    let paper = alg4 || args.iter().any(|a| a == "--paper");
     let hand = Hand::load(Path::new(&args[2]), Path::new(&args[3])).expect("hand");
     let t = Instant::now();
     let th = TableHand::load(hand, Path::new(&args[1])).expect("table");
@@ -64,7 +66,11 @@ fn main() {
     let params = if paper {
         PlannerParams {
             max_position_error,
-            ..PlannerParams::paper_e()
+            ..if alg4 {
+                PlannerParams::paper_c()
+            } else {
+                PlannerParams::paper_e()
+            }
         }
     } else {
         PlannerParams {
