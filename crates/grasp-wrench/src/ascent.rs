@@ -134,7 +134,7 @@ pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
     params.validate()?;
     qp.validate()?;
     let m = coords.len();
-    let per_contact = if qp.mu == 0.0 { 1 } else { qp.edges };
+    let per_contact = qp.wrenches_per_contact();
     let mut grad = vec![[0.0f64; 2]; m];
     let mut probe = coords.to_vec();
     for _ in 0..params.steps {

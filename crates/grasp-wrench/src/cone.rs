@@ -38,6 +38,12 @@ impl QualityParams {
         }
     }
 
+    /// Wrenches each contact contributes: its `edges` cone edges, or its normal alone at µ = 0
+    /// (where every edge is the normal).
+    pub fn wrenches_per_contact(&self) -> usize {
+        if self.mu == 0.0 { 1 } else { self.edges }
+    }
+
     /// Checks every field, so later code can rely on them.
     pub fn validate(&self) -> Result<(), WrenchError> {
         if !self.mu.is_finite() || self.mu < 0.0 || self.mu > crate::MAX_MU {

@@ -67,19 +67,12 @@ impl WrenchSpace {
     /// Overwrites `self` with the wrenches of `grasp` under `params`, validating the input.
     pub fn build(&mut self, grasp: &Grasp, params: &QualityParams) -> Result<(), WrenchError> {
         let z = Self::check_frame(grasp, params)?;
-        let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
-        let total = per_contact * grasp.contacts.len();
-        if total > MAX_POINTS {
-            return Err(WrenchError::TooManyPoints {
-                points: total,
-                max: MAX_POINTS,
-            });
-        }
+        let total = check_total(params.wrenches_per_contact() * grasp.contacts.len())?;
         self.points.clear();
         self.points.reserve(total);
         self.set_dirs(params.edges);
         for (index, c) in grasp.contacts.iter().enumerate() {
-            push_contact(&mut self.points, &self.dirs, index, c, &z, params)?;
+            push_contact(&mut self.points, 0, &self.dirs, index, c, &z, params)?;
         }
         Ok(())
     }
@@ -89,7 +82,8 @@ impl WrenchSpace {
     /// other contacts are not read (only its centre of mass). For callers that evaluate many
     /// grasps drawn from a fixed set of candidate contacts: each candidate's block is computed
     /// once and grasps are assembled with [`WrenchSpace::build_from_blocks`]. Errors as
-    /// `build`'s for this contact (a non-finite wrench's index counts from the block's start).
+    /// `build`'s for this contact (a non-finite wrench's index counts from the block's start),
+    /// an `index` past the grasp's contacts; a failed call leaves `out` as it was.
     pub fn contact_wrenches(
         &mut self,
         grasp: &Grasp,
@@ -98,12 +92,20 @@ impl WrenchSpace {
         out: &mut Vec<[f64; 6]>,
     ) -> Result<(), WrenchError> {
         let z = Self::check_frame(grasp, params)?;
-        let c = grasp.contacts.get(index).ok_or(WrenchError::NoContacts)?;
+        let c = grasp
+            .contacts
+            .get(index)
+            .ok_or_else(|| WrenchError::InvalidParameter {
+                name: "index",
+                value: index.to_string(),
+                reason: "not a contact of the grasp",
+            })?;
         self.set_dirs(params.edges);
-        let mut block = Vec::with_capacity(params.edges);
-        push_contact(&mut block, &self.dirs, index, c, &z, params)?;
-        out.extend_from_slice(&block);
-        Ok(())
+        let start = out.len();
+        push_contact(out, start, &self.dirs, index, c, &z, params).inspect_err(|_| {
+            // Nothing of a failed block is left behind.
+            out.truncate(start);
+        })
     }
 
     /// Overwrites `self` with the concatenation of per-contact blocks from
@@ -114,13 +116,7 @@ impl WrenchSpace {
         if blocks.is_empty() || blocks.iter().any(|b| b.is_empty()) {
             return Err(WrenchError::NoContacts);
         }
-        let total: usize = blocks.iter().map(|b| b.len()).sum();
-        if total > MAX_POINTS {
-            return Err(WrenchError::TooManyPoints {
-                points: total,
-                max: MAX_POINTS,
-            });
-        }
+        let total = check_total(blocks.iter().map(|b| b.len()).sum())?;
         self.points.clear();
         self.points.reserve(total);
         for b in blocks {
@@ -187,26 +183,40 @@ impl WrenchSpace {
     }
 }
 
-/// Appends contact `index`'s wrenches (`c` about `z`) to `out`.
+/// `total` wrench points if the hull code can index them.
+fn check_total(total: usize) -> Result<usize, WrenchError> {
+    if total > MAX_POINTS {
+        return Err(WrenchError::TooManyPoints {
+            points: total,
+            max: MAX_POINTS,
+        });
+    }
+    Ok(total)
+}
+
+/// Appends contact `index`'s wrenches (`c` about `z`) to `out`; a non-finite wrench's error
+/// index counts from `base`.
 fn push_contact(
     out: &mut Vec<[f64; 6]>,
+    base: usize,
     dirs: &[(f64, f64)],
     index: usize,
     c: &crate::Contact,
     z: &nalgebra::Vector3<f64>,
     params: &QualityParams,
 ) -> Result<(), WrenchError> {
-    let per_contact = if params.mu == 0.0 { 1 } else { params.edges };
     let c = CanonicalContact::new(index, c)?;
     let r = c.position - z;
     let s = params.torque_scale;
-    for &(cos, sin) in &dirs[..per_contact] {
+    for &(cos, sin) in &dirs[..params.wrenches_per_contact()] {
         let f = c.normal + (c.t1 * cos + c.t2 * sin) * params.mu;
         let t = r.cross(&f) * s;
         let w = [f.x, f.y, f.z, t.x, t.y, t.z];
         if w.iter().any(|x| !x.is_finite() || x.abs() > MAX_COORD) {
             // Finite but huge input can overflow in the cross product.
-            return Err(WrenchError::NonFiniteWrench { index: out.len() });
+            return Err(WrenchError::NonFiniteWrench {
+                index: out.len() - base,
+            });
         }
         out.push(w);
     }

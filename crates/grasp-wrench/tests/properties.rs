@@ -594,7 +594,10 @@ proptest! {
         prop_assert_eq!(got, want);
         let mut bad = g.clone();
         bad.contacts[0].normal = Vector3::zeros();
+        let before = data.len();
         prop_assert!(ev.contact_wrenches(&bad, 0, &p, &mut data).is_err());
+        prop_assert_eq!(data.len(), before, "a failed block leaves nothing behind");
+        prop_assert!(ev.contact_wrenches(&g, g.contacts.len(), &p, &mut data).is_err());
         prop_assert!(ev.build_wrenches_from_blocks(&[]).is_err());
     }
 }

@@ -228,74 +228,37 @@ impl<const K: usize> BbfTree<K> {
             if box_d2 > limit {
                 continue;
             }
-            let mut node = node;
-            loop {
-                match &self.nodes[node as usize] {
-                    Node::Split {
-                        dim,
-                        value,
-                        left,
-                        right,
-                        boxes,
-                    } => {
-                        let d = *dim as usize;
-                        let diff = q[d] - value;
-                        let (near_child, far_child, near_box, far_box) = if diff < 0.0 {
-                            (*left, *right, &boxes[0], &boxes[1])
-                        } else {
-                            (*right, *left, &boxes[1], &boxes[0])
-                        };
-                        let far_bound = bound - off[d] * off[d] + diff * diff;
-                        if far_bound <= limit {
-                            let far_d2 = Self::box_distance(far_box, q);
-                            if far_d2 <= limit {
-                                let mut far_off = off;
-                                far_off[d] = diff;
-                                heap.push(Pending {
-                                    bound: far_bound,
-                                    node: far_child,
-                                    off: far_off,
-                                    box_d2: far_d2,
-                                });
-                            }
-                        }
-                        if Self::box_distance(near_box, q) > limit {
-                            break;
-                        }
-                        node = near_child;
+            let cell = Pending {
+                bound,
+                node,
+                off,
+                box_d2,
+            };
+            let Some((_, start, end, _)) = self.descend(q, &cell, limit, limit, &mut heap) else {
+                continue;
+            };
+            for i in start..end {
+                let d2 = dist2(&self.points[i], q);
+                if d2 > limit {
+                    continue;
+                }
+                let id = self.index[i];
+                let key = (d2.to_bits(), id);
+                if best.len() < n || best.peek().is_some_and(|w| key < *w) {
+                    best.push(key);
+                    if best.len() > n {
+                        best.pop();
                     }
-                    &Node::Leaf { start, end } => {
-                        for i in start as usize..end as usize {
-                            let p = &self.points[i];
-                            let mut d2 = 0.0f32;
-                            for k in 0..K {
-                                let t = p[k] - q[k];
-                                d2 += t * t;
-                            }
-                            if d2 > limit {
-                                continue;
-                            }
-                            let id = self.index[i];
-                            let key = (d2.to_bits(), id);
-                            if best.len() < n || best.peek().is_some_and(|w| key < *w) {
-                                best.push(key);
-                                if best.len() > n {
-                                    best.pop();
-                                }
-                                if best.len() == n
-                                    && let Some(&(w, _)) = best.peek()
-                                {
-                                    // Never below the n-th itself (√ then ² may round down).
-                                    let w = f32::from_bits(w);
-                                    let r = w.sqrt() * (1.0 + rel) + abs;
-                                    limit = (r * r).max(w);
-                                }
-                            }
-                            near.push((d2, id));
-                        }
-                        break;
+                    if best.len() == n
+                        && let Some(&(w, _)) = best.peek()
+                    {
+                        // Never below the n-th itself (√ then ² may round down).
+                        let w = f32::from_bits(w);
+                        let r = w.sqrt() * (1.0 + rel) + abs;
+                        limit = (r * r).max(w);
                     }
                 }
+                near.push((d2, id));
             }
         }
         near.retain(|&(d2, _)| d2 <= limit);
@@ -365,6 +328,66 @@ impl<const K: usize> BbfTree<K> {
         }
         self.run(q, usize::MAX, tie, bound, true, ties)
             .filter(|f| f.dist2 <= bound * bound)
+    }
+
+    /// From the popped cell `cell` down to a leaf along the near children, queueing each far
+    /// child whose cell bound (Arya & Mount's incremental distance; the near child's cell is as
+    /// far as its parent's) is at most `queue` and whose box is at most `skip`; `None` at a near
+    /// child whose box lies beyond `skip` (it would be skipped when popped, `skip` never grows,
+    /// and a leaf under it would go unread). Else the leaf's node, point range and box
+    /// distance.
+    #[inline(always)]
+    fn descend(
+        &self,
+        q: &[f32; K],
+        cell: &Pending<K>,
+        queue: f32,
+        skip: f32,
+        heap: &mut BinaryHeap<Pending<K>>,
+    ) -> Option<(u32, usize, usize, f32)> {
+        let (mut node, mut node_box) = (cell.node, cell.box_d2);
+        loop {
+            match &self.nodes[node as usize] {
+                Node::Split {
+                    dim,
+                    value,
+                    left,
+                    right,
+                    boxes,
+                } => {
+                    let d = *dim as usize;
+                    let diff = q[d] - value;
+                    let (near, far, near_box, far_box) = if diff < 0.0 {
+                        (*left, *right, &boxes[0], &boxes[1])
+                    } else {
+                        (*right, *left, &boxes[1], &boxes[0])
+                    };
+                    let far_bound = cell.bound - cell.off[d] * cell.off[d] + diff * diff;
+                    if far_bound <= queue {
+                        let far_d2 = Self::box_distance(far_box, q);
+                        // Not `<=`: a NaN distance (a NaN query) is queued, as before.
+                        if far_d2.partial_cmp(&skip) != Some(Ordering::Greater) {
+                            let mut off = cell.off;
+                            off[d] = diff;
+                            heap.push(Pending {
+                                bound: far_bound,
+                                node: far,
+                                off,
+                                box_d2: far_d2,
+                            });
+                        }
+                    }
+                    node_box = Self::box_distance(near_box, q);
+                    if node_box > skip {
+                        return None;
+                    }
+                    node = near;
+                }
+                &Node::Leaf { start, end } => {
+                    return Some((node, start as usize, end as usize, node_box));
+                }
+            }
+        }
     }
 
     /// The squared distance from `q` to the bounding box `(lo, hi)`, summed as a point's:
@@ -458,79 +481,35 @@ impl<const K: usize> BbfTree<K> {
             if skip.is_finite() && box_d2 > skip {
                 continue;
             }
-            let (popped, passed) = (node, skip.is_finite());
-            // Descend to a leaf, queueing the far children with their cell distances (the near
-            // child's cell is as far as its parent's) and their boxes' distances. With no leaf
-            // budget, a child whose box lies beyond `skip` is neither queued nor descended
-            // into: it would be skipped when popped (`skip` never grows), and a leaf under it
-            // would go unread.
-            let (mut node, mut node_box) = (node, box_d2);
-            loop {
-                match &self.nodes[node as usize] {
-                    Node::Split {
-                        dim,
-                        value,
-                        left,
-                        right,
-                        boxes,
-                    } => {
-                        let (dim, value, left, right) = (*dim, *value, *left, *right);
-                        let d = dim as usize;
-                        let diff = q[d] - value;
-                        let (near, far_child, near_box, far_box) = if diff < 0.0 {
-                            (left, right, &boxes[0], &boxes[1])
-                        } else {
-                            (right, left, &boxes[1], &boxes[0])
-                        };
-                        let far_bound = bound - off[d] * off[d] + diff * diff;
-                        if far_bound <= limit {
-                            let far_d2 = Self::box_distance(far_box, q);
-                            if !(passed && far_d2 > skip) {
-                                let mut far_off = off;
-                                far_off[d] = diff;
-                                heap.push(Pending {
-                                    bound: far_bound,
-                                    node: far_child,
-                                    off: far_off,
-                                    box_d2: far_d2,
-                                });
-                            }
-                        }
-                        node_box = Self::box_distance(near_box, q);
-                        if passed && node_box > skip {
-                            break;
-                        }
-                        node = near;
-                    }
-                    &Node::Leaf { start, end } => {
-                        leaves += 1;
-                        // A leaf beyond every point that could still matter goes unread (still
-                        // counted): `far` with no leaf budget (never above `wanted`), else
-                        // `wanted`.
-                        let unread = far(best.0, limit).min(wanted(best.0, limit));
-                        if !(passed && node == popped) && node_box > unread {
-                            break;
-                        }
-                        for i in start as usize..end as usize {
-                            let p = &self.points[i];
-                            let mut d2 = 0.0f32;
-                            for k in 0..K {
-                                let t = p[k] - q[k];
-                                d2 += t * t;
-                            }
-                            let id = self.index[i];
-                            if d2 < best.0 || (d2 == best.0 && id < best.1) {
-                                best = (d2, id);
-                                limit = reach(d2);
-                            }
-                            if let Some(t) = ties.as_deref_mut()
-                                && d2 <= limit
-                            {
-                                t.push((d2, id));
-                            }
-                        }
-                        break;
-                    }
+            let passed = skip.is_finite();
+            let cell = Pending {
+                bound,
+                node,
+                off,
+                box_d2,
+            };
+            let Some((leaf, start, end, leaf_box)) = self.descend(q, &cell, limit, skip, &mut heap)
+            else {
+                continue;
+            };
+            leaves += 1;
+            // A leaf beyond every point that could still matter goes unread (still counted):
+            // `far` with no leaf budget (never above `wanted`), else `wanted`.
+            let unread = far(best.0, limit).min(wanted(best.0, limit));
+            if !(passed && leaf == node) && leaf_box > unread {
+                continue;
+            }
+            for i in start..end {
+                let d2 = dist2(&self.points[i], q);
+                let id = self.index[i];
+                if d2 < best.0 || (d2 == best.0 && id < best.1) {
+                    best = (d2, id);
+                    limit = reach(d2);
+                }
+                if let Some(t) = ties.as_deref_mut()
+                    && d2 <= limit
+                {
+                    t.push((d2, id));
                 }
             }
         }
@@ -550,6 +529,18 @@ impl<const K: usize> BbfTree<K> {
             leaves,
         })
     }
+}
+
+/// The squared distance between `p` and `q`, summed in coordinate order (the order
+/// [`BbfTree`]'s box distances use).
+#[inline(always)]
+fn dist2<const K: usize>(p: &[f32; K], q: &[f32; K]) -> f32 {
+    let mut d2 = 0.0f32;
+    for k in 0..K {
+        let t = p[k] - q[k];
+        d2 += t * t;
+    }
+    d2
 }
 
 #[cfg(test)]

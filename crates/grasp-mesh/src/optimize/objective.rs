@@ -153,21 +153,17 @@ impl<'a> LevelObjective<'a> {
     /// contact has none.
     fn build_wrenches(&mut self, faces: &[u32]) -> bool {
         let qp = self.params.quality();
-        let per_contact = if qp.mu == 0.0 { 1 } else { qp.edges };
+        let per_contact = qp.wrenches_per_contact();
         for (i, &f) in faces.iter().enumerate() {
             if self.block_of[f as usize] == UNKNOWN {
                 let start = self.block_data.len();
-                self.block_of[f as usize] =
-                    match self
+                // A failed block leaves nothing behind; a start past `BAD` cannot be stored.
+                let ok = start + per_contact < BAD as usize
+                    && self
                         .eval
                         .contact_wrenches(&self.grasp, i, &qp, &mut self.block_data)
-                    {
-                        Ok(()) if start + per_contact < BAD as usize => start as u32,
-                        _ => {
-                            self.block_data.truncate(start);
-                            BAD
-                        }
-                    };
+                        .is_ok();
+                self.block_of[f as usize] = if ok { start as u32 } else { BAD };
             }
         }
         let mut blocks: [&[[f64; 6]]; MAX_CONTACTS] = [&[]; MAX_CONTACTS];
