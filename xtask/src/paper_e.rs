@@ -737,9 +737,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                         .sqrt()
                 };
                 let search = |gaiter: &Gaiter<'_, TableHand>| -> Result<(f64, f64, Option<f64>)> {
-                    let t0 = Instant::now();
-                    let planned = gaiter.plan(&g.contacts, &target)?;
-                    let secs = t0.elapsed().as_secs_f64();
+                    let (planned, secs) = gaiter.plan_timed(&g.contacts, &target)?;
                     Ok(match planned {
                         Some(pl) => (pl.rest_residual, secs, Some(pl.explored_fraction)),
                         None => (resid(&g.contacts), secs, None),

@@ -55,7 +55,7 @@ pub struct GaitPlan {
     pub explored: usize,
     /// Explored nodes over all nodes of `G_Φ` (the larger of the two searches).
     pub explored_fraction: f64,
-    /// Wall time of both searches, s.
+    /// Time of the two searches run in parallel, s (see [`Gaiter::plan_timed`]).
     pub seconds: f64,
 }
 
@@ -140,6 +140,19 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
         contacts: &[Vector3; 3],
         target: &[f64; 3],
     ) -> Result<Option<GaitPlan>, AdaptError> {
+        Ok(self.plan_timed(contacts, target)?.0)
+    }
+
+    /// [`Gaiter::plan`] with the time it took, s (also when it plans nothing): the node lookup
+    /// of the contacts plus the longer of the two searches, each timed on the thread that runs
+    /// it — the wall time with a core per search, as on the robot. (Timing the `rayon::join`
+    /// from outside would add whatever other work a waiting thread steals meanwhile when the
+    /// planner runs inside a parallel batch of trials.)
+    pub fn plan_timed(
+        &self,
+        contacts: &[Vector3; 3],
+        target: &[f64; 3],
+    ) -> Result<(Option<GaitPlan>, f64), AdaptError> {
         if !contacts.iter().all(|c| c.iter().all(|x| x.is_finite())) {
             return Err(AdaptError::param(
                 "contacts",
@@ -161,7 +174,8 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
             rest[self.order[i]] = target[i];
         }
         let run = |finger: usize| {
-            gait(
+            let t = Instant::now();
+            let r = gait(
                 self.graph,
                 self.hand,
                 &cur,
@@ -173,11 +187,13 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
                     use_penalty: self.settings.use_penalty,
                     scope: self.settings.scope,
                 },
-            )
+            );
+            (r, t.elapsed().as_secs_f64())
         };
-        let (a, b) = rayon::join(|| run(0), || run(1));
+        let lookup = t0.elapsed().as_secs_f64();
+        let ((a, ta), (b, tb)) = rayon::join(|| run(0), || run(1));
         let (a, b) = (a?, b?);
-        let seconds = t0.elapsed().as_secs_f64();
+        let seconds = lookup + ta.max(tb);
         let explored = a.explored + b.explored;
         let fraction = a.explored_fraction.max(b.explored_fraction);
         let (finger, best) = if a.objective <= b.objective {
@@ -186,7 +202,7 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
             (1, b)
         };
         if best.tuple == cur {
-            return Ok(None);
+            return Ok((None, seconds));
         }
         let mut pts = *contacts;
         pts[finger] = best.position;
@@ -195,17 +211,20 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
             .map(|i| ((pts[i] - c).norm() - target[i]).powi(2))
             .sum::<f64>()
             .sqrt();
-        Ok(Some(GaitPlan {
-            finger,
-            position: best.position,
-            normal: best.normal,
-            objective: best.objective,
-            start_objective: best.start_objective,
-            rest_residual,
-            explored,
-            explored_fraction: fraction,
+        Ok((
+            Some(GaitPlan {
+                finger,
+                position: best.position,
+                normal: best.normal,
+                objective: best.objective,
+                start_objective: best.start_objective,
+                rest_residual,
+                explored,
+                explored_fraction: fraction,
+                seconds,
+            }),
             seconds,
-        }))
+        ))
     }
 }
 

@@ -401,7 +401,8 @@ pub struct TrialResult {
     pub adapting_steps: usize,
     /// Mean wall time of Θ's assessment per step, µs.
     pub assess_us: f64,
-    /// Largest wall time of one controller step (without physics), µs.
+    /// Largest wall time of one controller step (without physics), µs; a gaiting replan in it
+    /// counted as [`Gaiter::plan_timed`] times it (the searches on a core each).
     pub max_step_us: f64,
 }
 
@@ -557,6 +558,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
         // Gravity ramps in with the loads: the object is lifted over `settle`.
         sim.set_added_mass(added)?;
         let ts = Instant::now();
+        let mut plan_excess = 0.0;
         tactile.update(sim.readings(), dt, &mut rng);
         let p = sim.tip_positions();
         let v = sim.tip_velocities();
@@ -626,7 +628,12 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                             let measured: [Vector3; 3] = std::array::from_fn(|i| {
                                 inv.transform_point(&Point3::from(points[i])).coords
                             });
-                            gaiter.plan(&measured, &target)?.map(|pl| {
+                            let tp = Instant::now();
+                            let (planned, secs) = gaiter.plan_timed(&measured, &target)?;
+                            // The step's time counts the searches as run on a core each,
+                            // not the join's wall time inside a parallel batch.
+                            plan_excess = tp.elapsed().as_secs_f64() - secs;
+                            planned.map(|pl| {
                                 let centre = pl.position + pl.normal * r;
                                 (
                                     pl.finger,
@@ -739,7 +746,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
         }
         let spring = spring.filter(|_| active.is_some());
         let forces = ctl.forces(&p, &v, spring.as_ref());
-        max_step_us = max_step_us.max(ts.elapsed().as_secs_f64() * 1e6);
+        max_step_us = max_step_us.max((ts.elapsed().as_secs_f64() - plan_excess).max(0.0) * 1e6);
         // The hand base's acceleration; gravity scaled by the lift ramp.
         let lift = Vector3::new(0.0, 0.0, -setup.sim.gravity * (1.0 - ramp));
         sim.step(&forces, &(accel + lift))?;

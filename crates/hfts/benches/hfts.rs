@@ -109,6 +109,14 @@ fn bench(c: &mut Criterion) {
     g.bench_function(format!("alg8_{}_units", space.len()), |b| {
         b.iter(|| gait(&graph, &hand, black_box(&cur), &params).unwrap())
     });
+    // Ours: the moving fingertip also up and down the hierarchy (most of G_Φ explored).
+    let wide = GaitParams {
+        scope: GaitScope::Hierarchy,
+        ..params.clone()
+    };
+    g.bench_function(format!("alg8_hierarchy_{}_units", space.len()), |b| {
+        b.iter(|| gait(&graph, &hand, black_box(&cur), &wide).unwrap())
+    });
     g.finish();
 }
 

@@ -191,15 +191,18 @@ pub fn gait<H: HandModel>(
         targets[fo] = node.target();
         pts[fo] = node.position;
         explored += 1;
-        let Some(reach) = oracle.within(&targets)? else {
-            continue;
-        };
-        let r = reach.residual;
+        // A leaf's residual enters the objective; a node above the leaves (the hierarchy
+        // scope) only needs to be within the bound for the search to pass through it.
         if node.level == 0 {
+            let Some(r) = oracle.residual_within(&targets)? else {
+                continue;
+            };
             let o = objective(&pts, r, fixed_w.min(node.penalty));
             if o < best_obj {
                 (best_node, best_obj, best_r) = (id, o, r);
             }
+        } else if !oracle.reaches(&targets)? {
+            continue;
         }
         push_neighbours(id, &mut queue, &mut seen);
     }

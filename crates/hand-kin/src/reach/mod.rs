@@ -584,6 +584,16 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
             .query_subset(&self.sub, &c)
             .and_then(|(i, r)| self.table.reach(i, r)))
     }
+
+    fn residual_within(&mut self, targets: &[Target]) -> Result<Option<f64>, HftsError> {
+        let c = code_of_targets(targets)?;
+        Ok(self.table.query_subset(&self.sub, &c).map(|(_, r)| r))
+    }
+
+    fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
+        let c = code_of_targets(targets)?;
+        Ok(self.table.subset_reaches(&self.sub, &c))
+    }
 }
 
 /// [`TableOracle`] on the oriented index.
@@ -600,6 +610,11 @@ impl MoveOracle<Vec<f32>> for OrientedOracle<'_> {
             Some((i, r)) => self.hand.oriented_reach(self.index, i, r).map(Some),
             None => Ok(None),
         }
+    }
+
+    fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
+        let c = self.hand.oriented_code(targets)?;
+        Ok(self.index.subset_reaches(&self.sub, &c))
     }
 }
 

@@ -10,11 +10,12 @@
 //! kinematic model.
 //!
 //! Files: the trait and its types here, `code.rs` (the contact code), `table.rs` (the
-//! reachability table), `fit.rs` (contact errors and the Kabsch fit), `triangle.rs` (the hand-free
+//! reachability table), `subset.rs` (the part of a table a one-fingertip move reaches), `fit.rs` (contact errors and the Kabsch fit), `triangle.rs` (the hand-free
 //! model).
 
 mod code;
 mod fit;
+mod subset;
 mod table;
 mod triangle;
 
@@ -23,7 +24,8 @@ pub use code::{
     ORIENTED_LEN, code_dims_of, code_into, code_len, oriented_code_into, oriented_dims_of, pads_of,
 };
 pub use fit::{contact_errors, rigid_fit};
-pub use table::{ReachTable, Subset};
+pub use subset::Subset;
+pub use table::ReachTable;
 pub use triangle::{Placement, TriangleHand, TriangleHandParams};
 
 use crate::{HftsError, PointCloud, Vector3};
@@ -290,6 +292,18 @@ pub trait MoveOracle<C> {
     /// The reachability of `targets` (all fingertips, only the moving one differing from the
     /// oracle's start) if within the bound.
     fn within(&mut self, targets: &[Target]) -> Result<Option<Reach<C>>, HftsError>;
+
+    /// The residual of [`MoveOracle::within`]'s answer, without the configuration (an oracle
+    /// can skip copying it).
+    fn residual_within(&mut self, targets: &[Target]) -> Result<Option<f64>, HftsError> {
+        Ok(self.within(targets)?.map(|r| r.residual))
+    }
+
+    /// Whether [`MoveOracle::within`] would answer; an oracle can stop at the first stored
+    /// configuration within the bound instead of finding the nearest.
+    fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
+        Ok(self.within(targets)?.is_some())
+    }
 }
 
 struct Forward<'s, H: ?Sized> {

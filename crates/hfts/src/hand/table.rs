@@ -331,8 +331,15 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
 
     /// The entries whose coordinates outside `free` are all within `bound` of `code`'s: the
     /// only candidates for `query_within(c, bound)` of any code `c` that agrees with `code`
-    /// outside `free`.
+    /// outside `free`. Selected on its first query ([`ReachTable::query_subset`],
+    /// [`ReachTable::subset_reaches`]), which must be this table's.
     pub fn subset(&self, code: &[f64; K], free: &[usize], bound: f64) -> Subset<K> {
+        Subset::new(code, &free_sorted::<K>(free), bound)
+    }
+
+    /// The entries of `sub` (selected on its first query).
+    fn select(&self, sub: &Subset<K>) -> Vec<(u32, [f64; K])> {
+        let (code, free, bound) = sub.spec();
         let fixed: Vec<usize> = (0..K).filter(|k| !free.contains(k)).collect();
         let b2 = bound * bound;
         // Scan only the entries whose most selective fixed coordinate is within the bound
@@ -348,8 +355,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             .map(|&k| range(k))
             .min_by_key(|(lo, hi, _)| hi - lo)
             .unwrap_or((0, self.codes.len(), &self.by_coordinate()[0].1));
-        let mut idx = Vec::new();
-        let mut codes = Vec::new();
+        let mut chosen = Vec::new();
         for &i in &order[lo..hi] {
             let c = &self.codes[i as usize];
             let f: f64 = fixed
@@ -357,42 +363,38 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
                 .map(|&k| (c[k] - code[k]) * (c[k] - code[k]))
                 .sum();
             if f <= b2 {
-                idx.push(i);
-                codes.push(*c);
+                chosen.push((i, *c));
             }
         }
-        Subset {
-            tree: (!codes.is_empty()).then(|| ImmutableKdTree::new_from_slice(&codes)),
-            idx,
-            bound,
-        }
+        chosen
     }
 
-    /// [`ReachTable::query_within`] restricted to a [`Subset`] (its own small k-d tree, f64).
-    /// Exact for codes that agree with the subset's code outside its free coordinates.
+    /// [`ReachTable::query_within`] restricted to a [`Subset`] (its own small k-d tree over the
+    /// free coordinates, f64). Exact for any code; fastest for codes that agree with the
+    /// subset's code outside its free coordinates (what a one-fingertip move asks).
     pub fn query_subset(&self, sub: &Subset<K>, code: &[f64; K]) -> Option<(usize, f64)> {
-        let tree = sub.tree.as_ref()?;
-        let nn = tree.nearest_n_within::<SquaredEuclidean>(
-            code,
-            sub.bound * sub.bound,
-            NonZero::new(1).expect("1"),
-            false,
-        );
-        let first = nn.first()?;
-        let nearest = first.distance.sqrt();
-        let mut pick = (sub.idx[first.item as usize] as usize, nearest);
+        let (i, d2) = sub.nearest_within(code, sub.bound * sub.bound, || self.select(sub))?;
+        let nearest = d2.sqrt();
+        let mut pick = (i, nearest);
         if self.tie > 0.0 && !self.uniform_adaptability {
             let lim = (nearest + self.tie).min(sub.bound);
-            for c in tree.within_unsorted::<SquaredEuclidean>(code, lim * lim) {
-                let i = sub.idx[c.item as usize] as usize;
+            let mut near = Vec::new();
+            sub.all_within(code, lim * lim, &mut near);
+            for (i, d2) in near {
                 if (self.adaptability[i], std::cmp::Reverse(i))
                     > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
                 {
-                    pick = (i, c.distance.sqrt());
+                    pick = (i, d2.sqrt());
                 }
             }
         }
         Some(pick)
+    }
+
+    /// Whether [`ReachTable::query_subset`] would answer `code` (some entry of the subset
+    /// within its bound), without finding the nearest: stops at the first.
+    pub fn subset_reaches(&self, sub: &Subset<K>, code: &[f64; K]) -> bool {
+        sub.any_within(code, sub.bound * sub.bound, || self.select(sub))
     }
 
     /// The [`Reach`] of entry `i` at residual `r`; `None` beyond [`ReachTable::len`].
@@ -405,22 +407,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     }
 }
 
-/// A pre-selected part of a [`ReachTable`] (see [`ReachTable::subset`]).
-#[derive(Debug)]
-pub struct Subset<const K: usize> {
-    tree: Option<ImmutableKdTree<f64, K>>,
-    idx: Vec<u32>,
-    bound: f64,
-}
-
-impl<const K: usize> Subset<K> {
-    /// Entries selected.
-    pub fn len(&self) -> usize {
-        self.idx.len()
-    }
-
-    /// Whether none was selected.
-    pub fn is_empty(&self) -> bool {
-        self.idx.is_empty()
-    }
+/// `free` sorted, without repeats or coordinates past `K`.
+fn free_sorted<const K: usize>(free: &[usize]) -> Vec<usize> {
+    let mut f: Vec<usize> = free.iter().copied().filter(|&k| k < K).collect();
+    f.sort_unstable();
+    f.dedup();
+    f
 }

@@ -234,6 +234,24 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
             _ => unreachable!("the oracle is built from its hand's table"),
         })
     }
+
+    fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
+        let (pts, ns) = self.hand.prepare(targets)?;
+        let m = targets.len();
+        Ok(match (&self.hand.table, &self.sub) {
+            (Table::Three(t), SubsetOf::Three(s)) => {
+                let mut c = [0.0; 6];
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
+                t.subset_reaches(s, &c)
+            }
+            (Table::Four(t), SubsetOf::Four(s)) => {
+                let mut c = [0.0; 12];
+                code_unchecked(&pts[..m], &ns[..m], &mut c);
+                t.subset_reaches(s, &c)
+            }
+            _ => unreachable!("the oracle is built from its hand's table"),
+        })
+    }
 }
 
 impl HandModel for TriangleHand {
