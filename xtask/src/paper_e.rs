@@ -75,6 +75,12 @@ pub struct Config {
     /// the paper's scope): that search explores most of `G_Φ` (a median 75 %), about 60 ms
     /// per search on spaces of paper E's density.
     pub fig17_hierarchy_targets: usize,
+    /// E-fig17 over ε_R (the paper gives no value; ours is 5 mm): these bounds, m …
+    #[serde(default)]
+    pub fig17_epsilons: Vec<f64>,
+    /// … on the first this many targets per object, both scopes.
+    #[serde(default)]
+    pub fig17_sweep_targets: usize,
 }
 
 impl crate::report::Seeded for Config {
@@ -708,6 +714,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let mut rows17 = Vec::new();
     let (mut all_ours, mut all_wide, mut all_base) = (Vec::new(), Vec::new(), Vec::new());
     let mut all_base_wide = Vec::new();
+    // [32]'s residuals per object and target (mm), for the ε_R sweep.
+    let mut per_object_base: Vec<Vec<f64>> = Vec::new();
     // Per scope (paper, hierarchy): search times and explored shares of moving searches.
     let mut search_ms: [Vec<f64>; 2] = Default::default();
     let mut search_explored: [Vec<f64>; 2] = Default::default();
@@ -721,21 +729,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         let res: Vec<Fig17> = (0..cfg.fig17_targets)
             .into_par_iter()
             .map(|k| -> Result<Fig17> {
-                let mut rng = task_rng(cfg.seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
-                // Uniform in the 20 mm ball around L.
-                let target = loop {
-                    let d: [f64; 3] = std::array::from_fn(|_| rng.random_range(-0.02..0.02));
-                    if d.iter().map(|x| x * x).sum::<f64>() <= 0.0004 {
-                        break [l[0] + d[0], l[1] + d[1], l[2] + d[2]];
-                    }
-                };
-                let resid = |p: &[Vector3; 3]| {
-                    let c = (p[0] + p[1] + p[2]) / 3.0;
-                    (0..3)
-                        .map(|i| ((p[i] - c).norm() - target[i]).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                };
+                let target = fig17_target(cfg.seed, oi, k, &l);
+                let resid = |p: &[Vector3; 3]| rest_residual(p, &target);
                 let search = |gaiter: &Gaiter<'_, TableHand>| -> Result<(f64, f64, Option<f64>)> {
                     let (planned, secs) = gaiter.plan_timed(&g.contacts, &target)?;
                     Ok(match planned {
@@ -772,6 +767,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             .filter_map(|r| r.0.1.map(|x| x.0 * 1e3))
             .collect();
         let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
+        per_object_base.push(b.clone());
         // [32] over the targets the hierarchy search also had, for its ratio.
         let bw: Vec<f64> = b.iter().take(w.len()).copied().collect();
         all_ours.extend(a.iter().copied());
@@ -837,8 +833,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         )
     };
     rep.p(&format!(
-        "E-fig21 outside the loop, over these gaiting searches (F1 and F2 each, in parallel): in Λ_Φ (paper, {} \
-         searches) {}; through G_Φ (ours, {} searches) {} (paper E-fig21: 20–40 ms, < 5 %).",
+        "E-fig21 outside the loop, over these gaiting searches (F1 and F2 in parallel; a search's time is the \
+         longer of the two, each timed on its own thread): in Λ_Φ (paper, {} searches) {}; through G_Φ (ours, {} \
+         searches) {} (paper E-fig21: 20–40 ms, < 5 %).",
         search_ms[0].len(),
         summary(0),
         search_ms[1].len(),
@@ -859,9 +856,208 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     if let Some(m) = median(&search_explored[1]) {
         rep.set("e_fig21/hierarchy_explored_pct_median", m);
     }
+    fig17_sweep(cfg, &objs, &th, order, &per_object_base, rep, out)?;
+
     rep.p(&format!(
         "Paper E section: {} s.",
         f(t_all.elapsed().as_secs_f64(), 1)
+    ));
+    Ok(())
+}
+
+/// E-fig17's target `k` of object `oi`: rest lengths uniform in the 20 mm ball around `l`.
+fn fig17_target(seed: u64, oi: usize, k: usize, l: &[f64; 3]) -> [f64; 3] {
+    let mut rng = task_rng(seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
+    loop {
+        let d: [f64; 3] = std::array::from_fn(|_| rng.random_range(-0.02..0.02));
+        if d.iter().map(|x| x * x).sum::<f64>() <= 0.0004 {
+            break [l[0] + d[0], l[1] + d[1], l[2] + d[2]];
+        }
+    }
+}
+
+/// `‖L − L*‖` of contacts `p` for target rest lengths `target`, m.
+fn rest_residual(p: &[Vector3; 3], target: &[f64; 3]) -> f64 {
+    let c = (p[0] + p[1] + p[2]) / 3.0;
+    (0..3)
+        .map(|i| ((p[i] - c).norm() - target[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// E-fig17 over ε_R: both scopes' residuals and explored shares on the first targets.
+fn fig17_sweep(
+    cfg: &Config,
+    objs: &[Prepared],
+    th: &TableHand,
+    order: [usize; 3],
+    base: &[Vec<f64>],
+    rep: &mut Report,
+    out: &Path,
+) -> Result<()> {
+    let n = cfg.fig17_sweep_targets.min(cfg.fig17_targets);
+    if cfg.fig17_epsilons.is_empty() || n == 0 || objs.is_empty() {
+        return Ok(());
+    }
+    let scopes = [
+        hfts::gaiting::GaitScope::Paper,
+        hfts::gaiting::GaitScope::Hierarchy,
+    ];
+    let base_mm: Vec<f64> = base
+        .iter()
+        .flat_map(|b| b.iter().take(n).copied())
+        .collect();
+    let (mb, _) = mean_std(&base_mm);
+    let pb = bar(
+        cfg.fig17_epsilons.len() * scopes.len() * objs.len() * n,
+        "E-fig17: ε_R sweep",
+    );
+    // Per ε_R and scope: (mean residual mm, median explored % when a fingertip moved, mean ms).
+    let mut cells: Vec<[(f64, Option<f64>, f64); 2]> = Vec::new();
+    for &eps in &cfg.fig17_epsilons {
+        let mut cell = [(0.0, None, 0.0); 2];
+        for (si, &scope) in scopes.iter().enumerate() {
+            let (mut resid, mut explored, mut ms) = (Vec::new(), Vec::new(), Vec::new());
+            for (oi, o) in objs.iter().enumerate() {
+                let settings = GaitSettings {
+                    epsilon_r: eps,
+                    scope,
+                    ..GaitSettings::default()
+                };
+                let gaiter = Gaiter::new(&o.input.graph, th, order, settings)?;
+                let g = o.grasps[0];
+                let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
+                let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
+                let res: Vec<(f64, Option<f64>, f64)> = (0..n)
+                    .into_par_iter()
+                    .map(|k| -> Result<(f64, Option<f64>, f64)> {
+                        let target = fig17_target(cfg.seed, oi, k, &l);
+                        let (planned, secs) = gaiter.plan_timed(&g.contacts, &target)?;
+                        pb.inc(1);
+                        Ok(match planned {
+                            Some(pl) => (pl.rest_residual, Some(pl.explored_fraction), secs),
+                            None => (rest_residual(&g.contacts, &target), None, secs),
+                        })
+                    })
+                    .collect::<Result<_>>()?;
+                resid.extend(res.iter().map(|r| r.0 * 1e3));
+                explored.extend(res.iter().filter_map(|r| r.1.map(|e| e * 100.0)));
+                ms.extend(res.iter().map(|r| r.2 * 1e3));
+            }
+            cell[si] = (mean_std(&resid).0, median(&explored), mean_std(&ms).0);
+            let key = if si == 0 { "paper" } else { "hierarchy" };
+            rep.set(
+                &format!("e_fig17_eps/{}mm/{key}_mm", f(eps * 1e3, 1)),
+                cell[si].0,
+            );
+        }
+        cells.push(cell);
+    }
+    pb.finish_and_clear();
+    rep.h2("E-fig17 over ε_R — how far the residual bound limits each scope");
+    let show = |c: &(f64, Option<f64>, f64)| {
+        format!(
+            "{} mm ({} %, {} ms)",
+            f(c.0, 2),
+            c.1.map_or("–".into(), |e| f(e, 2)),
+            f(c.2, 2)
+        )
+    };
+    let rows: Vec<Vec<String>> = cfg
+        .fig17_epsilons
+        .iter()
+        .zip(&cells)
+        .map(|(eps, c)| {
+            vec![
+                format!("{} mm", f(eps * 1e3, 1)),
+                show(&c[0]),
+                show(&c[1]),
+                format!("{} mm", f(mb, 2)),
+            ]
+        })
+        .collect();
+    rep.table(
+        &[
+            "ε_R",
+            "Alg. 8 in Λ_Φ (paper): mean ‖L − L*‖ (median explored, mean time)",
+            "Alg. 8 through G_Φ (ours)",
+            "[32]",
+        ],
+        &rows,
+    );
+    let series = |si: usize, name: &str, color| plot::Series {
+        name: name.into(),
+        points: cfg
+            .fig17_epsilons
+            .iter()
+            .zip(&cells)
+            .map(|(e, c)| (e * 1e3, c[si].0))
+            .collect(),
+        err: None,
+        color,
+    };
+    let lo = cfg
+        .fig17_epsilons
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        * 1e3;
+    let hi = cfg.fig17_epsilons.iter().copied().fold(0.0, f64::max) * 1e3;
+    let ymax = cells
+        .iter()
+        .flat_map(|c| [c[0].0, c[1].0])
+        .fold(mb, f64::max)
+        * 1.5; // room for the legend above the lines
+    plot::line_chart(
+        &out.join("e_fig17_eps.svg"),
+        &[(
+            "E-fig17: gaiting residual over the residual bound ε_R".into(),
+            (lo, hi.max(lo + 1e-9)),
+            (0.0, ymax),
+        )],
+        "ε_R (mm)",
+        "mean ‖L − L*‖ (mm)",
+        &[
+            series(0, "Alg. 8 in Λ_Φ (paper)", plot::PALETTE[0]),
+            series(1, "Alg. 8 through G_Φ (ours)", plot::PALETTE[1]),
+            plot::Series {
+                name: "[32]".into(),
+                points: vec![(lo, mb), (hi, mb)],
+                err: None,
+                color: plot::PALETTE[3],
+            },
+        ],
+    )?;
+    rep.figure("e_fig17_eps.svg", "gaiting residual over ε_R");
+    // What the sweep shows, from its numbers: how much each scope's residual moves over the
+    // bounds tried.
+    let spread = |si: usize| {
+        let v: Vec<f64> = cells.iter().map(|c| c[si].0).collect();
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &x| {
+            (a.0.min(x), a.1.max(x))
+        });
+        (lo, hi)
+    };
+    let (plo, phi) = spread(0);
+    let (hlo, hhi) = spread(1);
+    let paper_flat = phi - plo <= 0.02 * phi.max(1e-9);
+    rep.set("e_fig17_eps/paper_spread_mm", phi - plo);
+    rep.set("e_fig17_eps/hierarchy_spread_mm", hhi - hlo);
+    rep.p(&format!(
+        "The first {n} targets of each object above, searched again with each bound (Alg. 8 prunes a node whose \
+         reachability residual exceeds R_o + ε_R; paper E gives no value, ours is 5 mm). In Λ_Φ the mean residual \
+         spans {}–{} mm over these bounds{}; through G_Φ it spans {}–{} mm, the wider bounds letting the search \
+         through more of the hierarchy.",
+        f(plo, 2),
+        f(phi, 2),
+        if paper_flat {
+            ": the moving fingertip stays among its unit's siblings and cousins whatever the bound, so the \
+             bound is not what keeps the paper's scope above [32]"
+        } else {
+            ""
+        },
+        f(hlo, 2),
+        f(hhi, 2),
     ));
     Ok(())
 }

@@ -96,6 +96,9 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
                 "ε_R ≥ 0, β finite",
             ));
         }
+        // The table's orders for the searches' subsets now, not in the first controller step
+        // that gaits.
+        hand.prepare_moving_oracle();
         let leaves = (0..graph.node_count() as u32)
             .filter(|&id| graph.node(id).level == 0)
             .map(|id| (id, graph.node(id).position))

@@ -679,6 +679,13 @@ impl HandModel for TableHand {
             .and_then(|(i, r)| self.table.reach(i, r)))
     }
 
+    fn prepare_moving_oracle(&self) {
+        match &self.oriented {
+            Some(o) => o.prepare_subsets(),
+            None => self.table.prepare_subsets(),
+        }
+    }
+
     fn moving_oracle<'s>(
         &'s self,
         targets: &[Target],
@@ -785,6 +792,10 @@ impl HandModel for Closing<'_> {
         bound: f64,
     ) -> Result<Box<dyn MoveOracle<Vec<f32>> + 's>, HftsError> {
         self.0.moving_oracle(targets, moving, bound)
+    }
+
+    fn prepare_moving_oracle(&self) {
+        self.0.prepare_moving_oracle()
     }
 
     fn realise(

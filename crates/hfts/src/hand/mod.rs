@@ -248,6 +248,11 @@ pub trait HandModel: Send + Sync {
         false
     }
 
+    /// Builds now what [`HandModel::moving_oracle`] would build on its first call (a table's
+    /// per-coordinate orders), so that first call inside a time-critical loop — a controller
+    /// step — does not pay for it. The default does nothing.
+    fn prepare_moving_oracle(&self) {}
+
     /// An oracle for [`HandModel::reachability_within`] with `bound` fixed and only fingertip
     /// `moving` changing between calls, the others staying at `targets` — what the gaiting
     /// search asks hundreds of times. The default forwards to `reachability_within`; tables

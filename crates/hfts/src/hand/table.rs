@@ -3,7 +3,6 @@
 use super::*;
 use crate::HftsError;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
-use rayon::prelude::*;
 use std::fmt::Debug;
 use std::num::NonZero;
 use std::sync::OnceLock;
@@ -258,13 +257,15 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         })
     }
 
-    /// Per coordinate, the entries by value (ties in entry order), built on first use (the
-    /// coordinates on rayon's threads: the same order whatever the thread count).
+    /// Per coordinate, the entries by value (ties in entry order), built on first use, on the
+    /// calling thread alone: a rayon worker that waited inside the cell's initialisation for
+    /// its parallel parts could steal a job asking the same cell — a re-entrant initialisation,
+    /// which deadlocks — and any job it ran meanwhile (a whole simulated trial) counted in the
+    /// first gaiting search's time.
     fn by_coordinate(&self) -> &[(Vec<f64>, Vec<u32>)] {
         let codes = &self.codes;
         self.sorted.get_or_init(|| {
             (0..K)
-                .into_par_iter()
                 .map(|k| {
                     let mut pairs: Vec<(f64, u32)> = codes
                         .iter()
@@ -327,6 +328,12 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             return None;
         }
         Some(self.prefer_adaptable(code, (i, d), bound))
+    }
+
+    /// Builds the per-coordinate orders [`ReachTable::subset`]'s selection reads (otherwise
+    /// built on a subset's first query).
+    pub fn prepare_subsets(&self) {
+        self.by_coordinate();
     }
 
     /// The entries whose coordinates outside `free` are all within `bound` of `code`'s: the

@@ -267,6 +267,13 @@ impl HandModel for TriangleHand {
         Ok(())
     }
 
+    fn prepare_moving_oracle(&self) {
+        match &self.table {
+            Table::Three(t) => t.prepare_subsets(),
+            Table::Four(t) => t.prepare_subsets(),
+        }
+    }
+
     fn moving_oracle<'s>(
         &'s self,
         targets: &[Target],
