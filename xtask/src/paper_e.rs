@@ -704,7 +704,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         "Inside the loop Alg. 8 starts from λ_g, the node of the current contacts (E Eq. 20): the units nearest the \
          measured contacts, which slide away from the planned ones, and searches Λ_Φ as the paper does: the moving \
          fingertip's siblings and cousins within the residual bound (E-fig17 below compares it with our search \
-         through the whole hierarchy).",
+         through the whole hierarchy). F1's and F2's searches run in parallel; a search's time is the longer of \
+         the two, each timed on its own thread, and the slowest step counts a replan the same way (timing the \
+         parallel join from outside would add whatever work a waiting thread picks up from the other trials \
+         running beside it).",
     );
     rep.set("e_fig21/searches", ms.len() as f64);
     rep.set("e_fig21/assess_us", mean_std(&assess).0);
