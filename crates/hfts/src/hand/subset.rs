@@ -223,8 +223,13 @@ impl<const K: usize> Subset<K> {
 
     /// Every entry within squared distance `r2` (inclusive), as (table index, squared
     /// distance), in no particular order, appended to `out`.
-    /// Only after a query of the same subset (its entries selected).
-    pub(super) fn all_within(&self, q: &[f64; K], r2: f64, out: &mut Vec<(usize, f64)>) {
+    pub(super) fn all_within(
+        &self,
+        q: &[f64; K],
+        r2: f64,
+        out: &mut Vec<(usize, f64)>,
+        select: impl FnOnce() -> Vec<(u32, [f64; K])>,
+    ) {
         if r2.is_nan() {
             return;
         }
@@ -236,7 +241,7 @@ impl<const K: usize> Subset<K> {
                 }
             }
         };
-        match self.source(q, Vec::new) {
+        match self.source(q, select) {
             Source::Scan(items) => take(items),
             Source::Tree(t, off) => {
                 let mut stack: Vec<u32> = vec![0];
@@ -389,6 +394,13 @@ mod tests {
             let sub = Subset::new(&code, &free, 0.3);
             assert_eq!(sub.selected(), None);
             let select = || entries.clone();
+            // Any query may come first: the entries are selected by whichever does.
+            let fresh = Subset::new(&code, &free, 0.3);
+            let mut all = Vec::new();
+            fresh.all_within(&code, 0.05, &mut all, select);
+            all.sort_by_key(|e| e.0);
+            assert_eq!(all, brute(&entries, &code, 0.05));
+            assert_eq!(fresh.selected(), Some(n));
             // Past LAZY queries the tree answers: both ways are checked.
             for t in 0..200 {
                 let mut q = code;
@@ -411,7 +423,7 @@ mod tests {
                     }
                     assert_eq!(sub.any_within(&q, r2, select), !want.is_empty());
                     let mut all = Vec::new();
-                    sub.all_within(&q, r2, &mut all);
+                    sub.all_within(&q, r2, &mut all, select);
                     all.sort_by_key(|e| e.0);
                     assert_eq!(all, want);
                 }

@@ -386,7 +386,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
         if self.tie > 0.0 && !self.uniform_adaptability {
             let lim = (nearest + self.tie).min(sub.bound);
             let mut near = Vec::new();
-            sub.all_within(code, lim * lim, &mut near);
+            sub.all_within(code, lim * lim, &mut near, || self.select(sub));
             for (i, d2) in near {
                 if (self.adaptability[i], std::cmp::Reverse(i))
                     > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
