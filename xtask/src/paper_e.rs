@@ -10,7 +10,7 @@
 use crate::plot;
 use crate::report::{Report, bar, f};
 use adapt_ctl::body::{Collision, ObjectBody};
-use adapt_ctl::gait::{GaitSettings, Gaiter, baseline_target};
+use adapt_ctl::gait::{GaitSettings, Gaiter, baseline_target, rest_residual};
 use adapt_ctl::impedance::ImpedanceParams;
 use adapt_ctl::sim::SimParams;
 use adapt_ctl::stability::{StabilityModel, StabilityParams};
@@ -727,8 +727,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     type Fig17 = ((Search, Option<Search>), f64);
     for (oi, o) in objs.iter().enumerate() {
         let g = o.grasps[0];
-        let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
-        let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
+        let l = grasp_rest_lengths(&g.contacts);
         let res: Vec<Fig17> = (0..cfg.fig17_targets)
             .into_par_iter()
             .map(|k| -> Result<Fig17> {
@@ -868,6 +867,12 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     Ok(())
 }
 
+/// The rest lengths of a grasp's three contacts (`hfts::gaiting::rest_lengths`).
+fn grasp_rest_lengths(contacts: &[Vector3; 3]) -> [f64; 3] {
+    let l = hfts::gaiting::rest_lengths(contacts);
+    [l[0], l[1], l[2]]
+}
+
 /// E-fig17's target `k` of object `oi`: rest lengths uniform in the 20 mm ball around `l`.
 fn fig17_target(seed: u64, oi: usize, k: usize, l: &[f64; 3]) -> [f64; 3] {
     let mut rng = task_rng(seed, 90_000_000 + 1_000_000 * oi as u64 + k as u64);
@@ -877,15 +882,6 @@ fn fig17_target(seed: u64, oi: usize, k: usize, l: &[f64; 3]) -> [f64; 3] {
             break [l[0] + d[0], l[1] + d[1], l[2] + d[2]];
         }
     }
-}
-
-/// `‖L − L*‖` of contacts `p` for target rest lengths `target`, m.
-fn rest_residual(p: &[Vector3; 3], target: &[f64; 3]) -> f64 {
-    let c = (p[0] + p[1] + p[2]) / 3.0;
-    (0..3)
-        .map(|i| ((p[i] - c).norm() - target[i]).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// E-fig17 over ε_R: both scopes' residuals and explored shares on the first targets.
@@ -929,8 +925,7 @@ fn fig17_sweep(
                 };
                 let gaiter = Gaiter::new(&o.input.graph, th, order, settings)?;
                 let g = o.grasps[0];
-                let c = (g.contacts[0] + g.contacts[1] + g.contacts[2]) / 3.0;
-                let l: [f64; 3] = std::array::from_fn(|i| (g.contacts[i] - c).norm());
+                let l = grasp_rest_lengths(&g.contacts);
                 let res: Vec<(f64, Option<f64>, f64)> = (0..n)
                     .into_par_iter()
                     .map(|k| -> Result<(f64, Option<f64>, f64)> {

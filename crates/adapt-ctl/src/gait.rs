@@ -209,11 +209,7 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
         }
         let mut pts = *contacts;
         pts[finger] = best.position;
-        let c = (pts[0] + pts[1] + pts[2]) / 3.0;
-        let rest_residual = (0..3)
-            .map(|i| ((pts[i] - c).norm() - target[i]).powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let rest_residual = rest_residual(&pts, target);
         Ok((
             Some(GaitPlan {
                 finger,
@@ -229,6 +225,16 @@ impl<'a, H: HandModel + Sync> Gaiter<'a, H> {
             seconds,
         ))
     }
+}
+
+/// `‖L − L*‖`: how far the rest lengths of `contacts` (to their centroid, E Eq. 17's frame
+/// centre) are from `target`, m.
+pub fn rest_residual(contacts: &[Vector3; 3], target: &[f64; 3]) -> f64 {
+    let c = (contacts[0] + contacts[1] + contacts[2]) / 3.0;
+    (0..3)
+        .map(|i| ((contacts[i] - c).norm() - target[i]).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// The baseline [32] (adaptation without shape knowledge): the finger among F1, F2 whose rest

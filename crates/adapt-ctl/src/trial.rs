@@ -14,7 +14,7 @@
 
 use crate::body::ObjectBody;
 use crate::error::{non_negative, positive};
-use crate::gait::{Gaiter, baseline_target};
+use crate::gait::{Gaiter, baseline_target, rest_residual};
 use crate::impedance::{GaitSpring, Impedance, ImpedanceParams, check_stiffness};
 use crate::sim::{Sim, SimParams};
 use crate::stability::{GraspState, StabilityModel};
@@ -672,13 +672,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                         }
                         Method::None => None,
                     };
-                    let current = {
-                        let c = (points[0] + points[1] + points[2]) / 3.0;
-                        (0..3)
-                            .map(|i| ((points[i] - c).norm() - target[i]).powi(2))
-                            .sum::<f64>()
-                            .sqrt()
-                    };
+                    let current = rest_residual(&points, &target);
                     let planned =
                         planned.filter(|(_, _, ev)| current - ev.rest_residual >= params.min_gain);
                     match planned {

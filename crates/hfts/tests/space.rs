@@ -768,6 +768,12 @@ fn reach_table_fast_paths_are_exact() {
         if let Some(s) = s {
             assert!((s - d2).abs() < 1e-12);
         }
+        // A negative or NaN bound holds nothing (no panic on its inverted range).
+        for bad in [-0.2, f64::NAN] {
+            let sub = exact.subset(&q, &free, bad);
+            assert!(exact.query_subset(&sub, &q).is_none());
+            assert!(!exact.subset_reaches(&sub, &q));
+        }
     }
     // E's prioritised lookup over a whole table: the most adaptable entry within `tie` of the
     // nearest, as a brute-force scan finds it; and a leaf budget only ever over-estimates.

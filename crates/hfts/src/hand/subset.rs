@@ -104,6 +104,15 @@ impl<const K: usize> Subset<K> {
         (&self.code, &self.free, self.bound)
     }
 
+    /// The squared bound the queries use; NaN (nothing within) for a negative or NaN bound.
+    pub(super) fn bound2(&self) -> f64 {
+        if self.bound >= 0.0 {
+            self.bound * self.bound
+        } else {
+            f64::NAN
+        }
+    }
+
     /// Entries selected: `None` before the first query.
     pub fn selected(&self) -> Option<usize> {
         self.items.get().map(Vec::len)
@@ -221,13 +230,13 @@ impl<const K: usize> Subset<K> {
         }
     }
 
-    /// Every entry within squared distance `r2` (inclusive), as (table index, squared
-    /// distance), in no particular order, appended to `out`.
+    /// Calls `visit(table index, squared distance)` for every entry within squared distance
+    /// `r2` (inclusive), in no particular order.
     pub(super) fn all_within(
         &self,
         q: &[f64; K],
         r2: f64,
-        out: &mut Vec<(usize, f64)>,
+        mut visit: impl FnMut(usize, f64),
         select: impl FnOnce() -> Vec<(u32, [f64; K])>,
     ) {
         if r2.is_nan() {
@@ -237,7 +246,7 @@ impl<const K: usize> Subset<K> {
             for it in items {
                 let d = dist2(&it.code, q);
                 if d <= r2 {
-                    out.push((it.idx as usize, d));
+                    visit(it.idx as usize, d);
                 }
             }
         };
@@ -397,7 +406,7 @@ mod tests {
             // Any query may come first: the entries are selected by whichever does.
             let fresh = Subset::new(&code, &free, 0.3);
             let mut all = Vec::new();
-            fresh.all_within(&code, 0.05, &mut all, select);
+            fresh.all_within(&code, 0.05, |i, d| all.push((i, d)), select);
             all.sort_by_key(|e| e.0);
             assert_eq!(all, brute(&entries, &code, 0.05));
             assert_eq!(fresh.selected(), Some(n));
@@ -423,7 +432,7 @@ mod tests {
                     }
                     assert_eq!(sub.any_within(&q, r2, select), !want.is_empty());
                     let mut all = Vec::new();
-                    sub.all_within(&q, r2, &mut all, select);
+                    sub.all_within(&q, r2, |i, d| all.push((i, d)), select);
                     all.sort_by_key(|e| e.0);
                     assert_eq!(all, want);
                 }

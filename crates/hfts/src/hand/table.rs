@@ -347,6 +347,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// The entries of `sub` (selected on its first query).
     fn select(&self, sub: &Subset<K>) -> Vec<(u32, [f64; K])> {
         let (code, free, bound) = sub.spec();
+        // A negative or NaN bound holds nothing (and would give an inverted range below).
+        if sub.bound2().is_nan() {
+            return Vec::new();
+        }
         let fixed: Vec<usize> = (0..K).filter(|k| !free.contains(k)).collect();
         let b2 = bound * bound;
         // Scan only the entries whose most selective fixed coordinate is within the bound
@@ -380,20 +384,23 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// free coordinates, f64). Exact for any code; fastest for codes that agree with the
     /// subset's code outside its free coordinates (what a one-fingertip move asks).
     pub fn query_subset(&self, sub: &Subset<K>, code: &[f64; K]) -> Option<(usize, f64)> {
-        let (i, d2) = sub.nearest_within(code, sub.bound * sub.bound, || self.select(sub))?;
+        let (i, d2) = sub.nearest_within(code, sub.bound2(), || self.select(sub))?;
         let nearest = d2.sqrt();
         let mut pick = (i, nearest);
         if self.tie > 0.0 && !self.uniform_adaptability {
             let lim = (nearest + self.tie).min(sub.bound);
-            let mut near = Vec::new();
-            sub.all_within(code, lim * lim, &mut near, || self.select(sub));
-            for (i, d2) in near {
-                if (self.adaptability[i], std::cmp::Reverse(i))
-                    > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
-                {
-                    pick = (i, d2.sqrt());
-                }
-            }
+            sub.all_within(
+                code,
+                lim * lim,
+                |i, d2| {
+                    if (self.adaptability[i], std::cmp::Reverse(i))
+                        > (self.adaptability[pick.0], std::cmp::Reverse(pick.0))
+                    {
+                        pick = (i, d2.sqrt());
+                    }
+                },
+                || self.select(sub),
+            );
         }
         Some(pick)
     }
@@ -401,7 +408,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// Whether [`ReachTable::query_subset`] would answer `code` (some entry of the subset
     /// within its bound), without finding the nearest: stops at the first.
     pub fn subset_reaches(&self, sub: &Subset<K>, code: &[f64; K]) -> bool {
-        sub.any_within(code, sub.bound * sub.bound, || self.select(sub))
+        sub.any_within(code, sub.bound2(), || self.select(sub))
     }
 
     /// The [`Reach`] of entry `i` at residual `r`; `None` beyond [`ReachTable::len`].

@@ -191,8 +191,7 @@ impl TriangleHand {
             ns: &[Vector3],
             bound: Option<f64>,
         ) -> Result<Option<Reach<Placement>>, HftsError> {
-            let mut c = [0.0; K];
-            code_unchecked(pts, ns, &mut c);
+            let c = code_of::<K>(pts, ns);
             let found = match bound {
                 None => Some(t.query(&c)?),
                 Some(b) => t.query_within(&c, b),
@@ -204,6 +203,13 @@ impl TriangleHand {
             Table::Four(t) => ask(t, &pts[..4], &ns[..4], bound),
         }
     }
+}
+
+/// The contact code of `pts` and `ns` (lengths `m` with `K = m(m − 1)`, as prepared).
+fn code_of<const K: usize>(pts: &[Vector3], ns: &[Vector3]) -> [f64; K] {
+    let mut c = [0.0; K];
+    code_unchecked(pts, ns, &mut c);
+    c
 }
 
 enum SubsetOf {
@@ -221,16 +227,12 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
         let (pts, ns) = self.hand.prepare(targets)?;
         let m = targets.len();
         Ok(match (&self.hand.table, &self.sub) {
-            (Table::Three(t), SubsetOf::Three(s)) => {
-                let mut c = [0.0; 6];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                t.query_subset(s, &c).and_then(|(i, r)| t.reach(i, r))
-            }
-            (Table::Four(t), SubsetOf::Four(s)) => {
-                let mut c = [0.0; 12];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                t.query_subset(s, &c).and_then(|(i, r)| t.reach(i, r))
-            }
+            (Table::Three(t), SubsetOf::Three(s)) => t
+                .query_subset(s, &code_of(&pts[..m], &ns[..m]))
+                .and_then(|(i, r)| t.reach(i, r)),
+            (Table::Four(t), SubsetOf::Four(s)) => t
+                .query_subset(s, &code_of(&pts[..m], &ns[..m]))
+                .and_then(|(i, r)| t.reach(i, r)),
             _ => unreachable!("the oracle is built from its hand's table"),
         })
     }
@@ -240,14 +242,10 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
         let m = targets.len();
         Ok(match (&self.hand.table, &self.sub) {
             (Table::Three(t), SubsetOf::Three(s)) => {
-                let mut c = [0.0; 6];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                t.subset_reaches(s, &c)
+                t.subset_reaches(s, &code_of(&pts[..m], &ns[..m]))
             }
             (Table::Four(t), SubsetOf::Four(s)) => {
-                let mut c = [0.0; 12];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                t.subset_reaches(s, &c)
+                t.subset_reaches(s, &code_of(&pts[..m], &ns[..m]))
             }
             _ => unreachable!("the oracle is built from its hand's table"),
         })
@@ -288,15 +286,9 @@ impl HandModel for TriangleHand {
         let free = code_dims_of(m, moving);
         let sub = match &self.table {
             Table::Three(t) => {
-                let mut c = [0.0; 6];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                SubsetOf::Three(t.subset(&c, &free, bound))
+                SubsetOf::Three(t.subset(&code_of(&pts[..m], &ns[..m]), &free, bound))
             }
-            Table::Four(t) => {
-                let mut c = [0.0; 12];
-                code_unchecked(&pts[..m], &ns[..m], &mut c);
-                SubsetOf::Four(t.subset(&c, &free, bound))
-            }
+            Table::Four(t) => SubsetOf::Four(t.subset(&code_of(&pts[..m], &ns[..m]), &free, bound)),
         };
         Ok(Box::new(TriangleOracle { hand: self, sub }))
     }
