@@ -953,6 +953,33 @@ impl Realiser {
         centre: &Vector3,
         ws: &mut Workspace,
     ) -> (Vec<f64>, Isometry3<f64>, f64) {
+        self.start_from_below(
+            hand,
+            object,
+            targets,
+            offset,
+            start,
+            centre,
+            ws,
+            f64::INFINITY,
+        )
+    }
+
+    /// [`Realiser::start_from`] whose objective evaluations may stop once they reach `bound`:
+    /// the cost returned is exact when below `bound`, else some partial sum at least `bound`
+    /// (a start known not to beat `bound`).
+    #[allow(clippy::too_many_arguments)]
+    fn start_from_below(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        offset: f64,
+        start: &[f64],
+        centre: &Vector3,
+        ws: &mut Workspace,
+        bound: f64,
+    ) -> (Vec<f64>, Isometry3<f64>, f64) {
         // A round fingertip's sphere centre is fitted to the centre it takes touching its
         // contact (the contact moved the sphere's radius out along the normal).
         let goal: Vec<Vector3> = hand
@@ -998,7 +1025,7 @@ impl Realiser {
             let pose = fit(ws);
             // Only a posture better than the best so far is kept: the evaluation may stop once
             // it is known not to be.
-            let bound = best.as_ref().map_or(f64::INFINITY, |b| b.0);
+            let bound = best.as_ref().map_or(bound, |b| b.0.min(bound));
             let c = self.objective(
                 hand,
                 object,
@@ -1034,16 +1061,42 @@ impl Realiser {
         targets: &[Target],
         start: &[f64],
     ) -> Result<f64, HandError> {
-        Ok(self.start_costs(hand, object, targets, std::slice::from_ref(&start))?[0])
+        Ok(self.start_costs(hand, object, targets, std::slice::from_ref(&start), None)?[0])
+    }
+
+    /// The indices of the `keep` starts of lowest [`Realiser::start_cost`], lowest first (ties
+    /// in the order given): the same as ranking every start's exact cost, but a start's
+    /// evaluation stops as soon as it cannot be among them.
+    pub fn best_starts<S: AsRef<[f64]>>(
+        &self,
+        hand: &Hand,
+        object: &ObjectModel,
+        targets: &[Target],
+        starts: &[S],
+        keep: usize,
+    ) -> Result<Vec<usize>, HandError> {
+        let costs = self.start_costs(hand, object, targets, starts, Some(keep))?;
+        let mut order: Vec<usize> = (0..starts.len()).collect();
+        order.sort_by(|&a, &b| costs[a].total_cmp(&costs[b]).then(a.cmp(&b)));
+        order.truncate(keep);
+        Ok(order)
     }
 
     /// [`Realiser::start_cost`] of each of `starts`, the targets checked and moved out once.
+    ///
+    /// With `keep: Some(k)` only the ranking's first `k` by (cost, index) must be exact: a
+    /// start's evaluation stops once its partial sum reaches the `k`-th lowest cost of the
+    /// starts before it, and its entry is then that partial sum. Such a start is not among
+    /// the first `k` (the `k` before it cost no more and come first), and a partial sum of
+    /// squares never exceeds the whole, so ranking the returned costs by (cost, index) gives
+    /// the same first `k`, in the same order, as the exact costs.
     pub(crate) fn start_costs<S: AsRef<[f64]>>(
         &self,
         hand: &Hand,
         object: &ObjectModel,
         targets: &[Target],
         starts: &[S],
+        keep: Option<usize>,
     ) -> Result<Vec<f64>, HandError> {
         for s in starts {
             self.check_input(hand, targets, s.as_ref())?;
@@ -1052,13 +1105,37 @@ impl Realiser {
         let mut ws = hand.workspace();
         let offset = self.approach_offsets()[0];
         let first = shifted(targets, offset);
-        Ok(starts
-            .iter()
-            .map(|s| {
-                self.start_from(hand, object, &first, offset, s.as_ref(), &centre, &mut ws)
-                    .2
-            })
-            .collect())
+        // The `k` lowest costs so far, ascending (only with `keep`).
+        let mut lowest: Vec<f64> = Vec::new();
+        let mut costs = Vec::with_capacity(starts.len());
+        for s in starts {
+            let bound = match keep {
+                Some(k) if k > 0 && lowest.len() == k => lowest[k - 1],
+                _ => f64::INFINITY,
+            };
+            let c = self
+                .start_from_below(
+                    hand,
+                    object,
+                    &first,
+                    offset,
+                    s.as_ref(),
+                    &centre,
+                    &mut ws,
+                    bound,
+                )
+                .2;
+            if let Some(k) = keep
+                && k > 0
+                && c < bound
+            {
+                let at = lowest.partition_point(|&x| x <= c);
+                lowest.insert(at, c);
+                lowest.truncate(k);
+            }
+            costs.push(c);
+        }
+        Ok(costs)
     }
 
     /// Realises a grasp of `targets` (outward normals, object frame) from joint values `start`:

@@ -659,6 +659,51 @@ fn start_costs_rank_starts_and_reject_bad_input() {
     assert!(r.start_cost(h, &object, &bent, &q).is_err());
 }
 
+/// `best_starts` (evaluations cut once a start cannot make the first `keep`) ranks exactly as
+/// sorting every start's full cost does, ties in the given order.
+#[test]
+fn best_starts_equal_the_exact_ranking() {
+    let th = table(2_000);
+    let h = th.hand();
+    let (_, q, _) = th.table().entry(5).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let iso = Isometry3::new(Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.1, -0.4, 0.3));
+    let t = targets_of(h, &q, &iso);
+    let object = discs(&t);
+    let r = th.realiser();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut starts: Vec<Vec<f64>> = (0..40)
+        .map(|i| {
+            let (_, c, _) = th.table().entry(i * 37).unwrap();
+            c.iter().map(|&x| x as f64).collect()
+        })
+        .collect();
+    // Near the answer (cheap starts late in the list, so that early bounds are loose), and
+    // repeated starts (exact ties).
+    for _ in 0..6 {
+        starts.push(
+            q.iter()
+                .map(|x| x + rng.random_range(-0.05..0.05))
+                .collect(),
+        );
+    }
+    starts.push(starts[3].clone());
+    starts.push(q.clone());
+    starts.push(q.clone());
+    let exact: Vec<f64> = starts
+        .iter()
+        .map(|s| r.start_cost(h, &object, &t, s).unwrap())
+        .collect();
+    let mut order: Vec<usize> = (0..starts.len()).collect();
+    order.sort_by(|&a, &b| exact[a].total_cmp(&exact[b]).then(a.cmp(&b)));
+    for keep in [0, 1, 2, 7, 31, starts.len(), starts.len() + 5] {
+        let best = r.best_starts(h, &object, &t, &starts, keep).unwrap();
+        let want: Vec<usize> = order.iter().copied().take(keep).collect();
+        assert_eq!(best, want, "keep {keep}");
+    }
+    assert!(r.best_starts(h, &object, &t[..2], &starts, 3).is_err());
+}
+
 #[test]
 fn the_oriented_index_finds_configurations_whose_normals_match() {
     use hand_kin::reach::CodeKind;

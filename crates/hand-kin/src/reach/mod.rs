@@ -844,25 +844,18 @@ impl TableHand {
             }
         }
         if starts.len() > self.alternatives {
-            // The table's answer stays first; the other alternatives are the best-ranked rest.
+            // The table's answer stays first; the other alternatives are the best-ranked rest
+            // (stable in the table's order among equal costs).
             let rest = starts.split_off(1);
             let qs: Vec<Vec<f64>> = rest
                 .iter()
                 .map(|cfg| cfg.iter().map(|&x| x as f64).collect())
                 .collect();
-            let costs = self
+            let best = self
                 .realiser
-                .start_costs(&self.hand, object, targets, &qs)
+                .best_starts(&self.hand, object, targets, &qs, self.alternatives - 1)
                 .map_err(|e| HftsError::HandModel(Box::new(e)))?;
-            let mut ranked: Vec<(f64, usize, Vec<f32>)> = costs
-                .into_iter()
-                .zip(rest)
-                .enumerate()
-                .map(|(k, (cost, cfg))| (cost, k, cfg))
-                .collect();
-            // Stable in the table's order among equal costs.
-            ranked.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            starts.extend(ranked.into_iter().take(self.alternatives - 1).map(|r| r.2));
+            starts.extend(best.into_iter().map(|k| rest[k].clone()));
         }
         type Ranked = ((usize, f64), Realisation<Vec<f32>>);
         let mut best: Option<Ranked> = None;
