@@ -454,8 +454,18 @@ mod tests {
         ] {
             ron::from_str::<Vec<report::Band>>(&read(bands)).unwrap();
         }
-        let typo = read("matrix.ron").replacen("budget_ms:", "budget:", 1);
+        let typo = read("matrix.ron").replacen("max_attempts:", "max_attempt:", 1);
         let e = ron::from_str::<report::Modes<matrix_exp::Config>>(&typo).unwrap_err();
-        assert!(e.to_string().contains("budget"), "{e}");
+        assert!(e.to_string().contains("max_attempt"), "{e}");
+        // The reproduction sets no wall-clock budget; a user's config may.
+        let m = ron::from_str::<report::Modes<matrix_exp::Config>>(&read("matrix.ron")).unwrap();
+        assert_eq!(m.full.budget_ms, None);
+        let budgeted = read("matrix.ron").replacen(
+            "max_attempts: 24,",
+            "max_attempts: 24, budget_ms: Some(5000),",
+            1,
+        );
+        let m = ron::from_str::<report::Modes<matrix_exp::Config>>(&budgeted).unwrap();
+        assert_eq!(m.full.budget_ms, Some(5000));
     }
 }

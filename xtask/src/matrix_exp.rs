@@ -1,10 +1,11 @@
 //! The hand × object success matrix (xtask `--only matrix`): every hand we ship a description
 //! for × every object of `../shared/fixtures/objects` and our fixture objects. Each cell plans
 //! as `grasp plan` does by default (E's Alg. 7, µ = 0.5, the default acceptance test on the
-//! true mesh, 8 realisation starts) until one grasp is accepted or the budget is spent, `runs`
-//! times with different seeds. Cells run two at a time, each search on one thread, so the time
-//! to the first accepted grasp is a one-core time. Every accepted grasp is then judged by the
-//! independent check ([`crate::check`]): the matrix's precision.
+//! true mesh, 8 realisation starts) until one grasp is accepted or the attempt cap (and an
+//! optional time budget) is reached, `runs` times with different seeds. Cells run two at a
+//! time, each search on one thread, so the time to the first accepted grasp is a one-core time.
+//! Every accepted grasp is then judged by the independent check ([`crate::check`]): the
+//! matrix's precision.
 
 use crate::check::{Checker, MU, Touch, Truth};
 use crate::hfts_exp::median;
@@ -44,6 +45,21 @@ pub struct MatrixHand {
     pub close: bool,
 }
 
+/// When a run gives up: the attempt cap, and the wall-clock budget if the config sets one.
+fn stop_rule(cfg: &Config) -> String {
+    match cfg.budget_ms {
+        None => format!(
+            "{} attempts (no time budget: the verdicts do not depend on the machine's speed)",
+            cfg.max_attempts
+        ),
+        Some(ms) => format!(
+            "{} attempts or {} ms, whichever comes first (a wall-clock budget: verdicts of runs \
+             near it depend on the machine's speed)",
+            cfg.max_attempts, ms
+        ),
+    }
+}
+
 fn default_screen() -> usize {
     hand_kin::reach::DEFAULT_SCREENING
 }
@@ -55,11 +71,13 @@ pub struct Config {
     /// Table samples per hand.
     pub samples: usize,
     pub runs: usize,
-    /// Each run stops at its first accepted grasp, after `max_attempts` attempts, or when
-    /// `budget_ms` is spent — whichever comes first (the attempt cap keeps the matrix the same
-    /// on any machine; the budget is the user's deadline).
+    /// Each run stops at its first accepted grasp or after `max_attempts` attempts, and, with
+    /// `budget_ms: Some(t)`, once `t` ms are spent — whichever comes first. The reproduction
+    /// sets no budget: a wall-clock deadline makes a cell's verdict depend on the machine's
+    /// speed and load, the attempt cap alone keeps the matrix the same on any machine.
     pub max_attempts: usize,
-    pub budget_ms: u64,
+    #[serde(default)]
+    pub budget_ms: Option<u64>,
     /// Points sampled from each mesh (as `grasp plan --points`).
     pub points: usize,
     pub starts: usize,
@@ -286,7 +304,7 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
     for r in 0..cfg.runs {
         let s = SearchParams {
             wanted: 1,
-            budget: Duration::from_millis(cfg.budget_ms),
+            budget: cfg.budget_ms.map_or(Duration::MAX, Duration::from_millis),
             max_attempts: Some(cfg.max_attempts.max(1)),
             batch: 1,
             seed: cfg.seed ^ (task << 16) ^ r as u64,
@@ -391,7 +409,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          15 mm out, and polished with a tenth of the pad-normal weight when a pad ends 2–10 mm off), acceptance on \
          the true mesh (pads within 2 mm of their contacts and of the surface, realised contacts force-closed at \
          µ = 0.5, no link but the grasp fingertips' deeper than 1 mm, fingertip links at most 3 mm, no \
-         self-collision) — until one grasp is accepted or the budget is spent, once per run with its own seed. \
+         self-collision) — until one grasp is accepted or {}, once per run with its own seed. \
          Cells run two at a time with each search on one thread: times to the first accepted grasp are one-core \
          times.\n\n\
          **Objects a hand cannot span.** From the hand's table: `open` is the largest pairwise pad distance of any \
@@ -403,6 +421,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         code_note,
         cfg.code.default_alpha(),
         cfg.max_residual.unwrap_or(cfg.code.default_max_residual()),
+        stop_rule(cfg),
     ));
     let objects = load_objects(cfg, root)?;
     let mut hands = Vec::new();
@@ -509,9 +528,9 @@ fn report_matrix(
         .collect();
     rep.table(&header_ref, &rows);
     rep.p(&format!(
-        "Each cell: runs with an accepted grasp within the {} ms budget / runs, and the median time to the first \
+        "Each cell: runs with an accepted grasp within {} / runs, and the median time to the first \
          accepted grasp over the successful runs. *too large* / *too small*: outside the hand's span (rule above).",
-        cfg.budget_ms
+        stop_rule(cfg)
     ));
 
     // Per hand: recall over spannable cells, precision, time, reasons.
