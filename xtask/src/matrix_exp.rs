@@ -324,10 +324,23 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                     }
                 }
                 let grasp = found.accepted().next().map(|a| {
-                    let touch = if h.close { Touch::Anywhere } else { Touch::Pads };
+                    let touch = if h.close {
+                        Touch::Anywhere
+                    } else {
+                        Touch::Pads
+                    };
                     let v = checker
                         .check_with(th, truth, &a.outcome, object, MU, touch)
                         .map_err(|e| {
+                            if h.close {
+                                // A closed hand's acceptance judged the contacts its fingers
+                                // make, not pads on the planned contacts: re-judging it as a
+                                // pad grasp would measure the wrong thing.
+                                return format!(
+                                    "{e} (executed by closing: its acceptance judged the contacts \
+                                     the closed fingers make, not pads on the planned contacts)"
+                                );
+                            }
                             // Acceptance again on this grasp, for the record.
                             let targets: Vec<hfts::hand::Target> = a
                                 .outcome
@@ -340,11 +353,19 @@ fn run_cell(cfg: &Config, h: &LoadedHand, checker: &Checker, o: &Obj, task: u64)
                                 })
                                 .collect();
                             let v = th.judge_on(&targets, &a.outcome.realisation, object);
+                            let depths = v.measured.as_ref().map_or(
+                                "depths not measured (it stopped at that check)".to_string(),
+                                |m| {
+                                    format!(
+                                        "deepest link {:.1} mm, fingertip link {:.1} mm",
+                                        m.penetration.depth * 1e3,
+                                        m.tip_penetration.depth * 1e3
+                                    )
+                                },
+                            );
                             format!(
-                                "{e}; acceptance again: {}, deepest link {:.1} mm, fingertip link {:.1} mm",
+                                "{e}; acceptance again: {}, {depths}",
                                 v.failure.map_or("passes".to_string(), |f| f.to_string()),
-                                v.measured.as_ref().map_or(f64::NAN, |m| m.penetration.depth * 1e3),
-                                v.measured.as_ref().map_or(f64::NAN, |m| m.tip_penetration.depth * 1e3),
                             )
                         });
                     (a.outcome.clone(), v)

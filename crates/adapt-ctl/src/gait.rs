@@ -1,5 +1,5 @@
 //! Finger gaiting inside the controller (E §5): the HFTS search (hfts Alg. 8) for F1 and F2
-//! in parallel, the smaller objective kept; and the baseline of [32], which relocates a
+//! in parallel, the smaller objective kept; and the baseline of \[32\], which relocates a
 //! fingertip from the rest lengths alone, without the object's shape.
 
 use crate::{AdaptError, Vector3};
@@ -237,7 +237,7 @@ pub fn rest_residual(contacts: &[Vector3; 3], target: &[f64; 3]) -> f64 {
         .sqrt()
 }
 
-/// The baseline [32] (adaptation without shape knowledge): the finger among F1, F2 whose rest
+/// The baseline \[32\] (adaptation without shape knowledge): the finger among F1, F2 whose rest
 /// length is farthest from its target is sent to the point at the target rest length along
 /// its current direction from the frame's centre; the object's surface is not consulted, so
 /// the point need not lie on it (E Fig. 16). Returns (finger, point).

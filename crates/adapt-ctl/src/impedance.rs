@@ -1,4 +1,4 @@
-//! Object-level grasp impedance control in the virtual frame (E §4, after [55] and [32]).
+//! Object-level grasp impedance control in the virtual frame (E §4, after \[55\] and \[32\]).
 //!
 //! With `o` and `R_o` the virtual frame of the fingertip centres (E Eq. 17), `u_i` the unit
 //! vector from `o` to fingertip `i`, the grasp stiffness `K = (K_x, K_y, K_z)` acting along the
@@ -16,7 +16,7 @@
 //! its distance to the new location `p` when the gait starts) and its grasp spring scaled by
 //! [`ImpedanceParams::gait_squeeze`] so that it can slide.
 //!
-//! The paper names the controller ([55], [32]) without its equations beyond Eq. 17; the frame
+//! The paper names the controller (\[55\], \[32\]) without its equations beyond Eq. 17; the frame
 //! and orientation holds and the damping are ours, the parts a real hand provides through its
 //! joint position loops. Stated here and in the issue note.
 

@@ -1,4 +1,4 @@
-//! The grasp stability model Θ (E §4, after [32]): a Gaussian mixture over grasp states
+//! The grasp stability model Θ (E §4, after \[32\]): a Gaussian mixture over grasp states
 //! `g = (K, L, S)` of stable grasps, the log-likelihood threshold chosen from its ROC curve,
 //! the Mahalanobis decision between stiffness adaptation and finger gaiting, and the stiffness
 //! regression `E[K | L, S]` by Gaussian mixture regression.

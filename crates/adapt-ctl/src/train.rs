@@ -1,4 +1,4 @@
-//! Offline training data for Θ (E §4, [32]): simulated grasps labelled by outcome.
+//! Offline training data for Θ (E §4, \[32\]): simulated grasps labelled by outcome.
 //!
 //! Each training trial holds one of the given grasps with a random stiffness (log-uniform in
 //! a box) and no adaptation while the object is filled at a random rate until it fails or the

@@ -1,5 +1,5 @@
 //! One simulated trial: a grasp held by the impedance controller while the object is filled
-//! (E-fig15) or the hand shakes (E-fig20), with no adaptation, the baseline of [32], or the
+//! (E-fig15) or the hand shakes (E-fig20), with no adaptation, the baseline of \[32\], or the
 //! paper's adaptation (stiffness by regression, gaiting in the HFTS).
 //!
 //! The control loop runs once per physics step (1 kHz by default): read the tactile sensors,
@@ -159,7 +159,7 @@ impl Scenario {
 pub enum Method {
     /// Fixed stiffness, no gaiting ("without").
     None,
-    /// Stiffness adaptation and gaiting without the object's shape ([32]).
+    /// Stiffness adaptation and gaiting without the object's shape (\[32\]).
     Baseline,
     /// Stiffness adaptation and gaiting in the HFTS (this paper).
     Hfts,
