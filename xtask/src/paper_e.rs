@@ -5,7 +5,7 @@
 //! Per object: the HFTS plans grasps with our Allegro (hand-kin's table), realised on the true
 //! mesh; Θ is trained on simulated fills of those grasps with random stiffness; the best grasp
 //! (largest θ among those that hold) is filled and shaken with no adaptation, the baseline of
-//! [32] and the paper's adaptation.
+//! \[32\] and the paper's adaptation.
 
 use crate::plot;
 use crate::report::{Report, bar, f};
@@ -42,7 +42,7 @@ pub struct ObjectCfg {
     pub mesh: String,
     /// Empty weight, g (the paper's where it gives one).
     pub empty_g: f64,
-    /// The paper's E-fig15 row (without, [32], improved), g; `None` for our own objects.
+    /// The paper's E-fig15 row (without, \[32\], improved), g; `None` for our own objects.
     pub paper: Option<(f64, f64, f64)>,
 }
 

@@ -35,7 +35,7 @@ pub enum AxisArg {
 pub enum MethodArg {
     /// Fixed stiffness, no gaiting.
     None,
-    /// Stiffness adaptation and gaiting without the object's shape ([32]).
+    /// Stiffness adaptation and gaiting without the object's shape (Paper E's reference 32).
     Baseline,
     /// Stiffness adaptation and HFTS gaiting (Paper E).
     Hfts,

@@ -1721,7 +1721,7 @@ impl StabilityModel {
 /// (`weight_g` grams, or `density` kg/m³, over the mesh's volume), trains Θ on `train_trials`
 /// simulated trials of those grasps unless `model` is given, then fills the object
 /// (`scenario="fill"`) or shakes the hand (`"shake"`, `axis`, `load_g` added grams) with
-/// `method` `"hfts"` (stiffness adaptation and HFTS gaiting), `"baseline"` ([32]) or `"none"`.
+/// `method` `"hfts"` (stiffness adaptation and HFTS gaiting), `"baseline"` (Paper E's reference 32) or `"none"`.
 /// The simulation's friction is the planner's µ. Returns a dict: the verdict (`outcome`,
 /// `end_time_s`, `held_weight_g`, `added_mass_g`, `max_accel_ms2`, `static_capacity_n`,
 /// `gaits`, `adapting_steps`, `object_mass_g`, `contacts`), `model` (the `StabilityModel`),
