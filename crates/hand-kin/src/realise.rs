@@ -941,35 +941,11 @@ impl Realiser {
     /// The start of the optimisation from joint values `start` (checked): the joints clamped,
     /// the idle fingers in the least-penetrating of straight, flexed and extended, the base
     /// pose from the rigid fit of the pads onto the contacts; with the objective there. Leaves
-    /// `ws` at the returned joints.
+    /// `ws` at the returned joints. Objective evaluations may stop once they reach `bound`
+    /// (`f64::INFINITY`: never): the cost returned is exact when below `bound`, else some
+    /// partial sum at least `bound` (a start known not to beat it).
     #[allow(clippy::too_many_arguments)]
     fn start_from(
-        &self,
-        hand: &Hand,
-        object: &ObjectModel,
-        targets: &[Target],
-        offset: f64,
-        start: &[f64],
-        centre: &Vector3,
-        ws: &mut Workspace,
-    ) -> (Vec<f64>, Isometry3<f64>, f64) {
-        self.start_from_below(
-            hand,
-            object,
-            targets,
-            offset,
-            start,
-            centre,
-            ws,
-            f64::INFINITY,
-        )
-    }
-
-    /// [`Realiser::start_from`] whose objective evaluations may stop once they reach `bound`:
-    /// the cost returned is exact when below `bound`, else some partial sum at least `bound`
-    /// (a start known not to beat `bound`).
-    #[allow(clippy::too_many_arguments)]
-    fn start_from_below(
         &self,
         hand: &Hand,
         object: &ObjectModel,
@@ -1110,11 +1086,13 @@ impl Realiser {
         let mut costs = Vec::with_capacity(starts.len());
         for s in starts {
             let bound = match keep {
-                Some(k) if k > 0 && lowest.len() == k => lowest[k - 1],
+                // No start can be among none: every evaluation stops at once.
+                Some(0) => f64::NEG_INFINITY,
+                Some(k) if lowest.len() == k => lowest[k - 1],
                 _ => f64::INFINITY,
             };
             let c = self
-                .start_from_below(
+                .start_from(
                     hand,
                     object,
                     &first,
@@ -1126,7 +1104,6 @@ impl Realiser {
                 )
                 .2;
             if let Some(k) = keep
-                && k > 0
                 && c < bound
             {
                 let at = lowest.partition_point(|&x| x <= c);
@@ -1153,8 +1130,16 @@ impl Realiser {
         let centre = targets.iter().map(|t| t.position).sum::<Vector3>() / m as f64;
         let offsets = self.approach_offsets();
         let first = shifted(targets, offsets[0]);
-        let (mut q, mut pose, _) =
-            self.start_from(hand, object, &first, offsets[0], start, &centre, &mut ws);
+        let (mut q, mut pose, _) = self.start_from(
+            hand,
+            object,
+            &first,
+            offsets[0],
+            start,
+            &centre,
+            &mut ws,
+            f64::INFINITY,
+        );
         let q0 = q.clone();
         let mut cost = 0.0;
         let mut iterations = 0;

@@ -629,17 +629,24 @@ fn the_approach_ends_on_the_contacts() {
     }
 }
 
+/// The start-cost tests' case: stored configuration 5 of a 2,000-entry table placed at a fixed
+/// pose, its pads' targets, and discs under them as the object.
+fn start_cost_case(th: &TableHand) -> (Vec<f64>, Vec<Target>, ObjectModel) {
+    let (_, q, _) = th.table().entry(5).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
+    let iso = Isometry3::new(Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.1, -0.4, 0.3));
+    let t = targets_of(th.hand(), &q, &iso);
+    let object = discs(&t);
+    (q, t, object)
+}
+
 /// The start cost ranks starts: the configuration that reaches the targets starts cheaper than
 /// perturbed ones, and bad input is an error, not a panic.
 #[test]
 fn start_costs_rank_starts_and_reject_bad_input() {
     let th = table(2_000);
     let h = th.hand();
-    let (_, q, _) = th.table().entry(5).unwrap();
-    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let iso = Isometry3::new(Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.1, -0.4, 0.3));
-    let t = targets_of(h, &q, &iso);
-    let object = discs(&t);
+    let (q, t, object) = start_cost_case(&th);
     let r = th.realiser();
     let exact = r.start_cost(h, &object, &t, &q).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
@@ -665,11 +672,7 @@ fn start_costs_rank_starts_and_reject_bad_input() {
 fn best_starts_equal_the_exact_ranking() {
     let th = table(2_000);
     let h = th.hand();
-    let (_, q, _) = th.table().entry(5).unwrap();
-    let q: Vec<f64> = q.iter().map(|&x| x as f64).collect();
-    let iso = Isometry3::new(Vector3::new(0.1, 0.2, 0.0), Vector3::new(0.1, -0.4, 0.3));
-    let t = targets_of(h, &q, &iso);
-    let object = discs(&t);
+    let (q, t, object) = start_cost_case(&th);
     let r = th.realiser();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     let mut starts: Vec<Vec<f64>> = (0..40)

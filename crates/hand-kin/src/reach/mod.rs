@@ -846,7 +846,7 @@ impl TableHand {
         if starts.len() > self.alternatives {
             // The table's answer stays first; the other alternatives are the best-ranked rest
             // (stable in the table's order among equal costs).
-            let rest = starts.split_off(1);
+            let mut rest = starts.split_off(1);
             let qs: Vec<Vec<f64>> = rest
                 .iter()
                 .map(|cfg| cfg.iter().map(|&x| x as f64).collect())
@@ -855,7 +855,8 @@ impl TableHand {
                 .realiser
                 .best_starts(&self.hand, object, targets, &qs, self.alternatives - 1)
                 .map_err(|e| HftsError::HandModel(Box::new(e)))?;
-            starts.extend(best.into_iter().map(|k| rest[k].clone()));
+            // Distinct indices: each configuration is moved out once.
+            starts.extend(best.into_iter().map(|k| std::mem::take(&mut rest[k])));
         }
         type Ranked = ((usize, f64), Realisation<Vec<f32>>);
         let mut best: Option<Ranked> = None;

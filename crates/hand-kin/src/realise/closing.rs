@@ -214,7 +214,16 @@ impl Realiser {
         let a = &self.accept;
         let centre = targets.iter().map(|t| t.position).sum::<Vector3>() / targets.len() as f64;
         let mut ws = hand.workspace();
-        let (mut q, pose, _) = self.start_from(hand, object, targets, 0.0, start, &centre, &mut ws);
+        let (mut q, pose, _) = self.start_from(
+            hand,
+            object,
+            targets,
+            0.0,
+            start,
+            &centre,
+            &mut ws,
+            f64::INFINITY,
+        );
         let fingers = self.fingers(hand);
         let touch = p.close_touch;
         let horizon = p.close_step * 0.2 + touch;
