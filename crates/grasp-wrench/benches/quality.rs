@@ -1,6 +1,7 @@
 //! `cargo bench -p grasp-wrench`: Qµ on D(2) samples and on force-closed grasps, and the
 //! force-closure test alone, and `Q̃µ` with the verdict (`analyse`), at 3×8, 4×8 and 3×16
-//! wrenches.
+//! wrenches; A-fig10's ascents with the hull carried from step to step and with one hull per
+//! step.
 
 use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
 use grasp_wrench::sampling::{sample_generic, task_rng};
@@ -124,6 +125,46 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+    group.finish();
+
+    // A-fig10's two ascents on one triple of the bottle: Alg. 1 (µ 1 → 0.2, 50 × 40 steps) and
+    // the plain ascent (200 steps on F_0.2), with the hull carried from step to step (the
+    // default) and with a hull built at every step (the same path).
+    let mut group = c.benchmark_group("ascent");
+    group.sample_size(10);
+    let s = grasp_wrench::surface::StarSurface::bottle();
+    let mut rng = task_rng(5, 0);
+    let starts: Vec<Vec<[f64; 2]>> = (0..4)
+        .map(|_| grasp_wrench::surface::sample_uniform(&s, &mut rng, 3))
+        .collect();
+    let alg1 = grasp_wrench::ascent::LowFrictionParams::default();
+    let plain = grasp_wrench::ascent::AscentParams {
+        steps: 200,
+        ..Default::default()
+    };
+    let q_end = QualityParams::with_mu(0.2);
+    for carry in [true, false] {
+        let name = if carry { "carried" } else { "hull_per_step" };
+        let mut ev = Evaluator::new();
+        ev.set_hull_carrying(carry);
+        group.bench_function(format!("alg1_and_plain_4_triples_{name}"), |b| {
+            b.iter(|| {
+                let mut sum = 0.0;
+                for st in &starts {
+                    let mut a = st.clone();
+                    sum +=
+                        grasp_wrench::ascent::synthesize_low_friction(&s, &mut a, &alg1, &mut ev)
+                            .unwrap();
+                    let mut c = st.clone();
+                    sum += grasp_wrench::ascent::ascend_signed_quality(
+                        &s, &mut c, &plain, &q_end, &mut ev,
+                    )
+                    .unwrap();
+                }
+                black_box(sum)
+            })
+        });
+    }
     group.finish();
 }
 

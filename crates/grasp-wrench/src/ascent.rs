@@ -115,7 +115,10 @@ fn wrap_all<S: ParametricSurface + ?Sized>(surface: &S, c: &[[f64; 2]]) -> Vec<[
 /// `min_j λ_j` at the current grasp: each probe moves one coordinate by ±h, rebuilds the wrench
 /// space and recomputes the offset of the hyperplane through that facet's (moved) six vertices.
 /// Wherever `Q̃µ` is differentiable (the active facet does not change within ±h) this is
-/// exactly the finite difference of `Q̃µ`; it costs one hull per step instead of 4m. Coordinates
+/// exactly the finite difference of `Q̃µ`; it costs at most one hull per step instead of 4m, and
+/// none where the last step's hull, carried along, certifies the new value and active facet
+/// ([`Evaluator::q_signed_active_carried`]; the same path as with a hull at every step, which
+/// [`Evaluator::set_hull_carrying`] restores). Coordinates
 /// of contacts with no vertex in the active facet have zero derivative. Flat wrench sets fall
 /// back to plain finite differences of `Q̃µ`.
 ///
@@ -139,7 +142,7 @@ pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
     let mut probe = coords.to_vec();
     for _ in 0..params.steps {
         let base = grasp_at(surface, coords);
-        let (_, active) = eval.q_signed_active(&base, qp)?;
+        let (_, active) = eval.q_signed_active_carried(&base, qp)?;
         for i in 0..m {
             let involved = active
                 .map(|a| a.verts.iter().any(|&v| v as usize / per_contact == i))
@@ -269,4 +272,59 @@ pub fn phi_objective(
     let s = eval.sensitivity(grasp, qp, sp)?;
     let f = phi(q, s);
     Ok(if f.is_finite() { f } else { q / 1e-9 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampling::task_rng;
+    use crate::surface::{StarSurface, sample_uniform};
+
+    /// Carrying the hull from step to step changes nothing: Alg. 1 (A-fig10's setting, fewer
+    /// rounds) and the plain ascent take the same path to 1e-12 with and without it, on both of
+    /// A-fig10's surfaces — and the carried hull answers most steps.
+    #[test]
+    fn carried_hull_gives_the_same_ascent_path() {
+        let alg1 = LowFrictionParams {
+            rounds: 12,
+            ..Default::default()
+        };
+        let plain = AscentParams {
+            steps: 150,
+            ..Default::default()
+        };
+        let q_end = QualityParams::with_mu(0.2);
+        let mut carried = Evaluator::new();
+        let mut built = Evaluator::new();
+        built.set_hull_carrying(false);
+        let mut worst = 0.0f64;
+        for (si, s) in [StarSurface::bottle(), StarSurface::rounded_box()]
+            .iter()
+            .enumerate()
+        {
+            let mut rng = task_rng(29, si as u64);
+            for _ in 0..6 {
+                let start = sample_uniform(s, &mut rng, 3);
+                let (mut a, mut b) = (start.clone(), start.clone());
+                let qa = synthesize_low_friction(s, &mut a, &alg1, &mut carried).unwrap();
+                let qb = synthesize_low_friction(s, &mut b, &alg1, &mut built).unwrap();
+                let (mut c, mut d) = (start.clone(), start);
+                let qc = ascend_signed_quality(s, &mut c, &plain, &q_end, &mut carried).unwrap();
+                let qd = ascend_signed_quality(s, &mut d, &plain, &q_end, &mut built).unwrap();
+                for (x, y) in a.iter().zip(&b).chain(c.iter().zip(&d)) {
+                    worst = worst.max((x[0] - y[0]).abs()).max((x[1] - y[1]).abs());
+                }
+                worst = worst.max((qa - qb).abs()).max((qc - qd).abs());
+            }
+        }
+        assert!(worst <= 1e-12, "paths differ by {worst:e}");
+        let (held, failed) = carried.carried_counts();
+        eprintln!("carried hull: {held} steps certified, {failed} rebuilt");
+        assert!(
+            held > 2 * failed,
+            "the carried hull answered only {held} of {} steps",
+            held + failed
+        );
+        assert_eq!(built.carried_counts(), (0, 0));
+    }
 }

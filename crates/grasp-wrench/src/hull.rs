@@ -491,6 +491,17 @@ impl HullWorkspace {
         })
     }
 
+    /// The vertex indices (increasing), unit normals and offsets of the facets of the last hull,
+    /// or of the partial hull an early stop left: at every stop a closed simplicial complex (each ridge in exactly two
+    /// facets), which is what [`crate::carry`] relies on.
+    pub(crate) fn alive_facets(&self) -> impl Iterator<Item = (&[u16], &Pt, f64)> + '_ {
+        let d = self.dim;
+        self.facets
+            .iter()
+            .filter(|f| f.alive)
+            .map(move |f| (&f.verts[..d], &f.normal, f.offset))
+    }
+
     /// Number of facets created while building the last hull, deleted ones included.
     pub fn facets_created(&self) -> usize {
         self.facets.len()

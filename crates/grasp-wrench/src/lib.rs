@@ -48,6 +48,7 @@
 
 pub mod ascent;
 pub mod bounds;
+mod carry;
 pub mod closure;
 pub mod cone;
 pub mod contact;

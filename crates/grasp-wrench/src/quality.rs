@@ -1,6 +1,7 @@
 //! The Ferrari–Canny L1 quality `Qµ`, its signed variant `Q̃µ` (A §2.1, §3.3) and the
 //! force-closure verdict, computed with reusable scratch space.
 
+use crate::carry::CarriedHull;
 use crate::closure::{ForceClosure, MinNorm, min_norm_point_corral, nearest_point};
 use crate::hull::{HullError, HullWorkspace, MAX_DIM, Pt};
 use crate::{Grasp, QualityParams, WrenchError, WrenchSpace};
@@ -32,6 +33,8 @@ pub struct Evaluator {
     hull: HullWorkspace,
     projected: Vec<Pt>,
     joggled: Vec<Pt>,
+    pub(crate) carried: CarriedHull,
+    no_carry: bool,
 }
 
 impl Evaluator {
@@ -349,6 +352,59 @@ impl Evaluator {
         params: &QualityParams,
     ) -> Result<(f64, Option<ActiveFacet>), WrenchError> {
         self.wrenches.build(grasp, params)?;
+        Ok(self.signed_active_built().0)
+    }
+
+    /// [`Evaluator::q_signed_active`] for a sequence of nearby grasps with the same number of
+    /// wrenches (the steps of an ascent): the hull built for one grasp is carried to the next,
+    /// and where its simplices certify the moved wrenches' `Q̃µ` and nearest facet (the origin
+    /// still strictly inside, every simplex's orientation kept, none nearer than the nearest
+    /// one, which still supports every wrench — see `carry.rs`), no hull is built. Otherwise
+    /// the hull is built as by [`Evaluator::q_signed_active`] and carried on when the origin is
+    /// strictly inside. The same value to rounding (`1e-12·scale`) and the same facet, made
+    /// canonical the same way, as [`Evaluator::q_signed_active`]: an ascent takes the same path.
+    pub fn q_signed_active_carried(
+        &mut self,
+        grasp: &Grasp,
+        params: &QualityParams,
+    ) -> Result<(f64, Option<ActiveFacet>), WrenchError> {
+        self.wrenches.build(grasp, params)?;
+        if self.no_carry {
+            return Ok(self.signed_active_built().0);
+        }
+        let points = &self.wrenches.points;
+        let scale = scale_of(points).max(f64::MIN_POSITIVE);
+        if let Some((q, facet)) = self.carried.certify(points, scale, REL_TOL * scale) {
+            return Ok((q, Some(canonical_facet(points, facet, q, scale))));
+        }
+        let (out, inside) = self.signed_active_built();
+        if inside {
+            let points = &self.wrenches.points;
+            self.carried.take(self.hull.alive_facets(), points);
+        } else {
+            self.carried.clear();
+        }
+        Ok(out)
+    }
+
+    /// Whether [`Evaluator::q_signed_active_carried`] carries hulls (the default) or builds one
+    /// per call like [`Evaluator::q_signed_active`] (for comparisons and benchmarks; the
+    /// results are the same).
+    pub fn set_hull_carrying(&mut self, on: bool) {
+        self.no_carry = !on;
+        self.carried.clear();
+    }
+
+    /// How many [`Evaluator::q_signed_active_carried`] calls the carried hull answered, and how
+    /// many it could not (a hull was built instead; calls with nothing carried not counted).
+    pub fn carried_counts(&self) -> (u64, u64) {
+        self.carried.counts()
+    }
+
+    /// [`Evaluator::q_signed_active`] on the wrenches just built, and whether the hull workspace
+    /// now holds a (partial) hull with the origin strictly inside, whose minimum facet attains
+    /// the value.
+    fn signed_active_built(&mut self) -> ((f64, Option<ActiveFacet>), bool) {
         let points = &self.wrenches.points;
         let scale = scale_of(points).max(f64::MIN_POSITIVE);
         let active = |h: &HullWorkspace| {
@@ -367,12 +423,12 @@ impl Evaluator {
             &mut self.joggled,
         );
         if rank < MAX_DIM {
-            return Ok((qs, None));
+            return ((qs, None), false);
         }
         if let Some(facet) = certified {
-            return Ok((qs, Some(canonical_facet(points, facet, qs, scale))));
+            return ((qs, Some(canonical_facet(points, facet, qs, scale))), false);
         }
-        Ok((qs, active(&self.hull)))
+        ((qs, active(&self.hull)), qs > REL_TOL * scale)
     }
 
     /// After [`Evaluator::q`] returned a positive value: the unit normal of the hull facet
