@@ -10,11 +10,13 @@
 //! * **Every ray from the origin meets the complex.** When it was taken the complex was the
 //!   boundary of a convex polytope with the origin strictly inside, so its radial projection onto
 //!   the unit sphere has degree 1. For any unit `n`, every point `x` of a simplex has
-//!   `‖x‖ ≥ ⟨n, x⟩ ≥ min_i ⟨n, p_i⟩` over its vertices. If that minimum is positive for every
-//!   simplex both before and after the move (`b_j > 0`), moving each wrench along the segment
-//!   to its new place takes no point of the complex through the origin (`⟨n_j, x⟩` stays
-//!   positive on the way), the degree stays 1, and the radial map of the moved complex is onto.
-//! * **Lower bound.** Every point of moved simplex `j` has norm at least `b_j`, and at least the
+//!   `‖x‖ ≥ ⟨n, x⟩ ≥ min_i ⟨n, p_i⟩` over its vertices. If for every simplex some unit `n`
+//!   (its carried direction `n_j`, else its new hyperplane's normal) keeps that minimum
+//!   positive both before and after the move, moving each wrench along the segment to its new
+//!   place takes no point of the complex through the origin (`⟨n, x⟩` stays positive on the
+//!   way), the degree stays 1, and the radial map of the moved complex is onto.
+//! * **Lower bound.** Every point of moved simplex `j` has norm at least `b_j = min_i ⟨n, p_i'⟩`,
+//!   and at least the
 //!   distance of its hyperplane from the origin. The ray in any direction meets some moved
 //!   simplex at such a point, a convex combination of wrenches; rays in opposite directions put
 //!   the origin inside the hull too. So the ball of radius `min_j b_j` lies in the hull:
@@ -41,8 +43,9 @@ const SOLVE_SLACK: f64 = 1e-6;
 /// The carried complex.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CarriedHull {
-    /// Number of wrenches it was taken on (0: nothing carried).
-    points: usize,
+    /// The wrenches at the last certification (or when taken; empty: nothing carried): the
+    /// start of the next move.
+    points: Vec<Pt>,
     /// Vertex indices of each simplex.
     verts: Vec<[u16; MAX_DIM]>,
     /// A unit direction per simplex (its last known normal) for the cheap bound.
@@ -110,7 +113,7 @@ fn dot(a: &Pt, b: &Pt) -> f64 {
 impl CarriedHull {
     /// Forgets the carried complex.
     pub(crate) fn clear(&mut self) {
-        self.points = 0;
+        self.points.clear();
         self.verts.clear();
         self.normal.clear();
     }
@@ -154,7 +157,7 @@ impl CarriedHull {
             self.normal.push(*n);
         }
         if self.verts.len() > MAX_DIM {
-            self.points = pts.len();
+            self.points.extend_from_slice(pts);
             self.nearest = nearest.1;
         } else {
             self.clear();
@@ -171,7 +174,7 @@ impl CarriedHull {
         scale: f64,
         tol: f64,
     ) -> Option<(f64, ActiveFacet)> {
-        if self.points == 0 {
+        if self.points.is_empty() {
             return None;
         }
         let out = self.certify_inner(pts, scale, tol);
@@ -209,26 +212,39 @@ impl CarriedHull {
     }
 
     fn certify_inner(&mut self, pts: &[Pt], scale: f64, tol: f64) -> Option<(f64, ActiveFacet)> {
-        if self.points != pts.len() || !(scale > 0.0) {
+        if self.points.len() != pts.len() || !(scale > 0.0) {
             return None;
-        }
-        // The cheap bounds; a simplex that could have passed the origin ends the certificate.
-        // (Rounding of six products: an absolute 1e-14·scale.)
-        let slack = 1e-14 * scale;
-        self.bound.clear();
-        for (v, n) in self.verts.iter().zip(&self.normal) {
-            let lb = v
-                .iter()
-                .map(|&i| dot(n, &pts[i as usize]))
-                .fold(f64::INFINITY, f64::min)
-                - slack;
-            if !(lb > 0.0) {
-                return None;
-            }
-            self.bound.push(lb);
         }
         self.solved.clear();
         self.solved.resize(self.verts.len(), f64::NAN);
+        // The cheap bounds. Where a simplex's direction does not keep its moved vertices
+        // positive, its new hyperplane's normal may (it must keep the old vertices positive as
+        // well); otherwise the simplex could have passed the origin, which ends the certificate.
+        // (Rounding of six products: an absolute 1e-14·scale.)
+        let slack = 1e-14 * scale;
+        let min_along = |n: &Pt, v: &[u16; MAX_DIM], p: &[Pt]| {
+            v.iter()
+                .map(|&i| dot(n, &p[i as usize]))
+                .fold(f64::INFINITY, f64::min)
+                - slack
+        };
+        self.bound.clear();
+        for j in 0..self.verts.len() {
+            let v = &self.verts[j];
+            let lb = min_along(&self.normal[j], v, pts);
+            if lb > 0.0 {
+                self.bound.push(lb);
+                continue;
+            }
+            let (d, x) = hyperplane_distance(pts, v, scale)?;
+            let n = x.map(|c| c * d);
+            if !(min_along(&n, v, &self.points) > 0.0) {
+                return None;
+            }
+            self.solved[j] = d;
+            self.normal[j] = n;
+            self.bound.push(d * (1.0 - SOLVE_SLACK));
+        }
         // The nearest simplex: last time's first. Every simplex whose bound does not reach its
         // offset is then either on its hyperplane (a non-simplicial face: a few dot products),
         // or gets its own hyperplane solved. Pass 1 against last time's nearest; if some
@@ -290,6 +306,7 @@ impl CarriedHull {
             return None;
         }
         self.nearest = jstar;
+        self.points.copy_from_slice(pts);
         Some((offset, ActiveFacet { verts, normal }))
     }
 }
