@@ -919,7 +919,9 @@ pub fn fig10(cfg: &Fig10, seed: u64, rep: &mut Report, out: &Path) -> Result<()>
     );
     rep.p(
         "Gradients are central differences taken on the active facet of the hull (`ascend_signed_quality`), which equal the \
-         finite differences of Q̃ wherever Q̃ is differentiable and cost one hull per step.",
+         finite differences of Q̃ wherever Q̃ is differentiable and cost at most one hull per step: none where the last \
+         step's hull, carried along with the moved wrenches, certifies the new Q̃ and its facet \
+         (`Evaluator::q_signed_active_carried`; the same path as with a hull at every step, to 1e-12).",
     );
     plot::bars(
         &out.join("a_fig10.svg"),

@@ -136,6 +136,10 @@ pub fn ascend_signed_quality<S: ParametricSurface + ?Sized>(
 ) -> Result<f64, WrenchError> {
     params.validate()?;
     qp.validate()?;
+    // Nothing carried in from whatever the evaluator did before: the path is a function of
+    // this call's arguments alone (the carried hull is exact either way, but its rounding is
+    // not the hull's bit for bit, and a worker's previous task must not matter).
+    eval.forget_carried_hull();
     let m = coords.len();
     let per_contact = qp.wrenches_per_contact();
     let mut grad = vec![[0.0f64; 2]; m];

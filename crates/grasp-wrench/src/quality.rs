@@ -395,6 +395,12 @@ impl Evaluator {
         self.carried.clear();
     }
 
+    /// Drops the hull [`Evaluator::q_signed_active_carried`] carries, so that the next call
+    /// builds one (as at the start of each ascent).
+    pub fn forget_carried_hull(&mut self) {
+        self.carried.clear();
+    }
+
     /// How many [`Evaluator::q_signed_active_carried`] calls the carried hull answered, and how
     /// many it could not (a hull was built instead; calls with nothing carried not counted).
     pub fn carried_counts(&self) -> (u64, u64) {
