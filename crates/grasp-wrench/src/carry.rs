@@ -166,8 +166,9 @@ impl CarriedHull {
 
     /// `Q̃µ` of `pts` and the facet attaining it, certified on the carried complex (see the
     /// module documentation), or `None`. On success the complex is carried on to `pts`; on
-    /// failure it is kept as it was (the caller replaces it after building a hull). `tol` is the
-    /// smallest positive `Q̃µ` (`REL_TOL·scale`).
+    /// failure it is dropped (a failed pass may have updated some directions without checking
+    /// them against the start of the move, so it proves nothing any more; the caller takes a
+    /// new one after building a hull). `tol` is the smallest positive `Q̃µ` (`REL_TOL·scale`).
     pub(crate) fn certify(
         &mut self,
         pts: &[Pt],
@@ -182,6 +183,7 @@ impl CarriedHull {
             self.held += 1;
         } else {
             self.failed += 1;
+            self.clear();
         }
         out
     }
