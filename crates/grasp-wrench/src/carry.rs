@@ -16,8 +16,7 @@
 //!   place takes no point of the complex through the origin (`⟨n, x⟩` stays positive on the
 //!   way), the degree stays 1, and the radial map of the moved complex is onto.
 //! * **Lower bound.** Every point of moved simplex `j` has norm at least `b_j = min_i ⟨n, p_i'⟩`,
-//!   and at least the
-//!   distance of its hyperplane from the origin. The ray in any direction meets some moved
+//!   and at least the distance of its hyperplane from the origin. The ray in any direction meets some moved
 //!   simplex at such a point, a convex combination of wrenches; rays in opposite directions put
 //!   the origin inside the hull too. So the ball of radius `min_j b_j` lies in the hull:
 //!   `Q̃µ ≥ min_j b_j`.
@@ -34,6 +33,7 @@
 //! tie within that allowance between simplices on different hyperplanes, another number of
 //! wrenches) makes the certificate answer `None`, and the caller builds the hull as before.
 
+use crate::closure::dot6;
 use crate::hull::{MAX_DIM, Pt};
 use crate::quality::ActiveFacet;
 
@@ -63,7 +63,9 @@ pub(crate) struct CarriedHull {
 /// Solves `P·x = 1` for the 6×6 matrix whose rows are the points `verts` of `pts`, by Gaussian
 /// elimination with partial pivoting: the hyperplane through them is `⟨x, y⟩ = 1`, at distance
 /// `1/‖x‖` from the origin. `None` when a pivot falls to `1e-9·scale` or below (a flat or
-/// nearly flat simplex, or one whose hyperplane passes near the origin).
+/// nearly flat simplex, or one whose hyperplane passes near the origin). Written out rather than
+/// nalgebra's `Matrix6::lu`: the same elimination, and the ascent bench ran 4–12 % slower with
+/// it (this solve is about a tenth of A-fig10's time).
 fn hyperplane_distance(pts: &[Pt], verts: &[u16; MAX_DIM], scale: f64) -> Option<(f64, Pt)> {
     let mut a = [[0.0f64; MAX_DIM + 1]; MAX_DIM];
     for (row, &v) in a.iter_mut().zip(verts) {
@@ -102,12 +104,8 @@ fn hyperplane_distance(pts: &[Pt], verts: &[u16; MAX_DIM], scale: f64) -> Option
         }
         x[c] = s / a[c][c];
     }
-    let d = 1.0 / dot(&x, &x).sqrt();
+    let d = 1.0 / dot6(&x, &x).sqrt();
     d.is_finite().then_some((d, x))
-}
-
-fn dot(a: &Pt, b: &Pt) -> f64 {
-    (0..MAX_DIM).map(|k| a[k] * b[k]).sum()
 }
 
 impl CarriedHull {
@@ -145,7 +143,7 @@ impl CarriedHull {
             // hull may have been built on a joggled copy).
             if !v
                 .iter()
-                .all(|&i| pts.get(i as usize).is_some_and(|p| dot(n, p) > 0.0))
+                .all(|&i| pts.get(i as usize).is_some_and(|p| dot6(n, p) > 0.0))
             {
                 self.clear();
                 return;
@@ -202,7 +200,7 @@ impl CarriedHull {
         let normal = guess.normal_in_points(pts, scale, 2)?;
         let offset = verts
             .iter()
-            .map(|&v| dot(&normal, &pts[v as usize]))
+            .map(|&v| dot6(&normal, &pts[v as usize]))
             .sum::<f64>()
             / MAX_DIM as f64;
         if !(offset > tol) || (offset - d).abs() > SOLVE_SLACK * d {
@@ -226,7 +224,7 @@ impl CarriedHull {
         let slack = 1e-14 * scale;
         let min_along = |n: &Pt, v: &[u16; MAX_DIM], p: &[Pt]| {
             v.iter()
-                .map(|&i| dot(n, &p[i as usize]))
+                .map(|&i| dot6(n, &p[i as usize]))
                 .fold(f64::INFINITY, f64::min)
                 - slack
         };
@@ -262,7 +260,7 @@ impl CarriedHull {
                 }
                 let same = self.verts[j]
                     .iter()
-                    .all(|&v| (dot(&normal, &pts[v as usize]) - offset).abs() <= band);
+                    .all(|&v| (dot6(&normal, &pts[v as usize]) - offset).abs() <= band);
                 if same {
                     // Every point of it then has norm at least `offset − band`.
                     self.bound[j] = offset - band;
@@ -304,7 +302,7 @@ impl CarriedHull {
         let verts = self.verts[jstar];
         // Upper bound: no wrench beyond it (the hull's own tolerance for "on the facet").
         let eps = 1e-12 * MAX_DIM as f64 * scale;
-        if pts.iter().any(|p| dot(&normal, p) > offset + eps) {
+        if pts.iter().any(|p| dot6(&normal, p) > offset + eps) {
             return None;
         }
         self.nearest = jstar;

@@ -492,8 +492,8 @@ impl HullWorkspace {
     }
 
     /// The vertex indices (increasing), unit normals and offsets of the facets of the last hull,
-    /// or of the partial hull an early stop left: at every stop a closed simplicial complex (each ridge in exactly two
-    /// facets), which is what [`crate::carry`] relies on.
+    /// or of the partial hull an early stop left: at every stop a closed simplicial complex
+    /// (each ridge in exactly two facets), which is what `carry.rs` relies on.
     pub(crate) fn alive_facets(&self) -> impl Iterator<Item = (&[u16], &Pt, f64)> + '_ {
         let d = self.dim;
         self.facets

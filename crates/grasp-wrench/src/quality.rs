@@ -357,9 +357,9 @@ impl Evaluator {
 
     /// [`Evaluator::q_signed_active`] for a sequence of nearby grasps with the same number of
     /// wrenches (the steps of an ascent): the hull built for one grasp is carried to the next,
-    /// and where its simplices certify the moved wrenches' `Q̃µ` and nearest facet (the origin
-    /// still strictly inside, every simplex's orientation kept, none nearer than the nearest
-    /// one, which still supports every wrench — see `carry.rs`), no hull is built. Otherwise
+    /// and where its simplices certify the moved wrenches' `Q̃µ` and nearest facet (none of them
+    /// can have passed through the origin, none is nearer than the nearest one, and that one
+    /// still supports every wrench — see `carry.rs`), no hull is built. Otherwise
     /// the hull is built as by [`Evaluator::q_signed_active`] and carried on when the origin is
     /// strictly inside. The same value to rounding (`1e-12·scale`) and the same facet, made
     /// canonical the same way, as [`Evaluator::q_signed_active`]: an ascent takes the same path.
