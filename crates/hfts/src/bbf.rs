@@ -362,6 +362,7 @@ impl<const K: usize> BbfTree<K> {
                     } else {
                         (*right, *left, &boxes[1], &boxes[0])
                     };
+                    self.prefetch(near);
                     let far_bound = cell.bound - cell.off[d] * cell.off[d] + diff * diff;
                     if far_bound <= queue {
                         let far_d2 = Self::box_distance(far_box, q);
@@ -388,6 +389,26 @@ impl<const K: usize> BbfTree<K> {
                 }
             }
         }
+    }
+
+    /// Asks the CPU to start loading node `id`'s record (a hint: no effect on results). The
+    /// search is bound by memory latency — a visited cell's record and a leaf's points are
+    /// mostly cache misses on a 10⁶-code table — so loading the next node while the current
+    /// one's box distances are summed hides part of it.
+    #[inline(always)]
+    fn prefetch(&self, id: u32) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(n) = self.nodes.get(id as usize) {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let p = (n as *const Node<K>).cast::<i8>();
+            for off in (0..std::mem::size_of::<Node<K>>()).step_by(64) {
+                // SAFETY: a prefetch never faults or reads memory architecturally, and the
+                // address stays inside the node's record.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(off)) };
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = id;
     }
 
     /// The squared distance from `q` to the bounding box `(lo, hi)`, summed as a point's:
@@ -470,6 +491,9 @@ impl<const K: usize> BbfTree<K> {
             if bound > limit {
                 // Every remaining cell is farther than the best point (+ tie): proved.
                 break;
+            }
+            if let Some(next) = heap.peek() {
+                self.prefetch(next.node);
             }
             if leaves >= max_leaves || (bound > cap2 && best.0 > cap2) {
                 exact = false;

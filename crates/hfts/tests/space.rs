@@ -832,6 +832,37 @@ fn reach_table_fast_paths_are_exact() {
         answered > 1000 && dismissed > 1000,
         "{answered} {dismissed}"
     );
+    // The lookup memo: a table asked the same codes again and again, at bounds in any order,
+    // answers each query as a table asked it alone (a clone starts with an empty memo) — on the
+    // capped table too, whose full answers beyond the cap are only the best code met.
+    for t in [&exact, &capped, &tied, &budget] {
+        // Starting with nothing remembered.
+        let t = &t.clone();
+        let codes: Vec<[f64; 6]> = (0..40)
+            .map(|_| std::array::from_fn(|_| r.random::<f64>() * 1.4 - 0.2))
+            .collect();
+        for _ in 0..600 {
+            let q = codes[r.random_range(0..codes.len())];
+            let bound = match r.random_range(0..6) {
+                0 => f64::INFINITY,
+                1 => f64::NAN,
+                _ => r.random::<f64>() * 0.3,
+            };
+            let alone = t.clone();
+            if r.random_range(0..4) == 0 {
+                assert_eq!(t.query(&q).unwrap(), alone.query(&q).unwrap());
+            } else {
+                assert_eq!(
+                    t.query_below(&q, bound),
+                    alone.query_below(&q, bound),
+                    "{bound}"
+                );
+            }
+        }
+        // The 40 codes remembered; none by the leaf-budgeted table (no memo there).
+        let remembered = if t.leaves() == usize::MAX { 40 } else { 0 };
+        assert_eq!(t.memo_codes(), remembered);
+    }
     // The prioritised lookup returns the most adaptable among near-ties.
     let tied = ReachTable::new(
         vec![

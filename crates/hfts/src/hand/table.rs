@@ -29,6 +29,90 @@ pub struct ReachTable<C, const K: usize> {
     /// Per coordinate: the values sorted ascending and the entries in that order, for
     /// [`ReachTable::subset`] (the gaiting search); built on first use.
     sorted: OnceLock<Vec<(Vec<f64>, Vec<u32>)>>,
+    /// What earlier queries proved about codes asked again ([`Memo`]).
+    memo: Memo<K>,
+}
+
+/// Entries the lookup memo holds before it starts afresh (about 20 MB for the oriented code).
+const MEMO_ENTRIES: usize = 1 << 17;
+
+/// What a query proved about one code's nearest stored code (f32 squared distances, as the
+/// search measures them).
+#[derive(Debug, Clone, Copy)]
+enum Known {
+    /// The nearest code lies at `d2`; `answer` is the answer of every query of this code whose
+    /// bound holds it (the full query's included: the same best code and the same near-ties).
+    Exact { answer: (usize, f64), d2: f32 },
+    /// Every stored code lies farther than `floor`; `full`, when the full query ran, its answer
+    /// (the best code met before the cap stopped the search).
+    Beyond {
+        floor: f32,
+        full: Option<(usize, f64)>,
+    },
+}
+
+/// The lookup memo: the planner asks the same codes again and again (the same fingertip
+/// tuples, within a round, across rounds and across attempts on one object: a fifth to a
+/// quarter of an Allegro search's lookups), and a query is a pure function of the code, its
+/// bound and the table. So an answer found once is reused, and a proof that nothing lies
+/// within one bound answers every smaller bound. Only with an exact search (no leaf budget),
+/// where that reasoning holds; shared by the threads that query the table (a mutex held for a
+/// hash lookup, not for a search), so what a thread is answered does not depend on what the
+/// others asked. It starts afresh once it holds [`MEMO_ENTRIES`] codes.
+#[derive(Default)]
+struct Memo<const K: usize>(std::sync::Mutex<std::collections::HashMap<[u64; K], Known>>);
+
+impl<const K: usize> Clone for Memo<K> {
+    /// An empty memo: a clone may get another cap or leaf budget.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl<const K: usize> Debug for Memo<K> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Memo({} codes)", self.lock().len())
+    }
+}
+
+impl<const K: usize> Memo<K> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, std::collections::HashMap<[u64; K], Known>> {
+        // The map holds only proved facts, so a panic elsewhere cannot leave it wrong.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn get(&self, key: &[u64; K]) -> Option<Known> {
+        self.lock().get(key).copied()
+    }
+
+    /// Records what one query proved, merged with what was known.
+    fn learn(&self, key: [u64; K], fact: Known) {
+        let mut m = self.lock();
+        if m.len() >= MEMO_ENTRIES && !m.contains_key(&key) {
+            m.clear();
+        }
+        let merged = match (m.get(&key).copied(), fact) {
+            (_, e @ Known::Exact { .. }) | (Some(e @ Known::Exact { .. }), _) => e,
+            (Some(Known::Beyond { floor: a, full: fa }), Known::Beyond { floor: b, full: fb }) => {
+                Known::Beyond {
+                    floor: a.max(b),
+                    full: fb.or(fa),
+                }
+            }
+            (None, f) => f,
+        };
+        m.insert(key, merged);
+    }
+}
+
+/// What the search of one query proved, for the memo.
+enum Proved {
+    /// The nearest code's f32 squared distance.
+    Nearest(f32),
+    /// Every code is farther than this (f32 squared distance).
+    Beyond(f32),
+    /// Nothing (a code with a NaN coordinate).
+    Nothing,
 }
 
 /// Read access to the fields (their invariants are kept by the constructors).
@@ -85,19 +169,29 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             leaves: usize::MAX,
             uniform_adaptability,
             sorted: OnceLock::new(),
+            memo: Memo::default(),
         })
     }
 
     /// Sets the exactness cap of residuals (NaN or ≤ 0 means none).
     pub fn with_cap(mut self, cap: f64) -> Self {
         self.cap = if cap > 0.0 { cap } else { f64::INFINITY };
+        self.memo = Memo::default();
         self
     }
 
     /// Sets the leaf budget of [`ReachTable::query`] (0 or `usize::MAX`: exact search).
     pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
         self.leaves = if leaves == 0 { usize::MAX } else { leaves };
+        self.memo = Memo::default();
         self
+    }
+
+    /// Codes the lookup memo holds: the distinct codes queried since the table was built (or
+    /// its cap or leaf budget set), up to the memo's size, when it starts afresh; 0 with a leaf
+    /// budget (answers then depend on the visiting order, so nothing is remembered).
+    pub fn memo_codes(&self) -> usize {
+        self.memo.lock().len()
     }
 
     /// Entries.
@@ -170,8 +264,42 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     }
 
     /// The query with the search's cap at `cap` (≤ the table's): `None` when the search stopped
-    /// at the cap with nothing within it and `cap` is below the table's own.
+    /// at the cap with nothing within it and `cap` is below the table's own. Answered from the
+    /// [`Memo`] when an earlier query of the same code proved the answer.
     fn query_capped(&self, code: &[f64; K], cap: f64) -> Option<(usize, f64)> {
+        let memo = self.leaves == usize::MAX && !code.iter().any(|x| x.is_nan());
+        if !memo {
+            return self.search_capped(code, cap).0;
+        }
+        // Below the table's cap the search is bounded at `cap32` (`search_capped`).
+        let full = cap >= self.cap;
+        let cap32 = cap as f32 * (1.0 + 1e-4);
+        let key = code.map(f64::to_bits);
+        match self.memo.get(&key) {
+            Some(Known::Exact { answer, d2 }) => {
+                // The bounded search answers exactly when its bound holds the nearest code.
+                return (full || d2 <= cap32 * cap32).then_some(answer);
+            }
+            Some(Known::Beyond { full: Some(a), .. }) if full => return Some(a),
+            Some(Known::Beyond { floor, .. }) if !full && cap32 * cap32 <= floor => return None,
+            _ => {}
+        }
+        let (answer, proved) = self.search_capped(code, cap);
+        let fact = match (proved, answer) {
+            (Proved::Nearest(d2), Some(answer)) => Known::Exact { answer, d2 },
+            (Proved::Beyond(floor), full_answer) => Known::Beyond {
+                floor,
+                full: if full { full_answer } else { None },
+            },
+            _ => return answer,
+        };
+        self.memo.learn(key, fact);
+        answer
+    }
+
+    /// [`Self::query_capped`] without the memo, and what its search proved about the nearest
+    /// code.
+    fn search_capped(&self, code: &[f64; K], cap: f64) -> (Option<(usize, f64)>, Proved) {
         let q = code.map(|x| x as f32);
         let use_tie = self.tie > 0.0 && !self.uniform_adaptability;
         // Slack for f32 rounding so no f64 tie is missed.
@@ -186,22 +314,37 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             f32::INFINITY
         };
         let mut ties = Vec::with_capacity(8);
-        let found = if cap < self.cap && self.leaves == usize::MAX {
+        let (found, proved) = if cap < self.cap && self.leaves == usize::MAX {
             // Only codes within the cap matter: the search skips every subtree beyond it and
             // answers `None` exactly when no code lies within it.
-            self.bbf.search_within(&q, tie, cap32, Some(&mut ties))?
+            match self.bbf.search_within(&q, tie, cap32, Some(&mut ties)) {
+                Some(f) => (f, Proved::Nearest(f.dist2)),
+                None if q.iter().any(|x| x.is_nan()) => return (None, Proved::Nothing),
+                None => return (None, Proved::Beyond(cap32 * cap32)),
+            }
         } else {
             // `None`: a code with no distance to compare (a NaN).
-            let found = self
+            let Some(found) = self
                 .bbf
-                .search(&q, self.leaves, tie, cap32, Some(&mut ties))?;
+                .search(&q, self.leaves, tie, cap32, Some(&mut ties))
+            else {
+                return (None, Proved::Nothing);
+            };
             // Stopped at the cap (not by the leaf budget, which proves nothing): nothing
             // unvisited within it and the best met beyond it, so the nearest code is farther
             // than `cap`.
-            if cap < self.cap && !found.exact && found.leaves < self.leaves {
-                return None;
+            let at_cap = !found.exact && found.leaves < self.leaves;
+            if cap < self.cap && at_cap {
+                return (None, Proved::Beyond(cap32 * cap32));
             }
-            found
+            let proved = if found.exact {
+                Proved::Nearest(found.dist2)
+            } else if at_cap {
+                Proved::Beyond(cap32 * cap32)
+            } else {
+                Proved::Nothing
+            };
+            (found, proved)
         };
         // The nearest in f64 among the f32 candidates, then E's tie rule.
         let mut nearest = (found.item, self.distance(found.item, code));
@@ -212,7 +355,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             }
         }
         if !use_tie {
-            return Some(nearest);
+            return (Some(nearest), proved);
         }
         let mut pick = nearest;
         for &(_, i) in &ties {
@@ -226,7 +369,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
                 pick = (i, d);
             }
         }
-        Some(pick)
+        (Some(pick), proved)
     }
 
     /// The `k` entries with the nearest codes to `code`, nearest first: `(index, residual)`,
