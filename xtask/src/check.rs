@@ -17,6 +17,7 @@ use hand_kin::reach::TableHand;
 use hand_kin::scene::HandMeshes;
 use hfts::planner::PlanOutcome;
 use hfts::scanner::Scene;
+use rayon::prelude::*;
 use std::path::Path;
 
 pub const PAD_TOL: f64 = 0.002;
@@ -291,29 +292,31 @@ impl Checker {
         // triangle's plane is wrong near sharp edges, thin parts and badly wound scans, which
         // flags hundreds of points outside; parity is brute force, a few tenths of a second for
         // a thousand points on a 16k-face scan).
-        let mut flagged: Vec<(f64, usize, Vector3)> = Vec::new();
-        for (l, p) in &self.surface {
-            let Some(x) = placed(*l, p) else { continue };
-            // Outside the object's bounding sphere or box, a point is outside the object: no
-            // nearest triangle needed (and ray parity, which can count a crossing through a
-            // scan's hole, is not asked about it).
-            if (x - centroid).norm() > extent
-                || (0..3).any(|k| x[k] < truth.lo[k] || x[k] > truth.hi[k])
-            {
-                continue;
-            }
-            let Some((h, _, _)) = signed(&x) else {
-                continue;
-            };
-            let limit = if tip_ids.contains(l) {
-                TIP_TOL
-            } else {
-                BODY_TOL
-            };
-            if -h > limit {
-                flagged.push((-h - limit, *l, x));
-            }
-        }
+        // The points in parallel (a check's nearest-triangle projections of tens of thousands
+        // of mesh samples are most of its time, and C-fig6 checks its grasps one after
+        // another), collected in their order: the same list as a loop.
+        let mut flagged: Vec<(f64, usize, Vector3)> = self
+            .surface
+            .par_iter()
+            .filter_map(|(l, p)| {
+                let x = placed(*l, p)?;
+                // Outside the object's bounding sphere or box, a point is outside the object:
+                // no nearest triangle needed (and ray parity, which can count a crossing
+                // through a scan's hole, is not asked about it).
+                if (x - centroid).norm() > extent
+                    || (0..3).any(|k| x[k] < truth.lo[k] || x[k] > truth.hi[k])
+                {
+                    return None;
+                }
+                let (h, _, _) = signed(&x)?;
+                let limit = if tip_ids.contains(l) {
+                    TIP_TOL
+                } else {
+                    BODY_TOL
+                };
+                (-h > limit).then_some((-h - limit, *l, x))
+            })
+            .collect();
         flagged.sort_by(|a, b| b.0.total_cmp(&a.0));
         for (excess, l, x) in &flagged {
             if !truth.inside_by_parity(x) {
