@@ -676,7 +676,7 @@ fn c_fig6(
         "Alg. 4 (best child, no penalties, α = 0.4, µ = {}, maxIter 100 per level, up to {} rounds) on \
          complete-linkage hierarchies of variance-criterion units (λ = {}) for the two fingertip sizes, {} runs \
          each on one core per run; the Barrett table holds {} configurations. Time per round includes the \
-         realisation. ({:.1} s)",
+         realisation. The table hand remembers its lookups and realisations (`ReachTable`'s lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the runs on one object share them, so a run's time counts lookups and realisations an earlier run on that object already made as free. ({:.1} s)",
         cfg.c_mu,
         cfg.max_rounds,
         cfg.c_lambda,
@@ -1240,7 +1240,7 @@ fn e_fig13(
         "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4 (E \
          gives no value; C's), µ = {}, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
          one core per run. Success = stable after realisation. Paper E (Python, Allegro): 3–6 levels, SR \
-         87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². ({:.1} s)",
+         87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². The table hand remembers its lookups and realisations (`ReachTable`'s lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the runs on one object share them, so a run's time counts lookups and realisations an earlier run on that object already made as free. ({:.1} s)",
         cfg.e_mu,
         cfg.max_rounds,
         cfg.e_kappa,

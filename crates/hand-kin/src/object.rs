@@ -112,7 +112,13 @@ pub struct ObjectModel {
     name: String,
     centroid: Vector3,
     extent: f64,
+    /// Unique to this preparation (clones share it: their contents are the same), so a memo
+    /// keyed by it never answers for another object ([`ObjectModel::id`]).
+    id: u64,
 }
+
+/// The next [`ObjectModel::id`].
+static NEXT_OBJECT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 impl std::fmt::Debug for ObjectModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -277,6 +283,7 @@ impl ObjectModel {
             name,
             centroid,
             extent,
+            id: NEXT_OBJECT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         };
         // Fill the lattice now, on every thread: a block's values depend on the samples only,
         // so the result is the same whatever the thread count, and no planning attempt pays
@@ -299,6 +306,12 @@ impl ObjectModel {
     /// Whether the exact mesh is known.
     pub fn has_mesh(&self) -> bool {
         self.exact.is_some()
+    }
+
+    /// An identifier unique to this preparation of an object (shared by its clones, which
+    /// hold the same contents): what memos of results on the object are keyed by.
+    pub fn id(&self) -> u64 {
+        self.id
     }
 
     /// Mean spacing of the surface samples.

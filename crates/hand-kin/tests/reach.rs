@@ -903,3 +903,36 @@ fn mesh_plans_extract_units_at_their_spacing() {
         assert!(units(bad).is_err(), "subsample {bad}");
     }
 }
+
+/// The realisation memo: a hand asked the same realisation again — on two objects, with the
+/// same targets and start — answers each as a hand asked it once (a clone starts with an empty
+/// memo), and keeps the objects apart; a setter's new settings are not answered from the old.
+#[test]
+fn repeated_realisations_are_answered_as_computed() {
+    let th = table(3_000).with_alternatives(3);
+    let iso = Isometry3::new(Vector3::new(0.1, 0.0, 0.2), Vector3::new(0.3, -0.2, 0.1));
+    let (_, q, _) = th.table().entry(11).unwrap();
+    let q: Vec<f64> = q.iter().map(|&x| x as f64 + 0.05).collect();
+    let t = targets_of(th.hand(), &q, &iso);
+    let r = th.reachability(&t).unwrap();
+    let centre = t.iter().map(|x| x.position).sum::<Vector3<f64>>() / t.len() as f64;
+    let near = discs(&t);
+    let ball = ObjectModel::from_mesh(&sphere(centre, 0.02), 20_000, 0).unwrap();
+    assert_ne!(near.id(), ball.id());
+    for object in [&near, &ball, &near, &ball] {
+        let again = th.realise(&t, &r, object).unwrap();
+        assert_eq!(again, th.clone().realise(&t, &r, object).unwrap());
+    }
+    // The objects' realisations differ: neither was answered from the other's.
+    assert_ne!(
+        th.realise(&t, &r, &near).unwrap(),
+        th.realise(&t, &r, &ball).unwrap()
+    );
+    // Fewer alternatives after many were remembered: the answer of the new settings.
+    let one = th.clone().with_alternatives(1);
+    let th = th.with_alternatives(1);
+    assert_eq!(
+        th.realise(&t, &r, &ball).unwrap(),
+        one.realise(&t, &r, &ball).unwrap()
+    );
+}

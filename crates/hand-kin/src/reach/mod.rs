@@ -311,6 +311,61 @@ pub struct TableHand {
     screen: usize,
     /// Realisation and acceptance.
     realiser: Realiser,
+    /// Realisations already computed ([`RealiseMemo`]).
+    realised: RealiseMemo,
+}
+
+/// Realisations the memo holds before it starts afresh (a few kB each).
+const REALISE_MEMO_ENTRIES: usize = 1 << 13;
+
+/// The realisations a table hand has computed, by object ([`ObjectModel::id`]), execution,
+/// targets and starting configuration (their bits). A realisation is a deterministic function
+/// of those and of the hand's settings, and the planner asks the same ones again: its rounds
+/// and attempts on one object converge on the same fingertip tuples and table answers (in the
+/// report's full hands section 60 % of C-fig6's realisations and a third of E-fig13's were
+/// repeats). Emptied by every setter of the hand ([`TableHand::with_alternatives`] and the
+/// rest) and on clone, so an answer is always the one the current settings compute; shared by
+/// the threads that plan with the hand (a mutex held for a map lookup, not for a
+/// realisation), so what a thread is answered does not depend on the others. It starts afresh
+/// once it holds [`REALISE_MEMO_ENTRIES`].
+#[derive(Default)]
+struct RealiseMemo(std::sync::Mutex<std::collections::HashMap<Vec<u64>, Realisation<Vec<f32>>>>);
+
+impl Clone for RealiseMemo {
+    /// An empty memo: a clone may get other settings.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl RealiseMemo {
+    fn lock(
+        &self,
+    ) -> std::sync::MutexGuard<'_, std::collections::HashMap<Vec<u64>, Realisation<Vec<f32>>>> {
+        // The map holds only finished realisations, so a panic elsewhere cannot leave it wrong.
+        self.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The key of one realisation.
+    fn key(
+        targets: &[Target],
+        start: &[f32],
+        object: &ObjectModel,
+        execution: Execution,
+    ) -> Vec<u64> {
+        let mut k = Vec::with_capacity(2 + 6 * targets.len() + start.len());
+        k.push(object.id());
+        k.push(execution as u64);
+        for t in targets {
+            k.extend(
+                [t.position, t.normal]
+                    .iter()
+                    .flat_map(|v| v.iter().map(|x| x.to_bits())),
+            );
+        }
+        k.extend(start.iter().map(|x| u64::from(x.to_bits())));
+        k
+    }
 }
 
 /// Read access to the fields (their invariants are kept by the constructors).
@@ -443,6 +498,7 @@ impl TableHand {
             alternatives: 1,
             screen: DEFAULT_SCREENING,
             realiser,
+            realised: RealiseMemo::default(),
         })
     }
 
@@ -453,6 +509,7 @@ impl TableHand {
 
     /// Sets the lookup's leaf budget (0 or `usize::MAX`: exact).
     pub fn with_leaf_budget(mut self, leaves: usize) -> Self {
+        self.realised = RealiseMemo::default();
         self.table = Arc::new(Arc::unwrap_or_clone(self.table).with_leaf_budget(leaves));
         self.oriented = self
             .oriented
@@ -475,6 +532,7 @@ impl TableHand {
     /// for our Allegro's 713,579 entries on 2 cores, `--example query_time -- TABLE oriented`);
     /// choosing it again keeps the index built. Clones share the table and the index.
     pub fn with_code(mut self, code: CodeKind) -> Result<Self, HandError> {
+        self.realised = RealiseMemo::default();
         match code {
             CodeKind::Paper => self.oriented = None,
             CodeKind::Oriented => {
@@ -820,6 +878,27 @@ impl TableHand {
         object: &ObjectModel,
         execution: Execution,
     ) -> Result<Realisation<Vec<f32>>, HftsError> {
+        let key = RealiseMemo::key(targets, &start.config, object, execution);
+        if let Some(r) = self.realised.lock().get(&key) {
+            return Ok(r.clone());
+        }
+        let r = self.realise_uncached(targets, start, object, execution)?;
+        let mut memo = self.realised.lock();
+        if memo.len() >= REALISE_MEMO_ENTRIES {
+            memo.clear();
+        }
+        memo.insert(key, r.clone());
+        Ok(r)
+    }
+
+    /// [`TableHand::realise_with`] without the memo.
+    fn realise_uncached(
+        &self,
+        targets: &[Target],
+        start: &Reach<Vec<f32>>,
+        object: &ObjectModel,
+        execution: Execution,
+    ) -> Result<Realisation<Vec<f32>>, HftsError> {
         // The table's configuration first, then the next-nearest stored codes: configurations
         // with nearly the same fingertip geometry can hold the palm and the other links quite
         // differently, and one of them may clear the object where the first does not. With
@@ -953,6 +1032,7 @@ impl TableHand {
     /// next-nearest codes') until one is executable. The default, 1, is C §4.4's single
     /// realisation from the table's answer.
     pub fn with_alternatives(mut self, n: usize) -> Self {
+        self.realised = RealiseMemo::default();
         self.alternatives = n.max(1);
         self
     }
@@ -966,6 +1046,7 @@ impl TableHand {
     /// evaluation per idle-finger posture and configuration, 0.1–0.2 ms per configuration on
     /// the Allegro bench (`cargo bench -p hand-kin --bench table -- realisation`).
     pub fn with_screening(mut self, n: usize) -> Self {
+        self.realised = RealiseMemo::default();
         self.screen = n;
         self
     }
@@ -980,6 +1061,7 @@ impl TableHand {
     ///
     /// [`RealiseParams::extended`]: crate::realise::RealiseParams::extended
     pub fn with_polish(mut self) -> Self {
+        self.realised = RealiseMemo::default();
         let p = self.realiser.params().extended();
         self.realiser
             .set_polish(p.polish_within, p.polish_normal_weight)
@@ -989,6 +1071,7 @@ impl TableHand {
 
     /// Sets the acceptance parameters (e.g. the planner's µ).
     pub fn with_accept_params(mut self, accept: AcceptParams) -> Result<Self, HandError> {
+        self.realised = RealiseMemo::default();
         self.realiser.set_accept_params(accept)?;
         Ok(self)
     }
