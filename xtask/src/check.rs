@@ -292,9 +292,9 @@ impl Checker {
         // triangle's plane is wrong near sharp edges, thin parts and badly wound scans, which
         // flags hundreds of points outside; parity is brute force, a few tenths of a second for
         // a thousand points on a 16k-face scan).
-        // The points in parallel (a check's nearest-triangle projections of tens of thousands
-        // of mesh samples are most of its time, and C-fig6 checks its grasps one after
-        // another), collected in their order: the same list as a loop.
+        // The points in parallel (their nearest-triangle projections are most of a check's
+        // time: 30.5 of its 35.5 % in a profile of the hands section, and C-fig6 checks its
+        // grasps one after another), collected in their order: the same list as a loop.
         let mut flagged: Vec<(f64, usize, Vector3)> = self
             .surface
             .par_iter()

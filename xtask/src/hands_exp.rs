@@ -124,6 +124,12 @@ const C_FIG6: &[(&str, (u32, u32), (f64, f64), (f64, f64), (f64, f64))] = &[
     ),
 ];
 
+/// What the reports' timings of runs on one object count (C-fig6, E-fig13, the matrix).
+pub const SHARED_MEMOS: &str = "The table hand remembers its lookups and realisations (`ReachTable`'s \
+    lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the runs on one \
+    object share them, so a run's time counts lookups and realisations an earlier run on that object \
+    already made as free.";
+
 /// The hand with its table; acceptance tests force closure at `mu` (the planner's µ).
 fn load_hand(
     root: &Path,
@@ -676,12 +682,13 @@ fn c_fig6(
         "Alg. 4 (best child, no penalties, α = 0.4, µ = {}, maxIter 100 per level, up to {} rounds) on \
          complete-linkage hierarchies of variance-criterion units (λ = {}) for the two fingertip sizes, {} runs \
          each on one core per run; the Barrett table holds {} configurations. Time per round includes the \
-         realisation. The table hand remembers its lookups and realisations (`ReachTable`'s lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the runs on one object share them, so a run's time counts lookups and realisations an earlier run on that object already made as free. ({:.1} s)",
+         realisation. {} ({:.1} s)",
         cfg.c_mu,
         cfg.max_rounds,
         cfg.c_lambda,
         cfg.c_runs,
         hand.len(),
+        SHARED_MEMOS,
         t0.elapsed().as_secs_f64()
     ));
     rep.table(
@@ -1240,12 +1247,13 @@ fn e_fig13(
         "Alg. 7 (random child, penalty-weighted acceptance, stopCondition stable ∧ R < 0.006, α = 0.4 (E \
          gives no value; C's), µ = {}, up to {} rounds), curvature-criterion units (κ = {}, fingertip radius {} mm), {} runs per row, \
          one core per run. Success = stable after realisation. Paper E (Python, Allegro): 3–6 levels, SR \
-         87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². The table hand remembers its lookups and realisations (`ReachTable`'s lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the runs on one object share them, so a run's time counts lookups and realisations an earlier run on that object already made as free. ({:.1} s)",
+         87.7–99 %, 0.44–2.04 s per run, θ 3.2–5.2 × 10⁻². {} ({:.1} s)",
         cfg.e_mu,
         cfg.max_rounds,
         cfg.e_kappa,
         cfg.e_radius * 1e3,
         cfg.e_runs,
+        SHARED_MEMOS,
         t0.elapsed().as_secs_f64()
     ));
     rep.table(

@@ -432,7 +432,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          µ = 0.5, no link but the grasp fingertips' deeper than 1 mm, fingertip links at most 3 mm, no \
          self-collision) — until one grasp is accepted or {}, once per run with its own seed. \
          Cells run two at a time with each search on one thread: times to the first accepted grasp are one-core \
-         times. The table hand remembers its lookups and realisations (`ReachTable`'s lookup memo, `TableHand`'s realisation memo: the same answers, computed once), and the three runs of a cell share them, so a run's time counts lookups and realisations an earlier run on that object already made as free.\n\n\
+         times. {}\n\n\
          **Objects a hand cannot span.** From the hand's table: `open` is the largest pairwise pad distance of any \
          stored configuration, `closed` the smallest over configurations of their largest pairwise pad distance. \
          An object whose smallest width (over all directions) exceeds `open` is *too large*, one whose diameter is \
@@ -443,6 +443,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         cfg.code.default_alpha(),
         cfg.max_residual.unwrap_or(cfg.code.default_max_residual()),
         stop_rule(cfg),
+        crate::hands_exp::SHARED_MEMOS,
     ));
     let objects = load_objects(cfg, root)?;
     let mut hands = Vec::new();

@@ -33,7 +33,8 @@ pub struct ReachTable<C, const K: usize> {
     memo: Memo<K>,
 }
 
-/// Entries the lookup memo holds before it starts afresh (about 20 MB for the oriented code).
+/// Entries the lookup memo holds before it starts afresh (for the oriented code, by its key's
+/// 96 bytes and its value's 32, about 17 MB).
 const MEMO_ENTRIES: usize = 1 << 17;
 
 /// What a query proved about one code's nearest stored code (f32 squared distances, as the
@@ -52,8 +53,9 @@ enum Known {
 }
 
 /// The lookup memo: the planner asks the same codes again and again (the same fingertip
-/// tuples, within a round, across rounds and across attempts on one object: a fifth to a
-/// quarter of an Allegro search's lookups), and a query is a pure function of the code, its
+/// tuples, within a round, across rounds and across attempts on one object: 21–30 % of the
+/// lookups of 24 Allegro attempts on the mug, the bleach bottle and the bunny, counted with
+/// `plan_time`), and a query is a pure function of the code, its
 /// bound and the table. So an answer found once is reused, and a proof that nothing lies
 /// within one bound answers every smaller bound. Only with an exact search (no leaf budget),
 /// where that reasoning holds; shared by the threads that query the table (a mutex held for a
