@@ -119,7 +119,12 @@ pub enum Touch {
 
 /// The checker of one hand.
 pub struct Checker {
-    chain: k::Chain<f64>,
+    /// k's chain. Its joint positions and transforms are state that `check_with` sets, so
+    /// concurrent checks (the matrix checks the grasps of one hand's cells in parallel) each
+    /// hold the lock while they pose it and read the frames: without it, one check read
+    /// another's transforms (a pad reported 31 mm off its contact that the acceptance test, run
+    /// again, placed on it).
+    chain: std::sync::Mutex<k::Chain<f64>>,
     /// For each of k's movable joints, our joint index.
     order: Vec<usize>,
     /// For each grasp fingertip, the name of its link.
@@ -150,11 +155,39 @@ impl Checker {
             .collect();
         let surface = HandMeshes::load(th.hand(), 24)?.surface_points(0.0015);
         Ok(Self {
-            chain,
+            chain: std::sync::Mutex::new(chain),
             order,
             tip_links,
             surface,
         })
+    }
+
+    /// k's frame (in the hand's base frame) of each of our links, in our link order, with k's
+    /// movable joints at `kq`; read while this call holds the chain.
+    fn link_frames(
+        &self,
+        th: &TableHand,
+        kq: &[f64],
+    ) -> Result<Vec<Option<k::nalgebra::Isometry3<f64>>>, String> {
+        let chain = self
+            .chain
+            .lock()
+            .map_err(|_| "k's chain: a check panicked while holding it".to_string())?;
+        chain.set_joint_positions_unchecked(kq);
+        chain.update_transforms();
+        let frame_of = |link: &str| -> Option<k::nalgebra::Isometry3<f64>> {
+            chain
+                .iter()
+                .find(|n| n.link().as_ref().is_some_and(|l| l.name == link))
+                .and_then(|n| n.world_transform())
+        };
+        Ok(th
+            .hand()
+            .kin()
+            .links()
+            .iter()
+            .map(|l| frame_of(l))
+            .collect())
     }
 
     /// `Ok(())` when the grasp passes at friction `mu` with its contacts touched as `touch`
@@ -185,22 +218,13 @@ impl Checker {
                 ));
             }
         }
-        self.chain.set_joint_positions_unchecked(&kq);
-        self.chain.update_transforms();
-        let frame_of = |link: &str| -> Option<k::nalgebra::Isometry3<f64>> {
-            self.chain
-                .iter()
-                .find(|n| n.link().as_ref().is_some_and(|l| l.name == link))
-                .and_then(|n| n.world_transform())
-        };
+        let frames = self.link_frames(th, &kq)?;
         let signed = |p: &Vector3| -> Option<(f64, Vector3, Vector3)> {
             let (s, n) = scene.nearest_point(p)?;
             let d = (p - s).norm();
             Some((if (p - s).dot(&n) < 0.0 { -d } else { d }, s, n))
         };
         // Link meshes placed by k's transforms.
-        let frames: Vec<Option<k::nalgebra::Isometry3<f64>>> =
-            kin.links().iter().map(|l| frame_of(l)).collect();
         let placed = |l: usize, p: &Vector3| -> Option<Vector3> {
             let w = frames[l].as_ref()?;
             let pk = w * k::nalgebra::Point3::new(p.x, p.y, p.z);
@@ -236,8 +260,8 @@ impl Checker {
                 break;
             }
             let tip = &th.hand().tips()[t];
-            let w = frame_of(&self.tip_links[k])
-                .ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
+            let w =
+                frames[tip.link].ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
             // The pad: the fixed point, or on a round fingertip the point of its sphere facing
             // the contact (clamped to the cap), placed by k's transform.
             let to_world = |p: &nalgebra::Point3<f64>| {
@@ -337,5 +361,60 @@ impl Checker {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hand_kin::Hand;
+    use hand_kin::reach::TableParams;
+
+    /// Checks run in parallel on one checker (the matrix does) each see their own pose: k's
+    /// frames read by many threads at once, each at its own joint values, equal those read one
+    /// call at a time.
+    #[test]
+    fn concurrent_checks_read_their_own_frames() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let urdf = root.join("fixtures/hands/allegro/allegro_right.urdf");
+        let hand = Hand::load(
+            &urdf,
+            &root.join("fixtures/hands/allegro/allegro_right.ron"),
+        )
+        .unwrap();
+        let th = TableHand::build(
+            hand,
+            &TableParams {
+                samples: 200,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let checker = Checker::new(&th, &urdf).unwrap();
+        let n = checker.order.len();
+        let configs: Vec<Vec<f64>> = (0..64)
+            .map(|c| {
+                (0..n)
+                    .map(|j| 0.02 * ((c * 7 + j * 3) % 40) as f64)
+                    .collect()
+            })
+            .collect();
+        let serial: Vec<_> = configs
+            .iter()
+            .map(|q| checker.link_frames(&th, q).unwrap())
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap();
+        for _ in 0..20 {
+            let parallel: Vec<_> = pool.install(|| {
+                configs
+                    .par_iter()
+                    .map(|q| checker.link_frames(&th, q).unwrap())
+                    .collect()
+            });
+            assert_eq!(parallel, serial);
+        }
     }
 }

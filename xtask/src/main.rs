@@ -295,17 +295,36 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
     let rows: Vec<Vec<String>> = laps
         .laps
         .iter()
-        .map(|(name, t)| {
+        .map(|(name, t, cpu)| {
             vec![
                 (*name).to_string(),
                 format!("{t:.1}"),
                 format!("{:.0} %", 100.0 * t / total),
+                cpu.map_or("–".into(), |c| format!("{c:.1}")),
+                cpu.map_or("–".into(), |c| format!("{:.2}", c / t.max(1e-9))),
             ]
         })
         .collect();
-    rep.table(&["section", "wall time (s)", "share"], &rows);
-    for (name, t) in &laps.laps {
+    rep.table(
+        &[
+            "section",
+            "wall time (s)",
+            "share",
+            "CPU time (s)",
+            "cores busy (CPU / wall)",
+        ],
+        &rows,
+    );
+    rep.p(&format!(
+        "CPU time is the process's user and system time over the section ({} worker threads): \
+         where cores busy is well below the thread count, part of the section ran on fewer cores.",
+        rayon::current_num_threads()
+    ));
+    for (name, t, cpu) in &laps.laps {
         rep.set(&format!("time.{name}_s"), *t);
+        if let Some(c) = cpu {
+            rep.set(&format!("time.{name}_cpu_s"), *c);
+        }
     }
     rep.set("time.total_s", total);
     rep.markdown
@@ -368,16 +387,33 @@ fn reproduce(args: ReproduceArgs) -> Result<()> {
     Ok(())
 }
 
-/// Wall time per section of the report, for the Timings table and `results.json`.
+/// Wall time and the process's CPU time per section of the report, for the Timings table and
+/// `results.json`.
 struct Laps {
     last: Instant,
-    laps: Vec<(&'static str, f64)>,
+    last_cpu: Option<f64>,
+    /// (section, wall s, CPU s if the platform reports it).
+    laps: Vec<(&'static str, f64, Option<f64>)>,
+}
+
+/// The process's CPU time so far (user + system, all threads), s; `None` where
+/// `/proc/self/stat` is not there (not Linux) or unreadable.
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces): utime and
+    // stime are the 14th and 15th fields of the line, in clock ticks.
+    let rest = stat.get(stat.rfind(')')? + 1..)?;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+    // USER_HZ is 100 on every Linux ABI Rust targets.
+    Some(ticks / 100.0)
 }
 
 impl Laps {
     fn new(start: Instant) -> Self {
         Self {
             last: start,
+            last_cpu: process_cpu_seconds(),
             laps: Vec::new(),
         }
     }
@@ -385,10 +421,14 @@ impl Laps {
     /// Ends section `name` (recorded when it ran).
     fn lap(&mut self, name: &'static str, ran: bool) {
         let now = Instant::now();
+        let cpu = process_cpu_seconds();
         if ran {
-            self.laps.push((name, (now - self.last).as_secs_f64()));
+            let used = cpu.zip(self.last_cpu).map(|(a, b)| a - b);
+            self.laps
+                .push((name, (now - self.last).as_secs_f64(), used));
         }
         self.last = now;
+        self.last_cpu = cpu;
     }
 }
 

@@ -503,21 +503,38 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         );
     }
 
-    // cells[h][o]
-    let mut cells: Vec<Vec<Cell>> = Vec::new();
-    for (hi, h) in hands.iter().enumerate() {
-        let checker = Checker::new(&h.th, &h.urdf)?;
-        let pb = bar(objects.len(), &format!("matrix: {}", h.label));
-        let row: Vec<Cell> = objects
-            .par_iter()
-            .enumerate()
-            .with_min_len(1)
-            .progress_with(pb.clone())
-            .map(|(oi, o)| run_cell(cfg, h, &checker, o, 1000 * hi as u64 + oi as u64))
-            .collect();
-        pb.finish_and_clear();
-        cells.push(row);
-    }
+    // cells[h][o]. All cells are one parallel batch: a cell depends on its own seeds only (the
+    // objects' shared preparations depend on the mesh alone, the memos answer as computed), and
+    // one batch keeps both cores busy where a row at a time left one idle behind each row's
+    // slowest cell (10–36 % of a row's span on 9 of the 15 rows, measured).
+    let checkers: Vec<Checker> = hands
+        .iter()
+        .map(|h| Checker::new(&h.th, &h.urdf))
+        .collect::<Result<_>>()?;
+    let jobs: Vec<(usize, usize)> = (0..hands.len())
+        .flat_map(|hi| (0..objects.len()).map(move |oi| (hi, oi)))
+        .collect();
+    let pb = bar(jobs.len(), "matrix: hand × object cells");
+    let flat: Vec<Cell> = jobs
+        .par_iter()
+        .with_min_len(1)
+        .progress_with(pb.clone())
+        .map(|&(hi, oi)| {
+            run_cell(
+                cfg,
+                &hands[hi],
+                &checkers[hi],
+                &objects[oi],
+                1000 * hi as u64 + oi as u64,
+            )
+        })
+        .collect();
+    pb.finish_and_clear();
+    let mut flat = flat.into_iter();
+    let cells: Vec<Vec<Cell>> = hands
+        .iter()
+        .map(|_| flat.by_ref().take(objects.len()).collect())
+        .collect();
     report_matrix(cfg, &hands, &objects, &cells, rep)?;
     pictures(cfg, &hands, &objects, &cells, rep, out)?;
     rep.p(&format!("({:.1} s)", t0.elapsed().as_secs_f64()));
