@@ -339,7 +339,8 @@ pub struct Sample {
     pub stiffness: [f64; 3],
     /// L, m.
     pub rest: [f64; 3],
-    /// S, N.
+    /// S: the compressed readings `ln(1 + f/f₀)` of `(f_n, f_t)` per fingertip, F1 to F3
+    /// (dimensionless; [`crate::tactile::Tactile::state`]), not forces.
     pub tactile: [f64; 6],
     /// `ln p(g | Θ)` (when Θ is given).
     pub log_likelihood: Option<f64>,
@@ -817,11 +818,12 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
     })
 }
 
-/// A recorded series as CSV with a header (one row per [`Sample`]).
+/// A recorded series as CSV with a header (one row per [`Sample`]); `s_n_i`, `s_t_i` are S's
+/// compressed readings of fingertip i (`ln(1 + f/f₀)`, dimensionless), not forces.
 pub fn series_csv(series: &[Sample]) -> String {
     use std::fmt::Write as _;
     let mut s = String::from(
-        "t,k_x,k_y,k_z,l_1,l_2,l_3,fn_1,ft_1,fn_2,ft_2,fn_3,ft_3,log_likelihood,mahalanobis,stable,gaiting,added_mass,accel_x,accel_y,accel_z,offset,touching\n",
+        "t,k_x,k_y,k_z,l_1,l_2,l_3,s_n_1,s_t_1,s_n_2,s_t_2,s_n_3,s_t_3,log_likelihood,mahalanobis,stable,gaiting,added_mass,accel_x,accel_y,accel_z,offset,touching\n",
     );
     for p in series {
         let opt = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.6}"));

@@ -237,4 +237,11 @@ fn theta_is_trained_the_same_on_any_thread_count_and_adapts() {
     let csv = series_csv(&r.series);
     assert!(csv.starts_with("t,k_x"));
     assert_eq!(csv.lines().count(), r.series.len() + 1);
+    // The tactile columns are S's compressed readings, named as such, and carry them.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "s_n_1").expect("s_n_1");
+    assert_eq!(header[col + 1], "s_t_1");
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let s_n1: f64 = row[col].parse().unwrap();
+    assert!((s_n1 - r.series[0].tactile[0]).abs() < 1e-4);
 }
