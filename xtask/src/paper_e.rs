@@ -432,11 +432,115 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          f_max (the second-order cone programme of `adapt_ctl::statics`), an upper bound no controller can pass with \
          those contacts. Filling at 40 g/s up to 400 g added; a trial ends when the object leaves the hand (15 mm), fewer than two \
          fingertips touch, or Θ predicts unstable for 2 s (E §6.2.1). {} HFTS gaits were planned over the improved \
-         trials. The paper's order is without < [32] < improved; where ours differs it is because the simulated \
-         fingertips, force limit and friction are not the Allegro's and BioTac's: the numbers compare the methods on \
-         one simulated hand, not our hand with the paper's.",
+         trials. The paper's order is without < [32] < improved; where ours differs, the table below shows what the \
+         trials did. The simulated fingertips, force limit and friction are not the Allegro's and BioTac's: the \
+         numbers compare the methods on one simulated hand, not our hand with the paper's.",
         gaits_fill
     ));
+
+    // Why the order is what it is: Θ's verdicts along the fixed-stiffness fills, and what the
+    // adaptive trials' gaits did, measured on the trials above.
+    let settle = TrialParams::default().settle;
+    let mut diag = Vec::new();
+    let (mut alarm_trials, mut alarm_objects, mut fixed_trials) = (0usize, 0usize, 0usize);
+    let mut dropped_after_gait = [0usize; 2];
+    // The most added at any trial's first decision, g.
+    let mut added_at_first: f64 = 0.0;
+    for (oi, o) in objs.iter().enumerate() {
+        let of = |m: Method| {
+            jobs.iter()
+                .zip(&fills)
+                .filter(move |((oo, mm, _), _)| *oo == oi && *mm == m)
+                .map(|(_, r)| r)
+        };
+        let mut row = vec![o.label.clone()];
+        // Without adaptation: Θ's verdict at the first decision (no load added yet) and the
+        // load at which it first said unstable, against the load the grasp dropped at.
+        let (mut first_unstable, mut failed_at, mut at_start) = (Vec::new(), Vec::new(), 0);
+        for r in of(Method::None) {
+            let decided: Vec<_> = r.series.iter().filter(|x| x.t >= settle).collect();
+            if let Some(x) = decided.first() {
+                added_at_first = added_at_first.max(x.added_mass * 1e3);
+                if x.stable == Some(false) {
+                    at_start += 1;
+                }
+            }
+            if let Some(x) = decided.iter().find(|x| x.stable == Some(false)) {
+                first_unstable.push(x.added_mass * 1e3);
+            }
+            failed_at.push(r.added_mass * 1e3);
+        }
+        alarm_trials += at_start;
+        fixed_trials += failed_at.len();
+        alarm_objects += usize::from(at_start > 0 && at_start == failed_at.len());
+        row.push(format!("{at_start}/{}", failed_at.len()));
+        row.push(format!(
+            "{} / {}",
+            median(&first_unstable).map_or("never".into(), |v| f(v, 1)),
+            median(&failed_at).map_or("–".into(), |v| f(v, 1))
+        ));
+        for (mi, m) in [Method::Baseline, Method::Hfts].into_iter().enumerate() {
+            let (mut gaits, mut first_gait, mut after, mut n) = (0, Vec::new(), 0, 0);
+            for r in of(m) {
+                n += 1;
+                gaits += r.gaits.len();
+                if let Some(g) = r.gaits.first() {
+                    let added = r
+                        .series
+                        .iter()
+                        .find(|x| x.t >= g.t)
+                        .map_or(r.added_mass, |x| x.added_mass);
+                    first_gait.push(added * 1e3);
+                }
+                // Ended (not survived) within half a second of a gait's start.
+                if r.outcome != adapt_ctl::trial::Outcome::Survived
+                    && r.gaits.iter().any(|g| r.end_time - g.t <= 0.5)
+                {
+                    after += 1;
+                }
+            }
+            dropped_after_gait[mi] += after;
+            row.push(format!(
+                "{gaits} · {} · {after}/{n}",
+                median(&first_gait).map_or("–".into(), |v| f(v, 1)),
+            ));
+        }
+        diag.push(row);
+    }
+    rep.table(
+        &[
+            "object",
+            "without: Θ unstable at its first decision (trials)",
+            "without: g added when Θ first says unstable / when it fails (median)",
+            "[32]: gaits · g added at the first (median) · trials ending ≤ 0.5 s after a gait",
+            "improved (HFTS): the same",
+        ],
+        &diag,
+    );
+    rep.p(&format!(
+        "Measured on the trials above. In {alarm_trials} of the {fixed_trials} fills without adaptation (every one on \
+         {alarm_objects} of the {} objects) Θ calls the grasp unstable at its first decision, with at most {} g added \
+         (at the threshold's 15 % FPR its held-out TPR is {} %: only that share of held-out stable states is called \
+         stable). The adaptive methods then act from the start: stiffness adaptation and, outside the Mahalanobis \
+         bound, a gait. [32]'s gait aims at a point that need not be on the surface (E Fig. 16); {} of its trials \
+         ended within 0.5 s of a gait, {} of the improved trials did. A trial in which no gait starts runs the \
+         same code for [32] and the improved method (the same stiffness adaptation, the same sensor noise), so the \
+         two hold the same weight there.",
+        objs.len(),
+        f(added_at_first, 1),
+        f(roc.chosen.tpr * 100.0, 1),
+        dropped_after_gait[0],
+        dropped_after_gait[1],
+    ));
+    rep.set("e_fig15/alarm_at_start_trials", alarm_trials as f64);
+    rep.set(
+        "e_fig15/baseline_ended_after_gait",
+        dropped_after_gait[0] as f64,
+    );
+    rep.set(
+        "e_fig15/hfts_ended_after_gait",
+        dropped_after_gait[1] as f64,
+    );
 
     // E-fig18: one improved fill on the first object.
     let first = jobs
