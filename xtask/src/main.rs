@@ -461,6 +461,31 @@ fn parse_only(s: &str) -> Result<Vec<String>> {
 mod tests {
     use super::*;
 
+    /// The process's CPU time is read where the platform has `/proc/self/stat`, grows with
+    /// work, and a section's laps carry it.
+    #[test]
+    fn cpu_time_is_read_and_grows() {
+        let Some(a) = process_cpu_seconds() else {
+            assert!(!Path::new("/proc/self/stat").exists());
+            return;
+        };
+        let mut laps = Laps::new(Instant::now());
+        // Work until the process has used 0.1 s more (other tests may share the process, so
+        // only a lower bound holds), for at most 10 s.
+        let mut x = 0u64;
+        let t = Instant::now();
+        while process_cpu_seconds().unwrap() < a + 0.1 && t.elapsed().as_secs_f64() < 10.0 {
+            for _ in 0..100_000 {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
+            }
+            std::hint::black_box(x);
+        }
+        laps.lap("spin", true);
+        let (name, wall, cpu) = laps.laps[0];
+        assert_eq!(name, "spin");
+        assert!(cpu.unwrap() >= 0.1, "cpu {cpu:?} over {wall} s");
+    }
+
     #[test]
     fn only_takes_known_ids_and_refuses_others() {
         assert_eq!(parse_only("a-fig2, Matrix").unwrap(), ["a-fig2", "matrix"]);
