@@ -199,6 +199,8 @@ pub struct Scratch {
     phi: Vec<f64>,
     means: Vec<f64>,
     scales: Vec<f64>,
+    /// Each tree's leaf for `x` (found by `leaves_into`, reused by `log_density_std`).
+    leaves: Vec<usize>,
     z: Vec<f64>,
     theta: Vec<f64>,
     logs: Vec<f64>,
@@ -360,23 +362,28 @@ impl Forest {
         s.phi.resize(p + 1, 0.0);
         s.means.resize(t * q, 0.0);
         s.scales.resize(t, 0.0);
+        s.leaves.resize(t, 0);
         for (k, tree) in self.trees.iter().enumerate() {
-            let leaf = tree.leaf(&s.x);
-            s.scales[k] = leaf.predict(&s.x, &mut s.phi, &mut s.means[k * q..(k + 1) * q]);
+            let l = tree.leaf_index(&s.x);
+            s.leaves[k] = l;
+            s.scales[k] =
+                tree.leaves[l].predict(&s.x, &mut s.phi, &mut s.means[k * q..(k + 1) * q]);
         }
     }
 
-    /// `ln p(θ | x)` of the standardised θ in `s.z` — consumes `s.z` as scratch.
+    /// `ln p(θ | x)` of the standardised θ, at the leaves `leaves_into` found for `x` —
+    /// consumes `s.z` as scratch.
     fn log_density_std(&self, theta: &[f64], s: &mut Scratch) -> f64 {
         let q = self.output_dim();
         s.z.resize(q, 0.0);
         s.logs.resize(self.trees.len(), 0.0);
         let jac: f64 = self.output.scale.iter().map(|v| v.ln()).sum();
         for (k, tree) in self.trees.iter().enumerate() {
-            let leaf = tree.leaf(&s.x);
+            let leaf = &tree.leaves[s.leaves[k]];
             let c = s.scales[k];
+            let sd = c.sqrt();
             for j in 0..q {
-                s.z[j] = (theta[j] - s.means[k * q + j]) / c.sqrt();
+                s.z[j] = (theta[j] - s.means[k * q + j]) / sd;
             }
             let maha = whiten_in_place(&leaf.chol_cov, q, &mut s.z);
             s.logs[k] = -0.5 * (q as f64 * (LN_2PI + c.ln()) + maha) - leaf.half_log_det();

@@ -48,6 +48,11 @@ pub struct Tree {
 impl Tree {
     /// The leaf `x` (standardised, of the forest's input length) falls in.
     pub(crate) fn leaf(&self, x: &[f64]) -> &Leaf {
+        &self.leaves[self.leaf_index(x)]
+    }
+
+    /// Index into [`Self::leaves`] of the leaf `x` falls in.
+    pub(crate) fn leaf_index(&self, x: &[f64]) -> usize {
         let mut n = 0usize;
         loop {
             match self.nodes[n] {
@@ -63,7 +68,7 @@ impl Tree {
                         right as usize
                     };
                 }
-                Node::Leaf(l) => return &self.leaves[l as usize],
+                Node::Leaf(l) => return l as usize,
             }
         }
     }
