@@ -470,11 +470,12 @@ mod tests {
             return;
         };
         let mut laps = Laps::new(Instant::now());
-        // Work until the process has used 0.1 s more (other tests may share the process, so
-        // only a lower bound holds), for at most 10 s.
+        let base = laps.last_cpu.unwrap_or(a);
+        // Work until the process has used 0.2 s more than the lap's start (other tests may
+        // share the process, so only a lower bound holds), for at most 10 s.
         let mut x = 0u64;
         let t = Instant::now();
-        while process_cpu_seconds().unwrap() < a + 0.1 && t.elapsed().as_secs_f64() < 10.0 {
+        while process_cpu_seconds().unwrap() < base + 0.2 && t.elapsed().as_secs_f64() < 10.0 {
             for _ in 0..100_000 {
                 x = x.wrapping_mul(6364136223846793005).wrapping_add(1);
             }
@@ -483,7 +484,8 @@ mod tests {
         laps.lap("spin", true);
         let (name, wall, cpu) = laps.laps[0];
         assert_eq!(name, "spin");
-        assert!(cpu.unwrap() >= 0.1, "cpu {cpu:?} over {wall} s");
+        // Clock ticks are 10 ms: allow one.
+        assert!(cpu.unwrap() >= 0.19, "cpu {cpu:?} over {wall} s");
     }
 
     #[test]
