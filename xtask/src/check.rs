@@ -127,8 +127,6 @@ pub struct Checker {
     chain: std::sync::Mutex<k::Chain<f64>>,
     /// For each of k's movable joints, our joint index.
     order: Vec<usize>,
-    /// For each grasp fingertip, the name of its link.
-    tip_links: Vec<String>,
     /// Link-frame points on the hand's collision meshes, with their link.
     surface: Vec<(usize, Vector3)>,
 }
@@ -147,17 +145,10 @@ impl Checker {
                     .with_context(|| format!("joint {} of k's chain not in ours", j.name))
             })
             .collect::<Result<Vec<_>>>()?;
-        let tip_links = th
-            .hand()
-            .grasp()
-            .iter()
-            .map(|&t| kin.links()[th.hand().tips()[t].link].clone())
-            .collect();
         let surface = HandMeshes::load(th.hand(), 24)?.surface_points(0.0015);
         Ok(Self {
             chain: std::sync::Mutex::new(chain),
             order,
-            tip_links,
             surface,
         })
     }
@@ -260,8 +251,8 @@ impl Checker {
                 break;
             }
             let tip = &th.hand().tips()[t];
-            let w =
-                frames[tip.link].ok_or_else(|| format!("k has no link {}", self.tip_links[k]))?;
+            let w = frames[tip.link]
+                .ok_or_else(|| format!("k has no link {}", kin.links()[tip.link]))?;
             // The pad: the fixed point, or on a round fingertip the point of its sphere facing
             // the contact (clamped to the cap), placed by k's transform.
             let to_world = |p: &nalgebra::Point3<f64>| {

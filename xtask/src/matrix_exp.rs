@@ -506,7 +506,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     // cells[h][o]. All cells are one parallel batch: a cell depends on its own seeds only (the
     // objects' shared preparations depend on the mesh alone, the memos answer as computed), and
     // one batch keeps both cores busy where a row at a time left one idle behind each row's
-    // slowest cell (10–36 % of a row's span on 9 of the 15 rows, measured).
+    // slowest cell (7–36 % of the two cores' time over a row's span on 9 of the 15 rows,
+    // measured with per-cell timestamps on the full matrix).
     let checkers: Vec<Checker> = hands
         .iter()
         .map(|h| Checker::new(&h.th, &h.urdf))

@@ -454,8 +454,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 .map(|(_, r)| r)
         };
         let mut row = vec![o.label.clone()];
-        // Without adaptation: Θ's verdict at the first decision (no load added yet) and the
-        // load at which it first said unstable, against the load the grasp dropped at.
+        // Without adaptation: Θ's verdict at the first recorded decision (the filling has just
+        // begun: at most `added_at_first`) and the load at which it first said unstable, against
+        // the load the grasp dropped at.
         let (mut first_unstable, mut failed_at, mut at_start) = (Vec::new(), Vec::new(), 0);
         for r in of(Method::None) {
             let decided: Vec<_> = r.series.iter().filter(|x| x.t >= settle).collect();
