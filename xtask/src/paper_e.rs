@@ -310,6 +310,17 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             Gaiter::new(&o.input.graph, &th, order, settings)
         })
         .collect::<Result<_, _>>()?;
+    // And bounded: best-first through the hierarchy's tree (E-fig17, E-fig21).
+    let best_first: Vec<Gaiter<'_, TableHand>> = objs
+        .iter()
+        .map(|o| {
+            let settings = GaitSettings {
+                scope: hfts::gaiting::GaitScope::BestFirst,
+                ..GaitSettings::default()
+            };
+            Gaiter::new(&o.input.graph, &th, order, settings)
+        })
+        .collect::<Result<_, _>>()?;
     let setup_of = |i: usize| Setup {
         body: &objs[i].body,
         grasp: objs[i].grasps[0],
@@ -346,8 +357,41 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         })
         .collect::<Result<_, _>>()?;
     pb.finish_and_clear();
+    // Ours beside them: the improved method with the best-first gaiting search (the same
+    // trials and seeds as the improved method's).
+    let pb = bar(
+        objs.len() * cfg.reps,
+        "E-fig15: filling, best-first gaiting",
+    );
+    let fills_bf: Vec<TrialResult> = jobs
+        .par_iter()
+        .filter(|(_, m, _)| *m == Method::Hfts)
+        .map(|&(o, m, r)| {
+            let res = run_trial(
+                &Setup {
+                    gaiter: Some(&best_first[o]),
+                    ..setup_of(o)
+                },
+                &Scenario::fill(),
+                m,
+                &TrialParams {
+                    seed: cfg.seed + 31 * r as u64 + 7 * o as u64,
+                    ..Default::default()
+                },
+            );
+            pb.inc(1);
+            res
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
+    let hfts_jobs: Vec<(usize, Method, usize)> = jobs
+        .iter()
+        .filter(|(_, m, _)| *m == Method::Hfts)
+        .copied()
+        .collect();
     let mut rows = Vec::new();
     let mut sums = [0.0; 3];
+    let mut sum_bf = 0.0;
     for (oi, o) in objs.iter().enumerate() {
         let cap = jobs
             .iter()
@@ -367,6 +411,16 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             rep.set(&format!("e_fig15/{}/{:?}_g", o.label, m), mu);
             row.push(format!("{} ± {}", f(mu, 1), f(sd, 1)));
         }
+        let w: Vec<f64> = hfts_jobs
+            .iter()
+            .zip(&fills_bf)
+            .filter(|((oo, _, _), _)| *oo == oi)
+            .map(|(_, r)| (r.object_mass + r.added_mass) * 1e3)
+            .collect();
+        let (mu, sd) = mean_std(&w);
+        sum_bf += mu;
+        rep.set(&format!("e_fig15/{}/HftsBestFirst_g", o.label), mu);
+        row.push(format!("{} ± {}", f(mu, 1), f(sd, 1)));
         row.push(match o.paper {
             Some((a, b, c)) => format!("{a} / {b} / {c}"),
             None => "–".into(),
@@ -379,6 +433,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             sums[mi] / objs.len() as f64,
         );
     }
+    rep.set(
+        "e_fig15/mean/HftsBestFirst_g",
+        sum_bf / objs.len().max(1) as f64,
+    );
     rep.set("e_fig15/improved_over_without", sums[2] / sums[0].max(1e-9));
     rep.set("e_fig15/baseline_over_without", sums[1] / sums[0].max(1e-9));
     rep.h2("E-fig15 — the heaviest weight held while filling (g, mean ± std)");
@@ -390,6 +448,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             "without",
             "with [32]",
             "improved (HFTS)",
+            "improved, best-first gaiting (ours)",
             "paper: without / [32] / improved",
         ],
         &rows,
@@ -436,6 +495,54 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          trials did. The simulated fingertips, force limit and friction are not the Allegro's and BioTac's: the \
          numbers compare the methods on one simulated hand, not our hand with the paper's.",
         gaits_fill
+    ));
+    // The improved method with the best-first search: what its gaits did.
+    let moves = |rs: &mut dyn Iterator<Item = &TrialResult>| -> (usize, Vec<f64>) {
+        let (mut n, mut d) = (0, Vec::new());
+        for r in rs {
+            n += r.gaits.len();
+            d.extend(
+                r.gaits
+                    .iter()
+                    .filter(|g| !g.retarget)
+                    .map(|g| g.distance * 1e3),
+            );
+        }
+        (n, d)
+    };
+    let (n_paper, d_paper) = moves(
+        &mut jobs
+            .iter()
+            .zip(&fills)
+            .filter(|((_, m, _), _)| *m == Method::Hfts)
+            .map(|(_, r)| r),
+    );
+    let (n_bf, d_bf) = moves(&mut fills_bf.iter());
+    let n_obj = objs.len().max(1) as f64;
+    let (w_paper, w_bf) = (sums[2] / n_obj, sum_bf / n_obj);
+    rep.set("e_fig15/best_first_gaits", n_bf as f64);
+    rep.set(
+        "e_fig15/best_first_move_mm_median",
+        median(&d_bf).unwrap_or(0.0),
+    );
+    rep.set(
+        "e_fig15/hfts_move_mm_median",
+        median(&d_paper).unwrap_or(0.0),
+    );
+    rep.p(&format!(
+        "*Improved, best-first gaiting*: the same trials (seeds, stiffness adaptation, Θ) with Alg. 8's exact \
+         best unit within the residual bound over the whole object (E-fig17's best-first column) instead of the \
+         paper's neighbourhood: {n_bf} gaits (paper scope: {n_paper}), a median new gait starting {} mm from its \
+         target (paper scope: {} mm), {} g held on average over the objects (paper scope: {} g). {}",
+        f(median(&d_bf).unwrap_or(0.0), 1),
+        f(median(&d_paper).unwrap_or(0.0), 1),
+        f(w_bf, 1),
+        f(w_paper, 1),
+        if w_bf < w_paper {
+            "A nearer rest length reached by a longer move does not hold more weight here."
+        } else {
+            "The better rest lengths the whole object offers hold more weight here."
+        }
     ));
 
     // Why the order is what it is: Θ's verdicts along the fixed-stiffness fills, and what the
@@ -821,15 +928,17 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     // and ours through the whole hierarchy.
     let mut rows17 = Vec::new();
     let (mut all_ours, mut all_wide, mut all_base) = (Vec::new(), Vec::new(), Vec::new());
+    let mut all_best = Vec::new();
     let mut all_base_wide = Vec::new();
     // [32]'s residuals per object and target (mm), for the ε_R sweep.
     let mut per_object_base: Vec<Vec<f64>> = Vec::new();
-    // Per scope (paper, hierarchy): search times and explored shares of moving searches.
-    let mut search_ms: [Vec<f64>; 2] = Default::default();
-    let mut search_explored: [Vec<f64>; 2] = Default::default();
+    // Per scope (paper, hierarchy, best-first): search times and explored shares of moving
+    // searches.
+    let mut search_ms: [Vec<f64>; 3] = Default::default();
+    let mut search_explored: [Vec<f64>; 3] = Default::default();
     let pb = bar(cfg.fig17_targets * objs.len(), "E-fig17: gaiting residuals");
     type Search = (f64, f64, Option<f64>);
-    type Fig17 = ((Search, Option<Search>), f64);
+    type Fig17 = ((Search, Option<Search>, Search), f64);
     for (oi, o) in objs.iter().enumerate() {
         let g = o.grasps[0];
         let l = grasp_rest_lengths(&g.contacts);
@@ -851,16 +960,18 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 } else {
                     None
                 };
+                let bounded = search(&best_first[oi])?;
                 let (finger, q) = baseline_target(&g.contacts, &target);
                 let mut p = g.contacts;
                 p[finger] = o.body.closest_surface_point(&q);
                 pb.inc(1);
-                Ok(((paper, wide), resid(&p)))
+                Ok(((paper, wide, bounded), resid(&p)))
             })
             .collect::<Result<_>>()?;
         for (s, searches) in [
             res.iter().map(|r| r.0.0).collect::<Vec<_>>(),
             res.iter().filter_map(|r| r.0.1).collect(),
+            res.iter().map(|r| r.0.2).collect(),
         ]
         .into_iter()
         .enumerate()
@@ -873,12 +984,14 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             .iter()
             .filter_map(|r| r.0.1.map(|x| x.0 * 1e3))
             .collect();
+        let bf: Vec<f64> = res.iter().map(|r| r.0.2.0 * 1e3).collect();
         let b: Vec<f64> = res.iter().map(|r| r.1 * 1e3).collect();
         per_object_base.push(b.clone());
         // [32] over the targets the hierarchy search also had, for its ratio.
         let bw: Vec<f64> = b.iter().take(w.len()).copied().collect();
         all_ours.extend(a.iter().copied());
         all_wide.extend(w.iter().copied());
+        all_best.extend(bf.iter().copied());
         all_base.extend(b.iter().copied());
         all_base_wide.extend(bw.iter().copied());
         let cell = |v: &[f64]| {
@@ -894,6 +1007,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             o.label.clone(),
             cell(&a),
             cell(&w),
+            cell(&bf),
             cell(&b),
             cell(&bw),
         ]);
@@ -905,6 +1019,7 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
             "object",
             "Alg. 8 in Λ_Φ (paper) mean ± std (median)",
             "Alg. 8 through G_Φ (ours)",
+            "Alg. 8 best-first through G_Φ's tree (ours, exact)",
             "[32]",
             "[32] on the targets searched through G_Φ",
         ],
@@ -915,7 +1030,10 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
          searched through G_Φ, which explores most of it). *In Λ_Φ*: the paper's search, \
          whose Prune rule rejects the parent tuple (it changes every fingertip), so the moving fingertip walks the \
          same-level edges around its unit (siblings and cousins, E Eq. 3); *through G_Φ*: ours, the moving fingertip's \
-         component also goes up and down the hierarchy and can reach the whole object within the residual bound. [32] \
+         component also goes up and down the hierarchy and can reach the whole object within the residual bound; \
+         *best-first*: ours, the exact best unit within the residual bound over the whole object, found by a \
+         branch-and-bound down the hierarchy's tree (a subtree's units lie within its radius of its position, \
+         which bounds ‖L − L*‖ over them), asking the residual of the units whose bound beats the best found. [32] \
          sends the fingertip to the point at the target length along its current direction and lands on the surface's \
          closest point. Paper E-fig17: Alg. 8's residual lower, most of all on non-planar objects.",
         cfg.fig17_targets,
@@ -927,6 +1045,9 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     let (mbw, _) = mean_std(&all_base_wide);
     rep.set("e_fig17/ours_mm", mo);
     rep.set("e_fig17/hierarchy_mm", mw);
+    let (mf, _) = mean_std(&all_best);
+    rep.set("e_fig17/best_first_mm", mf);
+    rep.set("e_fig17/best_first_over_baseline", mf / mb.max(1e-9));
     rep.set("e_fig17/baseline_mm", mb);
     rep.set("e_fig17/ours_over_baseline", mo / mb.max(1e-9));
     rep.set("e_fig17/hierarchy_over_baseline", mw / mbw.max(1e-9));
@@ -942,12 +1063,22 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
     rep.p(&format!(
         "E-fig21 outside the loop, over these gaiting searches (F1 and F2 in parallel; a search's time is the \
          longer of the two, each timed on its own thread): in Λ_Φ (paper, {} searches) {}; through G_Φ (ours, {} \
-         searches) {} (paper E-fig21: 20–40 ms, < 5 %).",
+         searches) {}; best-first (ours, exact, {} searches) {} (paper E-fig21: 20–40 ms, < 5 %).",
         search_ms[0].len(),
         summary(0),
         search_ms[1].len(),
         summary(1),
+        search_ms[2].len(),
+        summary(2),
     ));
+    rep.set(
+        "e_fig21/best_first_search_ms_mean",
+        mean_std(&search_ms[2]).0,
+    );
+    rep.set(
+        "e_fig21/best_first_search_ms_median",
+        median(&search_ms[2]).unwrap_or(0.0),
+    );
     rep.set("e_fig21/search_ms_mean", mean_std(&search_ms[0]).0);
     rep.set(
         "e_fig21/search_ms_median",
@@ -1006,6 +1137,7 @@ fn fig17_sweep(
     let scopes = [
         hfts::gaiting::GaitScope::Paper,
         hfts::gaiting::GaitScope::Hierarchy,
+        hfts::gaiting::GaitScope::BestFirst,
     ];
     let base_mm: Vec<f64> = base
         .iter()
@@ -1017,9 +1149,9 @@ fn fig17_sweep(
         "E-fig17: ε_R sweep",
     );
     // Per ε_R and scope: (mean residual mm, median explored % when a fingertip moved, mean ms).
-    let mut cells: Vec<[(f64, Option<f64>, f64); 2]> = Vec::new();
+    let mut cells: Vec<[(f64, Option<f64>, f64); 3]> = Vec::new();
     for &eps in &cfg.fig17_epsilons {
-        let mut cell = [(0.0, None, 0.0); 2];
+        let mut cell = [(0.0, None, 0.0); 3];
         for (si, &scope) in scopes.iter().enumerate() {
             let (mut resid, mut explored, mut ms) = (Vec::new(), Vec::new(), Vec::new());
             for (oi, o) in objs.iter().enumerate() {
@@ -1048,7 +1180,7 @@ fn fig17_sweep(
                 ms.extend(res.iter().map(|r| r.2 * 1e3));
             }
             cell[si] = (mean_std(&resid).0, median(&explored), mean_std(&ms).0);
-            let key = if si == 0 { "paper" } else { "hierarchy" };
+            let key = ["paper", "hierarchy", "best_first"][si];
             rep.set(
                 &format!("e_fig17_eps/{}mm/{key}_mm", f(eps * 1e3, 1)),
                 cell[si].0,
@@ -1075,6 +1207,7 @@ fn fig17_sweep(
                 format!("{} mm", f(eps * 1e3, 1)),
                 show(&c[0]),
                 show(&c[1]),
+                show(&c[2]),
                 format!("{} mm", f(mb, 2)),
             ]
         })
@@ -1084,6 +1217,7 @@ fn fig17_sweep(
             "ε_R",
             "Alg. 8 in Λ_Φ (paper): mean ‖L − L*‖ (median explored, mean time)",
             "Alg. 8 through G_Φ (ours)",
+            "Alg. 8 best-first through G_Φ's tree (ours, exact)",
             "[32]",
         ],
         &rows,
@@ -1108,7 +1242,7 @@ fn fig17_sweep(
     let hi = cfg.fig17_epsilons.iter().copied().fold(0.0, f64::max) * 1e3;
     let ymax = cells
         .iter()
-        .flat_map(|c| [c[0].0, c[1].0])
+        .flat_map(|c| [c[0].0, c[1].0, c[2].0])
         .fold(mb, f64::max)
         * 1.5; // room for the legend above the lines
     plot::line_chart(
@@ -1123,6 +1257,7 @@ fn fig17_sweep(
         &[
             series(0, "Alg. 8 in Λ_Φ (paper)", plot::PALETTE[0]),
             series(1, "Alg. 8 through G_Φ (ours)", plot::PALETTE[1]),
+            series(2, "Alg. 8 best-first (ours, exact)", plot::PALETTE[2]),
             plot::Series {
                 name: "[32]".into(),
                 points: vec![(lo, mb), (hi, mb)],
@@ -1143,14 +1278,16 @@ fn fig17_sweep(
     };
     let (plo, phi) = spread(0);
     let (hlo, hhi) = spread(1);
+    let (blo, bhi) = spread(2);
     let paper_flat = phi - plo <= 0.02 * phi.max(1e-9);
     rep.set("e_fig17_eps/paper_spread_mm", phi - plo);
     rep.set("e_fig17_eps/hierarchy_spread_mm", hhi - hlo);
+    rep.set("e_fig17_eps/best_first_spread_mm", bhi - blo);
     rep.p(&format!(
         "The first {n} targets of each object above, searched again with each bound (Alg. 8 prunes a node whose \
          reachability residual exceeds R_o + ε_R; paper E gives no value, ours is 5 mm). In Λ_Φ the mean residual \
          spans {}–{} mm over these bounds{}; through G_Φ it spans {}–{} mm, the wider bounds letting the search \
-         through more of the hierarchy.",
+         through more of the hierarchy; best-first {}–{} mm, every unit within the bound being a candidate.",
         f(plo, 2),
         f(phi, 2),
         if paper_flat {
@@ -1161,6 +1298,8 @@ fn fig17_sweep(
         },
         f(hlo, 2),
         f(hhi, 2),
+        f(blo, 2),
+        f(bhi, 2),
     ));
     Ok(())
 }

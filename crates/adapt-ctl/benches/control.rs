@@ -133,6 +133,26 @@ fn bench(c: &mut Criterion) {
     g.bench_function("replan F1 and F2 (hfts Alg. 8 through G_Φ, ours)", |b| {
         b.iter(|| wide.plan(black_box(&grasp.contacts), &target).unwrap())
     });
+    let best_first = Gaiter::new(
+        &input.graph,
+        &th,
+        order,
+        GaitSettings {
+            scope: hfts::gaiting::GaitScope::BestFirst,
+            ..GaitSettings::default()
+        },
+    )
+    .unwrap();
+    g.bench_function(
+        "replan F1 and F2 (hfts Alg. 8 best-first through G_Φ's tree, ours)",
+        |b| {
+            b.iter(|| {
+                best_first
+                    .plan(black_box(&grasp.contacts), &target)
+                    .unwrap()
+            })
+        },
+    );
     g.finish();
 }
 

@@ -377,6 +377,8 @@ pub struct GaitEvent {
     pub rest_residual: f64,
     /// Whether it continued the finger already moving (re-targeting).
     pub retarget: bool,
+    /// How far the fingertip's centre was from its new target when the plan was made, m.
+    pub distance: f64,
 }
 
 /// A finished trial.
@@ -647,6 +649,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                                         explored_fraction: pl.explored_fraction,
                                         rest_residual: pl.rest_residual,
                                         retarget: false,
+                                        distance: 0.0,
                                     },
                                 )
                             })
@@ -668,6 +671,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                                     explored_fraction: 0.0,
                                     rest_residual: 0.0,
                                     retarget: false,
+                                    distance: 0.0,
                                 },
                             ))
                         }
@@ -680,6 +684,7 @@ pub fn run_trial_with_progress<H: HandModel + Sync>(
                         Some((finger, centre, mut ev)) => {
                             let world = pose.transform_point(&Point3::from(centre)).coords;
                             let d = (world - p[finger]).norm();
+                            ev.distance = d;
                             match &mut active {
                                 Some(gg) if gg.finger == finger => {
                                     gg.target = centre;

@@ -85,20 +85,28 @@ fn bench(c: &mut Criterion) {
         use_penalty: true,
         scope: GaitScope::Paper,
     };
-    for eps in [0.002, 0.005, 0.01] {
+    for (eps, scope) in [
+        (0.002, GaitScope::Paper),
+        (0.005, GaitScope::Paper),
+        (0.01, GaitScope::Paper),
+        (0.005, GaitScope::Hierarchy),
+        (0.005, GaitScope::BestFirst),
+    ] {
         let probe = gait(
             &graph,
             &hand,
             &cur,
             &GaitParams {
                 epsilon_r: eps,
+                scope,
                 ..params.clone()
             },
         )
         .unwrap();
         eprintln!(
-            "gaiting (ε_R = {eps}, R_o = {:.4}): {} of {} nodes explored ({:.1} %)",
+            "gaiting {scope:?} (ε_R = {eps}, R_o = {:.4}, objective {:.5}): {} of {} nodes explored ({:.1} %)",
             o.residual,
+            probe.objective,
             probe.explored,
             graph.node_count(),
             100.0 * probe.explored_fraction
@@ -116,6 +124,14 @@ fn bench(c: &mut Criterion) {
     };
     g.bench_function(format!("alg8_hierarchy_{}_units", space.len()), |b| {
         b.iter(|| gait(&graph, &hand, black_box(&cur), &wide).unwrap())
+    });
+    // Ours, exact: the best unit within the bound over the whole object, best-first.
+    let best_first = GaitParams {
+        scope: GaitScope::BestFirst,
+        ..params.clone()
+    };
+    g.bench_function(format!("alg8_best_first_{}_units", space.len()), |b| {
+        b.iter(|| gait(&graph, &hand, black_box(&cur), &best_first).unwrap())
     });
     g.finish();
 }

@@ -3,22 +3,24 @@
 //! branch whose reachability residual exceeds `R_o + ε_R`, and keeps the tuple minimising
 //! `θ*/w` with `θ* = ‖L − L*‖ + βR` (E Eq. 19).
 //!
-//! Two scopes ([`GaitScope`]). The paper's ([`GaitScope::Paper`], the default) searches `Λ_Φ`
+//! Three scopes ([`GaitScope`]). The paper's ([`GaitScope::Paper`], the default) searches `Λ_Φ`
 //! itself: a node of `Λ_Φ` is a tuple of same-level nodes, so the parent of the current
 //! (level-0) tuple changes every fingertip and the Prune rule rejects it; what stays is
 //! `f_o`'s moves along same-level edges (E Eq. 3: units within `h` hops along parent–child
 //! edges — siblings and cousins), a neighbourhood of the current contact. Ours
 //! ([`GaitScope::Hierarchy`]) lets `f_o`'s component alone also go up and down `G_Φ` (tuples of
 //! mixed levels, not nodes of `Λ_Φ`), which reaches the whole object within the residual bound
-//! at the price of exploring most of `G_Φ`. Either way the other components stay at their
-//! current nodes, so tuples the Prune rule rejects are never generated, and the new location
-//! is a single fingertip unit (a level-0 node): a coarser node's mean position need not lie on
-//! the surface.
+//! at the price of exploring most of `G_Φ`; [`GaitScope::BestFirst`] finds the best unit
+//! within the bound over the whole object exactly, a branch-and-bound down `G_Φ`'s tree that
+//! asks the residual of the few units whose objective bound beats the best found. Every way
+//! the other components stay at their current nodes, so tuples the Prune rule rejects are
+//! never generated, and the new location is a single fingertip unit (a level-0 node): a
+//! coarser node's mean position need not lie on the surface.
 
 use crate::hand::{HandModel, Target};
 use crate::{FingertipHierarchy, HftsError, Vector3};
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
+use std::collections::{BinaryHeap, VecDeque};
 
 /// Which tuples Alg. 8's breadth-first search walks through (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -28,6 +30,18 @@ pub enum GaitScope {
     Paper,
     /// `f_o`'s component also along parent–child edges of `G_Φ` (mixed-level tuples).
     Hierarchy,
+    /// Ours, exact over the whole object: the unit minimising the objective among every unit
+    /// `f_o` can move to within the residual bound (the others staying), found best-first
+    /// down `G_Φ`'s tree. A subtree is entered in the order of a lower bound of the objective
+    /// over its units and skipped once that bound reaches the best found: `‖L − L*‖` moves by
+    /// at most `√((m − 1)/m)` times the distance `f_o` moves (the centroid moves by `1/m` of
+    /// it), so over units within `r` of a node's position it is at least its value there minus
+    /// `√((m − 1)/m) · r`; the residual term is ≥ 0, and with penalties the bound is divided by
+    /// the largest penalty the tuple can have. Only units' residuals are asked (a coarse node's
+    /// representative is no contact), so unlike [`GaitScope::Hierarchy`] no unit is out of
+    /// reach because the route to it passes an unreachable coarse node, and the explored
+    /// nodes are the units whose bound was below the best found.
+    BestFirst,
 }
 
 /// Parameters of one gaiting search.
@@ -69,6 +83,30 @@ pub struct GaitResult {
     pub explored: usize,
     /// Explored nodes over all nodes of `G_Φ`.
     pub explored_fraction: f64,
+}
+
+/// A subtree to enter in [`GaitScope::BestFirst`]'s search, by its bound.
+#[derive(PartialEq)]
+struct Open {
+    bound: f64,
+    id: u32,
+}
+
+impl Eq for Open {}
+
+impl PartialOrd for Open {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+impl Ord for Open {
+    /// A min-heap on the bound, ties by node id.
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        o.bound
+            .total_cmp(&self.bound)
+            .then_with(|| o.id.cmp(&self.id))
+    }
 }
 
 /// E Eq. 20: a candidate changes a fingertip other than `fo`.
@@ -136,15 +174,17 @@ pub fn gait<H: HandModel>(
     let fo = params.finger;
     let mut targets: Vec<Target> = current.iter().map(|&id| graph.node(id).target()).collect();
     let mut pts: Vec<Vector3> = targets.iter().map(|t| t.position).collect();
-    let objective = |pts: &[Vector3], r: f64, w: f64| -> f64 {
+    // ‖L − L*‖ of fingertips at `pts`.
+    let deviation = |pts: &[Vector3]| -> f64 {
         let c = pts.iter().sum::<Vector3>() / pts.len() as f64;
-        let d = pts
-            .iter()
+        pts.iter()
             .zip(&params.target_rest)
             .map(|(p, b)| ((p - c).norm() - b).powi(2))
             .sum::<f64>()
-            .sqrt();
-        let theta = d + params.beta * r;
+            .sqrt()
+    };
+    let objective = |pts: &[Vector3], r: f64, w: f64| -> f64 {
+        let theta = deviation(pts) + params.beta * r;
         if params.use_penalty { theta / w } else { theta }
     };
     let fixed_w = current
@@ -176,14 +216,18 @@ pub fn gait<H: HandModel>(
             }
         }
     };
-    push_neighbours(current[fo], &mut queue, &mut seen);
+    if params.scope != GaitScope::BestFirst {
+        push_neighbours(current[fo], &mut queue, &mut seen);
+    }
     let mut oracle = hand.moving_oracle(&targets, fo, r0 + params.epsilon_r)?;
     let mut explored = 0;
     let mut cand = current.to_vec();
+    // Two fingertips on one unit is no grasp.
+    let taken =
+        |id: u32| (0..m).any(|i| i != fo && graph.node(current[i]).units == graph.node(id).units);
     while let Some(id) = queue.pop_front() {
         cand[fo] = id;
-        // Two fingertips on one unit is no grasp.
-        if (0..m).any(|i| i != fo && graph.node(current[i]).units == graph.node(id).units) {
+        if taken(id) {
             continue;
         }
         debug_assert!(!prune(current, &cand, fo));
@@ -205,6 +249,73 @@ pub fn gait<H: HandModel>(
             continue;
         }
         push_neighbours(id, &mut queue, &mut seen);
+    }
+    if params.scope == GaitScope::BestFirst {
+        // A lower bound of the objective over the units of `id`'s subtree (see the scope's
+        // docs); −∞ where it cannot bound (a penalty ≤ 0 or NaN).
+        let k = ((m as f64 - 1.0) / m as f64).sqrt();
+        let lower = |id: u32, pts: &mut [Vector3]| -> f64 {
+            let b = graph.subtree_bounds(id);
+            pts[fo] = graph.node(id).position;
+            let d = deviation(pts);
+            // A relative margin for the rounding of the sums above.
+            let lb = ((d - k * b.radius) * (1.0 - 1e-9) - 1e-12).max(0.0);
+            if !params.use_penalty {
+                return lb;
+            }
+            let w = fixed_w.min(b.max_penalty);
+            if b.min_penalty > 0.0 && w > 0.0 {
+                lb / w
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        let mut heap = BinaryHeap::new();
+        let root = graph.root();
+        heap.push(Open {
+            bound: lower(root, &mut pts),
+            id: root,
+        });
+        while let Some(Open { bound, id }) = heap.pop() {
+            if bound >= best_obj {
+                break;
+            }
+            let node = graph.node(id);
+            if node.level > 0 {
+                for &c in &node.children {
+                    let bound = lower(c, &mut pts);
+                    if bound < best_obj {
+                        heap.push(Open { bound, id: c });
+                    }
+                }
+                continue;
+            }
+            if seen[id as usize] || taken(id) {
+                continue;
+            }
+            targets[fo] = node.target();
+            pts[fo] = node.position;
+            explored += 1;
+            // The residual can only matter below (best · w − ‖L − L*‖)/β: the lookup stops
+            // early beyond it (with a relative margin for rounding).
+            let w = if params.use_penalty {
+                fixed_w.min(node.penalty)
+            } else {
+                1.0
+            };
+            let limit = if params.beta > 0.0 && w > 0.0 && best_obj.is_finite() {
+                let l = (best_obj * w - deviation(&pts)) / params.beta;
+                l + 1e-9 * (1.0 + l.abs())
+            } else {
+                f64::INFINITY
+            };
+            if let Some(r) = oracle.residual_below(&targets, limit)? {
+                let o = objective(&pts, r, fixed_w.min(node.penalty));
+                if o < best_obj {
+                    (best_node, best_obj, best_r) = (id, o, r);
+                }
+            }
+        }
     }
     let mut tuple = current.to_vec();
     tuple[fo] = best_node;

@@ -137,6 +137,22 @@ pub struct FingertipHierarchy {
     leaf_of_unit: Vec<u32>,
     params: HierarchyParams,
     eta_abs: f64,
+    /// Per node, over the unit-level nodes of its units: the largest distance from the
+    /// node's position, and the least and largest penalty ([`FingertipHierarchy::subtree_bounds`]).
+    subtree: Vec<SubtreeBounds>,
+}
+
+/// What a node's subtree spans ([`FingertipHierarchy::subtree_bounds`]): the unit-level nodes
+/// of its units lie within `radius` of its position, their penalties in
+/// `[min_penalty, max_penalty]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SubtreeBounds {
+    /// Largest distance from the node's position to one of its unit-level nodes.
+    pub radius: f64,
+    /// Least penalty of its unit-level nodes.
+    pub min_penalty: f64,
+    /// Largest penalty of its unit-level nodes.
+    pub max_penalty: f64,
 }
 
 impl FingertipHierarchy {
@@ -247,9 +263,37 @@ impl FingertipHierarchy {
             leaf_of_unit,
             params: *params,
             eta_abs,
+            subtree: Vec::new(),
         };
         h.neighbours = h.hop_neighbours(params.hops);
+        h.subtree = h
+            .nodes
+            .iter()
+            .map(|node| {
+                let mut b = SubtreeBounds {
+                    radius: 0.0,
+                    min_penalty: f64::INFINITY,
+                    max_penalty: f64::NEG_INFINITY,
+                };
+                for &u in &node.units {
+                    let Some(leaf) = h.nodes.get(h.leaf_of_unit[u as usize] as usize) else {
+                        continue;
+                    };
+                    b.radius = b.radius.max((leaf.position - node.position).norm());
+                    b.min_penalty = b.min_penalty.min(leaf.penalty);
+                    b.max_penalty = b.max_penalty.max(leaf.penalty);
+                }
+                b
+            })
+            .collect();
         h
+    }
+
+    /// The extent of node `id`'s subtree: how far its unit-level nodes lie from its position
+    /// and the range of their penalties — what a best-first search bounds a subtree by
+    /// ([`crate::gaiting::GaitScope::BestFirst`]).
+    pub fn subtree_bounds(&self, id: u32) -> SubtreeBounds {
+        self.subtree[id as usize]
     }
 
     /// Same-level nodes within `hops` hops along parent–child edges (BFS on the tree).

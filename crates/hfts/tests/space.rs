@@ -671,6 +671,115 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
     assert!(gait(&g, &hand, &[g.root(), cur[1], cur[2]], &p).is_err());
 }
 
+/// The best-first scope finds exactly the best unit within the residual bound: the same
+/// objective as trying every unit, for each fingertip, with and without penalties, while asking
+/// the residual of few of them.
+#[test]
+fn best_first_gaiting_is_the_exhaustive_minimum() {
+    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
+    let c = cloud(&m, 30_000);
+    let s =
+        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
+    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
+    let hand = hand();
+    let mut pl = Planner::new(&s, &g, &hand, &(), PlannerParams::default()).unwrap();
+    let o = pl.plan(&mut rng(7)).unwrap();
+    let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
+    let l = rest_lengths(&o.contacts);
+    let leaves = g.level(0);
+    let mut asked = (0, 0);
+    for (case, (finger, scale, use_penalty)) in [
+        (0, 0.8, true),
+        (1, 1.15, true),
+        (2, 0.9, false),
+        (0, 1.2, false),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let mut target = l.clone();
+        target[finger] *= scale;
+        target[(finger + 1) % 3] *= 1.0 + 0.05 * case as f64;
+        let p = GaitParams {
+            finger,
+            target_rest: target.clone(),
+            epsilon_r: 0.02,
+            beta: 0.5,
+            use_penalty,
+            scope: GaitScope::BestFirst,
+        };
+        let r = gait(&g, &hand, &cur, &p).unwrap();
+        assert!(
+            !prune(&cur, &r.tuple, finger),
+            "only fingertip {finger} moves"
+        );
+        assert_eq!(g.node(r.tuple[finger]).level, 0);
+        // Every unit, by brute force: its residual within R_o + ε_R, its objective.
+        let targets = |id: u32| -> Vec<hfts::hand::Target> {
+            let mut t: Vec<_> = cur.iter().map(|&x| g.node(x).target()).collect();
+            t[finger] = g.node(id).target();
+            t
+        };
+        let r0 = hand.reachability(&targets(cur[finger])).unwrap().residual;
+        let fixed_w = (0..3)
+            .filter(|&i| i != finger)
+            .map(|i| g.node(cur[i]).penalty)
+            .fold(f64::INFINITY, f64::min);
+        let objective = |id: u32, res: f64| {
+            let mut pts: Vec<_> = cur.iter().map(|&x| g.node(x).position).collect();
+            pts[finger] = g.node(id).position;
+            let rest = rest_lengths(&pts);
+            let d = rest
+                .iter()
+                .zip(&target)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let theta = d + 0.5 * res;
+            if use_penalty {
+                theta / fixed_w.min(g.node(id).penalty)
+            } else {
+                theta
+            }
+        };
+        let mut best = objective(cur[finger], r0);
+        for &id in leaves {
+            let others = (0..3).filter(|&i| i != finger);
+            if id == cur[finger]
+                || others
+                    .clone()
+                    .any(|i| g.node(cur[i]).units == g.node(id).units)
+            {
+                continue;
+            }
+            if let Some(x) = hand
+                .reachability_within(&targets(id), r0 + p.epsilon_r)
+                .unwrap()
+            {
+                best = best.min(objective(id, x.residual));
+            }
+        }
+        assert!(
+            (r.objective - best).abs() <= 1e-12 * (1.0 + best.abs()),
+            "case {case}: best-first {} against the exhaustive {best}",
+            r.objective
+        );
+        // At least as good as the other scopes.
+        for scope in [GaitScope::Paper, GaitScope::Hierarchy] {
+            let other = gait(&g, &hand, &cur, &GaitParams { scope, ..p.clone() }).unwrap();
+            assert!(other.objective >= r.objective - 1e-12, "{scope:?}");
+        }
+        asked.0 += r.explored;
+        asked.1 += leaves.len();
+    }
+    assert!(
+        asked.0 * 2 < asked.1,
+        "the bound should spare most lookups: {} of {}",
+        asked.0,
+        asked.1
+    );
+}
+
 /// The real scans of `../shared` (YCB, the bunny): each one gives a fingertip space and a
 /// hierarchy. Skips when the folder is absent.
 #[test]
@@ -832,6 +941,37 @@ fn reach_table_fast_paths_are_exact() {
         answered > 1000 && dismissed > 1000,
         "{answered} {dismissed}"
     );
+    // `query_subset_below` likewise on a one-contact subset, with and without the tie rule.
+    let (mut answered, mut dismissed) = (0, 0);
+    let free = code_dims_of(3, 1);
+    for t in [&exact, &tied] {
+        for _ in 0..200 {
+            let q: [f64; 6] = std::array::from_fn(|_| r.random::<f64>());
+            let sub = t.subset(&q, &free, 0.25);
+            let mut q2 = q;
+            for &k in &free {
+                q2[k] = r.random::<f64>();
+            }
+            let d = brute(&q2);
+            let full = t.query_subset(&sub, &q2);
+            for bound in [-1.0, 0.0, 0.05, d, 0.1, 0.2, 0.3, f64::INFINITY, f64::NAN] {
+                match t.query_subset_below(&sub, &q2, bound) {
+                    Some(a) => {
+                        assert_eq!(Some(a), full, "bound {bound}");
+                        answered += 1;
+                    }
+                    None => {
+                        assert!(
+                            full.is_none() || d > bound,
+                            "dismissed at {bound}, nearest {d}"
+                        );
+                        dismissed += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(answered > 300 && dismissed > 300, "{answered} {dismissed}");
     // The lookup memo: a table asked the same codes again and again, at bounds in any order,
     // answers each query as a table asked it alone (a clone starts with an empty memo) — on the
     // capped table too, whose full answers beyond the cap are only the best code met.

@@ -649,6 +649,14 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
         Ok(self.table.query_subset(&self.sub, &c).map(|(_, r)| r))
     }
 
+    fn residual_below(&mut self, targets: &[Target], bound: f64) -> Result<Option<f64>, HftsError> {
+        let c = code_of_targets(targets)?;
+        Ok(self
+            .table
+            .query_subset_below(&self.sub, &c, bound)
+            .map(|(_, r)| r))
+    }
+
     fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
         let c = code_of_targets(targets)?;
         Ok(self.table.subset_reaches(&self.sub, &c))
@@ -669,6 +677,14 @@ impl MoveOracle<Vec<f32>> for OrientedOracle<'_> {
             Some((i, r)) => self.hand.oriented_reach(self.index, i, r).map(Some),
             None => Ok(None),
         }
+    }
+
+    fn residual_below(&mut self, targets: &[Target], bound: f64) -> Result<Option<f64>, HftsError> {
+        let c = self.hand.oriented_code(targets)?;
+        Ok(self
+            .index
+            .query_subset_below(&self.sub, &c, bound)
+            .map(|(_, r)| r))
     }
 
     fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {

@@ -304,6 +304,15 @@ pub trait MoveOracle<C> {
         Ok(self.within(targets)?.map(|r| r.residual))
     }
 
+    /// [`MoveOracle::residual_within`]'s answer, or `None` when it has none or the oracle can
+    /// tell cheaply that it exceeds `bound` (an answer, when given, is exactly
+    /// `residual_within`'s and may exceed `bound`). The default ignores `bound`; tables stop
+    /// their search early.
+    fn residual_below(&mut self, targets: &[Target], bound: f64) -> Result<Option<f64>, HftsError> {
+        let _ = bound;
+        self.residual_within(targets)
+    }
+
     /// Whether [`MoveOracle::within`] would answer; an oracle can stop at the first stored
     /// configuration within the bound instead of finding the nearest.
     fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {

@@ -529,7 +529,31 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// free coordinates, f64). Exact for any code; fastest for codes that agree with the
     /// subset's code outside its free coordinates (what a one-fingertip move asks).
     pub fn query_subset(&self, sub: &Subset<K>, code: &[f64; K]) -> Option<(usize, f64)> {
-        let (i, d2) = sub.nearest_within(code, sub.bound2(), || self.select(sub))?;
+        self.query_subset_below(sub, code, f64::INFINITY)
+    }
+
+    /// [`ReachTable::query_subset`]'s answer, or `None` when it has none or its nearest
+    /// stored code is farther than `bound` (which then stops the search early). An answer is
+    /// exactly `query_subset`'s: the most adaptable near-tie is chosen within the subset's own
+    /// bound, so its residual can exceed `bound` by up to the tie tolerance.
+    pub fn query_subset_below(
+        &self,
+        sub: &Subset<K>,
+        code: &[f64; K],
+        bound: f64,
+    ) -> Option<(usize, f64)> {
+        // A relative slack of 1e-9: the squared distances are summed in another order than
+        // the caller's distance may be, so a code at exactly `bound` is still answered.
+        let r2 = if bound < sub.bound {
+            if bound >= 0.0 {
+                (bound * (1.0 + 1e-9)).powi(2).min(sub.bound2())
+            } else {
+                f64::NAN
+            }
+        } else {
+            sub.bound2()
+        };
+        let (i, d2) = sub.nearest_within(code, r2, || self.select(sub))?;
         let nearest = d2.sqrt();
         let mut pick = (i, nearest);
         if self.tie > 0.0 && !self.uniform_adaptability {

@@ -237,6 +237,20 @@ impl MoveOracle<Placement> for TriangleOracle<'_> {
         })
     }
 
+    fn residual_below(&mut self, targets: &[Target], bound: f64) -> Result<Option<f64>, HftsError> {
+        let (pts, ns) = self.hand.prepare(targets)?;
+        let m = targets.len();
+        Ok(match (&self.hand.table, &self.sub) {
+            (Table::Three(t), SubsetOf::Three(s)) => t
+                .query_subset_below(s, &code_of(&pts[..m], &ns[..m]), bound)
+                .map(|(_, r)| r),
+            (Table::Four(t), SubsetOf::Four(s)) => t
+                .query_subset_below(s, &code_of(&pts[..m], &ns[..m]), bound)
+                .map(|(_, r)| r),
+            _ => unreachable!("the oracle is built from its hand's table"),
+        })
+    }
+
     fn reaches(&mut self, targets: &[Target]) -> Result<bool, HftsError> {
         let (pts, ns) = self.hand.prepare(targets)?;
         let m = targets.len();
