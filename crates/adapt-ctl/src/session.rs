@@ -43,6 +43,8 @@ pub struct SessionParams {
     pub impedance: ImpedanceParams,
     /// The simulated tactile sensor.
     pub tactile: TactileParams,
+    /// The gaiting search (the paper's scope by default).
+    pub gait: GaitSettings,
 }
 
 impl SessionParams {
@@ -66,6 +68,7 @@ impl SessionParams {
             },
             impedance: ImpedanceParams::default(),
             tactile: TactileParams::default(),
+            gait: GaitSettings::default(),
         }
     }
 }
@@ -219,7 +222,7 @@ pub fn run_session(
             (m, Some(t))
         }
     };
-    let gaiter = Gaiter::new(&input.graph, th, order, GaitSettings::default())?;
+    let gaiter = Gaiter::new(&input.graph, th, order, params.gait)?;
     let setup = Setup {
         body,
         grasp,

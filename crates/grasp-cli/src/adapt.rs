@@ -3,6 +3,7 @@
 //! series, a plot and the verdict.
 
 use adapt_ctl::body::{Collision, ObjectBody};
+use adapt_ctl::gait::GaitSettings;
 use adapt_ctl::plan::paper_order;
 use adapt_ctl::session::{Progress, SessionParams, run_session};
 use adapt_ctl::sim::SimParams;
@@ -12,6 +13,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use hand_kin::Hand;
 use hand_kin::realise::AcceptParams;
+use hfts::gaiting::GaitScope;
 use plotters::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -29,6 +31,16 @@ pub enum ScenarioArg {
 pub enum AxisArg {
     Horizontal,
     Vertical,
+}
+
+#[derive(Clone, Copy, ValueEnum, Debug)]
+pub enum GaitScopeArg {
+    /// Paper E's: the moving fingertip's siblings and cousins (Λ_Φ).
+    Paper,
+    /// Breadth-first through the whole hierarchy G_Φ.
+    Hierarchy,
+    /// The exact best unit within the residual bound over the whole object, best-first.
+    BestFirst,
 }
 
 #[derive(Clone, Copy, ValueEnum, Debug)]
@@ -65,6 +77,9 @@ pub struct AdaptArgs {
     /// Adaptation.
     #[arg(long, value_enum, default_value = "hfts")]
     method: MethodArg,
+    /// Where HFTS gaiting (Alg. 8) looks for the moving fingertip's new unit.
+    #[arg(long = "gait-scope", value_enum, default_value = "paper")]
+    gait_scope: GaitScopeArg,
     /// The object's empty weight, g (sets the density over the mesh's volume).
     #[arg(long = "weight-g", conflicts_with = "density")]
     weight_g: Option<f64>,
@@ -159,6 +174,14 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         subsample: a.subsample,
         seed: a.seed,
         sim,
+        gait: GaitSettings {
+            scope: match a.gait_scope {
+                GaitScopeArg::Paper => GaitScope::Paper,
+                GaitScopeArg::Hierarchy => GaitScope::Hierarchy,
+                GaitScopeArg::BestFirst => GaitScope::BestFirst,
+            },
+            ..GaitSettings::default()
+        },
         ..SessionParams::new(scenario, method, desc.radius)
     };
     let train_pb = if model.is_some() {
@@ -197,6 +220,7 @@ pub fn run(a: AdaptArgs) -> Result<ExitCode> {
         "object_mass_g": body.mass() * 1e3,
         "scenario": format!("{:?}", params.scenario),
         "method": method.label(),
+        "gait_scope": format!("{:?}", params.gait.scope),
         "outcome": format!("{:?}", res.outcome),
         "end_time_s": res.end_time,
         "held_weight_g": (res.object_mass + res.added_mass) * 1e3,

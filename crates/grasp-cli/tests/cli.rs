@@ -1271,10 +1271,13 @@ fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
             .unwrap()
             .contains("<svg")
     );
-    // The saved Θ is reusable.
-    let (code, _, err) = run(
+    assert_eq!(one["gait_scope"], "Paper");
+    // The saved Θ is reusable (here with the best-first gaiting search).
+    let (code, lines, err) = run(
         &[
             "adapt",
+            "--gait-scope",
+            "best-first",
             "--urdf",
             &urdf,
             "--hand",
@@ -1296,6 +1299,7 @@ fn adapt_runs_a_fill_trial_and_refuses_bad_objects() {
         "",
     );
     assert_eq!(code, 0, "{err}");
+    assert_eq!(lines[0]["gait_scope"], "BestFirst");
     // Bad input: no weight, a non-positive weight, a mesh without volume, a broken model.
     let base = [
         "adapt",
