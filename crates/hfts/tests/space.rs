@@ -972,6 +972,45 @@ fn reach_table_fast_paths_are_exact() {
         }
     }
     assert!(answered > 300 && dismissed > 300, "{answered} {dismissed}");
+    // A shared subset is the one made for the same start lately, and it answers as a fresh one
+    // whatever it was asked before (its scans and its tree pick the same entry).
+    for t in [&exact, &tied] {
+        let starts: Vec<[f64; 6]> = (0..3)
+            .map(|_| std::array::from_fn(|_| r.random::<f64>()))
+            .collect();
+        for k in 0..300 {
+            let q = starts[k % 3];
+            let shared = t.shared_subset(&q, &free, 0.3);
+            assert!(std::sync::Arc::ptr_eq(
+                &shared,
+                &t.shared_subset(&q, &free, 0.3)
+            ));
+            let fresh = t.subset(&q, &free, 0.3);
+            let mut q2 = q;
+            for &i in &free {
+                q2[i] = r.random::<f64>();
+            }
+            assert_eq!(
+                t.query_subset(&shared, &q2),
+                t.query_subset(&fresh, &q2),
+                "query {k}"
+            );
+            assert_eq!(
+                t.subset_reaches(&shared, &q2),
+                t.subset_reaches(&fresh, &q2)
+            );
+        }
+        // Another bound or other free coordinates make another subset.
+        let q = starts[0];
+        assert!(!std::sync::Arc::ptr_eq(
+            &t.shared_subset(&q, &free, 0.3),
+            &t.shared_subset(&q, &free, 0.31)
+        ));
+        assert!(!std::sync::Arc::ptr_eq(
+            &t.shared_subset(&q, &free, 0.3),
+            &t.shared_subset(&q, &code_dims_of(3, 2), 0.3)
+        ));
+    }
     // The lookup memo: a table asked the same codes again and again, at bounds in any order,
     // answers each query as a table asked it alone (a clone starts with an empty memo) — on the
     // capped table too, whose full answers beyond the cap are only the best code met.

@@ -632,7 +632,7 @@ impl TableHand {
 
 struct TableOracle<'s> {
     table: &'s ReachTable<Vec<f32>, K3>,
-    sub: hfts::hand::Subset<K3>,
+    sub: std::sync::Arc<hfts::hand::Subset<K3>>,
 }
 
 impl MoveOracle<Vec<f32>> for TableOracle<'_> {
@@ -667,7 +667,7 @@ impl MoveOracle<Vec<f32>> for TableOracle<'_> {
 struct OrientedOracle<'s> {
     hand: &'s TableHand,
     index: &'s ReachTable<u32, K_ORIENTED>,
-    sub: hfts::hand::Subset<K_ORIENTED>,
+    sub: std::sync::Arc<hfts::hand::Subset<K_ORIENTED>>,
 }
 
 impl MoveOracle<Vec<f32>> for OrientedOracle<'_> {
@@ -775,14 +775,14 @@ impl HandModel for TableHand {
             return Ok(Box::new(OrientedOracle {
                 hand: self,
                 index: o,
-                sub: o.subset(&c, &oriented_dims_of(moving), bound),
+                sub: o.shared_subset(&c, &oriented_dims_of(moving), bound),
             }));
         }
         let c = code_of_targets(targets)?;
         let free = hfts::hand::code_dims_of(3, moving);
         Ok(Box::new(TableOracle {
             table: &self.table,
-            sub: self.table.subset(&c, &free, bound),
+            sub: self.table.shared_subset(&c, &free, bound),
         }))
     }
 

@@ -150,7 +150,8 @@ impl<const K: usize> Subset<K> {
     }
 
     /// The nearest entry within squared distance `r2` (inclusive): (table index, squared
-    /// distance); the first found among equal distances.
+    /// distance); the least table index among equal distances, so the answer does not depend
+    /// on whether the entries were scanned or the tree searched.
     pub(super) fn nearest_within(
         &self,
         q: &[f64; K],
@@ -281,7 +282,7 @@ fn nearest_in<const K: usize>(
 ) {
     for it in items {
         let d = dist2(&it.code, q);
-        if d <= r2 && best.is_none_or(|b| d < b.1) {
+        if d <= r2 && best.is_none_or(|b| d < b.1 || (d == b.1 && it.idx < b.0)) {
             *best = Some((it.idx, d));
         }
     }

@@ -31,6 +31,36 @@ pub struct ReachTable<C, const K: usize> {
     sorted: OnceLock<Vec<(Vec<f64>, Vec<u32>)>>,
     /// What earlier queries proved about codes asked again ([`Memo`]).
     memo: Memo<K>,
+    /// The subsets recent gaiting searches made ([`ReachTable::shared_subset`]).
+    subsets: Subsets<K>,
+}
+
+/// Subsets [`ReachTable::shared_subset`] keeps.
+const SHARED_SUBSETS: usize = 32;
+
+/// The key of a shared subset: the start's code, the free coordinates and the bound, by bits.
+type SubsetKey<const K: usize> = ([u64; K], Vec<usize>, u64);
+
+/// The subsets of recent gaiting searches, newest last: searches from one start (the same
+/// contacts, fingertip and bound — every target E-fig17 draws for a grasp, the replans of a
+/// controller whose contacts stay on their units) share one selection and one tree. A subset
+/// answers every query exactly whatever it was asked before (its scans and its tree find the
+/// same entry), so sharing it changes no answer.
+#[derive(Default)]
+struct Subsets<const K: usize>(std::sync::Mutex<Vec<(SubsetKey<K>, std::sync::Arc<Subset<K>>)>>);
+
+impl<const K: usize> Clone for Subsets<K> {
+    /// None kept: a clone's subsets are its own.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl<const K: usize> Debug for Subsets<K> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |v| v.len());
+        write!(f, "Subsets({n})")
+    }
 }
 
 /// Entries the lookup memo holds before it starts afresh (for the oriented code, by its key's
@@ -172,6 +202,7 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
             uniform_adaptability,
             sorted: OnceLock::new(),
             memo: Memo::default(),
+            subsets: Subsets::default(),
         })
     }
 
@@ -487,6 +518,32 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     /// [`ReachTable::subset_reaches`]), which must be this table's.
     pub fn subset(&self, code: &[f64; K], free: &[usize], bound: f64) -> Subset<K> {
         Subset::new(code, &free_sorted::<K>(free), bound)
+    }
+
+    /// [`ReachTable::subset`], shared with the searches that asked for the same one lately (the
+    /// last 32 kept): one selection and one tree for every search from one start.
+    pub fn shared_subset(
+        &self,
+        code: &[f64; K],
+        free: &[usize],
+        bound: f64,
+    ) -> std::sync::Arc<Subset<K>> {
+        let free = free_sorted::<K>(free);
+        let key = (code.map(f64::to_bits), free, bound.to_bits());
+        // The list holds only finished subsets, so a panic elsewhere cannot leave it wrong.
+        let mut kept = self.subsets.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = kept.iter().position(|(k, _)| *k == key) {
+            let hit = kept.remove(i);
+            let sub = hit.1.clone();
+            kept.push(hit);
+            return sub;
+        }
+        let sub = std::sync::Arc::new(Subset::new(code, &key.1, bound));
+        if kept.len() >= SHARED_SUBSETS {
+            kept.remove(0);
+        }
+        kept.push((key, sub.clone()));
+        sub
     }
 
     /// The entries of `sub` (selected on its first query).

@@ -213,8 +213,8 @@ fn code_of<const K: usize>(pts: &[Vector3], ns: &[Vector3]) -> [f64; K] {
 }
 
 enum SubsetOf {
-    Three(Subset<6>),
-    Four(Subset<12>),
+    Three(std::sync::Arc<Subset<6>>),
+    Four(std::sync::Arc<Subset<12>>),
 }
 
 struct TriangleOracle<'s> {
@@ -300,9 +300,11 @@ impl HandModel for TriangleHand {
         let free = code_dims_of(m, moving);
         let sub = match &self.table {
             Table::Three(t) => {
-                SubsetOf::Three(t.subset(&code_of(&pts[..m], &ns[..m]), &free, bound))
+                SubsetOf::Three(t.shared_subset(&code_of(&pts[..m], &ns[..m]), &free, bound))
             }
-            Table::Four(t) => SubsetOf::Four(t.subset(&code_of(&pts[..m], &ns[..m]), &free, bound)),
+            Table::Four(t) => {
+                SubsetOf::Four(t.shared_subset(&code_of(&pts[..m], &ns[..m]), &free, bound))
+            }
         };
         Ok(Box::new(TriangleOracle { hand: self, sub }))
     }
