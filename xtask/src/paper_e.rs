@@ -339,56 +339,47 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
                 .flat_map(move |m| (0..cfg.reps).map(move |r| (o, m, r)))
         })
         .collect();
+    // One fill of object `o` with method `m`, repetition `r`, from `setup`.
+    let fill = |setup: Setup<'_, TableHand>,
+                (o, m, r): (usize, Method, usize),
+                pb: &indicatif::ProgressBar| {
+        let res = run_trial(
+            &setup,
+            &Scenario::fill(),
+            m,
+            &TrialParams {
+                seed: cfg.seed + 31 * r as u64 + 7 * o as u64,
+                ..Default::default()
+            },
+        );
+        pb.inc(1);
+        res
+    };
     let pb = bar(jobs.len(), "E-fig15: filling");
     let fills: Vec<TrialResult> = jobs
         .par_iter()
-        .map(|&(o, m, r)| {
-            let res = run_trial(
-                &setup_of(o),
-                &Scenario::fill(),
-                m,
-                &TrialParams {
-                    seed: cfg.seed + 31 * r as u64 + 7 * o as u64,
-                    ..Default::default()
-                },
-            );
-            pb.inc(1);
-            res
-        })
+        .map(|&job| fill(setup_of(job.0), job, &pb))
         .collect::<Result<_, _>>()?;
     pb.finish_and_clear();
     // Ours beside them: the improved method with the best-first gaiting search (the same
     // trials and seeds as the improved method's).
-    let pb = bar(
-        objs.len() * cfg.reps,
-        "E-fig15: filling, best-first gaiting",
-    );
-    let fills_bf: Vec<TrialResult> = jobs
-        .par_iter()
-        .filter(|(_, m, _)| *m == Method::Hfts)
-        .map(|&(o, m, r)| {
-            let res = run_trial(
-                &Setup {
-                    gaiter: Some(&best_first[o]),
-                    ..setup_of(o)
-                },
-                &Scenario::fill(),
-                m,
-                &TrialParams {
-                    seed: cfg.seed + 31 * r as u64 + 7 * o as u64,
-                    ..Default::default()
-                },
-            );
-            pb.inc(1);
-            res
-        })
-        .collect::<Result<_, _>>()?;
-    pb.finish_and_clear();
     let hfts_jobs: Vec<(usize, Method, usize)> = jobs
         .iter()
         .filter(|(_, m, _)| *m == Method::Hfts)
         .copied()
         .collect();
+    let pb = bar(hfts_jobs.len(), "E-fig15: filling, best-first gaiting");
+    let fills_bf: Vec<TrialResult> = hfts_jobs
+        .par_iter()
+        .map(|&job| {
+            let setup = Setup {
+                gaiter: Some(&best_first[job.0]),
+                ..setup_of(job.0)
+            };
+            fill(setup, job, &pb)
+        })
+        .collect::<Result<_, _>>()?;
+    pb.finish_and_clear();
     let mut rows = Vec::new();
     let mut sums = [0.0; 3];
     let mut sum_bf = 0.0;
@@ -497,27 +488,13 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         gaits_fill
     ));
     // The improved method with the best-first search: what its gaits did.
-    let moves = |rs: &mut dyn Iterator<Item = &TrialResult>| -> (usize, Vec<f64>) {
-        let (mut n, mut d) = (0, Vec::new());
-        for r in rs {
-            n += r.gaits.len();
-            d.extend(
-                r.gaits
-                    .iter()
-                    .filter(|g| !g.retarget)
-                    .map(|g| g.distance * 1e3),
-            );
-        }
-        (n, d)
-    };
-    let (n_paper, d_paper) = moves(
-        &mut jobs
-            .iter()
+    let (n_paper, d_paper) = gait_moves(
+        jobs.iter()
             .zip(&fills)
             .filter(|((_, m, _), _)| *m == Method::Hfts)
             .map(|(_, r)| r),
     );
-    let (n_bf, d_bf) = moves(&mut fills_bf.iter());
+    let (n_bf, d_bf) = gait_moves(&fills_bf);
     let n_obj = objs.len().max(1) as f64;
     let (w_paper, w_bf) = (sums[2] / n_obj, sum_bf / n_obj);
     rep.set("e_fig15/best_first_gaits", n_bf as f64);
@@ -1101,6 +1078,22 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         f(t_all.elapsed().as_secs_f64(), 1)
     ));
     Ok(())
+}
+
+/// The gaits of `trials` and the distance each new gait (not a re-targeting) started from its
+/// target, mm.
+fn gait_moves<'a>(trials: impl IntoIterator<Item = &'a TrialResult>) -> (usize, Vec<f64>) {
+    let (mut n, mut d) = (0, Vec::new());
+    for r in trials {
+        n += r.gaits.len();
+        d.extend(
+            r.gaits
+                .iter()
+                .filter(|g| !g.retarget)
+                .map(|g| g.distance * 1e3),
+        );
+    }
+    (n, d)
 }
 
 /// The rest lengths of a grasp's three contacts (`hfts::gaiting::rest_lengths`).

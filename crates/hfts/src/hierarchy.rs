@@ -291,7 +291,8 @@ impl FingertipHierarchy {
 
     /// The extent of node `id`'s subtree: how far its unit-level nodes lie from its position
     /// and the range of their penalties — what a best-first search bounds a subtree by
-    /// ([`crate::gaiting::GaitScope::BestFirst`]).
+    /// ([`crate::gaiting::GaitScope::BestFirst`]). Panics when `id` is not a node, as
+    /// [`FingertipHierarchy::node`] does.
     pub fn subtree_bounds(&self, id: u32) -> SubtreeBounds {
         self.subtree[id as usize]
     }

@@ -576,8 +576,9 @@ fn acceptance_floor_separates_rejected_from_accepted_candidates() {
     assert!((accept_floor(0.3, 0.5, 0.1) - 0.3).abs() < 1e-15);
 }
 
-#[test]
-fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
+/// The gaiting tests' start: a planned grasp on an ellipsoid (its hierarchy, the hand, the
+/// grasp's unit-level nodes, its rest lengths and the planner's residual).
+fn gait_start() -> (FingertipHierarchy, TriangleHand, Vec<u32>, Vec<f64>, f64) {
     let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
     let c = cloud(&m, 30_000);
     let s =
@@ -588,6 +589,12 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
     let o = pl.plan(&mut rng(7)).unwrap();
     let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
     let l = rest_lengths(&o.contacts);
+    (g, hand, cur, l, o.residual)
+}
+
+#[test]
+fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
+    let (g, hand, cur, l, residual) = gait_start();
     let target: Vec<f64> = l
         .iter()
         .enumerate()
@@ -605,7 +612,7 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
     assert!(!prune(&cur, &r.tuple, 0), "only fingertip 0 moves");
     assert!(r.objective <= r.start_objective);
     assert!(r.explored > 0 && r.explored_fraction < 1.0);
-    assert!(r.residual <= o.residual + p.epsilon_r + 1e-12 || r.tuple == cur);
+    assert!(r.residual <= residual + p.epsilon_r + 1e-12 || r.tuple == cur);
     assert_eq!(g.node(r.tuple[0]).level, 0);
     // The paper's scope stays among same-level edges from the moving unit (its closure in the
     // level-0 graph); the hierarchy's walks a superset of it, so it explores at least as many
@@ -676,16 +683,7 @@ fn gaiting_moves_one_fingertip_toward_the_target_rest_lengths() {
 /// the residual of few of them.
 #[test]
 fn best_first_gaiting_is_the_exhaustive_minimum() {
-    let m = ellipsoid([0.05, 0.035, 0.09], 50, 70).unwrap();
-    let c = cloud(&m, 30_000);
-    let s =
-        FingertipSpace::extract(&c, &params(0.01, Criterion::Curvature { kappa: 0.02 })).unwrap();
-    let g = FingertipHierarchy::build(&s, &HierarchyParams::default()).unwrap();
-    let hand = hand();
-    let mut pl = Planner::new(&s, &g, &hand, &(), PlannerParams::default()).unwrap();
-    let o = pl.plan(&mut rng(7)).unwrap();
-    let cur: Vec<u32> = o.units.iter().map(|&u| g.leaf_of_unit(u)).collect();
-    let l = rest_lengths(&o.contacts);
+    let (g, hand, cur, l, _) = gait_start();
     let leaves = g.level(0);
     let mut asked = (0, 0);
     for (case, (finger, scale, use_penalty)) in [
