@@ -64,11 +64,13 @@ impl SupportBounds {
         // The weakest facets rebuilt from this grasp's wrenches; facets whose contacts did not
         // move keep their normal.
         let changed = self.changed(ids);
+        // Measured once for every rebuilt direction (it was once per facet).
+        let mut scale = None;
         let hit = self.weak.iter().position(|(f, mask)| {
             let d = if mask & changed == 0 {
                 Some(f.normal)
             } else {
-                f.direction_in(w)
+                f.direction_in_scaled(w, *scale.get_or_insert_with(|| w.scale()))
             };
             d.is_some_and(|d| below(&d))
         });

@@ -201,6 +201,16 @@ impl ActiveFacet {
         self.normal_with(w, 1)
     }
 
+    /// [`Self::direction_in`] given `w`'s [`WrenchSpace::scale`] (the same direction, bit for
+    /// bit): a caller rebuilding many facets' directions in one wrench space measures it once.
+    pub(crate) fn direction_in_scaled(
+        &self,
+        w: &WrenchSpace,
+        scale: f64,
+    ) -> Option<[f64; MAX_DIM]> {
+        self.normal_in_points(w.points(), scale.max(f64::MIN_POSITIVE), 1)
+    }
+
     fn normal_with(&self, w: &WrenchSpace, passes: usize) -> Option<[f64; MAX_DIM]> {
         self.normal_in_points(w.points(), w.scale().max(f64::MIN_POSITIVE), passes)
     }
@@ -526,10 +536,7 @@ pub fn force_closure(grasp: &Grasp, params: &QualityParams) -> Result<ForceClosu
 }
 
 fn scale_of(points: &[Pt]) -> f64 {
-    points
-        .iter()
-        .flat_map(|p| p.iter())
-        .fold(0.0f64, |a, x| a.max(x.abs()))
+    crate::wrench::max_abs(points)
 }
 
 fn quality_of(points: &[Pt], hull: &mut HullWorkspace, jog: &mut Vec<Pt>) -> f64 {

@@ -176,11 +176,24 @@ impl WrenchSpace {
 
     /// Largest absolute coordinate, the scale of all tolerances.
     pub fn scale(&self) -> f64 {
-        self.points
-            .iter()
-            .flat_map(|p| p.iter())
-            .fold(0.0f64, |a, x| a.max(x.abs()))
+        max_abs(&self.points)
     }
+}
+
+/// The largest `|x|` over the points' coordinates (0 for none; NaN coordinates ignored, as
+/// `f64::max` ignores them). Six running maxima, one per coordinate, with plain comparisons:
+/// the same number as one `f64::max` fold over every coordinate (a maximum of non-negative
+/// values does not depend on their order), without its serial chain of NaN-aware maxima, which
+/// made the scale the larger part of B's support bounds.
+pub(crate) fn max_abs(points: &[[f64; 6]]) -> f64 {
+    let mut m = [0.0f64; 6];
+    for p in points {
+        for k in 0..6 {
+            let a = p[k].abs();
+            m[k] = if a > m[k] { a } else { m[k] };
+        }
+    }
+    m.into_iter().fold(0.0, |a, x| if x > a { x } else { a })
 }
 
 /// `total` wrench points if the hull code can index them.
@@ -221,4 +234,30 @@ fn push_contact(
         out.push(w);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::max_abs;
+
+    /// The six running maxima give the one-fold `f64::max` answer, NaNs and infinities included.
+    #[test]
+    fn max_abs_is_the_plain_fold() {
+        let fold = |pts: &[[f64; 6]]| {
+            pts.iter()
+                .flat_map(|p| p.iter())
+                .fold(0.0f64, |a, x| a.max(x.abs()))
+        };
+        let mut pts: Vec<[f64; 6]> = (0..37)
+            .map(|i| std::array::from_fn(|k| ((i * 7 + k * 13) % 23) as f64 * 0.37 - 4.1))
+            .collect();
+        assert_eq!(max_abs(&pts).to_bits(), fold(&pts).to_bits());
+        pts[5][2] = f64::NAN;
+        pts[0][0] = f64::NAN;
+        assert_eq!(max_abs(&pts).to_bits(), fold(&pts).to_bits());
+        pts[11][4] = f64::NEG_INFINITY;
+        assert_eq!(max_abs(&pts), f64::INFINITY);
+        assert_eq!(max_abs(&[]), 0.0);
+        assert_eq!(max_abs(&[[f64::NAN; 6]]), 0.0);
+    }
 }
