@@ -153,6 +153,30 @@ pub struct Forest {
     output: Scaling,
     trees: Vec<Tree>,
     params: ForestParams,
+    /// The density's constant terms, from the fields above ([`LogTerms::of`]); not stored.
+    #[serde(skip_serializing)]
+    logs: LogTerms,
+}
+
+/// The terms of `ln p(θ | x)` that do not depend on `x` or `θ`: the output scaling's log
+/// Jacobian and every leaf's `½ ln det Σ` (by tree, by leaf). Computed once when the forest is
+/// made (they were `q + T·q` logarithms per density query), the same numbers.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct LogTerms {
+    jac: f64,
+    half_log_det: Vec<Vec<f64>>,
+}
+
+impl LogTerms {
+    fn of(output: &Scaling, trees: &[Tree]) -> Self {
+        Self {
+            jac: output.scale.iter().map(|v| v.ln()).sum(),
+            half_log_det: trees
+                .iter()
+                .map(|t| t.leaves.iter().map(|l| l.half_log_det()).collect())
+                .collect(),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -166,13 +190,15 @@ struct RawForest {
 impl TryFrom<RawForest> for Forest {
     type Error = String;
     fn try_from(r: RawForest) -> Result<Self, String> {
-        let f = Forest {
+        let mut f = Forest {
             input: r.input,
             output: r.output,
             trees: r.trees,
             params: r.params,
+            logs: LogTerms::default(),
         };
         f.validate()?;
+        f.logs = LogTerms::of(&f.output, &f.trees);
         Ok(f)
     }
 }
@@ -312,12 +338,14 @@ impl Forest {
                 };
                 tree::grow(&x, p, &y, q, idx, params, &mut rng)
             })
-            .collect();
+            .collect::<Vec<Tree>>();
+        let logs = LogTerms::of(&output, &trees);
         Ok(Forest {
             input,
             output,
             trees,
             params: params.clone(),
+            logs,
         })
     }
 
@@ -377,7 +405,7 @@ impl Forest {
         let q = self.output_dim();
         s.z.resize(q, 0.0);
         s.logs.resize(self.trees.len(), 0.0);
-        let jac: f64 = self.output.scale.iter().map(|v| v.ln()).sum();
+        let jac = self.logs.jac;
         for (k, tree) in self.trees.iter().enumerate() {
             let leaf = &tree.leaves[s.leaves[k]];
             let c = s.scales[k];
@@ -386,7 +414,8 @@ impl Forest {
                 s.z[j] = (theta[j] - s.means[k * q + j]) / sd;
             }
             let maha = whiten_in_place(&leaf.chol_cov, q, &mut s.z);
-            s.logs[k] = -0.5 * (q as f64 * (LN_2PI + c.ln()) + maha) - leaf.half_log_det();
+            s.logs[k] = -0.5 * (q as f64 * (LN_2PI + c.ln()) + maha)
+                - self.logs.half_log_det[k][s.leaves[k]];
         }
         log_sum_exp(&s.logs) - (self.trees.len() as f64).ln() - jac
     }
