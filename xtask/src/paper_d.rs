@@ -152,6 +152,8 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         p
     };
     let mut runs = Vec::new();
+    // The objects prepared so far, by mesh (see below).
+    let mut prepared: Vec<Option<Object>> = (0..meshes.len()).map(|_| None).collect();
     let mut table_eps: Vec<Option<f64>> = Vec::new();
     let mut skipped: Vec<(String, String)> = Vec::new();
     for (label, preset, random) in [
@@ -170,14 +172,20 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         let mut evo = Evolution::start(load_hand()?, p)?;
         let evaluate = label == "balanced";
         let mut objects: Vec<Option<Object>> = Vec::new();
-        for (name, mesh) in &meshes {
+        for (i, (name, mesh)) in meshes.iter().enumerate() {
             let needed = TRAIN.contains(&name.as_str())
                 || (evaluate && (EVAL.contains(&name.as_str()) || PHASES.contains(&name.as_str())));
             if !needed {
                 objects.push(None);
                 continue;
             }
-            match evo.prepare(name, mesh) {
+            // Prepared by an earlier run if one needed it: the preparation depends on the mesh,
+            // the hand and the plan parameters, which every run shares, not on the manifold.
+            let o = match prepared[i].take() {
+                Some(o) => Ok(o),
+                None => evo.prepare(name, mesh),
+            };
+            match o {
                 Ok(o) => objects.push(Some(o)),
                 Err(e) => {
                     if evaluate {
@@ -390,6 +398,12 @@ pub fn run_all(cfg: &Config, root: &Path, rep: &mut Report, out: &Path) -> Resul
         }
         run.seconds = t.elapsed().as_secs_f64();
         runs.push(run);
+        // Handed on to the next run.
+        for (slot, o) in prepared.iter_mut().zip(objects) {
+            if o.is_some() {
+                *slot = o;
+            }
+        }
     }
 
     // D-fig4.
