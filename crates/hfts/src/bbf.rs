@@ -61,14 +61,21 @@ pub struct Found {
     pub leaves: usize,
 }
 
+/// A queued cell: 16 bytes, so that the heap's sifts move little (its per-coordinate offsets
+/// from the query, Arya & Mount's incremental distance, live in the search's [`Offsets`]).
 #[derive(Clone, Copy)]
 struct Pending<const K: usize> {
     bound: f32,
     node: u32,
-    off: [f32; K],
+    /// Index of the cell's offsets in the search's [`Offsets`].
+    off: u32,
     /// The squared distance from the query to the node's bounding box.
     box_d2: f32,
 }
+
+/// The per-coordinate offsets of the queued cells, by [`Pending::off`] (appended as cells are
+/// queued, dropped with the search).
+type Offsets<const K: usize> = Vec<[f32; K]>;
 
 impl<const K: usize> PartialEq for Pending<K> {
     fn eq(&self, o: &Self) -> bool {
@@ -209,10 +216,12 @@ impl<const K: usize> BbfTree<K> {
         let mut limit = f32::INFINITY;
         let mut near: Vec<(f32, u32)> = Vec::with_capacity(n + 8);
         let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        let mut offs: Offsets<K> = Vec::with_capacity(64);
+        offs.push([0.0; K]);
         heap.push(Pending {
             bound: 0.0,
             node: 0,
-            off: [0.0; K],
+            off: 0,
             box_d2: Self::box_distance(&self.root_box, q),
         });
         while let Some(Pending {
@@ -234,7 +243,9 @@ impl<const K: usize> BbfTree<K> {
                 off,
                 box_d2,
             };
-            let Some((_, start, end, _)) = self.descend(q, &cell, limit, limit, &mut heap) else {
+            let Some((_, start, end, _)) =
+                self.descend(q, &cell, limit, limit, &mut heap, &mut offs)
+            else {
                 continue;
             };
             for i in start..end {
@@ -344,8 +355,10 @@ impl<const K: usize> BbfTree<K> {
         queue: f32,
         skip: f32,
         heap: &mut BinaryHeap<Pending<K>>,
+        offs: &mut Offsets<K>,
     ) -> Option<(u32, usize, usize, f32)> {
         let (mut node, mut node_box) = (cell.node, cell.box_d2);
+        let cell_off = cell.off as usize;
         loop {
             match &self.nodes[node as usize] {
                 Node::Split {
@@ -363,17 +376,19 @@ impl<const K: usize> BbfTree<K> {
                         (*right, *left, &boxes[1], &boxes[0])
                     };
                     self.prefetch(near);
-                    let far_bound = cell.bound - cell.off[d] * cell.off[d] + diff * diff;
+                    let o = offs[cell_off][d];
+                    let far_bound = cell.bound - o * o + diff * diff;
                     if far_bound <= queue {
                         let far_d2 = Self::box_distance(far_box, q);
                         // Not `<=`: a NaN distance (a NaN query) is queued, as before.
                         if far_d2.partial_cmp(&skip) != Some(Ordering::Greater) {
-                            let mut off = cell.off;
+                            let mut off = offs[cell_off];
                             off[d] = diff;
+                            offs.push(off);
                             heap.push(Pending {
                                 bound: far_bound,
                                 node: far,
-                                off,
+                                off: (offs.len() - 1) as u32,
                                 box_d2: far_d2,
                             });
                         }
@@ -473,10 +488,12 @@ impl<const K: usize> BbfTree<K> {
         let mut best = (f32::INFINITY, u32::MAX);
         let mut limit = f32::INFINITY;
         let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        let mut offs: Offsets<K> = Vec::with_capacity(64);
+        offs.push([0.0; K]);
         heap.push(Pending {
             bound: 0.0,
             node: 0,
-            off: [0.0; K],
+            off: 0,
             box_d2: Self::box_distance(&self.root_box, q),
         });
         let mut leaves = 0;
@@ -512,7 +529,8 @@ impl<const K: usize> BbfTree<K> {
                 off,
                 box_d2,
             };
-            let Some((leaf, start, end, leaf_box)) = self.descend(q, &cell, limit, skip, &mut heap)
+            let Some((leaf, start, end, leaf_box)) =
+                self.descend(q, &cell, limit, skip, &mut heap, &mut offs)
             else {
                 continue;
             };
@@ -654,11 +672,12 @@ mod tests {
         };
         let mut ties = Vec::new();
         let (mut best, mut limit) = ((f32::INFINITY, u32::MAX), f32::INFINITY);
-        let mut heap = BinaryHeap::new();
+        let mut heap: BinaryHeap<Pending<12>> = BinaryHeap::new();
+        let mut offs: Offsets<12> = vec![[0.0; 12]];
         heap.push(Pending {
             bound: 0.0,
             node: 0,
-            off: [0.0; 12],
+            off: 0,
             box_d2: 0.0,
         });
         let (mut leaves, mut exact) = (0, true);
@@ -673,6 +692,7 @@ mod tests {
                 exact = false;
                 break;
             }
+            let off = offs[off as usize];
             let mut node = node;
             loop {
                 match t.nodes[node as usize] {
@@ -694,10 +714,11 @@ mod tests {
                         if far_bound <= limit {
                             let mut far_off = off;
                             far_off[d] = diff;
+                            offs.push(far_off);
                             heap.push(Pending {
                                 bound: far_bound,
                                 node: far,
-                                off: far_off,
+                                off: (offs.len() - 1) as u32,
                                 box_d2: 0.0,
                             });
                         }
