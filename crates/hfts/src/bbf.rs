@@ -64,7 +64,7 @@ pub struct Found {
 /// A queued cell: 16 bytes, so that the heap's sifts move little (its per-coordinate offsets
 /// from the query, Arya & Mount's incremental distance, live in the search's [`Offsets`]).
 #[derive(Clone, Copy)]
-struct Pending<const K: usize> {
+struct Pending {
     bound: f32,
     node: u32,
     /// Index of the cell's offsets in the search's [`Offsets`].
@@ -77,18 +77,18 @@ struct Pending<const K: usize> {
 /// queued, dropped with the search).
 type Offsets<const K: usize> = Vec<[f32; K]>;
 
-impl<const K: usize> PartialEq for Pending<K> {
+impl PartialEq for Pending {
     fn eq(&self, o: &Self) -> bool {
         self.bound == o.bound && self.node == o.node
     }
 }
-impl<const K: usize> Eq for Pending<K> {}
-impl<const K: usize> PartialOrd for Pending<K> {
+impl Eq for Pending {}
+impl PartialOrd for Pending {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp(o))
     }
 }
-impl<const K: usize> Ord for Pending<K> {
+impl Ord for Pending {
     // Min-heap on the bound, ties by node for determinism.
     fn cmp(&self, o: &Self) -> Ordering {
         o.bound
@@ -215,7 +215,7 @@ impl<const K: usize> BbfTree<K> {
         let mut best: BinaryHeap<(u32, u32)> = BinaryHeap::with_capacity(n + 1);
         let mut limit = f32::INFINITY;
         let mut near: Vec<(f32, u32)> = Vec::with_capacity(n + 8);
-        let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        let mut heap: BinaryHeap<Pending> = BinaryHeap::with_capacity(64);
         let mut offs: Offsets<K> = Vec::with_capacity(64);
         offs.push([0.0; K]);
         heap.push(Pending {
@@ -351,10 +351,10 @@ impl<const K: usize> BbfTree<K> {
     fn descend(
         &self,
         q: &[f32; K],
-        cell: &Pending<K>,
+        cell: &Pending,
         queue: f32,
         skip: f32,
-        heap: &mut BinaryHeap<Pending<K>>,
+        heap: &mut BinaryHeap<Pending>,
         offs: &mut Offsets<K>,
     ) -> Option<(u32, usize, usize, f32)> {
         let (mut node, mut node_box) = (cell.node, cell.box_d2);
@@ -487,7 +487,7 @@ impl<const K: usize> BbfTree<K> {
         };
         let mut best = (f32::INFINITY, u32::MAX);
         let mut limit = f32::INFINITY;
-        let mut heap: BinaryHeap<Pending<K>> = BinaryHeap::with_capacity(64);
+        let mut heap: BinaryHeap<Pending> = BinaryHeap::with_capacity(64);
         let mut offs: Offsets<K> = Vec::with_capacity(64);
         offs.push([0.0; K]);
         heap.push(Pending {
@@ -672,7 +672,7 @@ mod tests {
         };
         let mut ties = Vec::new();
         let (mut best, mut limit) = ((f32::INFINITY, u32::MAX), f32::INFINITY);
-        let mut heap: BinaryHeap<Pending<12>> = BinaryHeap::new();
+        let mut heap: BinaryHeap<Pending> = BinaryHeap::new();
         let mut offs: Offsets<12> = vec![[0.0; 12]];
         heap.push(Pending {
             bound: 0.0,

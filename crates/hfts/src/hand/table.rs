@@ -521,7 +521,10 @@ impl<C: Clone, const K: usize> ReachTable<C, K> {
     }
 
     /// [`ReachTable::subset`], shared with the searches that asked for the same one lately (the
-    /// last 32 kept): one selection and one tree for every search from one start.
+    /// last 32 kept): one selection and one tree for every search from one start. The table
+    /// holds the kept subsets' selected entries until they are pushed out (a subset with a bound
+    /// wide enough to select most of the table holds a copy of most of its codes); a clone of the
+    /// table starts with none.
     pub fn shared_subset(
         &self,
         code: &[f64; K],
